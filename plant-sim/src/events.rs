@@ -1,0 +1,174 @@
+//! Network events at integer ticks, and the paper's Table II fault cases.
+
+use crate::case::Case;
+use crate::error::{PlantError, Result};
+
+/// Default fault shunt: a near-bolted three-phase fault (0 + j1e-4 pu),
+/// the same default as ANDES's `Fault` model.
+pub const DEFAULT_FAULT_R_PU: f64 = 0.0;
+pub const DEFAULT_FAULT_X_PU: f64 = 1e-4;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum EventKind {
+    /// Three-phase fault at a bus: a shunt r + jx to ground.
+    BusFault { bus: u32, r_pu: f64, x_pu: f64 },
+    /// Remove the fault shunt at a bus.
+    ClearFault { bus: u32 },
+    /// Open a branch (both ends).
+    TripBranch {
+        from: u32,
+        to: u32,
+        ckt: Option<String>,
+    },
+    /// Close a branch again.
+    CloseBranch {
+        from: u32,
+        to: u32,
+        ckt: Option<String>,
+    },
+}
+
+impl std::fmt::Display for EventKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let ckt = |c: &Option<String>| c.as_ref().map(|c| format!(":{c}")).unwrap_or_default();
+        match self {
+            EventKind::BusFault { bus, r_pu, x_pu } => {
+                write!(f, "fault at bus {bus} ({r_pu}+j{x_pu} pu)")
+            }
+            EventKind::ClearFault { bus } => write!(f, "clear fault at bus {bus}"),
+            EventKind::TripBranch { from, to, ckt: c } => {
+                write!(f, "trip branch {from}-{to}{}", ckt(c))
+            }
+            EventKind::CloseBranch { from, to, ckt: c } => {
+                write!(f, "close branch {from}-{to}{}", ckt(c))
+            }
+        }
+    }
+}
+
+/// An event at an integer tick. Events of the same tick apply in list order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    pub tick: u64,
+    pub kind: EventKind,
+}
+
+/// Convert an event time in seconds to a tick; it must land on a tick
+/// boundary (within 1e-9 of a tick), so that no event falls inside a step.
+pub fn tick_of(t_s: f64, tick_s: f64, what: &str) -> Result<u64> {
+    let err = |reason: String| PlantError::Event {
+        event: what.to_string(),
+        reason,
+    };
+    if !t_s.is_finite() || t_s < 0.0 {
+        return Err(err(format!(
+            "time {t_s} s must be a finite, non-negative number"
+        )));
+    }
+    let k = (t_s / tick_s).round();
+    if (k * tick_s - t_s).abs() > 1e-9 * k.max(1.0) {
+        return Err(err(format!(
+            "time {t_s} s is not a multiple of the {tick_s} s step"
+        )));
+    }
+    Ok(k as u64)
+}
+
+/// The paper's Table II: (faulted bus, tripped line).
+pub const TABLE_II: [(u32, (u32, u32)); 4] =
+    [(17, (17, 18)), (11, (10, 11)), (22, (21, 22)), (5, (5, 8))];
+
+/// A fault at `bus` at `fault_at_s`, cleared at `clear_at_s` by removing the
+/// fault and (optionally) tripping a branch at the same tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultSpec {
+    pub bus: u32,
+    pub trip: Option<(u32, u32, Option<String>)>,
+    pub fault_at_s: f64,
+    pub clear_at_s: f64,
+    pub r_pu: f64,
+    pub x_pu: f64,
+}
+
+impl FaultSpec {
+    /// Table II case `n` (1..=4): fault at 0.5 s, cleared at 0.6 s by the trip.
+    pub fn table_ii(n: usize) -> Result<FaultSpec> {
+        let (bus, (f, t)) = *TABLE_II
+            .get(n.wrapping_sub(1))
+            .ok_or_else(|| PlantError::Config {
+                setting: "fault case".into(),
+                reason: format!("{n} is not one of the paper's Table II cases 1..4"),
+            })?;
+        Ok(FaultSpec {
+            bus,
+            trip: Some((f, t, None)),
+            fault_at_s: 0.5,
+            clear_at_s: 0.6,
+            r_pu: DEFAULT_FAULT_R_PU,
+            x_pu: DEFAULT_FAULT_X_PU,
+        })
+    }
+
+    /// The events of this fault, checked against the case.
+    pub fn events(&self, case: &Case, tick_s: f64) -> Result<Vec<Event>> {
+        let name = format!("fault at bus {}", self.bus);
+        if !case.bus.iter().any(|b| b.id == self.bus) {
+            return Err(PlantError::Event {
+                event: name,
+                reason: format!("bus {} is not in the case", self.bus),
+            });
+        }
+        if !(self.r_pu.is_finite() && self.x_pu.is_finite() && self.r_pu >= 0.0 && self.x_pu >= 0.0)
+            || (self.r_pu == 0.0 && self.x_pu == 0.0)
+        {
+            return Err(PlantError::Event {
+                event: name,
+                reason: format!(
+                    "fault impedance {}+j{} pu must be finite, non-negative and not zero",
+                    self.r_pu, self.x_pu
+                ),
+            });
+        }
+        let on = tick_of(self.fault_at_s, tick_s, "fault time")?;
+        let off = tick_of(self.clear_at_s, tick_s, "clearing time")?;
+        if off <= on {
+            return Err(PlantError::Event {
+                event: name,
+                reason: format!(
+                    "clearing time {} s is not after the fault time {} s",
+                    self.clear_at_s, self.fault_at_s
+                ),
+            });
+        }
+        let mut ev = vec![
+            Event {
+                tick: on,
+                kind: EventKind::BusFault {
+                    bus: self.bus,
+                    r_pu: self.r_pu,
+                    x_pu: self.x_pu,
+                },
+            },
+            Event {
+                tick: off,
+                kind: EventKind::ClearFault { bus: self.bus },
+            },
+        ];
+        if let Some((f, t, ckt)) = &self.trip {
+            case.find_branch(*f, *t, ckt.as_deref())
+                .map_err(|reason| PlantError::Event {
+                    event: format!("trip {f}-{t}"),
+                    reason,
+                })?;
+            ev.push(Event {
+                tick: off,
+                kind: EventKind::TripBranch {
+                    from: *f,
+                    to: *t,
+                    ckt: ckt.clone(),
+                },
+            });
+        }
+        Ok(ev)
+    }
+}

@@ -1,0 +1,725 @@
+//! The plant: machines on a reduced network, integrated with fixed-step RK4
+//! at integer ticks. The co-simulation calls [`Plant::measurements`] and
+//! [`Plant::step`] once per tick; events due at a tick are applied before
+//! its measurements are taken (see docs/models.md, "step protocol").
+
+use crate::case::{Case, MachinePu};
+use crate::error::{PlantError, Result};
+use crate::events::{Event, EventKind};
+use crate::network::{NetworkModel, Reduced, Topology};
+use crate::powerflow::{self, PowerFlowOptions, PowerFlowSolution};
+use num_complex::Complex64 as C64;
+
+/// Which machine model every generator with the data for it runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MachineModel {
+    /// E' behind x'd with constant |E'| and the swing equation (2 states).
+    Classical,
+    /// Two-axis (E'q, E'd, delta, omega; eqs. 15-22 of the paper), with
+    /// saliency x'd != x'q. Generators without two-axis data stay classical.
+    TwoAxis,
+}
+
+impl MachineModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            MachineModel::Classical => "classical",
+            MachineModel::TwoAxis => "two-axis",
+        }
+    }
+}
+
+/// Simulation settings.
+#[derive(Debug, Clone)]
+pub struct PlantConfig {
+    pub model: MachineModel,
+    /// The exchange quantum (one tick), s.
+    pub tick_s: f64,
+    /// RK4 steps inside one tick.
+    pub substeps: u32,
+    /// ESS capacity C_i per generator (eq. 24), system pu. `None`: 20 % of
+    /// each machine's rating (see docs/models.md).
+    pub ess_capacity_pu: Option<Vec<f64>>,
+    pub power_flow: PowerFlowOptions,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        PlantConfig {
+            model: MachineModel::Classical,
+            tick_s: 1e-3,
+            substeps: 1,
+            ess_capacity_pu: None,
+            power_flow: PowerFlowOptions::default(),
+        }
+    }
+}
+
+/// Fraction of a machine's MVA rating used as its default ESS capacity.
+pub const DEFAULT_ESS_FRACTION_OF_RATING: f64 = 0.2;
+
+/// One machine's constants on the system base.
+#[derive(Debug, Clone, Copy)]
+struct Machine {
+    p: MachinePu,
+    two_axis: bool,
+    /// x'q used by the stator equations (= xq when T'q0 = 0).
+    x_qp_pu: f64,
+    /// Saliency term x'q - x'd (0 for classical machines).
+    c_pu: f64,
+    pm_pu: f64,
+    efd_pu: f64,
+}
+
+/// Number of state slots per machine: delta, omega, E'q, E'd.
+const NS: usize = 4;
+
+/// Measurements y(k) of every generator at one tick (after its events).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Measurements {
+    pub tick: u64,
+    pub t_s: f64,
+    /// Rotor angle in the synchronous frame (see docs/models.md).
+    pub delta_rad: Vec<f64>,
+    pub omega_pu: Vec<f64>,
+    pub pe_pu: Vec<f64>,
+    /// Accelerating power P_m - P_e.
+    pub pa_pu: Vec<f64>,
+    pub eqp_pu: Vec<f64>,
+    pub edp_pu: Vec<f64>,
+    /// Terminal voltage magnitude.
+    pub vt_pu: Vec<f64>,
+}
+
+/// Counters of the work done, pinned by tests and reported by benchmarks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WorkCounters {
+    pub rhs_calls: u64,
+    pub network_reductions: u64,
+    pub events_applied: u64,
+}
+
+/// Per-machine algebraic outputs of one network solve.
+#[derive(Debug, Clone, Default)]
+struct Algebraic {
+    e_src: Vec<C64>,
+    i_net: Vec<C64>,
+    id: Vec<f64>,
+    iq: Vec<f64>,
+    pe: Vec<f64>,
+}
+
+impl Algebraic {
+    fn new(m: usize) -> Self {
+        Algebraic {
+            e_src: vec![C64::default(); m],
+            i_net: vec![C64::default(); m],
+            id: vec![0.0; m],
+            iq: vec![0.0; m],
+            pe: vec![0.0; m],
+        }
+    }
+}
+
+/// Buffers reused by every network solve, so stepping does not allocate.
+#[derive(Debug, Clone)]
+struct Scratch {
+    rot: Vec<C64>,
+    e: Vec<C64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    salient: Vec<usize>,
+}
+
+pub struct Plant {
+    case: Case,
+    config: PlantConfig,
+    machines: Vec<Machine>,
+    capacity_pu: Vec<f64>,
+    net: NetworkModel,
+    topo: Topology,
+    reduced: Reduced,
+    events: Vec<Event>,
+    next_event: usize,
+    x: Vec<f64>,
+    k: [Vec<f64>; 4],
+    xs: Vec<f64>,
+    alg: Algebraic,
+    scratch: Scratch,
+    tick: u64,
+    u_applied_pu: Vec<f64>,
+    omega_s: f64,
+    pf: PowerFlowSolution,
+    work: WorkCounters,
+}
+
+impl Plant {
+    /// Solve the power flow, initialize every machine at equilibrium, and
+    /// apply the events due at tick 0.
+    pub fn new(case: &Case, config: PlantConfig, mut events: Vec<Event>) -> Result<Plant> {
+        case.validate()?;
+        if !(config.tick_s.is_finite() && config.tick_s > 0.0) {
+            return Err(PlantError::Config {
+                setting: "tick".into(),
+                reason: format!("{} s must be positive", config.tick_s),
+            });
+        }
+        if config.substeps == 0 {
+            return Err(PlantError::Config {
+                setting: "substeps".into(),
+                reason: "must be at least 1".into(),
+            });
+        }
+        let m = case.generator.len();
+        let capacity_pu = match &config.ess_capacity_pu {
+            Some(c) => {
+                if c.len() != m {
+                    return Err(PlantError::Config {
+                        setting: "ess capacity".into(),
+                        reason: format!("{} values given for {m} generators", c.len()),
+                    });
+                }
+                for (g, &v) in case.generator.iter().zip(c) {
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(PlantError::Config {
+                            setting: format!("ess capacity of {}", g.name),
+                            reason: format!("{v} pu must be finite and not negative"),
+                        });
+                    }
+                }
+                c.clone()
+            }
+            None => case
+                .generator
+                .iter()
+                .map(|g| DEFAULT_ESS_FRACTION_OF_RATING * g.mbase_mva / case.base_mva)
+                .collect(),
+        };
+        for ev in &events {
+            check_event(case, ev)?;
+        }
+        // Same-tick events keep their given order (stable sort).
+        events.sort_by_key(|e| e.tick);
+
+        let pf = powerflow::solve(case, config.power_flow)?;
+        let idx = case.bus_index();
+        let gen_bus: Vec<usize> = case.generator.iter().map(|g| idx[&g.bus]).collect();
+        let mut y_load_pu = vec![C64::default(); case.bus.len()];
+        for l in &case.load {
+            let i = idx[&l.bus];
+            let v2 = pf.v_pu[i].norm_sqr();
+            y_load_pu[i] += C64::new(l.p_mw, -l.q_mvar) / case.base_mva / v2;
+        }
+        let mut machines = Vec::with_capacity(m);
+        let mut x = vec![0.0; NS * m];
+        for (g, generator) in case.generator.iter().enumerate() {
+            let p = generator.on_system_base(case.base_mva);
+            let v = pf.v_pu[gen_bus[g]];
+            let i = (pf.s_gen_pu[g] / v).conj();
+            let zd = C64::new(p.ra_pu, p.x_dp_pu);
+            let (mach, state) = match (config.model, p.two_axis) {
+                (MachineModel::TwoAxis, Some(t)) => {
+                    let x_qp = if t.t_q0p_s == 0.0 {
+                        t.x_q_pu
+                    } else {
+                        t.x_qp_pu
+                    };
+                    let eq_axis = v + C64::new(p.ra_pu, t.x_q_pu) * i;
+                    let delta = eq_axis.arg();
+                    let r = rotor(delta);
+                    let idq = i * r.conj();
+                    let vdq = v * r.conj();
+                    let edp = if t.t_q0p_s == 0.0 {
+                        0.0
+                    } else {
+                        vdq.re + p.ra_pu * idq.re - x_qp * idq.im
+                    };
+                    let eqp = vdq.im + p.ra_pu * idq.im + p.x_dp_pu * idq.re;
+                    let efd = eqp + (t.x_d_pu - p.x_dp_pu) * idq.re;
+                    let c = x_qp - p.x_dp_pu;
+                    let e_src = C64::new(edp + c * idq.im, eqp) * r;
+                    let pm = (e_src * i.conj()).re;
+                    (
+                        Machine {
+                            p,
+                            two_axis: true,
+                            x_qp_pu: x_qp,
+                            c_pu: c,
+                            pm_pu: pm,
+                            efd_pu: efd,
+                        },
+                        [delta, 1.0, eqp, edp],
+                    )
+                }
+                _ => {
+                    let e = v + zd * i;
+                    let pm = (e * i.conj()).re;
+                    (
+                        Machine {
+                            p,
+                            two_axis: false,
+                            x_qp_pu: p.x_dp_pu,
+                            c_pu: 0.0,
+                            pm_pu: pm,
+                            efd_pu: 0.0,
+                        },
+                        [e.arg(), 1.0, e.norm(), 0.0],
+                    )
+                }
+            };
+            machines.push(mach);
+            x[NS * g..NS * g + NS].copy_from_slice(&state);
+        }
+        let y_gen_pu = machines
+            .iter()
+            .map(|mc| C64::new(1.0, 0.0) / C64::new(mc.p.ra_pu, mc.p.x_dp_pu))
+            .collect();
+        let net = NetworkModel {
+            y_load_pu,
+            y_gen_pu,
+            gen_bus,
+        };
+        let topo = Topology {
+            in_service: vec![true; case.branch.len()],
+            faults: Vec::new(),
+        };
+        let reduced = net.reduce(case, &topo)?;
+        let salient = (0..m)
+            .filter(|&g| machines[g].c_pu != 0.0)
+            .collect::<Vec<_>>();
+        let ns = salient.len();
+        let mut plant = Plant {
+            case: case.clone(),
+            omega_s: case.omega_s_rad_per_s(),
+            config,
+            machines,
+            capacity_pu,
+            net,
+            topo,
+            reduced,
+            events,
+            next_event: 0,
+            k: std::array::from_fn(|_| vec![0.0; NS * m]),
+            xs: vec![0.0; NS * m],
+            x,
+            alg: Algebraic::new(m),
+            scratch: Scratch {
+                rot: vec![C64::default(); m],
+                e: vec![C64::default(); m],
+                a: vec![0.0; ns * ns],
+                b: vec![0.0; ns],
+                salient,
+            },
+            tick: 0,
+            u_applied_pu: vec![0.0; m],
+            pf,
+            work: WorkCounters {
+                network_reductions: 1,
+                ..Default::default()
+            },
+        };
+        plant.apply_due_events()?;
+        plant.refresh_algebraic();
+        Ok(plant)
+    }
+
+    pub fn case(&self) -> &Case {
+        &self.case
+    }
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+    pub fn power_flow(&self) -> &PowerFlowSolution {
+        &self.pf
+    }
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 * self.config.tick_s
+    }
+    pub fn work(&self) -> WorkCounters {
+        self.work
+    }
+    pub fn n_generators(&self) -> usize {
+        self.machines.len()
+    }
+    /// ESS capacity C_i of each generator, system pu.
+    pub fn ess_capacity_pu(&self) -> &[f64] {
+        &self.capacity_pu
+    }
+    /// The ESS inputs applied over the last step (after the limit of eq. 24).
+    pub fn u_applied_pu(&self) -> &[f64] {
+        &self.u_applied_pu
+    }
+    /// Mechanical power of each machine (constant), system pu.
+    pub fn pm_pu(&self) -> Vec<f64> {
+        self.machines.iter().map(|m| m.pm_pu).collect()
+    }
+    /// Whether generator g runs the two-axis model.
+    pub fn is_two_axis(&self, g: usize) -> bool {
+        self.machines[g].two_axis
+    }
+    /// The full state vector, NS slots per machine (delta, omega, E'q, E'd).
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Time derivatives of the state at the current tick, for checks.
+    pub fn derivatives(&mut self) -> Vec<f64> {
+        let x = self.x.clone();
+        let mut dx = vec![0.0; x.len()];
+        let u = self.u_applied_pu.clone();
+        self.rhs(&x, &u, &mut dx);
+        dx
+    }
+
+    /// Write the measurements of the current tick into `out` (reusing its buffers).
+    pub fn measure_into(&self, out: &mut Measurements) {
+        let m = self.machines.len();
+        let resize = |v: &mut Vec<f64>| v.resize(m, 0.0);
+        for v in [
+            &mut out.delta_rad,
+            &mut out.omega_pu,
+            &mut out.pe_pu,
+            &mut out.pa_pu,
+            &mut out.eqp_pu,
+            &mut out.edp_pu,
+            &mut out.vt_pu,
+        ] {
+            resize(v);
+        }
+        out.tick = self.tick;
+        out.t_s = self.time_s();
+        for g in 0..m {
+            let mc = &self.machines[g];
+            let s = &self.x[NS * g..NS * g + NS];
+            out.delta_rad[g] = s[0];
+            out.omega_pu[g] = s[1];
+            out.pe_pu[g] = self.alg.pe[g];
+            out.pa_pu[g] = mc.pm_pu - self.alg.pe[g];
+            out.eqp_pu[g] = s[2];
+            out.edp_pu[g] = s[3];
+            let vt = self.alg.e_src[g] - C64::new(mc.p.ra_pu, mc.p.x_dp_pu) * self.alg.i_net[g];
+            out.vt_pu[g] = vt.norm();
+        }
+    }
+
+    pub fn measurements(&self) -> Measurements {
+        let mut m = Measurements::default();
+        self.measure_into(&mut m);
+        m
+    }
+
+    /// Advance one tick holding the ESS commands `u_cmd_pu` (one per
+    /// generator, system pu) constant; each is first limited to its
+    /// capacity by eq. 24. Then the events of the new tick are applied.
+    pub fn step(&mut self, u_cmd_pu: &[f64]) -> Result<()> {
+        let m = self.machines.len();
+        if u_cmd_pu.len() != m {
+            return Err(PlantError::Config {
+                setting: "ESS input".into(),
+                reason: format!("{} values given for {m} generators", u_cmd_pu.len()),
+            });
+        }
+        for g in 0..m {
+            let u = u_cmd_pu[g];
+            if !u.is_finite() {
+                return Err(PlantError::NonFinite {
+                    tick: self.tick,
+                    generator: self.case.generator[g].name.clone(),
+                    quantity: "ESS command",
+                });
+            }
+            let c = self.capacity_pu[g];
+            self.u_applied_pu[g] = u.clamp(-c, c);
+        }
+        let h = self.config.tick_s / self.config.substeps as f64;
+        let u = std::mem::take(&mut self.u_applied_pu);
+        for _ in 0..self.config.substeps {
+            self.rk4(h, &u);
+        }
+        self.u_applied_pu = u;
+        self.tick += 1;
+        self.check_finite()?;
+        self.apply_due_events()?;
+        self.refresh_algebraic();
+        Ok(())
+    }
+
+    fn rk4(&mut self, h: f64, u: &[f64]) {
+        let n = self.x.len();
+        let mut k = std::mem::take(&mut self.k);
+        let mut xs = std::mem::take(&mut self.xs);
+        let x = std::mem::take(&mut self.x);
+        self.rhs(&x, u, &mut k[0]);
+        for i in 0..n {
+            xs[i] = x[i] + 0.5 * h * k[0][i];
+        }
+        self.rhs(&xs, u, &mut k[1]);
+        for i in 0..n {
+            xs[i] = x[i] + 0.5 * h * k[1][i];
+        }
+        self.rhs(&xs, u, &mut k[2]);
+        for i in 0..n {
+            xs[i] = x[i] + h * k[2][i];
+        }
+        self.rhs(&xs, u, &mut k[3]);
+        let mut x = x;
+        for i in 0..n {
+            x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        }
+        self.x = x;
+        self.k = k;
+        self.xs = xs;
+    }
+
+    /// State derivatives at `x` with ESS inputs `u` (eqs. 15, 16, 23).
+    fn rhs(&mut self, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        self.work.rhs_calls += 1;
+        let mut alg = std::mem::take(&mut self.alg);
+        self.network_solve(x, &mut alg);
+        for (g, mc) in self.machines.iter().enumerate() {
+            let s = &x[NS * g..NS * g + NS];
+            let d = &mut dx[NS * g..NS * g + NS];
+            let dw = s[1] - 1.0;
+            d[0] = self.omega_s * dw;
+            d[1] = (mc.pm_pu - alg.pe[g] - mc.p.d_pu * dw + u[g]) / (2.0 * mc.p.h_s);
+            match (mc.two_axis, mc.p.two_axis) {
+                (true, Some(t)) => {
+                    d[2] = (-s[2] - (t.x_d_pu - mc.p.x_dp_pu) * alg.id[g] + mc.efd_pu) / t.t_d0p_s;
+                    d[3] = if t.t_q0p_s > 0.0 {
+                        (-s[3] + (t.x_q_pu - mc.x_qp_pu) * alg.iq[g]) / t.t_q0p_s
+                    } else {
+                        0.0
+                    };
+                }
+                _ => {
+                    d[2] = 0.0;
+                    d[3] = 0.0;
+                }
+            }
+        }
+        self.alg = alg;
+    }
+
+    /// Machine currents for the state `x` on the current reduced network.
+    ///
+    /// Each machine is a source E_src behind ra + j x'd, where in its own
+    /// (d + jq) frame E_src = (E'd + (x'q - x'd) Iq) + j E'q: the saliency
+    /// term is a d-axis voltage proportional to the unknown Iq. With
+    /// I = Y_red E_src this is linear in the Iq of the salient machines, so
+    /// it is solved exactly by one small dense system per call.
+    fn network_solve(&mut self, x: &[f64], alg: &mut Algebraic) {
+        let m = self.machines.len();
+        let y = &self.reduced.y_red;
+        let sc = &mut self.scratch;
+        for g in 0..m {
+            let s = &x[NS * g..NS * g + NS];
+            sc.rot[g] = rotor(s[0]);
+            sc.e[g] = C64::new(s[3], s[2]) * sc.rot[g];
+        }
+        matvec(y, &sc.e, &mut alg.i_net);
+        let ns = sc.salient.len();
+        if ns > 0 {
+            // (I - M) iq = b over the salient machines.
+            for (r, &i) in sc.salient.iter().enumerate() {
+                let ri = sc.rot[i].conj();
+                sc.b[r] = (ri * alg.i_net[i]).im;
+                for (c, &j) in sc.salient.iter().enumerate() {
+                    let mij = self.machines[j].c_pu * (ri * y[(i, j)] * sc.rot[j]).im;
+                    sc.a[r * ns + c] = if r == c { 1.0 - mij } else { -mij };
+                }
+            }
+            solve_dense_in_place(&mut sc.a, &mut sc.b, ns);
+            for (r, &j) in sc.salient.iter().enumerate() {
+                let corr = self.machines[j].c_pu * sc.b[r] * sc.rot[j];
+                sc.e[j] += corr;
+                for i in 0..m {
+                    alg.i_net[i] += y[(i, j)] * corr;
+                }
+            }
+        }
+        for g in 0..m {
+            let idq = alg.i_net[g] * sc.rot[g].conj();
+            alg.id[g] = idq.re;
+            alg.iq[g] = idq.im;
+            alg.e_src[g] = sc.e[g];
+            alg.pe[g] = (sc.e[g] * alg.i_net[g].conj()).re;
+        }
+    }
+
+    fn refresh_algebraic(&mut self) {
+        let x = std::mem::take(&mut self.x);
+        let mut alg = std::mem::take(&mut self.alg);
+        self.network_solve(&x, &mut alg);
+        self.alg = alg;
+        self.x = x;
+    }
+
+    fn check_finite(&self) -> Result<()> {
+        const NAMES: [&str; NS] = ["rotor angle", "rotor speed", "E'q", "E'd"];
+        for (i, v) in self.x.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(PlantError::NonFinite {
+                    tick: self.tick,
+                    generator: self.case.generator[i / NS].name.clone(),
+                    quantity: NAMES[i % NS],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Apply every event due at the current tick, then re-reduce the network once.
+    fn apply_due_events(&mut self) -> Result<()> {
+        let mut changed = false;
+        while self.next_event < self.events.len() && self.events[self.next_event].tick <= self.tick
+        {
+            let ev = self.events[self.next_event].clone();
+            self.next_event += 1;
+            self.apply(&ev)?;
+            self.work.events_applied += 1;
+            changed = true;
+        }
+        if changed {
+            self.reduced = self.net.reduce(&self.case, &self.topo)?;
+            self.work.network_reductions += 1;
+        }
+        Ok(())
+    }
+
+    fn apply(&mut self, ev: &Event) -> Result<()> {
+        let idx = self.case.bus_index();
+        let err = |reason: String| PlantError::Event {
+            event: format!("{} at tick {}", ev.kind, ev.tick),
+            reason,
+        };
+        match &ev.kind {
+            EventKind::BusFault { bus, r_pu, x_pu } => {
+                let b = idx[bus];
+                self.topo
+                    .faults
+                    .push((b, C64::new(1.0, 0.0) / C64::new(*r_pu, *x_pu)));
+            }
+            EventKind::ClearFault { bus } => {
+                let b = idx[bus];
+                let before = self.topo.faults.len();
+                self.topo.faults.retain(|(fb, _)| *fb != b);
+                if self.topo.faults.len() == before {
+                    return Err(err(format!("there is no fault at bus {bus} to clear")));
+                }
+            }
+            EventKind::TripBranch { from, to, ckt } | EventKind::CloseBranch { from, to, ckt } => {
+                let k = self
+                    .case
+                    .find_branch(*from, *to, ckt.as_deref())
+                    .map_err(err)?;
+                let close = matches!(ev.kind, EventKind::CloseBranch { .. });
+                if self.topo.in_service[k] == close {
+                    return Err(err(format!(
+                        "branch is already {}",
+                        if close { "closed" } else { "open" }
+                    )));
+                }
+                self.topo.in_service[k] = close;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Static check of an event against the case (so a bad event fails before
+/// any result is written).
+fn check_event(case: &Case, ev: &Event) -> Result<()> {
+    let err = |reason: String| PlantError::Event {
+        event: ev.kind.to_string(),
+        reason,
+    };
+    let known = |b: &u32| case.bus.iter().any(|x| x.id == *b);
+    match &ev.kind {
+        EventKind::BusFault { bus, r_pu, x_pu } => {
+            if !known(bus) {
+                return Err(err(format!("bus {bus} is not in the case")));
+            }
+            if !(r_pu.is_finite() && x_pu.is_finite())
+                || *r_pu < 0.0
+                || *x_pu < 0.0
+                || (*r_pu == 0.0 && *x_pu == 0.0)
+            {
+                return Err(err(
+                    "the fault impedance must be finite, non-negative and not zero".into(),
+                ));
+            }
+        }
+        EventKind::ClearFault { bus } => {
+            if !known(bus) {
+                return Err(err(format!("bus {bus} is not in the case")));
+            }
+        }
+        EventKind::TripBranch { from, to, ckt } | EventKind::CloseBranch { from, to, ckt } => {
+            for b in [from, to] {
+                if !known(b) {
+                    return Err(err(format!("bus {b} is not in the case")));
+                }
+            }
+            case.find_branch(*from, *to, ckt.as_deref()).map_err(err)?;
+        }
+    }
+    Ok(())
+}
+
+/// e^{j(delta - pi/2)}: maps a machine's (d + jq) frame to the network frame.
+fn rotor(delta: f64) -> C64 {
+    let (s, c) = delta.sin_cos();
+    C64::new(s, -c)
+}
+
+fn matvec(y: &nalgebra::DMatrix<C64>, e: &[C64], out: &mut [C64]) {
+    let m = e.len();
+    out.iter_mut().for_each(|v| *v = C64::default());
+    // Column-major storage: walk columns for contiguous access.
+    for (j, ej) in e.iter().enumerate() {
+        let col = y.column(j);
+        for i in 0..m {
+            out[i] += col[i] * ej;
+        }
+    }
+}
+
+/// Gaussian elimination with partial pivoting on a row-major n x n matrix;
+/// the solution replaces `b`. The matrix is I - M with |M| < 1 in practice
+/// (see `network_solve`), so it is well conditioned.
+fn solve_dense_in_place(a: &mut [f64], b: &mut [f64], n: usize) {
+    for col in 0..n {
+        let mut piv = col;
+        for r in col + 1..n {
+            if a[r * n + col].abs() > a[piv * n + col].abs() {
+                piv = r;
+            }
+        }
+        if piv != col {
+            for c in 0..n {
+                a.swap(col * n + c, piv * n + c);
+            }
+            b.swap(col, piv);
+        }
+        let d = a[col * n + col];
+        for r in col + 1..n {
+            let f = a[r * n + col] / d;
+            if f != 0.0 {
+                for c in col..n {
+                    a[r * n + c] -= f * a[col * n + c];
+                }
+                b[r] -= f * b[col];
+            }
+        }
+    }
+    for r in (0..n).rev() {
+        let mut s = b[r];
+        for c in r + 1..n {
+            s -= a[r * n + c] * b[c];
+        }
+        b[r] = s / a[r * n + r];
+    }
+}

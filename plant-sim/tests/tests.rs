@@ -1,0 +1,18 @@
+//! Integration tests of the plant simulator (one test binary, see STYLE):
+//! - power_flow:  NE-39 Newton-Raphson against MATPOWER's solved case39
+//! - flat:        initial derivatives and an undisturbed 10 s run, both models
+//! - convergence: RK4 order measured by halving the step
+//! - smib:        two-machine system against its analytic small-signal frequency
+//! - events_ess:  events on tick boundaries, the ESS limit of eq. 24
+//! - bad_input:   malformed case data and events give errors naming the place
+//! - reference:   NE-39 fault trajectories against ANDES (see reference/)
+
+mod matpower_case39;
+
+mod bad_input;
+mod convergence;
+mod events_ess;
+mod flat;
+mod power_flow;
+mod reference;
+mod smib;
