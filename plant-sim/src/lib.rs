@@ -13,6 +13,7 @@ pub mod events;
 pub mod network;
 pub mod plant;
 pub mod powerflow;
+pub mod psse;
 pub mod ybus;
 
 pub use case::Case;

@@ -1,1 +1,79 @@
+use plant_sim::events::tick_of;
+use plant_sim::{Case, FaultSpec, MachineModel, Plant, PlantConfig};
 
+#[test]
+fn events_land_on_their_tick() {
+    let case = Case::ne39();
+    let events = FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap();
+    let mut plant = Plant::new(&case, PlantConfig::default(), events).unwrap();
+    let u = vec![0.0; 10];
+    let pe0 = plant.measurements().pe_pu;
+    for _ in 0..499 {
+        plant.step(&u).unwrap();
+    }
+    // Tick 499: still the pre-fault network (flat: Pe unchanged to 1e-9).
+    let m = plant.measurements();
+    assert_eq!(m.tick, 499);
+    assert!(m.pe_pu.iter().zip(&pe0).all(|(a, b)| (a - b).abs() < 1e-9));
+    plant.step(&u).unwrap();
+    // Tick 500 = 0.5 s: the fault is on; G1's electrical power collapses near bus 17.
+    let m = plant.measurements();
+    assert_eq!(m.tick, 500);
+    assert!(m.pe_pu.iter().zip(&pe0).any(|(a, b)| (a - b).abs() > 0.5));
+    assert_eq!(plant.work().network_reductions, 2);
+    for _ in 0..100 {
+        plant.step(&u).unwrap();
+    }
+    // Tick 600: cleared and tripped, one reduction for both events.
+    assert_eq!(plant.work().network_reductions, 3);
+    assert_eq!(plant.work().events_applied, 3);
+}
+
+#[test]
+fn event_times_must_be_on_step_boundaries() {
+    assert_eq!(tick_of(0.5, 1e-3, "t").unwrap(), 500);
+    assert_eq!(tick_of(0.6, 1e-3, "t").unwrap(), 600);
+    let e = tick_of(0.5005, 1e-3, "fault time").unwrap_err().to_string();
+    assert!(
+        e.contains("fault time") && e.contains("not a multiple"),
+        "{e}"
+    );
+    assert!(tick_of(-1.0, 1e-3, "t").is_err());
+    assert!(tick_of(f64::NAN, 1e-3, "t").is_err());
+}
+
+#[test]
+fn ess_input_is_limited_by_capacity_and_enters_the_swing_equation() {
+    let case = Case::ne39();
+    let cfg = PlantConfig {
+        model: MachineModel::Classical,
+        ess_capacity_pu: Some(vec![0.5; 10]),
+        ..Default::default()
+    };
+    let mut plant = Plant::new(&case, cfg, vec![]).unwrap();
+    let mut u = vec![0.0; 10];
+    u[1] = 3.0; // above C = 0.5: applied as 0.5 (eq. 24)
+    u[2] = -0.2; // inside the limit: applied as is
+    u[3] = -7.0; // below -C: applied as -0.5
+    plant.step(&u).unwrap();
+    assert_eq!(plant.u_applied_pu()[1..4], [0.5, -0.2, -0.5]);
+    // Eq. 23: d omega/dt = u / (2H) at equilibrium. One 1 ms step of G2
+    // (H = 30.3 s on the system base) gains 0.5/(60.6) * 1e-3 pu, up to
+    // the O(dt^2) change of Pe as the angle starts to move (< 1e-4 relative).
+    let m = plant.measurements();
+    let expect = 0.5 / (2.0 * 30.3) * 1e-3;
+    let got = m.omega_pu[1] - 1.0;
+    assert!((got - expect).abs() / expect < 1e-3, "{got} vs {expect}");
+    let mut bad = vec![0.0; 10];
+    bad[4] = f64::NAN;
+    let e = plant.step(&bad).unwrap_err().to_string();
+    assert!(e.contains("G5") && e.contains("ESS command"), "{e}");
+}
+
+#[test]
+fn default_ess_capacity_is_a_fifth_of_the_rating() {
+    let case = Case::ne39();
+    let plant = Plant::new(&case, PlantConfig::default(), vec![]).unwrap();
+    // G2 is rated 560 MVA: 0.2 * 5.6 pu.
+    assert!((plant.ess_capacity_pu()[1] - 1.12).abs() < 1e-12);
+}

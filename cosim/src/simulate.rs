@@ -1,0 +1,333 @@
+//! `cosim simulate`: the plant alone through a fault, results to a directory.
+
+use crate::output::ResultsDir;
+use crate::plot;
+use clap::Args;
+use plant_sim::events::{DEFAULT_FAULT_R_PU, DEFAULT_FAULT_X_PU, FaultSpec};
+use plant_sim::{Case, MachineModel, Measurements, Plant, PlantConfig};
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// Built-in case name (ne39) or a case file in this project's TOML format.
+    #[arg(long, default_value = "ne39", conflicts_with = "raw")]
+    pub case: String,
+    /// PSS/E RAW v33 network file (use with --dyr).
+    #[arg(long, requires = "dyr")]
+    pub raw: Option<PathBuf>,
+    /// PSS/E DYR dynamic-data file (GENCLS, GENROU, GENSAL).
+    #[arg(long, requires = "raw")]
+    pub dyr: Option<PathBuf>,
+    /// Machine model: classical or two-axis.
+    #[arg(long, default_value = "two-axis", value_parser = parse_model)]
+    pub model: MachineModel,
+    /// The paper's Table II fault case (1..4): fault at 0.5 s, cleared at 0.6 s by a line trip.
+    /// Used when no --fault-bus is given.
+    #[arg(long, default_value_t = 1, conflicts_with = "fault_bus")]
+    pub fault_case: usize,
+    /// Three-phase fault at this bus (instead of a Table II case).
+    #[arg(long)]
+    pub fault_bus: Option<u32>,
+    /// Branch tripped when the fault clears, FROM-TO or FROM-TO:CKT.
+    #[arg(long, requires = "fault_bus", value_parser = parse_trip)]
+    pub trip: Option<(u32, u32, Option<String>)>,
+    /// Fault time, s (with --fault-bus).
+    #[arg(long, default_value_t = 0.5)]
+    pub fault_at: f64,
+    /// Clearing time, s (with --fault-bus).
+    #[arg(long, default_value_t = 0.6)]
+    pub clear_at: f64,
+    /// Fault resistance, pu.
+    #[arg(long, default_value_t = DEFAULT_FAULT_R_PU)]
+    pub fault_r_pu: f64,
+    /// Fault reactance, pu.
+    #[arg(long, default_value_t = DEFAULT_FAULT_X_PU)]
+    pub fault_x_pu: f64,
+    /// Run undisturbed (no fault).
+    #[arg(long, conflicts_with_all = ["fault_bus", "trip"])]
+    pub no_fault: bool,
+    /// Simulated time, s.
+    #[arg(long, default_value_t = 10.0)]
+    pub t_end: f64,
+    /// Step (one tick), ms.
+    #[arg(long, default_value_t = 1.0)]
+    pub dt_ms: f64,
+    /// RK4 substeps per tick.
+    #[arg(long, default_value_t = 1)]
+    pub substeps: u32,
+    /// Results directory (trajectory.csv, summary.json, omega.png).
+    #[arg(long, default_value = "out/simulate")]
+    pub out: PathBuf,
+}
+
+fn parse_model(s: &str) -> Result<MachineModel, String> {
+    match s {
+        "classical" => Ok(MachineModel::Classical),
+        "two-axis" => Ok(MachineModel::TwoAxis),
+        _ => Err(format!(
+            "unknown machine model '{s}' (use classical or two-axis)"
+        )),
+    }
+}
+
+fn parse_trip(s: &str) -> Result<(u32, u32, Option<String>), String> {
+    let (buses, ckt) = match s.split_once(':') {
+        Some((b, c)) => (b, Some(c.trim().to_string())),
+        None => (s, None),
+    };
+    let (f, t) = buses
+        .split_once('-')
+        .ok_or_else(|| format!("'{s}' is not FROM-TO or FROM-TO:CKT"))?;
+    let bus = |x: &str| {
+        x.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("'{x}' in '{s}' is not a bus number"))
+    };
+    Ok((bus(f)?, bus(t)?, ckt))
+}
+
+/// A loaded case, with where it came from and any warnings of the reader.
+pub struct LoadedCase {
+    pub case: Case,
+    pub source: String,
+    pub warnings: Vec<String>,
+}
+
+pub fn load_case(
+    name: &str,
+    raw: Option<&PathBuf>,
+    dyr: Option<&PathBuf>,
+) -> Result<LoadedCase, String> {
+    let read =
+        |p: &PathBuf| std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()));
+    if let (Some(raw), Some(dyr)) = (raw, dyr) {
+        let (case, warnings) = plant_sim::psse::read_case(
+            &read(raw)?,
+            &raw.display().to_string(),
+            &read(dyr)?,
+            &dyr.display().to_string(),
+        )
+        .map_err(|e| e.to_string())?;
+        return Ok(LoadedCase {
+            case,
+            source: format!("{} + {}", raw.display(), dyr.display()),
+            warnings,
+        });
+    }
+    if name == "ne39" {
+        return Ok(LoadedCase {
+            case: Case::ne39(),
+            source: "built-in ne39".into(),
+            warnings: vec![],
+        });
+    }
+    let p = PathBuf::from(name);
+    if !p.exists() {
+        return Err(format!(
+            "--case {name}: not a built-in case (ne39) and no such file"
+        ));
+    }
+    let case =
+        Case::from_toml_str(&read(&p)?, &p.display().to_string()).map_err(|e| e.to_string())?;
+    Ok(LoadedCase {
+        case,
+        source: p.display().to_string(),
+        warnings: vec![],
+    })
+}
+
+pub fn run(args: SimulateArgs) -> Result<(), String> {
+    let started = Instant::now();
+    let loaded = load_case(&args.case, args.raw.as_ref(), args.dyr.as_ref())?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    let case = &loaded.case;
+    if !(args.dt_ms.is_finite() && args.dt_ms > 0.0) {
+        return Err(format!(
+            "--dt-ms {}: must be a positive number of milliseconds",
+            args.dt_ms
+        ));
+    }
+    if !(args.t_end.is_finite() && args.t_end > 0.0) {
+        return Err(format!(
+            "--t-end {}: must be a positive number of seconds",
+            args.t_end
+        ));
+    }
+    let tick_s = args.dt_ms * 1e-3;
+    let n_ticks =
+        plant_sim::events::tick_of(args.t_end, tick_s, "--t-end").map_err(|e| e.to_string())?;
+    let fault = if args.no_fault {
+        None
+    } else if let Some(bus) = args.fault_bus {
+        Some(FaultSpec {
+            bus,
+            trip: args.trip.clone(),
+            fault_at_s: args.fault_at,
+            clear_at_s: args.clear_at,
+            r_pu: args.fault_r_pu,
+            x_pu: args.fault_x_pu,
+        })
+    } else {
+        let mut f = FaultSpec::table_ii(args.fault_case).map_err(|e| e.to_string())?;
+        f.r_pu = args.fault_r_pu;
+        f.x_pu = args.fault_x_pu;
+        Some(f)
+    };
+    let events = match &fault {
+        Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
+        None => vec![],
+    };
+    let config = PlantConfig {
+        model: args.model,
+        tick_s,
+        substeps: args.substeps,
+        ..Default::default()
+    };
+    let mut plant = Plant::new(case, config, events).map_err(|e| e.to_string())?;
+    let pf = plant.power_flow().clone();
+
+    // Everything is valid: now results may be written.
+    let dir = ResultsDir::create(&args.out)?;
+    let m_gen = plant.n_generators();
+    let names: Vec<&str> = case.generator.iter().map(|g| g.name.as_str()).collect();
+    let mut csv = dir.file("trajectory.csv")?;
+    let mut header = String::from("t_s");
+    for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"] {
+        for n in &names {
+            header.push_str(&format!(",{prefix}_{n}"));
+        }
+    }
+    writeln!(csv, "{header}").map_err(|e| e.to_string())?;
+    let plot_every = (n_ticks / 2000).max(1);
+    let mut t_plot = Vec::new();
+    let mut w_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
+    let u = vec![0.0; m_gen];
+    let mut meas = Measurements::default();
+    let mut line = String::with_capacity(64 * 4 * m_gen);
+    let sim_started = Instant::now();
+    let mut last_progress = Instant::now();
+    let mut printed_progress = false;
+    for k in 0..=n_ticks {
+        plant.measure_into(&mut meas);
+        let stepping = k < n_ticks;
+        if stepping {
+            plant.step(&u).map_err(|e| e.to_string())?;
+        }
+        // u at row k is the input applied over [t_k, t_k+1) (held at the last row).
+        line.clear();
+        line.push_str(&format!("{:.6}", meas.t_s));
+        for v in meas
+            .delta_rad
+            .iter()
+            .chain(&meas.omega_pu)
+            .chain(&meas.pe_pu)
+            .chain(plant.u_applied_pu())
+        {
+            line.push(',');
+            // Shortest representation that reads back to the same f64.
+            line.push_str(&format!("{v}"));
+        }
+        writeln!(csv, "{line}").map_err(|e| e.to_string())?;
+        if k % plot_every == 0 {
+            t_plot.push(meas.t_s);
+            for g in 0..m_gen {
+                w_plot[g].push(meas.omega_pu[g]);
+            }
+        }
+        if k % 256 == 0 && last_progress.elapsed() > Duration::from_millis(500) {
+            eprint!(
+                "\rsimulating: t = {:.3} s of {:.3} s ({:.0} %)",
+                meas.t_s,
+                args.t_end,
+                100.0 * k as f64 / n_ticks as f64
+            );
+            last_progress = Instant::now();
+            printed_progress = true;
+        }
+    }
+    if printed_progress {
+        eprintln!();
+    }
+    csv.flush().map_err(|e| e.to_string())?;
+    drop(csv);
+    let sim_wall_s = sim_started.elapsed().as_secs_f64();
+    let series: Vec<(String, Vec<f64>)> = names.iter().map(|n| n.to_string()).zip(w_plot).collect();
+    let title = format!("Rotor speeds, {} ({})", case.name, args.model.name());
+    plot::lines_png(
+        &dir.path("omega.png"),
+        &title,
+        "omega (pu)",
+        &t_plot,
+        &series,
+    )?;
+
+    let max_dev = {
+        let m = plant.measurements();
+        m.omega_pu
+            .iter()
+            .map(|w| (w - 1.0).abs())
+            .fold(0.0, f64::max)
+    };
+    let work = plant.work();
+    let summary = serde_json::json!({
+        "case": case.name,
+        "case_source": loaded.source,
+        "model": args.model.name(),
+        "settings": {
+            "t_end_s": args.t_end,
+            "dt_ms": args.dt_ms,
+            "substeps": args.substeps,
+            "integrator": "rk4",
+            "fault": fault.as_ref().map(|f| serde_json::json!({
+                "bus": f.bus,
+                "trip": f.trip.as_ref().map(|(a, b, c)| format!("{a}-{b}{}", c.as_ref().map(|c| format!(":{c}")).unwrap_or_default())),
+                "fault_at_s": f.fault_at_s,
+                "clear_at_s": f.clear_at_s,
+                "r_pu": f.r_pu,
+                "x_pu": f.x_pu,
+            })),
+            "fault_case": if args.fault_bus.is_none() && !args.no_fault { Some(args.fault_case) } else { None },
+            "loads": "constant impedance at the power-flow voltage",
+        },
+        "angle_reference": "rotor angles in the synchronous frame rotating at the nominal frequency; power-flow slack bus angle = 0 at t = 0",
+        "generators": case.generator.iter().enumerate().map(|(g, gen_)| serde_json::json!({
+            "name": gen_.name,
+            "bus": gen_.bus,
+            "machine_id": gen_.machine_id,
+            "model": if plant.is_two_axis(g) { "two-axis" } else { "classical" },
+            "ess_capacity_pu": plant.ess_capacity_pu()[g],
+        })).collect::<Vec<_>>(),
+        "power_flow": { "iterations": pf.iterations, "mismatch_pu": pf.mismatch_pu },
+        "warnings": loaded.warnings,
+        "work": { "rhs_calls": work.rhs_calls, "network_reductions": work.network_reductions, "events_applied": work.events_applied },
+        "final_max_speed_deviation_pu": max_dev,
+        "wall_time_s": started.elapsed().as_secs_f64(),
+        "simulation_wall_time_s": sim_wall_s,
+    });
+    dir.write(
+        "summary.json",
+        &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"),
+    )?;
+    let out = dir.commit()?;
+    println!(
+        "{} ({}), {}: {} steps of {} ms, power flow {} iterations (mismatch {:.1e} pu), {:.3} s wall ({:.0} simulated s per wall s)",
+        case.name,
+        loaded.source,
+        args.model.name(),
+        n_ticks,
+        args.dt_ms,
+        pf.iterations,
+        pf.mismatch_pu,
+        sim_wall_s,
+        args.t_end / sim_wall_s.max(1e-12)
+    );
+    println!(
+        "final largest speed deviation {max_dev:.3e} pu; results in {}",
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,768 @@
+//! PSS/E RAW version 33 (buses, loads, fixed shunts, generators, branches,
+//! two-winding transformers) and DYR (GENCLS, GENROU, GENSAL) readers.
+//!
+//! What is modelled, and how (see docs/psse.md):
+//! - GENCLS: x'd and ra from the generator's ZSORCE (ZR + j ZX) on MBASE,
+//!   H and D from the DYR record on MBASE, as PSS/E does.
+//! - GENROU and GENSAL run as the two-axis model: the subtransient data
+//!   (T''do, T''qo, X''d, Xl) and saturation are dropped, with a warning.
+//!   GENSAL has no q-axis transient circuit (T'q0 = 0, x'q = xq).
+//! - Loads: constant power in the power flow (constant-current parts are
+//!   added to it, constant-admittance parts become shunts), constant
+//!   impedance in the simulation.
+//! - Records of other sections and other DYR models are listed in one
+//!   warning; area, zone and owner records carry no physics and are skipped.
+
+use crate::case::{Branch, Bus, BusKind, Case, Generator, Load, Shunt};
+use crate::error::{PlantError, Result};
+use std::collections::{BTreeMap, HashMap};
+
+/// One data record: its fields and the (1-based) line it starts on.
+#[derive(Debug, Clone)]
+struct Record {
+    line: usize,
+    fields: Vec<String>,
+}
+
+struct Reader<'a> {
+    file: &'a str,
+}
+
+impl Reader<'_> {
+    fn err(&self, line: usize, reason: impl Into<String>) -> PlantError {
+        PlantError::Parse {
+            file: self.file.to_string(),
+            line,
+            reason: reason.into(),
+        }
+    }
+
+    fn num(&self, r: &Record, i: usize, name: &str) -> Result<f64> {
+        let s = r.fields.get(i).ok_or_else(|| {
+            self.err(
+                r.line,
+                format!(
+                    "record ends after {} fields; field {} ({name}) is missing",
+                    r.fields.len(),
+                    i + 1
+                ),
+            )
+        })?;
+        let v: f64 = s.parse().map_err(|_| {
+            self.err(
+                r.line,
+                format!("field {} ({name}) = '{s}' is not a number", i + 1),
+            )
+        })?;
+        if !v.is_finite() {
+            return Err(self.err(
+                r.line,
+                format!("field {} ({name}) = '{s}' is not a finite number", i + 1),
+            ));
+        }
+        Ok(v)
+    }
+
+    fn num_or(&self, r: &Record, i: usize, name: &str, default: f64) -> Result<f64> {
+        if r.fields.get(i).is_none_or(|s| s.is_empty()) {
+            Ok(default)
+        } else {
+            self.num(r, i, name)
+        }
+    }
+
+    fn int(&self, r: &Record, i: usize, name: &str) -> Result<i64> {
+        let v = self.num(r, i, name)?;
+        if v.fract() != 0.0 {
+            return Err(self.err(
+                r.line,
+                format!("field {} ({name}) = {v} is not an integer", i + 1),
+            ));
+        }
+        Ok(v as i64)
+    }
+
+    fn bus_no(&self, r: &Record, i: usize, name: &str) -> Result<u32> {
+        let v = self.int(r, i, name)?.unsigned_abs();
+        u32::try_from(v)
+            .ok()
+            .filter(|&b| b > 0)
+            .ok_or_else(|| self.err(r.line, format!("{name} {v} is not a valid bus number")))
+    }
+
+    fn text(&self, r: &Record, i: usize) -> String {
+        r.fields
+            .get(i)
+            .map(|s| s.trim().to_string())
+            .unwrap_or_default()
+    }
+}
+
+/// Split one line into fields: commas or blanks separate, single quotes
+/// enclose strings, '/' outside quotes starts a comment.
+fn split_fields(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut in_quote = false;
+    let mut had_comma = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\'' | '"' => in_quote = !in_quote,
+            '/' if !in_quote => break,
+            ',' if !in_quote => {
+                out.push(std::mem::take(&mut cur).trim().to_string());
+                had_comma = true;
+            }
+            ' ' | '\t' if !in_quote => {
+                if !cur.trim().is_empty() {
+                    // A blank ends a field only if no comma follows.
+                    let mut rest = chars.clone();
+                    while rest.peek().is_some_and(|c| *c == ' ' || *c == '\t') {
+                        rest.next();
+                    }
+                    if rest.peek() != Some(&',') {
+                        out.push(std::mem::take(&mut cur).trim().to_string());
+                        had_comma = false;
+                    }
+                }
+            }
+            _ => cur.push(c),
+        }
+    }
+    if !cur.trim().is_empty() || had_comma {
+        out.push(cur.trim().to_string());
+    }
+    out
+}
+
+const SECTIONS: [&str; 18] = [
+    "bus",
+    "load",
+    "fixed shunt",
+    "generator",
+    "branch",
+    "transformer",
+    "area",
+    "two-terminal dc",
+    "vsc dc line",
+    "impedance correction",
+    "multi-terminal dc",
+    "multi-section line",
+    "zone",
+    "inter-area transfer",
+    "owner",
+    "facts device",
+    "switched shunt",
+    "gne device",
+];
+const INDUCTION: &str = "induction machine";
+
+/// Read a RAW v33 network and its DYR dynamic data into a validated case.
+/// Returns the case and the reader's warnings (one per kind of omission).
+pub fn read_case(
+    raw: &str,
+    raw_file: &str,
+    dyr: &str,
+    dyr_file: &str,
+) -> Result<(Case, Vec<String>)> {
+    let rd = Reader { file: raw_file };
+    let lines: Vec<&str> = raw.lines().collect();
+    if lines.len() < 3 {
+        return Err(rd.err(
+            lines.len().max(1),
+            "file ends before the three header lines",
+        ));
+    }
+    let head = Record {
+        line: 1,
+        fields: split_fields(lines[0]),
+    };
+    let ic = rd.int(&head, 0, "IC")?;
+    if ic != 0 {
+        return Err(rd.err(
+            1,
+            format!("IC = {ic}: only a base case (IC = 0) can be read, not a change case"),
+        ));
+    }
+    let sbase = rd.num(&head, 1, "SBASE")?;
+    if sbase <= 0.0 {
+        return Err(rd.err(1, format!("SBASE = {sbase} must be positive")));
+    }
+    let rev = rd.num_or(&head, 2, "REV", 33.0)?;
+    if rev != 33.0 {
+        return Err(rd.err(
+            1,
+            format!("REV = {rev}: only PSS/E version 33 RAW files are read"),
+        ));
+    }
+    let freq = rd.num_or(&head, 5, "BASFRQ", 60.0)?;
+    let freq = if freq > 0.0 { freq } else { 60.0 };
+    let title = lines[1].trim().to_string();
+
+    // Group records by section; a line starting with 0 ends a section, Q the data.
+    let mut sections: Vec<Vec<Record>> = vec![Vec::new(); SECTIONS.len() + 1];
+    let mut s = 0;
+    let mut ended = false;
+    for (i, line) in lines.iter().enumerate().skip(3) {
+        let f = split_fields(line);
+        if f.is_empty() || f.iter().all(|x| x.is_empty()) {
+            continue;
+        }
+        if f[0].eq_ignore_ascii_case("q") {
+            ended = true;
+            break;
+        }
+        if f[0] == "0" && f.len() == 1 {
+            s += 1;
+            if s > SECTIONS.len() {
+                ended = true;
+                break;
+            }
+            continue;
+        }
+        if s > SECTIONS.len() {
+            break;
+        }
+        sections[s].push(Record {
+            line: i + 1,
+            fields: f,
+        });
+    }
+    if !ended && s < 6 {
+        return Err(rd.err(
+            lines.len(),
+            format!(
+                "file ends inside the {} data section (no '0 / END OF ...' line)",
+                SECTIONS.get(s).unwrap_or(&INDUCTION)
+            ),
+        ));
+    }
+
+    let mut warnings = Vec::new();
+    let mut skipped: BTreeMap<&str, usize> = BTreeMap::new();
+
+    // Buses.
+    let mut buses = Vec::new();
+    let mut base_kv = HashMap::new();
+    let mut isolated = Vec::new();
+    for r in &sections[0] {
+        let id = rd.bus_no(r, 0, "bus number I")?;
+        let kv = rd.num_or(r, 2, "BASKV", 1.0)?;
+        let ide = rd.int(r, 3, "IDE")?;
+        let kind = match ide {
+            1 => BusKind::Pq,
+            2 => BusKind::Pv,
+            3 => BusKind::Slack,
+            4 => {
+                isolated.push(id);
+                continue;
+            }
+            _ => return Err(rd.err(r.line, format!("bus {id}: IDE = {ide} is not 1, 2, 3 or 4"))),
+        };
+        if base_kv
+            .insert(id, if kv > 0.0 { kv } else { 1.0 })
+            .is_some()
+        {
+            return Err(rd.err(r.line, format!("bus {id} is defined twice")));
+        }
+        buses.push(Bus {
+            id,
+            kind,
+            base_kv: if kv > 0.0 { kv } else { 1.0 },
+        });
+    }
+    if !isolated.is_empty() {
+        skipped.insert("isolated bus (IDE = 4)", isolated.len());
+    }
+    let known = |r: &Record, b: u32, what: &str| -> Result<()> {
+        if base_kv.contains_key(&b) {
+            Ok(())
+        } else {
+            Err(rd.err(
+                r.line,
+                format!("{what} refers to bus {b}, which is not an in-service bus of the file"),
+            ))
+        }
+    };
+
+    // Loads.
+    let mut loads = Vec::new();
+    let mut shunts = Vec::new();
+    let mut const_current = 0;
+    for r in &sections[1] {
+        let bus = rd.bus_no(r, 0, "load bus I")?;
+        known(r, bus, "load")?;
+        if rd.int(r, 2, "STATUS")? == 0 {
+            *skipped.entry("out-of-service load").or_default() += 1;
+            continue;
+        }
+        let (pl, ql) = (rd.num(r, 5, "PL")?, rd.num(r, 6, "QL")?);
+        let (ip, iq) = (rd.num_or(r, 7, "IP", 0.0)?, rd.num_or(r, 8, "IQ", 0.0)?);
+        let (yp, yq) = (rd.num_or(r, 9, "YP", 0.0)?, rd.num_or(r, 10, "YQ", 0.0)?);
+        if ip != 0.0 || iq != 0.0 {
+            const_current += 1;
+        }
+        loads.push(Load {
+            bus,
+            p_mw: pl + ip,
+            q_mvar: ql + iq,
+        });
+        if yp != 0.0 || yq != 0.0 {
+            // YQ is the reactive power drawn at 1 pu (inductive positive).
+            shunts.push(Shunt {
+                bus,
+                g_mw: yp,
+                b_mvar: -yq,
+            });
+        }
+    }
+    if const_current > 0 {
+        warnings.push(format!(
+            "{raw_file}: {const_current} load(s) have constant-current parts (IP, IQ); they are added to the constant-power part in the power flow"
+        ));
+    }
+
+    // Fixed shunts.
+    for r in &sections[2] {
+        let bus = rd.bus_no(r, 0, "shunt bus I")?;
+        known(r, bus, "fixed shunt")?;
+        if rd.int(r, 2, "STATUS")? == 0 {
+            *skipped.entry("out-of-service fixed shunt").or_default() += 1;
+            continue;
+        }
+        shunts.push(Shunt {
+            bus,
+            g_mw: rd.num(r, 3, "GL")?,
+            b_mvar: rd.num(r, 4, "BL")?,
+        });
+    }
+
+    // Generators (G1..Gn in record order of the in-service ones).
+    let mut gens: Vec<(Generator, usize)> = Vec::new();
+    for r in &sections[3] {
+        let bus = rd.bus_no(r, 0, "generator bus I")?;
+        known(r, bus, "generator")?;
+        let id = rd.text(r, 1);
+        let stat = rd.int(r, 14, "STAT")?;
+        if stat == 0 {
+            *skipped.entry("out-of-service generator").or_default() += 1;
+            continue;
+        }
+        let mbase = rd.num(r, 8, "MBASE")?;
+        let mbase = if mbase > 0.0 { mbase } else { sbase };
+        let name = format!("G{}", gens.len() + 1);
+        gens.push((
+            Generator {
+                name,
+                bus,
+                machine_id: if id.is_empty() { "1".into() } else { id },
+                p_mw: rd.num(r, 2, "PG")?,
+                vset_pu: rd.num(r, 6, "VS")?,
+                mbase_mva: mbase,
+                h_s: 0.0,
+                d_pu_m: 0.0,
+                ra_pu_m: rd.num(r, 9, "ZR")?,
+                x_dp_pu_m: rd.num(r, 10, "ZX")?,
+                x_d_pu_m: None,
+                x_q_pu_m: None,
+                x_qp_pu_m: None,
+                t_d0p_s: None,
+                t_q0p_s: None,
+            },
+            r.line,
+        ));
+    }
+
+    // Branches.
+    let mut branches = Vec::new();
+    for r in &sections[4] {
+        let from = rd.bus_no(r, 0, "branch bus I")?;
+        let to = rd.bus_no(r, 1, "branch bus J")?;
+        let ckt = rd.text(r, 2);
+        let what = format!("branch {from}-{to}");
+        known(r, from, &what)?;
+        known(r, to, &what)?;
+        if rd.int(r, 13, "ST")? == 0 {
+            *skipped.entry("out-of-service branch").or_default() += 1;
+            continue;
+        }
+        let (gi, bi, gj, bj) = (
+            rd.num_or(r, 9, "GI", 0.0)?,
+            rd.num_or(r, 10, "BI", 0.0)?,
+            rd.num_or(r, 11, "GJ", 0.0)?,
+            rd.num_or(r, 12, "BJ", 0.0)?,
+        );
+        for (b, g, bb) in [(from, gi, bi), (to, gj, bj)] {
+            if g != 0.0 || bb != 0.0 {
+                shunts.push(Shunt {
+                    bus: b,
+                    g_mw: g * sbase,
+                    b_mvar: bb * sbase,
+                });
+            }
+        }
+        branches.push(Branch {
+            from,
+            to,
+            r_pu: rd.num(r, 3, "R")?,
+            x_pu: rd.num(r, 4, "X")?,
+            b_pu: rd.num(r, 5, "B")?,
+            tap: 1.0,
+            shift_deg: 0.0,
+            ckt: if ckt.is_empty() { "1".into() } else { ckt },
+        });
+    }
+
+    // Two-winding transformers: four lines per record in the file.
+    let xf = &sections[5];
+    let mut k = 0;
+    while k < xf.len() {
+        let r1 = &xf[k];
+        let from = rd.bus_no(r1, 0, "transformer bus I")?;
+        let to = rd.bus_no(r1, 1, "transformer bus J")?;
+        let k3 = rd.int(r1, 2, "K")?;
+        if k3 != 0 {
+            return Err(rd.err(
+                r1.line,
+                format!(
+                    "transformer {from}-{to}-{k3}: three-winding transformers are not supported"
+                ),
+            ));
+        }
+        if k + 3 >= xf.len() {
+            return Err(rd.err(
+                r1.line,
+                format!("transformer {from}-{to}: record needs 4 lines, the section ends first"),
+            ));
+        }
+        let (r2, r3, r4) = (&xf[k + 1], &xf[k + 2], &xf[k + 3]);
+        k += 4;
+        let what = format!("transformer {from}-{to}");
+        known(r1, from, &what)?;
+        known(r1, to, &what)?;
+        let ckt = rd.text(r1, 3);
+        let (cw, cz, cm) = (
+            rd.int(r1, 4, "CW")?,
+            rd.int(r1, 5, "CZ")?,
+            rd.int(r1, 6, "CM")?,
+        );
+        let (mag1, mag2) = (
+            rd.num_or(r1, 7, "MAG1", 0.0)?,
+            rd.num_or(r1, 8, "MAG2", 0.0)?,
+        );
+        let stat = rd.int(r1, 11, "STAT")?;
+        if stat == 0 {
+            *skipped.entry("out-of-service transformer").or_default() += 1;
+            continue;
+        }
+        let (mut r, mut x) = (rd.num(r2, 0, "R1-2")?, rd.num(r2, 1, "X1-2")?);
+        match cz {
+            1 => {}
+            2 => {
+                let sb = rd.num(r2, 2, "SBASE1-2")?;
+                if sb <= 0.0 {
+                    return Err(rd.err(
+                        r2.line,
+                        format!("{what}: SBASE1-2 = {sb} must be positive with CZ = 2"),
+                    ));
+                }
+                r *= sbase / sb;
+                x *= sbase / sb;
+            }
+            _ => {
+                return Err(rd.err(
+                    r1.line,
+                    format!("{what}: CZ = {cz} is not supported (use 1 or 2)"),
+                ));
+            }
+        }
+        let (w1, ang) = (rd.num(r3, 0, "WINDV1")?, rd.num_or(r3, 2, "ANG1", 0.0)?);
+        let w2 = rd.num(r4, 0, "WINDV2")?;
+        let (t1, t2) = match cw {
+            1 => (w1, w2),
+            2 => (w1 / base_kv[&from], w2 / base_kv[&to]),
+            3 => {
+                let n1 = rd.num_or(r3, 1, "NOMV1", 0.0)?;
+                let n2 = rd.num_or(r4, 1, "NOMV2", 0.0)?;
+                let n1 = if n1 > 0.0 { n1 / base_kv[&from] } else { 1.0 };
+                let n2 = if n2 > 0.0 { n2 / base_kv[&to] } else { 1.0 };
+                (w1 * n1, w2 * n2)
+            }
+            _ => return Err(rd.err(r1.line, format!("{what}: CW = {cw} is not 1, 2 or 3"))),
+        };
+        if !(t1 > 0.0 && t2 > 0.0) {
+            return Err(rd.err(
+                r3.line,
+                format!("{what}: winding ratios {t1}, {t2} must be positive"),
+            ));
+        }
+        if cm != 1 {
+            return Err(rd.err(
+                r1.line,
+                format!("{what}: CM = {cm} is not supported (use 1)"),
+            ));
+        }
+        if mag1 != 0.0 || mag2 != 0.0 {
+            shunts.push(Shunt {
+                bus: from,
+                g_mw: mag1 * sbase,
+                b_mvar: mag2 * sbase,
+            });
+        }
+        // The winding-2 ratio moves to the impedance: z' = z t2^2, tap = t1/t2.
+        branches.push(Branch {
+            from,
+            to,
+            r_pu: r * t2 * t2,
+            x_pu: x * t2 * t2,
+            b_pu: 0.0,
+            tap: t1 / t2,
+            shift_deg: ang,
+            ckt: if ckt.is_empty() { "1".into() } else { ckt },
+        });
+    }
+
+    for (i, name) in SECTIONS.iter().enumerate().skip(6) {
+        if matches!(*name, "area" | "zone" | "owner") {
+            continue;
+        }
+        if !sections[i].is_empty() {
+            skipped.insert(name, sections[i].len());
+        }
+    }
+    if !sections[SECTIONS.len()].is_empty() {
+        skipped.insert(INDUCTION, sections[SECTIONS.len()].len());
+    }
+
+    // Dynamic data.
+    read_dyr(dyr, dyr_file, &mut gens, &mut warnings)?;
+    if !skipped.is_empty() {
+        let list: Vec<String> = skipped
+            .iter()
+            .map(|(k, n)| format!("{n} {k} record(s)"))
+            .collect();
+        warnings.push(format!(
+            "{raw_file}: not modelled, ignored: {}",
+            list.join(", ")
+        ));
+    }
+    for (g, line) in &gens {
+        if g.h_s == 0.0 {
+            return Err(PlantError::Parse {
+                file: dyr_file.to_string(),
+                line: 0,
+                reason: format!(
+                    "generator {} at bus {} (id '{}', {raw_file} line {line}) has no GENCLS, GENROU or GENSAL record",
+                    g.name, g.bus, g.machine_id
+                ),
+            });
+        }
+    }
+    // Buses marked PV without an in-service machine regulate nothing.
+    let mut demoted = Vec::new();
+    for b in &mut buses {
+        if b.kind == BusKind::Pv && !gens.iter().any(|(g, _)| g.bus == b.id) {
+            b.kind = BusKind::Pq;
+            demoted.push(b.id.to_string());
+        }
+    }
+    if !demoted.is_empty() {
+        warnings.push(format!(
+            "{raw_file}: PV bus(es) {} have no in-service generator and are solved as PQ",
+            demoted.join(", ")
+        ));
+    }
+    let case = Case {
+        name: std::path::Path::new(raw_file)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "raw".into()),
+        title,
+        base_mva: sbase,
+        frequency_hz: freq,
+        bus: buses,
+        load: loads,
+        shunt: shunts,
+        branch: branches,
+        generator: gens.drain(..).map(|(g, _)| g).collect(),
+    };
+    case.validate()?;
+    Ok((case, warnings))
+}
+
+/// Parse DYR records ("BUS 'MODEL' ID params... /", possibly over several
+/// lines) and fill in the generators' dynamic data.
+fn read_dyr(
+    dyr: &str,
+    file: &str,
+    gens: &mut [(Generator, usize)],
+    warnings: &mut Vec<String>,
+) -> Result<()> {
+    let rd = Reader { file };
+    let mut records: Vec<Record> = Vec::new();
+    let mut cur: Option<Record> = None;
+    for (i, line) in dyr.lines().enumerate() {
+        let (body, ends) = match split_outside_quotes(line) {
+            Some(pos) => (&line[..pos], true),
+            None => (line, false),
+        };
+        let f = split_fields(body);
+        if !f.is_empty() {
+            cur.get_or_insert_with(|| Record {
+                line: i + 1,
+                fields: Vec::new(),
+            })
+            .fields
+            .extend(f);
+        }
+        if ends {
+            if let Some(r) = cur.take() {
+                records.push(r);
+            }
+        }
+    }
+    if let Some(r) = cur {
+        return Err(rd.err(
+            r.line,
+            "record is not terminated by '/' before the end of the file",
+        ));
+    }
+    let mut unknown: BTreeMap<String, usize> = BTreeMap::new();
+    let mut two_axis = 0;
+    let mut saturation = 0;
+    let mut seen: HashMap<(u32, String), usize> = HashMap::new();
+    for r in &records {
+        let bus = rd.bus_no(r, 0, "bus")?;
+        let model = rd.text(r, 1).to_ascii_uppercase();
+        let id = rd.text(r, 2);
+        if !matches!(model.as_str(), "GENCLS" | "GENROU" | "GENSAL") {
+            *unknown.entry(model).or_default() += 1;
+            continue;
+        }
+        let g = gens
+            .iter_mut()
+            .find(|(g, _)| g.bus == bus && g.machine_id == id)
+            .ok_or_else(|| rd.err(r.line, format!("{model} for bus {bus} id '{id}': there is no in-service generator with that bus and id in the RAW file")))?;
+        if let Some(prev) = seen.insert((bus, id.clone()), r.line) {
+            return Err(rd.err(
+                r.line,
+                format!(
+                    "generator at bus {bus} id '{id}' already has a machine model (line {prev})"
+                ),
+            ));
+        }
+        let g = &mut g.0;
+        let p = |i: usize, name: &str| -> Result<f64> {
+            let v = rd.num(r, i, name)?;
+            if v < 0.0 {
+                return Err(rd.err(
+                    r.line,
+                    format!("{model} at bus {bus}: {name} = {v} must not be negative"),
+                ));
+            }
+            Ok(v)
+        };
+        let need = match model.as_str() {
+            "GENCLS" => 5,
+            "GENROU" => 17,
+            _ => 15,
+        };
+        if r.fields.len() < need {
+            return Err(rd.err(
+                r.line,
+                format!(
+                    "{model} at bus {bus}: {} fields, {need} expected",
+                    r.fields.len()
+                ),
+            ));
+        }
+        match model.as_str() {
+            "GENCLS" => {
+                g.h_s = p(3, "H")?;
+                g.d_pu_m = p(4, "D")?;
+            }
+            "GENROU" => {
+                g.t_d0p_s = Some(p(3, "T'do")?);
+                g.t_q0p_s = Some(p(5, "T'qo")?);
+                g.h_s = p(7, "H")?;
+                g.d_pu_m = p(8, "D")?;
+                g.x_d_pu_m = Some(p(9, "Xd")?);
+                g.x_q_pu_m = Some(p(10, "Xq")?);
+                g.x_dp_pu_m = p(11, "X'd")?;
+                g.x_qp_pu_m = Some(p(12, "X'q")?);
+                if p(15, "S(1.0)")? != 0.0 || p(16, "S(1.2)")? != 0.0 {
+                    saturation += 1;
+                }
+                two_axis += 1;
+            }
+            _ => {
+                g.t_d0p_s = Some(p(3, "T'do")?);
+                g.t_q0p_s = Some(0.0);
+                g.h_s = p(6, "H")?;
+                g.d_pu_m = p(7, "D")?;
+                g.x_d_pu_m = Some(p(8, "Xd")?);
+                let xq = p(9, "Xq")?;
+                g.x_q_pu_m = Some(xq);
+                g.x_dp_pu_m = p(10, "X'd")?;
+                g.x_qp_pu_m = Some(xq);
+                if p(13, "S(1.0)")? != 0.0 || p(14, "S(1.2)")? != 0.0 {
+                    saturation += 1;
+                }
+                two_axis += 1;
+            }
+        }
+        if g.h_s == 0.0 {
+            return Err(rd.err(
+                r.line,
+                format!("{model} at bus {bus}: H = 0; a machine needs inertia"),
+            ));
+        }
+    }
+    if two_axis > 0 {
+        warnings.push(format!(
+            "{file}: {two_axis} GENROU/GENSAL machine(s) run as the two-axis model: subtransient data (T''do, T''qo, X''d, Xl) dropped{}",
+            if saturation > 0 { format!(", saturation of {saturation} machine(s) ignored") } else { String::new() }
+        ));
+    }
+    if !unknown.is_empty() {
+        let list: Vec<String> = unknown.iter().map(|(k, n)| format!("{n} {k}")).collect();
+        warnings.push(format!(
+            "{file}: dynamic models not modelled, ignored: {}",
+            list.join(", ")
+        ));
+    }
+    Ok(())
+}
+
+/// Position of the first '/' outside quotes.
+fn split_outside_quotes(line: &str) -> Option<usize> {
+    let mut q = false;
+    for (i, c) in line.char_indices() {
+        match c {
+            '\'' | '"' => q = !q,
+            '/' if !q => return Some(i),
+            _ => {}
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::split_fields;
+
+    #[test]
+    fn fields_split_on_commas_blanks_and_quotes() {
+        assert_eq!(
+            split_fields("1,'BUS 1   ', 345.0,1 / comment"),
+            vec!["1", "BUS 1", "345.0", "1"]
+        );
+        assert_eq!(
+            split_fields("39 'GENCLS' 1 10.0 0.0 /"),
+            vec!["39", "GENCLS", "1", "10.0", "0.0"]
+        );
+        assert_eq!(split_fields("1, ,3"), vec!["1", "", "3"]);
+        assert_eq!(split_fields("0 / END OF BUS DATA"), vec!["0"]);
+    }
+}
