@@ -18,7 +18,8 @@ Settings (reference/README.md says why each is needed):
 - implicit trapezoid, fixed step 1e-4 s, tol 1e-8, honest Newton, no stop
   at 180 degrees; switch times re-stored with eps = 1e-7 so each event
   lands on its own time (ANDES otherwise uses pre-event derivatives for
-  one step, like delaying the event by tstep/2).
+  one step, like delaying the event by tstep/2; switch_dict is cleared
+  first, since store_switch_times appends to it).
 Output: plant-sim/tests/data/andes_ne39_case{N}.csv, t_s and absolute rotor
 angles delta_rad_G1..G10 (60 Hz synchronous frame), every 10 ms, 0.01..5 s.
 """
@@ -55,26 +56,34 @@ def run(case_no):
     assert ss.PFlow.converged
     ss.TDS.config.tf = T_END
     ss.TDS.init()
+    # TDS.init stored the switch times with eps = tstep; store_switch_times
+    # adds to switch_dict, so clear it first or the times end up unsorted.
+    ss.switch_dict.clear()
     ss.store_switch_times(ss.exist.pflow_tds, eps=1e-7)
+    assert np.all(np.diff(ss.switch_times) > 0), ss.switch_times
     ss.TDS.run()
     t = np.array(ss.dae.ts.t)
     gen_bus = list(ss.GENCLS.bus.v)
     cols = [ss.dae.ts.x[:, ss.GENCLS.delta.a[gen_bus.index(b)]] for b in GEN_BUS]
     # ANDES stores steps from t = tstep on (not the initial point).
+    # ANDES stores steps from t = tstep on (not the initial point); after
+    # each event its fixed-step grid is offset by eps = 1e-7 s, so samples
+    # are interpolated linearly between the neighbouring 0.1 ms steps
+    # (the offset is 1e-7 s; with angle rates below 10 rad/s and curvature
+    # below 100 rad/s^2 the interpolation error is below 1e-6 rad).
     grid = np.round(np.arange(SAMPLE, T_END + SAMPLE / 2, SAMPLE), 9)
+    assert np.all(np.diff(t) > 0), "ANDES time stamps must increase"
+    keep = np.ones(len(t), dtype=bool)
     out = DATA / f"andes_ne39_case{case_no}.csv"
     with out.open("w") as fh:
         fh.write("t_s," + ",".join(f"delta_rad_G{k + 1}" for k in range(10)) + "\n")
-        for tg in grid:
-            # ANDES stores each step; with tstep = 1e-4 every sample time is a
-            # stored point (take the last one, after any event at that time).
-            k = np.where(np.abs(t - tg) < 1e-9)[0]
-            assert len(k) > 0, f"no ANDES point at t = {tg}"
-            row = [c[k[-1]] for c in cols]
-            fh.write(f"{tg:.3f}," + ",".join(f"{v:.10f}" for v in row) + "\n")
+        vals = [np.interp(grid, t[keep], c[keep]) for c in cols]
+        for i, tg in enumerate(grid):
+            fh.write(f"{tg:.3f}," + ",".join(f"{v[i]:.10f}" for v in vals) + "\n")
     print("wrote", out)
 
 
 if __name__ == "__main__":
-    for n in TABLE_II:
+    import sys
+    for n in (map(int, sys.argv[1:]) if len(sys.argv) > 1 else TABLE_II):
         run(n)

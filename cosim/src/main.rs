@@ -9,11 +9,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser, Debug)]
-#[command(
-    name = "cosim",
-    version,
-    about = "Cyber-physical power-grid co-simulation"
-)]
+#[command(name = "cosim", version, about = "Cyber-physical power-grid co-simulation")]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -15,23 +15,12 @@ pub struct ResultsDir {
 impl ResultsDir {
     pub fn create(target: &Path) -> Result<ResultsDir, String> {
         if target.exists() && !target.is_dir() {
-            return Err(format!(
-                "--out {}: exists and is not a directory",
-                target.display()
-            ));
+            return Err(format!("--out {}: exists and is not a directory", target.display()));
         }
-        let name = target
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "out".into());
+        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
         let staging = target.with_file_name(format!(".{name}.partial-{}", std::process::id()));
-        fs::create_dir_all(&staging)
-            .map_err(|e| format!("cannot create {}: {e}", staging.display()))?;
-        Ok(ResultsDir {
-            target: target.to_path_buf(),
-            staging,
-            committed: false,
-        })
+        fs::create_dir_all(&staging).map_err(|e| format!("cannot create {}: {e}", staging.display()))?;
+        Ok(ResultsDir { target: target.to_path_buf(), staging, committed: false })
     }
 
     /// A writer for `name` inside the staging directory.
@@ -47,21 +36,17 @@ impl ResultsDir {
 
     pub fn write(&self, name: &str, text: &str) -> Result<(), String> {
         let mut f = self.file(name)?;
-        f.write_all(text.as_bytes())
-            .and_then(|_| f.flush())
-            .map_err(|e| format!("writing {name}: {e}"))
+        f.write_all(text.as_bytes()).and_then(|_| f.flush()).map_err(|e| format!("writing {name}: {e}"))
     }
 
     /// Move every staged file into the target directory.
     pub fn commit(mut self) -> Result<PathBuf, String> {
-        fs::create_dir_all(&self.target)
-            .map_err(|e| format!("cannot create {}: {e}", self.target.display()))?;
+        fs::create_dir_all(&self.target).map_err(|e| format!("cannot create {}: {e}", self.target.display()))?;
         let entries = fs::read_dir(&self.staging).map_err(|e| e.to_string())?;
         for entry in entries {
             let entry = entry.map_err(|e| e.to_string())?;
             let dest = self.target.join(entry.file_name());
-            fs::rename(entry.path(), &dest)
-                .map_err(|e| format!("cannot move result to {}: {e}", dest.display()))?;
+            fs::rename(entry.path(), &dest).map_err(|e| format!("cannot move result to {}: {e}", dest.display()))?;
         }
         let _ = fs::remove_dir(&self.staging);
         self.committed = true;

@@ -27,10 +27,7 @@ pub fn lines_png(
     let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let (t0, t1) = (
-        t_s.first().copied().unwrap_or(0.0),
-        t_s.last().copied().unwrap_or(1.0).max(1e-9),
-    );
+    let (t0, t1) = (t_s.first().copied().unwrap_or(0.0), t_s.last().copied().unwrap_or(1.0).max(1e-9));
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (_, v) in series {
         for &y in v.iter().filter(|y| y.is_finite()) {
@@ -61,15 +58,10 @@ pub fn lines_png(
     for (k, (name, v)) in series.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
         chart
-            .draw_series(LineSeries::new(
-                t_s.iter().copied().zip(v.iter().copied()),
-                color.stroke_width(2),
-            ))
+            .draw_series(LineSeries::new(t_s.iter().copied().zip(v.iter().copied()), color.stroke_width(2)))
             .map_err(|e| err(&e))?
             .label(name.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
     }
     chart
         .configure_series_labels()

@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
 pub struct SimulateArgs {
     /// Built-in case name (ne39) or a case file in this project's TOML format.
     #[arg(long, default_value = "ne39", conflicts_with = "raw")]
@@ -66,9 +67,7 @@ fn parse_model(s: &str) -> Result<MachineModel, String> {
     match s {
         "classical" => Ok(MachineModel::Classical),
         "two-axis" => Ok(MachineModel::TwoAxis),
-        _ => Err(format!(
-            "unknown machine model '{s}' (use classical or two-axis)"
-        )),
+        _ => Err(format!("unknown machine model '{s}' (use classical or two-axis)")),
     }
 }
 
@@ -77,14 +76,8 @@ fn parse_trip(s: &str) -> Result<(u32, u32, Option<String>), String> {
         Some((b, c)) => (b, Some(c.trim().to_string())),
         None => (s, None),
     };
-    let (f, t) = buses
-        .split_once('-')
-        .ok_or_else(|| format!("'{s}' is not FROM-TO or FROM-TO:CKT"))?;
-    let bus = |x: &str| {
-        x.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("'{x}' in '{s}' is not a bus number"))
-    };
+    let (f, t) = buses.split_once('-').ok_or_else(|| format!("'{s}' is not FROM-TO or FROM-TO:CKT"))?;
+    let bus = |x: &str| x.trim().parse::<u32>().map_err(|_| format!("'{x}' in '{s}' is not a bus number"));
     Ok((bus(f)?, bus(t)?, ckt))
 }
 
@@ -95,13 +88,8 @@ pub struct LoadedCase {
     pub warnings: Vec<String>,
 }
 
-pub fn load_case(
-    name: &str,
-    raw: Option<&PathBuf>,
-    dyr: Option<&PathBuf>,
-) -> Result<LoadedCase, String> {
-    let read =
-        |p: &PathBuf| std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()));
+pub fn load_case(name: &str, raw: Option<&PathBuf>, dyr: Option<&PathBuf>) -> Result<LoadedCase, String> {
+    let read = |p: &PathBuf| std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()));
     if let (Some(raw), Some(dyr)) = (raw, dyr) {
         let (case, warnings) = plant_sim::psse::read_case(
             &read(raw)?,
@@ -110,32 +98,17 @@ pub fn load_case(
             &dyr.display().to_string(),
         )
         .map_err(|e| e.to_string())?;
-        return Ok(LoadedCase {
-            case,
-            source: format!("{} + {}", raw.display(), dyr.display()),
-            warnings,
-        });
+        return Ok(LoadedCase { case, source: format!("{} + {}", raw.display(), dyr.display()), warnings });
     }
     if name == "ne39" {
-        return Ok(LoadedCase {
-            case: Case::ne39(),
-            source: "built-in ne39".into(),
-            warnings: vec![],
-        });
+        return Ok(LoadedCase { case: Case::ne39(), source: "built-in ne39".into(), warnings: vec![] });
     }
     let p = PathBuf::from(name);
     if !p.exists() {
-        return Err(format!(
-            "--case {name}: not a built-in case (ne39) and no such file"
-        ));
+        return Err(format!("--case {name}: not a built-in case (ne39) and no such file"));
     }
-    let case =
-        Case::from_toml_str(&read(&p)?, &p.display().to_string()).map_err(|e| e.to_string())?;
-    Ok(LoadedCase {
-        case,
-        source: p.display().to_string(),
-        warnings: vec![],
-    })
+    let case = Case::from_toml_str(&read(&p)?, &p.display().to_string()).map_err(|e| e.to_string())?;
+    Ok(LoadedCase { case, source: p.display().to_string(), warnings: vec![] })
 }
 
 pub fn run(args: SimulateArgs) -> Result<(), String> {
@@ -146,20 +119,13 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     }
     let case = &loaded.case;
     if !(args.dt_ms.is_finite() && args.dt_ms > 0.0) {
-        return Err(format!(
-            "--dt-ms {}: must be a positive number of milliseconds",
-            args.dt_ms
-        ));
+        return Err(format!("--dt-ms {}: must be a positive number of milliseconds", args.dt_ms));
     }
     if !(args.t_end.is_finite() && args.t_end > 0.0) {
-        return Err(format!(
-            "--t-end {}: must be a positive number of seconds",
-            args.t_end
-        ));
+        return Err(format!("--t-end {}: must be a positive number of seconds", args.t_end));
     }
     let tick_s = args.dt_ms * 1e-3;
-    let n_ticks =
-        plant_sim::events::tick_of(args.t_end, tick_s, "--t-end").map_err(|e| e.to_string())?;
+    let n_ticks = plant_sim::events::tick_of(args.t_end, tick_s, "--t-end").map_err(|e| e.to_string())?;
     let fault = if args.no_fault {
         None
     } else if let Some(bus) = args.fault_bus {
@@ -181,12 +147,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
         None => vec![],
     };
-    let config = PlantConfig {
-        model: args.model,
-        tick_s,
-        substeps: args.substeps,
-        ..Default::default()
-    };
+    let config = PlantConfig { model: args.model, tick_s, substeps: args.substeps, ..Default::default() };
     let mut plant = Plant::new(case, config, events).map_err(|e| e.to_string())?;
     let pf = plant.power_flow().clone();
 
@@ -220,13 +181,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         // u at row k is the input applied over [t_k, t_k+1) (held at the last row).
         line.clear();
         line.push_str(&format!("{:.6}", meas.t_s));
-        for v in meas
-            .delta_rad
-            .iter()
-            .chain(&meas.omega_pu)
-            .chain(&meas.pe_pu)
-            .chain(plant.u_applied_pu())
-        {
+        for v in meas.delta_rad.iter().chain(&meas.omega_pu).chain(&meas.pe_pu).chain(plant.u_applied_pu()) {
             line.push(',');
             // Shortest representation that reads back to the same f64.
             line.push_str(&format!("{v}"));
@@ -257,20 +212,11 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let sim_wall_s = sim_started.elapsed().as_secs_f64();
     let series: Vec<(String, Vec<f64>)> = names.iter().map(|n| n.to_string()).zip(w_plot).collect();
     let title = format!("Rotor speeds, {} ({})", case.name, args.model.name());
-    plot::lines_png(
-        &dir.path("omega.png"),
-        &title,
-        "omega (pu)",
-        &t_plot,
-        &series,
-    )?;
+    plot::lines_png(&dir.path("omega.png"), &title, "omega (pu)", &t_plot, &series)?;
 
     let max_dev = {
         let m = plant.measurements();
-        m.omega_pu
-            .iter()
-            .map(|w| (w - 1.0).abs())
-            .fold(0.0, f64::max)
+        m.omega_pu.iter().map(|w| (w - 1.0).abs()).fold(0.0, f64::max)
     };
     let work = plant.work();
     let summary = serde_json::json!({
@@ -308,10 +254,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         "wall_time_s": started.elapsed().as_secs_f64(),
         "simulation_wall_time_s": sim_wall_s,
     });
-    dir.write(
-        "summary.json",
-        &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"),
-    )?;
+    dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
     let out = dir.commit()?;
     println!(
         "{} ({}), {}: {} steps of {} ms, power flow {} iterations (mismatch {:.1e} pu), {:.3} s wall ({:.0} simulated s per wall s)",
@@ -325,9 +268,6 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         sim_wall_s,
         args.t_end / sim_wall_s.max(1e-12)
     );
-    println!(
-        "final largest speed deviation {max_dev:.3e} pu; results in {}",
-        out.display()
-    );
+    println!("final largest speed deviation {max_dev:.3e} pu; results in {}", out.display());
     Ok(())
 }

@@ -137,20 +137,10 @@ impl Generator {
     pub fn on_system_base(&self, base_mva: f64) -> MachinePu {
         let k = self.mbase_mva / base_mva;
         let z = |x: f64| x / k;
-        let two_axis = match (
-            self.x_d_pu_m,
-            self.x_q_pu_m,
-            self.x_qp_pu_m,
-            self.t_d0p_s,
-            self.t_q0p_s,
-        ) {
-            (Some(xd), Some(xq), Some(xqp), Some(td), Some(tq)) => Some(TwoAxisPu {
-                x_d_pu: z(xd),
-                x_q_pu: z(xq),
-                x_qp_pu: z(xqp),
-                t_d0p_s: td,
-                t_q0p_s: tq,
-            }),
+        let two_axis = match (self.x_d_pu_m, self.x_q_pu_m, self.x_qp_pu_m, self.t_d0p_s, self.t_q0p_s) {
+            (Some(xd), Some(xq), Some(xqp), Some(td), Some(tq)) => {
+                Some(TwoAxisPu { x_d_pu: z(xd), x_q_pu: z(xq), x_qp_pu: z(xqp), t_d0p_s: td, t_q0p_s: tq })
+            }
             _ => None,
         };
         MachinePu {
@@ -163,16 +153,10 @@ impl Generator {
     }
 
     fn has_two_axis_fields(&self) -> usize {
-        [
-            self.x_d_pu_m,
-            self.x_q_pu_m,
-            self.x_qp_pu_m,
-            self.t_d0p_s,
-            self.t_q0p_s,
-        ]
-        .iter()
-        .filter(|v| v.is_some())
-        .count()
+        [self.x_d_pu_m, self.x_q_pu_m, self.x_qp_pu_m, self.t_d0p_s, self.t_q0p_s]
+            .iter()
+            .filter(|v| v.is_some())
+            .count()
     }
 }
 
@@ -206,15 +190,8 @@ impl Case {
     /// Parse and validate a case in this project's TOML format.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Case> {
         let case: Case = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start].lines().count().max(1))
-                .unwrap_or(0);
-            PlantError::Parse {
-                file: file.to_string(),
-                line,
-                reason: e.message().to_string(),
-            }
+            let line = e.span().map(|s| text[..s.start].lines().count().max(1)).unwrap_or(0);
+            PlantError::Parse { file: file.to_string(), line, reason: e.message().to_string() }
         })?;
         case.validate()?;
         Ok(case)
@@ -222,11 +199,7 @@ impl Case {
 
     /// Map from bus id to its index in `self.bus`.
     pub fn bus_index(&self) -> HashMap<u32, usize> {
-        self.bus
-            .iter()
-            .enumerate()
-            .map(|(i, b)| (b.id, i))
-            .collect()
+        self.bus.iter().enumerate().map(|(i, b)| (b.id, i)).collect()
     }
 
     pub fn omega_s_rad_per_s(&self) -> f64 {
@@ -235,12 +208,7 @@ impl Case {
 
     /// Index of the branch between `a` and `b` (either orientation). With
     /// parallel circuits, `ckt` must say which.
-    pub fn find_branch(
-        &self,
-        a: u32,
-        b: u32,
-        ckt: Option<&str>,
-    ) -> std::result::Result<usize, String> {
+    pub fn find_branch(&self, a: u32, b: u32, ckt: Option<&str>) -> std::result::Result<usize, String> {
         let hits: Vec<usize> = self
             .branch
             .iter()
@@ -252,9 +220,7 @@ impl Case {
         match hits.len() {
             0 => Err(format!("there is no branch between buses {a} and {b}")),
             1 => Ok(hits[0]),
-            n => Err(format!(
-                "{n} parallel branches join buses {a} and {b}: name the circuit (FROM-TO:CKT)"
-            )),
+            n => Err(format!("{n} parallel branches join buses {a} and {b}: name the circuit (FROM-TO:CKT)")),
         }
     }
 
@@ -273,18 +239,11 @@ impl Case {
             positive(&format!("bus {}", b.id), "base_kv", b.base_kv)?;
         }
         let known = |bus: u32, what: &str| -> Result<()> {
-            if idx.contains_key(&bus) {
-                Ok(())
-            } else {
-                Err(case_err(what, format!("refers to unknown bus {bus}")))
-            }
+            if idx.contains_key(&bus) { Ok(()) } else { Err(case_err(what, format!("refers to unknown bus {bus}"))) }
         };
         let slack = self.bus.iter().filter(|b| b.kind == BusKind::Slack).count();
         if slack != 1 {
-            return Err(case_err(
-                "case",
-                format!("needs exactly one slack bus, has {slack}"),
-            ));
+            return Err(case_err("case", format!("needs exactly one slack bus, has {slack}")));
         }
         for (i, l) in self.load.iter().enumerate() {
             let what = format!("load {} at bus {}", i + 1, l.bus);
@@ -324,15 +283,8 @@ impl Case {
                 return Err(case_err(&what, "name is used twice"));
             }
             known(g.bus, &what)?;
-            if self
-                .bus
-                .iter()
-                .any(|b| b.id == g.bus && b.kind == BusKind::Pq)
-            {
-                return Err(case_err(
-                    &what,
-                    "sits on a PQ bus: a generator bus must be PV or slack",
-                ));
+            if self.bus.iter().any(|b| b.id == g.bus && b.kind == BusKind::Pq) {
+                return Err(case_err(&what, "sits on a PQ bus: a generator bus must be PV or slack"));
             }
             finite(&what, "p_mw", g.p_mw)?;
             positive(&what, "vset_pu", g.vset_pu)?;
@@ -344,21 +296,14 @@ impl Case {
             match g.has_two_axis_fields() {
                 0 => {}
                 5 => {
-                    let (xd, xq, xqp) = (
-                        g.x_d_pu_m.unwrap(),
-                        g.x_q_pu_m.unwrap(),
-                        g.x_qp_pu_m.unwrap(),
-                    );
+                    let (xd, xq, xqp) = (g.x_d_pu_m.unwrap(), g.x_q_pu_m.unwrap(), g.x_qp_pu_m.unwrap());
                     positive(&what, "x_d_pu_m", xd)?;
                     positive(&what, "x_q_pu_m", xq)?;
                     positive(&what, "x_qp_pu_m", xqp)?;
                     positive(&what, "t_d0p_s", g.t_d0p_s.unwrap())?;
                     non_negative(&what, "t_q0p_s", g.t_q0p_s.unwrap())?;
                     if g.x_dp_pu_m > xd {
-                        return Err(case_err(
-                            &what,
-                            format!("x'd = {} exceeds xd = {xd}", g.x_dp_pu_m),
-                        ));
+                        return Err(case_err(&what, format!("x'd = {} exceeds xd = {xd}", g.x_dp_pu_m)));
                     }
                     if xqp > xq {
                         return Err(case_err(&what, format!("x'q = {xqp} exceeds xq = {xq}")));
@@ -375,10 +320,7 @@ impl Case {
         for b in &self.bus {
             let gens = self.generator.iter().filter(|g| g.bus == b.id).count();
             if b.kind != BusKind::Pq && gens == 0 {
-                return Err(case_err(
-                    format!("bus {}", b.id),
-                    format!("is a {:?} bus with no generator", b.kind),
-                ));
+                return Err(case_err(format!("bus {}", b.id), format!("is a {:?} bus with no generator", b.kind)));
             }
         }
         Ok(())
@@ -386,31 +328,13 @@ impl Case {
 }
 
 fn finite(what: &str, field: &str, v: f64) -> Result<()> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(case_err(
-            what,
-            format!("{field} = {v} is not a finite number"),
-        ))
-    }
+    if v.is_finite() { Ok(()) } else { Err(case_err(what, format!("{field} = {v} is not a finite number"))) }
 }
 fn positive(what: &str, field: &str, v: f64) -> Result<()> {
     finite(what, field, v)?;
-    if v > 0.0 {
-        Ok(())
-    } else {
-        Err(case_err(what, format!("{field} = {v} must be positive")))
-    }
+    if v > 0.0 { Ok(()) } else { Err(case_err(what, format!("{field} = {v} must be positive"))) }
 }
 fn non_negative(what: &str, field: &str, v: f64) -> Result<()> {
     finite(what, field, v)?;
-    if v >= 0.0 {
-        Ok(())
-    } else {
-        Err(case_err(
-            what,
-            format!("{field} = {v} must not be negative"),
-        ))
-    }
+    if v >= 0.0 { Ok(()) } else { Err(case_err(what, format!("{field} = {v} must not be negative"))) }
 }

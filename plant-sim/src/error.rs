@@ -6,29 +6,17 @@ use std::fmt;
 #[derive(Debug, Clone, PartialEq)]
 pub enum PlantError {
     /// A case or dynamic-data file could not be parsed.
-    Parse {
-        file: String,
-        line: usize,
-        reason: String,
-    },
+    Parse { file: String, line: usize, reason: String },
     /// The case data is inconsistent or out of range (names the element).
     Case { element: String, reason: String },
     /// Newton-Raphson did not converge.
-    PowerFlow {
-        iterations: usize,
-        mismatch_pu: f64,
-        worst_bus: u32,
-    },
+    PowerFlow { iterations: usize, mismatch_pu: f64, worst_bus: u32 },
     /// An event refers to something that does not exist or cannot happen.
     Event { event: String, reason: String },
     /// A simulation setting is invalid.
     Config { setting: String, reason: String },
     /// A state or output became NaN or infinite.
-    NonFinite {
-        tick: u64,
-        generator: String,
-        quantity: &'static str,
-    },
+    NonFinite { tick: u64, generator: String, quantity: &'static str },
     /// Reading a file failed.
     Io { path: String, reason: String },
 }
@@ -38,25 +26,16 @@ impl fmt::Display for PlantError {
         match self {
             PlantError::Parse { file, line, reason } => write!(f, "{file}:{line}: {reason}"),
             PlantError::Case { element, reason } => write!(f, "case data, {element}: {reason}"),
-            PlantError::PowerFlow {
-                iterations,
-                mismatch_pu,
-                worst_bus,
-            } => write!(
+            PlantError::PowerFlow { iterations, mismatch_pu, worst_bus } => write!(
                 f,
                 "power flow did not converge after {iterations} Newton-Raphson iterations: \
                  largest mismatch {mismatch_pu:.3e} pu at bus {worst_bus}"
             ),
             PlantError::Event { event, reason } => write!(f, "event {event}: {reason}"),
             PlantError::Config { setting, reason } => write!(f, "setting {setting}: {reason}"),
-            PlantError::NonFinite {
-                tick,
-                generator,
-                quantity,
-            } => write!(
-                f,
-                "{quantity} of generator {generator} is not finite at tick {tick}: the simulation diverged"
-            ),
+            PlantError::NonFinite { tick, generator, quantity } => {
+                write!(f, "{quantity} of generator {generator} is not finite at tick {tick}: the simulation diverged")
+            }
             PlantError::Io { path, reason } => write!(f, "{path}: {reason}"),
         }
     }
@@ -67,8 +46,5 @@ impl std::error::Error for PlantError {}
 pub type Result<T> = std::result::Result<T, PlantError>;
 
 pub(crate) fn case_err(element: impl Into<String>, reason: impl Into<String>) -> PlantError {
-    PlantError::Case {
-        element: element.into(),
-        reason: reason.into(),
-    }
+    PlantError::Case { element: element.into(), reason: reason.into() }
 }

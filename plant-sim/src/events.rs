@@ -15,17 +15,9 @@ pub enum EventKind {
     /// Remove the fault shunt at a bus.
     ClearFault { bus: u32 },
     /// Open a branch (both ends).
-    TripBranch {
-        from: u32,
-        to: u32,
-        ckt: Option<String>,
-    },
+    TripBranch { from: u32, to: u32, ckt: Option<String> },
     /// Close a branch again.
-    CloseBranch {
-        from: u32,
-        to: u32,
-        ckt: Option<String>,
-    },
+    CloseBranch { from: u32, to: u32, ckt: Option<String> },
 }
 
 impl std::fmt::Display for EventKind {
@@ -56,27 +48,19 @@ pub struct Event {
 /// Convert an event time in seconds to a tick; it must land on a tick
 /// boundary (within 1e-9 of a tick), so that no event falls inside a step.
 pub fn tick_of(t_s: f64, tick_s: f64, what: &str) -> Result<u64> {
-    let err = |reason: String| PlantError::Event {
-        event: what.to_string(),
-        reason,
-    };
+    let err = |reason: String| PlantError::Event { event: what.to_string(), reason };
     if !t_s.is_finite() || t_s < 0.0 {
-        return Err(err(format!(
-            "time {t_s} s must be a finite, non-negative number"
-        )));
+        return Err(err(format!("time {t_s} s must be a finite, non-negative number")));
     }
     let k = (t_s / tick_s).round();
     if (k * tick_s - t_s).abs() > 1e-9 * k.max(1.0) {
-        return Err(err(format!(
-            "time {t_s} s is not a multiple of the {tick_s} s step"
-        )));
+        return Err(err(format!("time {t_s} s is not a multiple of the {tick_s} s step")));
     }
     Ok(k as u64)
 }
 
 /// The paper's Table II: (faulted bus, tripped line).
-pub const TABLE_II: [(u32, (u32, u32)); 4] =
-    [(17, (17, 18)), (11, (10, 11)), (22, (21, 22)), (5, (5, 8))];
+pub const TABLE_II: [(u32, (u32, u32)); 4] = [(17, (17, 18)), (11, (10, 11)), (22, (21, 22)), (5, (5, 8))];
 
 /// A fault at `bus` at `fault_at_s`, cleared at `clear_at_s` by removing the
 /// fault and (optionally) tripping a branch at the same tick.
@@ -93,12 +77,10 @@ pub struct FaultSpec {
 impl FaultSpec {
     /// Table II case `n` (1..=4): fault at 0.5 s, cleared at 0.6 s by the trip.
     pub fn table_ii(n: usize) -> Result<FaultSpec> {
-        let (bus, (f, t)) = *TABLE_II
-            .get(n.wrapping_sub(1))
-            .ok_or_else(|| PlantError::Config {
-                setting: "fault case".into(),
-                reason: format!("{n} is not one of the paper's Table II cases 1..4"),
-            })?;
+        let (bus, (f, t)) = *TABLE_II.get(n.wrapping_sub(1)).ok_or_else(|| PlantError::Config {
+            setting: "fault case".into(),
+            reason: format!("{n} is not one of the paper's Table II cases 1..4"),
+        })?;
         Ok(FaultSpec {
             bus,
             trip: Some((f, t, None)),
@@ -113,10 +95,7 @@ impl FaultSpec {
     pub fn events(&self, case: &Case, tick_s: f64) -> Result<Vec<Event>> {
         let name = format!("fault at bus {}", self.bus);
         if !case.bus.iter().any(|b| b.id == self.bus) {
-            return Err(PlantError::Event {
-                event: name,
-                reason: format!("bus {} is not in the case", self.bus),
-            });
+            return Err(PlantError::Event { event: name, reason: format!("bus {} is not in the case", self.bus) });
         }
         if !(self.r_pu.is_finite() && self.x_pu.is_finite() && self.r_pu >= 0.0 && self.x_pu >= 0.0)
             || (self.r_pu == 0.0 && self.x_pu == 0.0)
@@ -141,33 +120,13 @@ impl FaultSpec {
             });
         }
         let mut ev = vec![
-            Event {
-                tick: on,
-                kind: EventKind::BusFault {
-                    bus: self.bus,
-                    r_pu: self.r_pu,
-                    x_pu: self.x_pu,
-                },
-            },
-            Event {
-                tick: off,
-                kind: EventKind::ClearFault { bus: self.bus },
-            },
+            Event { tick: on, kind: EventKind::BusFault { bus: self.bus, r_pu: self.r_pu, x_pu: self.x_pu } },
+            Event { tick: off, kind: EventKind::ClearFault { bus: self.bus } },
         ];
         if let Some((f, t, ckt)) = &self.trip {
             case.find_branch(*f, *t, ckt.as_deref())
-                .map_err(|reason| PlantError::Event {
-                    event: format!("trip {f}-{t}"),
-                    reason,
-                })?;
-            ev.push(Event {
-                tick: off,
-                kind: EventKind::TripBranch {
-                    from: *f,
-                    to: *t,
-                    ckt: ckt.clone(),
-                },
-            });
+                .map_err(|reason| PlantError::Event { event: format!("trip {f}-{t}"), reason })?;
+            ev.push(Event { tick: off, kind: EventKind::TripBranch { from: *f, to: *t, ckt: ckt.clone() } });
         }
         Ok(ev)
     }

@@ -14,6 +14,7 @@ pub mod network;
 pub mod plant;
 pub mod powerflow;
 pub mod psse;
+pub mod sparse;
 pub mod ybus;
 
 pub use case::Case;

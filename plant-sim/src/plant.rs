@@ -129,6 +129,8 @@ struct Scratch {
     a: Vec<f64>,
     b: Vec<f64>,
     salient: Vec<usize>,
+    v_bus: Vec<C64>,
+    work: Vec<C64>,
 }
 
 pub struct Plant {
@@ -139,6 +141,8 @@ pub struct Plant {
     net: NetworkModel,
     topo: Topology,
     reduced: Reduced,
+    /// Currents from the dense reduced matrix (else by sparse solves).
+    use_reduced: bool,
     events: Vec<Event>,
     next_event: usize,
     x: Vec<f64>,
@@ -165,10 +169,7 @@ impl Plant {
             });
         }
         if config.substeps == 0 {
-            return Err(PlantError::Config {
-                setting: "substeps".into(),
-                reason: "must be at least 1".into(),
-            });
+            return Err(PlantError::Config { setting: "substeps".into(), reason: "must be at least 1".into() });
         }
         let m = case.generator.len();
         let capacity_pu = match &config.ess_capacity_pu {
@@ -189,11 +190,9 @@ impl Plant {
                 }
                 c.clone()
             }
-            None => case
-                .generator
-                .iter()
-                .map(|g| DEFAULT_ESS_FRACTION_OF_RATING * g.mbase_mva / case.base_mva)
-                .collect(),
+            None => {
+                case.generator.iter().map(|g| DEFAULT_ESS_FRACTION_OF_RATING * g.mbase_mva / case.base_mva).collect()
+            }
         };
         for ev in &events {
             check_event(case, ev)?;
@@ -219,35 +218,20 @@ impl Plant {
             let zd = C64::new(p.ra_pu, p.x_dp_pu);
             let (mach, state) = match (config.model, p.two_axis) {
                 (MachineModel::TwoAxis, Some(t)) => {
-                    let x_qp = if t.t_q0p_s == 0.0 {
-                        t.x_q_pu
-                    } else {
-                        t.x_qp_pu
-                    };
+                    let x_qp = if t.t_q0p_s == 0.0 { t.x_q_pu } else { t.x_qp_pu };
                     let eq_axis = v + C64::new(p.ra_pu, t.x_q_pu) * i;
                     let delta = eq_axis.arg();
                     let r = rotor(delta);
                     let idq = i * r.conj();
                     let vdq = v * r.conj();
-                    let edp = if t.t_q0p_s == 0.0 {
-                        0.0
-                    } else {
-                        vdq.re + p.ra_pu * idq.re - x_qp * idq.im
-                    };
+                    let edp = if t.t_q0p_s == 0.0 { 0.0 } else { vdq.re + p.ra_pu * idq.re - x_qp * idq.im };
                     let eqp = vdq.im + p.ra_pu * idq.im + p.x_dp_pu * idq.re;
                     let efd = eqp + (t.x_d_pu - p.x_dp_pu) * idq.re;
                     let c = x_qp - p.x_dp_pu;
                     let e_src = C64::new(edp + c * idq.im, eqp) * r;
                     let pm = (e_src * i.conj()).re;
                     (
-                        Machine {
-                            p,
-                            two_axis: true,
-                            x_qp_pu: x_qp,
-                            c_pu: c,
-                            pm_pu: pm,
-                            efd_pu: efd,
-                        },
+                        Machine { p, two_axis: true, x_qp_pu: x_qp, c_pu: c, pm_pu: pm, efd_pu: efd },
                         [delta, 1.0, eqp, edp],
                     )
                 }
@@ -255,14 +239,7 @@ impl Plant {
                     let e = v + zd * i;
                     let pm = (e * i.conj()).re;
                     (
-                        Machine {
-                            p,
-                            two_axis: false,
-                            x_qp_pu: p.x_dp_pu,
-                            c_pu: 0.0,
-                            pm_pu: pm,
-                            efd_pu: 0.0,
-                        },
+                        Machine { p, two_axis: false, x_qp_pu: p.x_dp_pu, c_pu: 0.0, pm_pu: pm, efd_pu: 0.0 },
                         [e.arg(), 1.0, e.norm(), 0.0],
                     )
                 }
@@ -270,24 +247,17 @@ impl Plant {
             machines.push(mach);
             x[NS * g..NS * g + NS].copy_from_slice(&state);
         }
-        let y_gen_pu = machines
-            .iter()
-            .map(|mc| C64::new(1.0, 0.0) / C64::new(mc.p.ra_pu, mc.p.x_dp_pu))
-            .collect();
-        let net = NetworkModel {
-            y_load_pu,
-            y_gen_pu,
-            gen_bus,
-        };
-        let topo = Topology {
-            in_service: vec![true; case.branch.len()],
-            faults: Vec::new(),
-        };
-        let reduced = net.reduce(case, &topo)?;
-        let salient = (0..m)
-            .filter(|&g| machines[g].c_pu != 0.0)
-            .collect::<Vec<_>>();
+        let y_gen_pu = machines.iter().map(|mc| C64::new(1.0, 0.0) / C64::new(mc.p.ra_pu, mc.p.x_dp_pu)).collect();
+        let net = NetworkModel::new(case, y_load_pu, y_gen_pu, gen_bus);
+        let topo = Topology { in_service: vec![true; case.branch.len()], faults: Vec::new() };
+        let salient = (0..m).filter(|&g| machines[g].c_pu != 0.0).collect::<Vec<_>>();
         let ns = salient.len();
+        // The dense reduced form when the saliency solve needs it or when it
+        // is cheaper than two sparse triangular solves (m^2 vs nnz(LU)).
+        let lu_nnz = 2 * net.symbolic.fill_nnz() + case.bus.len();
+        let use_reduced = ns > 0 || m * m <= 2 * lu_nnz;
+        let reduced = net.factor(case, &topo, use_reduced)?;
+        let n_bus = case.bus.len();
         let mut plant = Plant {
             case: case.clone(),
             omega_s: case.omega_s_rad_per_s(),
@@ -309,14 +279,14 @@ impl Plant {
                 a: vec![0.0; ns * ns],
                 b: vec![0.0; ns],
                 salient,
+                v_bus: vec![C64::default(); n_bus],
+                work: vec![C64::default(); n_bus],
             },
+            use_reduced,
             tick: 0,
             u_applied_pu: vec![0.0; m],
             pf,
-            work: WorkCounters {
-                network_reductions: 1,
-                ..Default::default()
-            },
+            work: WorkCounters { network_reductions: 1, ..Default::default() },
         };
         plant.apply_due_events()?;
         plant.refresh_algebraic();
@@ -488,11 +458,8 @@ impl Plant {
             match (mc.two_axis, mc.p.two_axis) {
                 (true, Some(t)) => {
                     d[2] = (-s[2] - (t.x_d_pu - mc.p.x_dp_pu) * alg.id[g] + mc.efd_pu) / t.t_d0p_s;
-                    d[3] = if t.t_q0p_s > 0.0 {
-                        (-s[3] + (t.x_q_pu - mc.x_qp_pu) * alg.iq[g]) / t.t_q0p_s
-                    } else {
-                        0.0
-                    };
+                    d[3] =
+                        if t.t_q0p_s > 0.0 { (-s[3] + (t.x_q_pu - mc.x_qp_pu) * alg.iq[g]) / t.t_q0p_s } else { 0.0 };
                 }
                 _ => {
                     d[2] = 0.0;
@@ -512,16 +479,21 @@ impl Plant {
     /// it is solved exactly by one small dense system per call.
     fn network_solve(&mut self, x: &[f64], alg: &mut Algebraic) {
         let m = self.machines.len();
-        let y = &self.reduced.y_red;
         let sc = &mut self.scratch;
         for g in 0..m {
             let s = &x[NS * g..NS * g + NS];
             sc.rot[g] = rotor(s[0]);
             sc.e[g] = C64::new(s[3], s[2]) * sc.rot[g];
         }
-        matvec(y, &sc.e, &mut alg.i_net);
         let ns = sc.salient.len();
+        if !self.use_reduced {
+            self.net.currents_sparse(&self.reduced, &sc.e, &mut alg.i_net, &mut sc.v_bus, &mut sc.work);
+        } else {
+            let y = self.reduced.y_red.as_ref().expect("reduced form present");
+            matvec(y, &sc.e, &mut alg.i_net);
+        }
         if ns > 0 {
+            let y = self.reduced.y_red.as_ref().expect("the saliency solve uses the reduced form");
             // (I - M) iq = b over the salient machines.
             for (r, &i) in sc.salient.iter().enumerate() {
                 let ri = sc.rot[i].conj();
@@ -574,8 +546,7 @@ impl Plant {
     /// Apply every event due at the current tick, then re-reduce the network once.
     fn apply_due_events(&mut self) -> Result<()> {
         let mut changed = false;
-        while self.next_event < self.events.len() && self.events[self.next_event].tick <= self.tick
-        {
+        while self.next_event < self.events.len() && self.events[self.next_event].tick <= self.tick {
             let ev = self.events[self.next_event].clone();
             self.next_event += 1;
             self.apply(&ev)?;
@@ -583,7 +554,7 @@ impl Plant {
             changed = true;
         }
         if changed {
-            self.reduced = self.net.reduce(&self.case, &self.topo)?;
+            self.reduced = self.net.factor(&self.case, &self.topo, self.use_reduced)?;
             self.work.network_reductions += 1;
         }
         Ok(())
@@ -591,16 +562,11 @@ impl Plant {
 
     fn apply(&mut self, ev: &Event) -> Result<()> {
         let idx = self.case.bus_index();
-        let err = |reason: String| PlantError::Event {
-            event: format!("{} at tick {}", ev.kind, ev.tick),
-            reason,
-        };
+        let err = |reason: String| PlantError::Event { event: format!("{} at tick {}", ev.kind, ev.tick), reason };
         match &ev.kind {
             EventKind::BusFault { bus, r_pu, x_pu } => {
                 let b = idx[bus];
-                self.topo
-                    .faults
-                    .push((b, C64::new(1.0, 0.0) / C64::new(*r_pu, *x_pu)));
+                self.topo.faults.push((b, C64::new(1.0, 0.0) / C64::new(*r_pu, *x_pu)));
             }
             EventKind::ClearFault { bus } => {
                 let b = idx[bus];
@@ -611,16 +577,10 @@ impl Plant {
                 }
             }
             EventKind::TripBranch { from, to, ckt } | EventKind::CloseBranch { from, to, ckt } => {
-                let k = self
-                    .case
-                    .find_branch(*from, *to, ckt.as_deref())
-                    .map_err(err)?;
+                let k = self.case.find_branch(*from, *to, ckt.as_deref()).map_err(err)?;
                 let close = matches!(ev.kind, EventKind::CloseBranch { .. });
                 if self.topo.in_service[k] == close {
-                    return Err(err(format!(
-                        "branch is already {}",
-                        if close { "closed" } else { "open" }
-                    )));
+                    return Err(err(format!("branch is already {}", if close { "closed" } else { "open" })));
                 }
                 self.topo.in_service[k] = close;
             }
@@ -632,24 +592,15 @@ impl Plant {
 /// Static check of an event against the case (so a bad event fails before
 /// any result is written).
 fn check_event(case: &Case, ev: &Event) -> Result<()> {
-    let err = |reason: String| PlantError::Event {
-        event: ev.kind.to_string(),
-        reason,
-    };
+    let err = |reason: String| PlantError::Event { event: ev.kind.to_string(), reason };
     let known = |b: &u32| case.bus.iter().any(|x| x.id == *b);
     match &ev.kind {
         EventKind::BusFault { bus, r_pu, x_pu } => {
             if !known(bus) {
                 return Err(err(format!("bus {bus} is not in the case")));
             }
-            if !(r_pu.is_finite() && x_pu.is_finite())
-                || *r_pu < 0.0
-                || *x_pu < 0.0
-                || (*r_pu == 0.0 && *x_pu == 0.0)
-            {
-                return Err(err(
-                    "the fault impedance must be finite, non-negative and not zero".into(),
-                ));
+            if !(r_pu.is_finite() && x_pu.is_finite()) || *r_pu < 0.0 || *x_pu < 0.0 || (*r_pu == 0.0 && *x_pu == 0.0) {
+                return Err(err("the fault impedance must be finite, non-negative and not zero".into()));
             }
         }
         EventKind::ClearFault { bus } => {

@@ -3,8 +3,8 @@
 
 use crate::case::{BusKind, Case};
 use crate::error::{PlantError, Result};
-use crate::ybus::build_ybus;
-use nalgebra::{DMatrix, DVector};
+use crate::sparse::{SparseLu, Symbolic};
+use crate::ybus::{Csr, ybus_triplets};
 use num_complex::Complex64 as C64;
 
 /// Settings of the Newton-Raphson solve.
@@ -17,10 +17,7 @@ pub struct PowerFlowOptions {
 
 impl Default for PowerFlowOptions {
     fn default() -> Self {
-        PowerFlowOptions {
-            tolerance_pu: 1e-10,
-            max_iterations: 30,
-        }
+        PowerFlowOptions { tolerance_pu: 1e-10, max_iterations: 30 }
     }
 }
 
@@ -42,7 +39,7 @@ pub struct PowerFlowSolution {
 pub fn solve(case: &Case, opts: PowerFlowOptions) -> Result<PowerFlowSolution> {
     let n = case.bus.len();
     let idx = case.bus_index();
-    let ybus = build_ybus(case, &vec![true; case.branch.len()]);
+    let ybus = Csr::from_triplets(n, &ybus_triplets(case, &vec![true; case.branch.len()]));
     // Scheduled injections and voltage set points.
     let mut p_sch = vec![0.0; n];
     let mut q_sch = vec![0.0; n];
@@ -61,12 +58,8 @@ pub fn solve(case: &Case, opts: PowerFlowOptions) -> Result<PowerFlowSolution> {
         }
     }
     // Unknowns: angles of non-slack buses, magnitudes of PQ buses.
-    let pvpq: Vec<usize> = (0..n)
-        .filter(|&i| case.bus[i].kind != BusKind::Slack)
-        .collect();
-    let pq: Vec<usize> = (0..n)
-        .filter(|&i| case.bus[i].kind == BusKind::Pq)
-        .collect();
+    let pvpq: Vec<usize> = (0..n).filter(|&i| case.bus[i].kind != BusKind::Slack).collect();
+    let pq: Vec<usize> = (0..n).filter(|&i| case.bus[i].kind == BusKind::Pq).collect();
     let (na, nm) = (pvpq.len(), pq.len());
     let mut pos_a = vec![usize::MAX; n];
     let mut pos_m = vec![usize::MAX; n];
@@ -79,18 +72,12 @@ pub fn solve(case: &Case, opts: PowerFlowOptions) -> Result<PowerFlowSolution> {
 
     let injections = |vm: &[f64], va: &[f64]| -> Vec<C64> {
         let v: Vec<C64> = (0..n).map(|i| C64::from_polar(vm[i], va[i])).collect();
-        (0..n)
-            .map(|i| {
-                let mut cur = C64::new(0.0, 0.0);
-                for j in 0..n {
-                    cur += ybus[(i, j)] * v[j];
-                }
-                v[i] * cur.conj()
-            })
-            .collect()
+        let mut cur = vec![C64::new(0.0, 0.0); n];
+        ybus.mul(&v, &mut cur);
+        (0..n).map(|i| v[i] * cur[i].conj()).collect()
     };
-    let mismatch = |s: &[C64]| -> (DVector<f64>, f64, usize) {
-        let mut f = DVector::zeros(na + nm);
+    let mismatch = |s: &[C64]| -> (Vec<f64>, f64, usize) {
+        let mut f = vec![0.0; na + nm];
         let (mut worst, mut at) = (0.0_f64, 0);
         for &i in &pvpq {
             let d = s[i].re - p_sch[i];
@@ -109,59 +96,70 @@ pub fn solve(case: &Case, opts: PowerFlowOptions) -> Result<PowerFlowSolution> {
         (f, worst, at)
     };
 
+    // Jacobian pattern: every bus's unknowns couple to its own and to its
+    // neighbours' unknowns (structurally symmetric: P pairs with angle, Q
+    // with magnitude).
+    let vars = |i: usize| [pos_a[i], if pos_m[i] == usize::MAX { usize::MAX } else { na + pos_m[i] }];
+    let mut edges = Vec::new();
+    for i in 0..n {
+        for (j, _) in ybus.row(i).chain(std::iter::once((i, C64::new(0.0, 0.0)))) {
+            for a in vars(i) {
+                for b in vars(j) {
+                    if a != usize::MAX && b != usize::MAX && a != b {
+                        edges.push((a, b));
+                    }
+                }
+            }
+        }
+    }
+    let sym = Symbolic::new(na + nm, edges);
+    let mut work = vec![0.0; na + nm];
+
     let mut iterations = 0;
     loop {
         let s = injections(&vm, &va);
         let (f, worst, at) = mismatch(&s);
         if !worst.is_finite() || iterations >= opts.max_iterations {
-            return Err(PlantError::PowerFlow {
-                iterations,
-                mismatch_pu: worst,
-                worst_bus: case.bus[at].id,
-            });
+            return Err(PlantError::PowerFlow { iterations, mismatch_pu: worst, worst_bus: case.bus[at].id });
         }
         if worst < opts.tolerance_pu {
             break;
         }
         // Jacobian from the complex derivatives (dS/dVa, dS/dVm) of S = V conj(Y V).
         let v: Vec<C64> = (0..n).map(|i| C64::from_polar(vm[i], va[i])).collect();
-        let ibus: Vec<C64> = (0..n)
-            .map(|i| (0..n).map(|j| ybus[(i, j)] * v[j]).sum())
-            .collect();
-        let mut jac = DMatrix::zeros(na + nm, na + nm);
-        for &i in &pvpq {
-            for j in 0..n {
-                let y = ybus[(i, j)];
-                if y == C64::new(0.0, 0.0) && i != j {
-                    continue;
-                }
-                // dS_i/dVa_j and dS_i/dVm_j
-                let mut ds_da = -C64::i() * v[i] * (y * v[j]).conj();
-                let mut ds_dm = v[i] * (y * v[j] / vm[j]).conj();
-                if i == j {
-                    ds_da += C64::i() * v[i] * ibus[i].conj();
-                    ds_dm += v[i] / vm[i] * ibus[i].conj();
-                }
-                let r = pos_a[i];
-                if pos_a[j] != usize::MAX {
-                    jac[(r, pos_a[j])] = ds_da.re;
-                    if pos_m[i] != usize::MAX {
-                        jac[(na + pos_m[i], pos_a[j])] = ds_da.im;
-                    }
-                }
-                if pos_m[j] != usize::MAX {
-                    jac[(r, na + pos_m[j])] = ds_dm.re;
-                    if pos_m[i] != usize::MAX {
-                        jac[(na + pos_m[i], na + pos_m[j])] = ds_dm.im;
-                    }
-                }
+        let mut ibus = vec![C64::new(0.0, 0.0); n];
+        ybus.mul(&v, &mut ibus);
+        let mut jac: Vec<(usize, usize, f64)> = Vec::with_capacity(4 * ybus.val.len());
+        let mut put = |r: usize, c: usize, x: f64| {
+            if r != usize::MAX && c != usize::MAX {
+                jac.push((r, c, x));
             }
+        };
+        for &i in &pvpq {
+            let [ra, rm] = vars(i);
+            let entry = |j: usize, ds_da: C64, ds_dm: C64, put: &mut dyn FnMut(usize, usize, f64)| {
+                let [ca, cm] = vars(j);
+                put(ra, ca, ds_da.re);
+                put(ra, cm, ds_dm.re);
+                put(rm, ca, ds_da.im);
+                put(rm, cm, ds_dm.im);
+            };
+            for (j, y) in ybus.row(i) {
+                // dS_i/dVa_j and dS_i/dVm_j through the term Y_ij V_j.
+                let ds_da = -C64::i() * v[i] * (y * v[j]).conj();
+                let ds_dm = v[i] * (y * v[j] / vm[j]).conj();
+                entry(j, ds_da, ds_dm, &mut put);
+            }
+            // Through V_i itself.
+            entry(i, C64::i() * v[i] * ibus[i].conj(), v[i] / vm[i] * ibus[i].conj(), &mut put);
         }
-        let dx = jac.lu().solve(&(-f)).ok_or(PlantError::PowerFlow {
+        let lu = SparseLu::factor(&sym, &jac).map_err(|_| PlantError::PowerFlow {
             iterations,
             mismatch_pu: worst,
             worst_bus: case.bus[at].id,
         })?;
+        let mut dx: Vec<f64> = f.iter().map(|x| -x).collect();
+        lu.solve_in_place(&mut dx, &mut work);
         for &i in &pvpq {
             va[i] += dx[pos_a[i]];
         }
@@ -188,18 +186,8 @@ pub fn solve(case: &Case, opts: PowerFlowOptions) -> Result<PowerFlowSolution> {
         let total = s[i] + load_pu[i];
         let mva: f64 = at_bus.iter().map(|o| o.mbase_mva).sum();
         let share = g.mbase_mva / mva;
-        let p = if case.bus[i].kind == BusKind::Slack {
-            total.re * share
-        } else {
-            g.p_mw / case.base_mva
-        };
+        let p = if case.bus[i].kind == BusKind::Slack { total.re * share } else { g.p_mw / case.base_mva };
         s_gen_pu.push(C64::new(p, total.im * share));
     }
-    Ok(PowerFlowSolution {
-        v_pu,
-        s_inj_pu: s,
-        s_gen_pu,
-        iterations,
-        mismatch_pu,
-    })
+    Ok(PowerFlowSolution { v_pu, s_inj_pu: s, s_gen_pu, iterations, mismatch_pu })
 }

@@ -30,54 +30,32 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn err(&self, line: usize, reason: impl Into<String>) -> PlantError {
-        PlantError::Parse {
-            file: self.file.to_string(),
-            line,
-            reason: reason.into(),
-        }
+        PlantError::Parse { file: self.file.to_string(), line, reason: reason.into() }
     }
 
     fn num(&self, r: &Record, i: usize, name: &str) -> Result<f64> {
         let s = r.fields.get(i).ok_or_else(|| {
             self.err(
                 r.line,
-                format!(
-                    "record ends after {} fields; field {} ({name}) is missing",
-                    r.fields.len(),
-                    i + 1
-                ),
+                format!("record ends after {} fields; field {} ({name}) is missing", r.fields.len(), i + 1),
             )
         })?;
-        let v: f64 = s.parse().map_err(|_| {
-            self.err(
-                r.line,
-                format!("field {} ({name}) = '{s}' is not a number", i + 1),
-            )
-        })?;
+        let v: f64 =
+            s.parse().map_err(|_| self.err(r.line, format!("field {} ({name}) = '{s}' is not a number", i + 1)))?;
         if !v.is_finite() {
-            return Err(self.err(
-                r.line,
-                format!("field {} ({name}) = '{s}' is not a finite number", i + 1),
-            ));
+            return Err(self.err(r.line, format!("field {} ({name}) = '{s}' is not a finite number", i + 1)));
         }
         Ok(v)
     }
 
     fn num_or(&self, r: &Record, i: usize, name: &str, default: f64) -> Result<f64> {
-        if r.fields.get(i).is_none_or(|s| s.is_empty()) {
-            Ok(default)
-        } else {
-            self.num(r, i, name)
-        }
+        if r.fields.get(i).is_none_or(|s| s.is_empty()) { Ok(default) } else { self.num(r, i, name) }
     }
 
     fn int(&self, r: &Record, i: usize, name: &str) -> Result<i64> {
         let v = self.num(r, i, name)?;
         if v.fract() != 0.0 {
-            return Err(self.err(
-                r.line,
-                format!("field {} ({name}) = {v} is not an integer", i + 1),
-            ));
+            return Err(self.err(r.line, format!("field {} ({name}) = {v} is not an integer", i + 1)));
         }
         Ok(v as i64)
     }
@@ -91,10 +69,7 @@ impl Reader<'_> {
     }
 
     fn text(&self, r: &Record, i: usize) -> String {
-        r.fields
-            .get(i)
-            .map(|s| s.trim().to_string())
-            .unwrap_or_default()
+        r.fields.get(i).map(|s| s.trim().to_string()).unwrap_or_default()
     }
 }
 
@@ -160,30 +135,16 @@ const INDUCTION: &str = "induction machine";
 
 /// Read a RAW v33 network and its DYR dynamic data into a validated case.
 /// Returns the case and the reader's warnings (one per kind of omission).
-pub fn read_case(
-    raw: &str,
-    raw_file: &str,
-    dyr: &str,
-    dyr_file: &str,
-) -> Result<(Case, Vec<String>)> {
+pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result<(Case, Vec<String>)> {
     let rd = Reader { file: raw_file };
     let lines: Vec<&str> = raw.lines().collect();
     if lines.len() < 3 {
-        return Err(rd.err(
-            lines.len().max(1),
-            "file ends before the three header lines",
-        ));
+        return Err(rd.err(lines.len().max(1), "file ends before the three header lines"));
     }
-    let head = Record {
-        line: 1,
-        fields: split_fields(lines[0]),
-    };
+    let head = Record { line: 1, fields: split_fields(lines[0]) };
     let ic = rd.int(&head, 0, "IC")?;
     if ic != 0 {
-        return Err(rd.err(
-            1,
-            format!("IC = {ic}: only a base case (IC = 0) can be read, not a change case"),
-        ));
+        return Err(rd.err(1, format!("IC = {ic}: only a base case (IC = 0) can be read, not a change case")));
     }
     let sbase = rd.num(&head, 1, "SBASE")?;
     if sbase <= 0.0 {
@@ -191,10 +152,7 @@ pub fn read_case(
     }
     let rev = rd.num_or(&head, 2, "REV", 33.0)?;
     if rev != 33.0 {
-        return Err(rd.err(
-            1,
-            format!("REV = {rev}: only PSS/E version 33 RAW files are read"),
-        ));
+        return Err(rd.err(1, format!("REV = {rev}: only PSS/E version 33 RAW files are read")));
     }
     let freq = rd.num_or(&head, 5, "BASFRQ", 60.0)?;
     let freq = if freq > 0.0 { freq } else { 60.0 };
@@ -224,10 +182,7 @@ pub fn read_case(
         if s > SECTIONS.len() {
             break;
         }
-        sections[s].push(Record {
-            line: i + 1,
-            fields: f,
-        });
+        sections[s].push(Record { line: i + 1, fields: f });
     }
     if !ended && s < 6 {
         return Err(rd.err(
@@ -260,17 +215,10 @@ pub fn read_case(
             }
             _ => return Err(rd.err(r.line, format!("bus {id}: IDE = {ide} is not 1, 2, 3 or 4"))),
         };
-        if base_kv
-            .insert(id, if kv > 0.0 { kv } else { 1.0 })
-            .is_some()
-        {
+        if base_kv.insert(id, if kv > 0.0 { kv } else { 1.0 }).is_some() {
             return Err(rd.err(r.line, format!("bus {id} is defined twice")));
         }
-        buses.push(Bus {
-            id,
-            kind,
-            base_kv: if kv > 0.0 { kv } else { 1.0 },
-        });
+        buses.push(Bus { id, kind, base_kv: if kv > 0.0 { kv } else { 1.0 } });
     }
     if !isolated.is_empty() {
         skipped.insert("isolated bus (IDE = 4)", isolated.len());
@@ -279,10 +227,7 @@ pub fn read_case(
         if base_kv.contains_key(&b) {
             Ok(())
         } else {
-            Err(rd.err(
-                r.line,
-                format!("{what} refers to bus {b}, which is not an in-service bus of the file"),
-            ))
+            Err(rd.err(r.line, format!("{what} refers to bus {b}, which is not an in-service bus of the file")))
         }
     };
 
@@ -303,18 +248,10 @@ pub fn read_case(
         if ip != 0.0 || iq != 0.0 {
             const_current += 1;
         }
-        loads.push(Load {
-            bus,
-            p_mw: pl + ip,
-            q_mvar: ql + iq,
-        });
+        loads.push(Load { bus, p_mw: pl + ip, q_mvar: ql + iq });
         if yp != 0.0 || yq != 0.0 {
             // YQ is the reactive power drawn at 1 pu (inductive positive).
-            shunts.push(Shunt {
-                bus,
-                g_mw: yp,
-                b_mvar: -yq,
-            });
+            shunts.push(Shunt { bus, g_mw: yp, b_mvar: -yq });
         }
     }
     if const_current > 0 {
@@ -331,11 +268,7 @@ pub fn read_case(
             *skipped.entry("out-of-service fixed shunt").or_default() += 1;
             continue;
         }
-        shunts.push(Shunt {
-            bus,
-            g_mw: rd.num(r, 3, "GL")?,
-            b_mvar: rd.num(r, 4, "BL")?,
-        });
+        shunts.push(Shunt { bus, g_mw: rd.num(r, 3, "GL")?, b_mvar: rd.num(r, 4, "BL")? });
     }
 
     // Generators (G1..Gn in record order of the in-service ones).
@@ -395,11 +328,7 @@ pub fn read_case(
         );
         for (b, g, bb) in [(from, gi, bi), (to, gj, bj)] {
             if g != 0.0 || bb != 0.0 {
-                shunts.push(Shunt {
-                    bus: b,
-                    g_mw: g * sbase,
-                    b_mvar: bb * sbase,
-                });
+                shunts.push(Shunt { bus: b, g_mw: g * sbase, b_mvar: bb * sbase });
             }
         }
         branches.push(Branch {
@@ -423,18 +352,14 @@ pub fn read_case(
         let to = rd.bus_no(r1, 1, "transformer bus J")?;
         let k3 = rd.int(r1, 2, "K")?;
         if k3 != 0 {
-            return Err(rd.err(
-                r1.line,
-                format!(
-                    "transformer {from}-{to}-{k3}: three-winding transformers are not supported"
-                ),
-            ));
+            return Err(
+                rd.err(r1.line, format!("transformer {from}-{to}-{k3}: three-winding transformers are not supported"))
+            );
         }
         if k + 3 >= xf.len() {
-            return Err(rd.err(
-                r1.line,
-                format!("transformer {from}-{to}: record needs 4 lines, the section ends first"),
-            ));
+            return Err(
+                rd.err(r1.line, format!("transformer {from}-{to}: record needs 4 lines, the section ends first"))
+            );
         }
         let (r2, r3, r4) = (&xf[k + 1], &xf[k + 2], &xf[k + 3]);
         k += 4;
@@ -442,15 +367,8 @@ pub fn read_case(
         known(r1, from, &what)?;
         known(r1, to, &what)?;
         let ckt = rd.text(r1, 3);
-        let (cw, cz, cm) = (
-            rd.int(r1, 4, "CW")?,
-            rd.int(r1, 5, "CZ")?,
-            rd.int(r1, 6, "CM")?,
-        );
-        let (mag1, mag2) = (
-            rd.num_or(r1, 7, "MAG1", 0.0)?,
-            rd.num_or(r1, 8, "MAG2", 0.0)?,
-        );
+        let (cw, cz, cm) = (rd.int(r1, 4, "CW")?, rd.int(r1, 5, "CZ")?, rd.int(r1, 6, "CM")?);
+        let (mag1, mag2) = (rd.num_or(r1, 7, "MAG1", 0.0)?, rd.num_or(r1, 8, "MAG2", 0.0)?);
         let stat = rd.int(r1, 11, "STAT")?;
         if stat == 0 {
             *skipped.entry("out-of-service transformer").or_default() += 1;
@@ -462,19 +380,13 @@ pub fn read_case(
             2 => {
                 let sb = rd.num(r2, 2, "SBASE1-2")?;
                 if sb <= 0.0 {
-                    return Err(rd.err(
-                        r2.line,
-                        format!("{what}: SBASE1-2 = {sb} must be positive with CZ = 2"),
-                    ));
+                    return Err(rd.err(r2.line, format!("{what}: SBASE1-2 = {sb} must be positive with CZ = 2")));
                 }
                 r *= sbase / sb;
                 x *= sbase / sb;
             }
             _ => {
-                return Err(rd.err(
-                    r1.line,
-                    format!("{what}: CZ = {cz} is not supported (use 1 or 2)"),
-                ));
+                return Err(rd.err(r1.line, format!("{what}: CZ = {cz} is not supported (use 1 or 2)")));
             }
         }
         let (w1, ang) = (rd.num(r3, 0, "WINDV1")?, rd.num_or(r3, 2, "ANG1", 0.0)?);
@@ -492,23 +404,13 @@ pub fn read_case(
             _ => return Err(rd.err(r1.line, format!("{what}: CW = {cw} is not 1, 2 or 3"))),
         };
         if !(t1 > 0.0 && t2 > 0.0) {
-            return Err(rd.err(
-                r3.line,
-                format!("{what}: winding ratios {t1}, {t2} must be positive"),
-            ));
+            return Err(rd.err(r3.line, format!("{what}: winding ratios {t1}, {t2} must be positive")));
         }
         if cm != 1 {
-            return Err(rd.err(
-                r1.line,
-                format!("{what}: CM = {cm} is not supported (use 1)"),
-            ));
+            return Err(rd.err(r1.line, format!("{what}: CM = {cm} is not supported (use 1)")));
         }
         if mag1 != 0.0 || mag2 != 0.0 {
-            shunts.push(Shunt {
-                bus: from,
-                g_mw: mag1 * sbase,
-                b_mvar: mag2 * sbase,
-            });
+            shunts.push(Shunt { bus: from, g_mw: mag1 * sbase, b_mvar: mag2 * sbase });
         }
         // The winding-2 ratio moves to the impedance: z' = z t2^2, tap = t1/t2.
         branches.push(Branch {
@@ -538,14 +440,8 @@ pub fn read_case(
     // Dynamic data.
     read_dyr(dyr, dyr_file, &mut gens, &mut warnings)?;
     if !skipped.is_empty() {
-        let list: Vec<String> = skipped
-            .iter()
-            .map(|(k, n)| format!("{n} {k} record(s)"))
-            .collect();
-        warnings.push(format!(
-            "{raw_file}: not modelled, ignored: {}",
-            list.join(", ")
-        ));
+        let list: Vec<String> = skipped.iter().map(|(k, n)| format!("{n} {k} record(s)")).collect();
+        warnings.push(format!("{raw_file}: not modelled, ignored: {}", list.join(", ")));
     }
     for (g, line) in &gens {
         if g.h_s == 0.0 {
@@ -593,12 +489,7 @@ pub fn read_case(
 
 /// Parse DYR records ("BUS 'MODEL' ID params... /", possibly over several
 /// lines) and fill in the generators' dynamic data.
-fn read_dyr(
-    dyr: &str,
-    file: &str,
-    gens: &mut [(Generator, usize)],
-    warnings: &mut Vec<String>,
-) -> Result<()> {
+fn read_dyr(dyr: &str, file: &str, gens: &mut [(Generator, usize)], warnings: &mut Vec<String>) -> Result<()> {
     let rd = Reader { file };
     let mut records: Vec<Record> = Vec::new();
     let mut cur: Option<Record> = None;
@@ -609,24 +500,14 @@ fn read_dyr(
         };
         let f = split_fields(body);
         if !f.is_empty() {
-            cur.get_or_insert_with(|| Record {
-                line: i + 1,
-                fields: Vec::new(),
-            })
-            .fields
-            .extend(f);
+            cur.get_or_insert_with(|| Record { line: i + 1, fields: Vec::new() }).fields.extend(f);
         }
-        if ends {
-            if let Some(r) = cur.take() {
-                records.push(r);
-            }
+        if ends && let Some(r) = cur.take() {
+            records.push(r);
         }
     }
     if let Some(r) = cur {
-        return Err(rd.err(
-            r.line,
-            "record is not terminated by '/' before the end of the file",
-        ));
+        return Err(rd.err(r.line, "record is not terminated by '/' before the end of the file"));
     }
     let mut unknown: BTreeMap<String, usize> = BTreeMap::new();
     let mut two_axis = 0;
@@ -645,21 +526,15 @@ fn read_dyr(
             .find(|(g, _)| g.bus == bus && g.machine_id == id)
             .ok_or_else(|| rd.err(r.line, format!("{model} for bus {bus} id '{id}': there is no in-service generator with that bus and id in the RAW file")))?;
         if let Some(prev) = seen.insert((bus, id.clone()), r.line) {
-            return Err(rd.err(
-                r.line,
-                format!(
-                    "generator at bus {bus} id '{id}' already has a machine model (line {prev})"
-                ),
-            ));
+            return Err(
+                rd.err(r.line, format!("generator at bus {bus} id '{id}' already has a machine model (line {prev})"))
+            );
         }
         let g = &mut g.0;
         let p = |i: usize, name: &str| -> Result<f64> {
             let v = rd.num(r, i, name)?;
             if v < 0.0 {
-                return Err(rd.err(
-                    r.line,
-                    format!("{model} at bus {bus}: {name} = {v} must not be negative"),
-                ));
+                return Err(rd.err(r.line, format!("{model} at bus {bus}: {name} = {v} must not be negative")));
             }
             Ok(v)
         };
@@ -669,13 +544,7 @@ fn read_dyr(
             _ => 15,
         };
         if r.fields.len() < need {
-            return Err(rd.err(
-                r.line,
-                format!(
-                    "{model} at bus {bus}: {} fields, {need} expected",
-                    r.fields.len()
-                ),
-            ));
+            return Err(rd.err(r.line, format!("{model} at bus {bus}: {} fields, {need} expected", r.fields.len())));
         }
         match model.as_str() {
             "GENCLS" => {
@@ -713,10 +582,7 @@ fn read_dyr(
             }
         }
         if g.h_s == 0.0 {
-            return Err(rd.err(
-                r.line,
-                format!("{model} at bus {bus}: H = 0; a machine needs inertia"),
-            ));
+            return Err(rd.err(r.line, format!("{model} at bus {bus}: H = 0; a machine needs inertia")));
         }
     }
     if two_axis > 0 {
@@ -727,10 +593,7 @@ fn read_dyr(
     }
     if !unknown.is_empty() {
         let list: Vec<String> = unknown.iter().map(|(k, n)| format!("{n} {k}")).collect();
-        warnings.push(format!(
-            "{file}: dynamic models not modelled, ignored: {}",
-            list.join(", ")
-        ));
+        warnings.push(format!("{file}: dynamic models not modelled, ignored: {}", list.join(", ")));
     }
     Ok(())
 }
@@ -754,14 +617,8 @@ mod tests {
 
     #[test]
     fn fields_split_on_commas_blanks_and_quotes() {
-        assert_eq!(
-            split_fields("1,'BUS 1   ', 345.0,1 / comment"),
-            vec!["1", "BUS 1", "345.0", "1"]
-        );
-        assert_eq!(
-            split_fields("39 'GENCLS' 1 10.0 0.0 /"),
-            vec!["39", "GENCLS", "1", "10.0", "0.0"]
-        );
+        assert_eq!(split_fields("1,'BUS 1   ', 345.0,1 / comment"), vec!["1", "BUS 1", "345.0", "1"]);
+        assert_eq!(split_fields("39 'GENCLS' 1 10.0 0.0 /"), vec!["39", "GENCLS", "1", "10.0", "0.0"]);
         assert_eq!(split_fields("1, ,3"), vec!["1", "", "3"]);
         assert_eq!(split_fields("0 / END OF BUS DATA"), vec!["0"]);
     }

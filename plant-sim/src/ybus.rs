@@ -1,7 +1,7 @@
-//! Bus admittance matrix (system per unit) from branches and shunts.
+//! Bus admittance matrix (system per unit) from branches and shunts, kept
+//! sparse (compressed rows) so that large cases stay cheap.
 
 use crate::case::{Branch, Case};
-use nalgebra::DMatrix;
 use num_complex::Complex64 as C64;
 
 /// The four pi-model admittances of a branch with an off-nominal tap on the
@@ -17,26 +17,69 @@ pub fn branch_admittances(br: &Branch) -> [C64; 4] {
     [yff, yft, ytf, ytt]
 }
 
-/// Dense Ybus of the in-service branches (`in_service[k]` for branch k) and
-/// the case's fixed shunts. Rows and columns follow `case.bus` order.
-pub fn build_ybus(case: &Case, in_service: &[bool]) -> DMatrix<C64> {
-    let n = case.bus.len();
+/// Ybus entries as (row, column, value) triplets in `case.bus` order, for
+/// the branches with `in_service[k]` and the case's fixed shunts.
+/// Duplicates are to be summed.
+pub fn ybus_triplets(case: &Case, in_service: &[bool]) -> Vec<(usize, usize, C64)> {
     let idx = case.bus_index();
-    let mut y = DMatrix::from_element(n, n, C64::new(0.0, 0.0));
+    let mut t = Vec::with_capacity(4 * case.branch.len() + case.shunt.len());
     for (k, br) in case.branch.iter().enumerate() {
         if !in_service[k] {
             continue;
         }
-        let (f, t) = (idx[&br.from], idx[&br.to]);
+        let (f, to) = (idx[&br.from], idx[&br.to]);
         let [yff, yft, ytf, ytt] = branch_admittances(br);
-        y[(f, f)] += yff;
-        y[(f, t)] += yft;
-        y[(t, f)] += ytf;
-        y[(t, t)] += ytt;
+        t.extend([(f, f, yff), (f, to, yft), (to, f, ytf), (to, to, ytt)]);
     }
     for s in &case.shunt {
         let i = idx[&s.bus];
-        y[(i, i)] += C64::new(s.g_mw, s.b_mvar) / case.base_mva;
+        t.push((i, i, C64::new(s.g_mw, s.b_mvar) / case.base_mva));
     }
-    y
+    t
+}
+
+/// A square sparse matrix in compressed rows (duplicates summed).
+#[derive(Debug, Clone)]
+pub struct Csr {
+    pub n: usize,
+    pub row_ptr: Vec<usize>,
+    pub col: Vec<usize>,
+    pub val: Vec<C64>,
+}
+
+impl Csr {
+    pub fn from_triplets(n: usize, trip: &[(usize, usize, C64)]) -> Csr {
+        let mut rows: Vec<Vec<(usize, C64)>> = vec![Vec::new(); n];
+        for &(i, j, v) in trip {
+            rows[i].push((j, v));
+        }
+        let mut row_ptr = Vec::with_capacity(n + 1);
+        let (mut col, mut val) = (Vec::new(), Vec::new());
+        row_ptr.push(0);
+        for r in &mut rows {
+            r.sort_by_key(|e| e.0);
+            for &(j, v) in r.iter() {
+                if col.len() > *row_ptr.last().unwrap() && *col.last().unwrap() == j {
+                    *val.last_mut().unwrap() += v;
+                } else {
+                    col.push(j);
+                    val.push(v);
+                }
+            }
+            row_ptr.push(col.len());
+        }
+        Csr { n, row_ptr, col, val }
+    }
+
+    /// Entries of row i as (column, value).
+    pub fn row(&self, i: usize) -> impl Iterator<Item = (usize, C64)> + '_ {
+        (self.row_ptr[i]..self.row_ptr[i + 1]).map(move |s| (self.col[s], self.val[s]))
+    }
+
+    /// out = self * v
+    pub fn mul(&self, v: &[C64], out: &mut [C64]) {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.row(i).map(|(j, y)| y * v[j]).sum();
+        }
+    }
 }

@@ -1,1 +1,131 @@
+//! Bad input gives an error that names the file and line (or the element)
+//! and the reason.
 
+use plant_sim::psse::read_case;
+use plant_sim::{Case, Event, EventKind, FaultSpec, Plant, PlantConfig};
+
+const RAW: &str = include_str!("data/ne39.raw");
+const DYR: &str = include_str!("data/ne39_gencls.dyr");
+
+fn raw_err(raw: &str, dyr: &str) -> String {
+    read_case(raw, "case.raw", dyr, "case.dyr").unwrap_err().to_string()
+}
+
+/// The 1-based line of the first line of `raw` that starts with `prefix`.
+fn line_of(raw: &str, prefix: &str) -> usize {
+    raw.lines().position(|l| l.starts_with(prefix)).unwrap() + 1
+}
+
+#[test]
+fn fixture_reads_cleanly() {
+    let (case, warnings) = read_case(RAW, "ne39.raw", DYR, "ne39_gencls.dyr").unwrap();
+    assert_eq!(case.generator.len(), 10);
+    assert_eq!(case.bus.len(), 39);
+    assert_eq!(case.branch.len(), 46);
+    assert!(warnings.is_empty(), "{warnings:?}");
+}
+
+#[test]
+fn truncated_raw_names_the_section() {
+    let cut: String = RAW.lines().take(30).collect::<Vec<_>>().join("\n");
+    let e = raw_err(&cut, DYR);
+    assert!(e.starts_with("case.raw:30:") && e.contains("ends inside the bus data"), "{e}");
+}
+
+#[test]
+fn malformed_number_names_line_and_field() {
+    let raw = RAW.replacen("17,'BUS17   ', 345.0000,1", "17,'BUS17   ', 3x5.0,1", 1);
+    let e = raw_err(&raw, DYR);
+    let line = line_of(&raw, "17,'BUS17");
+    assert!(e.starts_with(&format!("case.raw:{line}:")) && e.contains("BASKV") && e.contains("3x5.0"), "{e}");
+}
+
+#[test]
+fn short_record_names_the_missing_field() {
+    let raw = RAW.replacen(
+        "1,2,'1 ',0.003500,0.041100,0.698700,0.0,0.0,0.0,0.0,0.0,0.0,0.0,1,1,0.0,1,1.0",
+        "1,2,'1 ',0.003500",
+        1,
+    );
+    let e = raw_err(&raw, DYR);
+    let line = line_of(&raw, "1,2,'1 ',0.003500");
+    assert!(e.starts_with(&format!("case.raw:{line}:")) && e.contains("record ends after 4 fields"), "{e}");
+}
+
+#[test]
+fn branch_to_unknown_bus() {
+    let raw = RAW.replacen("1,2,'1 ',", "1,99,'1 ',", 1);
+    let e = raw_err(&raw, DYR);
+    let line = line_of(&raw, "1,99,");
+    assert!(e.starts_with(&format!("case.raw:{line}:")) && e.contains("bus 99"), "{e}");
+}
+
+#[test]
+fn wrong_revision_is_refused() {
+    let raw = RAW.replacen("0, 100.00, 33,", "0, 100.00, 35,", 1);
+    assert!(raw_err(&raw, DYR).contains("only PSS/E version 33"));
+}
+
+#[test]
+fn dyr_errors() {
+    // Unterminated record.
+    let e = raw_err(RAW, "39 'GENCLS' 1 10.0 0.0");
+    assert!(e.starts_with("case.dyr:1:") && e.contains("not terminated"), "{e}");
+    // Negative inertia.
+    let dyr = DYR.replacen("39 'GENCLS' 1 10.0000", "39 'GENCLS' 1 -10.0", 1);
+    let e = raw_err(RAW, &dyr);
+    assert!(e.contains("case.dyr:1:") && e.contains("H = -10"), "{e}");
+    // A record for a machine the RAW file does not have.
+    let e = raw_err(RAW, &format!("{DYR}12 'GENCLS' 1 3.0 0.0 /\n"));
+    assert!(e.contains("case.dyr:11:") && e.contains("bus 12"), "{e}");
+    // A machine without dynamic data.
+    let dyr: String = DYR.lines().skip(1).map(|l| format!("{l}\n")).collect();
+    let e = raw_err(RAW, &dyr);
+    assert!(e.contains("G1 at bus 39") && e.contains("has no GENCLS"), "{e}");
+}
+
+#[test]
+fn unmodelled_dyr_records_are_listed_in_one_warning() {
+    let dyr = format!(
+        "{DYR}30 'IEEET1' 1 0.0 400.0 0.04 7.3 -7.3 1.0 0.46 3.36 0.05 0.3 0.0 0.0 0.0 0.0 /\n31 'TGOV1' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n"
+    );
+    let (_, warnings) = read_case(RAW, "r.raw", &dyr, "d.dyr").unwrap();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(warnings[0].contains("1 IEEET1") && warnings[0].contains("1 TGOV1"), "{warnings:?}");
+}
+
+#[test]
+fn nan_and_negative_case_parameters() {
+    let text = plant_sim::case::NE39_TOML.replacen("h_s = 5.411", "h_s = nan", 1);
+    let e = Case::from_toml_str(&text, "c.toml").unwrap_err().to_string();
+    assert!(e.contains("generator G2 at bus 31") && e.contains("h_s = NaN"), "{e}");
+    let text = plant_sim::case::NE39_TOML.replacen("r_pu = 0.0035", "r_pu = -0.0035", 1);
+    let e = Case::from_toml_str(&text, "c.toml").unwrap_err().to_string();
+    assert!(e.contains("branch 1-2:1") && e.contains("must not be negative"), "{e}");
+    let text = plant_sim::case::NE39_TOML.replacen("{ from = 1, to = 2,", "{ from = 1, to = 92,", 1);
+    let e = Case::from_toml_str(&text, "c.toml").unwrap_err().to_string();
+    assert!(e.contains("branch 1-92:1") && e.contains("unknown bus 92"), "{e}");
+    let text = plant_sim::case::NE39_TOML.replacen("base_mva = 100.0", "base_mva = 100.0\nbogus = 1", 1);
+    let e = Case::from_toml_str(&text, "c.toml").unwrap_err().to_string();
+    assert!(e.starts_with("c.toml:") && e.contains("bogus"), "{e}");
+}
+
+#[test]
+fn bad_events() {
+    let case = Case::ne39();
+    let mut f = FaultSpec::table_ii(1).unwrap();
+    f.bus = 77;
+    let e = f.events(&case, 1e-3).unwrap_err().to_string();
+    assert!(e.contains("bus 77 is not in the case"), "{e}");
+    let mut f = FaultSpec::table_ii(1).unwrap();
+    f.trip = Some((17, 19, None));
+    let e = f.events(&case, 1e-3).unwrap_err().to_string();
+    assert!(e.contains("no branch between buses 17 and 19"), "{e}");
+    assert!(FaultSpec::table_ii(5).is_err());
+    let ev = vec![Event { tick: 3, kind: EventKind::TripBranch { from: 1, to: 5, ckt: None } }];
+    let e = Plant::new(&case, PlantConfig::default(), ev).err().unwrap().to_string();
+    assert!(e.contains("trip branch 1-5") && e.contains("no branch"), "{e}");
+    let mut f = FaultSpec::table_ii(1).unwrap();
+    f.x_pu = -1.0;
+    assert!(f.events(&case, 1e-3).unwrap_err().to_string().contains("fault impedance"));
+}

@@ -5,16 +5,8 @@ use plant_sim::{Case, FaultSpec, MachineModel, Plant, PlantConfig};
 fn angles_at_1s(model: MachineModel, substeps: u32) -> Vec<f64> {
     let case = Case::ne39();
     let tick_s = 20e-3;
-    let events = FaultSpec::table_ii(1)
-        .unwrap()
-        .events(&case, tick_s)
-        .unwrap();
-    let cfg = PlantConfig {
-        model,
-        tick_s,
-        substeps,
-        ..Default::default()
-    };
+    let events = FaultSpec::table_ii(1).unwrap().events(&case, tick_s).unwrap();
+    let cfg = PlantConfig { model, tick_s, substeps, ..Default::default() };
     let mut plant = Plant::new(&case, cfg, events).unwrap();
     let u = vec![0.0; plant.n_generators()];
     for _ in 0..50 {
@@ -27,26 +19,15 @@ fn observed_order(model: MachineModel) -> f64 {
     // Steps h = 20, 10, 5, 2.5 ms. With errors C h^p, successive differences
     // shrink by 2^p. (At 1 ms the error is already ~1e-10 rad and the
     // ratios drown in round-off, so the steps are large on purpose.)
-    let x: Vec<Vec<f64>> = [1, 2, 4, 8]
-        .iter()
-        .map(|&s| angles_at_1s(model, s))
-        .collect();
-    let diff = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .map(|(p, q)| (p - q).abs())
-            .fold(0.0, f64::max)
-    };
+    let x: Vec<Vec<f64>> = [1, 2, 4, 8].iter().map(|&s| angles_at_1s(model, s)).collect();
+    let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
     let d1 = diff(&x[0], &x[1]);
     let d2 = diff(&x[1], &x[2]);
     let d3 = diff(&x[2], &x[3]);
     let p1 = (d1 / d2).log2();
     let p2 = (d2 / d3).log2();
     eprintln!("{model:?}: differences {d1:.3e} {d2:.3e} {d3:.3e}, observed order {p1:.3} {p2:.3}");
-    assert!(
-        (p1 - 4.0).abs() < 0.3,
-        "observed order {p1} between 20 and 10 ms"
-    );
+    assert!((p1 - 4.0).abs() < 0.3, "observed order {p1} between 20 and 10 ms");
     p2
 }
 

@@ -34,10 +34,7 @@ fn event_times_must_be_on_step_boundaries() {
     assert_eq!(tick_of(0.5, 1e-3, "t").unwrap(), 500);
     assert_eq!(tick_of(0.6, 1e-3, "t").unwrap(), 600);
     let e = tick_of(0.5005, 1e-3, "fault time").unwrap_err().to_string();
-    assert!(
-        e.contains("fault time") && e.contains("not a multiple"),
-        "{e}"
-    );
+    assert!(e.contains("fault time") && e.contains("not a multiple"), "{e}");
     assert!(tick_of(-1.0, 1e-3, "t").is_err());
     assert!(tick_of(f64::NAN, 1e-3, "t").is_err());
 }
@@ -45,11 +42,8 @@ fn event_times_must_be_on_step_boundaries() {
 #[test]
 fn ess_input_is_limited_by_capacity_and_enters_the_swing_equation() {
     let case = Case::ne39();
-    let cfg = PlantConfig {
-        model: MachineModel::Classical,
-        ess_capacity_pu: Some(vec![0.5; 10]),
-        ..Default::default()
-    };
+    let cfg =
+        PlantConfig { model: MachineModel::Classical, ess_capacity_pu: Some(vec![0.5; 10]), ..Default::default() };
     let mut plant = Plant::new(&case, cfg, vec![]).unwrap();
     let mut u = vec![0.0; 10];
     u[1] = 3.0; // above C = 0.5: applied as 0.5 (eq. 24)

@@ -2,19 +2,13 @@ use plant_sim::{Case, MachineModel, Plant, PlantConfig};
 
 fn flat_run(model: MachineModel) {
     let case = Case::ne39();
-    let cfg = PlantConfig {
-        model,
-        ..Default::default()
-    };
+    let cfg = PlantConfig { model, ..Default::default() };
     let mut plant = Plant::new(&case, cfg, vec![]).unwrap();
     // Initial residual: the power flow is solved to 1e-10 pu, so every
     // derivative is at that level (rotor angles scale by omega_s = 377).
     let dx = plant.derivatives();
     let worst = dx.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-    assert!(
-        worst < 1e-7,
-        "{model:?}: largest initial derivative {worst}"
-    );
+    assert!(worst < 1e-7, "{model:?}: largest initial derivative {worst}");
     let u = vec![0.0; plant.n_generators()];
     let mut max_dev = 0.0_f64;
     for _ in 0..10_000 {

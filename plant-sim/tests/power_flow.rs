@@ -12,24 +12,12 @@ fn ne39_matches_matpower_solution() {
     let case = Case::ne39();
     let pf = powerflow::solve(&case, PowerFlowOptions::default()).unwrap();
     assert!(pf.mismatch_pu < 1e-8, "mismatch {}", pf.mismatch_pu);
-    assert!(
-        pf.iterations >= 2 && pf.iterations <= 8,
-        "iterations {}",
-        pf.iterations
-    );
+    assert!(pf.iterations >= 2 && pf.iterations <= 8, "iterations {}", pf.iterations);
     let idx = case.bus_index();
     for &(bus, vm, va_deg) in &MATPOWER_CASE39_V {
         let v = pf.v_pu[idx[&bus]];
-        assert!(
-            (v.norm() - vm).abs() <= 2e-7,
-            "bus {bus}: |V| {} vs {vm}",
-            v.norm()
-        );
-        assert!(
-            (v.arg().to_degrees() - va_deg).abs() <= 2e-6,
-            "bus {bus}: angle {} vs {va_deg}",
-            v.arg().to_degrees()
-        );
+        assert!((v.norm() - vm).abs() <= 2e-7, "bus {bus}: |V| {} vs {vm}", v.norm());
+        assert!((v.arg().to_degrees() - va_deg).abs() <= 2e-6, "bus {bus}: angle {} vs {va_deg}", v.arg().to_degrees());
     }
     // Slack generation: MATPOWER lists Pg = 677.871 MW, Qg = 221.574 Mvar at bus 31.
     let g2 = case.generator.iter().position(|g| g.name == "G2").unwrap();
@@ -48,8 +36,5 @@ fn non_convergent_power_flow_is_reported() {
     }
     let err = powerflow::solve(&case, PowerFlowOptions::default()).unwrap_err();
     let msg = err.to_string();
-    assert!(
-        msg.contains("did not converge") && msg.contains("at bus"),
-        "{msg}"
-    );
+    assert!(msg.contains("did not converge") && msg.contains("at bus"), "{msg}");
 }

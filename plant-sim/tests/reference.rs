@@ -1,1 +1,113 @@
+//! NE-39 fault trajectories against ANDES 2.0.0 (an independent simulator,
+//! implicit trapezoid at 0.1 ms), classical machines, constant-impedance
+//! loads, Table II faults 1-4. How the reference was made, with every
+//! setting: reference/README.md and reference/andes_ne39.py. The CSV files
+//! are that script's output, committed; this test never reruns ANDES.
+//!
+//! Compared: rotor-angle differences delta_i - delta_G1 (absolute angles
+//! drift with the centre-of-inertia speed, which does not return to 1 with
+//! D = 0), every 10 ms over 5 s.
 
+use plant_sim::psse::read_case;
+use plant_sim::{Case, FaultSpec, MachineModel, Plant, PlantConfig};
+
+/// Same data, same fault impedance, events on step boundaries: ANDES's own
+/// step-convergence error is ~1e-6 rad and ours at 1 ms ~1e-9 rad, so
+/// 1e-5 rad leaves margin for the 10 s-sampling and both tolerances.
+const TOL_RAD: f64 = 1e-5;
+
+fn andes(case_no: usize) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let path = format!("{}/tests/data/andes_ne39_case{case_no}.csv", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let mut t = Vec::new();
+    let mut d = Vec::new();
+    for line in text.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        t.push(v[0]);
+        d.push(v[1..].to_vec());
+    }
+    (t, d)
+}
+
+/// Our angles at the reference's sample times (dt = 1 ms ticks).
+fn ours(case: &Case, case_no: usize, times: &[f64]) -> Vec<Vec<f64>> {
+    let tick_s = 1e-3;
+    let events = FaultSpec::table_ii(case_no).unwrap().events(case, tick_s).unwrap();
+    let cfg = PlantConfig { model: MachineModel::Classical, tick_s, ..Default::default() };
+    let mut plant = Plant::new(case, cfg, events).unwrap();
+    let u = vec![0.0; plant.n_generators()];
+    let mut out = Vec::new();
+    for &t in times {
+        let k = (t / tick_s).round() as u64;
+        while plant.tick() < k {
+            plant.step(&u).unwrap();
+        }
+        out.push(plant.measurements().delta_rad);
+    }
+    out
+}
+
+fn worst_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> (f64, usize, usize) {
+    let mut worst = (0.0, 0, 0);
+    for (k, (ra, rb)) in a.iter().zip(b).enumerate() {
+        for g in 1..ra.len() {
+            let d = ((ra[g] - ra[0]) - (rb[g] - rb[0])).abs();
+            if d > worst.0 {
+                worst = (d, k, g);
+            }
+        }
+    }
+    worst
+}
+
+fn check(case: &Case, label: &str) {
+    for n in 1..=4 {
+        let (t, want) = andes(n);
+        let got = ours(case, n, &t);
+        let (d, k, g) = worst_difference(&got, &want);
+        eprintln!("{label}, fault case {n}: largest angle-difference error {d:.2e} rad (G{} at t = {} s)", g + 1, t[k]);
+        assert!(
+            d < TOL_RAD,
+            "{label}, fault case {n}: delta_G{} - delta_G1 off by {d:.3e} rad at t = {} s",
+            g + 1,
+            t[k]
+        );
+    }
+}
+
+#[test]
+fn built_in_case_matches_andes() {
+    check(&Case::ne39(), "built-in");
+}
+
+#[test]
+fn raw_dyr_case_matches_andes() {
+    let (case, _) =
+        read_case(include_str!("data/ne39.raw"), "ne39.raw", include_str!("data/ne39_gencls.dyr"), "ne39_gencls.dyr")
+            .unwrap();
+    check(&case, "RAW/DYR");
+}
+
+/// Both input paths carry the same numbers, so the two-axis trajectories
+/// agree too (to round-off: the RAW file lists branches in another order).
+#[test]
+fn raw_genrou_equals_built_in_two_axis() {
+    let (raw_case, _) =
+        read_case(include_str!("data/ne39.raw"), "ne39.raw", include_str!("data/ne39_genrou.dyr"), "ne39_genrou.dyr")
+            .unwrap();
+    let run = |case: &Case| {
+        let events = FaultSpec::table_ii(3).unwrap().events(case, 1e-3).unwrap();
+        let cfg = PlantConfig { model: MachineModel::TwoAxis, ..Default::default() };
+        let mut plant = Plant::new(case, cfg, events).unwrap();
+        for _ in 0..3000 {
+            plant.step(&[0.0; 10]).unwrap();
+        }
+        plant.measurements()
+    };
+    let (a, b) = (run(&Case::ne39()), run(&raw_case));
+    for g in 0..10 {
+        assert!((a.delta_rad[g] - b.delta_rad[g]).abs() < 1e-9, "G{}", g + 1);
+        assert!((a.eqp_pu[g] - b.eqp_pu[g]).abs() < 1e-9, "G{}", g + 1);
+        assert!((a.edp_pu[g] - b.edp_pu[g]).abs() < 1e-9, "G{}", g + 1);
+    }
+}

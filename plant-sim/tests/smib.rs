@@ -30,18 +30,7 @@ fn two_machine(d_pu_m: f64) -> Case {
         title: String::new(),
         base_mva: 100.0,
         frequency_hz: 60.0,
-        bus: vec![
-            Bus {
-                id: 1,
-                kind: BusKind::Pv,
-                base_kv: 1.0,
-            },
-            Bus {
-                id: 2,
-                kind: BusKind::Slack,
-                base_kv: 1.0,
-            },
-        ],
+        bus: vec![Bus { id: 1, kind: BusKind::Pv, base_kv: 1.0 }, Bus { id: 2, kind: BusKind::Slack, base_kv: 1.0 }],
         load: vec![],
         shunt: vec![],
         branch: vec![Branch {
@@ -55,10 +44,7 @@ fn two_machine(d_pu_m: f64) -> Case {
             ckt: "1".into(),
         }],
         // Same D/H on both machines, so the relative motion decouples.
-        generator: vec![
-            gen_("G1", 1, 80.0, 5.0, 0.2, d_pu_m),
-            gen_("G2", 2, 0.0, 50.0, 0.1, 10.0 * d_pu_m),
-        ],
+        generator: vec![gen_("G1", 1, 80.0, 5.0, 0.2, d_pu_m), gen_("G2", 2, 0.0, 50.0, 0.1, 10.0 * d_pu_m)],
     }
 }
 
@@ -109,11 +95,7 @@ fn small_signal_frequency_matches_analytic() {
     // Amplitude is ~5e-4 rad, so the nonlinear shift is ~1e-7 relative;
     // interpolating crossings on a 1 ms grid errs by < 1e-5 relative.
     let rel_err = (omega - r.omega_n).abs() / r.omega_n;
-    assert!(
-        rel_err < 1e-4,
-        "omega {omega} rad/s vs analytic {} (rel. error {rel_err:.2e})",
-        r.omega_n
-    );
+    assert!(rel_err < 1e-4, "omega {omega} rad/s vs analytic {} (rel. error {rel_err:.2e})", r.omega_n);
 }
 
 #[test]
@@ -130,8 +112,5 @@ fn damping_decays_at_analytic_rate() {
     let (t1, a1) = peaks[peaks.len() - 1];
     let measured = (a0 / a1).ln() / (t1 - t0);
     // Peak sampling on a 1 ms grid: amplitude error ~ (omega_n dt)^2 / 8 ~ 1e-5.
-    assert!(
-        (measured - sigma).abs() / sigma < 1e-3,
-        "decay {measured} 1/s vs analytic {sigma}"
-    );
+    assert!((measured - sigma).abs() / sigma < 1e-3, "decay {measured} 1/s vs analytic {sigma}");
 }

@@ -1,0 +1,10 @@
+//! End-to-end tests: the `cosim` binary run as a user runs it.
+//! - readme:   every command in the README's examples runs and succeeds
+//! - simulate: output files, their columns, and bad input on the command line
+
+#[path = "e2e/common.rs"]
+mod common;
+#[path = "e2e/readme.rs"]
+mod readme;
+#[path = "e2e/simulate.rs"]
+mod simulate;

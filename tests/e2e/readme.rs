@@ -1,0 +1,42 @@
+//! The README's examples are programs this test runs: every line of a
+//! ```console block that starts with `cargo run --release -p cosim --` is run
+//! with the cosim binary under test, in a scratch copy of the paths it names.
+
+use crate::common::{cosim, repo_root, run_ok, scratch};
+
+fn readme_commands() -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(repo_root().join("README.md")).unwrap();
+    let mut out = Vec::new();
+    let mut in_block = false;
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            in_block = line.trim() == "```console";
+            continue;
+        }
+        if let Some(rest) = line.trim().strip_prefix("cargo run --release -p cosim -- ").filter(|_| in_block) {
+            out.push(rest.split_whitespace().map(str::to_string).collect());
+        }
+    }
+    out
+}
+
+#[test]
+fn readme_examples_run() {
+    let cmds = readme_commands();
+    assert!(cmds.len() >= 3, "README has too few examples: {cmds:?}");
+    let dir = scratch("readme");
+    for args in cmds {
+        // Results go to the scratch folder; input paths are repository paths.
+        let mut cmd = cosim();
+        cmd.current_dir(repo_root());
+        let mut it = args.iter();
+        while let Some(a) = it.next() {
+            cmd.arg(a);
+            if a == "--out" {
+                let v = it.next().unwrap();
+                cmd.arg(dir.join(v));
+            }
+        }
+        run_ok(&mut cmd);
+    }
+}

@@ -1,0 +1,120 @@
+use crate::common::{cosim, repo_root, run_err, run_ok, scratch};
+
+#[test]
+fn simulate_writes_trajectory_summary_and_plot() {
+    let dir = scratch("sim");
+    let out = dir.join("r");
+    run_ok(
+        cosim()
+            .args(["simulate", "--case", "ne39", "--fault-case", "2", "--model", "classical", "--t-end", "1"])
+            .arg("--out")
+            .arg(&out),
+    );
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 1 + 4 * 10);
+    assert_eq!(header[0], "t_s");
+    assert_eq!(header[1], "delta_rad_G1");
+    assert_eq!(header[11], "omega_pu_G1");
+    assert_eq!(header[21], "pe_pu_G1");
+    assert_eq!(header[40], "u_pu_G10");
+    assert_eq!(lines.count(), 1001);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["case"], "ne39");
+    assert_eq!(s["model"], "classical");
+    assert_eq!(s["settings"]["fault"]["bus"], 11);
+    assert_eq!(s["settings"]["fault"]["trip"], "10-11");
+    assert_eq!(s["generators"][0]["bus"], 39);
+    assert_eq!(s["generators"][9]["bus"], 30);
+    assert!(s["power_flow"]["mismatch_pu"].as_f64().unwrap() < 1e-8);
+    let png = std::fs::read(out.join("omega.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    // No staging folder is left beside the results.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn raw_case_maps_generators_to_buses() {
+    let dir = scratch("raw");
+    let data = repo_root().join("plant-sim/tests/data");
+    let out = dir.join("r");
+    let o = run_ok(
+        cosim()
+            .args([
+                "simulate",
+                "--model",
+                "two-axis",
+                "--fault-bus",
+                "16",
+                "--trip",
+                "16-17",
+                "--fault-at",
+                "0.2",
+                "--clear-at",
+                "0.3",
+                "--t-end",
+                "0.5",
+            ])
+            .arg("--raw")
+            .arg(data.join("ne39.raw"))
+            .arg("--dyr")
+            .arg(data.join("ne39_genrou.dyr"))
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("warning: ")
+            && String::from_utf8_lossy(&o.stderr).contains("subtransient")
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["generators"][1]["name"], "G2");
+    assert_eq!(s["generators"][1]["bus"], 31);
+    assert_eq!(s["generators"][1]["machine_id"], "1");
+    assert_eq!(s["warnings"].as_array().unwrap().len(), 1);
+}
+
+/// Bad input: a clear message naming the place, a non-zero exit, and no
+/// results directory.
+#[test]
+fn bad_input_fails_cleanly_without_results() {
+    let dir = scratch("bad");
+    let data = repo_root().join("plant-sim/tests/data");
+    let broken = dir.join("broken.raw");
+    let raw = std::fs::read_to_string(data.join("ne39.raw")).unwrap();
+    std::fs::write(&broken, raw.replacen("1,2,'1 ',", "1,99,'1 ',", 1)).unwrap();
+    let out = dir.join("r");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--fault-bus".into(), "77".into()], "bus 77 is not in the case"),
+        (vec!["--fault-bus".into(), "17".into(), "--trip".into(), "17-19".into()], "no branch between buses 17 and 19"),
+        (vec!["--fault-case".into(), "9".into()], "not one of the paper's Table II cases"),
+        (vec!["--dt-ms".into(), "-1".into()], "--dt-ms -1"),
+        (
+            vec!["--fault-bus".into(), "17".into(), "--fault-at".into(), "0.5004".into(), "--dt-ms".into(), "1".into()],
+            "not a multiple",
+        ),
+        (
+            vec![
+                "--raw".into(),
+                broken.display().to_string(),
+                "--dyr".into(),
+                data.join("ne39_gencls.dyr").display().to_string(),
+            ],
+            "broken.raw:78: ",
+        ),
+        (vec!["--case".into(), "nowhere.toml".into()], "no such file"),
+    ];
+    for (args, want) in cases {
+        let e = run_err(cosim().arg("simulate").args(&args).arg("--out").arg(&out));
+        assert!(e.contains(want), "{args:?}: {e}");
+        assert!(!out.exists(), "{args:?} left results behind");
+    }
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "only broken.raw should be there");
+}
