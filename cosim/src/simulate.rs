@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
 pub struct SimulateArgs {
-    /// Built-in case name (ne39) or a case file in this project's TOML format.
+    /// Built-in case (ne39, or ne39xN: N copies of NE-39 tied by lines) or a case file in this project's TOML format.
     #[arg(long, default_value = "ne39", conflicts_with = "raw")]
     pub case: String,
     /// PSS/E RAW v33 network file (use with --dyr).
@@ -102,6 +102,13 @@ pub fn load_case(name: &str, raw: Option<&PathBuf>, dyr: Option<&PathBuf>) -> Re
     }
     if name == "ne39" {
         return Ok(LoadedCase { case: Case::ne39(), source: "built-in ne39".into(), warnings: vec![] });
+    }
+    if let Some(n) = name.strip_prefix("ne39x").and_then(|n| n.parse::<usize>().ok()) {
+        if n == 0 || n > 500 {
+            return Err(format!("--case {name}: the number of NE-39 copies must be 1..500"));
+        }
+        let case = plant_sim::synthetic::ne39_tiled(n);
+        return Ok(LoadedCase { case, source: format!("built-in {name} (NE-39 tiled {n} times)"), warnings: vec![] });
     }
     let p = PathBuf::from(name);
     if !p.exists() {

@@ -15,6 +15,7 @@ pub mod plant;
 pub mod powerflow;
 pub mod psse;
 pub mod sparse;
+pub mod synthetic;
 pub mod ybus;
 
 pub use case::Case;

@@ -41,6 +41,9 @@ pub struct PlantConfig {
     /// each machine's rating (see docs/models.md).
     pub ess_capacity_pu: Option<Vec<f64>>,
     pub power_flow: PowerFlowOptions,
+    /// Benchmark baseline only: factor the network again at every
+    /// right-hand-side evaluation instead of once per topology.
+    pub refactor_every_evaluation: bool,
 }
 
 impl Default for PlantConfig {
@@ -51,6 +54,7 @@ impl Default for PlantConfig {
             substeps: 1,
             ess_capacity_pu: None,
             power_flow: PowerFlowOptions::default(),
+            refactor_every_evaluation: false,
         }
     }
 }
@@ -447,6 +451,10 @@ impl Plant {
     /// State derivatives at `x` with ESS inputs `u` (eqs. 15, 16, 23).
     fn rhs(&mut self, x: &[f64], u: &[f64], dx: &mut [f64]) {
         self.work.rhs_calls += 1;
+        if self.config.refactor_every_evaluation {
+            self.reduced = self.net.factor(&self.case, &self.topo, self.use_reduced).expect("factored before");
+            self.work.network_reductions += 1;
+        }
         let mut alg = std::mem::take(&mut self.alg);
         self.network_solve(x, &mut alg);
         for (g, mc) in self.machines.iter().enumerate() {

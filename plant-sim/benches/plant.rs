@@ -1,0 +1,103 @@
+//! Plant speed: steps per second and simulated seconds per wall second, for
+//! NE-39 (classical and two-axis) and NE-39 tiled 51 times (1989 buses, 510
+//! machines), 5 s at 1 ms through Table II fault 1. Each line is printed next
+//! to a baseline run in the same process: the same simulation with the
+//! network factored again at every right-hand-side evaluation (no
+//! factorization cache), which is what the cache saves.
+//!
+//!     cargo bench -p plant-sim
+//!
+//! Not a test: nothing here passes or fails.
+
+use plant_sim::synthetic::ne39_tiled;
+use plant_sim::{Case, FaultSpec, MachineModel, Plant, PlantConfig};
+use std::time::Instant;
+
+struct Measured {
+    setup_s: f64,
+    run_s: f64,
+    steps: u64,
+    rhs: u64,
+    factorizations: u64,
+}
+
+fn run(case: &Case, model: MachineModel, t_end_s: f64, baseline: bool) -> Measured {
+    let tick_s = 1e-3;
+    let t0 = Instant::now();
+    let events = FaultSpec::table_ii(1).unwrap().events(case, tick_s).unwrap();
+    let cfg = PlantConfig { model, tick_s, refactor_every_evaluation: baseline, ..Default::default() };
+    let mut plant = Plant::new(case, cfg, events).unwrap();
+    let setup_s = t0.elapsed().as_secs_f64();
+    let u = vec![0.0; plant.n_generators()];
+    let steps = (t_end_s / tick_s).round() as u64;
+    let t1 = Instant::now();
+    for _ in 0..steps {
+        plant.step(&u).unwrap();
+    }
+    let run_s = t1.elapsed().as_secs_f64();
+    let w = plant.work();
+    Measured { setup_s, run_s, steps, rhs: w.rhs_calls, factorizations: w.network_reductions }
+}
+
+/// Best of `reps` runs (the least disturbed by other work on the machine).
+fn best(case: &Case, model: MachineModel, t_end_s: f64, baseline: bool, reps: usize) -> Measured {
+    (0..reps)
+        .map(|_| run(case, model, t_end_s, baseline))
+        .min_by(|a, b| a.run_s.partial_cmp(&b.run_s).unwrap())
+        .unwrap()
+}
+
+fn main() {
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    println!("plant-sim: Table II fault 1, dt = 1 ms, RK4 (best of several runs; wall times in ms)");
+    println!(
+        "{:<9} {:<10} {:>5} {:>5} {:>7} | {:>9} {:>9} {:>11} {:>8} | {:>13} {:>9} {:>7}",
+        "case",
+        "model",
+        "buses",
+        "gens",
+        "sim s",
+        "setup ms",
+        "run ms",
+        "steps/s",
+        "sim x",
+        "baseline ms",
+        "steps/s",
+        "speedup"
+    );
+    let ne39 = Case::ne39();
+    let big = ne39_tiled(51);
+    let rows: [(&Case, MachineModel, f64, f64, usize); 4] = [
+        (&ne39, MachineModel::Classical, 5.0, 5.0, 20),
+        (&ne39, MachineModel::TwoAxis, 5.0, 5.0, 20),
+        (&big, MachineModel::Classical, 5.0, 0.05, 3),
+        (&big, MachineModel::TwoAxis, 0.6, 0.02, 1),
+    ];
+    for (case, model, t_end, t_base, reps) in rows {
+        let m = best(case, model, t_end, false, reps);
+        let b = best(case, model, t_base, true, 1.max(reps / 5));
+        let sps = m.steps as f64 / m.run_s;
+        let bsps = b.steps as f64 / b.run_s;
+        println!(
+            "{:<9} {:<10} {:>5} {:>5} {:>7.2} | {:>9.2} {:>9.2} {:>11.0} {:>8.1} | {:>13.2} {:>9.0} {:>6.1}x",
+            case.name,
+            model.name(),
+            case.bus.len(),
+            case.generator.len(),
+            t_end,
+            m.setup_s * 1e3,
+            m.run_s * 1e3,
+            sps,
+            t_end / m.run_s,
+            b.run_s * 1e3 * (t_end / t_base),
+            bsps,
+            sps / bsps
+        );
+        println!(
+            "{:<9} {:<10}   work: {} steps, {} RHS evaluations, {} factorizations (baseline over {} s, extrapolated to {} s)",
+            "", "", m.steps, m.rhs, m.factorizations, t_base, t_end
+        );
+    }
+}
