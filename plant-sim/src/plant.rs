@@ -502,12 +502,20 @@ impl Plant {
         }
         if ns > 0 {
             let y = self.reduced.y_red.as_ref().expect("the saliency solve uses the reduced form");
-            // (I - M) iq = b over the salient machines.
+            // (I - M) iq = b over the salient machines, with
+            // M_rc = c_j Im(conj(r_i) Y_ij r_j) (i, j the r-th, c-th salient
+            // machine). Columns outer: Y is column-major.
             for (r, &i) in sc.salient.iter().enumerate() {
-                let ri = sc.rot[i].conj();
-                sc.b[r] = (ri * alg.i_net[i]).im;
-                for (c, &j) in sc.salient.iter().enumerate() {
-                    let mij = self.machines[j].c_pu * (ri * y[(i, j)] * sc.rot[j]).im;
+                sc.b[r] = (sc.rot[i].conj() * alg.i_net[i]).im;
+            }
+            for (c, &j) in sc.salient.iter().enumerate() {
+                let cj = self.machines[j].c_pu;
+                let rj = sc.rot[j];
+                let col = y.column(j);
+                for (r, &i) in sc.salient.iter().enumerate() {
+                    let w = col[i] * rj;
+                    let ri = sc.rot[i];
+                    let mij = cj * (ri.re * w.im - ri.im * w.re);
                     sc.a[r * ns + c] = if r == c { 1.0 - mij } else { -mij };
                 }
             }
