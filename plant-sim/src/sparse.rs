@@ -265,15 +265,3 @@ mod tests {
         assert!(r.is_err());
     }
 }
-
-#[cfg(test)]
-mod fill_probe {
-    #[test]
-    #[ignore]
-    fn print_fill_of_tiled_case() {
-        let case = crate::synthetic::ne39_tiled(51);
-        let idx = case.bus_index();
-        let sym = super::Symbolic::new(case.bus.len(), case.branch.iter().map(|b| (idx[&b.from], idx[&b.to])));
-        eprintln!("n = {}, branches = {}, fill nnz = {}", case.bus.len(), case.branch.len(), sym.fill_nnz());
-    }
-}
