@@ -51,9 +51,11 @@ impl PhysicalCoupling {
         self.names.is_empty()
     }
 
-    /// |Y_red[i, j]|, pu: the physical coupling (0 when no path).
+    /// |Y_red[i, j]|, pu: the physical coupling (0 when no path). The
+    /// mean of both orientations, so the graph is exactly undirected
+    /// (Y_red is symmetric up to round-off without phase shifters).
     pub fn y_pu(&self, i: usize, j: usize) -> f64 {
-        self.y_red[(i, j)].norm()
+        0.5 * (self.y_red[(i, j)].norm() + self.y_red[(j, i)].norm())
     }
 
     /// Z_ij = 1 / |Y_red[i, j]|, pu (infinite when no path).
