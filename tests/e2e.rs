@@ -1,7 +1,10 @@
 //! End-to-end tests: the `cosim` binary run as a user runs it.
 //! - readme:   every command in the README's examples runs and succeeds
 //! - simulate: output files, their columns, and bad input on the command line
+//! - analyze:  Table III, areas, Fig. 7 data, user links, bad input
 
+#[path = "e2e/analyze.rs"]
+mod analyze;
 #[path = "e2e/common.rs"]
 mod common;
 #[path = "e2e/readme.rs"]

@@ -51,7 +51,8 @@ fn at_t_max_the_cyber_link_weighs_what_the_line_does() {
     let phys = coupling_weights(&pc, &em, &[]).unwrap();
     for b in delay_bounds(&pc, &em) {
         // Just faster than the EM wave: cyber admittance, slightly above the physical one.
-        let fast = coupling_weights(&pc, &em, &[CommLink { a: b.i, b: b.j, delay_s: b.t_max_s * (1.0 - 1e-9) }]).unwrap();
+        let fast =
+            coupling_weights(&pc, &em, &[CommLink { a: b.i, b: b.j, delay_s: b.t_max_s * (1.0 - 1e-9) }]).unwrap();
         assert!(((fast[(b.i, b.j)] - phys[(b.i, b.j)]) / phys[(b.i, b.j)]).abs() < 1e-8);
         assert!(fast[(b.i, b.j)] > phys[(b.i, b.j)]);
         // At t_max (eq. 14's closed end) the physical coupling itself.
@@ -67,7 +68,8 @@ fn slow_links_leave_the_physical_graph() {
     let phys = coupling_weights(&pc, &em, &[]).unwrap();
     let w = pc.y_red.map(|y| y.norm());
     let areas = spectral_areas(&w.map_with_location(|i, j, v| if i == j { 0.0 } else { v }), &pc.h_s, 4).unwrap();
-    let links: Vec<CommLink> = Scenario::C.links(&areas).into_iter().map(|(a, b)| CommLink { a, b, delay_s: 1.0 }).collect();
+    let links: Vec<CommLink> =
+        Scenario::C.links(&areas).into_iter().map(|(a, b)| CommLink { a, b, delay_s: 1.0 }).collect();
     // 1 s exceeds every t_max of NE-39 (largest 0.6828 s).
     let cp = coupling_weights(&pc, &em, &links).unwrap();
     assert_eq!(cp, phys);
@@ -115,7 +117,16 @@ fn link_without_physical_path_is_refused() {
         t_d0p_s: None,
         t_q0p_s: None,
     };
-    let br = |f: u32, t: u32| Branch { from: f, to: t, r_pu: 0.0, x_pu: 0.1, b_pu: 0.0, tap: 1.0, shift_deg: 0.0, ckt: "1".into() };
+    let br = |f: u32, t: u32| Branch {
+        from: f,
+        to: t,
+        r_pu: 0.0,
+        x_pu: 0.1,
+        b_pu: 0.0,
+        tap: 1.0,
+        shift_deg: 0.0,
+        ckt: "1".into(),
+    };
     let bus = |id: u32, kind: BusKind| Bus { id, kind, base_kv: 1.0 };
     let case = Case {
         name: "islands".into(),

@@ -6,7 +6,12 @@ use controllers::em_wave::{EmParams, FIBRE_SPEED_M_PER_S, METRES_PER_MILE, propa
 fn example() -> EmParams {
     // 500 kV, 100 MVA base: Z_base = 2500 ohm; z = 0.8 ohm/mile = 3.2e-4 pu/mile;
     // V = 1 pu, theta = pi/2, omega = 2 pi 60 (DESIGN section 4).
-    EmParams { omega_rad_per_s: 2.0 * std::f64::consts::PI * 60.0, v_pu: 1.0, theta_rad: std::f64::consts::FRAC_PI_2, z_pu_per_mile: 0.8 / 2500.0 }
+    EmParams {
+        omega_rad_per_s: 2.0 * std::f64::consts::PI * 60.0,
+        v_pu: 1.0,
+        theta_rad: std::f64::consts::FRAC_PI_2,
+        z_pu_per_mile: 0.8 / 2500.0,
+    }
 }
 
 #[test]

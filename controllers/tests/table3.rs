@@ -7,6 +7,7 @@ use controllers::coupling::{PhysicalCoupling, delay_bounds, ne39_table_iii_case,
 use controllers::em_wave::EmParams;
 
 #[rustfmt::skip]
+#[allow(clippy::approx_constant)] // published delays, not pi/8
 const TABLE_III: [[f64; 10]; 10] = [
     [0.0,    0.2226, 0.2512, 0.2927, 0.4693, 0.3383, 0.3192, 0.2213, 0.3270, 0.2112],
     [0.2226, 0.0,    0.2804, 0.4258, 0.6828, 0.4593, 0.4644, 0.4494, 0.5392, 0.3771],

@@ -1,6 +1,8 @@
 //! `cosim`: the command-line entry point. `main` is `run(parse())` plus one
 //! place that maps errors to exit codes.
 
+mod analyze;
+mod cases;
 mod output;
 mod plot;
 mod simulate;
@@ -19,12 +21,16 @@ struct Cli {
 enum Command {
     /// Run the plant alone (no control) through a fault and write its trajectories.
     Simulate(simulate::SimulateArgs),
+    /// Cyber-physical coupling analysis: EM-wave delay bounds (Table III),
+    /// control areas, and algebraic connectivity against delay (Fig. 7).
+    Analyze(analyze::AnalyzeArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(args) => simulate::run(args),
+        Command::Analyze(args) => analyze::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,10 +15,11 @@ fn register_font() {
     });
 }
 
-/// Draw one line per series against `t_s`.
+/// Draw one line per series against `t_s` (the x values).
 pub fn lines_png(
     path: &Path,
     title: &str,
+    x_label: &str,
     y_label: &str,
     t_s: &[f64],
     series: &[(String, Vec<f64>)],
@@ -49,7 +50,7 @@ pub fn lines_png(
         .map_err(|e| err(&e))?;
     chart
         .configure_mesh()
-        .x_desc("t (s)")
+        .x_desc(x_label)
         .y_desc(y_label)
         .label_style((font, 14))
         .y_label_formatter(&|v| format!("{v:.4}"))

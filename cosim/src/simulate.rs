@@ -1,10 +1,11 @@
 //! `cosim simulate`: the plant alone through a fault, results to a directory.
 
+use crate::cases::load_case;
 use crate::output::ResultsDir;
 use crate::plot;
 use clap::Args;
 use plant_sim::events::{DEFAULT_FAULT_R_PU, DEFAULT_FAULT_X_PU, FaultSpec};
-use plant_sim::{Case, MachineModel, Measurements, Plant, PlantConfig};
+use plant_sim::{MachineModel, Measurements, Plant, PlantConfig};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -79,43 +80,6 @@ fn parse_trip(s: &str) -> Result<(u32, u32, Option<String>), String> {
     let (f, t) = buses.split_once('-').ok_or_else(|| format!("'{s}' is not FROM-TO or FROM-TO:CKT"))?;
     let bus = |x: &str| x.trim().parse::<u32>().map_err(|_| format!("'{x}' in '{s}' is not a bus number"));
     Ok((bus(f)?, bus(t)?, ckt))
-}
-
-/// A loaded case, with where it came from and any warnings of the reader.
-pub struct LoadedCase {
-    pub case: Case,
-    pub source: String,
-    pub warnings: Vec<String>,
-}
-
-pub fn load_case(name: &str, raw: Option<&PathBuf>, dyr: Option<&PathBuf>) -> Result<LoadedCase, String> {
-    let read = |p: &PathBuf| std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()));
-    if let (Some(raw), Some(dyr)) = (raw, dyr) {
-        let (case, warnings) = plant_sim::psse::read_case(
-            &read(raw)?,
-            &raw.display().to_string(),
-            &read(dyr)?,
-            &dyr.display().to_string(),
-        )
-        .map_err(|e| e.to_string())?;
-        return Ok(LoadedCase { case, source: format!("{} + {}", raw.display(), dyr.display()), warnings });
-    }
-    if name == "ne39" {
-        return Ok(LoadedCase { case: Case::ne39(), source: "built-in ne39".into(), warnings: vec![] });
-    }
-    if let Some(n) = name.strip_prefix("ne39x").and_then(|n| n.parse::<usize>().ok()) {
-        if n == 0 || n > 500 {
-            return Err(format!("--case {name}: the number of NE-39 copies must be 1..500"));
-        }
-        let case = plant_sim::synthetic::ne39_tiled(n);
-        return Ok(LoadedCase { case, source: format!("built-in {name} (NE-39 tiled {n} times)"), warnings: vec![] });
-    }
-    let p = PathBuf::from(name);
-    if !p.exists() {
-        return Err(format!("--case {name}: not a built-in case (ne39) and no such file"));
-    }
-    let case = Case::from_toml_str(&read(&p)?, &p.display().to_string()).map_err(|e| e.to_string())?;
-    Ok(LoadedCase { case, source: p.display().to_string(), warnings: vec![] })
 }
 
 pub fn run(args: SimulateArgs) -> Result<(), String> {
@@ -219,7 +183,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let sim_wall_s = sim_started.elapsed().as_secs_f64();
     let series: Vec<(String, Vec<f64>)> = names.iter().map(|n| n.to_string()).zip(w_plot).collect();
     let title = format!("Rotor speeds, {} ({})", case.name, args.model.name());
-    plot::lines_png(&dir.path("omega.png"), &title, "omega (pu)", &t_plot, &series)?;
+    plot::lines_png(&dir.path("omega.png"), &title, "t (s)", "omega (pu)", &t_plot, &series)?;
 
     let max_dev = {
         let m = plant.measurements();

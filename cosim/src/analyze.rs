@@ -1,0 +1,304 @@
+//! `cosim analyze`: EM-wave delay bounds (Table III), control areas and
+//! heads, and the algebraic connectivity of the cyber-physical coupling
+//! graph against measurement delay for scenarios A, B, C (Fig. 7).
+
+use crate::cases::load_case;
+use crate::output::ResultsDir;
+use crate::plot;
+use clap::Args;
+use controllers::areas::{Areas, Scenario, spectral_areas};
+use controllers::coupling::{
+    CommLink, DelayBound, PhysicalCoupling, coupling_weights, delay_bounds, fibre_delay_s, ne39_table_iii_case,
+    smallest_bound,
+};
+use controllers::em_wave::{EmParams, FIBRE_SPEED_M_PER_S};
+use controllers::graph::{algebraic_connectivity, algebraic_connectivity_normalized};
+use nalgebra::DMatrix;
+use serde_json::json;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct AnalyzeArgs {
+    /// Built-in case (ne39) or a case file in this project's TOML format.
+    #[arg(long, default_value = "ne39", conflicts_with = "raw")]
+    pub case: String,
+    /// PSS/E RAW v33 network file (use with --dyr).
+    #[arg(long, requires = "dyr")]
+    pub raw: Option<PathBuf>,
+    /// PSS/E DYR dynamic-data file.
+    #[arg(long, requires = "raw")]
+    pub dyr: Option<PathBuf>,
+    /// For ne39: use the power-flow data as given instead of the documented
+    /// Table III interpretation (6-31 tap 0.9 on the bus-6 side, b(25-26) = 0.513).
+    #[arg(long)]
+    pub as_given: bool,
+    /// Number of control areas for spectral clustering.
+    #[arg(long, default_value_t = 4)]
+    pub k: usize,
+    /// Line impedance per mile |z| of the EM-wave model, pu/mile.
+    #[arg(long, default_value_t = 0.008)]
+    pub z_pu_per_mile: f64,
+    /// Signal speed of the fibre links, m/s (the paper's example: 3e8).
+    #[arg(long, default_value_t = FIBRE_SPEED_M_PER_S)]
+    pub fibre_speed_m_per_s: f64,
+    /// Fig. 7 sweep: largest added sensing/transmission delay, ms.
+    #[arg(long, default_value_t = 800.0)]
+    pub max_delay_ms: f64,
+    /// Fig. 7 sweep step, ms.
+    #[arg(long, default_value_t = 5.0)]
+    pub delay_step_ms: f64,
+    /// Your own communication graph: CSV with header a,b,delay_s (agents by
+    /// generator name, G3, or generator bus, 32). Its coupling graph is
+    /// written to coupling.csv and its lambda_2 reported.
+    #[arg(long)]
+    pub links: Option<PathBuf>,
+    /// Print the results as JSON on standard output instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Results directory.
+    #[arg(long, default_value = "out/analyze")]
+    pub out: PathBuf,
+}
+
+struct Analysis {
+    case_label: String,
+    interpretation: String,
+    pc: PhysicalCoupling,
+    bounds: Vec<DelayBound>,
+    min: DelayBound,
+    areas: Areas,
+    /// (added delay s, lambda_2 physical, A, B, C), normalized Laplacian
+    sweep: Vec<(f64, f64, [f64; 3])>,
+    /// The same with the combinatorial Laplacian (Fiedler values).
+    fiedler: Vec<(f64, [f64; 3])>,
+    user: Option<(Vec<CommLink>, DMatrix<f64>, f64)>,
+}
+
+fn read_links(path: &PathBuf, pc: &PhysicalCoupling) -> Result<Vec<CommLink>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let (_, header) = lines.next().ok_or_else(|| format!("{}: empty file", path.display()))?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    if cols != ["a", "b", "delay_s"] {
+        return Err(format!("{}:1: header must be a,b,delay_s, found '{header}'", path.display()));
+    }
+    let mut out = Vec::new();
+    for (i, line) in lines {
+        let at = format!("{}:{}", path.display(), i + 1);
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 3 {
+            return Err(format!("{at}: expected 3 fields a,b,delay_s, found {}", f.len()));
+        }
+        let a = pc.find(f[0]).map_err(|e| format!("{at}: {e}"))?;
+        let b = pc.find(f[1]).map_err(|e| format!("{at}: {e}"))?;
+        let delay_s: f64 = f[2].parse().map_err(|_| format!("{at}: delay_s '{}' is not a number", f[2]))?;
+        if !(delay_s.is_finite() && delay_s > 0.0) {
+            return Err(format!("{at}: delay_s = {delay_s} must be a positive, finite number of seconds"));
+        }
+        out.push(CommLink { a, b, delay_s });
+    }
+    Ok(out)
+}
+
+fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
+    let loaded = load_case(&args.case, args.raw.as_ref(), args.dyr.as_ref())?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    let (case, interpretation) = if loaded.case.name == "ne39" && args.raw.is_none() && !args.as_given {
+        (
+            ne39_table_iii_case(),
+            "Table III interpretation of NE-39: 6-31 transformer at 0.9 on the bus-6 side, b(25-26) = 0.513 (docs/coupling.md)"
+                .to_string(),
+        )
+    } else {
+        (loaded.case.clone(), "the case's network as given".to_string())
+    };
+    for (name, v) in [("--z-pu-per-mile", args.z_pu_per_mile), ("--fibre-speed-m-per-s", args.fibre_speed_m_per_s)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!("{name} {v}: must be a positive number"));
+        }
+    }
+    if !(args.max_delay_ms.is_finite() && args.max_delay_ms >= 0.0) {
+        return Err(format!("--max-delay-ms {}: must not be negative", args.max_delay_ms));
+    }
+    if !(args.delay_step_ms.is_finite() && args.delay_step_ms > 0.0) {
+        return Err(format!("--delay-step-ms {}: must be positive", args.delay_step_ms));
+    }
+    let em = EmParams { z_pu_per_mile: args.z_pu_per_mile, ..EmParams::paper(case.frequency_hz) };
+    let pc = PhysicalCoupling::of_case(&case).map_err(|e| e.to_string())?;
+    if pc.len() < 2 {
+        return Err("the case needs at least two generators for a coupling analysis".into());
+    }
+    let bounds = delay_bounds(&pc, &em);
+    let min = smallest_bound(&bounds).ok_or("no two generators are connected by the network")?;
+    let phys = coupling_weights(&pc, &em, &[]).map_err(|e| e.to_string())?;
+    let areas = spectral_areas(&phys, &pc.h_s, args.k).map_err(|e| e.to_string())?;
+    let user = match &args.links {
+        Some(p) => {
+            let links = read_links(p, &pc)?;
+            let w = coupling_weights(&pc, &em, &links).map_err(|e| format!("{}: {e}", p.display()))?;
+            let l2 = algebraic_connectivity_normalized(&w);
+            Some((links, w, l2))
+        }
+        None => None,
+    };
+    let scenario_links: Vec<Vec<(usize, usize)>> = Scenario::ALL.iter().map(|s| s.links(&areas)).collect();
+    let l2_phys = algebraic_connectivity_normalized(&phys);
+    let steps = (args.max_delay_ms / args.delay_step_ms).floor() as usize;
+    let mut sweep = Vec::with_capacity(steps + 1);
+    let mut fiedler = Vec::with_capacity(steps + 1);
+    let f_phys = algebraic_connectivity(&phys);
+    let fibre = |i: usize, j: usize, extra: f64| {
+        fibre_delay_s(&pc, &em, i, j, 0.0) * (FIBRE_SPEED_M_PER_S / args.fibre_speed_m_per_s) + extra
+    };
+    for s in 0..=steps {
+        let extra_s = s as f64 * args.delay_step_ms * 1e-3;
+        let (mut l2, mut f2) = ([0.0; 3], [0.0; 3]);
+        for (k, links) in scenario_links.iter().enumerate() {
+            let links: Vec<CommLink> =
+                links.iter().map(|&(a, b)| CommLink { a, b, delay_s: fibre(a, b, extra_s) }).collect();
+            let w = coupling_weights(&pc, &em, &links).map_err(|e| e.to_string())?;
+            l2[k] = algebraic_connectivity_normalized(&w);
+            f2[k] = algebraic_connectivity(&w);
+        }
+        sweep.push((extra_s, l2_phys, l2));
+        fiedler.push((f_phys, f2));
+    }
+    Ok(Analysis {
+        case_label: format!("{} ({})", case.name, loaded.source),
+        interpretation,
+        pc,
+        bounds,
+        min,
+        areas,
+        sweep,
+        fiedler,
+        user,
+    })
+}
+
+fn table_iii_text(a: &Analysis) -> String {
+    let n = a.pc.len();
+    let mut t = vec![vec![None; n]; n];
+    for b in &a.bounds {
+        t[b.i][b.j] = Some(b.t_max_s);
+        t[b.j][b.i] = Some(b.t_max_s);
+    }
+    let mut s = String::new();
+    let _ = write!(s, "{:<5}", "No.");
+    for name in &a.pc.names {
+        let _ = write!(s, "{name:>8}");
+    }
+    s.push('\n');
+    for i in 0..n {
+        let _ = write!(s, "{:<5}", a.pc.names[i]);
+        for cell in &t[i] {
+            match cell {
+                Some(v) => {
+                    let _ = write!(s, "{v:>8.4}");
+                }
+                None => s.push_str("        "),
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn summary_json(a: &Analysis, args: &AnalyzeArgs) -> serde_json::Value {
+    let names = &a.pc.names;
+    json!({
+        "case": a.case_label,
+        "network": a.interpretation,
+        "constants": { "z_pu_per_mile": args.z_pu_per_mile, "v_pu": 1.0, "theta_rad": std::f64::consts::FRAC_PI_2,
+                        "fibre_speed_m_per_s": args.fibre_speed_m_per_s },
+        "t_max": a.bounds.iter().map(|b| json!({"gen_i": names[b.i], "gen_j": names[b.j], "tmax_s": b.t_max_s, "z_pu": b.z_pu})).collect::<Vec<_>>(),
+        "t_max_min": { "gen_i": names[a.min.i], "gen_j": names[a.min.j], "tmax_s": a.min.t_max_s },
+        "areas": a.areas.members.iter().zip(&a.areas.heads).enumerate().map(|(k, (m, &h))| json!({
+            "area": k + 1, "head": names[h], "members": m.iter().map(|&g| names[g].clone()).collect::<Vec<_>>()
+        })).collect::<Vec<_>>(),
+        "lambda2_physical": a.sweep.first().map(|s| s.1),
+        "lambda2_at_zero_added_delay": a.sweep.first().map(|s| json!({"A": s.2[0], "B": s.2[1], "C": s.2[2]})),
+        "links": a.user.as_ref().map(|(l, _, l2)| json!({
+            "count": l.len(), "lambda2": l2
+        })),
+    })
+}
+
+pub fn run(args: AnalyzeArgs) -> Result<(), String> {
+    let a = analyse(&args)?;
+    let names = &a.pc.names;
+    let dir = ResultsDir::create(&args.out)?;
+    let mut tmax = String::from("gen_i,gen_j,tmax_s,z_pu\n");
+    for b in &a.bounds {
+        let _ = writeln!(tmax, "{},{},{},{}", names[b.i], names[b.j], b.t_max_s, b.z_pu);
+    }
+    dir.write("tmax.csv", &tmax)?;
+    let mut areas = String::from("gen,bus,h_s,area,head\n");
+    for g in 0..a.pc.len() {
+        let area = a.areas.area_of[g];
+        let _ =
+            writeln!(areas, "{},{},{},{},{}", names[g], a.pc.buses[g], a.pc.h_s[g], area + 1, a.areas.heads[area] == g);
+    }
+    dir.write("areas.csv", &areas)?;
+    let mut sw = String::from(
+        "added_delay_s,lambda2_physical,lambda2_A,lambda2_B,lambda2_C,fiedler_physical,fiedler_A,fiedler_B,fiedler_C\n",
+    );
+    for ((t, p, l), (fp, f)) in a.sweep.iter().zip(&a.fiedler) {
+        let _ = writeln!(sw, "{t},{p},{},{},{},{fp},{},{},{}", l[0], l[1], l[2], f[0], f[1], f[2]);
+    }
+    dir.write("lambda2_vs_delay.csv", &sw)?;
+    if let Some((links, w, _)) = &a.user {
+        let mut c = String::from("a,b,delay_s,y_physical_pu,y_coupling_pu\n");
+        let phys = |i: usize, j: usize| a.pc.y_pu(i, j);
+        for l in links {
+            let _ = writeln!(c, "{},{},{},{},{}", names[l.a], names[l.b], l.delay_s, phys(l.a, l.b), w[(l.a, l.b)]);
+        }
+        dir.write("coupling.csv", &c)?;
+    }
+    let t: Vec<f64> = a.sweep.iter().map(|s| s.0).collect();
+    let mut series: Vec<(String, Vec<f64>)> = Scenario::ALL
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (format!("Scenario {}", s.name()), a.sweep.iter().map(|x| x.2[k]).collect()))
+        .collect();
+    series.push(("physical only".into(), a.sweep.iter().map(|x| x.1).collect()));
+    plot::lines_png(
+        &dir.path("lambda2_vs_delay.png"),
+        "Algebraic connectivity of the normalized cyber-physical Laplacian",
+        "added measurement delay (s), on top of fibre propagation",
+        "lambda_2",
+        &t,
+        &series,
+    )?;
+    let summary = summary_json(&a, &args);
+    dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
+    let out = dir.commit()?;
+
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    println!("{}: {}", a.case_label, a.interpretation);
+    println!("Maximum communication delay via EM-wave propagation t_ij^max (s):");
+    print!("{}", table_iii_text(&a));
+    println!("t^max* = {:.4} s between {} and {}", a.min.t_max_s, names[a.min.i], names[a.min.j]);
+    println!("Control areas (spectral clustering, k = {}):", args.k);
+    for (k, (m, &h)) in a.areas.members.iter().zip(&a.areas.heads).enumerate() {
+        let list: Vec<&str> = m.iter().map(|&g| names[g].as_str()).collect();
+        println!("  area {}: {} (head {}, H = {:.1} s)", k + 1, list.join(" "), names[h], a.pc.h_s[h]);
+    }
+    let first = &a.sweep[0];
+    println!(
+        "lambda_2 (normalized) with fibre links and no added delay: A {:.4}, B {:.4}, C {:.4}; physical only {:.4}",
+        first.2[0], first.2[1], first.2[2], first.1
+    );
+    if let Some((l, _, l2)) = &a.user {
+        println!("your {} links: lambda_2 = {l2:.4}", l.len());
+    }
+    println!("results in {}", out.display());
+    Ok(())
+}
