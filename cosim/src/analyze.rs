@@ -2,7 +2,7 @@
 //! heads, and the algebraic connectivity of the cyber-physical coupling
 //! graph against measurement delay for scenarios A, B, C (Fig. 7).
 
-use crate::cases::load_case;
+use crate::cases::CaseArgs;
 use crate::output::ResultsDir;
 use crate::plot;
 use clap::Args;
@@ -21,15 +21,8 @@ use std::path::PathBuf;
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
 pub struct AnalyzeArgs {
-    /// Built-in case (ne39) or a case file in this project's TOML format.
-    #[arg(long, default_value = "ne39", conflicts_with = "raw")]
-    pub case: String,
-    /// PSS/E RAW v33 network file (use with --dyr).
-    #[arg(long, requires = "dyr")]
-    pub raw: Option<PathBuf>,
-    /// PSS/E DYR dynamic-data file.
-    #[arg(long, requires = "raw")]
-    pub dyr: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: CaseArgs,
     /// For ne39: use the power-flow data as given instead of the documented
     /// Table III interpretation (6-31 tap 0.9 on the bus-6 side, b(25-26) = 0.513).
     #[arg(long)]
@@ -103,11 +96,11 @@ fn read_links(path: &PathBuf, pc: &PhysicalCoupling) -> Result<Vec<CommLink>, St
 }
 
 fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
-    let loaded = load_case(&args.case, args.raw.as_ref(), args.dyr.as_ref())?;
+    let loaded = args.input.load()?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
-    let (case, interpretation) = if loaded.case.name == "ne39" && args.raw.is_none() && !args.as_given {
+    let (case, interpretation) = if loaded.case.name == "ne39" && args.input.raw.is_none() && !args.as_given {
         (
             ne39_table_iii_case(),
             "Table III interpretation of NE-39: 6-31 transformer at 0.9 on the bus-6 side, b(25-26) = 0.513 (docs/coupling.md)"

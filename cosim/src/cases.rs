@@ -1,8 +1,29 @@
 //! Loading a case by name (built-in), from this project's TOML format, or
 //! from PSS/E RAW + DYR files.
 
+use clap::Args;
 use plant_sim::Case;
 use std::path::PathBuf;
+
+/// Where the case comes from (shared by every command).
+#[derive(Args, Debug)]
+pub struct CaseArgs {
+    /// Built-in case (ne39, or ne39xN: N copies of NE-39 tied by lines) or a case file in this project's TOML format.
+    #[arg(long, default_value = "ne39", conflicts_with = "raw")]
+    pub case: String,
+    /// PSS/E RAW v33 network file (use with --dyr).
+    #[arg(long, requires = "dyr")]
+    pub raw: Option<PathBuf>,
+    /// PSS/E DYR dynamic-data file (GENCLS, GENROU, GENSAL).
+    #[arg(long, requires = "raw")]
+    pub dyr: Option<PathBuf>,
+}
+
+impl CaseArgs {
+    pub fn load(&self) -> Result<LoadedCase, String> {
+        load_case(&self.case, self.raw.as_ref(), self.dyr.as_ref())
+    }
+}
 
 /// A loaded case, with where it came from and any warnings of the reader.
 pub struct LoadedCase {

@@ -1,6 +1,6 @@
 //! `cosim simulate`: the plant alone through a fault, results to a directory.
 
-use crate::cases::load_case;
+use crate::cases::CaseArgs;
 use crate::output::ResultsDir;
 use crate::plot;
 use clap::Args;
@@ -13,15 +13,8 @@ use std::time::{Duration, Instant};
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
 pub struct SimulateArgs {
-    /// Built-in case (ne39, or ne39xN: N copies of NE-39 tied by lines) or a case file in this project's TOML format.
-    #[arg(long, default_value = "ne39", conflicts_with = "raw")]
-    pub case: String,
-    /// PSS/E RAW v33 network file (use with --dyr).
-    #[arg(long, requires = "dyr")]
-    pub raw: Option<PathBuf>,
-    /// PSS/E DYR dynamic-data file (GENCLS, GENROU, GENSAL).
-    #[arg(long, requires = "raw")]
-    pub dyr: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: CaseArgs,
     /// Machine model: classical or two-axis.
     #[arg(long, default_value = "two-axis", value_parser = parse_model)]
     pub model: MachineModel,
@@ -84,7 +77,7 @@ fn parse_trip(s: &str) -> Result<(u32, u32, Option<String>), String> {
 
 pub fn run(args: SimulateArgs) -> Result<(), String> {
     let started = Instant::now();
-    let loaded = load_case(&args.case, args.raw.as_ref(), args.dyr.as_ref())?;
+    let loaded = args.input.load()?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
