@@ -1,0 +1,102 @@
+//! The delivery queue over all links, ordered by (delivery tick, sequence):
+//! messages due at the same tick come out in the order they were sent.
+
+use crate::link::{Counters, DropCause, Link};
+use crate::model::LinkSpec;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// A message with the tick its sample was taken at, so the receiver can
+/// measure its age.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Envelope<P> {
+    pub link: usize,
+    pub seq: u64,
+    pub sample_tick: u64,
+    pub sent_tick: u64,
+    pub deliver_tick: u64,
+    pub payload: P,
+}
+
+/// One entry of the delivery log (for determinism checks and debugging).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LogEntry {
+    pub link: usize,
+    pub seq: u64,
+    pub sent_tick: u64,
+    pub fate: Result<u64, DropCause>,
+}
+
+pub struct Emulator<P> {
+    links: Vec<Link>,
+    tick_s: f64,
+    seq: u64,
+    heap: BinaryHeap<Reverse<(u64, u64)>>,
+    pending: std::collections::HashMap<u64, Envelope<P>>,
+    pub log: Option<Vec<LogEntry>>,
+}
+
+impl<P> Emulator<P> {
+    /// Links get streams 0, 1, 2, ... of the scenario `seed`, in the order given.
+    pub fn new(specs: Vec<LinkSpec>, seed: u64, tick_s: f64) -> Result<Emulator<P>, String> {
+        if !(tick_s.is_finite() && tick_s > 0.0) {
+            return Err(format!("tick {tick_s} s must be positive"));
+        }
+        for s in &specs {
+            s.validate()?;
+        }
+        let links = specs.into_iter().enumerate().map(|(i, s)| Link::new(s, seed, i as u64)).collect();
+        Ok(Emulator { links, tick_s, seq: 0, heap: BinaryHeap::new(), pending: Default::default(), log: None })
+    }
+
+    /// Keep a log of every message's fate.
+    pub fn with_log(mut self) -> Self {
+        self.log = Some(Vec::new());
+        self
+    }
+
+    pub fn n_links(&self) -> usize {
+        self.links.len()
+    }
+
+    pub fn spec(&self, link: usize) -> &LinkSpec {
+        &self.links[link].spec
+    }
+
+    pub fn spec_mut(&mut self, link: usize) -> &mut LinkSpec {
+        &mut self.links[link].spec
+    }
+
+    pub fn counters(&self, link: usize) -> Counters {
+        self.links[link].counters
+    }
+
+    /// Send `payload` (sampled at `sample_tick`) on `link` at `tick`.
+    pub fn send(&mut self, link: usize, tick: u64, sample_tick: u64, payload: P) -> Result<u64, DropCause> {
+        let seq = self.seq;
+        self.seq += 1;
+        let fate = self.links[link].send(tick, self.tick_s);
+        if let Some(log) = &mut self.log {
+            log.push(LogEntry { link, seq, sent_tick: tick, fate });
+        }
+        if let Ok(at) = fate {
+            self.heap.push(Reverse((at, seq)));
+            self.pending.insert(seq, Envelope { link, seq, sample_tick, sent_tick: tick, deliver_tick: at, payload });
+        }
+        fate
+    }
+
+    /// Move every message due at or before `tick` into `out`, in
+    /// (delivery tick, sequence) order.
+    pub fn deliver_due(&mut self, tick: u64, out: &mut Vec<Envelope<P>>) {
+        while let Some(&Reverse((at, seq))) = self.heap.peek() {
+            if at > tick {
+                break;
+            }
+            self.heap.pop();
+            let env = self.pending.remove(&seq).expect("queued message");
+            self.links[env.link].mark_delivered();
+            out.push(env);
+        }
+    }
+}
