@@ -5,12 +5,13 @@
 //! of delayed links (eqs. 8-11) and their association with the physical
 //! coupling (eqs. 12, 14), the coupling graph G_cp (eq. 5) and its
 //! algebraic connectivity, control areas by spectral clustering and the
-//! communication scenarios A, B, C.
+//! communication scenarios A, B, C; and the PFL control laws, eqs. (25)-(29).
 
 pub mod areas;
 pub mod coupling;
 pub mod em_wave;
 pub mod error;
 pub mod graph;
+pub mod pfl;
 
 pub use error::{AnalysisError, Result};

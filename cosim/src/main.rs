@@ -5,6 +5,7 @@ mod analyze;
 mod cases;
 mod output;
 mod plot;
+mod run;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,13 @@ enum Command {
     /// Cyber-physical coupling analysis: EM-wave delay bounds (Table III),
     /// control areas, and algebraic connectivity against delay (Fig. 7).
     Analyze(analyze::AnalyzeArgs),
+    /// Run a closed-loop scenario (plant, channel emulator, controllers) and write its results.
+    Run(run::RunArgs),
+}
+
+/// The built-in default scenario, as a commented TOML file.
+pub fn default_scenario_toml() -> &'static str {
+    include_str!("../scenarios/default.toml")
 }
 
 fn main() -> ExitCode {
@@ -31,6 +39,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Analyze(args) => analyze::run(args),
+        Command::Run(args) => run::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

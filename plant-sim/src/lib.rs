@@ -21,4 +21,4 @@ pub mod ybus;
 pub use case::Case;
 pub use error::{PlantError, Result};
 pub use events::{Event, EventKind, FaultSpec};
-pub use plant::{MachineModel, Measurements, Plant, PlantConfig};
+pub use plant::{MachineModel, Measurements, Plant, PlantConfig, STATE_SLOTS};

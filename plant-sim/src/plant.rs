@@ -77,6 +77,8 @@ struct Machine {
 
 /// Number of state slots per machine: delta, omega, E'q, E'd.
 const NS: usize = 4;
+/// The same, for users of [`Plant::electrical_power_pu`].
+pub const STATE_SLOTS: usize = NS;
 
 /// Measurements y(k) of every generator at one tick (after its events).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -149,6 +151,8 @@ pub struct Plant {
     use_reduced: bool,
     events: Vec<Event>,
     next_event: usize,
+    /// The events applied at the current tick (for status messages).
+    applied_now: Vec<EventKind>,
     x: Vec<f64>,
     k: [Vec<f64>; 4],
     xs: Vec<f64>,
@@ -273,6 +277,7 @@ impl Plant {
             reduced,
             events,
             next_event: 0,
+            applied_now: Vec::new(),
             k: std::array::from_fn(|_| vec![0.0; NS * m]),
             xs: vec![0.0; NS * m],
             x,
@@ -346,6 +351,36 @@ impl Plant {
         let u = self.u_applied_pu.clone();
         self.rhs(&x, &u, &mut dx);
         dx
+    }
+
+    /// The scheduled events applied at the current tick, in order.
+    pub fn events_this_tick(&self) -> &[EventKind] {
+        &self.applied_now
+    }
+
+    /// Electrical power of every machine for the machine states `x`
+    /// ([`STATE_SLOTS`] per machine: delta, omega, E'q, E'd) on the current
+    /// network. A controller that keeps its own copy of the plant model uses
+    /// this to estimate accelerating powers from (delayed) measured states.
+    pub fn electrical_power_pu(&mut self, x: &[f64], out: &mut [f64]) {
+        assert_eq!(x.len(), self.x.len(), "one state block per machine");
+        let mut alg = std::mem::take(&mut self.alg);
+        self.network_solve(x, &mut alg);
+        out.copy_from_slice(&alg.pe);
+        self.alg = alg;
+        self.refresh_algebraic();
+    }
+
+    /// Apply a network event at once (not through the schedule). A
+    /// controller's own model uses it when it learns of a switching.
+    pub fn apply_now(&mut self, kind: &EventKind) -> Result<()> {
+        let ev = Event { tick: self.tick, kind: kind.clone() };
+        check_event(&self.case, &ev)?;
+        self.apply(&ev)?;
+        self.reduced = self.net.factor(&self.case, &self.topo, self.use_reduced)?;
+        self.work.network_reductions += 1;
+        self.refresh_algebraic();
+        Ok(())
     }
 
     /// Write the measurements of the current tick into `out` (reusing its buffers).
@@ -562,11 +597,13 @@ impl Plant {
     /// Apply every event due at the current tick, then re-reduce the network once.
     fn apply_due_events(&mut self) -> Result<()> {
         let mut changed = false;
+        self.applied_now.clear();
         while self.next_event < self.events.len() && self.events[self.next_event].tick <= self.tick {
             let ev = self.events[self.next_event].clone();
             self.next_event += 1;
             self.apply(&ev)?;
             self.work.events_applied += 1;
+            self.applied_now.push(ev.kind);
             changed = true;
         }
         if changed {

@@ -1,0 +1,5 @@
+//! The co-simulation layer: scenarios and runners that drive the plant,
+//! the channel emulator and the controllers together.
+
+pub mod runner;
+pub mod scenario;

@@ -1,0 +1,156 @@
+//! `cosim run --in-process [SCENARIO.toml]`: one closed-loop run, results
+//! to a directory (trajectory.csv, links.csv, summary.json, omega.png).
+
+use crate::cases::load_case;
+use crate::output::ResultsDir;
+use crate::plot;
+use clap::Args;
+use cosim::runner::{RunResult, run_in_process, stability};
+use cosim::scenario::Scenario;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Scenario file (TOML); without one, the built-in default scenario
+    /// (NE-39, fault case 1, adaptive PFL, fibre links).
+    pub scenario: Option<PathBuf>,
+    /// Run plant, emulator and controllers in this process.
+    #[arg(long)]
+    pub in_process: bool,
+    /// Print the built-in default scenario as TOML and exit.
+    #[arg(long)]
+    pub print_default: bool,
+    /// Results directory.
+    #[arg(long, default_value = "out/run")]
+    pub out: PathBuf,
+}
+
+pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario, String> {
+    match path {
+        None => Ok(Scenario::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            Scenario::from_toml(&text, &p.display().to_string())
+        }
+    }
+}
+
+pub fn case_of(s: &Scenario) -> Result<plant_sim::Case, String> {
+    if let Some(rest) = s.case.strip_prefix("raw:") {
+        let (raw, dyr) = rest.split_once(',').ok_or_else(|| format!("case = '{}': use raw:FILE.raw,FILE.dyr", s.case))?;
+        let (raw, dyr) = (PathBuf::from(raw.trim()), PathBuf::from(dyr.trim()));
+        return load_case("", Some(&raw), Some(&dyr)).map(|l| l.case);
+    }
+    load_case(&s.case, None, None).map(|l| l.case).map_err(|e| format!("case: {e}"))
+}
+
+pub fn write_trajectory(r: &RunResult, mut w: impl std::io::Write) -> std::io::Result<()> {
+    let mut header = String::from("t_s");
+    for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"] {
+        for n in &r.gen_names {
+            let _ = write!(header, ",{prefix}_{n}");
+        }
+    }
+    writeln!(w, "{header}")?;
+    let mut line = String::new();
+    for k in 0..r.t_s.len() {
+        line.clear();
+        let _ = write!(line, "{}", r.t_s[k]);
+        for col in [&r.delta_rad, &r.omega_pu, &r.pe_pu, &r.u_pu] {
+            for g in col {
+                let _ = write!(line, ",{}", g[k]);
+            }
+        }
+        writeln!(w, "{line}")?;
+    }
+    Ok(())
+}
+
+pub fn links_csv(r: &RunResult) -> String {
+    let mut s = String::from("link,sent,delivered,dropped_loss,dropped_outage,in_flight\n");
+    for (n, c) in r.link_names.iter().zip(&r.link_counters) {
+        let _ = writeln!(s, "{n},{},{},{},{},{}", c.sent, c.delivered, c.dropped_loss, c.dropped_outage, c.in_flight);
+    }
+    s
+}
+
+pub fn summary(s: &Scenario, r: &RunResult, wall_s: f64) -> serde_json::Value {
+    let st = stability(r, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
+    let names = &r.gen_names;
+    serde_json::json!({
+        "scenario": s.name,
+        "scenario_digest": s.digest(),
+        "seed": s.seed,
+        "case": s.case,
+        "model": s.model,
+        "control": s.control.kind,
+        "distributed_scenario": (s.control.kind == "distributed").then_some(&s.control.scenario),
+        "stable": st.stable,
+        "lost_synchronism_at_s": st.lost_synchronism_at_s,
+        "stability_time_s": {
+            "definition": format!("time from the fault until |omega - 1| stays below {} pu to the end of the run; unstable if any generator never settles or any angle difference exceeds {} rad", s.stability.omega_band_pu, s.stability.max_angle_difference_rad),
+            "average": st.average_s,
+            "per_generator": names.iter().zip(&st.settle_s).map(|(n, v)| serde_json::json!({"gen": n, "settle_s": v})).collect::<Vec<_>>(),
+        },
+        "t_max_star_s": r.t_max_star_s,
+        "t_max_star_pair": [names[r.t_max_star_pair.0].clone(), names[r.t_max_star_pair.1].clone()],
+        "adaptive_switch_at_age_s": r.t_max_star_s - s.control.safety_margin_s,
+        "areas": r.areas.members.iter().zip(&r.areas.heads).map(|(m, &h)| serde_json::json!({
+            "head": names[h], "members": m.iter().map(|&g| names[g].clone()).collect::<Vec<_>>()
+        })).collect::<Vec<_>>(),
+        "mode_changes": r.mode_changes.iter().map(|(k, g, md)| serde_json::json!({
+            "t_s": *k as f64 * r.tick_s, "gen": names[*g], "mode": md.name()
+        })).collect::<Vec<_>>(),
+        "links": r.link_names.len(),
+        "power_flow": { "iterations": r.power_flow_iterations, "mismatch_pu": r.power_flow_mismatch_pu },
+        "wall_time_s": wall_s,
+    })
+}
+
+pub fn run(args: RunArgs) -> Result<(), String> {
+    if args.print_default {
+        print!("{}", crate::default_scenario_toml());
+        return Ok(());
+    }
+    if !args.in_process {
+        return Err("only --in-process runs are available so far (the multi-process runner is not built yet)".into());
+    }
+    let started = Instant::now();
+    let s = load_scenario(args.scenario.as_ref())?;
+    let case = case_of(&s)?;
+    let r = run_in_process(&s, &case)?;
+    let wall = started.elapsed().as_secs_f64();
+    let dir = ResultsDir::create(&args.out)?;
+    let mut f = dir.file("trajectory.csv")?;
+    write_trajectory(&r, &mut f).map_err(|e| format!("trajectory.csv: {e}"))?;
+    f.flush().map_err(|e| e.to_string())?;
+    drop(f);
+    dir.write("links.csv", &links_csv(&r))?;
+    let sum = summary(&s, &r, wall);
+    dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
+    let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();
+    let every = (r.t_s.len() / 2000).max(1);
+    let thin = |v: &Vec<f64>| v.iter().step_by(every).copied().collect::<Vec<f64>>();
+    let series: Vec<(String, Vec<f64>)> = series.iter().map(|(n, v)| (n.clone(), thin(v))).collect();
+    plot::lines_png(&dir.path("omega.png"), &format!("Rotor speeds, {} ({})", s.name, s.control.kind), "t (s)", "omega (pu)", &thin(&r.t_s), &series)?;
+    let out = dir.commit()?;
+    let stable = sum["stable"].as_bool().unwrap_or(false);
+    println!(
+        "{}: {} control, {} ticks, {} links; {}; {:.3} s wall; results in {}",
+        s.name,
+        s.control.kind,
+        r.t_s.len() - 1,
+        r.link_names.len(),
+        if stable {
+            format!("stable, average stability time {:.3} s", sum["stability_time_s"]["average"].as_f64().unwrap_or(f64::NAN))
+        } else {
+            "unstable".to_string()
+        },
+        wall,
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,295 @@
+//! A scenario file (TOML) holds everything one run needs. Unknown keys are
+//! errors that name the key; every value is range-checked with its key path.
+//! `Scenario::default()` is the built-in default scenario: NE-39, Table II
+//! fault 1, two-axis machines, adaptive PFL, fibre links.
+
+use serde::Deserialize;
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// A label for the results.
+    pub name: String,
+    /// Built-in case name, case file (TOML), or "raw:FILE.raw,FILE.dyr".
+    pub case: String,
+    /// "classical" or "two-axis".
+    pub model: String,
+    pub t_end_s: f64,
+    pub tick_ms: f64,
+    pub substeps: u32,
+    /// Seed of the channel emulator's random streams.
+    pub seed: u64,
+    pub fault: Fault,
+    pub control: Control,
+    pub links: Links,
+    pub outage: Vec<Outage>,
+    pub dos: Vec<DosWindow>,
+    pub stability: Stability,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Fault {
+    /// Table II case 1..4, or 0 for a fault given by `bus` (or none when bus = 0).
+    pub case: u32,
+    pub bus: u32,
+    /// Branch tripped at clearing, "FROM-TO" or "FROM-TO:CKT"; empty: none.
+    pub trip: String,
+    pub at_s: f64,
+    pub clear_s: f64,
+    pub r_pu: f64,
+    pub x_pu: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Control {
+    /// "none", "centralized", "decentralized", "adaptive" or "distributed".
+    pub kind: String,
+    /// Distributed scenario: "A", "B" or "C".
+    pub scenario: String,
+    /// Number of control areas (spectral clustering).
+    pub areas: usize,
+    /// Control starts acting at this time, s (the paper: 0.7 s).
+    pub activate_at_s: f64,
+    /// Closed-loop time constant tau, s: alpha_i = 2 H_i / tau.
+    pub tau_s: f64,
+    /// DiPFL update ratio gamma, 1/s.
+    pub gamma_per_s: f64,
+    /// Adaptive switching margin T_s, s: switch at t^max* - T_s.
+    pub safety_margin_s: f64,
+    /// ESS capacity as a fraction of each machine's rating (eq. 24's C_i).
+    pub ess_fraction_of_rating: f64,
+    /// Sensors report every this many ticks.
+    pub sensor_period_ticks: u64,
+    /// The generator whose bus hosts the central controller.
+    pub centre: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Links {
+    /// "fibre": propagation over the equivalent distance + `delay_ms`;
+    /// "constant": `delay_ms` alone.
+    pub kind: String,
+    /// Fixed sensing/processing/transmission delay (fibre) or the whole delay (constant), ms.
+    pub delay_ms: f64,
+    /// Delay of the actuation links (controller to ESS), ms, on top of fibre propagation.
+    pub actuation_delay_ms: f64,
+    /// Jitter distribution: "none", "uniform", "normal", "pareto", "paretonormal".
+    pub jitter: String,
+    pub jitter_ms: f64,
+    pub jitter_correlation: f64,
+    pub no_reorder: bool,
+    /// Independent loss probability.
+    pub loss: f64,
+    /// Gilbert-Elliott loss (netem gemodel p r 1-h 1-k); all zero: off.
+    pub ge_p: f64,
+    pub ge_r: f64,
+    pub ge_loss_good: f64,
+    pub ge_loss_bad: f64,
+    /// Fibre signal speed, m/s.
+    pub fibre_speed_m_per_s: f64,
+}
+
+/// An outage of the named links (see `cosim run --list-links`) or of every
+/// link touching a generator ("G3") or "all".
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Outage {
+    pub links: Vec<String>,
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DosWindow {
+    pub links: Vec<String>,
+    pub from_s: f64,
+    pub to_s: f64,
+    #[serde(default)]
+    pub extra_delay_ms: f64,
+    #[serde(default)]
+    pub loss: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Stability {
+    /// A generator is settled once |omega - 1| stays below this, pu.
+    pub omega_band_pu: f64,
+    /// Synchronism is lost when any rotor-angle difference exceeds this, rad.
+    pub max_angle_difference_rad: f64,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            name: "default".into(),
+            case: "ne39".into(),
+            model: "two-axis".into(),
+            t_end_s: 10.0,
+            tick_ms: 1.0,
+            substeps: 1,
+            seed: 1,
+            fault: Fault::default(),
+            control: Control::default(),
+            links: Links::default(),
+            outage: vec![],
+            dos: vec![],
+            stability: Stability::default(),
+        }
+    }
+}
+
+impl Default for Fault {
+    fn default() -> Self {
+        Fault { case: 1, bus: 0, trip: String::new(), at_s: 0.5, clear_s: 0.6, r_pu: 0.0, x_pu: 1e-4 }
+    }
+}
+
+impl Default for Control {
+    fn default() -> Self {
+        Control {
+            kind: "adaptive".into(),
+            scenario: "A".into(),
+            areas: 4,
+            activate_at_s: 0.7,
+            tau_s: 1.0,
+            gamma_per_s: 0.5,
+            safety_margin_s: 0.02,
+            ess_fraction_of_rating: 0.2,
+            sensor_period_ticks: 1,
+            centre: "G1".into(),
+        }
+    }
+}
+
+impl Default for Links {
+    fn default() -> Self {
+        Links {
+            kind: "fibre".into(),
+            delay_ms: 10.0,
+            actuation_delay_ms: 0.0,
+            jitter: "none".into(),
+            jitter_ms: 0.0,
+            jitter_correlation: 0.0,
+            no_reorder: false,
+            loss: 0.0,
+            ge_p: 0.0,
+            ge_r: 0.0,
+            ge_loss_good: 0.0,
+            ge_loss_bad: 0.0,
+            fibre_speed_m_per_s: 3.0e8,
+        }
+    }
+}
+
+impl Default for Stability {
+    fn default() -> Self {
+        Stability { omega_band_pu: 1e-3, max_angle_difference_rad: std::f64::consts::PI }
+    }
+}
+
+impl Scenario {
+    pub fn from_toml(text: &str, file: &str) -> Result<Scenario, String> {
+        let s: Scenario = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|sp| text[..sp.start].lines().count().max(1)).unwrap_or(0);
+            format!("{file}:{line}: {}", e.message())
+        })?;
+        s.validate().map_err(|e| format!("{file}: {e}"))?;
+        Ok(s)
+    }
+
+    /// Range checks; each error names the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |k: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{k} = {v} must be positive")) };
+        let nonneg = |k: &str, v: f64| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("{k} = {v} must not be negative")) };
+        let prob = |k: &str, v: f64| if v.is_finite() && (0.0..=1.0).contains(&v) { Ok(()) } else { Err(format!("{k} = {v} must be a probability in [0, 1]")) };
+        pos("t_end_s", self.t_end_s)?;
+        pos("tick_ms", self.tick_ms)?;
+        if self.substeps == 0 {
+            return Err("substeps = 0 must be at least 1".into());
+        }
+        if !matches!(self.model.as_str(), "classical" | "two-axis") {
+            return Err(format!("model = '{}' must be 'classical' or 'two-axis'", self.model));
+        }
+        let f = &self.fault;
+        if f.case > 4 {
+            return Err(format!("fault.case = {} must be 0 (use fault.bus) or a Table II case 1..4", f.case));
+        }
+        nonneg("fault.at_s", f.at_s)?;
+        nonneg("fault.clear_s", f.clear_s)?;
+        nonneg("fault.r_pu", f.r_pu)?;
+        nonneg("fault.x_pu", f.x_pu)?;
+        let c = &self.control;
+        if !matches!(c.kind.as_str(), "none" | "centralized" | "decentralized" | "adaptive" | "distributed") {
+            return Err(format!(
+                "control.kind = '{}' must be none, centralized, decentralized, adaptive or distributed",
+                c.kind
+            ));
+        }
+        if !matches!(c.scenario.as_str(), "A" | "B" | "C") {
+            return Err(format!("control.scenario = '{}' must be A, B or C", c.scenario));
+        }
+        if c.areas == 0 {
+            return Err("control.areas = 0 must be at least 1".into());
+        }
+        nonneg("control.activate_at_s", c.activate_at_s)?;
+        pos("control.tau_s", c.tau_s)?;
+        nonneg("control.gamma_per_s", c.gamma_per_s)?;
+        nonneg("control.safety_margin_s", c.safety_margin_s)?;
+        nonneg("control.ess_fraction_of_rating", c.ess_fraction_of_rating)?;
+        if c.sensor_period_ticks == 0 {
+            return Err("control.sensor_period_ticks = 0 must be at least 1".into());
+        }
+        let l = &self.links;
+        if !matches!(l.kind.as_str(), "fibre" | "constant") {
+            return Err(format!("links.kind = '{}' must be 'fibre' or 'constant'", l.kind));
+        }
+        nonneg("links.delay_ms", l.delay_ms)?;
+        nonneg("links.actuation_delay_ms", l.actuation_delay_ms)?;
+        if !matches!(l.jitter.as_str(), "none" | "uniform" | "normal" | "pareto" | "paretonormal") {
+            return Err(format!("links.jitter = '{}' must be none, uniform, normal, pareto or paretonormal", l.jitter));
+        }
+        nonneg("links.jitter_ms", l.jitter_ms)?;
+        if !(l.jitter_correlation.is_finite() && (0.0..1.0).contains(&l.jitter_correlation)) {
+            return Err(format!("links.jitter_correlation = {} must be in [0, 1)", l.jitter_correlation));
+        }
+        prob("links.loss", l.loss)?;
+        for (k, v) in [("links.ge_p", l.ge_p), ("links.ge_r", l.ge_r), ("links.ge_loss_good", l.ge_loss_good), ("links.ge_loss_bad", l.ge_loss_bad)] {
+            prob(k, v)?;
+        }
+        pos("links.fibre_speed_m_per_s", l.fibre_speed_m_per_s)?;
+        for (i, o) in self.outage.iter().enumerate() {
+            nonneg(&format!("outage[{i}].from_s"), o.from_s)?;
+            if !(o.to_s.is_finite() && o.to_s > o.from_s) {
+                return Err(format!("outage[{i}].to_s = {} must be after from_s = {}", o.to_s, o.from_s));
+            }
+        }
+        for (i, d) in self.dos.iter().enumerate() {
+            nonneg(&format!("dos[{i}].from_s"), d.from_s)?;
+            if !(d.to_s.is_finite() && d.to_s > d.from_s) {
+                return Err(format!("dos[{i}].to_s = {} must be after from_s = {}", d.to_s, d.from_s));
+            }
+            nonneg(&format!("dos[{i}].extra_delay_ms"), d.extra_delay_ms)?;
+            prob(&format!("dos[{i}].loss"), d.loss)?;
+        }
+        pos("stability.omega_band_pu", self.stability.omega_band_pu)?;
+        pos("stability.max_angle_difference_rad", self.stability.max_angle_difference_rad)?;
+        Ok(())
+    }
+
+    /// A short digest of the scenario's content (FNV-1a of its canonical
+    /// debug form), so results can be traced to their inputs.
+    pub fn digest(&self) -> String {
+        let text = format!("{self:?}");
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in text.bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        format!("{h:016x}")
+    }
+}
