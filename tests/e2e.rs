@@ -2,9 +2,13 @@
 //! - readme:   every command in the README's examples runs and succeeds
 //! - simulate: output files, their columns, and bad input on the command line
 //! - analyze:  Table III, areas, Fig. 7 data, user links, bad input
+//! - closed_loop: the in-process runner: control laws against their
+//!   linear solution, switching, determinism, outages, scenario errors
 
 #[path = "e2e/analyze.rs"]
 mod analyze;
+#[path = "e2e/closed_loop.rs"]
+mod closed_loop;
 #[path = "e2e/common.rs"]
 mod common;
 #[path = "e2e/readme.rs"]

@@ -40,7 +40,8 @@ pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario, String> {
 
 pub fn case_of(s: &Scenario) -> Result<plant_sim::Case, String> {
     if let Some(rest) = s.case.strip_prefix("raw:") {
-        let (raw, dyr) = rest.split_once(',').ok_or_else(|| format!("case = '{}': use raw:FILE.raw,FILE.dyr", s.case))?;
+        let (raw, dyr) =
+            rest.split_once(',').ok_or_else(|| format!("case = '{}': use raw:FILE.raw,FILE.dyr", s.case))?;
         let (raw, dyr) = (PathBuf::from(raw.trim()), PathBuf::from(dyr.trim()));
         return load_case("", Some(&raw), Some(&dyr)).map(|l| l.case);
     }
@@ -78,7 +79,7 @@ pub fn links_csv(r: &RunResult) -> String {
 }
 
 pub fn summary(s: &Scenario, r: &RunResult, wall_s: f64) -> serde_json::Value {
-    let st = stability(r, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
+    let st = stability(r, &r.h_s, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
     let names = &r.gen_names;
     serde_json::json!({
         "scenario": s.name,
@@ -89,11 +90,17 @@ pub fn summary(s: &Scenario, r: &RunResult, wall_s: f64) -> serde_json::Value {
         "control": s.control.kind,
         "distributed_scenario": (s.control.kind == "distributed").then_some(&s.control.scenario),
         "stable": st.stable,
+        "synchronized": st.synchronized,
         "lost_synchronism_at_s": st.lost_synchronism_at_s,
         "stability_time_s": {
             "definition": format!("time from the fault until |omega - 1| stays below {} pu to the end of the run; unstable if any generator never settles or any angle difference exceeds {} rad", s.stability.omega_band_pu, s.stability.max_angle_difference_rad),
             "average": st.average_s,
             "per_generator": names.iter().zip(&st.settle_s).map(|(n, v)| serde_json::json!({"gen": n, "settle_s": v})).collect::<Vec<_>>(),
+        },
+        "synchronization_time_s": {
+            "definition": format!("time from the fault until |omega - omega_COI| stays below {} pu to the end of the run", s.stability.omega_band_pu),
+            "average": st.average_sync_s,
+            "per_generator": names.iter().zip(&st.sync_s).map(|(n, v)| serde_json::json!({"gen": n, "sync_s": v})).collect::<Vec<_>>(),
         },
         "t_max_star_s": r.t_max_star_s,
         "t_max_star_pair": [names[r.t_max_star_pair.0].clone(), names[r.t_max_star_pair.1].clone()],
@@ -135,7 +142,14 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let every = (r.t_s.len() / 2000).max(1);
     let thin = |v: &Vec<f64>| v.iter().step_by(every).copied().collect::<Vec<f64>>();
     let series: Vec<(String, Vec<f64>)> = series.iter().map(|(n, v)| (n.clone(), thin(v))).collect();
-    plot::lines_png(&dir.path("omega.png"), &format!("Rotor speeds, {} ({})", s.name, s.control.kind), "t (s)", "omega (pu)", &thin(&r.t_s), &series)?;
+    plot::lines_png(
+        &dir.path("omega.png"),
+        &format!("Rotor speeds, {} ({})", s.name, s.control.kind),
+        "t (s)",
+        "omega (pu)",
+        &thin(&r.t_s),
+        &series,
+    )?;
     let out = dir.commit()?;
     let stable = sum["stable"].as_bool().unwrap_or(false);
     println!(
@@ -145,7 +159,15 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         r.t_s.len() - 1,
         r.link_names.len(),
         if stable {
-            format!("stable, average stability time {:.3} s", sum["stability_time_s"]["average"].as_f64().unwrap_or(f64::NAN))
+            format!(
+                "stable, average stability time {:.3} s",
+                sum["stability_time_s"]["average"].as_f64().unwrap_or(f64::NAN)
+            )
+        } else if sum["synchronized"].as_bool().unwrap_or(false) {
+            format!(
+                "unstable (speeds not back to synchronous), synchronized after {:.3} s on average",
+                sum["synchronization_time_s"]["average"].as_f64().unwrap_or(f64::NAN)
+            )
         } else {
             "unstable".to_string()
         },

@@ -36,8 +36,17 @@ pub struct Sample {
 pub enum Msg {
     Meas(Sample),
     /// A central command for one ESS, with the oldest sample tick it used.
-    Cmd { u_pu: f64, data_tick: u64 },
-    Status(EventKind),
+    Cmd {
+        u_pu: f64,
+        data_tick: u64,
+    },
+    /// The plant's switching state: every event applied so far, in order
+    /// (`version` = how many), so a lost or late status message never
+    /// leaves the controller's model wrong once a newer one arrives.
+    Status {
+        version: usize,
+        events: Vec<EventKind>,
+    },
 }
 
 /// What an agent did at a tick.
@@ -79,7 +88,10 @@ enum Route {
     CentreToEss(usize),
     StatusToCentre,
     /// Sensor of `from` to agent `to`.
-    SensorToAgent { from: usize, to: usize },
+    SensorToAgent {
+        from: usize,
+        to: usize,
+    },
 }
 
 /// One run's records.
@@ -101,10 +113,13 @@ pub struct RunResult {
     pub tick_s: f64,
     pub power_flow_iterations: usize,
     pub power_flow_mismatch_pu: f64,
+    /// Inertia of each generator, system base, s.
+    pub h_s: Vec<f64>,
 }
 
 struct Central {
     model: Plant,
+    topology_version: usize,
     latest: Vec<Option<Sample>>,
     x: Vec<f64>,
     pe: Vec<f64>,
@@ -119,7 +134,12 @@ impl Central {
         for (g, s) in self.latest.iter().enumerate() {
             let s = s.as_ref()?;
             oldest = oldest.min(s.sample_tick);
-            self.x[STATE_SLOTS * g..STATE_SLOTS * g + 4].copy_from_slice(&[s.delta_rad, s.omega_pu, s.eqp_pu, s.edp_pu]);
+            self.x[STATE_SLOTS * g..STATE_SLOTS * g + 4].copy_from_slice(&[
+                s.delta_rad,
+                s.omega_pu,
+                s.eqp_pu,
+                s.edp_pu,
+            ]);
         }
         self.model.electrical_power_pu(&self.x, &mut self.pe);
         let u = (0..self.latest.len())
@@ -161,7 +181,14 @@ pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, String> {
     if f.bus == 0 {
         return Ok(None);
     }
-    Ok(Some(FaultSpec { bus: f.bus, trip: parse_trip(&f.trip)?, fault_at_s: f.at_s, clear_at_s: f.clear_s, r_pu: f.r_pu, x_pu: f.x_pu }))
+    Ok(Some(FaultSpec {
+        bus: f.bus,
+        trip: parse_trip(&f.trip)?,
+        fault_at_s: f.at_s,
+        clear_at_s: f.clear_s,
+        r_pu: f.r_pu,
+        x_pu: f.x_pu,
+    }))
 }
 
 fn jitter_of(s: &Scenario) -> Jitter {
@@ -195,7 +222,6 @@ fn build_links(
     centre: usize,
 ) -> (Vec<LinkSpec>, Vec<Route>) {
     let names = &pc.names;
-    let tick_s = s.tick_ms * 1e-3;
     let fibre_s = |i: usize, j: usize| {
         if i == j || s.links.kind == "constant" {
             0.0
@@ -205,12 +231,16 @@ fn build_links(
     };
     let spec = |name: String, base_s: f64| LinkSpec {
         name,
-        delay: DelayModel { base_s, jitter: jitter_of(s), correlation: s.links.jitter_correlation, no_reorder: s.links.no_reorder },
+        delay: DelayModel {
+            base_s,
+            jitter: jitter_of(s),
+            correlation: s.links.jitter_correlation,
+            no_reorder: s.links.no_reorder,
+        },
         loss: loss_of(s),
         outages: vec![],
         dos: vec![],
     };
-    let _ = tick_s;
     let mut specs = Vec::new();
     let mut routes = Vec::new();
     let d = s.links.delay_ms * 1e-3;
@@ -221,7 +251,10 @@ fn build_links(
                 routes.push(Route::SensorToCentre(g));
             }
             for g in 0..pc.len() {
-                specs.push(spec(format!("cmd:centre->{}", names[g]), fibre_s(g, centre) + s.links.actuation_delay_ms * 1e-3));
+                specs.push(spec(
+                    format!("cmd:centre->{}", names[g]),
+                    fibre_s(g, centre) + s.links.actuation_delay_ms * 1e-3,
+                ));
                 routes.push(Route::CentreToEss(g));
             }
             specs.push(spec("status:plant->centre".into(), d));
@@ -276,15 +309,23 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     s.validate()?;
     let tick_s = s.tick_ms * 1e-3;
     let n_ticks = plant_sim::events::tick_of(s.t_end_s, tick_s, "t_end_s").map_err(|e| e.to_string())?;
-    let activate_tick = plant_sim::events::tick_of(s.control.activate_at_s, tick_s, "control.activate_at_s").map_err(|e| e.to_string())?;
+    let activate_tick = plant_sim::events::tick_of(s.control.activate_at_s, tick_s, "control.activate_at_s")
+        .map_err(|e| e.to_string())?;
     let fault = fault_of(s)?;
     let events = match &fault {
         Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
         None => vec![],
     };
     let fault_tick = events.first().map(|e| e.tick);
-    let capacity: Vec<f64> = case.generator.iter().map(|g| s.control.ess_fraction_of_rating * g.mbase_mva / case.base_mva).collect();
-    let cfg = PlantConfig { model: model_of(s), tick_s, substeps: s.substeps, ess_capacity_pu: Some(capacity.clone()), ..Default::default() };
+    let capacity: Vec<f64> =
+        case.generator.iter().map(|g| s.control.ess_fraction_of_rating * g.mbase_mva / case.base_mva).collect();
+    let cfg = PlantConfig {
+        model: model_of(s),
+        tick_s,
+        substeps: s.substeps,
+        ess_capacity_pu: Some(capacity.clone()),
+        ..Default::default()
+    };
     let mut plant = Plant::new(case, cfg.clone(), events).map_err(|e| e.to_string())?;
     let m = plant.n_generators();
 
@@ -302,8 +343,10 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     let link_names: Vec<String> = specs.iter().map(|l| l.name.clone()).collect();
     for (i, o) in s.outage.iter().enumerate() {
         let w = Window {
-            from_tick: plant_sim::events::tick_of(o.from_s, tick_s, &format!("outage[{i}].from_s")).map_err(|e| e.to_string())?,
-            to_tick: plant_sim::events::tick_of(o.to_s, tick_s, &format!("outage[{i}].to_s")).map_err(|e| e.to_string())?,
+            from_tick: plant_sim::events::tick_of(o.from_s, tick_s, &format!("outage[{i}].from_s"))
+                .map_err(|e| e.to_string())?,
+            to_tick: plant_sim::events::tick_of(o.to_s, tick_s, &format!("outage[{i}].to_s"))
+                .map_err(|e| e.to_string())?,
         };
         for sel in &o.links {
             for l in select_links(sel, &link_names, &format!("outage[{i}].links"))? {
@@ -313,8 +356,10 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     }
     for (i, d) in s.dos.iter().enumerate() {
         let window = Window {
-            from_tick: plant_sim::events::tick_of(d.from_s, tick_s, &format!("dos[{i}].from_s")).map_err(|e| e.to_string())?,
-            to_tick: plant_sim::events::tick_of(d.to_s, tick_s, &format!("dos[{i}].to_s")).map_err(|e| e.to_string())?,
+            from_tick: plant_sim::events::tick_of(d.from_s, tick_s, &format!("dos[{i}].from_s"))
+                .map_err(|e| e.to_string())?,
+            to_tick: plant_sim::events::tick_of(d.to_s, tick_s, &format!("dos[{i}].to_s"))
+                .map_err(|e| e.to_string())?,
         };
         for sel in &d.links {
             for l in select_links(sel, &link_names, &format!("dos[{i}].links"))? {
@@ -328,7 +373,10 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
             routes
                 .iter()
                 .enumerate()
-                .filter(|(_, r)| matches!(r, Route::SensorToCentre(x) if *x == g) || matches!(r, Route::SensorToAgent { from, .. } if *from == g))
+                .filter(|(_, r)| {
+                    matches!(r, Route::SensorToCentre(x) if *x == g)
+                        || matches!(r, Route::SensorToAgent { from, .. } if *from == g)
+                })
                 .map(|(i, _)| i)
                 .collect()
         })
@@ -341,7 +389,14 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         "centralized" | "adaptive" => {
             let model = Plant::new(case, cfg.clone(), vec![]).map_err(|e| e.to_string())?;
             let pm = model.pm_pu();
-            Some(Central { model, latest: vec![None; m], x: vec![0.0; STATE_SLOTS * m], pe: vec![0.0; m], pm })
+            Some(Central {
+                model,
+                topology_version: 0,
+                latest: vec![None; m],
+                x: vec![0.0; STATE_SLOTS * m],
+                pe: vec![0.0; m],
+                pm,
+            })
         }
         _ => None,
     };
@@ -368,7 +423,6 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     let mut omega_hat = vec![0.0; m];
     let mut mode = vec![Mode::Off; m];
     let mut mode_changes = Vec::new();
-    let threshold_s = min.t_max_s - s.control.safety_margin_s;
     let pm = plant.pm_pu();
 
     let mut res = RunResult {
@@ -388,16 +442,19 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         tick_s,
         power_flow_iterations: plant.power_flow().iterations,
         power_flow_mismatch_pu: plant.power_flow().mismatch_pu,
+        h_s: pc.h_s.clone(),
     };
     let mut meas = Measurements::default();
     let mut inbox: Vec<Envelope<Msg>> = Vec::new();
     let mut u = vec![0.0; m];
+    let mut applied: Vec<EventKind> = Vec::new();
     for k in 0..=n_ticks {
         // 1. Status of the events applied at k.
-        if let Some(l) = status_link {
-            for ev in plant.events_this_tick().to_vec() {
-                let _ = emu.send(l, k, k, Msg::Status(ev));
-            }
+        if let Some(l) = status_link
+            && !plant.events_this_tick().is_empty()
+        {
+            applied.extend(plant.events_this_tick().iter().cloned());
+            let _ = emu.send(l, k, k, Msg::Status { version: applied.len(), events: applied.clone() });
         }
         // 2. Sensors.
         plant.measure_into(&mut meas);
@@ -420,9 +477,9 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         inbox.clear();
         emu.deliver_due(k, &mut inbox);
         let route_msgs = |inbox: &mut Vec<Envelope<Msg>>,
-                              central: &mut Option<Central>,
-                              heard: &mut Vec<Vec<Option<Sample>>>,
-                              last_cmd: &mut Vec<Option<(f64, u64)>>|
+                          central: &mut Option<Central>,
+                          heard: &mut Vec<Vec<Option<Sample>>>,
+                          last_cmd: &mut Vec<Option<(f64, u64)>>|
          -> Result<(), String> {
             for env in inbox.drain(..) {
                 match (&routes[env.link], env.payload) {
@@ -432,9 +489,12 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
                             c.latest[smp.generator] = Some(smp);
                         }
                     }
-                    (Route::StatusToCentre, Msg::Status(ev)) => {
+                    (Route::StatusToCentre, Msg::Status { version, events }) => {
                         let c = central.as_mut().expect("a centre has a status link");
-                        c.model.apply_now(&ev).map_err(|e| format!("central controller model: {e}"))?;
+                        if version > c.topology_version {
+                            c.model.set_topology(&events).map_err(|e| format!("central controller model: {e}"))?;
+                            c.topology_version = version;
+                        }
                     }
                     (Route::SensorToAgent { to, .. }, Msg::Meas(smp)) => {
                         let slot = &mut heard[*to][smp.generator];
@@ -478,7 +538,13 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
                     Law::Local => (pfl::decentralized_u(dw, alpha[g]), Mode::Local),
                     Law::Central => (last_cmd[g].map(|c| c.0).unwrap_or(0.0), Mode::Central),
                     Law::Adaptive => match last_cmd[g] {
-                        Some((uc, dt)) if pfl::adaptive_uses_central((k - dt.min(k)) as f64 * tick_s, min.t_max_s, s.control.safety_margin_s) => {
+                        Some((uc, dt))
+                            if pfl::adaptive_uses_central(
+                                (k - dt.min(k)) as f64 * tick_s,
+                                min.t_max_s,
+                                s.control.safety_margin_s,
+                            ) =>
+                        {
                             (uc, Mode::Central)
                         }
                         _ => (pfl::decentralized_u(dw, alpha[g]), Mode::Local),
@@ -505,7 +571,6 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
                 mode[g] = md;
             }
         }
-        let _ = threshold_s;
         // Record, then step (u at row k is applied over [k, k+1)).
         res.t_s.push(meas.t_s);
         for g in 0..m {
@@ -525,25 +590,48 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     Ok(res)
 }
 
-/// Stability by the definition of docs/experiments.md: generator i has
-/// settled at the first time after which |omega_i - 1| stays below the band
-/// to the end of the run, measured from the fault; the run is unstable if
-/// any generator has not settled by the end, or if any two rotor angles
-/// ever differ by more than `max_angle_difference_rad` (synchronism lost).
+/// Stability by the definitions of docs/experiments.md, both measured from
+/// the fault:
+/// - settled: generator i has settled at the first time after which
+///   |omega_i - 1| stays below the band to the end of the run (back to
+///   synchronous speed, the paper's criterion);
+/// - synchronized: the same with omega_i - omega_COI (the inertia-weighted
+///   mean speed), i.e. the machines swing together again even if the whole
+///   system runs off-nominal (no governors: proportional control leaves an
+///   offset).
+///
+/// The run is unstable if any generator has not settled by the end, or if
+/// any two rotor angles ever differ by more than `max_angle_difference_rad`.
 pub struct Stability {
     pub stable: bool,
+    pub synchronized: bool,
     pub lost_synchronism_at_s: Option<f64>,
     /// Per generator, s from the fault (None: not settled).
     pub settle_s: Vec<Option<f64>>,
     pub average_s: Option<f64>,
+    pub sync_s: Vec<Option<f64>>,
+    pub average_sync_s: Option<f64>,
 }
 
-pub fn stability(r: &RunResult, omega_band_pu: f64, max_angle_difference_rad: f64) -> Stability {
+/// First time (s from `t0`) after which |dev(k)| stays below `band`; None if
+/// it is outside at the end.
+fn settle_time(t_s: &[f64], dev: impl Fn(usize) -> f64, band: f64, t0: f64) -> Option<f64> {
+    let n = t_s.len();
+    if dev(n - 1).abs() >= band {
+        return None;
+    }
+    Some(match (0..n).rev().find(|&k| dev(k).abs() >= band) {
+        Some(k) => (t_s[(k + 1).min(n - 1)] - t0).max(0.0),
+        None => 0.0,
+    })
+}
+
+pub fn stability(r: &RunResult, h_s: &[f64], omega_band_pu: f64, max_angle_difference_rad: f64) -> Stability {
     let m = r.gen_names.len();
     let n = r.t_s.len();
     let t0 = r.fault_tick.map(|k| k as f64 * r.tick_s).unwrap_or(0.0);
     let mut lost = None;
-    'outer: for k in 0..n {
+    for k in 0..n {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for g in 0..m {
             lo = lo.min(r.delta_rad[g][k]);
@@ -551,23 +639,25 @@ pub fn stability(r: &RunResult, omega_band_pu: f64, max_angle_difference_rad: f6
         }
         if hi - lo > max_angle_difference_rad {
             lost = Some(r.t_s[k]);
-            break 'outer;
+            break;
         }
     }
-    let settle_s: Vec<Option<f64>> = (0..m)
-        .map(|g| {
-            let w = &r.omega_pu[g];
-            if (w[n - 1] - 1.0).abs() >= omega_band_pu {
-                return None;
-            }
-            let last_out = (0..n).rev().find(|&k| (w[k] - 1.0).abs() >= omega_band_pu);
-            Some(match last_out {
-                Some(k) => (r.t_s[(k + 1).min(n - 1)] - t0).max(0.0),
-                None => 0.0,
-            })
-        })
-        .collect();
+    let h_total: f64 = h_s.iter().sum();
+    let coi: Vec<f64> = (0..n).map(|k| (0..m).map(|g| h_s[g] * r.omega_pu[g][k]).sum::<f64>() / h_total).collect();
+    let settle_s: Vec<Option<f64>> =
+        (0..m).map(|g| settle_time(&r.t_s, |k| r.omega_pu[g][k] - 1.0, omega_band_pu, t0)).collect();
+    let sync_s: Vec<Option<f64>> =
+        (0..m).map(|g| settle_time(&r.t_s, |k| r.omega_pu[g][k] - coi[k], omega_band_pu, t0)).collect();
+    let mean = |v: &[Option<f64>]| v.iter().map(|s| s.unwrap()).sum::<f64>() / m as f64;
     let stable = lost.is_none() && settle_s.iter().all(|s| s.is_some());
-    let average_s = stable.then(|| settle_s.iter().map(|s| s.unwrap()).sum::<f64>() / m as f64);
-    Stability { stable, lost_synchronism_at_s: lost, settle_s, average_s }
+    let synchronized = lost.is_none() && sync_s.iter().all(|s| s.is_some());
+    Stability {
+        stable,
+        synchronized,
+        lost_synchronism_at_s: lost,
+        average_s: stable.then(|| mean(&settle_s)),
+        settle_s,
+        average_sync_s: synchronized.then(|| mean(&sync_s)),
+        sync_s,
+    }
 }

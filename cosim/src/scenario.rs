@@ -195,7 +195,7 @@ impl Default for Stability {
 impl Scenario {
     pub fn from_toml(text: &str, file: &str) -> Result<Scenario, String> {
         let s: Scenario = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|sp| text[..sp.start].lines().count().max(1)).unwrap_or(0);
+            let line = e.span().map(|sp| text[..sp.start].matches('\n').count() + 1).unwrap_or(0);
             format!("{file}:{line}: {}", e.message())
         })?;
         s.validate().map_err(|e| format!("{file}: {e}"))?;
@@ -204,9 +204,19 @@ impl Scenario {
 
     /// Range checks; each error names the key.
     pub fn validate(&self) -> Result<(), String> {
-        let pos = |k: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{k} = {v} must be positive")) };
-        let nonneg = |k: &str, v: f64| if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("{k} = {v} must not be negative")) };
-        let prob = |k: &str, v: f64| if v.is_finite() && (0.0..=1.0).contains(&v) { Ok(()) } else { Err(format!("{k} = {v} must be a probability in [0, 1]")) };
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{k} = {v} must be positive")) }
+        };
+        let nonneg = |k: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("{k} = {v} must not be negative")) }
+        };
+        let prob = |k: &str, v: f64| {
+            if v.is_finite() && (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("{k} = {v} must be a probability in [0, 1]"))
+            }
+        };
         pos("t_end_s", self.t_end_s)?;
         pos("tick_ms", self.tick_ms)?;
         if self.substeps == 0 {
@@ -258,7 +268,12 @@ impl Scenario {
             return Err(format!("links.jitter_correlation = {} must be in [0, 1)", l.jitter_correlation));
         }
         prob("links.loss", l.loss)?;
-        for (k, v) in [("links.ge_p", l.ge_p), ("links.ge_r", l.ge_r), ("links.ge_loss_good", l.ge_loss_good), ("links.ge_loss_bad", l.ge_loss_bad)] {
+        for (k, v) in [
+            ("links.ge_p", l.ge_p),
+            ("links.ge_r", l.ge_r),
+            ("links.ge_loss_good", l.ge_loss_good),
+            ("links.ge_loss_bad", l.ge_loss_bad),
+        ] {
             prob(k, v)?;
         }
         pos("links.fibre_speed_m_per_s", l.fibre_speed_m_per_s)?;

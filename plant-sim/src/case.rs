@@ -190,7 +190,7 @@ impl Case {
     /// Parse and validate a case in this project's TOML format.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Case> {
         let case: Case = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start].lines().count().max(1)).unwrap_or(0);
+            let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1).unwrap_or(0);
             PlantError::Parse { file: file.to_string(), line, reason: e.message().to_string() }
         })?;
         case.validate()?;

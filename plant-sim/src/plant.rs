@@ -371,12 +371,17 @@ impl Plant {
         self.refresh_algebraic();
     }
 
-    /// Apply a network event at once (not through the schedule). A
-    /// controller's own model uses it when it learns of a switching.
-    pub fn apply_now(&mut self, kind: &EventKind) -> Result<()> {
-        let ev = Event { tick: self.tick, kind: kind.clone() };
-        check_event(&self.case, &ev)?;
-        self.apply(&ev)?;
+    /// Set the network to its initial topology changed by `events` in order
+    /// (one refactorization). A controller's own model uses it when it
+    /// learns the plant's switching state: applying the whole list each
+    /// time makes it immune to status messages lost or reordered.
+    pub fn set_topology(&mut self, events: &[EventKind]) -> Result<()> {
+        self.topo = Topology { in_service: vec![true; self.case.branch.len()], faults: Vec::new() };
+        for kind in events {
+            let ev = Event { tick: self.tick, kind: kind.clone() };
+            check_event(&self.case, &ev)?;
+            self.apply(&ev)?;
+        }
         self.reduced = self.net.factor(&self.case, &self.topo, self.use_reduced)?;
         self.work.network_reductions += 1;
         self.refresh_algebraic();

@@ -1,0 +1,144 @@
+//! The in-process closed loop through the library (cosim::runner).
+
+use cosim::runner::{Mode, run_in_process, stability};
+use cosim::scenario::Scenario;
+use plant_sim::Case;
+
+fn scenario(kind: &str, delay_ms: f64) -> Scenario {
+    let mut s = Scenario::default();
+    s.control.kind = kind.into();
+    s.links.kind = "constant".into();
+    s.links.delay_ms = delay_ms;
+    s
+}
+
+fn coi_free_deviation(r: &cosim::runner::RunResult, g: usize, k: usize) -> f64 {
+    r.omega_pu[g][k] - 1.0
+}
+
+/// With zero delay and no saturation, centralized PFL cancels the
+/// accelerating power, so every speed deviation decays as
+/// exp(-(alpha + D) t / 2H) = exp(-t / tau) (D = 0 here). The input is held
+/// over each 1 ms tick while P_A moves, so the cancellation is not exact
+/// within a tick; 2 % over one time constant covers that.
+#[test]
+fn zero_delay_centralized_pfl_decays_at_the_designed_rate() {
+    let mut s = scenario("centralized", 0.0);
+    s.control.ess_fraction_of_rating = 100.0; // no saturation
+    s.t_end_s = 2.0;
+    let r = run_in_process(&s, &Case::ne39()).unwrap();
+    let k0 = 700; // activation at 0.7 s
+    let k1 = k0 + (s.control.tau_s / 1e-3) as usize;
+    for g in 0..10 {
+        let (a, b) = (coi_free_deviation(&r, g, k0 + 1), coi_free_deviation(&r, g, k1 + 1));
+        let ratio = b / a;
+        assert!((ratio - (-1.0f64).exp()).abs() < 0.02, "G{}: ratio {ratio} vs e^-1 (from {a:.3e})", g + 1);
+    }
+}
+
+/// Decentralized PFL cannot cancel the accelerating power: in this plant
+/// (constant Pm and Efd, no governors) it leaves the speed offset of a
+/// proportional control, so it never returns the speeds to synchronous in
+/// the time centralized PFL needs (it is the slower law, without end); its
+/// machines do swing together again (synchronized).
+#[test]
+fn decentralized_stabilizes_more_slowly_than_centralized() {
+    let case = Case::ne39();
+    let run = |kind: &str| {
+        let mut s = scenario(kind, 0.0);
+        s.t_end_s = 15.0;
+        let r = run_in_process(&s, &case).unwrap();
+        let st = stability(&r, &r.h_s, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
+        let end_dev = (0..10).map(|g| (r.omega_pu[g].last().unwrap() - 1.0).abs()).fold(0.0, f64::max);
+        (st, end_dev)
+    };
+    let (c, c_end) = run("centralized");
+    let (d, d_end) = run("decentralized");
+    assert!(c.stable && c.average_s.unwrap() < 10.0, "{:?}", c.average_s);
+    assert!(!d.stable && d.synchronized);
+    assert!(d_end > 1e-3 && c_end < 1e-4, "end deviations {d_end} {c_end}");
+}
+
+/// The adaptive law uses the central commands while their data is younger
+/// than t^max* - T_s and the local law otherwise (eq. 27).
+#[test]
+fn adaptive_switches_at_the_documented_threshold() {
+    let case = Case::ne39();
+    let modes = |delay_ms: f64| {
+        let mut s = scenario("adaptive", delay_ms);
+        s.t_end_s = 1.5;
+        let r = run_in_process(&s, &case).unwrap();
+        let threshold = r.t_max_star_s - s.control.safety_margin_s;
+        let last: Vec<Mode> = (0..10).map(|g| r.mode_changes.iter().rev().find(|c| c.1 == g).unwrap().2).collect();
+        (threshold, last)
+    };
+    let (threshold, _) = modes(0.0);
+    let below = (threshold * 1e3 - 2.0).floor();
+    let above = (threshold * 1e3 + 1.0).ceil();
+    let (_, m) = modes(below);
+    assert!(m.iter().all(|&x| x == Mode::Central), "{below} ms: {m:?}");
+    let (_, m) = modes(above);
+    assert!(m.iter().all(|&x| x == Mode::Local), "{above} ms: {m:?}");
+}
+
+/// Same scenario and seed, same trajectory and link counters, bit for bit;
+/// counters balance on every link.
+#[test]
+fn same_seed_same_results_and_counters_balance() {
+    let case = Case::ne39();
+    let mut s = scenario("adaptive", 20.0);
+    s.t_end_s = 2.0;
+    s.links.jitter = "paretonormal".into();
+    s.links.jitter_ms = 15.0;
+    s.links.loss = 0.05;
+    let a = run_in_process(&s, &case).unwrap();
+    let b = run_in_process(&s, &case).unwrap();
+    assert_eq!(a.omega_pu, b.omega_pu);
+    assert_eq!(a.u_pu, b.u_pu);
+    assert_eq!(a.link_counters, b.link_counters);
+    assert!(a.link_counters.iter().all(|c| c.balanced()));
+    assert!(a.link_counters.iter().map(|c| c.dropped_loss).sum::<u64>() > 0);
+    s.seed = 2;
+    let c = run_in_process(&s, &case).unwrap();
+    assert_ne!(a.link_counters, c.link_counters);
+}
+
+#[test]
+fn outage_of_a_generators_links_is_counted_and_forces_local_control() {
+    let case = Case::ne39();
+    let mut s = scenario("adaptive", 10.0);
+    s.t_end_s = 3.0;
+    s.outage.push(cosim::scenario::Outage { links: vec!["G3".into()], from_s: 1.0, to_s: 2.0 });
+    let r = run_in_process(&s, &case).unwrap();
+    let meas = r.link_names.iter().position(|n| n == "meas:G3->centre").unwrap();
+    let cmd = r.link_names.iter().position(|n| n == "cmd:centre->G3").unwrap();
+    // 1000 ticks of outage on both links; messages in flight at its start are lost too.
+    assert!(r.link_counters[meas].dropped_outage >= 1000 && r.link_counters[meas].dropped_outage <= 1011);
+    assert!(r.link_counters[cmd].dropped_outage >= 1000);
+    // G3 falls back to local control during the outage (its commands stop);
+    // every generator does, since the centre lacks G3's measurement.
+    let g3_local = r.mode_changes.iter().any(|&(k, g, md)| g == 2 && md == Mode::Local && (1000..2200).contains(&k));
+    assert!(g3_local, "{:?}", r.mode_changes);
+}
+
+#[test]
+fn default_scenario_file_is_the_built_in_default() {
+    let text = std::fs::read_to_string(crate::common::repo_root().join("cosim/scenarios/default.toml")).unwrap();
+    assert_eq!(Scenario::from_toml(&text, "default.toml").unwrap(), Scenario::default());
+}
+
+#[test]
+fn scenario_errors_name_the_key() {
+    let e = Scenario::from_toml("[control]\nkind = \"adaptive\"\nalpha = 3\n", "s.toml").unwrap_err();
+    assert!(e.starts_with("s.toml:3:") && e.contains("alpha"), "{e}");
+    let e = Scenario::from_toml("[links]\ndelay_ms = -5\n", "s.toml").unwrap_err();
+    assert!(e.contains("links.delay_ms = -5"), "{e}");
+    let e = Scenario::from_toml("[control]\nkind = \"magic\"\n", "s.toml").unwrap_err();
+    assert!(e.contains("control.kind = 'magic'"), "{e}");
+    let e = Scenario::from_toml("[[outage]]\nlinks = [\"G3\"]\nfrom_s = 2.0\nto_s = 1.0\n", "s.toml").unwrap_err();
+    assert!(e.contains("outage[0].to_s"), "{e}");
+    let mut s = Scenario::default();
+    s.outage.push(cosim::scenario::Outage { links: vec!["G42".into()], from_s: 1.0, to_s: 2.0 });
+    let e = run_in_process(&s, &Case::ne39()).err().unwrap();
+    assert!(e.contains("outage[0].links: 'G42' names no link"), "{e}");
+}
