@@ -7,6 +7,7 @@ mod output;
 mod plot;
 mod run;
 mod simulate;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -27,6 +28,8 @@ enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Run a closed-loop scenario (plant, channel emulator, controllers) and write its results.
     Run(run::RunArgs),
+    /// Families of runs in parallel: Fig. 5 (centralized/adaptive vs latency) and Table IV (DiPFL A, B, C).
+    Sweep(sweep::SweepArgs),
 }
 
 /// The built-in default scenario, as a commented TOML file.
@@ -40,6 +43,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Run(args) => run::run(args),
+        Command::Sweep(args) => sweep::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

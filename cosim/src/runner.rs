@@ -47,6 +47,10 @@ pub enum Msg {
         version: usize,
         events: Vec<EventKind>,
     },
+    /// Scenario B: a head's area reference speed omega_hat (eq. 29) for its members.
+    Reference {
+        omega_hat_pu: f64,
+    },
 }
 
 /// What an agent did at a tick.
@@ -77,6 +81,8 @@ enum Law {
     Adaptive,
     /// DiPFL over the agent's area (eqs. 28-29).
     DiPfl,
+    /// Scenario B member: eq. (28) with the reference its head sends.
+    DiPflFollower,
     /// Scenario C head: centralized PFL with its own measured P_A.
     HeadPfl,
 }
@@ -91,6 +97,10 @@ enum Route {
     SensorToAgent {
         from: usize,
         to: usize,
+    },
+    /// Scenario B: head to member, the area reference.
+    HeadToMember {
+        member: usize,
     },
 }
 
@@ -267,15 +277,22 @@ fn build_links(
                 _ => CommScenario::A,
             };
             for (a, b) in sc.links(areas) {
-                // Scenario B: members report to their head only.
-                let dirs: Vec<(usize, usize)> = if sc == CommScenario::B {
-                    if areas.heads.contains(&a) { vec![(b, a)] } else { vec![(a, b)] }
+                if sc == CommScenario::B {
+                    // Members report to their head; the head sends back the
+                    // area reference (eq. 29 computed once, at the head).
+                    let (head, member) = if areas.heads.contains(&a) { (a, b) } else { (b, a) };
+                    specs.push(spec(format!("meas:{}->{}", names[member], names[head]), fibre_s(member, head) + d));
+                    routes.push(Route::SensorToAgent { from: member, to: head });
+                    specs.push(spec(
+                        format!("ref:{}->{}", names[head], names[member]),
+                        fibre_s(member, head) + s.links.actuation_delay_ms * 1e-3,
+                    ));
+                    routes.push(Route::HeadToMember { member });
                 } else {
-                    vec![(a, b), (b, a)]
-                };
-                for (from, to) in dirs {
-                    specs.push(spec(format!("meas:{}->{}", names[from], names[to]), fibre_s(from, to) + d));
-                    routes.push(Route::SensorToAgent { from, to });
+                    for (from, to) in [(a, b), (b, a)] {
+                        specs.push(spec(format!("meas:{}->{}", names[from], names[to]), fibre_s(from, to) + d));
+                        routes.push(Route::SensorToAgent { from, to });
+                    }
                 }
             }
         }
@@ -384,6 +401,15 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     let cmd_link: Vec<Option<usize>> =
         (0..m).map(|g| routes.iter().position(|r| matches!(r, Route::CentreToEss(x) if *x == g))).collect();
     let status_link = routes.iter().position(|r| matches!(r, Route::StatusToCentre));
+    let ref_links: Vec<(usize, usize)> = routes
+        .iter()
+        .enumerate()
+        .filter_map(|(l, r)| match r {
+            Route::HeadToMember { member } => Some((l, *member)),
+            _ => None,
+        })
+        .collect();
+    let mut ref_heard: Vec<Option<f64>> = vec![None; m];
 
     let mut central = match s.control.kind.as_str() {
         "centralized" | "adaptive" => {
@@ -409,7 +435,7 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
                 let head = areas.heads.contains(&g);
                 match s.control.scenario.as_str() {
                     "B" if head => Law::DiPfl,
-                    "B" => Law::Off,
+                    "B" => Law::DiPflFollower,
                     "C" if head => Law::HeadPfl,
                     _ => Law::DiPfl,
                 }
@@ -479,7 +505,8 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         let route_msgs = |inbox: &mut Vec<Envelope<Msg>>,
                           central: &mut Option<Central>,
                           heard: &mut Vec<Vec<Option<Sample>>>,
-                          last_cmd: &mut Vec<Option<(f64, u64)>>|
+                          last_cmd: &mut Vec<Option<(f64, u64)>>,
+                          ref_heard: &mut Vec<Option<f64>>|
          -> Result<(), String> {
             for env in inbox.drain(..) {
                 match (&routes[env.link], env.payload) {
@@ -502,6 +529,9 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
                             *slot = Some(smp);
                         }
                     }
+                    (Route::HeadToMember { member }, Msg::Reference { omega_hat_pu }) => {
+                        ref_heard[*member] = Some(omega_hat_pu);
+                    }
                     (Route::CentreToEss(g), Msg::Cmd { u_pu, data_tick }) => {
                         if last_cmd[*g].is_none_or(|(_, t)| t <= data_tick) {
                             last_cmd[*g] = Some((u_pu, data_tick));
@@ -512,7 +542,7 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
             }
             Ok(())
         };
-        route_msgs(&mut inbox, &mut central, &mut heard, &mut last_cmd)?;
+        route_msgs(&mut inbox, &mut central, &mut heard, &mut last_cmd, &mut ref_heard)?;
         // 4. Central commands.
         if let Some(c) = central.as_mut()
             && k >= activate_tick
@@ -525,7 +555,7 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
             }
             inbox.clear();
             emu.deliver_due(k, &mut inbox);
-            route_msgs(&mut inbox, &mut central, &mut heard, &mut last_cmd)?;
+            route_msgs(&mut inbox, &mut central, &mut heard, &mut last_cmd, &mut ref_heard)?;
         }
         // 5. Agents.
         for g in 0..m {
@@ -563,12 +593,23 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
                         (pfl::dipfl_u(dw, omega_hat[g], alpha[g]), Mode::Distributed)
                     }
                     Law::HeadPfl => (pfl::centralized_u(pm[g] - meas.pe_pu[g], dw, alpha[g]), Mode::Central),
+                    Law::DiPflFollower => match ref_heard[g] {
+                        Some(w_hat) => (pfl::dipfl_u(dw, w_hat, alpha[g]), Mode::Distributed),
+                        None => (pfl::dipfl_u(dw, 0.0, alpha[g]), Mode::Distributed),
+                    },
                 }
             };
             u[g] = ug;
             if md != mode[g] || k == 0 {
                 mode_changes.push((k, g, md));
                 mode[g] = md;
+            }
+        }
+        // Scenario B heads send their area reference (used from its arrival on).
+        for &(l, member) in &ref_links {
+            let head = areas.heads[areas.area_of[member]];
+            if k >= activate_tick {
+                let _ = emu.send(l, k, k, Msg::Reference { omega_hat_pu: omega_hat[head] });
             }
         }
         // Record, then step (u at row k is applied over [k, k+1)).

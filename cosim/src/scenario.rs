@@ -156,10 +156,10 @@ impl Default for Control {
             scenario: "A".into(),
             areas: 4,
             activate_at_s: 0.7,
-            tau_s: 1.0,
+            tau_s: 0.2,
             gamma_per_s: 0.5,
             safety_margin_s: 0.02,
-            ess_fraction_of_rating: 0.2,
+            ess_fraction_of_rating: 0.5,
             sensor_period_ticks: 1,
             centre: "G1".into(),
         }

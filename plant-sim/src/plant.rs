@@ -37,7 +37,7 @@ pub struct PlantConfig {
     pub tick_s: f64,
     /// RK4 steps inside one tick.
     pub substeps: u32,
-    /// ESS capacity C_i per generator (eq. 24), system pu. `None`: 20 % of
+    /// ESS capacity C_i per generator (eq. 24), system pu. `None`: 50 % of
     /// each machine's rating (see docs/models.md).
     pub ess_capacity_pu: Option<Vec<f64>>,
     pub power_flow: PowerFlowOptions,
@@ -60,7 +60,7 @@ impl Default for PlantConfig {
 }
 
 /// Fraction of a machine's MVA rating used as its default ESS capacity.
-pub const DEFAULT_ESS_FRACTION_OF_RATING: f64 = 0.2;
+pub const DEFAULT_ESS_FRACTION_OF_RATING: f64 = 0.5;
 
 /// One machine's constants on the system base.
 #[derive(Debug, Clone, Copy)]

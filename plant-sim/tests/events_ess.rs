@@ -65,9 +65,9 @@ fn ess_input_is_limited_by_capacity_and_enters_the_swing_equation() {
 }
 
 #[test]
-fn default_ess_capacity_is_a_fifth_of_the_rating() {
+fn default_ess_capacity_is_half_the_rating() {
     let case = Case::ne39();
     let plant = Plant::new(&case, PlantConfig::default(), vec![]).unwrap();
-    // G2 is rated 560 MVA: 0.2 * 5.6 pu.
-    assert!((plant.ess_capacity_pu()[1] - 1.12).abs() < 1e-12);
+    // G2 is rated 560 MVA: 0.5 * 5.6 pu.
+    assert!((plant.ess_capacity_pu()[1] - 2.8).abs() < 1e-12);
 }

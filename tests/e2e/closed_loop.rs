@@ -36,11 +36,11 @@ fn zero_delay_centralized_pfl_decays_at_the_designed_rate() {
     }
 }
 
-/// Decentralized PFL cannot cancel the accelerating power: in this plant
-/// (constant Pm and Efd, no governors) it leaves the speed offset of a
-/// proportional control, so it never returns the speeds to synchronous in
-/// the time centralized PFL needs (it is the slower law, without end); its
-/// machines do swing together again (synchronized).
+/// Decentralized PFL cannot cancel the accelerating power: it settles
+/// later than centralized PFL (zero delay, same gains), and in this plant
+/// (constant Pm and Efd, no governors) it keeps the speed offset of a
+/// proportional control (here inside the band), which centralized PFL
+/// removes.
 #[test]
 fn decentralized_stabilizes_more_slowly_than_centralized() {
     let case = Case::ne39();
@@ -54,9 +54,9 @@ fn decentralized_stabilizes_more_slowly_than_centralized() {
     };
     let (c, c_end) = run("centralized");
     let (d, d_end) = run("decentralized");
-    assert!(c.stable && c.average_s.unwrap() < 10.0, "{:?}", c.average_s);
-    assert!(!d.stable && d.synchronized);
-    assert!(d_end > 1e-3 && c_end < 1e-4, "end deviations {d_end} {c_end}");
+    assert!(c.stable && d.stable);
+    assert!(d.average_s.unwrap() > c.average_s.unwrap(), "{:?} vs {:?}", d.average_s, c.average_s);
+    assert!(d_end > 1e-4 && c_end < 1e-6, "end deviations {d_end} {c_end}");
 }
 
 /// The adaptive law uses the central commands while their data is younger
@@ -141,4 +141,29 @@ fn scenario_errors_name_the_key() {
     s.outage.push(cosim::scenario::Outage { links: vec!["G42".into()], from_s: 1.0, to_s: 2.0 });
     let e = run_in_process(&s, &Case::ne39()).err().unwrap();
     assert!(e.contains("outage[0].links: 'G42' names no link"), "{e}");
+}
+
+#[test]
+fn sweep_writes_fig5_and_table4() {
+    use crate::common::{cosim, run_ok, scratch};
+    let dir = scratch("sweep");
+    let o = run_ok(
+        cosim()
+            .args(["sweep", "all", "--latencies-ms", "0:250:250", "--t-end", "3", "--jobs", "2"])
+            .arg("--out")
+            .arg(dir.join("s")),
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("Table IV") && text.contains("Fig. 5"), "{text}");
+    let fig5 = std::fs::read_to_string(dir.join("s/fig5.csv")).unwrap();
+    assert_eq!(
+        fig5.lines().next().unwrap(),
+        "fault_case,controller,latency_ms,stable,stability_time_s,synchronized,sync_time_s"
+    );
+    assert_eq!(fig5.lines().count(), 1 + 4 * 2 * 2);
+    let t4 = std::fs::read_to_string(dir.join("s/table4.csv")).unwrap();
+    assert_eq!(t4.lines().count(), 1 + 12);
+    for f in ["fig5_centralized.png", "fig5_adaptive.png", "summary.json"] {
+        assert!(dir.join("s").join(f).exists(), "{f}");
+    }
 }
