@@ -1,6 +1,6 @@
 //! `cosim sweep`: families of in-process runs in parallel on all cores.
-//! - fig5:   centralized and adaptive PFL against measurement latency, for
-//!           each Table II fault (the paper's Fig. 5);
+//! - fig5: centralized and adaptive PFL against measurement latency, for
+//!   each Table II fault (the paper's Fig. 5);
 //! - table4: DiPFL scenarios A, B, C for each Table II fault (Table IV).
 
 use crate::output::ResultsDir;
@@ -66,7 +66,7 @@ fn parse_range(s: &str) -> Result<Vec<f64>, String> {
         .split(':')
         .map(|x| x.trim().parse::<f64>().map_err(|_| format!("--latencies-ms '{s}': '{x}' is not a number")))
         .collect::<Result<_, _>>()?;
-    if p.len() != 3 || !(p[2] > 0.0) || p[1] < p[0] || p[0] < 0.0 {
+    if p.len() != 3 || p[2].is_nan() || p[2] <= 0.0 || p[1] < p[0] || p[0] < 0.0 {
         return Err(format!("--latencies-ms '{s}': use FROM:TO:STEP with 0 <= FROM <= TO and STEP > 0"));
     }
     let n = ((p[1] - p[0]) / p[2] + 1e-9).floor() as usize;
