@@ -58,11 +58,30 @@ pub fn lines_png(
         .map_err(|e| err(&e))?;
     for (k, (name, v)) in series.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
-        chart
-            .draw_series(LineSeries::new(t_s.iter().copied().zip(v.iter().copied()), color.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label(name.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+        // Non-finite values (e.g. unstable runs) break the line.
+        let mut segments: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+        for (&x, &y) in t_s.iter().zip(v) {
+            if y.is_finite() {
+                segments.last_mut().unwrap().push((x, y));
+            } else if !segments.last().unwrap().is_empty() {
+                segments.push(Vec::new());
+            }
+        }
+        let mut labelled = false;
+        for seg in segments.into_iter().filter(|s| !s.is_empty()) {
+            let dots = seg.len() == 1;
+            let drawn = if dots {
+                chart.draw_series(seg.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(|e| err(&e))?
+            } else {
+                chart.draw_series(LineSeries::new(seg, color.stroke_width(2))).map_err(|e| err(&e))?
+            };
+            if !labelled {
+                drawn
+                    .label(name.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+                labelled = true;
+            }
+        }
     }
     chart
         .configure_series_labels()
