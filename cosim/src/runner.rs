@@ -322,256 +322,349 @@ fn select_links(sel: &str, names: &[String], key: &str) -> Result<Vec<usize>, St
     Ok(hits)
 }
 
-pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
-    s.validate()?;
-    let tick_s = s.tick_ms * 1e-3;
-    let n_ticks = plant_sim::events::tick_of(s.t_end_s, tick_s, "t_end_s").map_err(|e| e.to_string())?;
-    let activate_tick = plant_sim::events::tick_of(s.control.activate_at_s, tick_s, "control.activate_at_s")
-        .map_err(|e| e.to_string())?;
-    let fault = fault_of(s)?;
-    let events = match &fault {
-        Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
-        None => vec![],
-    };
-    let fault_tick = events.first().map(|e| e.tick);
-    let capacity: Vec<f64> =
-        case.generator.iter().map(|g| s.control.ess_fraction_of_rating * g.mbase_mva / case.base_mva).collect();
-    let cfg = PlantConfig {
-        model: model_of(s),
-        tick_s,
-        substeps: s.substeps,
-        ess_capacity_pu: Some(capacity.clone()),
-        ..Default::default()
-    };
-    let mut plant = Plant::new(case, cfg.clone(), events).map_err(|e| e.to_string())?;
-    let m = plant.n_generators();
+/// What every participant derives, identically, from the scenario and the
+/// case: timing, events, the analysis (bounds, areas, gains), the links and
+/// their routes, and each generator's law. The in-process and the
+/// multi-process runners both start from it.
+pub struct Setup {
+    pub scenario: Scenario,
+    pub case: Case,
+    pub tick_s: f64,
+    pub n_ticks: u64,
+    pub activate_tick: u64,
+    pub events: Vec<plant_sim::Event>,
+    pub fault_tick: Option<u64>,
+    pub plant_config: PlantConfig,
+    pub names: Vec<String>,
+    pub h_s: Vec<f64>,
+    pub t_max_star_s: f64,
+    pub t_max_star_pair: (usize, usize),
+    pub areas: Areas,
+    pub alpha: Vec<f64>,
+    pub link_specs: Vec<LinkSpec>,
+    routes: Vec<Route>,
+    sensor_links: Vec<Vec<usize>>,
+    cmd_link: Vec<Option<usize>>,
+    status_link: Option<usize>,
+    ref_links: Vec<(usize, usize)>,
+    laws: Vec<Law>,
+}
 
-    // Analysis: coupling, bounds, areas (the case's own network).
-    let em = EmParams::paper(case.frequency_hz);
-    let pc = PhysicalCoupling::of_case(case).map_err(|e| e.to_string())?;
-    let bounds = delay_bounds(&pc, &em);
-    let min = smallest_bound(&bounds).ok_or("no two generators are connected")?;
-    let phys = coupling_weights(&pc, &em, &[]).map_err(|e| e.to_string())?;
-    let areas = spectral_areas(&phys, &pc.h_s, s.control.areas.min(m)).map_err(|e| format!("control.areas: {e}"))?;
-    let centre = pc.find(&s.control.centre).map_err(|e| format!("control.centre: {e}"))?;
-    let alpha = pfl::alpha_for_time_constant(&pc.h_s, s.control.tau_s);
-
-    let (mut specs, routes) = build_links(s, &pc, &em, &areas, centre);
-    let link_names: Vec<String> = specs.iter().map(|l| l.name.clone()).collect();
-    for (i, o) in s.outage.iter().enumerate() {
-        let w = Window {
-            from_tick: plant_sim::events::tick_of(o.from_s, tick_s, &format!("outage[{i}].from_s"))
-                .map_err(|e| e.to_string())?,
-            to_tick: plant_sim::events::tick_of(o.to_s, tick_s, &format!("outage[{i}].to_s"))
-                .map_err(|e| e.to_string())?,
+impl Setup {
+    pub fn new(s: &Scenario, case: &Case) -> Result<Setup, String> {
+        s.validate()?;
+        let tick_s = s.tick_ms * 1e-3;
+        let tick = |t: f64, key: &str| plant_sim::events::tick_of(t, tick_s, key).map_err(|e| e.to_string());
+        let n_ticks = tick(s.t_end_s, "t_end_s")?;
+        let activate_tick = tick(s.control.activate_at_s, "control.activate_at_s")?;
+        let events = match fault_of(s)? {
+            Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
+            None => vec![],
         };
-        for sel in &o.links {
-            for l in select_links(sel, &link_names, &format!("outage[{i}].links"))? {
-                specs[l].outages.push(w);
-            }
-        }
-    }
-    for (i, d) in s.dos.iter().enumerate() {
-        let window = Window {
-            from_tick: plant_sim::events::tick_of(d.from_s, tick_s, &format!("dos[{i}].from_s"))
-                .map_err(|e| e.to_string())?,
-            to_tick: plant_sim::events::tick_of(d.to_s, tick_s, &format!("dos[{i}].to_s"))
-                .map_err(|e| e.to_string())?,
+        let fault_tick = events.first().map(|e| e.tick);
+        let capacity: Vec<f64> =
+            case.generator.iter().map(|g| s.control.ess_fraction_of_rating * g.mbase_mva / case.base_mva).collect();
+        let plant_config = PlantConfig {
+            model: model_of(s),
+            tick_s,
+            substeps: s.substeps,
+            ess_capacity_pu: Some(capacity),
+            ..Default::default()
         };
-        for sel in &d.links {
-            for l in select_links(sel, &link_names, &format!("dos[{i}].links"))? {
-                specs[l].dos.push(Dos { window, extra_delay_s: d.extra_delay_ms * 1e-3, extra_loss_p: d.loss });
-            }
-        }
-    }
-    let mut emu: Emulator<Msg> = Emulator::new(specs, s.seed, tick_s)?;
-    let sensor_links: Vec<Vec<usize>> = (0..m)
-        .map(|g| {
-            routes
-                .iter()
-                .enumerate()
-                .filter(|(_, r)| {
-                    matches!(r, Route::SensorToCentre(x) if *x == g)
-                        || matches!(r, Route::SensorToAgent { from, .. } if *from == g)
-                })
-                .map(|(i, _)| i)
-                .collect()
-        })
-        .collect();
-    let cmd_link: Vec<Option<usize>> =
-        (0..m).map(|g| routes.iter().position(|r| matches!(r, Route::CentreToEss(x) if *x == g))).collect();
-    let status_link = routes.iter().position(|r| matches!(r, Route::StatusToCentre));
-    let ref_links: Vec<(usize, usize)> = routes
-        .iter()
-        .enumerate()
-        .filter_map(|(l, r)| match r {
-            Route::HeadToMember { member } => Some((l, *member)),
-            _ => None,
-        })
-        .collect();
-    let mut ref_heard: Vec<Option<f64>> = vec![None; m];
+        let m = case.generator.len();
+        // Analysis: coupling, bounds, areas (the case's own network).
+        let em = EmParams::paper(case.frequency_hz);
+        let pc = PhysicalCoupling::of_case(case).map_err(|e| e.to_string())?;
+        let bounds = delay_bounds(&pc, &em);
+        let min = smallest_bound(&bounds).ok_or("no two generators are connected")?;
+        let phys = coupling_weights(&pc, &em, &[]).map_err(|e| e.to_string())?;
+        let areas =
+            spectral_areas(&phys, &pc.h_s, s.control.areas.min(m)).map_err(|e| format!("control.areas: {e}"))?;
+        let centre = pc.find(&s.control.centre).map_err(|e| format!("control.centre: {e}"))?;
+        let alpha = pfl::alpha_for_time_constant(&pc.h_s, s.control.tau_s);
 
-    let mut central = match s.control.kind.as_str() {
-        "centralized" | "adaptive" => {
-            let model = Plant::new(case, cfg.clone(), vec![]).map_err(|e| e.to_string())?;
-            let pm = model.pm_pu();
-            Some(Central {
-                model,
-                topology_version: 0,
-                latest: vec![None; m],
-                x: vec![0.0; STATE_SLOTS * m],
-                pe: vec![0.0; m],
-                pm,
-            })
-        }
-        _ => None,
-    };
-    let laws: Vec<Law> = (0..m)
-        .map(|g| match s.control.kind.as_str() {
-            "centralized" => Law::Central,
-            "decentralized" => Law::Local,
-            "adaptive" => Law::Adaptive,
-            "distributed" => {
-                let head = areas.heads.contains(&g);
-                match s.control.scenario.as_str() {
-                    "B" if head => Law::DiPfl,
-                    "B" => Law::DiPflFollower,
-                    "C" if head => Law::HeadPfl,
-                    _ => Law::DiPfl,
+        let (mut link_specs, routes) = build_links(s, &pc, &em, &areas, centre);
+        let link_names: Vec<String> = link_specs.iter().map(|l| l.name.clone()).collect();
+        for (i, o) in s.outage.iter().enumerate() {
+            let w = Window {
+                from_tick: tick(o.from_s, &format!("outage[{i}].from_s"))?,
+                to_tick: tick(o.to_s, &format!("outage[{i}].to_s"))?,
+            };
+            for sel in &o.links {
+                for l in select_links(sel, &link_names, &format!("outage[{i}].links"))? {
+                    link_specs[l].outages.push(w);
                 }
             }
-            _ => Law::Off,
-        })
-        .collect();
-    // Per agent: the latest sample of each generator it hears from.
-    let mut heard: Vec<Vec<Option<Sample>>> = vec![vec![None; m]; m];
-    let mut last_cmd: Vec<Option<(f64, u64)>> = vec![None; m];
-    let mut omega_hat = vec![0.0; m];
-    let mut mode = vec![Mode::Off; m];
-    let mut mode_changes = Vec::new();
-    let pm = plant.pm_pu();
-
-    let mut res = RunResult {
-        gen_names: pc.names.clone(),
-        t_s: Vec::with_capacity(n_ticks as usize + 1),
-        delta_rad: vec![Vec::new(); m],
-        omega_pu: vec![Vec::new(); m],
-        pe_pu: vec![Vec::new(); m],
-        u_pu: vec![Vec::new(); m],
-        link_names,
-        link_counters: vec![],
-        mode_changes: vec![],
-        t_max_star_s: min.t_max_s,
-        t_max_star_pair: (min.i, min.j),
-        areas: areas.clone(),
-        fault_tick,
-        tick_s,
-        power_flow_iterations: plant.power_flow().iterations,
-        power_flow_mismatch_pu: plant.power_flow().mismatch_pu,
-        h_s: pc.h_s.clone(),
-    };
-    let mut meas = Measurements::default();
-    let mut inbox: Vec<Envelope<Msg>> = Vec::new();
-    let mut u = vec![0.0; m];
-    let mut applied: Vec<EventKind> = Vec::new();
-    for k in 0..=n_ticks {
-        // 1. Status of the events applied at k.
-        if let Some(l) = status_link
-            && !plant.events_this_tick().is_empty()
-        {
-            applied.extend(plant.events_this_tick().iter().cloned());
-            let _ = emu.send(l, k, k, Msg::Status { version: applied.len(), events: applied.clone() });
         }
-        // 2. Sensors.
-        plant.measure_into(&mut meas);
-        if k % s.control.sensor_period_ticks == 0 {
-            for g in 0..m {
+        for (i, d) in s.dos.iter().enumerate() {
+            let window = Window {
+                from_tick: tick(d.from_s, &format!("dos[{i}].from_s"))?,
+                to_tick: tick(d.to_s, &format!("dos[{i}].to_s"))?,
+            };
+            for sel in &d.links {
+                for l in select_links(sel, &link_names, &format!("dos[{i}].links"))? {
+                    link_specs[l].dos.push(Dos {
+                        window,
+                        extra_delay_s: d.extra_delay_ms * 1e-3,
+                        extra_loss_p: d.loss,
+                    });
+                }
+            }
+        }
+        let sensor_links: Vec<Vec<usize>> = (0..m)
+            .map(|g| {
+                routes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, r)| {
+                        matches!(r, Route::SensorToCentre(x) if *x == g)
+                            || matches!(r, Route::SensorToAgent { from, .. } if *from == g)
+                    })
+                    .map(|(i, _)| i)
+                    .collect()
+            })
+            .collect();
+        let cmd_link =
+            (0..m).map(|g| routes.iter().position(|r| matches!(r, Route::CentreToEss(x) if *x == g))).collect();
+        let status_link = routes.iter().position(|r| matches!(r, Route::StatusToCentre));
+        let ref_links = routes
+            .iter()
+            .enumerate()
+            .filter_map(|(l, r)| match r {
+                Route::HeadToMember { member } => Some((l, *member)),
+                _ => None,
+            })
+            .collect();
+        let laws = (0..m)
+            .map(|g| match s.control.kind.as_str() {
+                "centralized" => Law::Central,
+                "decentralized" => Law::Local,
+                "adaptive" => Law::Adaptive,
+                "distributed" => {
+                    let head = areas.heads.contains(&g);
+                    match s.control.scenario.as_str() {
+                        "B" if head => Law::DiPfl,
+                        "B" => Law::DiPflFollower,
+                        "C" if head => Law::HeadPfl,
+                        _ => Law::DiPfl,
+                    }
+                }
+                _ => Law::Off,
+            })
+            .collect();
+        Ok(Setup {
+            scenario: s.clone(),
+            case: case.clone(),
+            tick_s,
+            n_ticks,
+            activate_tick,
+            events,
+            fault_tick,
+            plant_config,
+            names: pc.names.clone(),
+            h_s: pc.h_s.clone(),
+            t_max_star_s: min.t_max_s,
+            t_max_star_pair: (min.i, min.j),
+            areas,
+            alpha,
+            link_specs,
+            routes,
+            sensor_links,
+            cmd_link,
+            status_link,
+            ref_links,
+            laws,
+        })
+    }
+
+    pub fn n_generators(&self) -> usize {
+        self.names.len()
+    }
+
+    pub fn has_central(&self) -> bool {
+        matches!(self.scenario.control.kind.as_str(), "centralized" | "adaptive")
+    }
+
+    pub fn link_names(&self) -> Vec<String> {
+        self.link_specs.iter().map(|l| l.name.clone()).collect()
+    }
+
+    /// The generator whose controller receives what travels on `link`
+    /// (None: the central controller).
+    pub fn destination(&self, link: usize) -> Option<usize> {
+        match self.routes[link] {
+            Route::SensorToCentre(_) | Route::StatusToCentre => None,
+            Route::CentreToEss(g) => Some(g),
+            Route::SensorToAgent { to, .. } => Some(to),
+            Route::HeadToMember { member } => Some(member),
+        }
+    }
+}
+
+/// A message to hand to the emulator: (link, sample tick, payload).
+pub type Outgoing = (usize, u64, Msg);
+
+/// The plant's side of the protocol: the plant, its sensors and its
+/// switching status.
+pub struct PlantSide {
+    pub plant: Plant,
+    applied: Vec<EventKind>,
+    pub meas: Measurements,
+}
+
+impl PlantSide {
+    pub fn new(setup: &Setup) -> Result<PlantSide, String> {
+        let plant =
+            Plant::new(&setup.case, setup.plant_config.clone(), setup.events.clone()).map_err(|e| e.to_string())?;
+        Ok(PlantSide { plant, applied: Vec::new(), meas: Measurements::default() })
+    }
+
+    /// Steps 1-2 at tick k: the status of the events applied at k, then
+    /// every sensor sample, in a fixed order.
+    pub fn outgoing(&mut self, setup: &Setup, k: u64, out: &mut Vec<Outgoing>) {
+        if let Some(l) = setup.status_link
+            && !self.plant.events_this_tick().is_empty()
+        {
+            self.applied.extend(self.plant.events_this_tick().iter().cloned());
+            out.push((l, k, Msg::Status { version: self.applied.len(), events: self.applied.clone() }));
+        }
+        self.plant.measure_into(&mut self.meas);
+        if k % setup.scenario.control.sensor_period_ticks == 0 {
+            for g in 0..setup.n_generators() {
                 let sample = Sample {
                     generator: g,
                     sample_tick: k,
-                    delta_rad: meas.delta_rad[g],
-                    omega_pu: meas.omega_pu[g],
-                    eqp_pu: meas.eqp_pu[g],
-                    edp_pu: meas.edp_pu[g],
+                    delta_rad: self.meas.delta_rad[g],
+                    omega_pu: self.meas.omega_pu[g],
+                    eqp_pu: self.meas.eqp_pu[g],
+                    edp_pu: self.meas.edp_pu[g],
                 };
-                for &l in &sensor_links[g] {
-                    let _ = emu.send(l, k, k, Msg::Meas(sample));
+                for &l in &setup.sensor_links[g] {
+                    out.push((l, k, Msg::Meas(sample)));
                 }
             }
         }
-        // 3. Deliveries due at k.
-        inbox.clear();
-        emu.deliver_due(k, &mut inbox);
-        let route_msgs = |inbox: &mut Vec<Envelope<Msg>>,
-                          central: &mut Option<Central>,
-                          heard: &mut Vec<Vec<Option<Sample>>>,
-                          last_cmd: &mut Vec<Option<(f64, u64)>>,
-                          ref_heard: &mut Vec<Option<f64>>|
-         -> Result<(), String> {
-            for env in inbox.drain(..) {
-                match (&routes[env.link], env.payload) {
-                    (Route::SensorToCentre(_), Msg::Meas(smp)) => {
-                        let c = central.as_mut().expect("a centre has sensor links");
-                        if c.latest[smp.generator].is_none_or(|o| o.sample_tick < smp.sample_tick) {
-                            c.latest[smp.generator] = Some(smp);
-                        }
-                    }
-                    (Route::StatusToCentre, Msg::Status { version, events }) => {
-                        let c = central.as_mut().expect("a centre has a status link");
-                        if version > c.topology_version {
-                            c.model.set_topology(&events).map_err(|e| format!("central controller model: {e}"))?;
-                            c.topology_version = version;
-                        }
-                    }
-                    (Route::SensorToAgent { to, .. }, Msg::Meas(smp)) => {
-                        let slot = &mut heard[*to][smp.generator];
-                        if slot.is_none_or(|o| o.sample_tick < smp.sample_tick) {
-                            *slot = Some(smp);
-                        }
-                    }
-                    (Route::HeadToMember { member }, Msg::Reference { omega_hat_pu }) => {
-                        ref_heard[*member] = Some(omega_hat_pu);
-                    }
-                    (Route::CentreToEss(g), Msg::Cmd { u_pu, data_tick }) => {
-                        if last_cmd[*g].is_none_or(|(_, t)| t <= data_tick) {
-                            last_cmd[*g] = Some((u_pu, data_tick));
-                        }
-                    }
-                    (r, p) => return Err(format!("internal routing error: {p:?} on {r:?}")),
+    }
+
+    /// Steps 6-8: hold the inputs over [k, k+1) and integrate.
+    pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
+        self.plant.step(u).map_err(|e| e.to_string())
+    }
+}
+
+/// The controllers' side: the central controller (if this side hosts it)
+/// and the agents of the generators in `agents`.
+pub struct ControlSide {
+    agents: Vec<usize>,
+    central: Option<Central>,
+    heard: Vec<Vec<Option<Sample>>>,
+    last_cmd: Vec<Option<(f64, u64)>>,
+    ref_heard: Vec<Option<f64>>,
+    omega_hat: Vec<f64>,
+    mode: Vec<Mode>,
+    pm: Vec<f64>,
+    /// (tick, generator, mode) each time an agent's mode changes.
+    pub mode_changes: Vec<(u64, usize, Mode)>,
+}
+
+impl ControlSide {
+    pub fn new(setup: &Setup, agents: Vec<usize>, with_central: bool) -> Result<ControlSide, String> {
+        let m = setup.n_generators();
+        let model = Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?;
+        let pm = model.pm_pu();
+        let central = (with_central && setup.has_central()).then(|| Central {
+            model,
+            topology_version: 0,
+            latest: vec![None; m],
+            x: vec![0.0; STATE_SLOTS * m],
+            pe: vec![0.0; m],
+            pm: pm.clone(),
+        });
+        Ok(ControlSide {
+            agents,
+            central,
+            heard: vec![vec![None; m]; m],
+            last_cmd: vec![None; m],
+            ref_heard: vec![None; m],
+            omega_hat: vec![0.0; m],
+            mode: vec![Mode::Off; m],
+            pm,
+            mode_changes: Vec::new(),
+        })
+    }
+
+    /// Steps 3-4: take in a delivered message.
+    pub fn receive(&mut self, setup: &Setup, env: Envelope<Msg>) -> Result<(), String> {
+        match (&setup.routes[env.link], env.payload) {
+            (Route::SensorToCentre(_), Msg::Meas(smp)) => {
+                let c = self.central.as_mut().ok_or("a measurement for the centre reached a side without it")?;
+                if c.latest[smp.generator].is_none_or(|o| o.sample_tick < smp.sample_tick) {
+                    c.latest[smp.generator] = Some(smp);
                 }
             }
-            Ok(())
-        };
-        route_msgs(&mut inbox, &mut central, &mut heard, &mut last_cmd, &mut ref_heard)?;
-        // 4. Central commands.
-        if let Some(c) = central.as_mut()
-            && k >= activate_tick
-            && let Some((cmds, data_tick)) = c.commands(&alpha)
+            (Route::StatusToCentre, Msg::Status { version, events }) => {
+                let c = self.central.as_mut().ok_or("a status message reached a side without the centre")?;
+                if version > c.topology_version {
+                    c.model.set_topology(&events).map_err(|e| format!("central controller model: {e}"))?;
+                    c.topology_version = version;
+                }
+            }
+            (Route::SensorToAgent { to, .. }, Msg::Meas(smp)) => {
+                let slot = &mut self.heard[*to][smp.generator];
+                if slot.is_none_or(|o| o.sample_tick < smp.sample_tick) {
+                    *slot = Some(smp);
+                }
+            }
+            (Route::HeadToMember { member }, Msg::Reference { omega_hat_pu }) => {
+                self.ref_heard[*member] = Some(omega_hat_pu);
+            }
+            (Route::CentreToEss(g), Msg::Cmd { u_pu, data_tick }) => {
+                if self.last_cmd[*g].is_none_or(|(_, t)| t <= data_tick) {
+                    self.last_cmd[*g] = Some((u_pu, data_tick));
+                }
+            }
+            (r, p) => return Err(format!("message {p:?} does not belong on {r:?}")),
+        }
+        Ok(())
+    }
+
+    /// Step 4: the central controller's commands at tick k (if it hosts it
+    /// and every generator has reported).
+    pub fn central_commands(&mut self, setup: &Setup, k: u64, out: &mut Vec<Outgoing>) {
+        if k < setup.activate_tick {
+            return;
+        }
+        if let Some(c) = self.central.as_mut()
+            && let Some((cmds, data_tick)) = c.commands(&setup.alpha)
         {
-            for g in 0..m {
-                if let Some(l) = cmd_link[g] {
-                    let _ = emu.send(l, k, data_tick, Msg::Cmd { u_pu: cmds[g], data_tick });
+            for g in 0..setup.n_generators() {
+                if let Some(l) = setup.cmd_link[g] {
+                    out.push((l, data_tick, Msg::Cmd { u_pu: cmds[g], data_tick }));
                 }
             }
-            inbox.clear();
-            emu.deliver_due(k, &mut inbox);
-            route_msgs(&mut inbox, &mut central, &mut heard, &mut last_cmd, &mut ref_heard)?;
         }
-        // 5. Agents.
-        for g in 0..m {
-            let dw = meas.omega_pu[g] - 1.0;
-            let (ug, md) = if k < activate_tick {
+    }
+
+    /// Step 5: each of this side's agents computes its ESS input from its
+    /// local measurement (`local`, no delay) and what it has received.
+    pub fn agent_inputs(&mut self, setup: &Setup, k: u64, local: &Measurements, u: &mut [f64]) {
+        let s = &setup.scenario;
+        let areas = &setup.areas;
+        let alpha = &setup.alpha;
+        for &g in &self.agents {
+            let dw = local.omega_pu[g] - 1.0;
+            let (ug, md) = if k < setup.activate_tick {
                 (0.0, Mode::Off)
             } else {
-                match laws[g] {
+                match setup.laws[g] {
                     Law::Off => (0.0, Mode::Off),
                     Law::Local => (pfl::decentralized_u(dw, alpha[g]), Mode::Local),
-                    Law::Central => (last_cmd[g].map(|c| c.0).unwrap_or(0.0), Mode::Central),
-                    Law::Adaptive => match last_cmd[g] {
+                    Law::Central => (self.last_cmd[g].map(|c| c.0).unwrap_or(0.0), Mode::Central),
+                    Law::Adaptive => match self.last_cmd[g] {
                         Some((uc, dt))
                             if pfl::adaptive_uses_central(
-                                (k - dt.min(k)) as f64 * tick_s,
-                                min.t_max_s,
+                                (k - dt.min(k)) as f64 * setup.tick_s,
+                                setup.t_max_star_s,
                                 s.control.safety_margin_s,
                             ) =>
                         {
@@ -584,51 +677,131 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
                         let area = &areas.members[areas.area_of[g]];
                         let (mut sum, mut n) = (dw, 1.0);
                         for &o in area.iter().filter(|&&o| o != g) {
-                            if let Some(smp) = heard[g][o] {
+                            if let Some(smp) = self.heard[g][o] {
                                 sum += smp.omega_pu - 1.0;
                                 n += 1.0;
                             }
                         }
-                        omega_hat[g] = pfl::dipfl_reference_step(omega_hat[g], s.control.gamma_per_s, sum / n, tick_s);
-                        (pfl::dipfl_u(dw, omega_hat[g], alpha[g]), Mode::Distributed)
+                        self.omega_hat[g] =
+                            pfl::dipfl_reference_step(self.omega_hat[g], s.control.gamma_per_s, sum / n, setup.tick_s);
+                        (pfl::dipfl_u(dw, self.omega_hat[g], alpha[g]), Mode::Distributed)
                     }
-                    Law::HeadPfl => (pfl::centralized_u(pm[g] - meas.pe_pu[g], dw, alpha[g]), Mode::Central),
-                    Law::DiPflFollower => match ref_heard[g] {
-                        Some(w_hat) => (pfl::dipfl_u(dw, w_hat, alpha[g]), Mode::Distributed),
-                        None => (pfl::dipfl_u(dw, 0.0, alpha[g]), Mode::Distributed),
-                    },
+                    Law::HeadPfl => (pfl::centralized_u(self.pm[g] - local.pe_pu[g], dw, alpha[g]), Mode::Central),
+                    Law::DiPflFollower => {
+                        (pfl::dipfl_u(dw, self.ref_heard[g].unwrap_or(0.0), alpha[g]), Mode::Distributed)
+                    }
                 }
             };
             u[g] = ug;
-            if md != mode[g] || k == 0 {
-                mode_changes.push((k, g, md));
-                mode[g] = md;
+            if md != self.mode[g] || k == 0 {
+                self.mode_changes.push((k, g, md));
+                self.mode[g] = md;
             }
-        }
-        // Scenario B heads send their area reference (used from its arrival on).
-        for &(l, member) in &ref_links {
-            let head = areas.heads[areas.area_of[member]];
-            if k >= activate_tick {
-                let _ = emu.send(l, k, k, Msg::Reference { omega_hat_pu: omega_hat[head] });
-            }
-        }
-        // Record, then step (u at row k is applied over [k, k+1)).
-        res.t_s.push(meas.t_s);
-        for g in 0..m {
-            res.delta_rad[g].push(meas.delta_rad[g]);
-            res.omega_pu[g].push(meas.omega_pu[g]);
-            res.pe_pu[g].push(meas.pe_pu[g]);
-        }
-        if k < n_ticks {
-            plant.step(&u).map_err(|e| e.to_string())?;
-        }
-        for g in 0..m {
-            res.u_pu[g].push(plant.u_applied_pu()[g]);
         }
     }
+
+    /// Step 5, last: scenario B heads send their area reference (used by the
+    /// members from its arrival on).
+    pub fn references(&self, setup: &Setup, k: u64, out: &mut Vec<Outgoing>) {
+        if k < setup.activate_tick {
+            return;
+        }
+        for &(l, member) in &setup.ref_links {
+            let head = setup.areas.heads[setup.areas.area_of[member]];
+            if self.agents.contains(&head) {
+                out.push((l, k, Msg::Reference { omega_hat_pu: self.omega_hat[head] }));
+            }
+        }
+    }
+}
+
+/// The whole run in one process, in protocol order.
+pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
+    let setup = Setup::new(s, case)?;
+    let m = setup.n_generators();
+    let mut plant = PlantSide::new(&setup)?;
+    let mut ctrl = ControlSide::new(&setup, (0..m).collect(), true)?;
+    let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), s.seed, setup.tick_s)?;
+    let mut res = RunResult::new(&setup, &plant.plant);
+    let mut out: Vec<Outgoing> = Vec::new();
+    let mut inbox: Vec<Envelope<Msg>> = Vec::new();
+    let mut u = vec![0.0; m];
+    for k in 0..=setup.n_ticks {
+        plant.outgoing(&setup, k, &mut out);
+        for (l, st, msg) in out.drain(..) {
+            let _ = emu.send(l, k, st, msg);
+        }
+        emu.deliver_due(k, &mut inbox);
+        for env in inbox.drain(..) {
+            ctrl.receive(&setup, env)?;
+        }
+        ctrl.central_commands(&setup, k, &mut out);
+        if !out.is_empty() {
+            for (l, st, msg) in out.drain(..) {
+                let _ = emu.send(l, k, st, msg);
+            }
+            emu.deliver_due(k, &mut inbox);
+            for env in inbox.drain(..) {
+                ctrl.receive(&setup, env)?;
+            }
+        }
+        ctrl.agent_inputs(&setup, k, &plant.meas, &mut u);
+        ctrl.references(&setup, k, &mut out);
+        for (l, st, msg) in out.drain(..) {
+            let _ = emu.send(l, k, st, msg);
+        }
+        res.record(&plant.meas);
+        if k < setup.n_ticks {
+            plant.step(&u)?;
+        }
+        res.record_inputs(plant.plant.u_applied_pu());
+    }
     res.link_counters = (0..emu.n_links()).map(|l| emu.counters(l)).collect();
-    res.mode_changes = mode_changes;
+    res.mode_changes = std::mem::take(&mut ctrl.mode_changes);
     Ok(res)
+}
+
+impl RunResult {
+    /// An empty record for `setup`'s run.
+    pub fn new(setup: &Setup, plant: &Plant) -> RunResult {
+        let m = setup.n_generators();
+        RunResult {
+            gen_names: setup.names.clone(),
+            t_s: Vec::with_capacity(setup.n_ticks as usize + 1),
+            delta_rad: vec![Vec::new(); m],
+            omega_pu: vec![Vec::new(); m],
+            pe_pu: vec![Vec::new(); m],
+            u_pu: vec![Vec::new(); m],
+            link_names: setup.link_names(),
+            link_counters: vec![],
+            mode_changes: vec![],
+            t_max_star_s: setup.t_max_star_s,
+            t_max_star_pair: setup.t_max_star_pair,
+            areas: setup.areas.clone(),
+            fault_tick: setup.fault_tick,
+            tick_s: setup.tick_s,
+            power_flow_iterations: plant.power_flow().iterations,
+            power_flow_mismatch_pu: plant.power_flow().mismatch_pu,
+            h_s: setup.h_s.clone(),
+        }
+    }
+
+    /// One row's measurements (the inputs follow with `record_inputs`).
+    pub fn record(&mut self, meas: &Measurements) {
+        self.t_s.push(meas.t_s);
+        for g in 0..self.gen_names.len() {
+            self.delta_rad[g].push(meas.delta_rad[g]);
+            self.omega_pu[g].push(meas.omega_pu[g]);
+            self.pe_pu[g].push(meas.pe_pu[g]);
+        }
+    }
+
+    /// The inputs applied over the step that starts at the last row.
+    pub fn record_inputs(&mut self, u: &[f64]) {
+        for (g, v) in u.iter().enumerate() {
+            self.u_pu[g].push(*v);
+        }
+    }
 }
 
 /// Stability by the definitions of docs/experiments.md, both measured from
