@@ -22,7 +22,7 @@ fn main() {
     }
     let case = Case::ne39();
     let s = Scenario::default();
-    let ticks = (s.t_end_s / (s.tick_ms * 1e-3)).round() as f64;
+    let ticks = (s.t_end_s / (s.tick_ms * 1e-3)).round();
     let closed = best(10, || {
         let t = Instant::now();
         run_in_process(&s, &case).unwrap();

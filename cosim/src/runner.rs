@@ -529,7 +529,7 @@ impl PlantSide {
             out.push((l, k, Msg::Status { version: self.applied.len(), events: self.applied.clone() }));
         }
         self.plant.measure_into(&mut self.meas);
-        if k % setup.scenario.control.sensor_period_ticks == 0 {
+        if k.is_multiple_of(setup.scenario.control.sensor_period_ticks) {
             for g in 0..setup.n_generators() {
                 let sample = Sample {
                     generator: g,
