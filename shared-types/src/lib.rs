@@ -1,0 +1,136 @@
+//! `shared-types`: the wire ABI every participant of a multi-process run
+//! uses, and the one place service names and QoS are built.
+//!
+//! Every message is `#[repr(C)]`, `ZeroCopySend`, with an explicit versioned
+//! `type_name`, fixed-size arrays with a count, explicit padding and integer
+//! ticks; `tests/abi.rs` pins sizes and offsets. The protocol is described
+//! in docs/protocol.md well enough to write a participant in another
+//! language (C, Python ctypes).
+
+// The ZeroCopySend derive expands to an `unsafe impl` (the promise that the
+// type is self-contained plain data); nothing else here is unsafe.
+#![allow(unsafe_code)]
+
+use iceoryx2::prelude::*;
+
+pub mod services;
+
+/// Largest number of generators a multi-process run carries.
+pub const MAX_GENERATORS: usize = 128;
+/// Largest number of records in one frame.
+pub const MAX_RECORDS: usize = 1024;
+
+/// What a record carries.
+pub mod kind {
+    /// A sensor sample: f = [delta_rad, omega_pu, eqp_pu, edp_pu].
+    pub const MEASUREMENT: u32 = 1;
+    /// A central command: f[0] = u_pu; `data_tick` = oldest sample used.
+    pub const COMMAND: u32 = 2;
+    /// The plant's switching state: `version` = number of scheduled events applied.
+    pub const STATUS: u32 = 3;
+    /// A DiPFL area reference: f[0] = omega_hat_pu.
+    pub const REFERENCE: u32 = 4;
+    /// A generator's local measurement for its own controller (no link):
+    /// f = [omega_pu, pe_pu, 0, 0].
+    pub const LOCAL: u32 = 5;
+    /// An ESS input for the plant (no link): f[0] = u_pu.
+    pub const INPUT: u32 = 6;
+}
+
+/// One message inside a frame (56 bytes).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("cosim.Record.v1")]
+#[repr(C)]
+pub struct Record {
+    /// Link index of the scenario (`u32::MAX` for LOCAL and INPUT records).
+    pub link: u32,
+    /// One of [`kind`].
+    pub kind: u32,
+    /// Tick the sample was taken at (MEASUREMENT, LOCAL) or the command's data tick.
+    pub sample_tick: u64,
+    /// Generator index (0-based, G1 = 0).
+    pub generator: u32,
+    /// STATUS: number of scheduled events applied so far.
+    pub version: u32,
+    pub f: [f64; 4],
+}
+
+impl Record {
+    pub const EMPTY: Record = Record { link: u32::MAX, kind: 0, sample_tick: 0, generator: 0, version: 0, f: [0.0; 4] };
+}
+
+/// Which step of the tick a frame belongs to.
+pub mod phase {
+    /// plant -> emulator: status, sensor samples and local measurements.
+    pub const PLANT_OUT: u32 = 1;
+    /// emulator -> controller: deliveries before the central commands.
+    pub const DELIVER_A: u32 = 2;
+    /// controller -> emulator: central commands.
+    pub const COMMANDS: u32 = 3;
+    /// emulator -> controller: deliveries after the central commands.
+    pub const DELIVER_B: u32 = 4;
+    /// controller -> emulator: ESS inputs and DiPFL references.
+    pub const INPUTS: u32 = 5;
+    /// emulator -> plant: the ESS inputs of every generator.
+    pub const PLANT_IN: u32 = 6;
+    /// any -> any: stop (the run is over or aborted).
+    pub const STOP: u32 = 7;
+}
+
+/// The one message type on every service: a tick, a phase and records.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("cosim.Frame.v1")]
+#[repr(C)]
+pub struct Frame {
+    pub tick: u64,
+    pub phase: u32,
+    /// Sender: 0 plant, 1 emulator, 100 + area index for controllers.
+    pub sender: u32,
+    /// Digest of the scenario the sender runs (the first 8 bytes of its hex digest).
+    pub digest: u64,
+    pub n_records: u32,
+    pub _pad: u32,
+    pub records: [Record; MAX_RECORDS],
+}
+
+impl Default for Frame {
+    fn default() -> Self {
+        Frame { tick: 0, phase: 0, sender: 0, digest: 0, n_records: 0, _pad: 0, records: [Record::EMPTY; MAX_RECORDS] }
+    }
+}
+
+impl Frame {
+    pub fn clear(&mut self, tick: u64, phase: u32, sender: u32, digest: u64) {
+        self.tick = tick;
+        self.phase = phase;
+        self.sender = sender;
+        self.digest = digest;
+        self.n_records = 0;
+        self._pad = 0;
+    }
+
+    /// Append a record; an error if the frame is full.
+    pub fn push(&mut self, r: Record) -> Result<(), String> {
+        let n = self.n_records as usize;
+        if n >= MAX_RECORDS {
+            return Err(format!("frame of tick {} is full ({MAX_RECORDS} records)", self.tick));
+        }
+        self.records[n] = r;
+        self.n_records += 1;
+        Ok(())
+    }
+
+    /// The valid records, after checking the count (received memory is not trusted).
+    pub fn records(&self) -> Result<&[Record], String> {
+        let n = self.n_records as usize;
+        if n > MAX_RECORDS {
+            return Err(format!("frame of tick {} claims {n} records (at most {MAX_RECORDS})", self.tick));
+        }
+        Ok(&self.records[..n])
+    }
+}
+
+/// Participant ids used in `Frame::sender`.
+pub const SENDER_PLANT: u32 = 0;
+pub const SENDER_EMULATOR: u32 = 1;
+pub const SENDER_CONTROLLER_BASE: u32 = 100;

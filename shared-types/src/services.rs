@@ -1,0 +1,110 @@
+//! Service names and QoS, built in one place for every process.
+//!
+//! Topology (a star around the emulator, which owns the channel state):
+//! `cosim/<run>/plant->emu`, `cosim/<run>/emu->plant`,
+//! `cosim/<run>/emu->ctrl<area>`, `cosim/<run>/ctrl<area>->emu`; each
+//! publish-subscribe service has an event service of the same name for
+//! wake-ups. Lockstep means at most one frame in flight per service, so a
+//! buffer of 4 never fills; safe overflow is off, so iceoryx2 never drops.
+
+use crate::Frame;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+pub const SUBSCRIBER_BUFFER: usize = 4;
+
+pub fn plant_to_emu(run: &str) -> String {
+    format!("cosim/{run}/plant->emu")
+}
+pub fn emu_to_plant(run: &str) -> String {
+    format!("cosim/{run}/emu->plant")
+}
+pub fn emu_to_ctrl(run: &str, area: usize) -> String {
+    format!("cosim/{run}/emu->ctrl{area}")
+}
+pub fn ctrl_to_emu(run: &str, area: usize) -> String {
+    format!("cosim/{run}/ctrl{area}->emu")
+}
+
+/// The iceoryx2 config of a run: its own prefix, so concurrent runs and
+/// test suites never see each other's resources.
+pub fn config(run: &str) -> Result<Config, String> {
+    let mut cfg = Config::default();
+    let prefix = format!("cosim_{run}_");
+    cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| format!("run id '{run}': {e:?}"))?;
+    Ok(cfg)
+}
+
+/// The sending end of one service: publisher + notifier.
+pub struct Tx {
+    pub name: String,
+    pub publisher: Publisher<ipc::Service, Frame, ()>,
+    pub notifier: Notifier<ipc::Service>,
+}
+
+/// The receiving end: subscriber + listener.
+pub struct Rx {
+    pub name: String,
+    pub subscriber: Subscriber<ipc::Service, Frame, ()>,
+    pub listener: Listener<ipc::Service>,
+}
+
+fn open_pubsub(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, Frame, ()>, String> {
+    let sn = ServiceName::new(name).map_err(|e| format!("service {name}: {e:?}"))?;
+    node.service_builder(&sn)
+        .publish_subscribe::<Frame>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .history_size(0)
+        .max_publishers(1)
+        .max_subscribers(2)
+        .max_nodes(4)
+        .open_or_create()
+        .map_err(|e| format!("service {name}: {e:?}"))
+}
+
+fn open_event(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, String> {
+    let sn = ServiceName::new(name).map_err(|e| format!("event service {name}: {e:?}"))?;
+    node.service_builder(&sn)
+        .event()
+        .max_listeners(2)
+        .max_notifiers(2)
+        .max_nodes(4)
+        .open_or_create()
+        .map_err(|e| format!("event service {name}: {e:?}"))
+}
+
+pub fn tx(node: &Node<ipc::Service>, name: &str) -> Result<Tx, String> {
+    let ps = open_pubsub(node, name)?;
+    let publisher = ps
+        .publisher_builder()
+        .max_loaned_samples(2)
+        .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+        .create()
+        .map_err(|e| format!("publisher on {name}: {e:?}"))?;
+    let ev = open_event(node, name)?;
+    let notifier = ev.notifier_builder().create().map_err(|e| format!("notifier on {name}: {e:?}"))?;
+    Ok(Tx { name: name.to_string(), publisher, notifier })
+}
+
+pub fn rx(node: &Node<ipc::Service>, name: &str) -> Result<Rx, String> {
+    let ps = open_pubsub(node, name)?;
+    let subscriber = ps
+        .subscriber_builder()
+        .buffer_size(SUBSCRIBER_BUFFER)
+        .create()
+        .map_err(|e| format!("subscriber on {name}: {e:?}"))?;
+    let ev = open_event(node, name)?;
+    let listener = ev.listener_builder().create().map_err(|e| format!("listener on {name}: {e:?}"))?;
+    Ok(Rx { name: name.to_string(), subscriber, listener })
+}
