@@ -3,7 +3,9 @@
 
 mod analyze;
 mod cases;
+mod orchestrate;
 mod output;
+mod participant;
 mod plot;
 mod run;
 mod simulate;
@@ -30,6 +32,8 @@ enum Command {
     Run(run::RunArgs),
     /// Families of runs in parallel: Fig. 5 (centralized/adaptive vs latency) and Table IV (DiPFL A, B, C).
     Sweep(sweep::SweepArgs),
+    /// One process of a multi-process run (started by `cosim run`; usable by hand).
+    Participant(participant::ParticipantArgs),
 }
 
 /// The built-in default scenario, as a commented TOML file.
@@ -44,6 +48,7 @@ fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(args),
         Command::Run(args) => run::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Participant(args) => participant::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -5,9 +5,9 @@ use crate::cases::load_case;
 use crate::output::ResultsDir;
 use crate::plot;
 use clap::Args;
+use cosim::results::{links_csv, write_trajectory};
 use cosim::runner::{RunResult, run_in_process, stability};
 use cosim::scenario::Scenario;
-use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -17,9 +17,13 @@ pub struct RunArgs {
     /// Scenario file (TOML); without one, the built-in default scenario
     /// (NE-39, fault case 1, adaptive PFL, fibre links).
     pub scenario: Option<PathBuf>,
-    /// Run plant, emulator and controllers in this process.
+    /// Run plant, emulator and controllers in this process (default: one
+    /// process each, in lockstep over iceoryx2 shared memory).
     #[arg(long)]
     pub in_process: bool,
+    /// Multi-process runs: give up when a participant is silent this long, ms.
+    #[arg(long, default_value_t = 2000)]
+    pub timeout_ms: u64,
     /// Print the built-in default scenario as TOML and exit.
     #[arg(long)]
     pub print_default: bool,
@@ -48,37 +52,11 @@ pub fn case_of(s: &Scenario) -> Result<plant_sim::Case, String> {
     load_case(&s.case, None, None).map(|l| l.case).map_err(|e| format!("case: {e}"))
 }
 
-pub fn write_trajectory(r: &RunResult, mut w: impl std::io::Write) -> std::io::Result<()> {
-    let mut header = String::from("t_s");
-    for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"] {
-        for n in &r.gen_names {
-            let _ = write!(header, ",{prefix}_{n}");
-        }
-    }
-    writeln!(w, "{header}")?;
-    let mut line = String::new();
-    for k in 0..r.t_s.len() {
-        line.clear();
-        let _ = write!(line, "{}", r.t_s[k]);
-        for col in [&r.delta_rad, &r.omega_pu, &r.pe_pu, &r.u_pu] {
-            for g in col {
-                let _ = write!(line, ",{}", g[k]);
-            }
-        }
-        writeln!(w, "{line}")?;
-    }
-    Ok(())
-}
-
-pub fn links_csv(r: &RunResult) -> String {
-    let mut s = String::from("link,sent,delivered,dropped_loss,dropped_outage,in_flight\n");
-    for (n, c) in r.link_names.iter().zip(&r.link_counters) {
-        let _ = writeln!(s, "{n},{},{},{},{},{}", c.sent, c.delivered, c.dropped_loss, c.dropped_outage, c.in_flight);
-    }
-    s
-}
-
 pub fn summary(s: &Scenario, r: &RunResult, wall_s: f64) -> serde_json::Value {
+    summary_with(s, r, wall_s, serde_json::json!({"mode": "in-process"}))
+}
+
+pub fn summary_with(s: &Scenario, r: &RunResult, wall_s: f64, runner: serde_json::Value) -> serde_json::Value {
     let st = stability(r, &r.h_s, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
     let names = &r.gen_names;
     serde_json::json!({
@@ -114,6 +92,7 @@ pub fn summary(s: &Scenario, r: &RunResult, wall_s: f64) -> serde_json::Value {
         "links": r.link_names.len(),
         "power_flow": { "iterations": r.power_flow_iterations, "mismatch_pu": r.power_flow_mismatch_pu },
         "wall_time_s": wall_s,
+        "runner": runner,
     })
 }
 
@@ -123,7 +102,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         return Ok(());
     }
     if !args.in_process {
-        return Err("only --in-process runs are available so far (the multi-process runner is not built yet)".into());
+        return crate::orchestrate::run(&args);
     }
     let started = Instant::now();
     let s = load_scenario(args.scenario.as_ref())?;
@@ -135,7 +114,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     write_trajectory(&r, &mut f).map_err(|e| format!("trajectory.csv: {e}"))?;
     f.flush().map_err(|e| e.to_string())?;
     drop(f);
-    dir.write("links.csv", &links_csv(&r))?;
+    dir.write("links.csv", &links_csv(&r.link_names, &r.link_counters))?;
     let sum = summary(&s, &r, wall);
     dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
     let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();

@@ -77,60 +77,24 @@ pub mod phase {
     pub const STOP: u32 = 7;
 }
 
-/// The one message type on every service: a tick, a phase and records.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[type_name("cosim.Frame.v1")]
+/// The user header of every sample: a tick, a phase and who sent it. The
+/// payload is a slice of [`Record`]s (`n_records` of them, also the slice
+/// length; a receiver checks both agree).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("cosim.FrameHeader.v1")]
 #[repr(C)]
-pub struct Frame {
+pub struct FrameHeader {
     pub tick: u64,
     pub phase: u32,
     /// Sender: 0 plant, 1 emulator, 100 + area index for controllers.
     pub sender: u32,
-    /// Digest of the scenario the sender runs (the first 8 bytes of its hex digest).
+    /// Digest of the scenario the sender runs (FNV-1a, 64 bits).
     pub digest: u64,
     pub n_records: u32,
     pub _pad: u32,
-    pub records: [Record; MAX_RECORDS],
 }
 
-impl Default for Frame {
-    fn default() -> Self {
-        Frame { tick: 0, phase: 0, sender: 0, digest: 0, n_records: 0, _pad: 0, records: [Record::EMPTY; MAX_RECORDS] }
-    }
-}
-
-impl Frame {
-    pub fn clear(&mut self, tick: u64, phase: u32, sender: u32, digest: u64) {
-        self.tick = tick;
-        self.phase = phase;
-        self.sender = sender;
-        self.digest = digest;
-        self.n_records = 0;
-        self._pad = 0;
-    }
-
-    /// Append a record; an error if the frame is full.
-    pub fn push(&mut self, r: Record) -> Result<(), String> {
-        let n = self.n_records as usize;
-        if n >= MAX_RECORDS {
-            return Err(format!("frame of tick {} is full ({MAX_RECORDS} records)", self.tick));
-        }
-        self.records[n] = r;
-        self.n_records += 1;
-        Ok(())
-    }
-
-    /// The valid records, after checking the count (received memory is not trusted).
-    pub fn records(&self) -> Result<&[Record], String> {
-        let n = self.n_records as usize;
-        if n > MAX_RECORDS {
-            return Err(format!("frame of tick {} claims {n} records (at most {MAX_RECORDS})", self.tick));
-        }
-        Ok(&self.records[..n])
-    }
-}
-
-/// Participant ids used in `Frame::sender`.
+/// Participant ids used in `FrameHeader::sender`.
 pub const SENDER_PLANT: u32 = 0;
 pub const SENDER_EMULATOR: u32 = 1;
 pub const SENDER_CONTROLLER_BASE: u32 = 100;

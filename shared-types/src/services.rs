@@ -7,7 +7,7 @@
 //! wake-ups. Lockstep means at most one frame in flight per service, so a
 //! buffer of 4 never fills; safe overflow is off, so iceoryx2 never drops.
 
-use crate::Frame;
+use crate::{FrameHeader, MAX_RECORDS, Record};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -38,27 +38,55 @@ pub fn config(run: &str) -> Result<Config, String> {
     Ok(cfg)
 }
 
+type PubSub = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [Record], FrameHeader>;
+type Event = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
 /// The sending end of one service: publisher + notifier.
 pub struct Tx {
     pub name: String,
-    pub publisher: Publisher<ipc::Service, Frame, ()>,
+    pub service: PubSub,
+    pub event: Event,
+    pub publisher: Publisher<ipc::Service, [Record], FrameHeader>,
     pub notifier: Notifier<ipc::Service>,
+}
+
+impl Tx {
+    /// Whether the receiving side has connected (subscriber and listener).
+    pub fn connected(&self) -> bool {
+        self.service.dynamic_config().number_of_subscribers() >= 1
+            && self.event.dynamic_config().number_of_listeners() >= 1
+    }
+
+    /// Send one frame: loan exactly `records.len()` records in shared
+    /// memory, write them in place, send, wake the receiver.
+    pub fn send(&self, header: FrameHeader, records: &[Record]) -> Result<(), String> {
+        if records.len() > MAX_RECORDS {
+            return Err(format!("{}: {} records exceed the {MAX_RECORDS} a frame carries", self.name, records.len()));
+        }
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(records.len())
+            .map_err(|e| format!("{}: loan failed: {e:?}", self.name))?;
+        *sample.user_header_mut() = FrameHeader { n_records: records.len() as u32, ..header };
+        let sample = sample.write_from_fn(|i| records[i]);
+        sample.send().map_err(|e| format!("{}: send failed: {e:?}", self.name))?;
+        self.notifier.notify().map_err(|e| format!("{}: notify failed: {e:?}", self.name))?;
+        Ok(())
+    }
 }
 
 /// The receiving end: subscriber + listener.
 pub struct Rx {
     pub name: String,
-    pub subscriber: Subscriber<ipc::Service, Frame, ()>,
+    pub subscriber: Subscriber<ipc::Service, [Record], FrameHeader>,
     pub listener: Listener<ipc::Service>,
 }
 
-fn open_pubsub(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, Frame, ()>, String> {
+fn open_pubsub(node: &Node<ipc::Service>, name: &str) -> Result<PubSub, String> {
     let sn = ServiceName::new(name).map_err(|e| format!("service {name}: {e:?}"))?;
     node.service_builder(&sn)
-        .publish_subscribe::<Frame>()
+        .publish_subscribe::<[Record]>()
+        .user_header::<FrameHeader>()
         .enable_safe_overflow(false)
         .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
         .subscriber_max_borrowed_samples(2)
@@ -70,10 +98,7 @@ fn open_pubsub(
         .map_err(|e| format!("service {name}: {e:?}"))
 }
 
-fn open_event(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, String> {
+fn open_event(node: &Node<ipc::Service>, name: &str) -> Result<Event, String> {
     let sn = ServiceName::new(name).map_err(|e| format!("event service {name}: {e:?}"))?;
     node.service_builder(&sn)
         .event()
@@ -88,13 +113,15 @@ pub fn tx(node: &Node<ipc::Service>, name: &str) -> Result<Tx, String> {
     let ps = open_pubsub(node, name)?;
     let publisher = ps
         .publisher_builder()
+        .initial_max_slice_len(MAX_RECORDS)
+        .allocation_strategy(AllocationStrategy::Static)
         .max_loaned_samples(2)
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .create()
         .map_err(|e| format!("publisher on {name}: {e:?}"))?;
     let ev = open_event(node, name)?;
     let notifier = ev.notifier_builder().create().map_err(|e| format!("notifier on {name}: {e:?}"))?;
-    Ok(Tx { name: name.to_string(), publisher, notifier })
+    Ok(Tx { name: name.to_string(), service: ps, event: ev, publisher, notifier })
 }
 
 pub fn rx(node: &Node<ipc::Service>, name: &str) -> Result<Rx, String> {

@@ -2,7 +2,7 @@
 //! participant written against it (other languages too), so it must be a
 //! new type_name version.
 
-use shared_types::{Frame, MAX_RECORDS, Record};
+use shared_types::{FrameHeader, Record};
 use std::mem::{align_of, offset_of, size_of};
 
 #[test]
@@ -18,26 +18,13 @@ fn record_layout() {
 }
 
 #[test]
-fn frame_layout() {
-    assert_eq!(offset_of!(Frame, tick), 0);
-    assert_eq!(offset_of!(Frame, phase), 8);
-    assert_eq!(offset_of!(Frame, sender), 12);
-    assert_eq!(offset_of!(Frame, digest), 16);
-    assert_eq!(offset_of!(Frame, n_records), 24);
-    assert_eq!(offset_of!(Frame, _pad), 28);
-    assert_eq!(offset_of!(Frame, records), 32);
-    assert_eq!(size_of::<Frame>(), 32 + 56 * MAX_RECORDS);
-    assert_eq!(align_of::<Frame>(), 8);
-}
-
-#[test]
-fn a_forged_count_is_refused() {
-    let mut f = Frame::default();
-    f.n_records = (MAX_RECORDS + 1) as u32;
-    assert!(f.records().is_err());
-    f.n_records = 0;
-    for _ in 0..MAX_RECORDS {
-        f.push(Record::EMPTY).unwrap();
-    }
-    assert!(f.push(Record::EMPTY).is_err());
+fn header_layout() {
+    assert_eq!(size_of::<FrameHeader>(), 32);
+    assert_eq!(align_of::<FrameHeader>(), 8);
+    assert_eq!(offset_of!(FrameHeader, tick), 0);
+    assert_eq!(offset_of!(FrameHeader, phase), 8);
+    assert_eq!(offset_of!(FrameHeader, sender), 12);
+    assert_eq!(offset_of!(FrameHeader, digest), 16);
+    assert_eq!(offset_of!(FrameHeader, n_records), 24);
+    assert_eq!(offset_of!(FrameHeader, _pad), 28);
 }

@@ -1,0 +1,490 @@
+//! The multi-process lockstep: the same participants as the in-process
+//! runner (PlantSide, the emulator, ControlSide per area), each in its own
+//! process, exchanging frames through iceoryx2 in a star around the
+//! emulator (docs/protocol.md). Only this module touches iceoryx2.
+
+use crate::results::{links_csv, modes_csv, write_trajectory};
+use crate::runner::{ControlSide, Msg, Outgoing, PlantSide, RunResult, Sample, Setup};
+use comm_emulator::{Emulator, Envelope};
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use shared_types::services::{self, Rx, Tx};
+use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT, kind, phase};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// What every participant process is told.
+#[derive(Debug, Clone)]
+pub struct Ctx {
+    pub run_id: String,
+    /// Every wait ends after this long without the expected frame.
+    pub timeout: Duration,
+    /// Where this participant writes its part of the results.
+    pub out: PathBuf,
+}
+
+/// 64-bit digest of the scenario (from its hex digest).
+pub fn digest64(setup: &Setup) -> u64 {
+    u64::from_str_radix(&setup.scenario.digest(), 16).unwrap_or(0)
+}
+
+fn node(ctx: &Ctx, name: &str) -> Result<Node<ipc::Service>, String> {
+    let cfg = services::config(&ctx.run_id)?;
+    NodeBuilder::new()
+        .name(&NodeName::new(name).map_err(|e| format!("node name {name}: {e:?}"))?)
+        .config(&cfg)
+        .create::<ipc::Service>()
+        .map_err(|e| format!("{name}: cannot create the iceoryx2 node: {e:?}"))
+}
+
+/// Names of the nodes of this run that have died (for error messages).
+pub fn dead_nodes(run_id: &str) -> Vec<String> {
+    let Ok(cfg) = services::config(run_id) else { return vec![] };
+    let mut dead = Vec::new();
+    let _ = Node::<ipc::Service>::list(&cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(
+                view.details().as_ref().map(|d| d.name().to_string()).unwrap_or_else(|| "an unnamed node".into()),
+            );
+        }
+        CallbackProgression::Continue
+    });
+    dead
+}
+
+/// Remove what dead nodes of this run left behind in shared memory.
+pub fn clean_dead_nodes(run_id: &str) -> usize {
+    let Ok(cfg) = services::config(run_id) else { return 0 };
+    let mut n = 0;
+    let _ = Node::<ipc::Service>::list(&cfg, |state| {
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    });
+    n
+}
+
+/// Wait until every sender's receiver is connected (samples sent before
+/// that would vanish), within the timeout.
+fn barrier(ctx: &Ctx, me: &str, txs: &[&Tx]) -> Result<(), String> {
+    let start = Instant::now();
+    while !txs.iter().all(|t| t.connected()) {
+        if start.elapsed() > ctx.timeout {
+            let missing: Vec<&str> = txs.iter().filter(|t| !t.connected()).map(|t| t.name.as_str()).collect();
+            return Err(format!("{me}: nobody connected to {} within {:?}", missing.join(", "), ctx.timeout));
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    Ok(())
+}
+
+/// Receive the frame of `tick` and `phase` from `peer`, checking every
+/// header field before trusting the records; give up after the timeout,
+/// or as soon as a node of the run is seen dead (checked every 250 ms).
+fn recv(
+    ctx: &Ctx,
+    me: &str,
+    rx: &Rx,
+    peer: &str,
+    tick: u64,
+    ph: u32,
+    digest: u64,
+    out: &mut Vec<Record>,
+) -> Result<(), String> {
+    let start = Instant::now();
+    let mut last_check = Instant::now();
+    loop {
+        if let Some(sample) = rx.subscriber.receive().map_err(|e| format!("{me}: receive on {}: {e:?}", rx.name))? {
+            let h: FrameHeader = *sample.user_header();
+            if h.phase == phase::STOP {
+                return Err(format!("{me}: {peer} stopped the run at tick {}", h.tick));
+            }
+            let recs = sample.payload();
+            if h.tick != tick || h.phase != ph {
+                return Err(format!(
+                    "{me}: {peer} sent tick {} phase {} when tick {tick} phase {ph} was due; frame rejected",
+                    h.tick, h.phase
+                ));
+            }
+            if h.digest != digest {
+                return Err(format!(
+                    "{me}: {peer} runs another scenario (digest {:016x}, mine {digest:016x})",
+                    h.digest
+                ));
+            }
+            if h.n_records as usize != recs.len() {
+                return Err(format!(
+                    "{me}: {peer}'s frame of tick {tick} says {} records and holds {}",
+                    h.n_records,
+                    recs.len()
+                ));
+            }
+            out.clear();
+            out.extend_from_slice(recs);
+            return Ok(());
+        }
+        let waited = start.elapsed();
+        if waited >= ctx.timeout {
+            let dead = dead_nodes(&ctx.run_id);
+            return Err(format!(
+                "{me}: no frame from {peer} for tick {tick} within {:?}{}",
+                ctx.timeout,
+                if dead.is_empty() {
+                    " (it is alive but silent: hung?)".to_string()
+                } else {
+                    format!("; dead: {}", dead.join(", "))
+                }
+            ));
+        }
+        if last_check.elapsed() > Duration::from_millis(250) {
+            last_check = Instant::now();
+            let dead = dead_nodes(&ctx.run_id);
+            if !dead.is_empty() {
+                return Err(format!("{me}: waiting for {peer} at tick {tick}: {} died", dead.join(", ")));
+            }
+        }
+        // A wake-up may be spurious: loop and look again, deadline by elapsed time.
+        let left = (ctx.timeout - waited).min(Duration::from_millis(100));
+        rx.listener.timed_wait(|_| {}, left).map_err(|e| format!("{me}: wait on {}: {e:?}", rx.name))?;
+    }
+}
+
+fn header(tick: u64, ph: u32, sender: u32, digest: u64) -> FrameHeader {
+    FrameHeader { tick, phase: ph, sender, digest, n_records: 0, _pad: 0 }
+}
+
+fn finite(me: &str, what: &str, v: &[f64], tick: u64) -> Result<(), String> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(format!("{me}: {what} at tick {tick} is not finite; rejected"))
+    }
+}
+
+/// Encode a message for the wire.
+fn encode(link: usize, sample_tick: u64, msg: &Msg) -> Record {
+    let mut r = Record { link: link as u32, sample_tick, ..Record::EMPTY };
+    match msg {
+        Msg::Meas(s) => {
+            r.kind = kind::MEASUREMENT;
+            r.generator = s.generator as u32;
+            r.f = [s.delta_rad, s.omega_pu, s.eqp_pu, s.edp_pu];
+        }
+        Msg::Cmd { u_pu, data_tick } => {
+            r.kind = kind::COMMAND;
+            r.sample_tick = *data_tick;
+            r.f[0] = *u_pu;
+        }
+        Msg::Status { version, .. } => {
+            r.kind = kind::STATUS;
+            r.version = *version as u32;
+        }
+        Msg::Reference { omega_hat_pu } => {
+            r.kind = kind::REFERENCE;
+            r.f[0] = *omega_hat_pu;
+        }
+    }
+    r
+}
+
+/// Decode and check a record from the wire (the memory is another
+/// process's: every index and value is checked).
+fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64, Msg), String> {
+    let bad = |why: String| format!("{me}: record on link {} at tick {tick} rejected: {why}", r.link);
+    let link = r.link as usize;
+    if link >= setup.link_specs.len() {
+        return Err(bad(format!("no such link (the scenario has {})", setup.link_specs.len())));
+    }
+    if !r.f.iter().all(|x| x.is_finite()) {
+        return Err(bad("a value is not finite".into()));
+    }
+    let m = setup.n_generators();
+    let msg = match r.kind {
+        kind::MEASUREMENT => {
+            let g = r.generator as usize;
+            if g >= m {
+                return Err(bad(format!("unknown generator index {g}")));
+            }
+            if r.sample_tick > tick {
+                return Err(bad(format!("sample tick {} is in the future", r.sample_tick)));
+            }
+            Msg::Meas(Sample {
+                generator: g,
+                sample_tick: r.sample_tick,
+                delta_rad: r.f[0],
+                omega_pu: r.f[1],
+                eqp_pu: r.f[2],
+                edp_pu: r.f[3],
+            })
+        }
+        kind::COMMAND => Msg::Cmd { u_pu: r.f[0], data_tick: r.sample_tick },
+        kind::STATUS => {
+            let v = r.version as usize;
+            if v > setup.events.len() {
+                return Err(bad(format!("status version {v} exceeds the {} scheduled events", setup.events.len())));
+            }
+            Msg::Status { version: v, events: setup.events[..v].iter().map(|e| e.kind.clone()).collect() }
+        }
+        kind::REFERENCE => Msg::Reference { omega_hat_pu: r.f[0] },
+        k => return Err(bad(format!("unknown kind {k}"))),
+    };
+    Ok((link, r.sample_tick, msg))
+}
+
+/// The plant process.
+pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
+    let me = "plant-sim";
+    let digest = digest64(setup);
+    let node = node(ctx, me)?;
+    let tx = services::tx(&node, &services::plant_to_emu(&ctx.run_id))?;
+    let rx = services::rx(&node, &services::emu_to_plant(&ctx.run_id))?;
+    barrier(ctx, me, &[&tx])?;
+    let m = setup.n_generators();
+    let mut plant = PlantSide::new(setup)?;
+    let mut res = RunResult::new(setup, &plant.plant);
+    let mut out: Vec<Outgoing> = Vec::new();
+    let mut recs: Vec<Record> = Vec::new();
+    let mut inbox: Vec<Record> = Vec::new();
+    let mut u = vec![0.0; m];
+    let result = (|| -> Result<(), String> {
+        for k in 0..=setup.n_ticks {
+            plant.outgoing(setup, k, &mut out);
+            recs.clear();
+            recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
+            for g in 0..m {
+                recs.push(Record {
+                    link: u32::MAX,
+                    kind: kind::LOCAL,
+                    sample_tick: k,
+                    generator: g as u32,
+                    version: 0,
+                    f: [plant.meas.omega_pu[g], plant.meas.pe_pu[g], 0.0, 0.0],
+                });
+            }
+            tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
+            recv(ctx, me, &rx, "comm-emulator", k, phase::PLANT_IN, digest, &mut inbox)?;
+            u.iter_mut().for_each(|x| *x = 0.0);
+            for r in &inbox {
+                let g = r.generator as usize;
+                if r.kind != kind::INPUT || g >= m || !r.f[0].is_finite() {
+                    return Err(format!("{me}: input record {r:?} at tick {k} rejected (kind, generator or value)"));
+                }
+                u[g] = r.f[0];
+            }
+            res.record(&plant.meas);
+            if k < setup.n_ticks {
+                plant.step(&u)?;
+            }
+            res.record_inputs(plant.plant.u_applied_pu());
+        }
+        Ok(())
+    })();
+    // Results so far are kept in every case.
+    let f = std::fs::File::create(ctx.out.join("trajectory.csv")).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    write_trajectory(&res, std::io::BufWriter::new(f)).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    if result.is_err() {
+        let _ = tx.send(header(plant.plant.tick(), phase::STOP, SENDER_PLANT, digest), &[]);
+    }
+    result
+}
+
+/// The channel-emulator process: it owns the links, so every message passes it.
+pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
+    let me = "comm-emulator";
+    let digest = digest64(setup);
+    let node = node(ctx, me)?;
+    let n_areas = setup.areas.members.len();
+    let to_plant = services::tx(&node, &services::emu_to_plant(&ctx.run_id))?;
+    let from_plant = services::rx(&node, &services::plant_to_emu(&ctx.run_id))?;
+    let to_ctrl: Vec<Tx> = (0..n_areas)
+        .map(|a| services::tx(&node, &services::emu_to_ctrl(&ctx.run_id, a + 1)))
+        .collect::<Result<_, _>>()?;
+    let from_ctrl: Vec<Rx> = (0..n_areas)
+        .map(|a| services::rx(&node, &services::ctrl_to_emu(&ctx.run_id, a + 1)))
+        .collect::<Result<_, _>>()?;
+    let mut txs: Vec<&Tx> = vec![&to_plant];
+    txs.extend(to_ctrl.iter());
+    barrier(ctx, me, &txs)?;
+    let m = setup.n_generators();
+    let centre_area = centre_area(setup);
+    let area_of_dest = |link: usize| match setup.destination(link) {
+        Some(g) => setup.areas.area_of[g],
+        None => centre_area,
+    };
+    let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?;
+    let mut inbox: Vec<Record> = Vec::new();
+    let mut delivered: Vec<Envelope<Msg>> = Vec::new();
+    let mut per_area: Vec<Vec<Record>> = vec![Vec::new(); n_areas];
+    let mut locals: Vec<Record> = Vec::new();
+    let mut refs: Vec<(usize, u64, Msg)> = Vec::new();
+    let mut inputs = vec![Record::EMPTY; m];
+    let peer = |a: usize| format!("controller --area {}", a + 1);
+    let result = (|| -> Result<(), String> {
+        for k in 0..=setup.n_ticks {
+            recv(ctx, me, &from_plant, "plant-sim", k, phase::PLANT_OUT, digest, &mut inbox)?;
+            locals.clear();
+            for r in &inbox {
+                if r.kind == kind::LOCAL {
+                    if r.generator as usize >= m || !r.f.iter().all(|x| x.is_finite()) {
+                        return Err(format!("{me}: local measurement {r:?} at tick {k} rejected"));
+                    }
+                    locals.push(*r);
+                } else {
+                    let (l, st, msg) = decode(setup, me, k, r)?;
+                    let _ = emu.send(l, k, st, msg);
+                }
+            }
+            // Phase A deliveries, each controller with its generators' local measurements first.
+            for (a, recs) in per_area.iter_mut().enumerate() {
+                recs.clear();
+                recs.extend(locals.iter().filter(|r| setup.areas.area_of[r.generator as usize] == a));
+            }
+            emu.deliver_due(k, &mut delivered);
+            for env in delivered.drain(..) {
+                per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
+            }
+            for (a, tx) in to_ctrl.iter().enumerate() {
+                tx.send(header(k, phase::DELIVER_A, SENDER_EMULATOR, digest), &per_area[a])?;
+            }
+            // Central commands, in area order (only the centre's area has any).
+            for (a, rx) in from_ctrl.iter().enumerate() {
+                recv(ctx, me, rx, &peer(a), k, phase::COMMANDS, digest, &mut inbox)?;
+                for r in &inbox {
+                    let (l, st, msg) = decode(setup, me, k, r)?;
+                    let _ = emu.send(l, k, st, msg);
+                }
+            }
+            for recs in per_area.iter_mut() {
+                recs.clear();
+            }
+            emu.deliver_due(k, &mut delivered);
+            for env in delivered.drain(..) {
+                per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
+            }
+            for (a, tx) in to_ctrl.iter().enumerate() {
+                tx.send(header(k, phase::DELIVER_B, SENDER_EMULATOR, digest), &per_area[a])?;
+            }
+            // Inputs and references; references enter the emulator in link
+            // order, as in the in-process runner.
+            refs.clear();
+            for (a, rx) in from_ctrl.iter().enumerate() {
+                recv(ctx, me, rx, &peer(a), k, phase::INPUTS, digest, &mut inbox)?;
+                for r in &inbox {
+                    if r.kind == kind::INPUT {
+                        let g = r.generator as usize;
+                        if g >= m || setup.areas.area_of[g] != a || !r.f[0].is_finite() {
+                            return Err(format!("{me}: input {r:?} from {} at tick {k} rejected", peer(a)));
+                        }
+                        inputs[g] = *r;
+                    } else {
+                        refs.push(decode(setup, me, k, r)?);
+                    }
+                }
+            }
+            refs.sort_by_key(|r| r.0);
+            for (l, st, msg) in refs.drain(..) {
+                let _ = emu.send(l, k, st, msg);
+            }
+            to_plant.send(header(k, phase::PLANT_IN, SENDER_EMULATOR, digest), &inputs)?;
+        }
+        Ok(())
+    })();
+    let counters: Vec<_> = (0..emu.n_links()).map(|l| emu.counters(l)).collect();
+    std::fs::write(ctx.out.join("links.csv"), links_csv(&setup.link_names(), &counters))
+        .map_err(|e| format!("{me}: links.csv: {e}"))?;
+    if result.is_err() {
+        for tx in to_ctrl.iter().chain(std::iter::once(&to_plant)) {
+            let _ = tx.send(header(0, phase::STOP, SENDER_EMULATOR, digest), &[]);
+        }
+    }
+    result
+}
+
+/// The area (0-based) whose controller hosts the central controller.
+pub fn centre_area(setup: &Setup) -> usize {
+    let centre = setup.names.iter().position(|n| *n == setup.scenario.control.centre).unwrap_or(0);
+    setup.areas.area_of[centre]
+}
+
+/// One area's controller process (area 0-based).
+pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), String> {
+    let n_areas = setup.areas.members.len();
+    if area >= n_areas {
+        return Err(format!("controller --area {}: the scenario has {n_areas} areas", area + 1));
+    }
+    let me = format!("controller --area {}", area + 1);
+    let digest = digest64(setup);
+    let node = node(ctx, &format!("controller-{}", area + 1))?;
+    let tx = services::tx(&node, &services::ctrl_to_emu(&ctx.run_id, area + 1))?;
+    let rx = services::rx(&node, &services::emu_to_ctrl(&ctx.run_id, area + 1))?;
+    barrier(ctx, &me, &[&tx])?;
+    let m = setup.n_generators();
+    let agents = setup.areas.members[area].clone();
+    let mut ctrl = ControlSide::new(setup, agents.clone(), area == centre_area(setup))?;
+    let mut local = plant_sim::Measurements { omega_pu: vec![1.0; m], pe_pu: vec![0.0; m], ..Default::default() };
+    let mut inbox: Vec<Record> = Vec::new();
+    let mut out: Vec<Outgoing> = Vec::new();
+    let mut recs: Vec<Record> = Vec::new();
+    let mut u = vec![0.0; m];
+    let sender = SENDER_CONTROLLER_BASE + area as u32;
+    let take =
+        |ctrl: &mut ControlSide, inbox: &[Record], local: &mut plant_sim::Measurements, k: u64| -> Result<(), String> {
+            for r in inbox {
+                if r.kind == kind::LOCAL {
+                    let g = r.generator as usize;
+                    if g >= m || !agents.contains(&g) {
+                        return Err(format!(
+                            "{me}: local measurement of generator {g} at tick {k} is not for this area; rejected"
+                        ));
+                    }
+                    finite(&me, "a local measurement", &r.f, k)?;
+                    local.omega_pu[g] = r.f[0];
+                    local.pe_pu[g] = r.f[1];
+                } else {
+                    let (link, st, payload) = decode(setup, &me, k, r)?;
+                    ctrl.receive(
+                        setup,
+                        Envelope { link, seq: 0, sample_tick: st, sent_tick: k, deliver_tick: k, payload },
+                    )?;
+                }
+            }
+            Ok(())
+        };
+    let result = (|| -> Result<(), String> {
+        for k in 0..=setup.n_ticks {
+            recv(ctx, &me, &rx, "comm-emulator", k, phase::DELIVER_A, digest, &mut inbox)?;
+            take(&mut ctrl, &inbox, &mut local, k)?;
+            ctrl.central_commands(setup, k, &mut out);
+            recs.clear();
+            recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
+            tx.send(header(k, phase::COMMANDS, sender, digest), &recs)?;
+            recv(ctx, &me, &rx, "comm-emulator", k, phase::DELIVER_B, digest, &mut inbox)?;
+            take(&mut ctrl, &inbox, &mut local, k)?;
+            ctrl.agent_inputs(setup, k, &local, &mut u);
+            recs.clear();
+            for &g in &agents {
+                recs.push(Record {
+                    link: u32::MAX,
+                    kind: kind::INPUT,
+                    sample_tick: k,
+                    generator: g as u32,
+                    version: 0,
+                    f: [u[g], 0.0, 0.0, 0.0],
+                });
+            }
+            ctrl.references(setup, k, &mut out);
+            recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
+            tx.send(header(k, phase::INPUTS, sender, digest), &recs)?;
+        }
+        Ok(())
+    })();
+    std::fs::write(ctx.out.join(format!("modes_area{}.csv", area + 1)), modes_csv(&ctrl.mode_changes))
+        .map_err(|e| format!("{me}: modes: {e}"))?;
+    if result.is_err() {
+        let _ = tx.send(header(0, phase::STOP, sender, digest), &[]);
+    }
+    result
+}

@@ -1,0 +1,175 @@
+//! `cosim run SCENARIO` across processes: spawn the plant, the emulator and
+//! one controller per area, supervise them, and collect one results
+//! directory, the same as the in-process runner's.
+
+use crate::output::ResultsDir;
+use crate::plot;
+use crate::run::{RunArgs, case_of, load_scenario, summary_with};
+use cosim::multi::clean_dead_nodes;
+use cosim::results::{read_links_csv, read_modes_csv, read_trajectory, write_trajectory};
+use cosim::runner::{PlantSide, RunResult, Setup};
+use std::io::Read as _;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+struct Proc {
+    name: String,
+    child: Child,
+    status: Option<std::process::ExitStatus>,
+}
+
+fn run_id() -> String {
+    let nanos = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.subsec_nanos()).unwrap_or(0);
+    format!("r{:x}{:x}", std::process::id(), nanos)
+}
+
+pub fn run(args: &RunArgs) -> Result<(), String> {
+    let started = Instant::now();
+    let s = load_scenario(args.scenario.as_ref())?;
+    let case = case_of(&s)?;
+    let setup = Setup::new(&s, &case)?;
+    if setup.n_generators() > shared_types::MAX_GENERATORS {
+        return Err(format!(
+            "{} generators: a multi-process run carries at most {}",
+            setup.n_generators(),
+            shared_types::MAX_GENERATORS
+        ));
+    }
+    let run = run_id();
+    let dir = ResultsDir::create(&args.out)?;
+    let staging = dir.path("");
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find the cosim executable: {e}"))?;
+    let mut roles: Vec<(String, Vec<String>)> = vec![
+        ("plant-sim".into(), vec!["--role".into(), "plant".into()]),
+        ("comm-emulator".into(), vec!["--role".into(), "emulator".into()]),
+    ];
+    for a in 1..=setup.areas.members.len() {
+        roles.push((
+            format!("controller --area {a}"),
+            vec!["--role".into(), "controller".into(), "--area".into(), a.to_string()],
+        ));
+    }
+    let mut procs = Vec::new();
+    for (name, role_args) in roles {
+        let mut cmd = Command::new(&exe);
+        cmd.arg("participant").args(&role_args).args(["--run", &run]).arg("--out").arg(&staging);
+        cmd.args(["--timeout-ms", &args.timeout_ms.to_string()]);
+        if let Some(p) = &args.scenario {
+            cmd.arg("--scenario").arg(p);
+        }
+        cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+        let child = cmd.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
+        procs.push(Proc { name, child, status: None });
+    }
+    // Supervise: the first failure stops everything.
+    let mut failure: Option<String> = None;
+    loop {
+        let mut running = 0;
+        for p in procs.iter_mut() {
+            if p.status.is_none() {
+                match p.child.try_wait() {
+                    Ok(Some(st)) => {
+                        p.status = Some(st);
+                        if !st.success() && failure.is_none() {
+                            let mut err = String::new();
+                            if let Some(e) = p.child.stderr.as_mut() {
+                                let _ = e.read_to_string(&mut err);
+                            }
+                            let msg = err
+                                .lines()
+                                .find(|l| l.starts_with("error:"))
+                                .unwrap_or("")
+                                .trim_start_matches("error: ");
+                            failure = Some(match st.code() {
+                                Some(c) => format!("{} failed (exit {c}): {msg}", p.name),
+                                None => format!(
+                                    "{} was killed by a signal{}",
+                                    p.name,
+                                    if msg.is_empty() { String::new() } else { format!(": {msg}") }
+                                ),
+                            });
+                        }
+                    }
+                    Ok(None) => running += 1,
+                    Err(e) => failure = Some(format!("{}: {e}", p.name)),
+                }
+            }
+        }
+        if running == 0 {
+            break;
+        }
+        if failure.is_some() {
+            for p in procs.iter_mut().filter(|p| p.status.is_none()) {
+                let _ = p.child.kill();
+                p.status = p.child.wait().ok();
+            }
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let cleaned = clean_dead_nodes(&run);
+
+    // Collect what the participants wrote.
+    let plant = PlantSide::new(&setup)?;
+    let mut r = RunResult::new(&setup, &plant.plant);
+    let read = |f: &str| std::fs::read_to_string(dir.path(f)).ok();
+    if let Some(t) = read("trajectory.csv") {
+        read_trajectory(&mut r, &t)?;
+    }
+    if let Some(l) = read("links.csv") {
+        r.link_counters = read_links_csv(&l)?;
+    }
+    let mut modes = Vec::new();
+    for a in 1..=setup.areas.members.len() {
+        if let Some(m) = read(&format!("modes_area{a}.csv")) {
+            modes.extend(read_modes_csv(&m)?);
+        }
+        let _ = std::fs::remove_file(dir.path(&format!("modes_area{a}.csv")));
+    }
+    modes.sort_by_key(|&(k, g, _)| (k, g));
+    r.mode_changes = modes;
+    let complete = failure.is_none() && r.t_s.len() as u64 == setup.n_ticks + 1;
+    let wall = started.elapsed().as_secs_f64();
+    let runner = serde_json::json!({
+        "mode": "multi-process (iceoryx2)",
+        "run_id": run,
+        "participants": procs.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
+        "complete": complete,
+        "error": failure,
+        "stale_nodes_cleaned": cleaned,
+    });
+    if !r.t_s.is_empty() {
+        let f = dir.file("trajectory.csv")?;
+        write_trajectory(&r, f).map_err(|e| format!("trajectory.csv: {e}"))?;
+        let sum = summary_with(&s, &r, wall, runner);
+        dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
+        let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();
+        plot::lines_png(
+            &dir.path("omega.png"),
+            &format!("Rotor speeds, {} ({})", s.name, s.control.kind),
+            "t (s)",
+            "omega (pu)",
+            &r.t_s,
+            &series,
+        )?;
+    } else {
+        dir.write(
+            "summary.json",
+            &(serde_json::to_string_pretty(&serde_json::json!({"runner": runner})).unwrap() + "\n"),
+        )?;
+    }
+    let out = dir.commit()?;
+    if let Some(f) = failure {
+        return Err(format!("{f}; results so far (marked incomplete) in {}", out.display()));
+    }
+    println!(
+        "{}: {} processes in lockstep, {} ticks in {:.3} s ({:.0} steps/s); results in {}",
+        s.name,
+        procs.len(),
+        setup.n_ticks,
+        wall,
+        setup.n_ticks as f64 / wall,
+        out.display()
+    );
+    Ok(())
+}

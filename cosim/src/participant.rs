@@ -1,0 +1,59 @@
+//! `cosim participant`: one process of a multi-process run (started by
+//! `cosim run`, or by hand in its own terminal; docs/protocol.md).
+
+use crate::run::{case_of, load_scenario};
+use clap::{Args, ValueEnum};
+use cosim::multi::{Ctx, run_controller, run_emulator, run_plant};
+use cosim::runner::Setup;
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Role {
+    Plant,
+    Emulator,
+    Controller,
+}
+
+#[derive(Args, Debug)]
+pub struct ParticipantArgs {
+    #[arg(long, value_enum)]
+    pub role: Role,
+    /// Area number (1-based), for a controller.
+    #[arg(long)]
+    pub area: Option<usize>,
+    /// Run id: isolates this run's shared-memory resources from others.
+    #[arg(long)]
+    pub run: String,
+    /// Scenario file (the built-in default without one).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Directory for this participant's part of the results.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Give up when a peer is silent this long, ms.
+    #[arg(long, default_value_t = 2000)]
+    pub timeout_ms: u64,
+}
+
+pub fn run(args: ParticipantArgs) -> Result<(), String> {
+    let s = load_scenario(args.scenario.as_ref())?;
+    let case = case_of(&s)?;
+    let setup = Setup::new(&s, &case)?;
+    if !args.run.chars().all(|c| c.is_ascii_alphanumeric()) || args.run.is_empty() || args.run.len() > 32 {
+        return Err(format!("--run '{}': use 1 to 32 letters and digits", args.run));
+    }
+    let ctx = Ctx { run_id: args.run.clone(), timeout: Duration::from_millis(args.timeout_ms), out: args.out.clone() };
+    std::fs::create_dir_all(&ctx.out).map_err(|e| format!("--out {}: {e}", ctx.out.display()))?;
+    match args.role {
+        Role::Plant => run_plant(&setup, &ctx),
+        Role::Emulator => run_emulator(&setup, &ctx),
+        Role::Controller => {
+            let a = args.area.ok_or("a controller needs --area N")?;
+            if a == 0 {
+                return Err("--area counts from 1".into());
+            }
+            run_controller(&setup, &ctx, a - 1)
+        }
+    }
+}

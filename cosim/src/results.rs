@@ -1,0 +1,100 @@
+//! The result files every runner writes the same way: trajectory.csv
+//! (shortest round-trip decimal form, so reading it back is exact) and
+//! links.csv.
+
+use crate::runner::{Mode, RunResult};
+use comm_emulator::Counters;
+use std::fmt::Write as _;
+
+pub fn write_trajectory(r: &RunResult, mut w: impl std::io::Write) -> std::io::Result<()> {
+    let mut header = String::from("t_s");
+    for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"] {
+        for n in &r.gen_names {
+            let _ = write!(header, ",{prefix}_{n}");
+        }
+    }
+    writeln!(w, "{header}")?;
+    let mut line = String::new();
+    for k in 0..r.t_s.len() {
+        line.clear();
+        let _ = write!(line, "{}", r.t_s[k]);
+        for col in [&r.delta_rad, &r.omega_pu, &r.pe_pu, &r.u_pu] {
+            for g in col {
+                let _ = write!(line, ",{}", g[k]);
+            }
+        }
+        writeln!(w, "{line}")?;
+    }
+    Ok(())
+}
+
+/// Fill `r`'s time series from a trajectory.csv written by [`write_trajectory`].
+pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
+    let m = r.gen_names.len();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.parse::<f64>().map_err(|_| format!("trajectory.csv:{}: '{x}' is not a number", i + 1)))
+            .collect::<Result<_, _>>()?;
+        if v.len() != 1 + 4 * m {
+            return Err(format!("trajectory.csv:{}: {} columns, {} expected", i + 1, v.len(), 1 + 4 * m));
+        }
+        r.t_s.push(v[0]);
+        for g in 0..m {
+            r.delta_rad[g].push(v[1 + g]);
+            r.omega_pu[g].push(v[1 + m + g]);
+            r.pe_pu[g].push(v[1 + 2 * m + g]);
+            r.u_pu[g].push(v[1 + 3 * m + g]);
+        }
+    }
+    Ok(())
+}
+
+pub fn links_csv(names: &[String], counters: &[Counters]) -> String {
+    let mut s = String::from("link,sent,delivered,dropped_loss,dropped_outage,in_flight\n");
+    for (n, c) in names.iter().zip(counters) {
+        let _ = writeln!(s, "{n},{},{},{},{},{}", c.sent, c.delivered, c.dropped_loss, c.dropped_outage, c.in_flight);
+    }
+    s
+}
+
+pub fn read_links_csv(text: &str) -> Result<Vec<Counters>, String> {
+    text.lines()
+        .skip(1)
+        .enumerate()
+        .map(|(i, l)| {
+            let f: Vec<&str> = l.split(',').collect();
+            let n = |j: usize| {
+                f.get(j)
+                    .and_then(|x| x.parse::<u64>().ok())
+                    .ok_or_else(|| format!("links.csv:{}: bad field {}", i + 2, j + 1))
+            };
+            Ok(Counters { sent: n(1)?, delivered: n(2)?, dropped_loss: n(3)?, dropped_outage: n(4)?, in_flight: n(5)? })
+        })
+        .collect()
+}
+
+pub fn modes_csv(changes: &[(u64, usize, Mode)]) -> String {
+    let mut s = String::from("tick,generator,mode\n");
+    for (k, g, m) in changes {
+        let _ = writeln!(s, "{k},{g},{}", m.name());
+    }
+    s
+}
+
+pub fn read_modes_csv(text: &str) -> Result<Vec<(u64, usize, Mode)>, String> {
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let mode = match f.get(2).copied() {
+                Some("off") => Mode::Off,
+                Some("central") => Mode::Central,
+                Some("local") => Mode::Local,
+                Some("distributed") => Mode::Distributed,
+                other => return Err(format!("modes: unknown mode {other:?}")),
+            };
+            Ok((f[0].parse().map_err(|_| "modes: bad tick")?, f[1].parse().map_err(|_| "modes: bad generator")?, mode))
+        })
+        .collect()
+}
