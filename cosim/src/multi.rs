@@ -337,7 +337,11 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                     let _ = emu.send(l, k, st, msg);
                 }
             }
-            // Phase A deliveries, each controller with its generators' local measurements first.
+            // Deliveries before the central commands (A), each area's local
+            // measurements first. The centre's area gets its part now, sends
+            // its commands, and gets what they made due (B); every other area
+            // gets A and B in one frame. The emulator sees the same calls in
+            // the same order as in one process.
             for (a, recs) in per_area.iter_mut().enumerate() {
                 recs.clear();
                 recs.extend(locals.iter().filter(|r| setup.areas.area_of[r.generator as usize] == a));
@@ -346,23 +350,18 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
             for env in delivered.drain(..) {
                 per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
             }
-            for (a, tx) in to_ctrl.iter().enumerate() {
-                tx.send(header(k, phase::DELIVER_A, SENDER_EMULATOR, digest), &per_area[a])?;
-            }
-            // Central commands, in area order (only the centre's area has any).
-            for (a, rx) in from_ctrl.iter().enumerate() {
-                recv(ctx, me, rx, &peer(a), k, phase::COMMANDS, digest, &mut inbox)?;
+            if setup.has_central() {
+                to_ctrl[centre_area].send(header(k, phase::DELIVER_A, SENDER_EMULATOR, digest), &per_area[centre_area])?;
+                per_area[centre_area].clear();
+                recv(ctx, me, &from_ctrl[centre_area], &peer(centre_area), k, phase::COMMANDS, digest, &mut inbox)?;
                 for r in &inbox {
                     let (l, st, msg) = decode(setup, me, k, r)?;
                     let _ = emu.send(l, k, st, msg);
                 }
-            }
-            for recs in per_area.iter_mut() {
-                recs.clear();
-            }
-            emu.deliver_due(k, &mut delivered);
-            for env in delivered.drain(..) {
-                per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
+                emu.deliver_due(k, &mut delivered);
+                for env in delivered.drain(..) {
+                    per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
+                }
             }
             for (a, tx) in to_ctrl.iter().enumerate() {
                 tx.send(header(k, phase::DELIVER_B, SENDER_EMULATOR, digest), &per_area[a])?;
@@ -423,7 +422,8 @@ pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Strin
     barrier(ctx, &me, &[&tx])?;
     let m = setup.n_generators();
     let agents = setup.areas.members[area].clone();
-    let mut ctrl = ControlSide::new(setup, agents.clone(), area == centre_area(setup))?;
+    let hosts_centre = setup.has_central() && area == centre_area(setup);
+    let mut ctrl = ControlSide::new(setup, agents.clone(), hosts_centre)?;
     let mut local = plant_sim::Measurements { omega_pu: vec![1.0; m], pe_pu: vec![0.0; m], ..Default::default() };
     let mut inbox: Vec<Record> = Vec::new();
     let mut out: Vec<Outgoing> = Vec::new();
@@ -455,12 +455,14 @@ pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Strin
         };
     let result = (|| -> Result<(), String> {
         for k in 0..=setup.n_ticks {
-            recv(ctx, &me, &rx, "comm-emulator", k, phase::DELIVER_A, digest, &mut inbox)?;
-            take(&mut ctrl, &inbox, &mut local, k)?;
-            ctrl.central_commands(setup, k, &mut out);
-            recs.clear();
-            recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
-            tx.send(header(k, phase::COMMANDS, sender, digest), &recs)?;
+            if hosts_centre {
+                recv(ctx, &me, &rx, "comm-emulator", k, phase::DELIVER_A, digest, &mut inbox)?;
+                take(&mut ctrl, &inbox, &mut local, k)?;
+                ctrl.central_commands(setup, k, &mut out);
+                recs.clear();
+                recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
+                tx.send(header(k, phase::COMMANDS, sender, digest), &recs)?;
+            }
             recv(ctx, &me, &rx, "comm-emulator", k, phase::DELIVER_B, digest, &mut inbox)?;
             take(&mut ctrl, &inbox, &mut local, k)?;
             ctrl.agent_inputs(setup, k, &local, &mut u);
