@@ -2,6 +2,7 @@
 //! - readme:   every command in the README's examples runs and succeeds
 //! - simulate: output files, their columns, and bad input on the command line
 //! - analyze:  Table III, areas, Fig. 7 data, user links, bad input
+//! - multi_process: cosim run across processes: equal to in-process, kill -9, hangs
 //! - closed_loop: the in-process runner: control laws against their
 //!   linear solution, switching, determinism, outages, scenario errors
 
@@ -11,6 +12,8 @@ mod analyze;
 mod closed_loop;
 #[path = "e2e/common.rs"]
 mod common;
+#[path = "e2e/multi_process.rs"]
+mod multi_process;
 #[path = "e2e/readme.rs"]
 mod readme;
 #[path = "e2e/simulate.rs"]

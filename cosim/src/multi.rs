@@ -67,6 +67,26 @@ pub fn clean_dead_nodes(run_id: &str) -> usize {
     n
 }
 
+/// Remove the files this run's prefix left in /dev/shm and /tmp/iceoryx2
+/// (iceoryx2 keeps one management file per prefix forever); call it only
+/// when every participant has exited.
+pub fn remove_run_files(run_id: &str) -> usize {
+    let prefix = format!("cosim_{run_id}_");
+    let mut n = 0;
+    for dir in ["/dev/shm", "/tmp/iceoryx2", "/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services"] {
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    let p = e.path();
+                    let ok = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+                    n += ok.is_ok() as usize;
+                }
+            }
+        }
+    }
+    n
+}
+
 /// Wait until every sender's receiver is connected (samples sent before
 /// that would vanish), within the timeout.
 fn barrier(ctx: &Ctx, me: &str, txs: &[&Tx]) -> Result<(), String> {
@@ -351,7 +371,8 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                 per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
             }
             if setup.has_central() {
-                to_ctrl[centre_area].send(header(k, phase::DELIVER_A, SENDER_EMULATOR, digest), &per_area[centre_area])?;
+                to_ctrl[centre_area]
+                    .send(header(k, phase::DELIVER_A, SENDER_EMULATOR, digest), &per_area[centre_area])?;
                 per_area[centre_area].clear();
                 recv(ctx, me, &from_ctrl[centre_area], &peer(centre_area), k, phase::COMMANDS, digest, &mut inbox)?;
                 for r in &inbox {
@@ -489,4 +510,60 @@ pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Strin
         let _ = tx.send(header(0, phase::STOP, sender, digest), &[]);
     }
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    fn setup() -> Setup {
+        Setup::new(&Scenario::default(), &plant_sim::Case::ne39()).unwrap()
+    }
+
+    fn meas(link: u32, generator: u32, sample_tick: u64, f: [f64; 4]) -> Record {
+        Record { link, kind: kind::MEASUREMENT, sample_tick, generator, version: 0, f }
+    }
+
+    /// Received shared memory is never trusted: NaN, an unknown generator
+    /// or link, a sample from the future, an unknown kind are all refused
+    /// with the link and tick named.
+    #[test]
+    fn malformed_records_are_rejected() {
+        let s = setup();
+        assert!(decode(&s, "t", 5, &meas(0, 0, 5, [0.1, 1.0, 1.0, 0.0])).is_ok());
+        let e = decode(&s, "t", 5, &meas(0, 0, 5, [f64::NAN, 1.0, 1.0, 0.0])).unwrap_err();
+        assert!(e.contains("link 0 at tick 5") && e.contains("not finite"), "{e}");
+        assert!(decode(&s, "t", 5, &meas(0, 42, 5, [0.0; 4])).unwrap_err().contains("unknown generator"));
+        assert!(decode(&s, "t", 5, &meas(999, 0, 5, [0.0; 4])).unwrap_err().contains("no such link"));
+        assert!(decode(&s, "t", 5, &meas(0, 0, 6, [0.0; 4])).unwrap_err().contains("future"));
+        let mut r = meas(0, 0, 5, [0.0; 4]);
+        r.kind = 77;
+        assert!(decode(&s, "t", 5, &r).unwrap_err().contains("unknown kind"));
+        r.kind = kind::STATUS;
+        r.version = 99;
+        assert!(decode(&s, "t", 5, &r).unwrap_err().contains("status version"));
+    }
+
+    #[test]
+    fn messages_survive_the_wire() {
+        let s = setup();
+        let msgs = [
+            Msg::Meas(Sample {
+                generator: 3,
+                sample_tick: 7,
+                delta_rad: 0.5,
+                omega_pu: 1.001,
+                eqp_pu: 1.1,
+                edp_pu: 0.2,
+            }),
+            Msg::Cmd { u_pu: -0.25, data_tick: 6 },
+            Msg::Reference { omega_hat_pu: 1e-4 },
+        ];
+        for m in msgs {
+            let r = encode(2, 7, &m);
+            let (l, _, back) = decode(&s, "t", 8, &r).unwrap();
+            assert_eq!((l, back), (2, m));
+        }
+    }
 }

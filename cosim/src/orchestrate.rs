@@ -5,7 +5,7 @@
 use crate::output::ResultsDir;
 use crate::plot;
 use crate::run::{RunArgs, case_of, load_scenario, summary_with};
-use cosim::multi::clean_dead_nodes;
+use cosim::multi::{clean_dead_nodes, remove_run_files};
 use cosim::results::{read_links_csv, read_modes_csv, read_trajectory, write_trajectory};
 use cosim::runner::{PlantSide, RunResult, Setup};
 use std::io::Read as _;
@@ -63,6 +63,11 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     }
     // Supervise: the first failure stops everything.
     let mut failure: Option<String> = None;
+    let mut failed_at: Option<Instant> = None;
+    // After a failure the others get this long to notice (a dead peer is
+    // seen within 250 ms, a silent one after the timeout), write their
+    // results so far and exit; then they are killed.
+    let grace = Duration::from_millis(2 * args.timeout_ms + 1000);
     loop {
         let mut running = 0;
         for p in procs.iter_mut() {
@@ -99,15 +104,19 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             break;
         }
         if failure.is_some() {
-            for p in procs.iter_mut().filter(|p| p.status.is_none()) {
-                let _ = p.child.kill();
-                p.status = p.child.wait().ok();
+            let since = *failed_at.get_or_insert_with(Instant::now);
+            if since.elapsed() > grace {
+                for p in procs.iter_mut().filter(|p| p.status.is_none()) {
+                    let _ = p.child.kill();
+                    p.status = p.child.wait().ok();
+                }
+                break;
             }
-            break;
         }
         std::thread::sleep(Duration::from_millis(2));
     }
     let cleaned = clean_dead_nodes(&run);
+    let removed = remove_run_files(&run);
 
     // Collect what the participants wrote.
     let plant = PlantSide::new(&setup)?;
@@ -137,6 +146,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         "complete": complete,
         "error": failure,
         "stale_nodes_cleaned": cleaned,
+        "shared_memory_files_removed": removed,
     });
     if !r.t_s.is_empty() {
         let f = dir.file("trajectory.csv")?;

@@ -32,7 +32,7 @@ pub struct ParticipantArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Give up when a peer is silent this long, ms.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 1000)]
     pub timeout_ms: u64,
 }
 
@@ -43,7 +43,11 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     if !args.run.chars().all(|c| c.is_ascii_alphanumeric()) || args.run.is_empty() || args.run.len() > 32 {
         return Err(format!("--run '{}': use 1 to 32 letters and digits", args.run));
     }
-    let ctx = Ctx { run_id: args.run.clone(), timeout: Duration::from_millis(args.timeout_ms), out: args.out.clone() };
+    // The emulator, the hub every frame passes, waits `timeout`; the others
+    // wait twice as long for it, so when one participant hangs, the emulator
+    // is the first to notice and names it.
+    let timeout_ms = if args.role == Role::Emulator { args.timeout_ms } else { 2 * args.timeout_ms };
+    let ctx = Ctx { run_id: args.run.clone(), timeout: Duration::from_millis(timeout_ms), out: args.out.clone() };
     std::fs::create_dir_all(&ctx.out).map_err(|e| format!("--out {}: {e}", ctx.out.display()))?;
     match args.role {
         Role::Plant => run_plant(&setup, &ctx),

@@ -1,0 +1,154 @@
+//! `cosim run` across processes: the same results as --in-process, bit for
+//! bit, and clean failure when a participant dies or hangs.
+
+use crate::common::{cosim, run_err, run_ok, scratch};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+fn write_scenario(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+fn same_files(a: &Path, b: &Path) {
+    for f in ["trajectory.csv", "links.csv"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
+    }
+}
+
+/// Determinism: every Table II fault, adaptive PFL with jittered, lossy
+/// links, and DiPFL scenario B (head references), in-process and across
+/// processes.
+#[test]
+fn multi_process_equals_in_process_on_every_fault_case() {
+    let dir = scratch("mp-determinism");
+    let mut scenarios = Vec::new();
+    for fc in 1..=4 {
+        scenarios.push(write_scenario(
+            &dir,
+            &format!("adaptive{fc}"),
+            &format!("name = \"a{fc}\"\nt_end_s = 1.5\nseed = {fc}\n[fault]\ncase = {fc}\n[links]\njitter = \"normal\"\njitter_ms = 20.0\nloss = 0.05\n"),
+        ));
+    }
+    scenarios.push(write_scenario(
+        &dir,
+        "dipfl-b",
+        "name = \"b\"\nt_end_s = 1.5\n[control]\nkind = \"distributed\"\nscenario = \"B\"\n[links]\nloss = 0.1\n",
+    ));
+    for (i, sc) in scenarios.iter().enumerate() {
+        let a = dir.join(format!("in{i}"));
+        let b = dir.join(format!("mp{i}"));
+        run_ok(cosim().arg("run").arg("--in-process").arg(sc).arg("--out").arg(&a));
+        run_ok(cosim().arg("run").arg(sc).arg("--out").arg(&b));
+        same_files(&a, &b);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(b.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["runner"]["complete"], true);
+        let t: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["mode_changes"], t["mode_changes"]);
+        // Nothing of the run is left in shared memory.
+        let run = s["runner"]["run_id"].as_str().unwrap();
+        let left = std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().contains(run))
+            .count();
+        assert_eq!(left, 0, "files of run {run} left in /dev/shm");
+    }
+}
+
+/// Find the pid of a participant of the run writing into `out_marker`.
+fn participant_pid(role_area: &[&str], out_marker: &str) -> Option<u32> {
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else { continue };
+        let args: Vec<String> = cmd.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+        if args.iter().any(|a| a == "participant")
+            && role_area.iter().all(|w| args.iter().any(|a| a == w))
+            && args.iter().any(|a| a.contains(out_marker))
+        {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+fn signal(pid: u32, sig: &str) {
+    let _ =
+        std::process::Command::new("kill").args([sig, &pid.to_string()]).stderr(std::process::Stdio::null()).status();
+}
+
+fn fails_cleanly_when(sig: &str, marker: &str, expect: &[&str]) {
+    let dir = scratch(marker);
+    let sc = write_scenario(&dir, "long", "name = \"long\"\nt_end_s = 120.0\n");
+    let out = dir.join(marker);
+    let child = cosim()
+        .arg("run")
+        .arg(&sc)
+        .arg("--out")
+        .arg(&out)
+        .arg("--timeout-ms")
+        .arg("500")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let pid = loop {
+        if let Some(p) = participant_pid(&["controller", "2"], marker) {
+            break p;
+        }
+        assert!(start.elapsed() < Duration::from_secs(20), "controller 2 never started");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    signal(pid, sig);
+    let t_kill = Instant::now();
+    let o = child.wait_with_output().unwrap();
+    let stopped_after = t_kill.elapsed();
+    if sig == "-STOP" {
+        signal(pid, "-KILL");
+    }
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    for w in expect {
+        assert!(err.contains(w), "stderr lacks '{w}': {err}");
+    }
+    assert!(stopped_after < Duration::from_secs(5), "stopped only after {stopped_after:?}");
+    // Results so far are kept and marked incomplete; nothing is left behind.
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["runner"]["complete"], false);
+    assert!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count() > 10);
+    let run = s["runner"]["run_id"].as_str().unwrap();
+    let left = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains(run))
+        .count();
+    assert_eq!(left, 0);
+    assert!(participant_pid(&["participant"], marker).is_none(), "a participant outlived the run");
+}
+
+#[test]
+fn killed_participant_stops_the_run() {
+    fails_cleanly_when("-KILL", "mp-kill", &["controller --area 2", "killed"]);
+}
+
+/// A hung participant (stopped, alive) is found by the deadline of its peer,
+/// which names it and the tick.
+#[test]
+fn hung_participant_is_reported_by_its_peer() {
+    fails_cleanly_when("-STOP", "mp-hang", &["controller --area 2", "for tick", "hung"]);
+}
+
+#[test]
+fn multi_process_bad_scenario_fails_before_spawning() {
+    let dir = scratch("mp-bad");
+    let sc = write_scenario(&dir, "bad", "[control]\nkind = \"telepathy\"\n");
+    let e = run_err(cosim().arg("run").arg(&sc).arg("--out").arg(dir.join("r")));
+    assert!(e.contains("control.kind = 'telepathy'"), "{e}");
+    assert!(!dir.join("r").exists());
+}
