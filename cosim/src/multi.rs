@@ -104,6 +104,7 @@ fn barrier(ctx: &Ctx, me: &str, txs: &[&Tx]) -> Result<(), String> {
 /// Receive the frame of `tick` and `phase` from `peer`, checking every
 /// header field before trusting the records; give up after the timeout,
 /// or as soon as a node of the run is seen dead (checked every 250 ms).
+#[allow(clippy::too_many_arguments)]
 fn recv(
     ctx: &Ctx,
     me: &str,

@@ -18,6 +18,9 @@ struct Proc {
     status: Option<std::process::ExitStatus>,
 }
 
+/// A run id unique on this machine: the pid plus the clock's nanoseconds
+/// (a wall-clock read in the command layer, never in simulation code).
+#[allow(clippy::disallowed_methods)]
 fn run_id() -> String {
     let nanos = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.subsec_nanos()).unwrap_or(0);
     format!("r{:x}{:x}", std::process::id(), nanos)
