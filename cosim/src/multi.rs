@@ -67,6 +67,21 @@ pub fn clean_dead_nodes(run_id: &str) -> usize {
     n
 }
 
+static STOP_REQUESTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Ask this process's participant to stop at its next wait (SIGINT/SIGTERM
+/// handler): it then writes its results so far and exits with an error.
+pub fn request_stop() {
+    STOP_REQUESTED.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
+fn stop_requested() -> bool {
+    STOP_REQUESTED.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+/// How long a participant waits for its peers to appear at start-up.
+pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(30);
+
 /// Remove the files this run's prefix left in /dev/shm and /tmp/iceoryx2
 /// (iceoryx2 keeps one management file per prefix forever); call it only
 /// when every participant has exited.
@@ -91,10 +106,12 @@ pub fn remove_run_files(run_id: &str) -> usize {
 /// that would vanish), within the timeout.
 fn barrier(ctx: &Ctx, me: &str, txs: &[&Tx]) -> Result<(), String> {
     let start = Instant::now();
+    // Participants may be started by hand, one terminal at a time.
+    let limit = ctx.timeout.max(CONNECT_TIMEOUT);
     while !txs.iter().all(|t| t.connected()) {
-        if start.elapsed() > ctx.timeout {
+        if start.elapsed() > limit {
             let missing: Vec<&str> = txs.iter().filter(|t| !t.connected()).map(|t| t.name.as_str()).collect();
-            return Err(format!("{me}: nobody connected to {} within {:?}", missing.join(", "), ctx.timeout));
+            return Err(format!("{me}: nobody connected to {} within {limit:?}", missing.join(", ")));
         }
         std::thread::sleep(Duration::from_micros(200));
     }
@@ -146,6 +163,9 @@ fn recv(
             out.clear();
             out.extend_from_slice(recs);
             return Ok(());
+        }
+        if stop_requested() {
+            return Err(format!("{me}: stopped at tick {tick} on request"));
         }
         let waited = start.elapsed();
         if waited >= ctx.timeout {

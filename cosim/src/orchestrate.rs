@@ -9,7 +9,10 @@ use cosim::multi::{clean_dead_nodes, remove_run_files};
 use cosim::results::{read_links_csv, read_modes_csv, read_trajectory, write_trajectory};
 use cosim::runner::{PlantSide, RunResult, Setup};
 use std::io::Read as _;
+use std::os::unix::process::CommandExt as _;
 use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 struct Proc {
@@ -39,6 +42,13 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         ));
     }
     let run = run_id();
+    // Ctrl-C (or SIGTERM) reaches only this process (the participants run
+    // in their own process group); it stops them and keeps the results so far.
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
     let dir = ResultsDir::create(&args.out)?;
     let staging = dir.path("");
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the cosim executable: {e}"))?;
@@ -60,7 +70,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         if let Some(p) = &args.scenario {
             cmd.arg("--scenario").arg(p);
         }
-        cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+        cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
         let child = cmd.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
         procs.push(Proc { name, child, status: None });
     }
@@ -105,6 +115,15 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         }
         if running == 0 {
             break;
+        }
+        if interrupted.load(Ordering::SeqCst) && failure.is_none() {
+            // Ask every participant to stop (SIGTERM); they write what they
+            // have and exit; stragglers are killed after the grace period.
+            failure = Some("interrupted (Ctrl-C)".to_string());
+            failed_at = Some(Instant::now());
+            for p in procs.iter().filter(|p| p.status.is_none()) {
+                let _ = Command::new("kill").args(["-TERM", &p.child.id().to_string()]).status();
+            }
         }
         if failure.is_some() {
             let since = *failed_at.get_or_insert_with(Instant::now);

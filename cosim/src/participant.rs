@@ -37,6 +37,8 @@ pub struct ParticipantArgs {
 }
 
 pub fn run(args: ParticipantArgs) -> Result<(), String> {
+    // SIGINT/SIGTERM: stop at the next wait, keeping the results so far.
+    let _ = ctrlc::set_handler(cosim::multi::request_stop);
     let s = load_scenario(args.scenario.as_ref())?;
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
