@@ -290,6 +290,7 @@ pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let mut recs: Vec<Record> = Vec::new();
     let mut inbox: Vec<Record> = Vec::new();
     let mut u = vec![0.0; m];
+    let loop_started = Instant::now();
     let result = (|| -> Result<(), String> {
         for k in 0..=setup.n_ticks {
             plant.outgoing(setup, k, &mut out);
@@ -323,6 +324,8 @@ pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         }
         Ok(())
     })();
+    let loop_s = loop_started.elapsed().as_secs_f64();
+    std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n")).map_err(|e| format!("{me}: {e}"))?;
     // Results so far are kept in every case.
     let f = std::fs::File::create(ctx.out.join("trajectory.csv")).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
     write_trajectory(&res, std::io::BufWriter::new(f)).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
@@ -587,4 +590,32 @@ mod tests {
             assert_eq!((l, back), (2, m));
         }
     }
+}
+
+/// The bare-IPC floor for benchmarks: `rounds` ping-pong round trips
+/// between two processes over the same services, QoS and blocking waits.
+/// The ping side returns the round-trip times.
+pub fn ping_pong(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, String> {
+    let me = if ping { "ping" } else { "pong" };
+    let node = node(ctx, me)?;
+    let (out_name, in_name) = if ping { ("ping->pong", "pong->ping") } else { ("pong->ping", "ping->pong") };
+    let tx = services::tx(&node, &format!("cosim/{}/{out_name}", ctx.run_id))?;
+    let rx = services::rx(&node, &format!("cosim/{}/{in_name}", ctx.run_id))?;
+    barrier(ctx, me, &[&tx])?;
+    let peer = if ping { "pong" } else { "ping" };
+    let mut inbox = Vec::new();
+    let mut times = Vec::with_capacity(rounds as usize);
+    let rec = [Record::EMPTY];
+    for k in 0..rounds {
+        if ping {
+            let t = Instant::now();
+            tx.send(header(k, phase::PLANT_OUT, 0, 0), &rec)?;
+            recv(ctx, me, &rx, peer, k, phase::PLANT_IN, 0, &mut inbox)?;
+            times.push(t.elapsed());
+        } else {
+            recv(ctx, me, &rx, peer, k, phase::PLANT_OUT, 0, &mut inbox)?;
+            tx.send(header(k, phase::PLANT_IN, 0, 0), &rec)?;
+        }
+    }
+    Ok(times)
 }

@@ -159,6 +159,8 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     }
     modes.sort_by_key(|&(k, g, _)| (k, g));
     r.mode_changes = modes;
+    let loop_s: Option<f64> = read("loop_time_s.txt").and_then(|t| t.trim().parse().ok());
+    let _ = std::fs::remove_file(dir.path("loop_time_s.txt"));
     let complete = failure.is_none() && r.t_s.len() as u64 == setup.n_ticks + 1;
     let wall = started.elapsed().as_secs_f64();
     let runner = serde_json::json!({
@@ -167,6 +169,8 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         "participants": procs.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
         "complete": complete,
         "error": failure,
+        "loop_wall_time_s": loop_s,
+        "loop_steps_per_s": loop_s.map(|l| setup.n_ticks as f64 / l),
         "stale_nodes_cleaned": cleaned,
         "shared_memory_files_removed": removed,
     });

@@ -13,6 +13,10 @@ pub enum Role {
     Plant,
     Emulator,
     Controller,
+    /// Benchmark floor: the ping side of a bare ping-pong (prints round trips).
+    Ping,
+    /// Benchmark floor: the pong side.
+    Pong,
 }
 
 #[derive(Args, Debug)]
@@ -31,6 +35,9 @@ pub struct ParticipantArgs {
     /// Directory for this participant's part of the results.
     #[arg(long)]
     pub out: PathBuf,
+    /// Ping-pong rounds (benchmark roles).
+    #[arg(long, default_value_t = 20000)]
+    pub rounds: u64,
     /// Give up when a peer is silent this long, ms.
     #[arg(long, default_value_t = 1000)]
     pub timeout_ms: u64,
@@ -39,6 +46,18 @@ pub struct ParticipantArgs {
 pub fn run(args: ParticipantArgs) -> Result<(), String> {
     // SIGINT/SIGTERM: stop at the next wait, keeping the results so far.
     let _ = ctrlc::set_handler(cosim::multi::request_stop);
+    if matches!(args.role, Role::Ping | Role::Pong) {
+        let ctx =
+            Ctx { run_id: args.run.clone(), timeout: Duration::from_millis(args.timeout_ms), out: args.out.clone() };
+        let times = cosim::multi::ping_pong(&ctx, args.role == Role::Ping, args.rounds)?;
+        if args.role == Role::Ping {
+            let mut ns: Vec<u128> = times.iter().map(|d| d.as_nanos()).collect();
+            ns.sort_unstable();
+            let q = |p: f64| ns[((ns.len() - 1) as f64 * p) as usize] as f64 / 1e3;
+            println!("{} {} {} {}", q(0.5), q(0.99), ns.iter().sum::<u128>() as f64 / ns.len() as f64 / 1e3, ns.len());
+        }
+        return Ok(());
+    }
     let s = load_scenario(args.scenario.as_ref())?;
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
@@ -61,5 +80,6 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             }
             run_controller(&setup, &ctx, a - 1)
         }
+        Role::Ping | Role::Pong => unreachable!("handled above"),
     }
 }
