@@ -366,8 +366,10 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let mut refs: Vec<(usize, u64, Msg)> = Vec::new();
     let mut inputs = vec![Record::EMPTY; m];
     let peer = |a: usize| format!("controller --area {}", a + 1);
+    let mut stopped_at = 0;
     let result = (|| -> Result<(), String> {
         for k in 0..=setup.n_ticks {
+            stopped_at = k;
             recv(ctx, me, &from_plant, "plant-sim", k, phase::PLANT_OUT, digest, &mut inbox)?;
             locals.clear();
             for r in &inbox {
@@ -441,7 +443,7 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         .map_err(|e| format!("{me}: links.csv: {e}"))?;
     if result.is_err() {
         for tx in to_ctrl.iter().chain(std::iter::once(&to_plant)) {
-            let _ = tx.send(header(0, phase::STOP, SENDER_EMULATOR, digest), &[]);
+            let _ = tx.send(header(stopped_at, phase::STOP, SENDER_EMULATOR, digest), &[]);
         }
     }
     result
@@ -536,6 +538,34 @@ pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Strin
     result
 }
 
+/// The bare-IPC floor for benchmarks: `rounds` ping-pong round trips
+/// between two processes over the same services, QoS and blocking waits.
+/// The ping side returns the round-trip times.
+pub fn ping_pong(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, String> {
+    let me = if ping { "ping" } else { "pong" };
+    let node = node(ctx, me)?;
+    let (out_name, in_name) = if ping { ("ping->pong", "pong->ping") } else { ("pong->ping", "ping->pong") };
+    let tx = services::tx(&node, &format!("cosim/{}/{out_name}", ctx.run_id))?;
+    let rx = services::rx(&node, &format!("cosim/{}/{in_name}", ctx.run_id))?;
+    barrier(ctx, me, &[&tx])?;
+    let peer = if ping { "pong" } else { "ping" };
+    let mut inbox = Vec::new();
+    let mut times = Vec::with_capacity(rounds as usize);
+    let rec = [Record::EMPTY];
+    for k in 0..rounds {
+        if ping {
+            let t = Instant::now();
+            tx.send(header(k, phase::PLANT_OUT, 0, 0), &rec)?;
+            recv(ctx, me, &rx, peer, k, phase::PLANT_IN, 0, &mut inbox)?;
+            times.push(t.elapsed());
+        } else {
+            recv(ctx, me, &rx, peer, k, phase::PLANT_OUT, 0, &mut inbox)?;
+            tx.send(header(k, phase::PLANT_IN, 0, 0), &rec)?;
+        }
+    }
+    Ok(times)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -590,32 +620,4 @@ mod tests {
             assert_eq!((l, back), (2, m));
         }
     }
-}
-
-/// The bare-IPC floor for benchmarks: `rounds` ping-pong round trips
-/// between two processes over the same services, QoS and blocking waits.
-/// The ping side returns the round-trip times.
-pub fn ping_pong(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, String> {
-    let me = if ping { "ping" } else { "pong" };
-    let node = node(ctx, me)?;
-    let (out_name, in_name) = if ping { ("ping->pong", "pong->ping") } else { ("pong->ping", "ping->pong") };
-    let tx = services::tx(&node, &format!("cosim/{}/{out_name}", ctx.run_id))?;
-    let rx = services::rx(&node, &format!("cosim/{}/{in_name}", ctx.run_id))?;
-    barrier(ctx, me, &[&tx])?;
-    let peer = if ping { "pong" } else { "ping" };
-    let mut inbox = Vec::new();
-    let mut times = Vec::with_capacity(rounds as usize);
-    let rec = [Record::EMPTY];
-    for k in 0..rounds {
-        if ping {
-            let t = Instant::now();
-            tx.send(header(k, phase::PLANT_OUT, 0, 0), &rec)?;
-            recv(ctx, me, &rx, peer, k, phase::PLANT_IN, 0, &mut inbox)?;
-            times.push(t.elapsed());
-        } else {
-            recv(ctx, me, &rx, peer, k, phase::PLANT_OUT, 0, &mut inbox)?;
-            tx.send(header(k, phase::PLANT_IN, 0, 0), &rec)?;
-        }
-    }
-    Ok(times)
 }

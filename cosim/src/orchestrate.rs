@@ -76,6 +76,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     }
     // Supervise: the first failure stops everything.
     let mut failure: Option<String> = None;
+    let mut failures: Vec<(bool, String)> = Vec::new();
     let mut failed_at: Option<Instant> = None;
     // After a failure the others get this long to notice (a dead peer is
     // seen within 250 ms, a silent one after the timeout), write their
@@ -88,7 +89,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
                 match p.child.try_wait() {
                     Ok(Some(st)) => {
                         p.status = Some(st);
-                        if !st.success() && failure.is_none() {
+                        if !st.success() {
                             let mut err = String::new();
                             if let Some(e) = p.child.stderr.as_mut() {
                                 let _ = e.read_to_string(&mut err);
@@ -98,14 +99,21 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
                                 .find(|l| l.starts_with("error:"))
                                 .unwrap_or("")
                                 .trim_start_matches("error: ");
-                            failure = Some(match st.code() {
+                            let text = match st.code() {
                                 Some(c) => format!("{} failed (exit {c}): {msg}", p.name),
                                 None => format!(
                                     "{} was killed by a signal{}",
                                     p.name,
                                     if msg.is_empty() { String::new() } else { format!(": {msg}") }
                                 ),
-                            });
+                            };
+                            // A participant that only followed a peer's stop is not the cause.
+                            let secondary =
+                                msg.contains("stopped the run") || msg.contains("on request") || msg.contains(" died");
+                            failures.push((secondary, text));
+                            if failure.is_none() {
+                                failure = Some(String::new());
+                            }
                         }
                     }
                     Ok(None) => running += 1,
@@ -136,6 +144,14 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             }
         }
         std::thread::sleep(Duration::from_millis(2));
+    }
+    // The cause: the first failure that did not just follow another's stop.
+    if let Some(f) = failure.as_mut()
+        && f.is_empty()
+    {
+        let first = failures.iter().find(|x| !x.0).or(failures.first()).map(|x| x.1.clone()).unwrap_or_default();
+        let others = failures.len().saturating_sub(1);
+        *f = if others > 0 { format!("{first} ({others} other participant(s) stopped after it)") } else { first };
     }
     let cleaned = clean_dead_nodes(&run);
     let removed = remove_run_files(&run);
