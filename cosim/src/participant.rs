@@ -39,7 +39,7 @@ pub struct ParticipantArgs {
     #[arg(long, default_value_t = 20000)]
     pub rounds: u64,
     /// Give up when a peer is silent this long, ms.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 2000)]
     pub timeout_ms: u64,
 }
 

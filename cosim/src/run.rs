@@ -22,7 +22,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub in_process: bool,
     /// Multi-process runs: give up when a participant is silent this long, ms.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 2000)]
     pub timeout_ms: u64,
     /// Print the built-in default scenario as TOML and exit.
     #[arg(long)]

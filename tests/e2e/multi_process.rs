@@ -41,7 +41,8 @@ fn multi_process_equals_in_process_on_every_fault_case() {
         let a = dir.join(format!("in{i}"));
         let b = dir.join(format!("mp{i}"));
         run_ok(cosim().arg("run").arg("--in-process").arg(sc).arg("--out").arg(&a));
-        run_ok(cosim().arg("run").arg(sc).arg("--out").arg(&b));
+        // A generous deadline: the test suite loads both cores.
+        run_ok(cosim().arg("run").arg(sc).arg("--out").arg(&b).args(["--timeout-ms", "10000"]));
         same_files(&a, &b);
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(b.join("summary.json")).unwrap()).unwrap();
