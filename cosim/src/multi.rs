@@ -306,8 +306,10 @@ pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                     f: [plant.meas.omega_pu[g], plant.meas.pe_pu[g], 0.0, 0.0],
                 });
             }
+            let sent = Instant::now();
             tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
             recv(ctx, me, &rx, "comm-emulator", k, phase::PLANT_IN, digest, &mut inbox)?;
+            res.latency.record("loop_latency", "ns", sent.elapsed().as_nanos() as u64);
             u.iter_mut().for_each(|x| *x = 0.0);
             for r in &inbox {
                 let g = r.generator as usize;
@@ -325,6 +327,7 @@ pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         Ok(())
     })();
     let loop_s = loop_started.elapsed().as_secs_f64();
+    res.latency.write(&ctx.out.join("latency"))?;
     std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n")).map_err(|e| format!("{me}: {e}"))?;
     // Results so far are kept in every case.
     let f = std::fs::File::create(ctx.out.join("trajectory.csv")).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
@@ -367,6 +370,8 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let mut inputs = vec![Record::EMPTY; m];
     let peer = |a: usize| format!("controller --area {}", a + 1);
     let mut stopped_at = 0;
+    let mut latency = crate::latency::Recorder::default();
+    let residence_us = |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
     let result = (|| -> Result<(), String> {
         for k in 0..=setup.n_ticks {
             stopped_at = k;
@@ -394,6 +399,7 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
             }
             emu.deliver_due(k, &mut delivered);
             for env in delivered.drain(..) {
+                latency.record("emulator_residence", "us_sim", residence_us(&env));
                 per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
             }
             if setup.has_central() {
@@ -407,6 +413,7 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                 }
                 emu.deliver_due(k, &mut delivered);
                 for env in delivered.drain(..) {
+                    latency.record("emulator_residence", "us_sim", residence_us(&env));
                     per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
                 }
             }
@@ -438,6 +445,7 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         }
         Ok(())
     })();
+    latency.write(&ctx.out.join("latency"))?;
     let counters: Vec<_> = (0..emu.n_links()).map(|l| emu.counters(l)).collect();
     std::fs::write(ctx.out.join("links.csv"), links_csv(&setup.link_names(), &counters))
         .map_err(|e| format!("{me}: links.csv: {e}"))?;
@@ -471,6 +479,7 @@ pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Strin
     let agents = setup.areas.members[area].clone();
     let hosts_centre = setup.has_central() && area == centre_area(setup);
     let mut ctrl = ControlSide::new(setup, agents.clone(), hosts_centre)?;
+    ctrl.series_suffix = format!("_area{}", area + 1);
     let mut local = plant_sim::Measurements { omega_pu: vec![1.0; m], pe_pu: vec![0.0; m], ..Default::default() };
     let mut inbox: Vec<Record> = Vec::new();
     let mut out: Vec<Outgoing> = Vec::new();
@@ -530,6 +539,7 @@ pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Strin
         }
         Ok(())
     })();
+    ctrl.latency.write(&ctx.out.join("latency"))?;
     std::fs::write(ctx.out.join(format!("modes_area{}.csv", area + 1)), modes_csv(&ctrl.mode_changes))
         .map_err(|e| format!("{me}: modes: {e}"))?;
     if result.is_err() {

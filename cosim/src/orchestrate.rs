@@ -193,7 +193,8 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     if !r.t_s.is_empty() {
         let f = dir.file("trajectory.csv")?;
         write_trajectory(&r, f).map_err(|e| format!("trajectory.csv: {e}"))?;
-        let sum = summary_with(&s, &r, wall, runner);
+        let mut sum = summary_with(&s, &r, wall, runner);
+        sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
         dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
         let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();
         plot::lines_png(

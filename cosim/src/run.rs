@@ -115,7 +115,9 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     f.flush().map_err(|e| e.to_string())?;
     drop(f);
     dir.write("links.csv", &links_csv(&r.link_names, &r.link_counters))?;
-    let sum = summary(&s, &r, wall);
+    r.latency.write(&dir.path("latency"))?;
+    let mut sum = summary(&s, &r, wall);
+    sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
     dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
     let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();
     let every = (r.t_s.len() / 2000).max(1);

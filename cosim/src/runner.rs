@@ -125,6 +125,8 @@ pub struct RunResult {
     pub power_flow_mismatch_pu: f64,
     /// Inertia of each generator, system base, s.
     pub h_s: Vec<f64>,
+    /// Latency histograms of the run (docs/latency.md).
+    pub latency: crate::latency::Recorder,
 }
 
 struct Central {
@@ -565,6 +567,12 @@ pub struct ControlSide {
     pm: Vec<f64>,
     /// (tick, generator, mode) each time an agent's mode changes.
     pub mode_changes: Vec<(u64, usize, Mode)>,
+    /// Controller compute time per tick (wall clock) and the age of the
+    /// remote data each law used (simulated time).
+    pub latency: crate::latency::Recorder,
+    compute_ns: u64,
+    /// Suffix of this side's series names ("" in one process, "_areaN").
+    pub series_suffix: String,
 }
 
 impl ControlSide {
@@ -590,6 +598,9 @@ impl ControlSide {
             mode: vec![Mode::Off; m],
             pm,
             mode_changes: Vec::new(),
+            latency: Default::default(),
+            compute_ns: 0,
+            series_suffix: String::new(),
         })
     }
 
@@ -634,6 +645,7 @@ impl ControlSide {
         if k < setup.activate_tick {
             return;
         }
+        let started = std::time::Instant::now();
         if let Some(c) = self.central.as_mut()
             && let Some((cmds, data_tick)) = c.commands(&setup.alpha)
         {
@@ -643,11 +655,15 @@ impl ControlSide {
                 }
             }
         }
+        self.compute_ns += started.elapsed().as_nanos() as u64;
     }
 
     /// Step 5: each of this side's agents computes its ESS input from its
     /// local measurement (`local`, no delay) and what it has received.
     pub fn agent_inputs(&mut self, setup: &Setup, k: u64, local: &Measurements, u: &mut [f64]) {
+        let started = std::time::Instant::now();
+        let age_name = format!("age_at_use{}", self.series_suffix);
+        let us = |ticks: u64| (ticks as f64 * setup.tick_s * 1e6).round() as u64;
         let s = &setup.scenario;
         let areas = &setup.areas;
         let alpha = &setup.alpha;
@@ -659,7 +675,12 @@ impl ControlSide {
                 match setup.laws[g] {
                     Law::Off => (0.0, Mode::Off),
                     Law::Local => (pfl::decentralized_u(dw, alpha[g]), Mode::Local),
-                    Law::Central => (self.last_cmd[g].map(|c| c.0).unwrap_or(0.0), Mode::Central),
+                    Law::Central => {
+                        if let Some((_, dt)) = self.last_cmd[g] {
+                            self.latency.record(&age_name, "us_sim", us(k - dt.min(k)));
+                        }
+                        (self.last_cmd[g].map(|c| c.0).unwrap_or(0.0), Mode::Central)
+                    }
                     Law::Adaptive => match self.last_cmd[g] {
                         Some((uc, dt))
                             if pfl::adaptive_uses_central(
@@ -668,6 +689,7 @@ impl ControlSide {
                                 s.control.safety_margin_s,
                             ) =>
                         {
+                            self.latency.record(&age_name, "us_sim", us(k - dt.min(k)));
                             (uc, Mode::Central)
                         }
                         _ => (pfl::decentralized_u(dw, alpha[g]), Mode::Local),
@@ -680,6 +702,7 @@ impl ControlSide {
                             if let Some(smp) = self.heard[g][o] {
                                 sum += smp.omega_pu - 1.0;
                                 n += 1.0;
+                                self.latency.record(&age_name, "us_sim", us(k - smp.sample_tick.min(k)));
                             }
                         }
                         self.omega_hat[g] =
@@ -698,6 +721,9 @@ impl ControlSide {
                 self.mode[g] = md;
             }
         }
+        let total = self.compute_ns + started.elapsed().as_nanos() as u64;
+        self.latency.record(&format!("controller_compute{}", self.series_suffix), "ns", total);
+        self.compute_ns = 0;
     }
 
     /// Step 5, last: scenario B heads send their area reference (used by the
@@ -726,13 +752,16 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     let mut out: Vec<Outgoing> = Vec::new();
     let mut inbox: Vec<Envelope<Msg>> = Vec::new();
     let mut u = vec![0.0; m];
+    let residence_us = |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
     for k in 0..=setup.n_ticks {
         plant.outgoing(&setup, k, &mut out);
+        let loop_started = std::time::Instant::now();
         for (l, st, msg) in out.drain(..) {
             let _ = emu.send(l, k, st, msg);
         }
         emu.deliver_due(k, &mut inbox);
         for env in inbox.drain(..) {
+            res.latency.record("emulator_residence", "us_sim", residence_us(&env));
             ctrl.receive(&setup, env)?;
         }
         ctrl.central_commands(&setup, k, &mut out);
@@ -742,6 +771,7 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
             }
             emu.deliver_due(k, &mut inbox);
             for env in inbox.drain(..) {
+                res.latency.record("emulator_residence", "us_sim", residence_us(&env));
                 ctrl.receive(&setup, env)?;
             }
         }
@@ -750,6 +780,7 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         for (l, st, msg) in out.drain(..) {
             let _ = emu.send(l, k, st, msg);
         }
+        res.latency.record("loop_latency", "ns", loop_started.elapsed().as_nanos() as u64);
         res.record(&plant.meas);
         if k < setup.n_ticks {
             plant.step(&u)?;
@@ -758,6 +789,9 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     }
     res.link_counters = (0..emu.n_links()).map(|l| emu.counters(l)).collect();
     res.mode_changes = std::mem::take(&mut ctrl.mode_changes);
+    for (name, series) in std::mem::take(&mut ctrl.latency.series) {
+        res.latency.series.insert(name, series);
+    }
     Ok(res)
 }
 
@@ -783,6 +817,7 @@ impl RunResult {
             power_flow_iterations: plant.power_flow().iterations,
             power_flow_mismatch_pu: plant.power_flow().mismatch_pu,
             h_s: setup.h_s.clone(),
+            latency: Default::default(),
         }
     }
 
