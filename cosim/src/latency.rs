@@ -50,7 +50,8 @@ impl Recorder {
                     .with_max_value_divisor(if s.unit == "ns" { 1e3 } else { 1.0 })
                     .begin_log_with(&mut buf, &mut ser)
                     .map_err(|e| format!("{name}.hlog: {e:?}"))?;
-                w.write_comment(&format!("cosim latency series {name}, values in {}", s.unit)).map_err(|e| format!("{e:?}"))?;
+                w.write_comment(&format!("cosim latency series {name}, values in {}", s.unit))
+                    .map_err(|e| format!("{e:?}"))?;
                 let tag = Tag::new(name).ok_or_else(|| format!("{name}: not a valid interval-log tag"))?;
                 w.write_histogram(&s.hist, Duration::ZERO, Duration::from_secs(1), Some(tag))
                     .map_err(|e| format!("{name}.hlog: {e:?}"))?;
@@ -75,7 +76,13 @@ pub fn percentile_distribution(h: &Histogram<u64>, unit: &str) -> String {
     for v in h.iter_quantiles(5) {
         let q = v.quantile_iterated_to();
         let inv = if q < 1.0 { format!("{:14.2}", 1.0 / (1.0 - q)) } else { String::new() };
-        let _ = writeln!(s, "{:12.3} {:14.12} {:10} {inv}", v.value_iterated_to() as f64 / k, q, v.count_since_last_iteration());
+        let _ = writeln!(
+            s,
+            "{:12.3} {:14.12} {:10} {inv}",
+            v.value_iterated_to() as f64 / k,
+            q,
+            v.count_since_last_iteration()
+        );
     }
     let _ = writeln!(s, "#[Mean    = {:12.3}, StdDeviation   = {:12.3}]", h.mean() / k, h.stdev() / k);
     let _ = writeln!(s, "#[Max     = {:12.3}, Total count    = {:12}]", h.max() as f64 / k, h.len());
@@ -138,14 +145,19 @@ fn base64_decode(s: &str) -> Option<Vec<u8>> {
 pub fn summary_of_dir(dir: &Path) -> serde_json::Value {
     let mut out = serde_json::Map::new();
     let Ok(entries) = std::fs::read_dir(dir) else { return serde_json::Value::Object(out) };
-    let mut names: Vec<_> = entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "hlog")).collect();
+    let mut names: Vec<_> =
+        entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "hlog")).collect();
     names.sort();
     for p in names {
         let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         // The unit is in the log's comment line.
         let unit = std::fs::read_to_string(&p)
             .ok()
-            .and_then(|t| t.lines().find(|l| l.contains("values in")).map(|l| if l.contains("values in ns") { "ns" } else { "us_sim" }))
+            .and_then(|t| {
+                t.lines()
+                    .find(|l| l.contains("values in"))
+                    .map(|l| if l.contains("values in ns") { "ns" } else { "us_sim" })
+            })
             .unwrap_or("ns");
         if let Ok(h) = read_hlog(&p) {
             let [p50, p90, p99, p999, max] = percentiles_us(&h, unit);

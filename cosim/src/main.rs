@@ -2,6 +2,7 @@
 //! place that maps errors to exit codes.
 
 mod analyze;
+mod bench;
 mod cases;
 mod orchestrate;
 mod output;
@@ -32,6 +33,9 @@ enum Command {
     Run(run::RunArgs),
     /// Families of runs in parallel: Fig. 5 (centralized/adaptive vs latency) and Table IV (DiPFL A, B, C).
     Sweep(sweep::SweepArgs),
+    /// Fixed benchmarks (latency percentiles next to a bare IPC ping-pong).
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
     /// One process of a multi-process run (started by `cosim run`; usable by hand).
     Participant(participant::ParticipantArgs),
 }
@@ -49,6 +53,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Participant(args) => participant::run(args),
+        Command::Bench(cmd) => bench::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -371,7 +371,8 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let peer = |a: usize| format!("controller --area {}", a + 1);
     let mut stopped_at = 0;
     let mut latency = crate::latency::Recorder::default();
-    let residence_us = |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
+    let residence_us =
+        |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
     let result = (|| -> Result<(), String> {
         for k in 0..=setup.n_ticks {
             stopped_at = k;

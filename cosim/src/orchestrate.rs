@@ -195,6 +195,9 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         write_trajectory(&r, f).map_err(|e| format!("trajectory.csv: {e}"))?;
         let mut sum = summary_with(&s, &r, wall, runner);
         sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
+        if dir.path("latency").exists() {
+            crate::bench::run_latency_png(&dir.path("latency"), &dir.path("latency.png"))?;
+        }
         dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
         let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();
         plot::lines_png(

@@ -51,6 +51,11 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             Ctx { run_id: args.run.clone(), timeout: Duration::from_millis(args.timeout_ms), out: args.out.clone() };
         let times = cosim::multi::ping_pong(&ctx, args.role == Role::Ping, args.rounds)?;
         if args.role == Role::Ping {
+            let mut rec = cosim::latency::Recorder::default();
+            for t in &times {
+                rec.record("ping_pong_round_trip", "ns", t.as_nanos() as u64);
+            }
+            rec.write(&args.out.join("latency"))?;
             let mut ns: Vec<u128> = times.iter().map(|d| d.as_nanos()).collect();
             ns.sort_unstable();
             let q = |p: f64| ns[((ns.len() - 1) as f64 * p) as usize] as f64 / 1e3;

@@ -116,6 +116,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     drop(f);
     dir.write("links.csv", &links_csv(&r.link_names, &r.link_counters))?;
     r.latency.write(&dir.path("latency"))?;
+    crate::bench::run_latency_png(&dir.path("latency"), &dir.path("latency.png"))?;
     let mut sum = summary(&s, &r, wall);
     sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
     dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;

@@ -752,7 +752,8 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     let mut out: Vec<Outgoing> = Vec::new();
     let mut inbox: Vec<Envelope<Msg>> = Vec::new();
     let mut u = vec![0.0; m];
-    let residence_us = |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
+    let residence_us =
+        |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
     for k in 0..=setup.n_ticks {
         plant.outgoing(&setup, k, &mut out);
         let loop_started = std::time::Instant::now();

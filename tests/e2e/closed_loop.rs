@@ -167,3 +167,61 @@ fn sweep_writes_fig5_and_table4() {
         assert!(dir.join("s").join(f).exists(), "{f}");
     }
 }
+
+/// Histograms: their counts equal the events recorded (every delivered
+/// message, every tick), and the percentiles in summary.json are those of
+/// the interval-log files, read here with the hdrhistogram crate itself.
+#[test]
+fn latency_histograms_count_every_event_and_match_their_files() {
+    use crate::common::{cosim, run_ok, scratch};
+    use hdrhistogram::serialization::Deserializer;
+    use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+    let dir = scratch("latency");
+    let out = dir.join("r");
+    let sc = dir.join("s.toml");
+    std::fs::write(&sc, "name = \"lat\"\nt_end_s = 2.0\n").unwrap();
+    run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&out));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let delivered: u64 = std::fs::read_to_string(out.join("links.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse::<u64>().unwrap())
+        .sum();
+    assert_eq!(s["latency"]["emulator_residence"]["count"], delivered);
+    assert_eq!(s["latency"]["loop_latency"]["count"], 2001);
+    assert_eq!(s["latency"]["controller_compute"]["count"], 2001);
+    for name in ["emulator_residence", "loop_latency", "age_at_use"] {
+        let data = std::fs::read(out.join("latency").join(format!("{name}.hlog"))).unwrap();
+        let mut h = None;
+        for e in IntervalLogIterator::new(&data) {
+            if let Ok(LogEntry::Interval(ih)) = e {
+                let bytes = base64_standard(ih.encoded_histogram());
+                h = Some(Deserializer::new().deserialize::<u64, _>(&mut std::io::Cursor::new(bytes)).unwrap());
+            }
+        }
+        let h = h.expect("an interval histogram");
+        let k = if name == "loop_latency" { 1e3 } else { 1.0 };
+        assert_eq!(s["latency"][name]["count"], h.len());
+        assert_eq!(s["latency"][name]["p99"].as_f64().unwrap(), h.value_at_quantile(0.99) as f64 / k);
+        assert_eq!(s["latency"][name]["max"].as_f64().unwrap(), h.max() as f64 / k);
+        assert!(out.join("latency").join(format!("{name}.hgrm")).exists());
+    }
+    assert!(out.join("latency.png").exists());
+}
+
+fn base64_standard(s: &str) -> Vec<u8> {
+    let table = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let (mut out, mut acc, mut bits) = (Vec::new(), 0u32, 0);
+    for c in s.bytes().filter(|&c| c != b'=') {
+        acc = (acc << 6) | table.iter().position(|&t| t == c).unwrap() as u32;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    out
+}
