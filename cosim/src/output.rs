@@ -46,6 +46,10 @@ impl ResultsDir {
         for entry in entries {
             let entry = entry.map_err(|e| e.to_string())?;
             let dest = self.target.join(entry.file_name());
+            // A previous run's folder of the same name is replaced whole.
+            if dest.is_dir() {
+                fs::remove_dir_all(&dest).map_err(|e| format!("cannot replace {}: {e}", dest.display()))?;
+            }
             fs::rename(entry.path(), &dest).map_err(|e| format!("cannot move result to {}: {e}", dest.display()))?;
         }
         let _ = fs::remove_dir(&self.staging);
