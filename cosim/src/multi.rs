@@ -21,6 +21,9 @@ pub struct Ctx {
     pub timeout: Duration,
     /// Where this participant writes its part of the results.
     pub out: PathBuf,
+    /// Real-time mode: pace each tick to the wall clock at this speed-up
+    /// factor (1 = real time); None: lockstep as fast as possible.
+    pub realtime: Option<f64>,
 }
 
 /// 64-bit digest of the scenario (from its hex digest).
@@ -291,6 +294,7 @@ pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let mut inbox: Vec<Record> = Vec::new();
     let mut u = vec![0.0; m];
     let loop_started = Instant::now();
+    let mut rt = Pacing::default();
     let result = (|| -> Result<(), String> {
         for k in 0..=setup.n_ticks {
             plant.outgoing(setup, k, &mut out);
@@ -306,17 +310,77 @@ pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                     f: [plant.meas.omega_pu[g], plant.meas.pe_pu[g], 0.0, 0.0],
                 });
             }
-            let sent = Instant::now();
-            tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
-            recv(ctx, me, &rx, "comm-emulator", k, phase::PLANT_IN, digest, &mut inbox)?;
-            res.latency.record("loop_latency", "ns", sent.elapsed().as_nanos() as u64);
-            u.iter_mut().for_each(|x| *x = 0.0);
-            for r in &inbox {
-                let g = r.generator as usize;
-                if r.kind != kind::INPUT || g >= m || !r.f[0].is_finite() {
-                    return Err(format!("{me}: input record {r:?} at tick {k} rejected (kind, generator or value)"));
+            match ctx.realtime {
+                None => {
+                    let sent = Instant::now();
+                    tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
+                    recv(ctx, me, &rx, "comm-emulator", k, phase::PLANT_IN, digest, &mut inbox)?;
+                    res.latency.record("loop_latency", "ns", sent.elapsed().as_nanos() as u64);
+                    u.iter_mut().for_each(|x| *x = 0.0);
+                    apply_inputs(me, m, k, &inbox, &mut u)?;
                 }
-                u[g] = r.f[0];
+                Some(factor) => {
+                    // Tick k starts at t0 + k * tick / factor; its inputs are
+                    // due one tick later. Late inputs are applied when they
+                    // arrive (the held ones meanwhile), as a real actuator would.
+                    let tick_wall = Duration::from_secs_f64(setup.tick_s / factor);
+                    let start_k = loop_started + tick_wall * k as u32;
+                    let now = Instant::now();
+                    if now < start_k {
+                        std::thread::sleep(start_k - now);
+                    }
+                    let begun = Instant::now();
+                    rt.record_start(begun.saturating_duration_since(start_k));
+                    tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
+                    let deadline = start_k + tick_wall;
+                    while rt.next_input <= k {
+                        if let Some(sample) = rx.subscriber.receive().map_err(|e| format!("{me}: receive: {e:?}"))? {
+                            let h: FrameHeader = *sample.user_header();
+                            if h.phase == phase::STOP {
+                                return Err(format!("{me}: comm-emulator stopped the run at tick {}", h.tick));
+                            }
+                            if h.phase != phase::PLANT_IN || h.tick != rt.next_input || h.digest != digest {
+                                return Err(format!(
+                                    "{me}: unexpected frame tick {} phase {} (tick {} due); rejected",
+                                    h.tick, h.phase, rt.next_input
+                                ));
+                            }
+                            inbox.clear();
+                            inbox.extend_from_slice(sample.payload());
+                            drop(sample);
+                            apply_inputs(me, m, k, &inbox, &mut u)?;
+                            let due = loop_started + tick_wall * (h.tick as u32 + 1);
+                            rt.record_input(Instant::now().saturating_duration_since(due), h.tick, k);
+                            res.latency.record(
+                                "loop_latency",
+                                "ns",
+                                Instant::now()
+                                    .saturating_duration_since(loop_started + tick_wall * h.tick as u32)
+                                    .as_nanos() as u64,
+                            );
+                            rt.next_input += 1;
+                            continue;
+                        }
+                        let now = Instant::now();
+                        if now >= deadline {
+                            if now.duration_since(deadline) > ctx.timeout {
+                                return Err(format!(
+                                    "{me}: no inputs from comm-emulator for tick {} within {:?} of their deadline",
+                                    rt.next_input, ctx.timeout
+                                ));
+                            }
+                            // Go on with the held inputs; a small wait keeps
+                            // the lag bounded by the emulator's pace.
+                            if k - rt.next_input < 2 {
+                                break;
+                            }
+                        }
+                        let left = if now < deadline { deadline - now } else { Duration::from_millis(1) };
+                        rx.listener
+                            .timed_wait(|_| {}, left.min(Duration::from_millis(100)))
+                            .map_err(|e| format!("{me}: wait: {e:?}"))?;
+                    }
+                }
             }
             res.record(&plant.meas);
             if k < setup.n_ticks {
@@ -327,6 +391,23 @@ pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         Ok(())
     })();
     let loop_s = loop_started.elapsed().as_secs_f64();
+    if let Some(factor) = ctx.realtime {
+        let ticks = res.t_s.len().saturating_sub(1) as f64;
+        let achieved = ticks * setup.tick_s / loop_s.max(1e-9);
+        for (name, v) in [("tick_start_lateness", &rt.start_lateness_ns), ("input_lateness", &rt.input_lateness_ns)] {
+            for &x in v {
+                res.latency.record(name, "ns", x);
+            }
+        }
+        let report = serde_json::json!({
+            "speed_requested": factor,
+            "real_time_factor_achieved": achieved,
+            "ticks": ticks,
+            "inputs_late": rt.late,
+            "late_inputs": rt.late_list.iter().take(1000).map(|(j, k)| serde_json::json!({"tick": j, "applied_at_tick": k})).collect::<Vec<_>>(),
+        });
+        std::fs::write(ctx.out.join("realtime.json"), report.to_string()).map_err(|e| format!("{me}: {e}"))?;
+    }
     res.latency.write(&ctx.out.join("latency"))?;
     std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n")).map_err(|e| format!("{me}: {e}"))?;
     // Results so far are kept in every case.
@@ -336,6 +417,42 @@ pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         let _ = tx.send(header(plant.plant.tick(), phase::STOP, SENDER_PLANT, digest), &[]);
     }
     result
+}
+
+fn apply_inputs(me: &str, m: usize, k: u64, inbox: &[Record], u: &mut [f64]) -> Result<(), String> {
+    for r in inbox {
+        let g = r.generator as usize;
+        if r.kind != kind::INPUT || g >= m || !r.f[0].is_finite() {
+            return Err(format!("{me}: input record {r:?} at tick {k} rejected (kind, generator or value)"));
+        }
+        u[g] = r.f[0];
+    }
+    Ok(())
+}
+
+/// Real-time bookkeeping of the plant.
+#[derive(Default)]
+struct Pacing {
+    next_input: u64,
+    start_lateness_ns: Vec<u64>,
+    input_lateness_ns: Vec<u64>,
+    late: u64,
+    /// (tick of the inputs, tick they were applied from) for late inputs.
+    late_list: Vec<(u64, u64)>,
+}
+
+impl Pacing {
+    fn record_start(&mut self, late: Duration) {
+        self.start_lateness_ns.push(late.as_nanos() as u64);
+    }
+    /// Inputs of tick `j` arrived `late` after their deadline; they act from tick `k`.
+    fn record_input(&mut self, late: Duration, j: u64, k: u64) {
+        self.input_lateness_ns.push(late.as_nanos() as u64);
+        if j < k {
+            self.late += 1;
+            self.late_list.push((j, k));
+        }
+    }
 }
 
 /// The channel-emulator process: it owns the links, so every message passes it.

@@ -70,6 +70,11 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         if let Some(p) = &args.scenario {
             cmd.arg("--scenario").arg(p);
         }
+        if let Some(f) = args.realtime
+            && name == "plant-sim"
+        {
+            cmd.args(["--realtime", &f.to_string()]);
+        }
         cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
         let child = cmd.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
         procs.push(Proc { name, child, status: None });
@@ -176,6 +181,8 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     modes.sort_by_key(|&(k, g, _)| (k, g));
     r.mode_changes = modes;
     let loop_s: Option<f64> = read("loop_time_s.txt").and_then(|t| t.trim().parse().ok());
+    let realtime: Option<serde_json::Value> = read("realtime.json").and_then(|t| serde_json::from_str(&t).ok());
+    let _ = std::fs::remove_file(dir.path("realtime.json"));
     let _ = std::fs::remove_file(dir.path("loop_time_s.txt"));
     let complete = failure.is_none() && r.t_s.len() as u64 == setup.n_ticks + 1;
     let wall = started.elapsed().as_secs_f64();
@@ -186,6 +193,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         "complete": complete,
         "error": failure,
         "loop_wall_time_s": loop_s,
+        "realtime": realtime,
         "loop_steps_per_s": loop_s.map(|l| setup.n_ticks as f64 / l),
         "stale_nodes_cleaned": cleaned,
         "shared_memory_files_removed": removed,
@@ -217,6 +225,15 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     let out = dir.commit()?;
     if let Some(f) = failure {
         return Err(format!("{f}; results so far (marked incomplete) in {}", out.display()));
+    }
+    if let Some(rt) = &realtime {
+        println!(
+            "real time x{}: achieved real-time factor {:.3}, {} of {} inputs late",
+            rt["speed_requested"],
+            rt["real_time_factor_achieved"].as_f64().unwrap_or(f64::NAN),
+            rt["inputs_late"],
+            rt["ticks"]
+        );
     }
     println!(
         "{}: {} processes in lockstep, {} ticks in {:.3} s ({:.0} steps/s); results in {}",

@@ -35,6 +35,9 @@ pub struct ParticipantArgs {
     /// Directory for this participant's part of the results.
     #[arg(long)]
     pub out: PathBuf,
+    /// Plant only: pace ticks to the wall clock at this speed factor.
+    #[arg(long)]
+    pub realtime: Option<f64>,
     /// Ping-pong rounds (benchmark roles).
     #[arg(long, default_value_t = 20000)]
     pub rounds: u64,
@@ -47,8 +50,12 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     // SIGINT/SIGTERM: stop at the next wait, keeping the results so far.
     let _ = ctrlc::set_handler(cosim::multi::request_stop);
     if matches!(args.role, Role::Ping | Role::Pong) {
-        let ctx =
-            Ctx { run_id: args.run.clone(), timeout: Duration::from_millis(args.timeout_ms), out: args.out.clone() };
+        let ctx = Ctx {
+            run_id: args.run.clone(),
+            timeout: Duration::from_millis(args.timeout_ms),
+            out: args.out.clone(),
+            realtime: None,
+        };
         let times = cosim::multi::ping_pong(&ctx, args.role == Role::Ping, args.rounds)?;
         if args.role == Role::Ping {
             let mut rec = cosim::latency::Recorder::default();
@@ -73,7 +80,17 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     // wait twice as long for it, so when one participant hangs, the emulator
     // is the first to notice and names it.
     let timeout_ms = if args.role == Role::Emulator { args.timeout_ms } else { 2 * args.timeout_ms };
-    let ctx = Ctx { run_id: args.run.clone(), timeout: Duration::from_millis(timeout_ms), out: args.out.clone() };
+    let ctx = Ctx {
+        run_id: args.run.clone(),
+        timeout: Duration::from_millis(timeout_ms),
+        out: args.out.clone(),
+        realtime: args.realtime,
+    };
+    if let Some(f) = args.realtime
+        && !(f.is_finite() && f > 0.0)
+    {
+        return Err(format!("--realtime {f}: the speed factor must be positive"));
+    }
     std::fs::create_dir_all(&ctx.out).map_err(|e| format!("--out {}: {e}", ctx.out.display()))?;
     match args.role {
         Role::Plant => run_plant(&setup, &ctx),

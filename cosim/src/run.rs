@@ -21,6 +21,11 @@ pub struct RunArgs {
     /// process each, in lockstep over iceoryx2 shared memory).
     #[arg(long)]
     pub in_process: bool,
+    /// Pace each tick to the wall clock (hardware-in-the-loop style), at
+    /// real time or at the factor given (2 = twice as fast). Inputs that
+    /// miss their tick's deadline are applied late and counted.
+    #[arg(long, num_args = 0..=1, default_missing_value = "1.0", conflicts_with = "in_process")]
+    pub realtime: Option<f64>,
     /// Multi-process runs: give up when a participant is silent this long, ms.
     #[arg(long, default_value_t = 2000)]
     pub timeout_ms: u64,

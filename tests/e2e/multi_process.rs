@@ -153,3 +153,45 @@ fn multi_process_bad_scenario_fails_before_spawning() {
     assert!(e.contains("control.kind = 'telepathy'"), "{e}");
     assert!(!dir.join("r").exists());
 }
+
+/// Real time: the run is paced, keeps going on a loaded machine (two busy
+/// threads here), and reports its achieved real-time factor and late inputs.
+/// Nothing is asserted about speed: the figures are reported, not judged.
+#[test]
+fn realtime_run_reports_its_pacing_under_load() {
+    let dir = scratch("mp-realtime");
+    let sc = write_scenario(&dir, "rt", "name = \"rt\"\nt_end_s = 2.0\n");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let hogs: Vec<_> = (0..2)
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+                }
+                x
+            })
+        })
+        .collect();
+    let out = dir.join("r");
+    let o = run_ok(
+        cosim().arg("run").arg(&sc).args(["--realtime", "4"]).arg("--out").arg(&out).args(["--timeout-ms", "10000"]),
+    );
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    for h in hogs {
+        let _ = h.join();
+    }
+    assert!(String::from_utf8_lossy(&o.stdout).contains("achieved real-time factor"));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let rt = &s["runner"]["realtime"];
+    assert_eq!(rt["speed_requested"], 4.0);
+    assert!(rt["real_time_factor_achieved"].as_f64().unwrap() > 0.0);
+    assert_eq!(rt["ticks"], 2000.0);
+    assert!(rt["inputs_late"].as_u64().is_some());
+    assert_eq!(s["runner"]["complete"], true);
+    assert_eq!(s["latency"]["tick_start_lateness"]["count"], 2001);
+    // Lockstep determinism is not promised in real time; the physics ran every tick.
+    assert_eq!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count(), 2002);
+}
