@@ -4,6 +4,7 @@
 mod analyze;
 mod bench;
 mod cases;
+mod inject;
 mod orchestrate;
 mod output;
 mod participant;
@@ -33,6 +34,8 @@ enum Command {
     Run(run::RunArgs),
     /// Families of runs in parallel: Fig. 5 (centralized/adaptive vs latency) and Table IV (DiPFL A, B, C).
     Sweep(sweep::SweepArgs),
+    /// Start or stop an outage or DoS on links of a running multi-process run.
+    Inject(inject::InjectArgs),
     /// Fixed benchmarks (latency percentiles next to a bare IPC ping-pong).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => sweep::run(args),
         Command::Participant(args) => participant::run(args),
         Command::Bench(cmd) => bench::run(cmd),
+        Command::Inject(args) => inject::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

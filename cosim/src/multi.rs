@@ -469,9 +469,12 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let from_ctrl: Vec<Rx> = (0..n_areas)
         .map(|a| services::rx(&node, &services::ctrl_to_emu(&ctx.run_id, a + 1)))
         .collect::<Result<_, _>>()?;
+    let (control, control_ack) = services::control_rx(&node, &ctx.run_id)?;
     let mut txs: Vec<&Tx> = vec![&to_plant];
     txs.extend(to_ctrl.iter());
     barrier(ctx, me, &txs)?;
+    let link_names = setup.link_names();
+    let mut injections: Vec<String> = Vec::new();
     let m = setup.n_generators();
     let centre_area = centre_area(setup);
     let area_of_dest = |link: usize| match setup.destination(link) {
@@ -493,6 +496,16 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let result = (|| -> Result<(), String> {
         for k in 0..=setup.n_ticks {
             stopped_at = k;
+            // Live injections take effect at the start of the tick.
+            while let Some(sample) = control.receive().map_err(|e| format!("{me}: control: {e:?}"))? {
+                let inj = *sample.payload();
+                drop(sample);
+                match apply_injection(&mut emu, &link_names, &inj, k) {
+                    Ok(line) => injections.push(line),
+                    Err(e) => injections.push(format!("{k},rejected,\"{}\",0,0,0", e.replace('"', "'"))),
+                }
+                let _ = control_ack.notify();
+            }
             recv(ctx, me, &from_plant, "plant-sim", k, phase::PLANT_OUT, digest, &mut inbox)?;
             locals.clear();
             for r in &inbox {
@@ -564,6 +577,12 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         Ok(())
     })();
     latency.write(&ctx.out.join("latency"))?;
+    let mut log = String::from("tick,kind,selector,links,extra_delay_ms,loss\n");
+    for l in &injections {
+        log.push_str(l);
+        log.push('\n');
+    }
+    std::fs::write(ctx.out.join("injections.csv"), log).map_err(|e| format!("{me}: injections.csv: {e}"))?;
     let counters: Vec<_> = (0..emu.n_links()).map(|l| emu.counters(l)).collect();
     std::fs::write(ctx.out.join("links.csv"), links_csv(&setup.link_names(), &counters))
         .map_err(|e| format!("{me}: links.csv: {e}"))?;
@@ -573,6 +592,55 @@ pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         }
     }
     result
+}
+
+/// Apply a live injection at tick `k`; returns its log line
+/// (`tick,kind,selector,links,extra_delay_ms,loss`).
+pub fn apply_injection(
+    emu: &mut Emulator<Msg>,
+    names: &[String],
+    inj: &shared_types::Injection,
+    k: u64,
+) -> Result<String, String> {
+    use comm_emulator::{Dos, Window};
+    use shared_types::injection as ik;
+    let sel = inj.selector()?;
+    let links = crate::runner::select_links(sel, names, "injection")?;
+    if !(inj.extra_delay_ms.is_finite() && inj.extra_delay_ms >= 0.0) {
+        return Err(format!("injection on '{sel}': extra delay {} ms must not be negative", inj.extra_delay_ms));
+    }
+    if !(inj.loss.is_finite() && (0.0..=1.0).contains(&inj.loss)) {
+        return Err(format!("injection on '{sel}': loss {} must be a probability", inj.loss));
+    }
+    let kind = match inj.kind {
+        ik::OUTAGE_START => "outage_start",
+        ik::OUTAGE_STOP => "outage_stop",
+        ik::DOS_START => "dos_start",
+        ik::DOS_STOP => "dos_stop",
+        other => return Err(format!("injection on '{sel}': unknown kind {other}")),
+    };
+    for &l in &links {
+        let spec = emu.spec_mut(l);
+        match inj.kind {
+            ik::OUTAGE_START => spec.outages.push(Window { from_tick: k, to_tick: u64::MAX }),
+            ik::OUTAGE_STOP => spec
+                .outages
+                .iter_mut()
+                .filter(|w| w.to_tick == u64::MAX)
+                .for_each(|w| w.to_tick = k.max(w.from_tick + 1)),
+            ik::DOS_START => spec.dos.push(Dos {
+                window: Window { from_tick: k, to_tick: u64::MAX },
+                extra_delay_s: inj.extra_delay_ms * 1e-3,
+                extra_loss_p: inj.loss,
+            }),
+            _ => spec
+                .dos
+                .iter_mut()
+                .filter(|d| d.window.to_tick == u64::MAX)
+                .for_each(|d| d.window.to_tick = k.max(d.window.from_tick + 1)),
+        }
+    }
+    Ok(format!("{k},{kind},{sel},{},{},{}", links.len(), inj.extra_delay_ms, inj.loss))
 }
 
 /// The area (0-based) whose controller hosts the central controller.

@@ -41,7 +41,12 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             shared_types::MAX_GENERATORS
         ));
     }
-    let run = run_id();
+    let run = match &args.run_id {
+        Some(r) if !r.is_empty() && r.len() <= 32 && r.chars().all(|c| c.is_ascii_alphanumeric()) => r.clone(),
+        Some(r) => return Err(format!("--run-id '{r}': use 1 to 32 letters and digits")),
+        None => run_id(),
+    };
+    eprintln!("run {run} (inject with: cosim inject --run {run} --links ... --outage start)");
     // Ctrl-C (or SIGTERM) reaches only this process (the participants run
     // in their own process group); it stops them and keeps the results so far.
     let interrupted = Arc::new(AtomicBool::new(false));
@@ -182,6 +187,18 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     r.mode_changes = modes;
     let loop_s: Option<f64> = read("loop_time_s.txt").and_then(|t| t.trim().parse().ok());
     let realtime: Option<serde_json::Value> = read("realtime.json").and_then(|t| serde_json::from_str(&t).ok());
+    let injections: Vec<serde_json::Value> = read("injections.csv")
+        .map(|t| {
+            t.lines()
+                .skip(1)
+                .map(|l| {
+                    let f: Vec<&str> = l.splitn(6, ',').collect();
+                    serde_json::json!({"tick": f.first().and_then(|x| x.parse::<u64>().ok()), "kind": f.get(1), "links": f.get(2),
+                        "n_links": f.get(3), "extra_delay_ms": f.get(4), "loss": f.get(5)})
+                })
+                .collect()
+        })
+        .unwrap_or_default();
     let _ = std::fs::remove_file(dir.path("realtime.json"));
     let _ = std::fs::remove_file(dir.path("loop_time_s.txt"));
     let complete = failure.is_none() && r.t_s.len() as u64 == setup.n_ticks + 1;
@@ -194,6 +211,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         "error": failure,
         "loop_wall_time_s": loop_s,
         "realtime": realtime,
+        "injections": injections,
         "loop_steps_per_s": loop_s.map(|l| setup.n_ticks as f64 / l),
         "stale_nodes_cleaned": cleaned,
         "shared_memory_files_removed": removed,

@@ -26,6 +26,9 @@ pub struct RunArgs {
     /// miss their tick's deadline are applied late and counted.
     #[arg(long, num_args = 0..=1, default_missing_value = "1.0", conflicts_with = "in_process")]
     pub realtime: Option<f64>,
+    /// Multi-process runs: the run id (letters and digits), for `cosim inject`.
+    #[arg(long)]
+    pub run_id: Option<String>,
     /// Multi-process runs: give up when a participant is silent this long, ms.
     #[arg(long, default_value_t = 2000)]
     pub timeout_ms: u64,

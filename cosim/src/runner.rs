@@ -305,7 +305,7 @@ fn build_links(
 
 /// Resolve a link selector of an outage/DoS: a link name, a generator name
 /// (every link that starts or ends there), or "all".
-fn select_links(sel: &str, names: &[String], key: &str) -> Result<Vec<usize>, String> {
+pub fn select_links(sel: &str, names: &[String], key: &str) -> Result<Vec<usize>, String> {
     if sel == "all" {
         return Ok((0..names.len()).collect());
     }

@@ -98,3 +98,51 @@ pub struct FrameHeader {
 pub const SENDER_PLANT: u32 = 0;
 pub const SENDER_EMULATOR: u32 = 1;
 pub const SENDER_CONTROLLER_BASE: u32 = 100;
+
+/// A live injection, sent on the run's control service
+/// (`services::control`) by `cosim inject` or any script; the emulator
+/// applies it at the start of its next tick and logs it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("cosim.Injection.v1")]
+#[repr(C)]
+pub struct Injection {
+    /// One of [`injection`].
+    pub kind: u32,
+    /// Length of `selector` in bytes.
+    pub selector_len: u32,
+    /// Links: a link name, a generator name (every link to or from it), or "all" (UTF-8).
+    pub selector: [u8; 64],
+    /// DOS_START: extra delay, ms.
+    pub extra_delay_ms: f64,
+    /// DOS_START: extra independent loss probability.
+    pub loss: f64,
+}
+
+/// Kinds of [`Injection`].
+pub mod injection {
+    pub const OUTAGE_START: u32 = 1;
+    pub const OUTAGE_STOP: u32 = 2;
+    pub const DOS_START: u32 = 3;
+    pub const DOS_STOP: u32 = 4;
+}
+
+impl Injection {
+    pub fn new(kind: u32, selector: &str, extra_delay_ms: f64, loss: f64) -> Result<Injection, String> {
+        let b = selector.as_bytes();
+        if b.is_empty() || b.len() > 64 {
+            return Err(format!("link selector '{selector}' must be 1 to 64 bytes"));
+        }
+        let mut sel = [0u8; 64];
+        sel[..b.len()].copy_from_slice(b);
+        Ok(Injection { kind, selector_len: b.len() as u32, selector: sel, extra_delay_ms, loss })
+    }
+
+    /// The selector, checked (received memory is not trusted).
+    pub fn selector(&self) -> Result<&str, String> {
+        let n = self.selector_len as usize;
+        if n == 0 || n > 64 {
+            return Err(format!("injection selector length {n} is out of range"));
+        }
+        std::str::from_utf8(&self.selector[..n]).map_err(|_| "injection selector is not UTF-8".to_string())
+    }
+}

@@ -29,6 +29,87 @@ pub fn ctrl_to_emu(run: &str, area: usize) -> String {
     format!("cosim/{run}/ctrl{area}->emu")
 }
 
+/// The run's control service: live injections (any number of senders).
+pub fn control(run: &str) -> String {
+    format!("cosim/{run}/control")
+}
+
+type ControlService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, crate::Injection, ()>;
+
+fn open_control(node: &Node<ipc::Service>, run: &str) -> Result<ControlService, String> {
+    let name = control(run);
+    let sn = ServiceName::new(&name).map_err(|e| format!("service {name}: {e:?}"))?;
+    node.service_builder(&sn)
+        .publish_subscribe::<crate::Injection>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(64)
+        .history_size(0)
+        .max_publishers(8)
+        .max_subscribers(2)
+        .max_nodes(16)
+        .open_or_create()
+        .map_err(|e| format!("service {name}: {e:?}"))
+}
+
+/// The emulator's end of the control service, and the notifier of the
+/// acknowledgement it sends once an injection is applied.
+pub fn control_rx(
+    node: &Node<ipc::Service>,
+    run: &str,
+) -> Result<(Subscriber<ipc::Service, crate::Injection, ()>, Notifier<ipc::Service>), String> {
+    let sub = open_control(node, run)?
+        .subscriber_builder()
+        .buffer_size(64)
+        .create()
+        .map_err(|e| format!("control subscriber: {e:?}"))?;
+    let ack = open_event(node, &format!("{}-ack", control(run)))?
+        .notifier_builder()
+        .create()
+        .map_err(|e| format!("control acknowledgement notifier: {e:?}"))?;
+    Ok((sub, ack))
+}
+
+/// Send one injection to a running run and wait (up to `timeout`) until
+/// the emulator confirms it applied it; fails if no emulator listens.
+pub fn send_injection(
+    node: &Node<ipc::Service>,
+    run: &str,
+    inj: crate::Injection,
+    timeout: std::time::Duration,
+) -> Result<(), String> {
+    let svc = open_control(node, run)?;
+    let ack = open_event(node, &format!("{}-ack", control(run)))?
+        .listener_builder()
+        .create()
+        .map_err(|e| format!("control acknowledgement listener: {e:?}"))?;
+    if svc.dynamic_config().number_of_subscribers() == 0 {
+        return Err(format!("run '{run}' has no emulator listening (is it running?)"));
+    }
+    let publisher = svc
+        .publisher_builder()
+        .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+        .create()
+        .map_err(|e| format!("control publisher: {e:?}"))?;
+    let n = publisher.send_copy(inj).map_err(|e| format!("control send: {e:?}"))?;
+    if n == 0 {
+        return Err(format!("run '{run}': the injection reached no emulator"));
+    }
+    // Keep the publisher (and its sample) alive until the emulator has it.
+    let start = std::time::Instant::now();
+    loop {
+        let mut got = false;
+        ack.timed_wait(|_| got = true, std::time::Duration::from_millis(50))
+            .map_err(|e| format!("acknowledgement: {e:?}"))?;
+        if got {
+            return Ok(());
+        }
+        if start.elapsed() > timeout {
+            return Err(format!("run '{run}' did not confirm the injection within {timeout:?}"));
+        }
+    }
+}
+
 /// The iceoryx2 config of a run: its own prefix, so concurrent runs and
 /// test suites never see each other's resources.
 pub fn config(run: &str) -> Result<Config, String> {

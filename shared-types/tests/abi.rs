@@ -2,7 +2,7 @@
 //! participant written against it (other languages too), so it must be a
 //! new type_name version.
 
-use shared_types::{FrameHeader, Record};
+use shared_types::{FrameHeader, Injection, Record};
 use std::mem::{align_of, offset_of, size_of};
 
 #[test]
@@ -27,4 +27,17 @@ fn header_layout() {
     assert_eq!(offset_of!(FrameHeader, digest), 16);
     assert_eq!(offset_of!(FrameHeader, n_records), 24);
     assert_eq!(offset_of!(FrameHeader, _pad), 28);
+}
+
+#[test]
+fn injection_layout() {
+    assert_eq!(size_of::<Injection>(), 88);
+    assert_eq!(offset_of!(Injection, kind), 0);
+    assert_eq!(offset_of!(Injection, selector_len), 4);
+    assert_eq!(offset_of!(Injection, selector), 8);
+    assert_eq!(offset_of!(Injection, extra_delay_ms), 72);
+    assert_eq!(offset_of!(Injection, loss), 80);
+    let i = Injection::new(1, "G3", 0.0, 0.0).unwrap();
+    assert_eq!(i.selector().unwrap(), "G3");
+    assert!(Injection::new(1, "", 0.0, 0.0).is_err());
 }

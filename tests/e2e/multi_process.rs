@@ -195,3 +195,42 @@ fn realtime_run_reports_its_pacing_under_load() {
     // Lockstep determinism is not promised in real time; the physics ran every tick.
     assert_eq!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count(), 2002);
 }
+
+/// Live injection: the shipped scripts run; every injection is logged with
+/// its tick; an outage injected at tick k shows in the link counters from
+/// then on (one drop per tick it lasted, plus what was in flight); the DoS
+/// ramp makes the adaptive controller fall back to local control.
+#[test]
+fn live_injection_scripts_are_logged_and_take_effect() {
+    let dir = scratch("mp-inject");
+    let examples = crate::common::repo_root().join("cosim/scenarios/examples");
+    let run_script = |name: &str, out: &Path| {
+        let o = std::process::Command::new("bash")
+            .arg(examples.join(name))
+            .arg(out)
+            .env("COSIM", env!("CARGO_BIN_EXE_cosim"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        s
+    };
+    let out = dir.join("outage");
+    let s = run_script("periodic-outage.sh", &out);
+    let inj = s["runner"]["injections"].as_array().unwrap();
+    assert_eq!(inj.len(), 12, "{inj:?}");
+    let tick = |i: usize| inj[i]["tick"].as_u64().unwrap();
+    // G6's start and stop are the 1st and 3rd of each cycle of four.
+    let down: u64 = (0..3).map(|c| tick(4 * c + 2) - tick(4 * c)).sum();
+    let links = std::fs::read_to_string(out.join("links.csv")).unwrap();
+    let g6 = links.lines().find(|l| l.starts_with("meas:G6->centre")).unwrap();
+    let dropped: u64 = g6.split(',').nth(4).unwrap().parse().unwrap();
+    assert!(dropped >= down && dropped <= down + 3 * 20, "dropped {dropped}, down for {down} ticks");
+    let out = dir.join("dos");
+    let s = run_script("live-dos-ramp.sh", &out);
+    assert_eq!(s["runner"]["injections"].as_array().unwrap().len(), 6);
+    let local_during_dos =
+        s["mode_changes"].as_array().unwrap().iter().any(|m| m["gen"] == "G1" && m["mode"] == "local");
+    assert!(local_during_dos, "{}", s["mode_changes"]);
+}

@@ -1,0 +1,63 @@
+//! `cosim inject --run ID ...`: start or stop an outage or a DoS window on
+//! chosen links of a running multi-process run. The emulator applies it at
+//! the start of its next tick and logs it with that tick in
+//! `injections.csv` and `summary.json`. Any program can do the same by
+//! publishing a `cosim.Injection.v1` on `cosim/<run>/control`
+//! (docs/protocol.md).
+
+use clap::{Args, ValueEnum};
+use shared_types::{Injection, injection};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Action {
+    Start,
+    Stop,
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+pub struct InjectArgs {
+    /// The run id (printed by `cosim run`, or set with its --run-id).
+    #[arg(long)]
+    pub run: String,
+    /// Links: a link name (see links.csv), a generator (G3: every link to or from it), or "all".
+    #[arg(long)]
+    pub links: String,
+    /// Start or stop an outage: the links deliver nothing.
+    #[arg(long, value_enum, conflicts_with = "dos")]
+    pub outage: Option<Action>,
+    /// Start or stop a denial-of-service window: extra delay and/or loss.
+    #[arg(long, value_enum)]
+    pub dos: Option<Action>,
+    /// With --dos start: extra delay, ms.
+    #[arg(long, default_value_t = 0.0)]
+    pub extra_delay_ms: f64,
+    /// With --dos start: extra loss probability.
+    #[arg(long, default_value_t = 0.0)]
+    pub loss: f64,
+}
+
+pub fn run(args: InjectArgs) -> Result<(), String> {
+    let kind = match (args.outage, args.dos) {
+        (Some(Action::Start), None) => injection::OUTAGE_START,
+        (Some(Action::Stop), None) => injection::OUTAGE_STOP,
+        (None, Some(Action::Start)) => injection::DOS_START,
+        (None, Some(Action::Stop)) => injection::DOS_STOP,
+        _ => return Err("say what to inject: --outage start|stop or --dos start|stop".into()),
+    };
+    if !(args.extra_delay_ms.is_finite() && args.extra_delay_ms >= 0.0) {
+        return Err(format!("--extra-delay-ms {}: must not be negative", args.extra_delay_ms));
+    }
+    if !(args.loss.is_finite() && (0.0..=1.0).contains(&args.loss)) {
+        return Err(format!("--loss {}: must be a probability in [0, 1]", args.loss));
+    }
+    let inj = Injection::new(kind, &args.links, args.extra_delay_ms, args.loss)?;
+    let cfg = shared_types::services::config(&args.run)?;
+    let node = iceoryx2::prelude::NodeBuilder::new()
+        .config(&cfg)
+        .create::<iceoryx2::prelude::ipc::Service>()
+        .map_err(|e| format!("cannot reach run '{}': {e:?}", args.run))?;
+    shared_types::services::send_injection(&node, &args.run, inj, std::time::Duration::from_secs(5))?;
+    println!("sent to run {}: {:?} on {}", args.run, (args.outage, args.dos), args.links);
+    Ok(())
+}
