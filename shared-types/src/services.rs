@@ -54,10 +54,9 @@ fn open_control(node: &Node<ipc::Service>, run: &str) -> Result<ControlService, 
 
 /// The emulator's end of the control service, and the notifier of the
 /// acknowledgement it sends once an injection is applied.
-pub fn control_rx(
-    node: &Node<ipc::Service>,
-    run: &str,
-) -> Result<(Subscriber<ipc::Service, crate::Injection, ()>, Notifier<ipc::Service>), String> {
+pub type ControlRx = (Subscriber<ipc::Service, crate::Injection, ()>, Notifier<ipc::Service>);
+
+pub fn control_rx(node: &Node<ipc::Service>, run: &str) -> Result<ControlRx, String> {
     let sub = open_control(node, run)?
         .subscriber_builder()
         .buffer_size(64)
