@@ -39,6 +39,8 @@ enum Command {
     /// Fixed benchmarks (latency percentiles next to a bare IPC ping-pong).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// What an external controller of an area must do (JSON), for `cosim run --external-controller`.
+    ExternalInfo(participant::ExternalInfoArgs),
     /// One process of a multi-process run (started by `cosim run`; usable by hand).
     Participant(participant::ParticipantArgs),
 }
@@ -58,6 +60,7 @@ fn main() -> ExitCode {
         Command::Participant(args) => participant::run(args),
         Command::Bench(cmd) => bench::run(cmd),
         Command::Inject(args) => inject::run(args),
+        Command::ExternalInfo(args) => participant::external_info(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

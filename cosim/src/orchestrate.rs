@@ -61,7 +61,16 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         ("plant-sim".into(), vec!["--role".into(), "plant".into()]),
         ("comm-emulator".into(), vec!["--role".into(), "emulator".into()]),
     ];
-    for a in 1..=setup.areas.members.len() {
+    let n_areas = setup.areas.members.len();
+    for &a in &args.external_controllers {
+        if a == 0 || a > n_areas {
+            return Err(format!("--external-controller {a}: the scenario has areas 1..{n_areas}"));
+        }
+        eprintln!(
+            "waiting for an external controller of area {a} on run {run} (cosim external-info --area {a} describes its job)"
+        );
+    }
+    for a in (1..=n_areas).filter(|a| !args.external_controllers.contains(a)) {
         roles.push((
             format!("controller --area {a}"),
             vec!["--role".into(), "controller".into(), "--area".into(), a.to_string()],

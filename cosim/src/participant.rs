@@ -105,3 +105,49 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
         Role::Ping | Role::Pong => unreachable!("handled above"),
     }
 }
+
+#[derive(Args, Debug)]
+pub struct ExternalInfoArgs {
+    /// Area number (1-based).
+    #[arg(long)]
+    pub area: usize,
+    /// Scenario file (the built-in default without one).
+    pub scenario: Option<PathBuf>,
+}
+
+/// `cosim external-info`: what an external controller of an area must do,
+/// as JSON: its generators, their laws and gains, the run's digest and
+/// length, and whether it hosts the central controller.
+pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
+    let s = load_scenario(args.scenario.as_ref())?;
+    let case = case_of(&s)?;
+    let setup = Setup::new(&s, &case)?;
+    let n = setup.areas.members.len();
+    if args.area == 0 || args.area > n {
+        return Err(format!("--area {}: the scenario has areas 1..{n}", args.area));
+    }
+    let a = args.area - 1;
+    let hosts_centre = setup.has_central() && a == cosim::multi::centre_area(&setup);
+    let gens: Vec<serde_json::Value> = setup.areas.members[a]
+        .iter()
+        .map(|&g| serde_json::json!({"index": g, "name": setup.names[g], "alpha_pu": setup.alpha[g]}))
+        .collect();
+    let info = serde_json::json!({
+        "area": args.area,
+        "services": {
+            "receive": shared_types::services::emu_to_ctrl("<run>", args.area),
+            "send": shared_types::services::ctrl_to_emu("<run>", args.area),
+            "prefix": "cosim_<run>_",
+        },
+        "sender": shared_types::SENDER_CONTROLLER_BASE as usize + a,
+        "digest": cosim::multi::digest64(&setup),
+        "ticks": setup.n_ticks + 1,
+        "tick_s": setup.tick_s,
+        "activate_tick": setup.activate_tick,
+        "control": s.control.kind,
+        "hosts_centre": hosts_centre,
+        "generators": gens,
+    });
+    println!("{}", serde_json::to_string_pretty(&info).map_err(|e| e.to_string())?);
+    Ok(())
+}

@@ -26,6 +26,10 @@ pub struct RunArgs {
     /// miss their tick's deadline are applied late and counted.
     #[arg(long, num_args = 0..=1, default_missing_value = "1.0", conflicts_with = "in_process")]
     pub realtime: Option<f64>,
+    /// Multi-process runs: do not start the controller of this area (1-based);
+    /// wait for an external one instead (docs/protocol.md; repeatable).
+    #[arg(long = "external-controller")]
+    pub external_controllers: Vec<usize>,
     /// Multi-process runs: the run id (letters and digits), for `cosim inject`.
     #[arg(long)]
     pub run_id: Option<String>,

@@ -234,3 +234,51 @@ fn live_injection_scripts_are_logged_and_take_effect() {
         s["mode_changes"].as_array().unwrap().iter().any(|m| m["gen"] == "G1" && m["mode"] == "local");
     assert!(local_during_dos, "{}", s["mode_changes"]);
 }
+
+/// The Python controller example (examples/python, iceoryx2 from PyPI)
+/// replaces area 2's controller; the run equals the all-Rust one bit for
+/// bit. Needs Python with iceoryx2 0.10 (COSIM_PYTHON, default python3);
+/// .ci/run installs it and sets COSIM_REQUIRE_PYTHON=1, so in CI a missing
+/// package fails the test instead of skipping it.
+#[test]
+fn python_external_controller_equals_the_rust_one() {
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let have =
+        std::process::Command::new(&python).args(["-c", "import iceoryx2"]).output().is_ok_and(|o| o.status.success());
+    if !have {
+        assert!(std::env::var("COSIM_REQUIRE_PYTHON").as_deref() != Ok("1"), "{python} has no iceoryx2 module");
+        eprintln!("skipped: {python} has no iceoryx2 module (pip install iceoryx2==0.10.0)");
+        return;
+    }
+    let dir = scratch("mp-python");
+    let sc = write_scenario(
+        &dir,
+        "dec",
+        "name = \"dec\"\nt_end_s = 1.5\n[control]\nkind = \"decentralized\"\n[links]\nloss = 0.1\n",
+    );
+    let info = run_ok(cosim().args(["external-info", "--area", "2"]).arg(&sc));
+    let info_path = dir.join("info.json");
+    std::fs::write(&info_path, &info.stdout).unwrap();
+    let run_id = format!("py{}", std::process::id());
+    let ext = dir.join("ext");
+    let orchestrator = cosim()
+        .arg("run")
+        .arg(&sc)
+        .args(["--external-controller", "2", "--run-id", &run_id, "--timeout-ms", "10000"])
+        .arg("--out")
+        .arg(&ext)
+        .spawn()
+        .unwrap();
+    let py = std::process::Command::new(&python)
+        .arg(crate::common::repo_root().join("examples/python/decentralized_controller.py"))
+        .args(["--run", &run_id, "--info"])
+        .arg(&info_path)
+        .output()
+        .unwrap();
+    let o = orchestrator.wait_with_output().unwrap();
+    assert!(py.status.success(), "python: {}", String::from_utf8_lossy(&py.stderr));
+    assert!(o.status.success());
+    let rust = dir.join("rust");
+    run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&rust).args(["--timeout-ms", "10000"]));
+    same_files(&ext, &rust);
+}
