@@ -75,7 +75,14 @@ fn main() {
         (&big, MachineModel::Classical, 5.0, 0.05, 3),
         (&big, MachineModel::TwoAxis, 0.6, 0.02, 1),
     ];
+    // `cargo bench -p plant-sim -- FILTER`: only rows whose "case model" contains FILTER.
+    let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with('-'));
     for (case, model, t_end, t_base, reps) in rows {
+        if let Some(f) = &filter
+            && !format!("{} {}", case.name, model.name()).contains(f.as_str())
+        {
+            continue;
+        }
         let m = best(case, model, t_end, false, reps);
         let b = best(case, model, t_base, true, 1.max(reps / 5));
         let sps = m.steps as f64 / m.run_s;
