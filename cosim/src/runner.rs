@@ -387,11 +387,15 @@ impl Setup {
 
         let (mut link_specs, routes) = build_links(s, &pc, &em, &areas, centre);
         let link_names: Vec<String> = link_specs.iter().map(|l| l.name.clone()).collect();
+        // Scripted outages and DoS windows, on the links their selectors name.
+        let window = |kind: &str, i: usize, from_s: f64, to_s: f64| -> Result<Window, String> {
+            Ok(Window {
+                from_tick: tick(from_s, &format!("{kind}[{i}].from_s"))?,
+                to_tick: tick(to_s, &format!("{kind}[{i}].to_s"))?,
+            })
+        };
         for (i, o) in s.outage.iter().enumerate() {
-            let w = Window {
-                from_tick: tick(o.from_s, &format!("outage[{i}].from_s"))?,
-                to_tick: tick(o.to_s, &format!("outage[{i}].to_s"))?,
-            };
+            let w = window("outage", i, o.from_s, o.to_s)?;
             for sel in &o.links {
                 for l in select_links(sel, &link_names, &format!("outage[{i}].links"))? {
                     link_specs[l].outages.push(w);
@@ -399,14 +403,11 @@ impl Setup {
             }
         }
         for (i, d) in s.dos.iter().enumerate() {
-            let window = Window {
-                from_tick: tick(d.from_s, &format!("dos[{i}].from_s"))?,
-                to_tick: tick(d.to_s, &format!("dos[{i}].to_s"))?,
-            };
+            let w = window("dos", i, d.from_s, d.to_s)?;
             for sel in &d.links {
                 for l in select_links(sel, &link_names, &format!("dos[{i}].links"))? {
                     link_specs[l].dos.push(Dos {
-                        window,
+                        window: w,
                         extra_delay_s: d.extra_delay_ms * 1e-3,
                         extra_loss_p: d.loss,
                     });

@@ -18,6 +18,17 @@ fn same_files(a: &Path, b: &Path) {
     }
 }
 
+/// No file of the run (named in its summary) is left in /dev/shm.
+fn assert_nothing_left(summary: &serde_json::Value) {
+    let run = summary["runner"]["run_id"].as_str().unwrap();
+    let left = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains(run))
+        .count();
+    assert_eq!(left, 0, "files of run {run} left in /dev/shm");
+}
+
 /// Determinism: every Table II fault, adaptive PFL with jittered, lossy
 /// links, and DiPFL scenario B (head references), in-process and across
 /// processes.
@@ -51,13 +62,7 @@ fn multi_process_equals_in_process_on_every_fault_case() {
             serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
         assert_eq!(s["mode_changes"], t["mode_changes"]);
         // Nothing of the run is left in shared memory.
-        let run = s["runner"]["run_id"].as_str().unwrap();
-        let left = std::fs::read_dir("/dev/shm")
-            .unwrap()
-            .flatten()
-            .filter(|e| e.file_name().to_string_lossy().contains(run))
-            .count();
-        assert_eq!(left, 0, "files of run {run} left in /dev/shm");
+        assert_nothing_left(&s);
     }
 }
 
@@ -123,13 +128,7 @@ fn fails_cleanly_when(sig: &str, marker: &str, expect: &[&str]) {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["runner"]["complete"], false);
     assert!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count() > 10);
-    let run = s["runner"]["run_id"].as_str().unwrap();
-    let left = std::fs::read_dir("/dev/shm")
-        .unwrap()
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().contains(run))
-        .count();
-    assert_eq!(left, 0);
+    assert_nothing_left(&s);
     assert!(participant_pid(&["participant"], marker).is_none(), "a participant outlived the run");
 }
 
