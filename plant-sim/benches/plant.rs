@@ -19,6 +19,7 @@ struct Measured {
     steps: u64,
     rhs: u64,
     factorizations: u64,
+    saliency_iterations: u64,
 }
 
 fn run(case: &Case, model: MachineModel, t_end_s: f64, baseline: bool) -> Measured {
@@ -36,7 +37,14 @@ fn run(case: &Case, model: MachineModel, t_end_s: f64, baseline: bool) -> Measur
     }
     let run_s = t1.elapsed().as_secs_f64();
     let w = plant.work();
-    Measured { setup_s, run_s, steps, rhs: w.rhs_calls, factorizations: w.network_reductions }
+    Measured {
+        setup_s,
+        run_s,
+        steps,
+        rhs: w.rhs_calls,
+        factorizations: w.network_reductions,
+        saliency_iterations: w.saliency_iterations,
+    }
 }
 
 /// Best of `reps` runs (the least disturbed by other work on the machine).
@@ -73,7 +81,7 @@ fn main() {
         (&ne39, MachineModel::Classical, 5.0, 5.0, 20),
         (&ne39, MachineModel::TwoAxis, 5.0, 5.0, 20),
         (&big, MachineModel::Classical, 5.0, 0.05, 3),
-        (&big, MachineModel::TwoAxis, 0.6, 0.02, 1),
+        (&big, MachineModel::TwoAxis, 5.0, 0.02, 1),
     ];
     // `cargo bench -p plant-sim -- FILTER`: only rows whose "case model" contains FILTER.
     let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with('-'));
@@ -103,8 +111,8 @@ fn main() {
             sps / bsps
         );
         println!(
-            "{:<9} {:<10}   work: {} steps, {} RHS evaluations, {} factorizations (baseline over {} s, extrapolated to {} s)",
-            "", "", m.steps, m.rhs, m.factorizations, t_base, t_end
+            "{:<9} {:<10}   work: {} steps, {} RHS evaluations, {} factorizations, {} saliency iterations (baseline over {} s, extrapolated to {} s)",
+            "", "", m.steps, m.rhs, m.factorizations, m.saliency_iterations, t_base, t_end
         );
     }
 }

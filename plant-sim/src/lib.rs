@@ -21,4 +21,4 @@ pub mod ybus;
 pub use case::Case;
 pub use error::{PlantError, Result};
 pub use events::{Event, EventKind, FaultSpec};
-pub use plant::{MachineModel, Measurements, Plant, PlantConfig, STATE_SLOTS};
+pub use plant::{MachineModel, Measurements, NetworkSolve, Plant, PlantConfig, STATE_SLOTS};

@@ -44,6 +44,20 @@ pub struct PlantConfig {
     /// Benchmark baseline only: factor the network again at every
     /// right-hand-side evaluation instead of once per topology.
     pub refactor_every_evaluation: bool,
+    /// How machine currents are found (Auto: by cost).
+    pub network_solve: NetworkSolve,
+}
+
+/// The two ways to get machine currents (docs/models.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NetworkSolve {
+    /// Dense reduced matrix when m^2 is below the sparse solve's cost.
+    #[default]
+    Auto,
+    /// Always the dense reduced matrix (direct saliency solve).
+    Dense,
+    /// Always sparse triangular solves (iterative saliency solve).
+    Sparse,
 }
 
 impl Default for PlantConfig {
@@ -55,6 +69,7 @@ impl Default for PlantConfig {
             ess_capacity_pu: None,
             power_flow: PowerFlowOptions::default(),
             refactor_every_evaluation: false,
+            network_solve: NetworkSolve::Auto,
         }
     }
 }
@@ -103,6 +118,8 @@ pub struct WorkCounters {
     pub rhs_calls: u64,
     pub network_reductions: u64,
     pub events_applied: u64,
+    /// Iterations of the sparse saliency solve (sparse solves beyond two per evaluation).
+    pub saliency_iterations: u64,
 }
 
 /// Per-machine algebraic outputs of one network solve.
@@ -137,6 +154,11 @@ struct Scratch {
     salient: Vec<usize>,
     v_bus: Vec<C64>,
     work: Vec<C64>,
+    /// Sparse saliency solve: the last solution (warm start), and buffers.
+    iq: Vec<f64>,
+    v: Vec<C64>,
+    w: Vec<C64>,
+    not_converged: bool,
 }
 
 pub struct Plant {
@@ -149,6 +171,8 @@ pub struct Plant {
     reduced: Reduced,
     /// Currents from the dense reduced matrix (else by sparse solves).
     use_reduced: bool,
+    /// Whether each factorization also forms Y_red.
+    with_y_red: bool,
     events: Vec<Event>,
     next_event: usize,
     /// The events applied at the current tick (for status messages).
@@ -263,8 +287,14 @@ impl Plant {
         // The dense reduced form when the saliency solve needs it or when it
         // is cheaper than two sparse triangular solves (m^2 vs nnz(LU)).
         let lu_nnz = 2 * net.symbolic.fill_nnz() + case.bus.len();
-        let use_reduced = ns > 0 || m * m <= 2 * lu_nnz;
-        let reduced = net.factor(case, &topo, use_reduced)?;
+        let use_reduced = match config.network_solve {
+            NetworkSolve::Auto => m * m <= 2 * lu_nnz,
+            NetworkSolve::Dense => true,
+            NetworkSolve::Sparse => false,
+        };
+        // The saliency solve needs Y_red: all of it (direct) or its diagonal (iterative).
+        let with_y_red = use_reduced || ns > 0;
+        let reduced = net.factor(case, &topo, with_y_red)?;
         let n_bus = case.bus.len();
         let mut plant = Plant {
             case: case.clone(),
@@ -290,8 +320,13 @@ impl Plant {
                 salient,
                 v_bus: vec![C64::default(); n_bus],
                 work: vec![C64::default(); n_bus],
+                iq: vec![0.0; ns],
+                v: vec![C64::default(); m],
+                w: vec![C64::default(); m],
+                not_converged: false,
             },
             use_reduced,
+            with_y_red,
             tick: 0,
             u_applied_pu: vec![0.0; m],
             pf,
@@ -382,7 +417,7 @@ impl Plant {
             check_event(&self.case, &ev)?;
             self.apply(&ev)?;
         }
-        self.reduced = self.net.factor(&self.case, &self.topo, self.use_reduced)?;
+        self.reduced = self.net.factor(&self.case, &self.topo, self.with_y_red)?;
         self.work.network_reductions += 1;
         self.refresh_algebraic();
         Ok(())
@@ -455,6 +490,15 @@ impl Plant {
         }
         self.u_applied_pu = u;
         self.tick += 1;
+        if std::mem::take(&mut self.scratch.not_converged) {
+            return Err(PlantError::Config {
+                setting: "saliency solve".into(),
+                reason: format!(
+                    "the iterative saliency solve did not converge in step {} (use the dense network solve)",
+                    self.tick
+                ),
+            });
+        }
         self.check_finite()?;
         self.apply_due_events()?;
         self.refresh_algebraic();
@@ -492,7 +536,7 @@ impl Plant {
     fn rhs(&mut self, x: &[f64], u: &[f64], dx: &mut [f64]) {
         self.work.rhs_calls += 1;
         if self.config.refactor_every_evaluation {
-            self.reduced = self.net.factor(&self.case, &self.topo, self.use_reduced).expect("factored before");
+            self.reduced = self.net.factor(&self.case, &self.topo, self.with_y_red).expect("factored before");
             self.work.network_reductions += 1;
         }
         let mut alg = std::mem::take(&mut self.alg);
@@ -540,7 +584,50 @@ impl Plant {
             let y = self.reduced.y_red.as_ref().expect("reduced form present");
             matvec(y, &sc.e, &mut alg.i_net);
         }
-        if ns > 0 {
+        if ns > 0 && !self.use_reduced {
+            // Sparse path: (I - M) iq = b by Jacobi iteration on the exact
+            // splitting M = D + (M - D), D_ii = c_i Im(Y_red,ii) (the machine's
+            // own saliency, which dominates), each product M iq being one pair
+            // of sparse triangular solves; warm-started from the last solution
+            // and iterated to round-off, so it equals the direct solve.
+            let y = self.reduced.y_red.as_ref().expect("the saliency solve uses Y_red's diagonal");
+            let mut b_max = 0.0_f64;
+            for (r, &i) in sc.salient.iter().enumerate() {
+                sc.b[r] = (sc.rot[i].conj() * alg.i_net[i]).im;
+                b_max = b_max.max(sc.b[r].abs());
+            }
+            let mut converged = false;
+            for _ in 0..200 {
+                sc.v.iter_mut().for_each(|v| *v = C64::default());
+                for (r, &j) in sc.salient.iter().enumerate() {
+                    sc.v[j] = self.machines[j].c_pu * sc.iq[r] * sc.rot[j];
+                }
+                self.net.currents_sparse(&self.reduced, &sc.v, &mut sc.w, &mut sc.v_bus, &mut sc.work);
+                self.work.saliency_iterations += 1;
+                let mut change = 0.0_f64;
+                for (r, &i) in sc.salient.iter().enumerate() {
+                    let d = self.machines[i].c_pu * y[(i, i)].im;
+                    let mq = (sc.rot[i].conj() * sc.w[i]).im;
+                    let next = (sc.b[r] + mq - d * sc.iq[r]) / (1.0 - d);
+                    change = change.max((next - sc.iq[r]).abs());
+                    sc.iq[r] = next;
+                }
+                if change <= 1e-14 * (1.0 + b_max) {
+                    converged = true;
+                    break;
+                }
+            }
+            sc.not_converged |= !converged;
+            sc.v.iter_mut().for_each(|v| *v = C64::default());
+            for (r, &j) in sc.salient.iter().enumerate() {
+                sc.v[j] = self.machines[j].c_pu * sc.iq[r] * sc.rot[j];
+            }
+            self.net.currents_sparse(&self.reduced, &sc.v, &mut sc.w, &mut sc.v_bus, &mut sc.work);
+            for g in 0..m {
+                alg.i_net[g] += sc.w[g];
+                sc.e[g] += sc.v[g];
+            }
+        } else if ns > 0 {
             let y = self.reduced.y_red.as_ref().expect("the saliency solve uses the reduced form");
             // (I - M) iq = b over the salient machines, with
             // M_rc = c_j Im(conj(r_i) Y_ij r_j) (i, j the r-th, c-th salient
@@ -612,7 +699,7 @@ impl Plant {
             changed = true;
         }
         if changed {
-            self.reduced = self.net.factor(&self.case, &self.topo, self.use_reduced)?;
+            self.reduced = self.net.factor(&self.case, &self.topo, self.with_y_red)?;
             self.work.network_reductions += 1;
         }
         Ok(())

@@ -45,3 +45,33 @@ fn rk4_is_fourth_order_two_axis() {
     let p = observed_order(MachineModel::TwoAxis);
     assert!((p - 4.0).abs() < 0.3, "observed order {p}");
 }
+
+/// The sparse network solve with the iterative saliency solve gives the
+/// same trajectories as the dense direct one (to round-off: they are two
+/// exact methods for the same linear system, the iteration run to 1e-14).
+#[test]
+fn sparse_iterative_saliency_equals_dense_direct() {
+    use plant_sim::NetworkSolve;
+    for case in [Case::ne39(), plant_sim::synthetic::ne39_tiled(3)] {
+        let run = |solve: NetworkSolve| {
+            let events = FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap();
+            let cfg = PlantConfig { model: MachineModel::TwoAxis, network_solve: solve, ..Default::default() };
+            let mut plant = Plant::new(&case, cfg, events).unwrap();
+            let u = vec![0.0; plant.n_generators()];
+            for _ in 0..1500 {
+                plant.step(&u).unwrap();
+            }
+            (plant.measurements(), plant.work())
+        };
+        let (a, _) = run(NetworkSolve::Dense);
+        let (b, work) = run(NetworkSolve::Sparse);
+        let worst = a.delta_rad.iter().zip(&b.delta_rad).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let worst_e = a.eqp_pu.iter().zip(&b.eqp_pu).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        eprintln!(
+            "{}: dense vs sparse after 1.5 s: angle {worst:.2e} rad, E'q {worst_e:.2e} pu; {:.1} saliency iterations per evaluation",
+            case.name,
+            work.saliency_iterations as f64 / work.rhs_calls as f64
+        );
+        assert!(worst < 1e-9 && worst_e < 1e-9, "{}: {worst} {worst_e}", case.name);
+    }
+}
