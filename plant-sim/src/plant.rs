@@ -154,6 +154,9 @@ struct Scratch {
     salient: Vec<usize>,
     v_bus: Vec<C64>,
     work: Vec<C64>,
+    /// Rotations and saliency terms of the salient machines, in order.
+    rot_s: Vec<C64>,
+    c_s: Vec<f64>,
     /// Sparse saliency solve: the last solution (warm start), and buffers.
     iq: Vec<f64>,
     v: Vec<C64>,
@@ -173,6 +176,8 @@ pub struct Plant {
     use_reduced: bool,
     /// Whether each factorization also forms Y_red.
     with_y_red: bool,
+    /// Row-major copy of Y_red restricted to the salient machines.
+    y_rows: Vec<C64>,
     events: Vec<Event>,
     next_event: usize,
     /// The events applied at the current tick (for status messages).
@@ -320,6 +325,8 @@ impl Plant {
                 salient,
                 v_bus: vec![C64::default(); n_bus],
                 work: vec![C64::default(); n_bus],
+                rot_s: vec![C64::default(); ns],
+                c_s: Vec::new(),
                 iq: vec![0.0; ns],
                 v: vec![C64::default(); m],
                 w: vec![C64::default(); m],
@@ -327,11 +334,14 @@ impl Plant {
             },
             use_reduced,
             with_y_red,
+            y_rows: Vec::new(),
             tick: 0,
             u_applied_pu: vec![0.0; m],
             pf,
             work: WorkCounters { network_reductions: 1, ..Default::default() },
         };
+        plant.scratch.c_s = plant.scratch.salient.iter().map(|&j| plant.machines[j].c_pu).collect();
+        plant.refresh_salient_rows();
         plant.apply_due_events()?;
         plant.refresh_algebraic();
         Ok(plant)
@@ -418,6 +428,7 @@ impl Plant {
             self.apply(&ev)?;
         }
         self.reduced = self.net.factor(&self.case, &self.topo, self.with_y_red)?;
+            self.refresh_salient_rows();
         self.work.network_reductions += 1;
         self.refresh_algebraic();
         Ok(())
@@ -537,6 +548,7 @@ impl Plant {
         self.work.rhs_calls += 1;
         if self.config.refactor_every_evaluation {
             self.reduced = self.net.factor(&self.case, &self.topo, self.with_y_red).expect("factored before");
+            self.refresh_salient_rows();
             self.work.network_reductions += 1;
         }
         let mut alg = std::mem::take(&mut self.alg);
@@ -578,6 +590,9 @@ impl Plant {
             sc.e[g] = C64::new(s[3], s[2]) * sc.rot[g];
         }
         let ns = sc.salient.len();
+        for (r, &j) in sc.salient.iter().enumerate() {
+            sc.rot_s[r] = sc.rot[j];
+        }
         if !self.use_reduced {
             self.net.currents_sparse(&self.reduced, &sc.e, &mut alg.i_net, &mut sc.v_bus, &mut sc.work);
         } else {
@@ -635,16 +650,17 @@ impl Plant {
             for (r, &i) in sc.salient.iter().enumerate() {
                 sc.b[r] = (sc.rot[i].conj() * alg.i_net[i]).im;
             }
-            for (c, &j) in sc.salient.iter().enumerate() {
-                let cj = self.machines[j].c_pu;
-                let rj = sc.rot[j];
-                let col = y.column(j);
-                for (r, &i) in sc.salient.iter().enumerate() {
-                    let w = col[i] * rj;
-                    let ri = sc.rot[i];
-                    let mij = cj * (ri.re * w.im - ri.im * w.re);
-                    sc.a[r * ns + c] = if r == c { 1.0 - mij } else { -mij };
+            // Row by row over a row-major copy of Y_red's salient block
+            // (`y_rows`, refreshed with each factorization): contiguous slices.
+            for (r, &i) in sc.salient.iter().enumerate() {
+                let ri = sc.rot[i];
+                let yrow = &self.y_rows[r * ns..(r + 1) * ns];
+                let arow = &mut sc.a[r * ns..(r + 1) * ns];
+                for (((a, y), rj), cj) in arow.iter_mut().zip(yrow).zip(&sc.rot_s).zip(&sc.c_s) {
+                    let w = y * rj;
+                    *a = -cj * (ri.re * w.im - ri.im * w.re);
                 }
+                arow[r] += 1.0;
             }
             solve_dense_in_place(&mut sc.a, &mut sc.b, ns);
             for (r, &j) in sc.salient.iter().enumerate() {
@@ -661,6 +677,19 @@ impl Plant {
             alg.iq[g] = idq.im;
             alg.e_src[g] = sc.e[g];
             alg.pe[g] = (sc.e[g] * alg.i_net[g].conj()).re;
+        }
+    }
+
+    /// Copy Y_red's salient block row-major (for the direct saliency solve).
+    fn refresh_salient_rows(&mut self) {
+        let sal = &self.scratch.salient;
+        self.y_rows.clear();
+        if let (Some(y), true) = (self.reduced.y_red.as_ref(), self.use_reduced) {
+            for &i in sal {
+                for &j in sal {
+                    self.y_rows.push(y[(i, j)]);
+                }
+            }
         }
     }
 
@@ -700,6 +729,7 @@ impl Plant {
         }
         if changed {
             self.reduced = self.net.factor(&self.case, &self.topo, self.with_y_red)?;
+            self.refresh_salient_rows();
             self.work.network_reductions += 1;
         }
         Ok(())
