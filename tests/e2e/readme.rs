@@ -20,6 +20,14 @@ fn readme_commands() -> Vec<Vec<String>> {
     out
 }
 
+/// The README's commands are `cargo run -p cosim -- ...`: the package has
+/// several programs, so `cargo run` needs cosim to be the default one.
+#[test]
+fn cargo_run_picks_cosim() {
+    let manifest = std::fs::read_to_string(repo_root().join("cosim/Cargo.toml")).unwrap();
+    assert!(manifest.lines().any(|l| l.trim() == "default-run = \"cosim\""), "cosim/Cargo.toml lacks default-run = \"cosim\"");
+}
+
 #[test]
 fn readme_examples_run() {
     let cmds = readme_commands();
