@@ -281,3 +281,17 @@ fn python_external_controller_equals_the_rust_one() {
     run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&rust).args(["--timeout-ms", "10000"]));
     same_files(&ext, &rust);
 }
+
+#[test]
+fn bad_multi_process_requests_fail_clearly() {
+    let dir = scratch("mp-badreq");
+    let e = run_err(cosim().args(["inject", "--run", "nosuchrun42", "--links", "all", "--outage", "start"]));
+    assert!(e.contains("nosuchrun42") && e.contains("no emulator"), "{e}");
+    let e = run_err(cosim().args(["inject", "--run", "x", "--links", "all", "--dos", "start", "--loss", "2"]));
+    assert!(e.contains("--loss 2"), "{e}");
+    let e = run_err(cosim().args(["run", "--external-controller", "9"]).arg("--out").arg(dir.join("r")));
+    assert!(e.contains("--external-controller 9"), "{e}");
+    let e = run_err(cosim().args(["run", "--run-id", "bad id!"]).arg("--out").arg(dir.join("r")));
+    assert!(e.contains("--run-id 'bad id!'"), "{e}");
+    assert!(!dir.join("r").exists());
+}
