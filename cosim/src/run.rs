@@ -82,6 +82,7 @@ pub fn summary_with(s: &Scenario, r: &RunResult, wall_s: f64, runner: serde_json
         "stable": st.stable,
         "synchronized": st.synchronized,
         "lost_synchronism_at_s": st.lost_synchronism_at_s,
+        "diverged": r.diverged.as_ref().map(|(k, why)| serde_json::json!({"t_s": *k as f64 * r.tick_s, "why": why})),
         "stability_time_s": {
             "definition": format!("time from the fault until |omega - 1| stays below {} pu to the end of the run; unstable if any generator never settles or any angle difference exceeds {} rad", s.stability.omega_band_pu, s.stability.max_angle_difference_rad),
             "average": st.average_s,

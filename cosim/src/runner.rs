@@ -127,6 +127,8 @@ pub struct RunResult {
     pub h_s: Vec<f64>,
     /// Latency histograms of the run (docs/latency.md).
     pub latency: crate::latency::Recorder,
+    /// The tick the simulation diverged at, and why (the run ended there).
+    pub diverged: Option<(u64, String)>,
 }
 
 struct Central {
@@ -553,6 +555,16 @@ impl PlantSide {
     pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
         self.plant.step(u).map_err(|e| e.to_string())
     }
+
+    /// The same, telling a diverged simulation (a state became NaN or
+    /// infinite: the system fell apart) apart from other errors.
+    pub fn step_or_diverge(&mut self, u: &[f64]) -> Result<Option<String>, String> {
+        match self.plant.step(u) {
+            Ok(()) => Ok(None),
+            Err(e @ plant_sim::PlantError::NonFinite { .. }) => Ok(Some(e.to_string())),
+            Err(e) => Err(e.to_string()),
+        }
+    }
 }
 
 /// The controllers' side: the central controller (if this side hosts it)
@@ -784,8 +796,13 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         }
         res.latency.record("loop_latency", "ns", loop_started.elapsed().as_nanos() as u64);
         res.record(&plant.meas);
-        if k < setup.n_ticks {
-            plant.step(&u)?;
+        if k < setup.n_ticks
+            && let Some(why) = plant.step_or_diverge(&u)?
+        {
+            // A diverged run ends here, unstable; what came before is kept.
+            res.record_inputs(plant.plant.u_applied_pu());
+            res.diverged = Some((k, why));
+            break;
         }
         res.record_inputs(plant.plant.u_applied_pu());
     }
@@ -820,6 +837,7 @@ impl RunResult {
             power_flow_mismatch_pu: plant.power_flow().mismatch_pu,
             h_s: setup.h_s.clone(),
             latency: Default::default(),
+            diverged: None,
         }
     }
 
@@ -900,8 +918,9 @@ pub fn stability(r: &RunResult, h_s: &[f64], omega_band_pu: f64, max_angle_diffe
     let sync_s: Vec<Option<f64>> =
         (0..m).map(|g| settle_time(&r.t_s, |k| r.omega_pu[g][k] - coi[k], omega_band_pu, t0)).collect();
     let mean = |v: &[Option<f64>]| v.iter().map(|s| s.unwrap()).sum::<f64>() / m as f64;
-    let stable = lost.is_none() && settle_s.iter().all(|s| s.is_some());
-    let synchronized = lost.is_none() && sync_s.iter().all(|s| s.is_some());
+    let ran_to_end = r.diverged.is_none();
+    let stable = ran_to_end && lost.is_none() && settle_s.iter().all(|s| s.is_some());
+    let synchronized = ran_to_end && lost.is_none() && sync_s.iter().all(|s| s.is_some());
     Stability {
         stable,
         synchronized,

@@ -428,7 +428,7 @@ impl Plant {
             self.apply(&ev)?;
         }
         self.reduced = self.net.factor(&self.case, &self.topo, self.with_y_red)?;
-            self.refresh_salient_rows();
+        self.refresh_salient_rows();
         self.work.network_reductions += 1;
         self.refresh_algebraic();
         Ok(())

@@ -25,7 +25,10 @@ fn readme_commands() -> Vec<Vec<String>> {
 #[test]
 fn cargo_run_picks_cosim() {
     let manifest = std::fs::read_to_string(repo_root().join("cosim/Cargo.toml")).unwrap();
-    assert!(manifest.lines().any(|l| l.trim() == "default-run = \"cosim\""), "cosim/Cargo.toml lacks default-run = \"cosim\"");
+    assert!(
+        manifest.lines().any(|l| l.trim() == "default-run = \"cosim\""),
+        "cosim/Cargo.toml lacks default-run = \"cosim\""
+    );
 }
 
 #[test]
