@@ -8,6 +8,7 @@ use crate::runner::{ControlSide, Msg, Outgoing, PlantSide, RunResult, Sample, Se
 use comm_emulator::{Emulator, Envelope};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
+use iceoryx2::service::Service;
 use shared_types::services::{self, Rx, Tx};
 use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT, kind, phase};
 use std::path::PathBuf;
@@ -31,20 +32,20 @@ pub fn digest64(setup: &Setup) -> u64 {
     u64::from_str_radix(&setup.scenario.digest(), 16).unwrap_or(0)
 }
 
-fn node(ctx: &Ctx, name: &str) -> Result<Node<ipc::Service>, String> {
+fn node<S: Service>(ctx: &Ctx, name: &str) -> Result<Node<S>, String> {
     let cfg = services::config(&ctx.run_id)?;
     NodeBuilder::new()
         .name(&NodeName::new(name).map_err(|e| format!("node name {name}: {e:?}"))?)
         .config(&cfg)
-        .create::<ipc::Service>()
+        .create::<S>()
         .map_err(|e| format!("{name}: cannot create the iceoryx2 node: {e:?}"))
 }
 
 /// Names of the nodes of this run that have died (for error messages).
-pub fn dead_nodes(run_id: &str) -> Vec<String> {
+pub fn dead_nodes<S: Service>(run_id: &str) -> Vec<String> {
     let Ok(cfg) = services::config(run_id) else { return vec![] };
     let mut dead = Vec::new();
-    let _ = Node::<ipc::Service>::list(&cfg, |state| {
+    let _ = Node::<S>::list(&cfg, |state| {
         if let NodeState::Dead(view) = state {
             dead.push(
                 view.details().as_ref().map(|d| d.name().to_string()).unwrap_or_else(|| "an unnamed node".into()),
@@ -56,10 +57,10 @@ pub fn dead_nodes(run_id: &str) -> Vec<String> {
 }
 
 /// Remove what dead nodes of this run left behind in shared memory.
-pub fn clean_dead_nodes(run_id: &str) -> usize {
+pub fn clean_dead_nodes<S: Service>(run_id: &str) -> usize {
     let Ok(cfg) = services::config(run_id) else { return 0 };
     let mut n = 0;
-    let _ = Node::<ipc::Service>::list(&cfg, |state| {
+    let _ = Node::<S>::list(&cfg, |state| {
         if let NodeState::Dead(view) = state
             && view.try_remove_stale_resources().is_ok()
         {
@@ -107,7 +108,7 @@ pub fn remove_run_files(run_id: &str) -> usize {
 
 /// Wait until every sender's receiver is connected (samples sent before
 /// that would vanish), within the timeout.
-fn barrier(ctx: &Ctx, me: &str, txs: &[&Tx]) -> Result<(), String> {
+fn barrier<S: Service>(ctx: &Ctx, me: &str, txs: &[&Tx<S>]) -> Result<(), String> {
     let start = Instant::now();
     // Participants may be started by hand, one terminal at a time.
     let limit = ctx.timeout.max(CONNECT_TIMEOUT);
@@ -125,10 +126,10 @@ fn barrier(ctx: &Ctx, me: &str, txs: &[&Tx]) -> Result<(), String> {
 /// header field before trusting the records; give up after the timeout,
 /// or as soon as a node of the run is seen dead (checked every 250 ms).
 #[allow(clippy::too_many_arguments)]
-fn recv(
+fn recv<S: Service>(
     ctx: &Ctx,
     me: &str,
-    rx: &Rx,
+    rx: &Rx<S>,
     peer: &str,
     tick: u64,
     ph: u32,
@@ -172,7 +173,7 @@ fn recv(
         }
         let waited = start.elapsed();
         if waited >= ctx.timeout {
-            let dead = dead_nodes(&ctx.run_id);
+            let dead = dead_nodes::<S>(&ctx.run_id);
             return Err(format!(
                 "{me}: no frame from {peer} for tick {tick} within {:?}{}",
                 ctx.timeout,
@@ -185,7 +186,7 @@ fn recv(
         }
         if last_check.elapsed() > Duration::from_millis(250) {
             last_check = Instant::now();
-            let dead = dead_nodes(&ctx.run_id);
+            let dead = dead_nodes::<S>(&ctx.run_id);
             if !dead.is_empty() {
                 return Err(format!("{me}: waiting for {peer} at tick {tick}: {} died", dead.join(", ")));
             }
@@ -279,10 +280,10 @@ fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64,
 }
 
 /// The plant process.
-pub fn run_plant(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
+pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let me = "plant-sim";
     let digest = digest64(setup);
-    let node = node(ctx, me)?;
+    let node = node::<S>(ctx, me)?;
     let tx = services::tx(&node, &services::plant_to_emu(&ctx.run_id))?;
     let rx = services::rx(&node, &services::emu_to_plant(&ctx.run_id))?;
     barrier(ctx, me, &[&tx])?;
@@ -456,21 +457,21 @@ impl Pacing {
 }
 
 /// The channel-emulator process: it owns the links, so every message passes it.
-pub fn run_emulator(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
+pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let me = "comm-emulator";
     let digest = digest64(setup);
-    let node = node(ctx, me)?;
+    let node = node::<S>(ctx, me)?;
     let n_areas = setup.areas.members.len();
     let to_plant = services::tx(&node, &services::emu_to_plant(&ctx.run_id))?;
     let from_plant = services::rx(&node, &services::plant_to_emu(&ctx.run_id))?;
-    let to_ctrl: Vec<Tx> = (0..n_areas)
+    let to_ctrl: Vec<Tx<S>> = (0..n_areas)
         .map(|a| services::tx(&node, &services::emu_to_ctrl(&ctx.run_id, a + 1)))
         .collect::<Result<_, _>>()?;
-    let from_ctrl: Vec<Rx> = (0..n_areas)
+    let from_ctrl: Vec<Rx<S>> = (0..n_areas)
         .map(|a| services::rx(&node, &services::ctrl_to_emu(&ctx.run_id, a + 1)))
         .collect::<Result<_, _>>()?;
     let (control, control_ack) = services::control_rx(&node, &ctx.run_id)?;
-    let mut txs: Vec<&Tx> = vec![&to_plant];
+    let mut txs: Vec<&Tx<S>> = vec![&to_plant];
     txs.extend(to_ctrl.iter());
     barrier(ctx, me, &txs)?;
     let link_names = setup.link_names();
@@ -650,14 +651,14 @@ pub fn centre_area(setup: &Setup) -> usize {
 }
 
 /// One area's controller process (area 0-based).
-pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), String> {
+pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), String> {
     let n_areas = setup.areas.members.len();
     if area >= n_areas {
         return Err(format!("controller --area {}: the scenario has {n_areas} areas", area + 1));
     }
     let me = format!("controller --area {}", area + 1);
     let digest = digest64(setup);
-    let node = node(ctx, &format!("controller-{}", area + 1))?;
+    let node = node::<S>(ctx, &format!("controller-{}", area + 1))?;
     let tx = services::tx(&node, &services::ctrl_to_emu(&ctx.run_id, area + 1))?;
     let rx = services::rx(&node, &services::emu_to_ctrl(&ctx.run_id, area + 1))?;
     barrier(ctx, &me, &[&tx])?;
@@ -737,9 +738,9 @@ pub fn run_controller(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Strin
 /// The bare-IPC floor for benchmarks: `rounds` ping-pong round trips
 /// between two processes over the same services, QoS and blocking waits.
 /// The ping side returns the round-trip times.
-pub fn ping_pong(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, String> {
+pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, String> {
     let me = if ping { "ping" } else { "pong" };
-    let node = node(ctx, me)?;
+    let node = node::<S>(ctx, me)?;
     let (out_name, in_name) = if ping { ("ping->pong", "pong->ping") } else { ("pong->ping", "ping->pong") };
     let tx = services::tx(&node, &format!("cosim/{}/{out_name}", ctx.run_id))?;
     let rx = services::rx(&node, &format!("cosim/{}/{in_name}", ctx.run_id))?;

@@ -172,7 +172,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         let others = failures.len().saturating_sub(1);
         *f = if others > 0 { format!("{first} ({others} other participant(s) stopped after it)") } else { first };
     }
-    let cleaned = clean_dead_nodes(&run);
+    let cleaned = clean_dead_nodes::<iceoryx2::prelude::ipc::Service>(&run);
     let removed = remove_run_files(&run);
 
     // Collect what the participants wrote.

@@ -5,6 +5,7 @@ use crate::run::{case_of, load_scenario};
 use clap::{Args, ValueEnum};
 use cosim::multi::{Ctx, run_controller, run_emulator, run_plant};
 use cosim::runner::Setup;
+use iceoryx2::prelude::ipc::Service as Ipc;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -56,7 +57,8 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             out: args.out.clone(),
             realtime: None,
         };
-        let times = cosim::multi::ping_pong(&ctx, args.role == Role::Ping, args.rounds)?;
+        let times =
+            cosim::multi::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds)?;
         if args.role == Role::Ping {
             let mut rec = cosim::latency::Recorder::default();
             for t in &times {
@@ -93,14 +95,14 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     }
     std::fs::create_dir_all(&ctx.out).map_err(|e| format!("--out {}: {e}", ctx.out.display()))?;
     match args.role {
-        Role::Plant => run_plant(&setup, &ctx),
-        Role::Emulator => run_emulator(&setup, &ctx),
+        Role::Plant => run_plant::<Ipc>(&setup, &ctx),
+        Role::Emulator => run_emulator::<Ipc>(&setup, &ctx),
         Role::Controller => {
             let a = args.area.ok_or("a controller needs --area N")?;
             if a == 0 {
                 return Err("--area counts from 1".into());
             }
-            run_controller(&setup, &ctx, a - 1)
+            run_controller::<Ipc>(&setup, &ctx, a - 1)
         }
         Role::Ping | Role::Pong => unreachable!("handled above"),
     }

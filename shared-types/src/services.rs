@@ -13,6 +13,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::Service;
 
 pub const SUBSCRIBER_BUFFER: usize = 4;
 
@@ -34,10 +35,9 @@ pub fn control(run: &str) -> String {
     format!("cosim/{run}/control")
 }
 
-type ControlService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, crate::Injection, ()>;
+type ControlService<S> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, crate::Injection, ()>;
 
-fn open_control(node: &Node<ipc::Service>, run: &str) -> Result<ControlService, String> {
+fn open_control<S: Service>(node: &Node<S>, run: &str) -> Result<ControlService<S>, String> {
     let name = control(run);
     let sn = ServiceName::new(&name).map_err(|e| format!("service {name}: {e:?}"))?;
     node.service_builder(&sn)
@@ -54,9 +54,9 @@ fn open_control(node: &Node<ipc::Service>, run: &str) -> Result<ControlService, 
 
 /// The emulator's end of the control service, and the notifier of the
 /// acknowledgement it sends once an injection is applied.
-pub type ControlRx = (Subscriber<ipc::Service, crate::Injection, ()>, Notifier<ipc::Service>);
+pub type ControlRx<S> = (Subscriber<S, crate::Injection, ()>, Notifier<S>);
 
-pub fn control_rx(node: &Node<ipc::Service>, run: &str) -> Result<ControlRx, String> {
+pub fn control_rx<S: Service>(node: &Node<S>, run: &str) -> Result<ControlRx<S>, String> {
     let sub = open_control(node, run)?
         .subscriber_builder()
         .buffer_size(64)
@@ -118,19 +118,19 @@ pub fn config(run: &str) -> Result<Config, String> {
     Ok(cfg)
 }
 
-type PubSub = iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [Record], FrameHeader>;
-type Event = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+type PubSub<S> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, [Record], FrameHeader>;
+type Event<S> = iceoryx2::service::port_factory::event::PortFactory<S>;
 
 /// The sending end of one service: publisher + notifier.
-pub struct Tx {
+pub struct Tx<S: Service = ipc::Service> {
     pub name: String,
-    pub service: PubSub,
-    pub event: Event,
-    pub publisher: Publisher<ipc::Service, [Record], FrameHeader>,
-    pub notifier: Notifier<ipc::Service>,
+    pub service: PubSub<S>,
+    pub event: Event<S>,
+    pub publisher: Publisher<S, [Record], FrameHeader>,
+    pub notifier: Notifier<S>,
 }
 
-impl Tx {
+impl<S: Service> Tx<S> {
     /// Whether the receiving side has connected (subscriber and listener).
     pub fn connected(&self) -> bool {
         self.service.dynamic_config().number_of_subscribers() >= 1
@@ -156,13 +156,13 @@ impl Tx {
 }
 
 /// The receiving end: subscriber + listener.
-pub struct Rx {
+pub struct Rx<S: Service = ipc::Service> {
     pub name: String,
-    pub subscriber: Subscriber<ipc::Service, [Record], FrameHeader>,
-    pub listener: Listener<ipc::Service>,
+    pub subscriber: Subscriber<S, [Record], FrameHeader>,
+    pub listener: Listener<S>,
 }
 
-fn open_pubsub(node: &Node<ipc::Service>, name: &str) -> Result<PubSub, String> {
+fn open_pubsub<S: Service>(node: &Node<S>, name: &str) -> Result<PubSub<S>, String> {
     let sn = ServiceName::new(name).map_err(|e| format!("service {name}: {e:?}"))?;
     node.service_builder(&sn)
         .publish_subscribe::<[Record]>()
@@ -178,7 +178,7 @@ fn open_pubsub(node: &Node<ipc::Service>, name: &str) -> Result<PubSub, String> 
         .map_err(|e| format!("service {name}: {e:?}"))
 }
 
-fn open_event(node: &Node<ipc::Service>, name: &str) -> Result<Event, String> {
+fn open_event<S: Service>(node: &Node<S>, name: &str) -> Result<Event<S>, String> {
     let sn = ServiceName::new(name).map_err(|e| format!("event service {name}: {e:?}"))?;
     node.service_builder(&sn)
         .event()
@@ -189,7 +189,7 @@ fn open_event(node: &Node<ipc::Service>, name: &str) -> Result<Event, String> {
         .map_err(|e| format!("event service {name}: {e:?}"))
 }
 
-pub fn tx(node: &Node<ipc::Service>, name: &str) -> Result<Tx, String> {
+pub fn tx<S: Service>(node: &Node<S>, name: &str) -> Result<Tx<S>, String> {
     let ps = open_pubsub(node, name)?;
     let publisher = ps
         .publisher_builder()
@@ -204,7 +204,7 @@ pub fn tx(node: &Node<ipc::Service>, name: &str) -> Result<Tx, String> {
     Ok(Tx { name: name.to_string(), service: ps, event: ev, publisher, notifier })
 }
 
-pub fn rx(node: &Node<ipc::Service>, name: &str) -> Result<Rx, String> {
+pub fn rx<S: Service>(node: &Node<S>, name: &str) -> Result<Rx<S>, String> {
     let ps = open_pubsub(node, name)?;
     let subscriber = ps
         .subscriber_builder()

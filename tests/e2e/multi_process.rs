@@ -295,3 +295,47 @@ fn bad_multi_process_requests_fail_clearly() {
     assert!(e.contains("--run-id 'bad id!'"), "{e}");
     assert!(!dir.join("r").exists());
 }
+
+/// The same participant code over iceoryx2's `local` service variant, each
+/// participant a thread of this process: the protocol alone, without
+/// processes, gives the in-process runner's results bit for bit.
+#[test]
+fn participants_over_the_local_service_equal_in_process() {
+    use cosim::multi::{Ctx, run_controller, run_emulator, run_plant};
+    use cosim::results::write_trajectory;
+    use cosim::runner::{Setup, run_in_process};
+    use iceoryx2::prelude::local::Service as Local;
+    let dir = scratch("mp-local");
+    let mut s = cosim::scenario::Scenario::default();
+    s.t_end_s = 1.0;
+    s.links.jitter = "uniform".into();
+    s.links.jitter_ms = 5.0;
+    let case = plant_sim::Case::ne39();
+    let setup = Setup::new(&s, &case).unwrap();
+    let ctx = Ctx {
+        run_id: format!("loc{}", std::process::id()),
+        timeout: std::time::Duration::from_secs(20),
+        out: dir.clone(),
+        realtime: None,
+    };
+    let areas = setup.areas.members.len();
+    std::thread::scope(|sc| {
+        let handles: Vec<_> =
+            [sc.spawn(|| run_plant::<Local>(&setup, &ctx)), sc.spawn(|| run_emulator::<Local>(&setup, &ctx))]
+                .into_iter()
+                .chain((0..areas).map(|a| {
+                    let (setup, ctx) = (&setup, &ctx);
+                    sc.spawn(move || run_controller::<Local>(setup, ctx, a))
+                }))
+                .collect();
+        for h in handles {
+            h.join().unwrap().unwrap();
+        }
+    });
+    let r = run_in_process(&s, &case).unwrap();
+    let mut want = Vec::new();
+    write_trajectory(&r, &mut want).unwrap();
+    assert!(std::fs::read(dir.join("trajectory.csv")).unwrap() == want, "trajectory differs");
+    let links = cosim::results::links_csv(&r.link_names, &r.link_counters);
+    assert_eq!(std::fs::read_to_string(dir.join("links.csv")).unwrap(), links);
+}
