@@ -306,8 +306,7 @@ fn participants_over_the_local_service_equal_in_process() {
     use cosim::runner::{Setup, run_in_process};
     use iceoryx2::prelude::local::Service as Local;
     let dir = scratch("mp-local");
-    let mut s = cosim::scenario::Scenario::default();
-    s.t_end_s = 1.0;
+    let mut s = cosim::scenario::Scenario { t_end_s: 1.0, ..Default::default() };
     s.links.jitter = "uniform".into();
     s.links.jitter_ms = 5.0;
     let case = plant_sim::Case::ne39();
