@@ -76,10 +76,15 @@ fn main() {
         "speedup"
     );
     let ne39 = Case::ne39();
+    let (x5, x13, x26) = (ne39_tiled(5), ne39_tiled(13), ne39_tiled(26));
     let big = ne39_tiled(51);
-    let rows: [(&Case, MachineModel, f64, f64, usize); 4] = [
+    // The scaling rows (x5, x13, x26, x51 classical) show how cost grows with size.
+    let rows: [(&Case, MachineModel, f64, f64, usize); 7] = [
         (&ne39, MachineModel::Classical, 5.0, 5.0, 20),
         (&ne39, MachineModel::TwoAxis, 5.0, 5.0, 20),
+        (&x5, MachineModel::Classical, 5.0, 0.5, 5),
+        (&x13, MachineModel::Classical, 5.0, 0.2, 3),
+        (&x26, MachineModel::Classical, 5.0, 0.1, 3),
         (&big, MachineModel::Classical, 5.0, 0.05, 3),
         (&big, MachineModel::TwoAxis, 5.0, 0.02, 1),
     ];
