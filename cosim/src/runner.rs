@@ -765,29 +765,33 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     let mut out: Vec<Outgoing> = Vec::new();
     let mut inbox: Vec<Envelope<Msg>> = Vec::new();
     let mut u = vec![0.0; m];
-    let residence_us =
-        |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
-    for k in 0..=setup.n_ticks {
-        plant.outgoing(&setup, k, &mut out);
-        let loop_started = std::time::Instant::now();
+    // Hand `out` to the emulator at tick k, then give the controllers every
+    // message due at k (recording how long each stayed in the emulator).
+    let exchange = |k: u64,
+                    out: &mut Vec<Outgoing>,
+                    emu: &mut Emulator<Msg>,
+                    ctrl: &mut ControlSide,
+                    inbox: &mut Vec<Envelope<Msg>>,
+                    res: &mut RunResult|
+     -> Result<(), String> {
         for (l, st, msg) in out.drain(..) {
             let _ = emu.send(l, k, st, msg);
         }
-        emu.deliver_due(k, &mut inbox);
+        emu.deliver_due(k, inbox);
         for env in inbox.drain(..) {
-            res.latency.record("emulator_residence", "us_sim", residence_us(&env));
+            let us = ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
+            res.latency.record("emulator_residence", "us_sim", us);
             ctrl.receive(&setup, env)?;
         }
+        Ok(())
+    };
+    for k in 0..=setup.n_ticks {
+        plant.outgoing(&setup, k, &mut out);
+        let loop_started = std::time::Instant::now();
+        exchange(k, &mut out, &mut emu, &mut ctrl, &mut inbox, &mut res)?;
         ctrl.central_commands(&setup, k, &mut out);
         if !out.is_empty() {
-            for (l, st, msg) in out.drain(..) {
-                let _ = emu.send(l, k, st, msg);
-            }
-            emu.deliver_due(k, &mut inbox);
-            for env in inbox.drain(..) {
-                res.latency.record("emulator_residence", "us_sim", residence_us(&env));
-                ctrl.receive(&setup, env)?;
-            }
+            exchange(k, &mut out, &mut emu, &mut ctrl, &mut inbox, &mut res)?;
         }
         ctrl.agent_inputs(&setup, k, &plant.meas, &mut u);
         ctrl.references(&setup, k, &mut out);
