@@ -53,6 +53,10 @@ pub struct AnalyzeArgs {
     /// Results directory.
     #[arg(long, default_value = "out/analyze")]
     pub out: PathBuf,
+    /// Write into an --out directory that holds files this program did not
+    /// write (they are left alone; only this program's own files are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 struct Analysis {
@@ -224,7 +228,7 @@ fn summary_json(a: &Analysis, args: &AnalyzeArgs) -> serde_json::Value {
 pub fn run(args: AnalyzeArgs) -> Result<(), String> {
     let a = analyse(&args)?;
     let names = &a.pc.names;
-    let dir = ResultsDir::create(&args.out)?;
+    let dir = ResultsDir::create(&args.out, args.force)?;
     let mut tmax = String::from("gen_i,gen_j,tmax_s,z_pu\n");
     for b in &a.bounds {
         let _ = writeln!(tmax, "{},{},{},{}", names[b.i], names[b.j], b.t_max_s, b.z_pu);

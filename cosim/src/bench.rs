@@ -5,6 +5,7 @@
 //! same run. Histograms go to `--out` (interval logs, percentile
 //! distributions, and a PNG of the distributions).
 
+use crate::output::ResultsDir;
 use crate::plot;
 use clap::{Args, Subcommand};
 use cosim::latency::{percentiles_us, read_hlog};
@@ -24,16 +25,24 @@ pub struct LatencyArgs {
     pub rounds: u64,
     #[arg(long, default_value = "out/bench-latency")]
     pub out: PathBuf,
+    /// Write into an --out directory that holds files this program did not
+    /// write (they are left alone; only this program's own files are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(cmd: BenchCommand) -> Result<(), String> {
     let BenchCommand::Latency(args) = cmd;
+    if !(1..=cosim::limits::MAX_PING_PONG_ROUNDS).contains(&args.rounds) {
+        return Err(format!("--rounds {}: use 1 to {} round trips", args.rounds, cosim::limits::MAX_PING_PONG_ROUNDS));
+    }
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let _ = std::fs::remove_dir_all(&args.out);
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
-    let scenario = args.out.join("scenario.toml");
+    // Everything goes into a staging directory and is moved into --out at
+    // the end, replacing only this program's own files there.
+    let dir = ResultsDir::create(&args.out, args.force)?;
+    let scenario = dir.path("scenario.toml");
     std::fs::write(&scenario, "name = \"bench-latency\"\nt_end_s = 5.0\n").map_err(|e| e.to_string())?;
-    let run_dir = args.out.join("run");
+    let run_dir = dir.path("run");
     let st =
         Command::new(&exe).arg("run").arg(&scenario).arg("--out").arg(&run_dir).output().map_err(|e| e.to_string())?;
     if !st.status.success() {
@@ -41,7 +50,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
     }
     // The floor, in the same run.
     let run = format!("bl{}", std::process::id());
-    let pp_dir = args.out.join("pingpong");
+    let pp_dir = dir.path("pingpong");
     let rounds = args.rounds.to_string();
     let mut pong = Command::new(&exe)
         .args(["participant", "--role", "pong", "--run", &run, "--rounds", &rounds, "--out"])
@@ -92,11 +101,9 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
         pp.len()
     );
     shown.push(("ping_pong_round_trip".into(), pp));
-    latency_png(&shown, &args.out.join("latency.png"))?;
-    println!(
-        "histograms (.hlog interval logs, .hgrm percentile distributions) and latency.png in {}",
-        args.out.display()
-    );
+    latency_png(&shown, &dir.path("latency.png"))?;
+    let out = dir.commit()?;
+    println!("histograms (.hlog interval logs, .hgrm percentile distributions) and latency.png in {}", out.display());
     Ok(())
 }
 

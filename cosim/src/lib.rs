@@ -2,7 +2,9 @@
 //! the channel emulator and the controllers together.
 
 pub mod latency;
+pub mod limits;
 pub mod multi;
+pub mod provenance;
 pub mod results;
 pub mod runner;
 pub mod scenario;

@@ -41,8 +41,19 @@ enum Command {
     Bench(bench::BenchCommand),
     /// What an external controller of an area must do (JSON), for `cosim run --external-controller`.
     ExternalInfo(participant::ExternalInfoArgs),
+    /// Finish the results of a multi-process run whose orchestrator was killed.
+    Recover(RecoverArgs),
     /// One process of a multi-process run (started by `cosim run`; usable by hand).
     Participant(participant::ParticipantArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct RecoverArgs {
+    /// The results directory the stopped run was writing (its --out).
+    pub dir: std::path::PathBuf,
+    /// Move the results in even if DIR holds files this program did not write.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The built-in default scenario, as a commented TOML file.
@@ -52,6 +63,9 @@ pub fn default_scenario_toml() -> &'static str {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Ctrl-C (SIGINT) and SIGTERM: every command stops at its next check,
+    // keeps (and marks incomplete) what it has, and exits with 130.
+    let _ = ctrlc::set_handler(cosim::multi::request_stop);
     let result = match cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Analyze(args) => analyze::run(args),
@@ -61,9 +75,14 @@ fn main() -> ExitCode {
         Command::Bench(cmd) => bench::run(cmd),
         Command::Inject(args) => inject::run(args),
         Command::ExternalInfo(args) => participant::external_info(args),
+        Command::Recover(args) => orchestrate::recover(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if cosim::multi::stop_requested() => {
+            eprintln!("interrupted: {e}");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(1)

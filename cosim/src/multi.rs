@@ -79,8 +79,46 @@ pub fn request_stop() {
     STOP_REQUESTED.store(true, std::sync::atomic::Ordering::SeqCst);
 }
 
-fn stop_requested() -> bool {
+/// Whether Ctrl-C or SIGTERM asked this process to stop.
+pub fn stop_requested() -> bool {
     STOP_REQUESTED.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+/// The orchestrator's process id, when `cosim run` started this participant.
+static ORCHESTRATOR_PID: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
+/// Stop when the orchestrator with this process id dies: it is this
+/// process's parent, so its death shows as a change of parent. Checked at
+/// most every [`ORCHESTRATOR_CHECK`] by every wait and every tick.
+pub fn watch_orchestrator(pid: u32) {
+    ORCHESTRATOR_PID.store(pid, std::sync::atomic::Ordering::SeqCst);
+}
+
+/// How often a participant checks that its orchestrator is alive.
+pub const ORCHESTRATOR_CHECK: Duration = Duration::from_millis(100);
+
+std::thread_local! {
+    static LAST_ORCHESTRATOR_CHECK: std::cell::Cell<Option<Instant>> = const { std::cell::Cell::new(None) };
+}
+
+/// An error naming the tick if the orchestrator this participant watches has died.
+fn check_orchestrator(me: &str, tick: u64) -> Result<(), String> {
+    let pid = ORCHESTRATOR_PID.load(std::sync::atomic::Ordering::Relaxed);
+    if pid == 0 {
+        return Ok(());
+    }
+    let now = Instant::now();
+    let due = LAST_ORCHESTRATOR_CHECK.with(|c| match c.get() {
+        Some(t) if now.duration_since(t) < ORCHESTRATOR_CHECK => false,
+        _ => {
+            c.set(Some(now));
+            true
+        }
+    });
+    if due && std::os::unix::process::parent_id() != pid {
+        return Err(format!("{me}: the orchestrator (cosim run, pid {pid}) died; stopped at tick {tick}"));
+    }
+    Ok(())
 }
 
 /// How long a participant waits for its peers to appear at start-up.
@@ -112,7 +150,19 @@ fn barrier<S: Service>(ctx: &Ctx, me: &str, txs: &[&Tx<S>]) -> Result<(), String
     let start = Instant::now();
     // Participants may be started by hand, one terminal at a time.
     let limit = ctx.timeout.max(CONNECT_TIMEOUT);
+    let mut last_check = Instant::now();
     while !txs.iter().all(|t| t.connected()) {
+        if stop_requested() {
+            return Err(format!("{me}: stopped on request while waiting for peers to connect"));
+        }
+        if last_check.elapsed() > Duration::from_millis(100) {
+            last_check = Instant::now();
+            check_orchestrator(me, 0)?;
+            let dead = dead_nodes::<S>(&ctx.run_id);
+            if !dead.is_empty() {
+                return Err(format!("{me}: while connecting (before tick 0): {} died", dead.join(", ")));
+            }
+        }
         if start.elapsed() > limit {
             let missing: Vec<&str> = txs.iter().filter(|t| !t.connected()).map(|t| t.name.as_str()).collect();
             return Err(format!("{me}: nobody connected to {} within {limit:?}", missing.join(", ")));
@@ -136,6 +186,7 @@ fn recv<S: Service>(
     digest: u64,
     out: &mut Vec<Record>,
 ) -> Result<(), String> {
+    check_orchestrator(me, tick)?;
     let start = Instant::now();
     let mut last_check = Instant::now();
     loop {
@@ -186,6 +237,7 @@ fn recv<S: Service>(
         }
         if last_check.elapsed() > Duration::from_millis(250) {
             last_check = Instant::now();
+            check_orchestrator(me, tick)?;
             let dead = dead_nodes::<S>(&ctx.run_id);
             if !dead.is_empty() {
                 return Err(format!("{me}: waiting for {peer} at tick {tick}: {} died", dead.join(", ")));
@@ -330,6 +382,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                     if now < start_k {
                         std::thread::sleep(start_k - now);
                     }
+                    check_orchestrator(me, k)?;
                     let begun = Instant::now();
                     rt.record_start(begun.saturating_duration_since(start_k));
                     tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;

@@ -11,8 +11,6 @@ use cosim::runner::{PlantSide, RunResult, Setup};
 use std::io::Read as _;
 use std::os::unix::process::CommandExt as _;
 use std::process::{Child, Command, Stdio};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 struct Proc {
@@ -49,13 +47,17 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     eprintln!("run {run} (inject with: cosim inject --run {run} --links ... --outage start)");
     // Ctrl-C (or SIGTERM) reaches only this process (the participants run
     // in their own process group); it stops them and keeps the results so far.
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupted.clone();
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
-    let dir = ResultsDir::create(&args.out)?;
+    let dir = ResultsDir::create(&args.out, args.force)?;
     let staging = dir.path("");
+    // The resolved scenario: provenance in the results, the one file every
+    // participant reads, and what `cosim recover` rebuilds a stopped run from.
+    dir.write("scenario.toml", &s.to_toml()?)?;
+    dir.write(
+        "run.json",
+        &(serde_json::to_string_pretty(&serde_json::json!({"run_id": run, "orchestrator_pid": std::process::id()}))
+            .unwrap_or_default()
+            + "\n"),
+    )?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the cosim executable: {e}"))?;
     let mut roles: Vec<(String, Vec<String>)> = vec![
         ("plant-sim".into(), vec!["--role".into(), "plant".into()]),
@@ -81,9 +83,8 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         let mut cmd = Command::new(&exe);
         cmd.arg("participant").args(&role_args).args(["--run", &run]).arg("--out").arg(&staging);
         cmd.args(["--timeout-ms", &args.timeout_ms.to_string()]);
-        if let Some(p) = &args.scenario {
-            cmd.arg("--scenario").arg(p);
-        }
+        cmd.args(["--orchestrator-pid", &std::process::id().to_string()]);
+        cmd.arg("--scenario").arg(dir.path("scenario.toml"));
         if let Some(f) = args.realtime
             && name == "plant-sim"
         {
@@ -143,7 +144,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         if running == 0 {
             break;
         }
-        if interrupted.load(Ordering::SeqCst) && failure.is_none() {
+        if cosim::multi::stop_requested() && failure.is_none() {
             // Ask every participant to stop (SIGTERM); they write what they
             // have and exit; stragglers are killed after the grace period.
             failure = Some("interrupted (Ctrl-C)".to_string());
@@ -175,6 +176,54 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     let cleaned = clean_dead_nodes::<iceoryx2::prelude::ipc::Service>(&run);
     let removed = remove_run_files(&run);
 
+    let wall = started.elapsed().as_secs_f64();
+    let names: Vec<String> = procs.iter().map(|p| p.name.clone()).collect();
+    let Collected { verdict, realtime } = collect(&dir, &s, &setup, &run, names, &failure, wall, (cleaned, removed))?;
+    let out = dir.commit()?;
+    if let Some(f) = failure {
+        return Err(format!("{f}; results so far (marked incomplete) in {}", out.display()));
+    }
+    if let Some(rt) = &realtime {
+        println!(
+            "real time x{}: achieved real-time factor {:.3}, {} of {} inputs late",
+            rt["speed_requested"],
+            rt["real_time_factor_achieved"].as_f64().unwrap_or(f64::NAN),
+            rt["inputs_late"],
+            rt["ticks"]
+        );
+    }
+    println!(
+        "{}: {} processes in lockstep, {} ticks in {:.3} s ({:.0} steps/s); {verdict}; results in {}",
+        s.name,
+        procs.len(),
+        setup.n_ticks,
+        wall,
+        setup.n_ticks as f64 / wall,
+        out.display()
+    );
+    Ok(())
+}
+
+/// What a finished (or stopped) multi-process run's collection says.
+pub struct Collected {
+    pub verdict: String,
+    pub realtime: Option<serde_json::Value>,
+}
+
+/// Gather what the participants wrote into `dir` (trajectory, links,
+/// modes, latency, real-time report, injections) into the same results
+/// as the in-process runner's, marked incomplete after a failure.
+#[allow(clippy::too_many_arguments)]
+pub fn collect(
+    dir: &ResultsDir,
+    s: &cosim::scenario::Scenario,
+    setup: &Setup,
+    run: &str,
+    participants: Vec<String>,
+    failure: &Option<String>,
+    wall: f64,
+    (cleaned, removed): (usize, usize),
+) -> Result<Collected, String> {
     // Collect what the participants wrote.
     let plant = PlantSide::new(&setup)?;
     let mut r = RunResult::new(&setup, &plant.plant);
@@ -211,11 +260,10 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     let _ = std::fs::remove_file(dir.path("realtime.json"));
     let _ = std::fs::remove_file(dir.path("loop_time_s.txt"));
     let complete = failure.is_none() && r.t_s.len() as u64 == setup.n_ticks + 1;
-    let wall = started.elapsed().as_secs_f64();
     let runner = serde_json::json!({
         "mode": "multi-process (iceoryx2)",
         "run_id": run,
-        "participants": procs.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
+        "participants": participants,
         "complete": complete,
         "error": failure,
         "loop_wall_time_s": loop_s,
@@ -225,15 +273,17 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         "stale_nodes_cleaned": cleaned,
         "shared_memory_files_removed": removed,
     });
+    let mut verdict = "incomplete run: no stability verdict".to_string();
     if !r.t_s.is_empty() {
         let f = dir.file("trajectory.csv")?;
         write_trajectory(&r, f).map_err(|e| format!("trajectory.csv: {e}"))?;
-        let mut sum = summary_with(&s, &r, wall, runner);
+        let mut sum = summary_with(&s, &r, wall, complete, runner);
         sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
         if dir.path("latency").exists() {
             crate::bench::run_latency_png(&dir.path("latency"), &dir.path("latency.png"))?;
         }
         dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
+        verdict = crate::run::verdict_text(&sum);
         let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();
         plot::lines_png(
             &dir.path("omega.png"),
@@ -246,30 +296,43 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     } else {
         dir.write(
             "summary.json",
-            &(serde_json::to_string_pretty(&serde_json::json!({"runner": runner})).unwrap() + "\n"),
+            &(serde_json::to_string_pretty(&serde_json::json!({"complete": false, "stable": null, "runner": runner}))
+                .unwrap_or_default()
+                + "\n"),
         )?;
     }
-    let out = dir.commit()?;
-    if let Some(f) = failure {
-        return Err(format!("{f}; results so far (marked incomplete) in {}", out.display()));
+    Ok(Collected { verdict, realtime })
+}
+
+/// `cosim recover DIR`: finish the results of a multi-process run whose
+/// orchestrator died (they are in DIR's hidden staging folder): the same
+/// collection as at the end of a run, marked incomplete, moved into DIR.
+pub fn recover(args: &crate::RecoverArgs) -> Result<(), String> {
+    let stranded = crate::output::stranded_staging(&args.dir);
+    let Some(staging) = stranded.last() else {
+        return Err(format!("{}: no stopped run's results to recover next to it", args.dir.display()));
+    };
+    for other in &stranded[..stranded.len() - 1] {
+        eprintln!("note: {} is older; run `cosim recover` again for it", other.display());
     }
-    if let Some(rt) = &realtime {
-        println!(
-            "real time x{}: achieved real-time factor {:.3}, {} of {} inputs late",
-            rt["speed_requested"],
-            rt["real_time_factor_achieved"].as_f64().unwrap_or(f64::NAN),
-            rt["inputs_late"],
-            rt["ticks"]
-        );
-    }
-    println!(
-        "{}: {} processes in lockstep, {} ticks in {:.3} s ({:.0} steps/s); results in {}",
-        s.name,
-        procs.len(),
-        setup.n_ticks,
-        wall,
-        setup.n_ticks as f64 / wall,
-        out.display()
+    let scen = staging.join("scenario.toml");
+    let s = load_scenario(Some(&scen)).map_err(|e| format!("{}: {e}", staging.display()))?;
+    let case = case_of(&s)?;
+    let setup = Setup::new(&s, &case)?;
+    let run: String = std::fs::read_to_string(staging.join("run.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["run_id"].as_str().map(String::from))
+        .unwrap_or_default();
+    let dir = ResultsDir::adopt(staging, &args.dir, args.force)?;
+    let cleaned = if run.is_empty() { 0 } else { clean_dead_nodes::<iceoryx2::prelude::ipc::Service>(&run) };
+    let removed = if run.is_empty() { 0 } else { remove_run_files(&run) };
+    let failure = Some(
+        "the orchestrator (cosim run) stopped before it could finish the results; recovered by cosim recover"
+            .to_string(),
     );
+    let c = collect(&dir, &s, &setup, &run, vec![], &failure, f64::NAN, (cleaned, removed))?;
+    let out = dir.commit()?;
+    println!("recovered run {run}: {}; results (marked incomplete) in {}", c.verdict, out.display());
     Ok(())
 }

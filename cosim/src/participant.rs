@@ -45,11 +45,20 @@ pub struct ParticipantArgs {
     /// Give up when a peer is silent this long, ms.
     #[arg(long, default_value_t = 2000)]
     pub timeout_ms: u64,
+    /// Stop (writing the results so far) when this process, the
+    /// orchestrator that started this one, dies (set by `cosim run`).
+    #[arg(long)]
+    pub orchestrator_pid: Option<u32>,
 }
 
 pub fn run(args: ParticipantArgs) -> Result<(), String> {
-    // SIGINT/SIGTERM: stop at the next wait, keeping the results so far.
-    let _ = ctrlc::set_handler(cosim::multi::request_stop);
+    // SIGINT/SIGTERM (handled in main): stop at the next wait, keeping the results so far.
+    if let Some(pid) = args.orchestrator_pid {
+        cosim::multi::watch_orchestrator(pid);
+    }
+    if !(1..=cosim::limits::MAX_TIMEOUT_MS).contains(&args.timeout_ms) {
+        return Err(format!("--timeout-ms {}: use 1 to {} ms", args.timeout_ms, cosim::limits::MAX_TIMEOUT_MS));
+    }
     if matches!(args.role, Role::Ping | Role::Pong) {
         let ctx = Ctx {
             run_id: args.run.clone(),

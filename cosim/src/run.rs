@@ -42,6 +42,10 @@ pub struct RunArgs {
     /// Results directory.
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
+    /// Write into an --out directory that holds files this program did not
+    /// write (they are left alone; only this program's own files are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario, String> {
@@ -65,13 +69,27 @@ pub fn case_of(s: &Scenario) -> Result<plant_sim::Case, String> {
 }
 
 pub fn summary(s: &Scenario, r: &RunResult, wall_s: f64) -> serde_json::Value {
-    summary_with(s, r, wall_s, serde_json::json!({"mode": "in-process"}))
+    summary_with(s, r, wall_s, r.interrupted_at.is_none(), serde_json::json!({"mode": "in-process"}))
 }
 
-pub fn summary_with(s: &Scenario, r: &RunResult, wall_s: f64, runner: serde_json::Value) -> serde_json::Value {
+/// summary.json. An incomplete run (interrupted, or a participant failed)
+/// has no verdict: `stable` and `synchronized` are null, unless it had
+/// already lost synchronism or diverged, which no later tick can undo.
+pub fn summary_with(
+    s: &Scenario,
+    r: &RunResult,
+    wall_s: f64,
+    complete: bool,
+    runner: serde_json::Value,
+) -> serde_json::Value {
     let st = stability(r, &r.h_s, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
     let names = &r.gen_names;
+    let decided_unstable = st.lost_synchronism_at_s.is_some() || r.diverged.is_some();
+    let verdict = |v: bool| if complete || decided_unstable { Some(v) } else { None };
     serde_json::json!({
+        "provenance": cosim::provenance::provenance(Some(s.seed)),
+        "complete": complete,
+        "interrupted_at_s": r.interrupted_at.map(|k| k as f64 * r.tick_s),
         "scenario": s.name,
         "scenario_digest": s.digest(),
         "seed": s.seed,
@@ -79,8 +97,8 @@ pub fn summary_with(s: &Scenario, r: &RunResult, wall_s: f64, runner: serde_json
         "model": s.model,
         "control": s.control.kind,
         "distributed_scenario": (s.control.kind == "distributed").then_some(&s.control.scenario),
-        "stable": st.stable,
-        "synchronized": st.synchronized,
+        "stable": verdict(st.stable),
+        "synchronized": verdict(st.synchronized),
         "lost_synchronism_at_s": st.lost_synchronism_at_s,
         "diverged": r.diverged.as_ref().map(|(k, why)| serde_json::json!({"t_s": *k as f64 * r.tick_s, "why": why})),
         "stability_time_s": {
@@ -120,9 +138,10 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let started = Instant::now();
     let s = load_scenario(args.scenario.as_ref())?;
     let case = case_of(&s)?;
+    let dir = ResultsDir::create(&args.out, args.force)?;
     let r = run_in_process(&s, &case)?;
     let wall = started.elapsed().as_secs_f64();
-    let dir = ResultsDir::create(&args.out)?;
+    dir.write("scenario.toml", &s.to_toml()?)?;
     let mut f = dir.file("trajectory.csv")?;
     write_trajectory(&r, &mut f).map_err(|e| format!("trajectory.csv: {e}"))?;
     f.flush().map_err(|e| e.to_string())?;
@@ -146,28 +165,43 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         &series,
     )?;
     let out = dir.commit()?;
-    let stable = sum["stable"].as_bool().unwrap_or(false);
+    if let Some(k) = r.interrupted_at {
+        return Err(format!(
+            "stopped at t = {:.3} s (tick {k}); results so far (marked incomplete) in {}",
+            k as f64 * r.tick_s,
+            out.display()
+        ));
+    }
     println!(
         "{}: {} control, {} ticks, {} links; {}; {:.3} s wall; results in {}",
         s.name,
         s.control.kind,
         r.t_s.len() - 1,
         r.link_names.len(),
-        if stable {
-            format!(
-                "stable, average stability time {:.3} s",
-                sum["stability_time_s"]["average"].as_f64().unwrap_or(f64::NAN)
-            )
-        } else if sum["synchronized"].as_bool().unwrap_or(false) {
-            format!(
-                "unstable (speeds not back to synchronous), synchronized after {:.3} s on average",
-                sum["synchronization_time_s"]["average"].as_f64().unwrap_or(f64::NAN)
-            )
-        } else {
-            "unstable".to_string()
-        },
+        verdict_text(&sum),
         wall,
         out.display()
     );
     Ok(())
+}
+
+/// The stability verdict of a summary.json, in words.
+pub fn verdict_text(sum: &serde_json::Value) -> String {
+    let lost = sum["lost_synchronism_at_s"].as_f64();
+    match (sum["stable"].as_bool(), sum["synchronized"].as_bool()) {
+        (None, _) => "incomplete run: no stability verdict".to_string(),
+        (Some(true), _) => format!(
+            "stable, average stability time {:.3} s",
+            sum["stability_time_s"]["average"].as_f64().unwrap_or(f64::NAN)
+        ),
+        (Some(false), Some(true)) => format!(
+            "unstable (speeds not back to synchronous), synchronized after {:.3} s on average",
+            sum["synchronization_time_s"]["average"].as_f64().unwrap_or(f64::NAN)
+        ),
+        (Some(false), _) => match (lost, sum["diverged"]["t_s"].as_f64()) {
+            (Some(t), _) => format!("unstable: lost synchronism at {t:.3} s"),
+            (None, Some(t)) => format!("unstable: diverged at {t:.3} s"),
+            _ => "unstable: speeds never settled".to_string(),
+        },
+    }
 }

@@ -129,6 +129,8 @@ pub struct RunResult {
     pub latency: crate::latency::Recorder,
     /// The tick the simulation diverged at, and why (the run ended there).
     pub diverged: Option<(u64, String)>,
+    /// The tick at which Ctrl-C stopped the run (it ended there).
+    pub interrupted_at: Option<u64>,
 }
 
 struct Central {
@@ -357,6 +359,20 @@ pub struct Setup {
 impl Setup {
     pub fn new(s: &Scenario, case: &Case) -> Result<Setup, String> {
         s.validate()?;
+        crate::limits::check_run_size(
+            s.t_end_s,
+            s.tick_ms,
+            s.substeps,
+            case.generator.len(),
+            ("t_end_s", "tick_ms", "substeps"),
+        )?;
+        if s.control.areas > case.generator.len() {
+            return Err(format!(
+                "control.areas = {} but the case has {} generators (at most one area per generator)",
+                s.control.areas,
+                case.generator.len()
+            ));
+        }
         let tick_s = s.tick_ms * 1e-3;
         let tick = |t: f64, key: &str| plant_sim::events::tick_of(t, tick_s, key).map_err(|e| e.to_string());
         let n_ticks = tick(s.t_end_s, "t_end_s")?;
@@ -786,6 +802,10 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         Ok(())
     };
     for k in 0..=setup.n_ticks {
+        if crate::multi::stop_requested() {
+            res.interrupted_at = Some(k);
+            break;
+        }
         plant.outgoing(&setup, k, &mut out);
         let loop_started = std::time::Instant::now();
         exchange(k, &mut out, &mut emu, &mut ctrl, &mut inbox, &mut res)?;
@@ -842,6 +862,7 @@ impl RunResult {
             h_s: setup.h_s.clone(),
             latency: Default::default(),
             diverged: None,
+            interrupted_at: None,
         }
     }
 

@@ -3,9 +3,9 @@
 //! `Scenario::default()` is the built-in default scenario: NE-39, Table II
 //! fault 1, two-axis machines, adaptive PFL, fibre links.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scenario {
     /// A label for the results.
@@ -27,7 +27,7 @@ pub struct Scenario {
     pub stability: Stability,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Fault {
     /// Table II case 1..4, or 0 for a fault given by `bus` (or none when bus = 0).
@@ -41,7 +41,7 @@ pub struct Fault {
     pub x_pu: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Control {
     /// "none", "centralized", "decentralized", "adaptive" or "distributed".
@@ -66,7 +66,7 @@ pub struct Control {
     pub centre: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Links {
     /// "fibre": propagation over the equivalent distance + `delay_ms`;
@@ -94,7 +94,7 @@ pub struct Links {
 
 /// An outage of the named links (see `cosim run --list-links`) or of every
 /// link touching a generator ("G3") or "all".
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Outage {
     pub links: Vec<String>,
@@ -102,7 +102,7 @@ pub struct Outage {
     pub to_s: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DosWindow {
     pub links: Vec<String>,
@@ -114,7 +114,7 @@ pub struct DosWindow {
     pub loss: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Stability {
     /// A generator is settled once |omega - 1| stays below this, pu.
@@ -217,11 +217,13 @@ impl Scenario {
                 Err(format!("{k} = {v} must be a probability in [0, 1]"))
             }
         };
-        pos("t_end_s", self.t_end_s)?;
-        pos("tick_ms", self.tick_ms)?;
-        if self.substeps == 0 {
-            return Err("substeps = 0 must be at least 1".into());
-        }
+        crate::limits::check_run_size(
+            self.t_end_s,
+            self.tick_ms,
+            self.substeps,
+            0,
+            ("t_end_s", "tick_ms", "substeps"),
+        )?;
         if !matches!(self.model.as_str(), "classical" | "two-axis") {
             return Err(format!("model = '{}' must be 'classical' or 'two-axis'", self.model));
         }
@@ -245,6 +247,21 @@ impl Scenario {
         }
         if c.areas == 0 {
             return Err("control.areas = 0 must be at least 1".into());
+        }
+        let t_end = self.t_end_s;
+        let within = |k: &str, v: f64| {
+            if v <= t_end {
+                Ok(())
+            } else {
+                Err(format!("{k} = {v} s is after the end of the run (t_end_s = {t_end} s)"))
+            }
+        };
+        if f.case != 0 || f.bus != 0 {
+            within("fault.at_s", f.at_s)?;
+            within("fault.clear_s", f.clear_s)?;
+        }
+        if c.kind != "none" {
+            within("control.activate_at_s", c.activate_at_s)?;
         }
         nonneg("control.activate_at_s", c.activate_at_s)?;
         pos("control.tau_s", c.tau_s)?;
@@ -279,12 +296,20 @@ impl Scenario {
         pos("links.fibre_speed_m_per_s", l.fibre_speed_m_per_s)?;
         for (i, o) in self.outage.iter().enumerate() {
             nonneg(&format!("outage[{i}].from_s"), o.from_s)?;
+            within(&format!("outage[{i}].from_s"), o.from_s)?;
+            if o.links.is_empty() {
+                return Err(format!("outage[{i}].links = []: name at least one link, generator (\"G3\") or \"all\""));
+            }
             if !(o.to_s.is_finite() && o.to_s > o.from_s) {
                 return Err(format!("outage[{i}].to_s = {} must be after from_s = {}", o.to_s, o.from_s));
             }
         }
         for (i, d) in self.dos.iter().enumerate() {
             nonneg(&format!("dos[{i}].from_s"), d.from_s)?;
+            within(&format!("dos[{i}].from_s"), d.from_s)?;
+            if d.links.is_empty() {
+                return Err(format!("dos[{i}].links = []: name at least one link, generator (\"G3\") or \"all\""));
+            }
             if !(d.to_s.is_finite() && d.to_s > d.from_s) {
                 return Err(format!("dos[{i}].to_s = {} must be after from_s = {}", d.to_s, d.from_s));
             }
@@ -294,6 +319,12 @@ impl Scenario {
         pos("stability.omega_band_pu", self.stability.omega_band_pu)?;
         pos("stability.max_angle_difference_rad", self.stability.max_angle_difference_rad)?;
         Ok(())
+    }
+
+    /// The scenario as a TOML file that reads back to the same scenario
+    /// (every key resolved: written into results folders for provenance).
+    pub fn to_toml(&self) -> Result<String, String> {
+        toml::to_string(self).map_err(|e| format!("cannot write the scenario as TOML: {e}"))
     }
 
     /// A short digest of the scenario's content (FNV-1a of its canonical
@@ -306,5 +337,22 @@ impl Scenario {
             h = h.wrapping_mul(0x0100_0000_01b3);
         }
         format!("{h:016x}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scenario_toml_reads_back_identically() {
+        let mut s = Scenario::default();
+        s.outage.push(Outage { links: vec!["G3".into()], from_s: 1.0, to_s: 2.0 });
+        s.dos.push(DosWindow { links: vec!["all".into()], from_s: 1.5, to_s: 2.5, extra_delay_ms: 5.0, loss: 0.1 });
+        s.fault.x_pu = 1e-4;
+        let text = s.to_toml().unwrap();
+        let back = Scenario::from_toml(&text, "resolved.toml").unwrap();
+        assert_eq!(back, s, "{text}");
+        assert_eq!(back.digest(), s.digest());
     }
 }

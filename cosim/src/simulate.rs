@@ -55,6 +55,10 @@ pub struct SimulateArgs {
     /// Results directory (trajectory.csv, summary.json, omega.png).
     #[arg(long, default_value = "out/simulate")]
     pub out: PathBuf,
+    /// Write into an --out directory that holds files this program did not
+    /// write (they are left alone; only this program's own files are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 fn parse_model(s: &str) -> Result<MachineModel, String> {
@@ -82,12 +86,13 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         eprintln!("warning: {w}");
     }
     let case = &loaded.case;
-    if !(args.dt_ms.is_finite() && args.dt_ms > 0.0) {
-        return Err(format!("--dt-ms {}: must be a positive number of milliseconds", args.dt_ms));
-    }
-    if !(args.t_end.is_finite() && args.t_end > 0.0) {
-        return Err(format!("--t-end {}: must be a positive number of seconds", args.t_end));
-    }
+    cosim::limits::check_run_size(
+        args.t_end,
+        args.dt_ms,
+        args.substeps,
+        0, // the trajectory is streamed to disk, not held in memory
+        ("--t-end", "--dt-ms", "--substeps"),
+    )?;
     let tick_s = args.dt_ms * 1e-3;
     let n_ticks = plant_sim::events::tick_of(args.t_end, tick_s, "--t-end").map_err(|e| e.to_string())?;
     let fault = if args.no_fault {
@@ -107,6 +112,14 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         f.x_pu = args.fault_x_pu;
         Some(f)
     };
+    if let Some(f) = &fault
+        && (f.fault_at_s > args.t_end || f.clear_at_s > args.t_end)
+    {
+        return Err(format!(
+            "the fault (at {} s, cleared at {} s) is after the end of the run (--t-end {} s)",
+            f.fault_at_s, f.clear_at_s, args.t_end
+        ));
+    }
     let events = match &fault {
         Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
         None => vec![],
@@ -116,7 +129,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let pf = plant.power_flow().clone();
 
     // Everything is valid: now results may be written.
-    let dir = ResultsDir::create(&args.out)?;
+    let dir = ResultsDir::create(&args.out, args.force)?;
     let m_gen = plant.n_generators();
     let names: Vec<&str> = case.generator.iter().map(|g| g.name.as_str()).collect();
     let mut csv = dir.file("trajectory.csv")?;
@@ -136,8 +149,23 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let sim_started = Instant::now();
     let mut last_progress = Instant::now();
     let mut printed_progress = false;
+    // Synchronism is lost once two rotor angles differ by more than pi
+    // (the same test as the closed-loop runs' default).
+    let mut lost_synchronism_at_s: Option<f64> = None;
+    let mut max_angle_difference_rad: f64 = 0.0;
+    let mut interrupted_at: Option<u64> = None;
     for k in 0..=n_ticks {
+        if cosim::multi::stop_requested() {
+            interrupted_at = Some(k);
+            break;
+        }
         plant.measure_into(&mut meas);
+        let (lo, hi) =
+            meas.delta_rad.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &d| (a.min(d), b.max(d)));
+        max_angle_difference_rad = max_angle_difference_rad.max(hi - lo);
+        if lost_synchronism_at_s.is_none() && hi - lo > std::f64::consts::PI {
+            lost_synchronism_at_s = Some(meas.t_s);
+        }
         let stepping = k < n_ticks;
         if stepping {
             plant.step(&u).map_err(|e| e.to_string())?;
@@ -183,7 +211,18 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         m.omega_pu.iter().map(|w| (w - 1.0).abs()).fold(0.0, f64::max)
     };
     let work = plant.work();
+    let complete = interrupted_at.is_none();
+    // No control acts here, so "stable" is the angle test alone: every
+    // rotor-angle difference stays below pi over the whole run.
+    let stable = if lost_synchronism_at_s.is_some() { Some(false) } else { complete.then_some(true) };
     let summary = serde_json::json!({
+        "provenance": cosim::provenance::provenance(None),
+        "complete": complete,
+        "interrupted_at_s": interrupted_at.map(|k| k as f64 * tick_s),
+        "stable": stable,
+        "stability_definition": "synchronism kept: every rotor-angle difference stays below pi rad over the run",
+        "lost_synchronism_at_s": lost_synchronism_at_s,
+        "max_angle_difference_rad": max_angle_difference_rad,
         "case": case.name,
         "case_source": loaded.source,
         "model": args.model.name(),
@@ -220,6 +259,13 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     });
     dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
     let out = dir.commit()?;
+    if let Some(k) = interrupted_at {
+        return Err(format!(
+            "stopped at t = {:.3} s (tick {k}); results so far (marked incomplete) in {}",
+            k as f64 * tick_s,
+            out.display()
+        ));
+    }
     println!(
         "{} ({}), {}: {} steps of {} ms, power flow {} iterations (mismatch {:.1e} pu), {:.3} s wall ({:.0} simulated s per wall s)",
         case.name,
@@ -232,6 +278,10 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         sim_wall_s,
         args.t_end / sim_wall_s.max(1e-12)
     );
-    println!("final largest speed deviation {max_dev:.3e} pu; results in {}", out.display());
+    let verdict = match lost_synchronism_at_s {
+        Some(t) => format!("unstable: lost synchronism at {t:.3} s"),
+        None => format!("stable: synchronism kept (largest angle difference {max_angle_difference_rad:.3} rad)"),
+    };
+    println!("{verdict}; final largest speed deviation {max_dev:.3e} pu; results in {}", out.display());
     Ok(())
 }

@@ -43,6 +43,10 @@ pub struct SweepArgs {
     /// Results directory.
     #[arg(long, default_value = "out/sweep")]
     pub out: PathBuf,
+    /// Write into an --out directory that holds files this program did not
+    /// write (they are left alone; only this program's own files are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// One run of a family and what came out.
@@ -66,11 +70,17 @@ fn parse_range(s: &str) -> Result<Vec<f64>, String> {
         .split(':')
         .map(|x| x.trim().parse::<f64>().map_err(|_| format!("--latencies-ms '{s}': '{x}' is not a number")))
         .collect::<Result<_, _>>()?;
-    if p.len() != 3 || p[2].is_nan() || p[2] <= 0.0 || p[1] < p[0] || p[0] < 0.0 {
-        return Err(format!("--latencies-ms '{s}': use FROM:TO:STEP with 0 <= FROM <= TO and STEP > 0"));
+    if p.len() != 3 || !p.iter().all(|x| x.is_finite()) || p[2] <= 0.0 || p[1] < p[0] || p[0] < 0.0 {
+        return Err(format!(
+            "--latencies-ms '{s}': use FROM:TO:STEP, finite numbers with 0 <= FROM <= TO and STEP > 0"
+        ));
     }
-    let n = ((p[1] - p[0]) / p[2] + 1e-9).floor() as usize;
-    Ok((0..=n).map(|i| p[0] + i as f64 * p[2]).collect())
+    let n = ((p[1] - p[0]) / p[2] + 1e-9).floor();
+    let max = cosim::limits::MAX_SWEEP_POINTS;
+    if n + 1.0 > max as f64 {
+        return Err(format!("--latencies-ms '{s}': {} latencies; at most {max} points per sweep", n + 1.0));
+    }
+    Ok((0..=n as usize).map(|i| p[0] + i as f64 * p[2]).collect())
 }
 
 fn jobs_of(args: &SweepArgs, base: &Scenario) -> Result<Vec<Job>, String> {
@@ -106,6 +116,9 @@ fn jobs_of(args: &SweepArgs, base: &Scenario) -> Result<Vec<Job>, String> {
             }
         }
     }
+    if jobs.len() > cosim::limits::MAX_SWEEP_POINTS {
+        return Err(format!("{} runs; at most {} per sweep", jobs.len(), cosim::limits::MAX_SWEEP_POINTS));
+    }
     for j in &jobs {
         j.scenario.validate().map_err(|e| format!("{}: {e}", j.scenario.name))?;
     }
@@ -119,6 +132,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
     let base = load_scenario(args.base.as_ref())?;
     let case = case_of(&base)?;
     let jobs = jobs_of(&args, &base)?;
+    let dir = ResultsDir::create(&args.out, args.force)?;
     let workers =
         args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
     let started = Instant::now();
@@ -130,7 +144,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
             scope.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= jobs.len() {
+                    if i >= jobs.len() || cosim::multi::stop_requested() {
                         break;
                     }
                     let s = &jobs[i].scenario;
@@ -155,10 +169,21 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
     });
     eprintln!();
     let wall = started.elapsed().as_secs_f64();
-    let results: Vec<Outcome> =
-        results.into_inner().unwrap().into_iter().map(|r| r.expect("every job ran")).collect::<Result<_, _>>()?;
+    if cosim::multi::stop_requested() {
+        return Err(format!(
+            "stopped after {} of {} runs; a sweep writes its tables whole, so nothing was written to {}",
+            done.load(Ordering::Relaxed),
+            jobs.len(),
+            args.out.display()
+        ));
+    }
+    let results: Vec<Outcome> = results
+        .into_inner()
+        .map_err(|_| "a sweep worker failed".to_string())?
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err("a run did not start".into())))
+        .collect::<Result<_, _>>()?;
 
-    let dir = ResultsDir::create(&args.out)?;
     let opt = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_default();
     let mut fig5 = String::from("fault_case,controller,latency_ms,stable,stability_time_s,synchronized,sync_time_s\n");
     let mut t4 = String::from("fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s\n");
