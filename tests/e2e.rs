@@ -3,6 +3,7 @@
 //! - simulate: output files, their columns, and bad input on the command line
 //! - analyze:  Table III, areas, Fig. 7 data, user links, bad input
 //! - multi_process: cosim run across processes: equal to in-process, kill -9, hangs
+//! - robustness: no data loss, bounded sizes, Ctrl-C, hostile arguments, a killed orchestrator
 //! - closed_loop: the in-process runner: control laws against their
 //!   linear solution, switching, determinism, outages, scenario errors
 
@@ -16,5 +17,7 @@ mod common;
 mod multi_process;
 #[path = "e2e/readme.rs"]
 mod readme;
+#[path = "e2e/robustness.rs"]
+mod robustness;
 #[path = "e2e/simulate.rs"]
 mod simulate;

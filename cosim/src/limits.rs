@@ -35,32 +35,41 @@ pub fn check_run_size(
     keys: (&str, &str, &str),
 ) -> Result<u64, String> {
     let (t_key, tick_key, sub_key) = keys;
+    // "--t-end 5" for a flag, "t_end_s = 5" for a scenario key.
+    let kv = |k: &str, v: &dyn std::fmt::Display| {
+        if k.starts_with("--") { format!("{k} {v}") } else { format!("{k} = {v}") }
+    };
     if !(t_end_s.is_finite() && t_end_s > 0.0) {
-        return Err(format!("{t_key} = {t_end_s} must be a positive number of seconds"));
+        return Err(format!("{}: must be a positive number of seconds", kv(t_key, &t_end_s)));
     }
     if !(tick_ms.is_finite() && (MIN_TICK_MS..=MAX_TICK_MS).contains(&tick_ms)) {
-        return Err(format!("{tick_key} = {tick_ms} must be between {MIN_TICK_MS} and {MAX_TICK_MS} ms"));
+        return Err(format!("{}: must be between {MIN_TICK_MS} and {MAX_TICK_MS} ms", kv(tick_key, &tick_ms)));
     }
     if !(1..=MAX_SUBSTEPS).contains(&substeps) {
-        return Err(format!("{sub_key} = {substeps} must be between 1 and {MAX_SUBSTEPS}"));
+        return Err(format!("{}: must be between 1 and {MAX_SUBSTEPS}", kv(sub_key, &substeps)));
     }
     let ticks = t_end_s / (tick_ms * 1e-3);
     if ticks > MAX_TICKS as f64 {
         return Err(format!(
-            "{t_key} = {t_end_s} s at {tick_key} = {tick_ms} ms is {ticks:.3e} ticks; at most {MAX_TICKS} ticks per run (docs/limits.md)"
+            "{} s at {} ms is {ticks:.3e} ticks; at most {MAX_TICKS} ticks per run (docs/limits.md)",
+            kv(t_key, &t_end_s),
+            kv(tick_key, &tick_ms)
         ));
     }
     let ticks = ticks.round() as u64;
     let values = (ticks + 1).saturating_mul(1 + 4 * n_generators as u64);
     if values > MAX_TRAJECTORY_VALUES {
         return Err(format!(
-            "{t_key} = {t_end_s} s at {tick_key} = {tick_ms} ms with {n_generators} generators is {values} trajectory values; at most {MAX_TRAJECTORY_VALUES} (2 GiB) per run: shorten the run or lengthen the tick (docs/limits.md)"
+            "{} s at {} ms with {n_generators} generators is {values} trajectory values; at most {MAX_TRAJECTORY_VALUES} (2 GiB) per run: shorten the run or lengthen the tick (docs/limits.md)",
+            kv(t_key, &t_end_s),
+            kv(tick_key, &tick_ms)
         ));
     }
     let steps = ticks.saturating_mul(substeps as u64);
     if steps > MAX_INTEGRATION_STEPS {
         return Err(format!(
-            "{ticks} ticks x {sub_key} = {substeps} is {steps} integration steps; at most {MAX_INTEGRATION_STEPS} per run (docs/limits.md)"
+            "{ticks} ticks x {} is {steps} integration steps; at most {MAX_INTEGRATION_STEPS} per run (docs/limits.md)",
+            kv(sub_key, &substeps)
         ));
     }
     Ok(ticks)
@@ -80,7 +89,7 @@ mod tests {
             (1e12, 1e-9, 1, "tick_ms"),
             (10.0, 1.0, 4_000_000_000, "substeps"),
             (10.0, 1.0, 0, "substeps"),
-            (1e6, 1.0, 2000, "integration steps"),
+            (2e3, 1.0, 1000, "integration steps"),
         ] {
             let e = check_run_size(t, tick, sub, 10, K).unwrap_err();
             assert!(e.contains(key), "{t} {tick} {sub}: {e}");

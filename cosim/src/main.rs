@@ -62,6 +62,22 @@ pub fn default_scenario_toml() -> &'static str {
 }
 
 fn main() -> ExitCode {
+    // A closed pipe on stdout (`cosim analyze --json | head`) ends the
+    // program quietly with 141 (128 + SIGPIPE), as a shell tool does,
+    // instead of the panic `println!` raises.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default_hook(info)
+    }));
     let cli = Cli::parse();
     // Ctrl-C (SIGINT) and SIGTERM: every command stops at its next check,
     // keeps (and marks incomplete) what it has, and exits with 130.

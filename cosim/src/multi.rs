@@ -56,6 +56,21 @@ pub fn dead_nodes<S: Service>(run_id: &str) -> Vec<String> {
     dead
 }
 
+/// Names of the live nodes of this run (a run id in use has some).
+pub fn live_nodes<S: Service>(run_id: &str) -> Vec<String> {
+    let Ok(cfg) = services::config(run_id) else { return vec![] };
+    let mut alive = Vec::new();
+    let _ = Node::<S>::list(&cfg, |state| {
+        if let NodeState::Alive(view) = state {
+            alive.push(
+                view.details().as_ref().map(|d| d.name().to_string()).unwrap_or_else(|| "an unnamed node".into()),
+            );
+        }
+        CallbackProgression::Continue
+    });
+    alive
+}
+
 /// Remove what dead nodes of this run left behind in shared memory.
 pub fn clean_dead_nodes<S: Service>(run_id: &str) -> usize {
     let Ok(cfg) = services::config(run_id) else { return 0 };

@@ -44,6 +44,31 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         Some(r) => return Err(format!("--run-id '{r}': use 1 to 32 letters and digits")),
         None => run_id(),
     };
+    let n_areas = setup.areas.members.len();
+    for &a in &args.external_controllers {
+        if a == 0 || a > n_areas {
+            return Err(format!("--external-controller {a}: the scenario has areas 1..{n_areas}"));
+        }
+        eprintln!(
+            "waiting for an external controller of area {a} on run {run} (cosim external-info --area {a} describes its job)"
+        );
+    }
+    if let Some(f) = args.realtime
+        && !(f.is_finite() && f > 0.0 && f <= 1000.0)
+    {
+        return Err(format!("--realtime {f}: the speed factor must be above 0 and at most 1000"));
+    }
+    if !(1..=cosim::limits::MAX_TIMEOUT_MS).contains(&args.timeout_ms) {
+        return Err(format!("--timeout-ms {}: use 1 to {} ms", args.timeout_ms, cosim::limits::MAX_TIMEOUT_MS));
+    }
+    // A run id in use is refused: the running one is never disturbed.
+    let live = cosim::multi::live_nodes::<iceoryx2::prelude::ipc::Service>(&run);
+    if !live.is_empty() {
+        return Err(format!(
+            "--run-id {run}: a run with this id is running ({}); choose another id or let it finish",
+            live.join(", ")
+        ));
+    }
     eprintln!("run {run} (inject with: cosim inject --run {run} --links ... --outage start)");
     // Ctrl-C (or SIGTERM) reaches only this process (the participants run
     // in their own process group); it stops them and keeps the results so far.
@@ -63,15 +88,6 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         ("plant-sim".into(), vec!["--role".into(), "plant".into()]),
         ("comm-emulator".into(), vec!["--role".into(), "emulator".into()]),
     ];
-    let n_areas = setup.areas.members.len();
-    for &a in &args.external_controllers {
-        if a == 0 || a > n_areas {
-            return Err(format!("--external-controller {a}: the scenario has areas 1..{n_areas}"));
-        }
-        eprintln!(
-            "waiting for an external controller of area {a} on run {run} (cosim external-info --area {a} describes its job)"
-        );
-    }
     for a in (1..=n_areas).filter(|a| !args.external_controllers.contains(a)) {
         roles.push((
             format!("controller --area {a}"),
@@ -225,8 +241,8 @@ pub fn collect(
     (cleaned, removed): (usize, usize),
 ) -> Result<Collected, String> {
     // Collect what the participants wrote.
-    let plant = PlantSide::new(&setup)?;
-    let mut r = RunResult::new(&setup, &plant.plant);
+    let plant = PlantSide::new(setup)?;
+    let mut r = RunResult::new(setup, &plant.plant);
     let read = |f: &str| std::fs::read_to_string(dir.path(f)).ok();
     if let Some(t) = read("trajectory.csv") {
         read_trajectory(&mut r, &t)?;
@@ -277,7 +293,7 @@ pub fn collect(
     if !r.t_s.is_empty() {
         let f = dir.file("trajectory.csv")?;
         write_trajectory(&r, f).map_err(|e| format!("trajectory.csv: {e}"))?;
-        let mut sum = summary_with(&s, &r, wall, complete, runner);
+        let mut sum = summary_with(s, &r, wall, complete, runner);
         sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
         if dir.path("latency").exists() {
             crate::bench::run_latency_png(&dir.path("latency"), &dir.path("latency.png"))?;

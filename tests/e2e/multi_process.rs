@@ -314,7 +314,7 @@ fn participants_over_the_local_service_equal_in_process() {
     let ctx = Ctx {
         run_id: format!("loc{}", std::process::id()),
         timeout: std::time::Duration::from_secs(20),
-        out: dir.clone(),
+        out: dir.to_path_buf(),
         realtime: None,
     };
     let areas = setup.areas.members.len();

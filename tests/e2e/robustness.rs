@@ -1,0 +1,277 @@
+//! What a new user and a fault-injection campaign hit: no command deletes
+//! what it did not write, sizes are bounded before work starts, Ctrl-C
+//! keeps results marked incomplete (exit 130), hostile arguments get a
+//! clean error (never a panic), and a killed orchestrator strands nothing.
+
+use crate::common::{cosim, run_err, run_ok, scratch};
+use std::path::Path;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn hidden_partials(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".partial-"))
+        .collect()
+}
+
+/// `cosim bench latency --out DIR` used to remove DIR whole.
+#[test]
+fn no_command_deletes_files_it_did_not_write() {
+    let dir = scratch("no-data-loss");
+    let out = dir.join("bench");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("thesis.tex"), "mine").unwrap();
+    let e = run_err(cosim().args(["bench", "latency", "--rounds", "50", "--out"]).arg(&out));
+    assert!(e.contains("thesis.tex") && e.contains("--force"), "{e}");
+    assert_eq!(std::fs::read_to_string(out.join("thesis.tex")).unwrap(), "mine");
+    run_ok(cosim().args(["bench", "latency", "--rounds", "50", "--force", "--out"]).arg(&out));
+    assert_eq!(std::fs::read_to_string(out.join("thesis.tex")).unwrap(), "mine");
+    assert!(out.join("latency.png").exists() && out.join("run").join("trajectory.csv").exists());
+    // Every command refuses a foreign directory the same way.
+    for args in [
+        vec!["simulate", "--t-end", "0.1", "--no-fault"],
+        vec!["run", "--in-process"],
+        vec!["analyze"],
+        vec!["sweep", "table4", "--t-end", "1"],
+    ] {
+        let e = run_err(cosim().args(&args).arg("--out").arg(&out));
+        assert!(e.contains("did not write"), "{args:?}: {e}");
+    }
+    assert!(hidden_partials(&dir).is_empty());
+}
+
+/// A later run into the same folder removes the earlier run's files it
+/// does not write itself (injections.csv of a multi-process run).
+#[test]
+fn a_results_folder_never_mixes_two_runs() {
+    let dir = scratch("stale-files");
+    let sc = dir.join("short.toml");
+    std::fs::write(&sc, "t_end_s = 1.0\n").unwrap();
+    let out = dir.join("r");
+    run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&out));
+    assert!(out.join("injections.csv").exists());
+    run_ok(cosim().arg("run").arg(&sc).arg("--in-process").arg("--out").arg(&out));
+    assert!(!out.join("injections.csv").exists(), "a stale file of the earlier run survived");
+    assert!(!out.join("run.json").exists());
+    let s = summary(&out);
+    assert_eq!(s["runner"]["mode"], "in-process");
+    assert_eq!(s["complete"], true);
+    assert_eq!(s["provenance"]["seed"], 1);
+    assert!(s["provenance"]["git_commit"].is_string());
+    // The resolved scenario is kept beside the results and runs again.
+    let again = dir.join("again");
+    run_ok(cosim().arg("run").arg(out.join("scenario.toml")).arg("--in-process").arg("--out").arg(&again));
+    assert_eq!(
+        std::fs::read(out.join("trajectory.csv")).unwrap(),
+        std::fs::read(again.join("trajectory.csv")).unwrap()
+    );
+}
+
+/// Sizes that used to wrap, abort or run for hours are refused at once,
+/// naming the key.
+#[test]
+fn huge_run_sizes_are_refused_before_work_starts() {
+    let dir = scratch("huge");
+    for (body, key) in [
+        ("t_end_s = 1e17\n", "t_end_s"),
+        ("t_end_s = 1e308\n", "t_end_s"),
+        ("tick_ms = 1e-9\nt_end_s = 1e12\n", "tick_ms"),
+        ("substeps = 4000000000\n", "substeps"),
+        ("[control]\nareas = 1000\n", "control.areas"),
+        ("[fault]\nat_s = 20.0\nclear_s = 20.1\n", "fault.at_s"),
+        ("[[outage]]\nlinks = []\nfrom_s = 1.0\nto_s = 2.0\n", "outage[0].links"),
+        ("[[outage]]\nlinks = [\"all\"]\nfrom_s = 11.0\nto_s = 12.0\n", "outage[0].from_s"),
+    ] {
+        let sc = dir.join("s.toml");
+        std::fs::write(&sc, body).unwrap();
+        for mp in [true, false] {
+            let started = Instant::now();
+            let mut c = cosim();
+            c.arg("run").arg(&sc).arg("--out").arg(dir.join("r"));
+            if !mp {
+                c.arg("--in-process");
+            }
+            let e = run_err(&mut c);
+            assert!(e.contains(key), "{body}: {e}");
+            assert!(started.elapsed() < Duration::from_secs(60), "{body}: refused only after {:?}", started.elapsed());
+        }
+    }
+    for args in [
+        vec!["--t-end", "1e17"],
+        vec!["--dt-ms", "1e-9", "--t-end", "1e6"],
+        vec!["--substeps", "4000000000"],
+        vec!["--fault-bus", "16", "--fault-at", "20", "--clear-at", "20.1"],
+    ] {
+        let e = run_err(cosim().arg("simulate").args(&args).arg("--out").arg(dir.join("r")));
+        assert!(e.starts_with("error: "), "{args:?}: {e}");
+    }
+    assert!(!dir.join("r").exists());
+}
+
+/// No argument panics (a panic exits with 101 and "panicked").
+#[test]
+fn hostile_arguments_get_a_clean_error() {
+    let dir = scratch("hostile");
+    let out = dir.join("r");
+    let o = out.to_str().unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let f = file.to_str().unwrap();
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["sweep", "fig5", "--latencies-ms", "0:inf:1", "--out", o],
+        vec!["sweep", "fig5", "--latencies-ms", "nan:10:5", "--out", o],
+        vec!["sweep", "fig5", "--latencies-ms", "0:1e9:1", "--out", o],
+        vec!["sweep", "fig5", "--latencies-ms", "5:1:1", "--out", o],
+        vec!["bench", "latency", "--rounds", "0", "--out", o],
+        vec!["bench", "latency", "--rounds", "18446744073709551615", "--out", o],
+        vec!["simulate", "--t-end", "nan", "--out", o],
+        vec!["simulate", "--t-end", "-1", "--out", o],
+        vec!["simulate", "--dt-ms", "inf", "--out", o],
+        vec!["simulate", "--fault-case", "9", "--out", o],
+        vec!["simulate", "--fault-bus", "999999", "--out", o],
+        vec!["simulate", "--t-end", "0.1", "--no-fault", "--out", f],
+        vec!["run", "--in-process", "--out", f],
+        vec!["run", "--realtime", "0", "--out", o],
+        vec!["run", "--external-controller", "9", "--out", o],
+        vec!["run", "--run-id", "no/such", "--out", o],
+        vec!["run", "/no/such/scenario.toml", "--out", o],
+        vec!["analyze", "--case", "nosuchcase", "--out", o],
+        vec!["analyze", "--links", "/no/such.csv", "--out", o],
+        vec!["recover", o],
+        vec!["participant", "--role", "plant", "--run", "x", "--timeout-ms", "0", "--out", o],
+    ];
+    for args in cases {
+        let out = cosim().args(&args).stdin(Stdio::null()).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        assert_ne!(out.status.code(), Some(101), "{args:?}: {err}");
+        assert!(err.contains("error"), "{args:?}: no error message: {err}");
+    }
+    assert!(!out.exists(), "a refused command wrote results");
+}
+
+/// Ctrl-C in a long plant run: one line, exit 130, results so far kept and
+/// marked incomplete (no verdict unless synchronism was already lost), no
+/// hidden staging folder left.
+#[test]
+fn interrupted_simulate_keeps_results_marked_incomplete() {
+    let dir = scratch("sigint");
+    let out = dir.join("r");
+    let child = cosim()
+        .args(["simulate", "--t-end", "2000", "--model", "classical", "--no-fault", "--out"])
+        .arg(&out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until it is past its set-up (its staging folder exists).
+    let start = Instant::now();
+    while hidden_partials(&dir).is_empty() {
+        assert!(start.elapsed() < Duration::from_secs(60), "simulate never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let _ = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted: stopped at t ="), "{err}");
+    let s = summary(&out);
+    assert_eq!(s["complete"], false);
+    assert!(s["interrupted_at_s"].as_f64().unwrap() > 0.0);
+    // An undisturbed run cannot have lost synchronism yet: no verdict.
+    assert!(s["stable"].is_null(), "{}", s["stable"]);
+    assert!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count() > 2);
+    assert!(hidden_partials(&dir).is_empty());
+}
+
+fn pids_of_run(run: &str) -> Vec<u32> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else { continue };
+        let args: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+        if args.iter().any(|a| *a == b"participant") && args.contains(&run.as_bytes()) {
+            v.push(pid);
+        }
+    }
+    v
+}
+
+/// kill -9 of the orchestrator: the participants notice within a second
+/// (a bound of 10 s here, for a loaded machine), write their parts and
+/// exit; `cosim recover` turns them into results marked incomplete and
+/// removes the run's shared-memory files.
+#[test]
+fn killed_orchestrator_strands_nothing() {
+    let dir = scratch("orch-kill");
+    let sc = dir.join("long.toml");
+    std::fs::write(&sc, "t_end_s = 60.0\n").unwrap();
+    let out = dir.join("r");
+    let run = format!("orchkill{}", std::process::id());
+    let mut child = cosim()
+        .arg("run")
+        .arg(&sc)
+        .args(["--realtime", "--run-id", &run, "--out"])
+        .arg(&out)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while pids_of_run(&run).len() < 6 {
+        assert!(start.elapsed() < Duration::from_secs(60), "the participants never started");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // A second run with the same id is refused and leaves the first alone.
+    let e = run_err(cosim().arg("run").arg(&sc).args(["--run-id", &run, "--out"]).arg(dir.join("second")));
+    assert!(e.contains("is running"), "{e}");
+    assert!(!dir.join("second").exists());
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(pids_of_run(&run).len(), 6, "the first run was disturbed");
+    child.kill().unwrap();
+    let _ = child.wait();
+    let killed = Instant::now();
+    while !pids_of_run(&run).is_empty() {
+        assert!(killed.elapsed() < Duration::from_secs(10), "participants outlived their orchestrator");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(hidden_partials(&dir).len(), 1);
+    let o = run_ok(cosim().arg("recover").arg(&out));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("marked incomplete"));
+    assert!(hidden_partials(&dir).is_empty());
+    let s = summary(&out);
+    assert_eq!(s["complete"], false);
+    assert!(s["stable"].is_null());
+    assert!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count() > 10);
+    let left = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains(&run))
+        .count();
+    assert_eq!(left, 0, "shared-memory files of run {run} left behind");
+}
+
+/// `cosim analyze --json | head -1`: the closed pipe ends it quietly.
+#[test]
+fn closed_stdout_pipe_is_not_a_panic() {
+    let dir = scratch("pipe");
+    let mut child = cosim()
+        .args(["analyze", "--json", "--out"])
+        .arg(dir.join("r"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(matches!(o.status.code(), Some(0) | Some(141)), "{:?}: {err}", o.status);
+}
