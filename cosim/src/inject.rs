@@ -20,9 +20,13 @@ pub struct InjectArgs {
     /// The run id (printed by `cosim run`, or set with its --run-id).
     #[arg(long)]
     pub run: String,
-    /// Links: a link name (see links.csv), a generator (G3: every link to or from it), or "all".
+    /// List the running run's links and exit.
     #[arg(long)]
-    pub links: String,
+    pub list: bool,
+    /// Links: a link name (see --list or links.csv), a generator (G3: every
+    /// link to or from it), or "all".
+    #[arg(long, required_unless_present = "list")]
+    pub links: Option<String>,
     /// Start or stop an outage: the links deliver nothing.
     #[arg(long, value_enum, conflicts_with = "dos")]
     pub outage: Option<Action>,
@@ -38,11 +42,15 @@ pub struct InjectArgs {
 }
 
 pub fn run(args: InjectArgs) -> Result<(), String> {
+    if !(!args.run.is_empty() && args.run.len() <= 32 && args.run.chars().all(|c| c.is_ascii_alphanumeric())) {
+        return Err(format!("--run '{}': a run id is 1 to 32 letters and digits", args.run));
+    }
     let kind = match (args.outage, args.dos) {
         (Some(Action::Start), None) => injection::OUTAGE_START,
         (Some(Action::Stop), None) => injection::OUTAGE_STOP,
         (None, Some(Action::Start)) => injection::DOS_START,
         (None, Some(Action::Stop)) => injection::DOS_STOP,
+        _ if args.list => 0,
         _ => return Err("say what to inject: --outage start|stop or --dos start|stop".into()),
     };
     if !(args.extra_delay_ms.is_finite() && args.extra_delay_ms >= 0.0) {
@@ -51,13 +59,32 @@ pub fn run(args: InjectArgs) -> Result<(), String> {
     if !(args.loss.is_finite() && (0.0..=1.0).contains(&args.loss)) {
         return Err(format!("--loss {}: must be a probability in [0, 1]", args.loss));
     }
-    let inj = Injection::new(kind, &args.links, args.extra_delay_ms, args.loss)?;
+    // The run's link list: its absence means no such run is running, and
+    // nothing is created for it (no shared-memory file is left behind).
+    let names: Vec<String> = match std::fs::read_to_string(cosim::multi::links_file(&args.run)) {
+        Ok(t) => t.lines().map(String::from).collect(),
+        Err(_) => return Err(format!("no run '{}' is running on this machine", args.run)),
+    };
+    if args.list {
+        for n in &names {
+            println!("{n}");
+        }
+        return Ok(());
+    }
+    let links = args.links.as_deref().unwrap_or_default();
+    let hit = cosim::runner::select_links(links, &names, "--links")?;
+    let inj = Injection::new(kind, links, args.extra_delay_ms, args.loss)?;
     let cfg = shared_types::services::config(&args.run)?;
     let node = iceoryx2::prelude::NodeBuilder::new()
         .config(&cfg)
         .create::<iceoryx2::prelude::ipc::Service>()
         .map_err(|e| format!("cannot reach run '{}': {e:?}", args.run))?;
     shared_types::services::send_injection(&node, &args.run, inj, std::time::Duration::from_secs(5))?;
-    println!("sent to run {}: {:?} on {}", args.run, (args.outage, args.dos), args.links);
+    println!(
+        "applied by run {}: {:?} on {links} ({} link(s)); injections.csv logs the tick it took effect",
+        args.run,
+        (args.outage, args.dos),
+        hit.len()
+    );
     Ok(())
 }

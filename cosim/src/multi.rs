@@ -159,6 +159,12 @@ pub fn remove_run_files(run_id: &str) -> usize {
     n
 }
 
+/// Where a running run lists its links for `cosim inject` (beside the
+/// run's shared memory, with its prefix, so it goes with the run's files).
+pub fn links_file(run_id: &str) -> PathBuf {
+    PathBuf::from(format!("/dev/shm/cosim_{run_id}_links.txt"))
+}
+
 /// Wait until every sender's receiver is connected (samples sent before
 /// that would vanish), within the timeout.
 fn barrier<S: Service>(ctx: &Ctx, me: &str, txs: &[&Tx<S>]) -> Result<(), String> {
@@ -543,6 +549,10 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
     txs.extend(to_ctrl.iter());
     barrier(ctx, me, &txs)?;
     let link_names = setup.link_names();
+    // The run's link names, for `cosim inject` to check selectors against
+    // before it sends anything (removed with the run's other files).
+    let listing: String = link_names.iter().map(|n| format!("{n}\n")).collect();
+    let _ = std::fs::write(links_file(&ctx.run_id), listing);
     let mut injections: Vec<String> = Vec::new();
     let m = setup.n_generators();
     let centre_area = centre_area(setup);

@@ -45,9 +45,9 @@ fn open_control<S: Service>(node: &Node<S>, run: &str) -> Result<ControlService<
         .enable_safe_overflow(false)
         .subscriber_max_buffer_size(64)
         .history_size(0)
-        .max_publishers(8)
+        .max_publishers(64)
         .max_subscribers(2)
-        .max_nodes(16)
+        .max_nodes(80)
         .open_or_create()
         .map_err(|e| format!("service {name}: {e:?}"))
 }

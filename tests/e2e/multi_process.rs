@@ -285,8 +285,21 @@ fn python_external_controller_equals_the_rust_one() {
 #[test]
 fn bad_multi_process_requests_fail_clearly() {
     let dir = scratch("mp-badreq");
+    // (an earlier version left such a file; start without it)
+    for e in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        if e.file_name().to_string_lossy().starts_with("cosim_nosuchrun42_") {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
     let e = run_err(cosim().args(["inject", "--run", "nosuchrun42", "--links", "all", "--outage", "start"]));
-    assert!(e.contains("nosuchrun42") && e.contains("no emulator"), "{e}");
+    assert!(e.contains("no run 'nosuchrun42' is running"), "{e}");
+    assert!(
+        !std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().contains("nosuchrun42")),
+        "an injection into an unknown run left a shared-memory file"
+    );
     let e = run_err(cosim().args(["inject", "--run", "x", "--links", "all", "--dos", "start", "--loss", "2"]));
     assert!(e.contains("--loss 2"), "{e}");
     let e = run_err(cosim().args(["run", "--external-controller", "9"]).arg("--out").arg(dir.join("r")));

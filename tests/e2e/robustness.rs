@@ -275,3 +275,45 @@ fn closed_stdout_pipe_is_not_a_panic() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(matches!(o.status.code(), Some(0) | Some(141)), "{:?}: {err}", o.status);
 }
+
+/// A live run lists its links; an unknown selector fails before anything
+/// is sent, naming the valid ones; Ctrl-C of `cosim run` exits 130 with
+/// its results so far marked incomplete.
+#[test]
+fn live_injection_checks_selectors_and_ctrl_c_keeps_results() {
+    let dir = scratch("inject-check");
+    let sc = dir.join("long.toml");
+    std::fs::write(&sc, "t_end_s = 60.0\n").unwrap();
+    let out = dir.join("r");
+    let run = format!("injcheck{}", std::process::id());
+    let child = cosim()
+        .arg("run")
+        .arg(&sc)
+        .args(["--realtime", "--run-id", &run, "--out"])
+        .arg(&out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let listed = loop {
+        let o = cosim().args(["inject", "--run", &run, "--list"]).output().unwrap();
+        if o.status.success() {
+            break String::from_utf8_lossy(&o.stdout).into_owned();
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "the run never listed its links");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(listed.lines().any(|l| l == "meas:G6->centre"), "{listed}");
+    let e = run_err(cosim().args(["inject", "--run", &run, "--links", "G33", "--outage", "start"]));
+    assert!(e.contains("'G33' names no link") && e.contains("meas:G6->centre"), "{e}");
+    run_ok(cosim().args(["inject", "--run", &run, "--links", "G6", "--outage", "start"]));
+    let _ = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let s = summary(&out);
+    assert_eq!(s["complete"], false);
+    assert!(s["stable"].is_null() || s["stable"] == false);
+    assert_eq!(s["runner"]["injections"].as_array().unwrap().len(), 1, "{}", s["runner"]["injections"]);
+    assert!(hidden_partials(&dir).is_empty());
+}
