@@ -15,5 +15,19 @@ fn main() {
         .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
     println!("cargo:rustc-env=COSIM_GIT_COMMIT={commit}{}", if dirty { "-modified" } else { "" });
     println!("cargo:rerun-if-changed=../.git/HEAD");
+    // The Python external-controller test needs Python with iceoryx2; where
+    // it is missing the test is marked ignored, so `cargo test` lists it as
+    // "ignored" with the reason instead of passing silently.
+    println!("cargo::rustc-check-cfg=cfg(no_python_iceoryx2)");
+    println!("cargo:rerun-if-env-changed=COSIM_PYTHON");
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let have =
+        std::process::Command::new(&python).args(["-c", "import iceoryx2"]).output().is_ok_and(|o| o.status.success());
+    if !have {
+        println!("cargo:rustc-cfg=no_python_iceoryx2");
+        println!(
+            "cargo:warning={python} has no iceoryx2 module: the Python external-controller test is ignored (pip install iceoryx2==0.10.0)"
+        );
+    }
     println!("cargo:rerun-if-changed=../.git/index");
 }

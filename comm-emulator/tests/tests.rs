@@ -78,11 +78,23 @@ fn normal_jitter_statistics() {
 fn pareto_jitter_has_its_heavy_tail() {
     let d = delays(jittered(Jitter::Pareto { jitter_s: 0.005 }), N, 5);
     let (m, _) = mean_sd(&d);
-    // Standardized pareto(3): mean 0, median (2^(1/3) - 1.5) / 0.866 = -0.2772,
-    // 99 % quantile (100^(1/3) - 1.5) / 0.866 = 3.6503.
+    // Standardized pareto(3) (x_m = 1: mean 1.5, sd sqrt(3/4)): mean 0,
+    // p-quantile ((1 - p)^(-1/3) - 1.5) / sd: median -0.2772, 99 % 3.6276.
+    let sd = 0.75f64.sqrt();
+    let z = |p: f64| ((1.0 - p).powf(-1.0 / 3.0) - 1.5) / sd;
+    assert!((z(0.99) - 3.6276).abs() < 1e-4 && (z(0.5) + 0.2772).abs() < 1e-4);
+    // Tolerances: 5 standard errors of the sample quantile,
+    // sqrt(p (1 - p) / N) / f(q), with f the density of the delay at q
+    // (pareto density 3 x^-4 times sd / jitter).
+    let se = |p: f64| {
+        let x = (1.0 - p).powf(-1.0 / 3.0);
+        (p * (1.0 - p) / N as f64).sqrt() / (3.0 * x.powi(-4) * sd / 0.005)
+    };
     assert!((m - 0.05).abs() < 2e-4, "mean {m}");
-    assert!((quantile(&d, 0.5) - (0.05 - 0.2772 * 0.005)).abs() < 1e-4);
-    assert!((quantile(&d, 0.99) - (0.05 + 3.6503 * 0.005)).abs() < 5e-4);
+    let q50 = quantile(&d, 0.5);
+    assert!((q50 - (0.05 + z(0.5) * 0.005)).abs() < 5.0 * se(0.5), "median {q50}");
+    let q99 = quantile(&d, 0.99);
+    assert!((q99 - (0.05 + z(0.99) * 0.005)).abs() < 5.0 * se(0.99), "99 % quantile {q99}");
 }
 
 #[test]

@@ -237,18 +237,15 @@ fn live_injection_scripts_are_logged_and_take_effect() {
 /// The Python controller example (examples/python, iceoryx2 from PyPI)
 /// replaces area 2's controller; the run equals the all-Rust one bit for
 /// bit. Needs Python with iceoryx2 0.10 (COSIM_PYTHON, default python3);
-/// .ci/run installs it and sets COSIM_REQUIRE_PYTHON=1, so in CI a missing
-/// package fails the test instead of skipping it.
+/// .ci/run installs it (and fails when it cannot). Where it is missing the
+/// build marks this test ignored, so `cargo test` says so in its listing.
 #[test]
+#[cfg_attr(no_python_iceoryx2, ignore = "python3 has no iceoryx2 module (pip install iceoryx2==0.10.0)")]
 fn python_external_controller_equals_the_rust_one() {
     let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
     let have =
         std::process::Command::new(&python).args(["-c", "import iceoryx2"]).output().is_ok_and(|o| o.status.success());
-    if !have {
-        assert!(std::env::var("COSIM_REQUIRE_PYTHON").as_deref() != Ok("1"), "{python} has no iceoryx2 module");
-        eprintln!("skipped: {python} has no iceoryx2 module (pip install iceoryx2==0.10.0)");
-        return;
-    }
+    assert!(have, "{python} has no iceoryx2 module (pip install iceoryx2==0.10.0)");
     let dir = scratch("mp-python");
     let sc = write_scenario(
         &dir,
