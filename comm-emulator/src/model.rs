@@ -46,6 +46,27 @@ impl DelayModel {
     pub fn constant(base_s: f64) -> DelayModel {
         DelayModel { base_s, jitter: Jitter::None, correlation: 0.0, no_reorder: false }
     }
+
+    /// The smallest delay this model can draw, s (a DoS window only adds):
+    /// uniform jitter reaches base - jitter, the standardized pareto(3)
+    /// never goes below (1 - 1.5) / sqrt(3/4) = -0.577; normal and
+    /// paretonormal jitter are unbounded below (the total is floored at 0).
+    pub fn min_delay_s(&self) -> f64 {
+        let lowest = match self.jitter {
+            Jitter::None => self.base_s,
+            Jitter::Uniform { jitter_s } => self.base_s - jitter_s,
+            Jitter::Pareto { jitter_s } => self.base_s - jitter_s * 0.5 / 0.75f64.sqrt(),
+            Jitter::Normal { .. } | Jitter::ParetoNormal { .. } => 0.0,
+        };
+        lowest.max(0.0)
+    }
+
+    /// The fewest ticks of `tick_s` after its sending tick a message can
+    /// be delivered (the emulator's rounding: the first tick at or after
+    /// its arrival). A link with at least 1 gives lookahead.
+    pub fn min_delay_ticks(&self, tick_s: f64) -> u64 {
+        ((self.min_delay_s() / tick_s) - 1e-9).ceil().max(0.0) as u64
+    }
 }
 
 /// Loss process of a link.

@@ -286,3 +286,35 @@ fn bad_parameters_name_the_link() {
     spec.outages = vec![Window { from_tick: 5, to_tick: 5 }];
     assert!(Emulator::<()>::new(vec![spec], 1, 1e-3).err().unwrap().contains("empty"));
 }
+
+/// The lookahead bound: no draw is ever delivered earlier than
+/// `min_delay_ticks` after its sending tick.
+#[test]
+fn no_message_arrives_before_the_minimum_delay() {
+    let tick_s = 0.001;
+    for jitter in [
+        Jitter::None,
+        Jitter::Uniform { jitter_s: 0.004 },
+        Jitter::Pareto { jitter_s: 0.004 },
+        Jitter::Normal { jitter_s: 0.004 },
+        Jitter::ParetoNormal { jitter_s: 0.004 },
+    ] {
+        let delay = DelayModel { base_s: 0.005, jitter, correlation: 0.3, no_reorder: false };
+        let min = delay.min_delay_ticks(tick_s);
+        let spec = LinkSpec { delay, ..LinkSpec::ideal("l", 0.0) };
+        let mut emu: Emulator<u64> = Emulator::new(vec![spec], 3, tick_s).unwrap();
+        let mut earliest = u64::MAX;
+        for k in 0..20_000u64 {
+            if let Ok(at) = emu.send(0, k, k, k) {
+                earliest = earliest.min(at - k);
+            }
+        }
+        assert!(earliest >= min, "{jitter:?}: delivered after {earliest} ticks, bound {min}");
+        match jitter {
+            Jitter::None => assert_eq!(min, 5),
+            Jitter::Uniform { .. } => assert_eq!(min, 1),
+            Jitter::Pareto { .. } => assert_eq!(min, 3),
+            _ => assert_eq!(min, 0),
+        }
+    }
+}

@@ -3,6 +3,7 @@
 
 pub mod latency;
 pub mod limits;
+pub mod lockstep;
 pub mod multi;
 pub mod provenance;
 pub mod results;

@@ -273,6 +273,28 @@ pub fn collect(
                 .collect()
         })
         .unwrap_or_default();
+    // Wake-ups: blocking waits and voluntary context switches (each one a
+    // sleep and a wake-up) of every participant, per tick.
+    let (mut blocked, mut voluntary, mut involuntary) = (0u64, 0u64, 0u64);
+    if let Ok(entries) = std::fs::read_dir(dir.path("")) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with("waits_") && name.ends_with(".txt") {
+                let v: Vec<u64> = std::fs::read_to_string(e.path())
+                    .unwrap_or_default()
+                    .split_whitespace()
+                    .filter_map(|x| x.parse().ok())
+                    .collect();
+                if let [b, vol, inv] = v[..] {
+                    blocked += b;
+                    voluntary += vol;
+                    involuntary += inv;
+                }
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    let ticks_run = r.t_s.len().max(1) as f64;
     let _ = std::fs::remove_file(dir.path("realtime.json"));
     let _ = std::fs::remove_file(dir.path("loop_time_s.txt"));
     let complete = failure.is_none() && r.t_s.len() as u64 == setup.n_ticks + 1;
@@ -286,6 +308,11 @@ pub fn collect(
         "realtime": realtime,
         "injections": injections,
         "loop_steps_per_s": loop_s.map(|l| setup.n_ticks as f64 / l),
+        "protocol": 2,
+        "emulator_lookahead": setup.plant_links_have_lookahead(),
+        "blocking_waits_per_tick": blocked as f64 / ticks_run,
+        "wakeups_per_tick": voluntary as f64 / ticks_run,
+        "preemptions_per_tick": involuntary as f64 / ticks_run,
         "stale_nodes_cleaned": cleaned,
         "shared_memory_files_removed": removed,
     });

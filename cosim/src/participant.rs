@@ -6,6 +6,7 @@ use clap::{Args, ValueEnum};
 use cosim::multi::{Ctx, run_controller, run_emulator, run_plant};
 use cosim::runner::Setup;
 use iceoryx2::prelude::ipc::Service as Ipc;
+use shared_types::services::{self, Ports};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -126,6 +127,13 @@ pub struct ExternalInfoArgs {
     pub scenario: Option<PathBuf>,
 }
 
+fn service_info(name: &str, p: Ports, role: &str, needed: bool) -> serde_json::Value {
+    serde_json::json!({
+        "name": name, "role": role, "needed": needed,
+        "max_publishers": p.publishers, "max_subscribers": p.subscribers, "max_nodes": p.nodes,
+    })
+}
+
 /// `cosim external-info`: what an external controller of an area must do,
 /// as JSON: its generators, their laws and gains, the run's digest and
 /// length, and whether it hosts the central controller.
@@ -145,10 +153,15 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
         .collect();
     let info = serde_json::json!({
         "area": args.area,
+        "protocol": 2,
         "services": {
-            "receive": shared_types::services::emu_to_ctrl("<run>", args.area),
-            "send": shared_types::services::ctrl_to_emu("<run>", args.area),
             "prefix": "cosim_<run>_",
+            "subscriber_buffer": shared_types::services::SUBSCRIBER_BUFFER,
+            "max_records": shared_types::MAX_RECORDS,
+            "deliveries": service_info(&services::emu_to_ctrl("<run>", args.area), Ports::ONE_TO_ONE, "subscribe", true),
+            "measurements": service_info(&services::plant_to_all("<run>"), Ports::plant_to_all(n), "subscribe", true),
+            "inputs": service_info(&services::ctrl_to_plant("<run>"), Ports::ctrls_to_one(n), "publish", true),
+            "links": service_info(&services::ctrl_to_emu("<run>"), Ports::ctrls_to_one(n), "publish", hosts_centre || setup.area_sends_references(a)),
         },
         "sender": shared_types::SENDER_CONTROLLER_BASE as usize + a,
         "digest": cosim::multi::digest64(&setup),

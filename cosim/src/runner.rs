@@ -506,6 +506,27 @@ impl Setup {
         matches!(self.scenario.control.kind.as_str(), "centralized" | "adaptive")
     }
 
+    /// Whether every link that leaves the plant (sensor samples, switching
+    /// status) delivers at least one tick after sending: then what the
+    /// links deliver at tick k is known before the plant's tick-k frame,
+    /// and the emulator works one tick ahead (docs/protocol.md).
+    pub fn plant_links_have_lookahead(&self) -> bool {
+        self.routes.iter().zip(&self.link_specs).all(|(r, l)| {
+            matches!(r, Route::CentreToEss(_) | Route::HeadToMember { .. }) || l.delay.min_delay_ticks(self.tick_s) >= 1
+        })
+    }
+
+    /// The smallest delay, in ticks, of any link between processes (for
+    /// the docs and the benchmark's report).
+    pub fn min_link_delay_ticks(&self) -> Option<u64> {
+        self.link_specs.iter().map(|l| l.delay.min_delay_ticks(self.tick_s)).min()
+    }
+
+    /// Whether area `area`'s controller sends DiPFL references (scenario B heads).
+    pub fn area_sends_references(&self, area: usize) -> bool {
+        self.ref_links.iter().any(|&(_, member)| self.areas.area_of[member] == area)
+    }
+
     pub fn link_names(&self) -> Vec<String> {
         self.link_specs.iter().map(|l| l.name.clone()).collect()
     }

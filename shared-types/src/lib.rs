@@ -59,22 +59,24 @@ impl Record {
     pub const EMPTY: Record = Record { link: u32::MAX, kind: 0, sample_tick: 0, generator: 0, version: 0, f: [0.0; 4] };
 }
 
-/// Which step of the tick a frame belongs to.
+/// Which step of the tick a frame belongs to (protocol v2, docs/protocol.md).
 pub mod phase {
-    /// plant -> emulator: status, sensor samples and local measurements.
+    /// plant -> everyone: status, sensor samples and local measurements.
     pub const PLANT_OUT: u32 = 1;
-    /// emulator -> controller: deliveries before the central commands.
+    /// emulator -> the centre's controller: deliveries before the central commands.
     pub const DELIVER_A: u32 = 2;
-    /// controller -> emulator: central commands.
+    /// the centre's controller -> emulator: central commands.
     pub const COMMANDS: u32 = 3;
-    /// emulator -> controller: deliveries after the central commands.
+    /// emulator -> controller: the tick's deliveries (after the central commands).
     pub const DELIVER_B: u32 = 4;
-    /// controller -> emulator: ESS inputs and DiPFL references.
+    /// controller -> plant: ESS inputs.
     pub const INPUTS: u32 = 5;
-    /// emulator -> plant: the ESS inputs of every generator.
+    /// Protocol v1 only (emulator -> plant); unused in v2.
     pub const PLANT_IN: u32 = 6;
     /// any -> any: stop (the run is over or aborted).
     pub const STOP: u32 = 7;
+    /// controller -> emulator: DiPFL scenario B references.
+    pub const REFERENCES: u32 = 8;
 }
 
 /// The user header of every sample: a tick, a phase and who sent it. The

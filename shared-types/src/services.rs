@@ -1,11 +1,14 @@
 //! Service names and QoS, built in one place for every process.
 //!
-//! Topology (a star around the emulator, which owns the channel state):
-//! `cosim/<run>/plant->emu`, `cosim/<run>/emu->plant`,
-//! `cosim/<run>/emu->ctrl<area>`, `cosim/<run>/ctrl<area>->emu`; each
-//! publish-subscribe service has an event service of the same name for
-//! wake-ups. Lockstep means at most one frame in flight per service, so a
-//! buffer of 4 never fills; safe overflow is off, so iceoryx2 never drops.
+//! Topology (protocol v2, docs/protocol.md): the plant publishes each
+//! tick's measurements once to everyone (`cosim/<run>/v2/plant->all`);
+//! the controllers send their ESS inputs straight to the plant
+//! (`v2/ctrl->plant`, one publisher per area) and what travels on links to
+//! the emulator (`v2/ctrl->emu`); the emulator sends each area what its
+//! links deliver (`v2/emu->ctrl<area>`). Each publish-subscribe service has
+//! an event service of the same name for wake-ups. At most three frames
+//! are in flight per connection (the emulator works one tick ahead), so a
+//! buffer of 8 never fills; safe overflow is off, so iceoryx2 never drops.
 
 use crate::{FrameHeader, MAX_RECORDS, Record};
 use iceoryx2::port::listener::Listener;
@@ -15,25 +18,56 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::Service;
 
-pub const SUBSCRIBER_BUFFER: usize = 4;
+pub const SUBSCRIBER_BUFFER: usize = 8;
 
-pub fn plant_to_emu(run: &str) -> String {
-    format!("cosim/{run}/plant->emu")
+/// The plant's measurements of each tick, to the emulator and every controller.
+pub fn plant_to_all(run: &str) -> String {
+    format!("cosim/{run}/v2/plant->all")
 }
-pub fn emu_to_plant(run: &str) -> String {
-    format!("cosim/{run}/emu->plant")
+/// Every area controller's ESS inputs, to the plant.
+pub fn ctrl_to_plant(run: &str) -> String {
+    format!("cosim/{run}/v2/ctrl->plant")
 }
+/// Central commands and DiPFL references, to the emulator's links.
+pub fn ctrl_to_emu(run: &str) -> String {
+    format!("cosim/{run}/v2/ctrl->emu")
+}
+/// What the links deliver to area `area` (1-based).
 pub fn emu_to_ctrl(run: &str, area: usize) -> String {
-    format!("cosim/{run}/emu->ctrl{area}")
+    format!("cosim/{run}/v2/emu->ctrl{area}")
 }
-pub fn ctrl_to_emu(run: &str, area: usize) -> String {
-    format!("cosim/{run}/ctrl{area}->emu")
+
+/// How many ports a service has: every participant opens a service with
+/// the same numbers (an external participant too: `cosim external-info`
+/// prints them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Ports {
+    pub publishers: usize,
+    pub subscribers: usize,
+    pub nodes: usize,
+}
+
+impl Ports {
+    /// One publisher, one subscriber (emulator -> area, ping-pong).
+    pub const ONE_TO_ONE: Ports = Ports { publishers: 1, subscribers: 1, nodes: 2 };
+    /// The plant to the emulator and `areas` controllers.
+    pub fn plant_to_all(areas: usize) -> Ports {
+        Ports { publishers: 1, subscribers: areas + 1, nodes: areas + 2 }
+    }
+    /// `areas` controllers to one receiver (the plant or the emulator).
+    pub fn ctrls_to_one(areas: usize) -> Ports {
+        Ports { publishers: areas, subscribers: 1, nodes: areas + 1 }
+    }
 }
 
 /// The run's control service: live injections (any number of senders).
 pub fn control(run: &str) -> String {
     format!("cosim/{run}/control")
 }
+
+/// The acknowledgement event of the control service: the emulator
+/// notifies, each concurrent `cosim inject` listens.
+const CONTROL_ACK_PORTS: Ports = Ports { publishers: 2, subscribers: 64, nodes: 80 };
 
 type ControlService<S> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, crate::Injection, ()>;
 
@@ -62,7 +96,7 @@ pub fn control_rx<S: Service>(node: &Node<S>, run: &str) -> Result<ControlRx<S>,
         .buffer_size(64)
         .create()
         .map_err(|e| format!("control subscriber: {e:?}"))?;
-    let ack = open_event(node, &format!("{}-ack", control(run)))?
+    let ack = open_event(node, &format!("{}-ack", control(run)), CONTROL_ACK_PORTS)?
         .notifier_builder()
         .create()
         .map_err(|e| format!("control acknowledgement notifier: {e:?}"))?;
@@ -78,7 +112,7 @@ pub fn send_injection(
     timeout: std::time::Duration,
 ) -> Result<(), String> {
     let svc = open_control(node, run)?;
-    let ack = open_event(node, &format!("{}-ack", control(run)))?
+    let ack = open_event(node, &format!("{}-ack", control(run)), CONTROL_ACK_PORTS)?
         .listener_builder()
         .create()
         .map_err(|e| format!("control acknowledgement listener: {e:?}"))?;
@@ -128,13 +162,15 @@ pub struct Tx<S: Service = ipc::Service> {
     pub event: Event<S>,
     pub publisher: Publisher<S, [Record], FrameHeader>,
     pub notifier: Notifier<S>,
+    /// How many receivers must connect before the first frame is sent.
+    pub receivers: usize,
 }
 
 impl<S: Service> Tx<S> {
-    /// Whether the receiving side has connected (subscriber and listener).
+    /// Whether every receiving side has connected (subscribers and listeners).
     pub fn connected(&self) -> bool {
-        self.service.dynamic_config().number_of_subscribers() >= 1
-            && self.event.dynamic_config().number_of_listeners() >= 1
+        self.service.dynamic_config().number_of_subscribers() >= self.receivers
+            && self.event.dynamic_config().number_of_listeners() >= self.receivers
     }
 
     /// Send one frame: loan exactly `records.len()` records in shared
@@ -162,7 +198,7 @@ pub struct Rx<S: Service = ipc::Service> {
     pub listener: Listener<S>,
 }
 
-fn open_pubsub<S: Service>(node: &Node<S>, name: &str) -> Result<PubSub<S>, String> {
+fn open_pubsub<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<PubSub<S>, String> {
     let sn = ServiceName::new(name).map_err(|e| format!("service {name}: {e:?}"))?;
     node.service_builder(&sn)
         .publish_subscribe::<[Record]>()
@@ -171,26 +207,26 @@ fn open_pubsub<S: Service>(node: &Node<S>, name: &str) -> Result<PubSub<S>, Stri
         .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
         .subscriber_max_borrowed_samples(2)
         .history_size(0)
-        .max_publishers(1)
-        .max_subscribers(2)
-        .max_nodes(4)
+        .max_publishers(ports.publishers)
+        .max_subscribers(ports.subscribers)
+        .max_nodes(ports.nodes)
         .open_or_create()
         .map_err(|e| format!("service {name}: {e:?}"))
 }
 
-fn open_event<S: Service>(node: &Node<S>, name: &str) -> Result<Event<S>, String> {
+fn open_event<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Event<S>, String> {
     let sn = ServiceName::new(name).map_err(|e| format!("event service {name}: {e:?}"))?;
     node.service_builder(&sn)
         .event()
-        .max_listeners(2)
-        .max_notifiers(2)
-        .max_nodes(4)
+        .max_listeners(ports.subscribers)
+        .max_notifiers(ports.publishers)
+        .max_nodes(ports.nodes)
         .open_or_create()
         .map_err(|e| format!("event service {name}: {e:?}"))
 }
 
-pub fn tx<S: Service>(node: &Node<S>, name: &str) -> Result<Tx<S>, String> {
-    let ps = open_pubsub(node, name)?;
+pub fn tx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Tx<S>, String> {
+    let ps = open_pubsub(node, name, ports)?;
     let publisher = ps
         .publisher_builder()
         .initial_max_slice_len(MAX_RECORDS)
@@ -199,19 +235,19 @@ pub fn tx<S: Service>(node: &Node<S>, name: &str) -> Result<Tx<S>, String> {
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .create()
         .map_err(|e| format!("publisher on {name}: {e:?}"))?;
-    let ev = open_event(node, name)?;
+    let ev = open_event(node, name, ports)?;
     let notifier = ev.notifier_builder().create().map_err(|e| format!("notifier on {name}: {e:?}"))?;
-    Ok(Tx { name: name.to_string(), service: ps, event: ev, publisher, notifier })
+    Ok(Tx { name: name.to_string(), service: ps, event: ev, publisher, notifier, receivers: ports.subscribers })
 }
 
-pub fn rx<S: Service>(node: &Node<S>, name: &str) -> Result<Rx<S>, String> {
-    let ps = open_pubsub(node, name)?;
+pub fn rx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Rx<S>, String> {
+    let ps = open_pubsub(node, name, ports)?;
     let subscriber = ps
         .subscriber_builder()
         .buffer_size(SUBSCRIBER_BUFFER)
         .create()
         .map_err(|e| format!("subscriber on {name}: {e:?}"))?;
-    let ev = open_event(node, name)?;
+    let ev = open_event(node, name, ports)?;
     let listener = ev.listener_builder().create().map_err(|e| format!("listener on {name}: {e:?}"))?;
     Ok(Rx { name: name.to_string(), subscriber, listener })
 }

@@ -43,11 +43,20 @@ fn multi_process_equals_in_process_on_every_fault_case() {
             &format!("name = \"a{fc}\"\nt_end_s = 1.5\nseed = {fc}\n[fault]\ncase = {fc}\n[links]\njitter = \"normal\"\njitter_ms = 20.0\nloss = 0.05\n"),
         ));
     }
-    scenarios.push(write_scenario(
-        &dir,
-        "dipfl-b",
-        "name = \"b\"\nt_end_s = 1.5\n[control]\nkind = \"distributed\"\nscenario = \"B\"\n[links]\nloss = 0.1\n",
-    ));
+    // Normal jitter can deliver a sample within its tick: the emulator
+    // then takes the plant's frame first (the same-tick round); the others
+    // have at least one tick of delay and the emulator works a tick ahead.
+    let mut lookahead = vec![false; 4];
+    for (name, body, ahead) in [
+        ("dipfl-a", "[control]\nkind = \"distributed\"\nscenario = \"A\"\n[links]\nloss = 0.1\n", true),
+        ("dipfl-b", "[control]\nkind = \"distributed\"\nscenario = \"B\"\n[links]\nloss = 0.1\n", true),
+        ("dipfl-c", "[control]\nkind = \"distributed\"\nscenario = \"C\"\n", true),
+        ("uniform", "[links]\njitter = \"uniform\"\njitter_ms = 5.0\nactuation_delay_ms = 2.0\nloss = 0.05\n", true),
+        ("zero-delay", "[control]\nkind = \"centralized\"\n[links]\nkind = \"constant\"\ndelay_ms = 0.0\n", false),
+    ] {
+        scenarios.push(write_scenario(&dir, name, &format!("name = \"{name}\"\nt_end_s = 1.5\n{body}")));
+        lookahead.push(ahead);
+    }
     for (i, sc) in scenarios.iter().enumerate() {
         let a = dir.join(format!("in{i}"));
         let b = dir.join(format!("mp{i}"));
@@ -58,6 +67,7 @@ fn multi_process_equals_in_process_on_every_fault_case() {
         let s: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(b.join("summary.json")).unwrap()).unwrap();
         assert_eq!(s["runner"]["complete"], true);
+        assert_eq!(s["runner"]["emulator_lookahead"], lookahead[i], "{}", sc.display());
         let t: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
         assert_eq!(s["mode_changes"], t["mode_changes"]);

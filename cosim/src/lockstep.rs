@@ -1,0 +1,839 @@
+//! The per-tick exchange of the multi-process lockstep, protocol v2
+//! (docs/protocol.md has it as a sequence to implement in any language).
+//!
+//! The emulator is off the plant's critical path. When every link that
+//! leaves the plant delivers at least one tick after sending (the default
+//! scenario's sensing delay is 10 ticks), what the links deliver at tick k
+//! depends only on what was sent before k, so the emulator prepares tick
+//! k's deliveries (and the central controller's round) while the plant
+//! integrates [k-1, k). Per tick the plant publishes its measurements once
+//! to everyone; each controller takes its tick's deliveries and the
+//! plant's frame and sends its ESS inputs straight to the plant. The
+//! plant's loop is one fan-out and one fan-in: one round trip.
+//!
+//! Every wait checks each frame's tick, phase, sender and scenario digest,
+//! gives up after the timeout naming who is silent (following who waits
+//! for whom to the one that is hung), and notices dead peers, a stopped
+//! run and a dead orchestrator.
+
+use crate::multi::{
+    Ctx, apply_injection, centre_area, check_orchestrator, dead_nodes, decode, digest64, encode, finite, header,
+    links_file, node, stop_requested,
+};
+use crate::results::{links_csv, modes_csv, write_trajectory};
+use crate::runner::{ControlSide, Msg, Outgoing, PlantSide, RunResult, Setup};
+use comm_emulator::{Emulator, Envelope};
+use iceoryx2::service::Service;
+use shared_types::services::{self, Ports, Rx, Tx};
+use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT, kind, phase};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// A participant's name in messages, from its sender id.
+pub fn sender_name(id: u32) -> String {
+    match id {
+        SENDER_PLANT => "plant-sim".into(),
+        SENDER_EMULATOR => "comm-emulator".into(),
+        c if c >= SENDER_CONTROLLER_BASE => format!("controller --area {}", c - SENDER_CONTROLLER_BASE + 1),
+        other => format!("sender {other}"),
+    }
+}
+
+/// Where a participant that has waited long says whom it waits for (in
+/// the run's shared-memory folder, with the run's prefix, so it goes with
+/// the run's files): a hung participant is then found by following who
+/// waits for whom.
+fn waiting_file(run: &str, id: u32) -> PathBuf {
+    PathBuf::from(format!("/dev/shm/cosim_{run}_waiting_{id}"))
+}
+
+/// Written by the first participant that stops the run; every wait looks
+/// for it, so a stop reaches participants no STOP frame reaches.
+fn stop_file(run: &str) -> PathBuf {
+    PathBuf::from(format!("/dev/shm/cosim_{run}_stopped"))
+}
+
+/// After this long without the expected frame a wait records whom it waits for.
+const WAIT_NOTE_AFTER: Duration = Duration::from_millis(100);
+
+/// How often this participant blocked in a wait (the wake-ups it cost).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Waits {
+    pub blocked: u64,
+}
+
+/// Frames one wait expects: tick `tick`, phase `phase`, one from each sender.
+struct Expect<'a> {
+    tick: u64,
+    phase: u32,
+    senders: &'a [u32],
+}
+
+/// The error of a wait that timed out: who is silent, and if that one
+/// itself waits for another, the chain to the one that is hung.
+fn silent_message(ctx: &Ctx, me: &str, missing: u32, tick: u64) -> String {
+    let mut chain = String::new();
+    let mut at = missing;
+    let mut seen = vec![missing];
+    while let Ok(text) = std::fs::read_to_string(waiting_file(&ctx.run_id, at)) {
+        let mut f = text.split_whitespace();
+        let (Some(Ok(next)), Some(Ok(t))) = (f.next().map(str::parse::<u32>), f.next().map(str::parse::<u64>)) else {
+            break;
+        };
+        if seen.contains(&next) {
+            break;
+        }
+        chain.push_str(&format!("; {} waits for {} (tick {t})", sender_name(at), sender_name(next)));
+        seen.push(next);
+        at = next;
+    }
+    let dead = dead_nodes_any(ctx);
+    let why = if !dead.is_empty() {
+        format!("; dead: {}", dead.join(", "))
+    } else if chain.is_empty() {
+        " (it is alive but silent: hung?)".to_string()
+    } else {
+        format!("{chain}; {} is alive but silent (hung?)", sender_name(at))
+    };
+    format!("{me}: no frame from {} for tick {tick} within {:?}{why}", sender_name(missing), ctx.timeout)
+}
+
+fn dead_nodes_any(ctx: &Ctx) -> Vec<String> {
+    // Liveness is a property of processes: ask the ipc variant (the local
+    // variant's threads cannot die alone).
+    dead_nodes::<iceoryx2::prelude::ipc::Service>(&ctx.run_id)
+}
+
+/// Stop every other participant: the STOP frame reaches the direct
+/// receivers, the stop file everyone else within one wait slice.
+fn announce_stop<S: Service>(ctx: &Ctx, me: &str, tick: u64, sender: u32, digest: u64, txs: &[&Tx<S>]) {
+    let p = stop_file(&ctx.run_id);
+    if !p.exists() {
+        let _ = std::fs::write(&p, format!("{me} {tick}\n"));
+    }
+    for tx in txs {
+        let _ = tx.send(header(tick, phase::STOP, sender, digest), &[]);
+    }
+}
+
+/// Receive the frames `exp` names, handing each frame's records to `on`
+/// (in place, in shared memory: nothing is copied), in whatever order
+/// they come.
+#[allow(clippy::too_many_arguments)]
+fn recv_frames<S: Service>(
+    ctx: &Ctx,
+    me: &str,
+    my_id: u32,
+    rx: &Rx<S>,
+    exp: Expect,
+    digest: u64,
+    waits: &mut Waits,
+    mut on: impl FnMut(usize, &[Record]) -> Result<(), String>,
+) -> Result<(), String> {
+    check_orchestrator(me, exp.tick)?;
+    let n = exp.senders.len();
+    let (tick, ph) = (exp.tick, exp.phase);
+    let mut have: u128 = 0;
+    let mut count = 0;
+    let start = Instant::now();
+    let mut last_check = start;
+    let mut noted = false;
+    let result = loop {
+        // Take everything that is ready before sleeping again.
+        while count < n {
+            let Some(sample) = rx.subscriber.receive().map_err(|e| format!("{me}: receive on {}: {e:?}", rx.name))?
+            else {
+                break;
+            };
+            let h: FrameHeader = *sample.user_header();
+            if h.phase == phase::STOP {
+                return Err(format!("{me}: {} stopped the run at tick {}", sender_name(h.sender), h.tick));
+            }
+            let i = exp.senders.iter().position(|&s| s == h.sender).ok_or_else(|| {
+                format!(
+                    "{me}: a frame from {} (tick {} phase {}) on {} was not expected; rejected",
+                    sender_name(h.sender),
+                    h.tick,
+                    h.phase,
+                    rx.name
+                )
+            })?;
+            if h.tick != tick || h.phase != ph || have & (1 << i) != 0 {
+                return Err(format!(
+                    "{me}: {} sent tick {} phase {} when tick {tick} phase {ph} was due; frame rejected",
+                    sender_name(h.sender),
+                    h.tick,
+                    h.phase
+                ));
+            }
+            if h.digest != digest {
+                return Err(format!(
+                    "{me}: {} runs another scenario (digest {:016x}, mine {digest:016x})",
+                    sender_name(h.sender),
+                    h.digest
+                ));
+            }
+            let recs = sample.payload();
+            if h.n_records as usize != recs.len() {
+                return Err(format!(
+                    "{me}: {}'s frame of tick {tick} says {} records and holds {}",
+                    sender_name(h.sender),
+                    h.n_records,
+                    recs.len()
+                ));
+            }
+            on(i, recs)?;
+            have |= 1 << i;
+            count += 1;
+        }
+        if count == n {
+            break Ok(());
+        }
+        if stop_requested() {
+            break Err(format!("{me}: stopped at tick {tick} on request"));
+        }
+        let missing = exp.senders[(0..n).find(|&i| have & (1 << i) == 0).unwrap_or(0)];
+        let waited = start.elapsed();
+        if waited >= ctx.timeout {
+            break Err(silent_message(ctx, me, missing, tick));
+        }
+        if waited >= WAIT_NOTE_AFTER {
+            if !noted {
+                noted = true;
+                let _ = std::fs::write(waiting_file(&ctx.run_id, my_id), format!("{missing} {tick}\n"));
+            }
+            if let Ok(t) = std::fs::read_to_string(stop_file(&ctx.run_id)) {
+                let (who, at) = t.trim().rsplit_once(' ').unwrap_or((t.trim(), "?"));
+                break Err(format!("{me}: {who} stopped the run at tick {at}"));
+            }
+        }
+        if last_check.elapsed() > Duration::from_millis(250) {
+            last_check = Instant::now();
+            check_orchestrator(me, tick)?;
+            let dead = dead_nodes::<S>(&ctx.run_id);
+            if !dead.is_empty() {
+                break Err(format!(
+                    "{me}: waiting for {} at tick {tick}: {} died",
+                    sender_name(missing),
+                    dead.join(", ")
+                ));
+            }
+        }
+        // A wake-up may be spurious: loop and look again, deadline by elapsed time.
+        let left = (ctx.timeout - waited).min(Duration::from_millis(100));
+        waits.blocked += 1;
+        rx.listener.timed_wait(|_| {}, left).map_err(|e| format!("{me}: wait on {}: {e:?}", rx.name))?;
+    };
+    if noted {
+        let _ = std::fs::remove_file(waiting_file(&ctx.run_id, my_id));
+    }
+    result
+}
+
+/// Wait until every sender's receivers are connected (samples sent before
+/// that would vanish), within the timeout; peers that die meanwhile are
+/// named within 100 ms.
+fn barrier<S: Service>(ctx: &Ctx, me: &str, txs: &[&Tx<S>]) -> Result<(), String> {
+    let start = Instant::now();
+    // Participants may be started by hand, one terminal at a time.
+    let limit = ctx.timeout.max(crate::multi::CONNECT_TIMEOUT);
+    let mut last_check = Instant::now();
+    while !txs.iter().all(|t| t.connected()) {
+        if stop_requested() {
+            return Err(format!("{me}: stopped on request while waiting for peers to connect"));
+        }
+        if last_check.elapsed() > Duration::from_millis(100) {
+            last_check = Instant::now();
+            check_orchestrator(me, 0)?;
+            let dead = dead_nodes::<S>(&ctx.run_id);
+            if !dead.is_empty() {
+                return Err(format!("{me}: while connecting (before tick 0): {} died", dead.join(", ")));
+            }
+            if let Ok(t) = std::fs::read_to_string(stop_file(&ctx.run_id)) {
+                return Err(format!("{me}: {} stopped the run while connecting", t.trim()));
+            }
+        }
+        if start.elapsed() > limit {
+            let missing: Vec<&str> = txs.iter().filter(|t| !t.connected()).map(|t| t.name.as_str()).collect();
+            return Err(format!("{me}: nobody connected to {} within {limit:?}", missing.join(", ")));
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    Ok(())
+}
+
+/// This process's context switches so far (voluntary: it slept, i.e. a
+/// wake-up; involuntary: it was preempted), from /proc/self/status.
+pub fn context_switches() -> (u64, u64) {
+    let text = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let field = |name: &str| {
+        text.lines().find_map(|l| l.strip_prefix(name)).and_then(|v| v.trim().parse::<u64>().ok()).unwrap_or(0)
+    };
+    (field("voluntary_ctxt_switches:"), field("nonvoluntary_ctxt_switches:"))
+}
+
+/// Write this participant's wait and wake-up counts (summed by `cosim run`).
+fn write_waits(ctx: &Ctx, id: u32, waits: &Waits, switches_at_start: (u64, u64)) {
+    let (v, n) = context_switches();
+    let text = format!(
+        "{} {} {}\n",
+        waits.blocked,
+        v.saturating_sub(switches_at_start.0),
+        n.saturating_sub(switches_at_start.1)
+    );
+    let _ = std::fs::write(ctx.out.join(format!("waits_{id}.txt")), text);
+}
+
+fn controller_ids(setup: &Setup) -> Vec<u32> {
+    (0..setup.areas.members.len()).map(|a| SENDER_CONTROLLER_BASE + a as u32).collect()
+}
+
+/// The plant process.
+pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
+    let me = "plant-sim";
+    let digest = digest64(setup);
+    let n_areas = setup.areas.members.len();
+    let node = node::<S>(ctx, me)?;
+    let tx = services::tx(&node, &services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas))?;
+    let rx = services::rx(&node, &services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas))?;
+    barrier(ctx, me, &[&tx])?;
+    let switches = context_switches();
+    let m = setup.n_generators();
+    let ctrls = controller_ids(setup);
+    let mut plant = PlantSide::new(setup)?;
+    let mut res = RunResult::new(setup, &plant.plant);
+    let mut out: Vec<Outgoing> = Vec::new();
+    let mut recs: Vec<Record> = Vec::new();
+    let mut u = vec![0.0; m];
+    let mut waits = Waits::default();
+    let loop_started = Instant::now();
+    let mut rt = Pacing { next_input: vec![0; n_areas], ..Default::default() };
+    let result = (|| -> Result<(), String> {
+        for k in 0..=setup.n_ticks {
+            plant.outgoing(setup, k, &mut out);
+            recs.clear();
+            recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
+            for g in 0..m {
+                recs.push(Record {
+                    link: u32::MAX,
+                    kind: kind::LOCAL,
+                    sample_tick: k,
+                    generator: g as u32,
+                    version: 0,
+                    f: [plant.meas.omega_pu[g], plant.meas.pe_pu[g], 0.0, 0.0],
+                });
+            }
+            match ctx.realtime {
+                None => {
+                    let sent = Instant::now();
+                    tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
+                    let exp = Expect { tick: k, phase: phase::INPUTS, senders: &ctrls };
+                    recv_frames(ctx, me, SENDER_PLANT, &rx, exp, digest, &mut waits, |a, r| {
+                        apply_inputs(setup, me, a, k, r, &mut u)
+                    })?;
+                    res.latency.record("loop_latency", "ns", sent.elapsed().as_nanos() as u64);
+                }
+                Some(factor) => realtime_tick(
+                    setup,
+                    ctx,
+                    me,
+                    k,
+                    factor,
+                    loop_started,
+                    (&tx, &rx),
+                    &recs,
+                    &mut rt,
+                    &mut u,
+                    &mut res,
+                )?,
+            }
+            res.record(&plant.meas);
+            if k < setup.n_ticks {
+                plant.step(&u)?;
+            }
+            res.record_inputs(plant.plant.u_applied_pu());
+        }
+        Ok(())
+    })();
+    let loop_s = loop_started.elapsed().as_secs_f64();
+    if let Some(factor) = ctx.realtime {
+        let ticks = res.t_s.len().saturating_sub(1) as f64;
+        let achieved = ticks * setup.tick_s / loop_s.max(1e-9);
+        for (name, v) in [("tick_start_lateness", &rt.start_lateness_ns), ("input_lateness", &rt.input_lateness_ns)] {
+            for &x in v {
+                res.latency.record(name, "ns", x);
+            }
+        }
+        let report = serde_json::json!({
+            "speed_requested": factor,
+            "real_time_factor_achieved": achieved,
+            "ticks": ticks,
+            "input_frames": rt.input_lateness_ns.len(),
+            "inputs_late": rt.late,
+            "late_inputs": rt.late_list.iter().take(1000).map(|(j, k)| serde_json::json!({"tick": j, "applied_at_tick": k})).collect::<Vec<_>>(),
+        });
+        std::fs::write(ctx.out.join("realtime.json"), report.to_string()).map_err(|e| format!("{me}: {e}"))?;
+    }
+    res.latency.write(&ctx.out.join("latency"))?;
+    std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n")).map_err(|e| format!("{me}: {e}"))?;
+    write_waits(ctx, SENDER_PLANT, &waits, switches);
+    // Results so far are kept in every case.
+    let f = std::fs::File::create(ctx.out.join("trajectory.csv")).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    write_trajectory(&res, std::io::BufWriter::new(f)).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    if result.is_err() {
+        announce_stop(ctx, me, plant.plant.tick(), SENDER_PLANT, digest, &[&tx]);
+    }
+    result
+}
+
+/// The ESS inputs of area `area`'s frame into `u` (every value checked: the
+/// memory is another process's).
+fn apply_inputs(setup: &Setup, me: &str, area: usize, k: u64, inbox: &[Record], u: &mut [f64]) -> Result<(), String> {
+    let m = setup.n_generators();
+    for r in inbox {
+        let g = r.generator as usize;
+        if r.kind != kind::INPUT || g >= m || setup.areas.area_of[g] != area || !r.f[0].is_finite() {
+            return Err(format!(
+                "{me}: input record {r:?} from controller --area {} at tick {k} rejected (kind, generator of another area, or value)",
+                area + 1
+            ));
+        }
+        u[g] = r.f[0];
+    }
+    Ok(())
+}
+
+/// Real-time bookkeeping of the plant.
+#[derive(Default)]
+struct Pacing {
+    /// Per area: the next tick whose inputs are awaited.
+    next_input: Vec<u64>,
+    start_lateness_ns: Vec<u64>,
+    input_lateness_ns: Vec<u64>,
+    late: u64,
+    /// (tick of the inputs, tick they were applied from) for late input frames.
+    late_list: Vec<(u64, u64)>,
+}
+
+/// One real-time tick of the plant: tick k starts at t0 + k * tick / factor;
+/// its inputs are due one tick later. Late inputs are applied when they
+/// arrive (the held ones meanwhile), as a real actuator would.
+#[allow(clippy::too_many_arguments)]
+fn realtime_tick<S: Service>(
+    setup: &Setup,
+    ctx: &Ctx,
+    me: &str,
+    k: u64,
+    factor: f64,
+    loop_started: Instant,
+    (tx, rx): (&Tx<S>, &Rx<S>),
+    recs: &[Record],
+    rt: &mut Pacing,
+    u: &mut [f64],
+    res: &mut RunResult,
+) -> Result<(), String> {
+    let digest = digest64(setup);
+    let tick_wall = Duration::from_secs_f64(setup.tick_s / factor);
+    let start_k = loop_started + tick_wall * k as u32;
+    let now = Instant::now();
+    if now < start_k {
+        std::thread::sleep(start_k - now);
+    }
+    check_orchestrator(me, k)?;
+    if stop_requested() {
+        return Err(format!("{me}: stopped at tick {k} on request"));
+    }
+    let begun = Instant::now();
+    rt.start_lateness_ns.push(begun.saturating_duration_since(start_k).as_nanos() as u64);
+    tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), recs)?;
+    let deadline = start_k + tick_wall;
+    while rt.next_input.iter().any(|&j| j <= k) {
+        if let Some(sample) = rx.subscriber.receive().map_err(|e| format!("{me}: receive: {e:?}"))? {
+            let h: FrameHeader = *sample.user_header();
+            if h.phase == phase::STOP {
+                return Err(format!("{me}: {} stopped the run at tick {}", sender_name(h.sender), h.tick));
+            }
+            let a = h.sender.wrapping_sub(SENDER_CONTROLLER_BASE) as usize;
+            if a >= rt.next_input.len()
+                || h.phase != phase::INPUTS
+                || h.tick != rt.next_input[a]
+                || h.digest != digest
+                || h.n_records as usize != sample.payload().len()
+            {
+                return Err(format!(
+                    "{me}: unexpected frame from {} tick {} phase {}; rejected",
+                    sender_name(h.sender),
+                    h.tick,
+                    h.phase
+                ));
+            }
+            apply_inputs(setup, me, a, k, sample.payload(), u)?;
+            drop(sample);
+            let arrived = Instant::now();
+            let due = loop_started + tick_wall * (h.tick as u32 + 1);
+            rt.input_lateness_ns.push(arrived.saturating_duration_since(due).as_nanos() as u64);
+            if h.tick < k {
+                rt.late += 1;
+                rt.late_list.push((h.tick, k));
+            }
+            res.latency.record(
+                "loop_latency",
+                "ns",
+                arrived.saturating_duration_since(loop_started + tick_wall * h.tick as u32).as_nanos() as u64,
+            );
+            rt.next_input[a] += 1;
+            continue;
+        }
+        let now = Instant::now();
+        let oldest = rt.next_input.iter().copied().min().unwrap_or(k);
+        if now >= deadline {
+            if now.duration_since(deadline) > ctx.timeout {
+                let a = rt.next_input.iter().position(|&j| j == oldest).unwrap_or(0);
+                return Err(format!(
+                    "{me}: no inputs from controller --area {} for tick {oldest} within {:?} of their deadline",
+                    a + 1,
+                    ctx.timeout
+                ));
+            }
+            // Go on with the held inputs; a small wait keeps the lag
+            // bounded by the controllers' pace.
+            if k - oldest < 2 {
+                break;
+            }
+        }
+        let left = if now < deadline { deadline - now } else { Duration::from_millis(1) };
+        rx.listener
+            .timed_wait(|_| {}, left.min(Duration::from_millis(100)))
+            .map_err(|e| format!("{me}: wait: {e:?}"))?;
+    }
+    Ok(())
+}
+
+/// The channel-emulator process: it owns the links, so every message on a
+/// link passes it; it works one tick ahead of the plant where the links
+/// allow it (see the module's comment).
+pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
+    let me = "comm-emulator";
+    let digest = digest64(setup);
+    let node = node::<S>(ctx, me)?;
+    let n_areas = setup.areas.members.len();
+    let from_plant = services::rx(&node, &services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas))?;
+    let from_ctrl = services::rx(&node, &services::ctrl_to_emu(&ctx.run_id), Ports::ctrls_to_one(n_areas))?;
+    let to_ctrl: Vec<Tx<S>> = (0..n_areas)
+        .map(|a| services::tx(&node, &services::emu_to_ctrl(&ctx.run_id, a + 1), Ports::ONE_TO_ONE))
+        .collect::<Result<_, _>>()?;
+    let (control, control_ack) = services::control_rx(&node, &ctx.run_id)?;
+    let txs: Vec<&Tx<S>> = to_ctrl.iter().collect();
+    barrier(ctx, me, &txs)?;
+    let switches = context_switches();
+    let link_names = setup.link_names();
+    // The run's link names, for `cosim inject` to check selectors against
+    // before it sends anything (removed with the run's other files).
+    let listing: String = link_names.iter().map(|n| format!("{n}\n")).collect();
+    let _ = std::fs::write(links_file(&ctx.run_id), listing);
+    let mut injections: Vec<String> = Vec::new();
+    let m = setup.n_generators();
+    let centre = centre_area(setup);
+    let area_of_dest = |link: usize| match setup.destination(link) {
+        Some(g) => setup.areas.area_of[g],
+        None => centre,
+    };
+    let lookahead = setup.plant_links_have_lookahead();
+    let centre_id = [SENDER_CONTROLLER_BASE + centre as u32];
+    let plant_id = [SENDER_PLANT];
+    let ref_ids: Vec<u32> =
+        (0..n_areas).filter(|&a| setup.area_sends_references(a)).map(|a| SENDER_CONTROLLER_BASE + a as u32).collect();
+    let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?;
+    let mut delivered: Vec<Envelope<Msg>> = Vec::new();
+    let mut per_area: Vec<Vec<Record>> = vec![Vec::new(); n_areas];
+    let mut refs: Vec<(usize, u64, Msg)> = Vec::new();
+    let mut waits = Waits::default();
+    let mut stopped_at = 0;
+    let mut latency = crate::latency::Recorder::default();
+    let residence_us =
+        |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
+    let result = (|| -> Result<(), String> {
+        // The plant's frame of tick k: its sensor samples and status enter the links.
+        let take_plant = |k: u64, emu: &mut Emulator<Msg>, waits: &mut Waits| -> Result<(), String> {
+            let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &plant_id };
+            recv_frames(ctx, me, SENDER_EMULATOR, &from_plant, exp, digest, waits, |_, recs| {
+                for r in recs {
+                    if r.kind == kind::LOCAL {
+                        if r.generator as usize >= m || !r.f.iter().all(|x| x.is_finite()) {
+                            return Err(format!("{me}: local measurement {r:?} at tick {k} rejected"));
+                        }
+                    } else {
+                        let (l, st, msg) = decode(setup, me, k, r)?;
+                        let _ = emu.send(l, k, st, msg);
+                    }
+                }
+                Ok(())
+            })
+        };
+        for k in 0..=setup.n_ticks {
+            stopped_at = k;
+            // Live injections take effect at the start of the tick, before
+            // anything is sent at it.
+            while let Some(sample) = control.receive().map_err(|e| format!("{me}: control: {e:?}"))? {
+                let inj = *sample.payload();
+                drop(sample);
+                match apply_injection(&mut emu, &link_names, &inj, k) {
+                    Ok(line) => injections.push(line),
+                    Err(e) => injections.push(format!("{k},rejected,\"{}\",0,0,0", e.replace('"', "'"))),
+                }
+                let _ = control_ack.notify();
+            }
+            if !lookahead {
+                // A plant link can deliver within the tick: its frame first (a same-tick round).
+                take_plant(k, &mut emu, &mut waits)?;
+            }
+            // Deliveries before the central commands (A); the centre's
+            // area gets its part, sends its commands, and the emulator
+            // releases what they made due (B). The emulator sees the same
+            // sends per link, in the same order, as in one process.
+            for recs in per_area.iter_mut() {
+                recs.clear();
+            }
+            emu.deliver_due(k, &mut delivered);
+            for env in delivered.drain(..) {
+                latency.record("emulator_residence", "us_sim", residence_us(&env));
+                per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
+            }
+            if setup.has_central() && k >= setup.activate_tick {
+                to_ctrl[centre].send(header(k, phase::DELIVER_A, SENDER_EMULATOR, digest), &per_area[centre])?;
+                per_area[centre].clear();
+                let exp = Expect { tick: k, phase: phase::COMMANDS, senders: &centre_id };
+                recv_frames(ctx, me, SENDER_EMULATOR, &from_ctrl, exp, digest, &mut waits, |_, recs| {
+                    for r in recs {
+                        let (l, st, msg) = decode(setup, me, k, r)?;
+                        let _ = emu.send(l, k, st, msg);
+                    }
+                    Ok(())
+                })?;
+                emu.deliver_due(k, &mut delivered);
+                for env in delivered.drain(..) {
+                    latency.record("emulator_residence", "us_sim", residence_us(&env));
+                    per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
+                }
+            }
+            for (a, tx) in to_ctrl.iter().enumerate() {
+                tx.send(header(k, phase::DELIVER_B, SENDER_EMULATOR, digest), &per_area[a])?;
+            }
+            if lookahead {
+                take_plant(k, &mut emu, &mut waits)?;
+            }
+            // Scenario B heads' references enter their links in link order,
+            // as in the in-process runner.
+            if k >= setup.activate_tick && !ref_ids.is_empty() {
+                refs.clear();
+                let exp = Expect { tick: k, phase: phase::REFERENCES, senders: &ref_ids };
+                recv_frames(ctx, me, SENDER_EMULATOR, &from_ctrl, exp, digest, &mut waits, |_, recs| {
+                    for r in recs {
+                        refs.push(decode(setup, me, k, r)?);
+                    }
+                    Ok(())
+                })?;
+                refs.sort_by_key(|r| r.0);
+                for (l, st, msg) in refs.drain(..) {
+                    let _ = emu.send(l, k, st, msg);
+                }
+            }
+        }
+        Ok(())
+    })();
+    latency.write(&ctx.out.join("latency"))?;
+    write_waits(ctx, SENDER_EMULATOR, &waits, switches);
+    let mut log = String::from("tick,kind,selector,links,extra_delay_ms,loss\n");
+    for l in &injections {
+        log.push_str(l);
+        log.push('\n');
+    }
+    std::fs::write(ctx.out.join("injections.csv"), log).map_err(|e| format!("{me}: injections.csv: {e}"))?;
+    let counters: Vec<_> = (0..emu.n_links()).map(|l| emu.counters(l)).collect();
+    std::fs::write(ctx.out.join("links.csv"), links_csv(&setup.link_names(), &counters))
+        .map_err(|e| format!("{me}: links.csv: {e}"))?;
+    if result.is_err() {
+        announce_stop(ctx, me, stopped_at, SENDER_EMULATOR, digest, &txs);
+    }
+    result
+}
+
+/// One area's controller process (area 0-based).
+pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), String> {
+    let n_areas = setup.areas.members.len();
+    if area >= n_areas {
+        return Err(format!("controller --area {}: the scenario has {n_areas} areas", area + 1));
+    }
+    let me = format!("controller --area {}", area + 1);
+    let my_id = SENDER_CONTROLLER_BASE + area as u32;
+    let digest = digest64(setup);
+    let node = node::<S>(ctx, &format!("controller-{}", area + 1))?;
+    let hosts_centre = setup.has_central() && area == centre_area(setup);
+    let sends_refs = setup.area_sends_references(area);
+    let deliveries = services::rx(&node, &services::emu_to_ctrl(&ctx.run_id, area + 1), Ports::ONE_TO_ONE)?;
+    let measurements = services::rx(&node, &services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas))?;
+    let to_plant = services::tx(&node, &services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas))?;
+    let to_emu = if hosts_centre || sends_refs {
+        Some(services::tx(&node, &services::ctrl_to_emu(&ctx.run_id), Ports::ctrls_to_one(n_areas))?)
+    } else {
+        None
+    };
+    let mut txs: Vec<&Tx<S>> = vec![&to_plant];
+    txs.extend(to_emu.iter());
+    barrier(ctx, &me, &txs)?;
+    let switches = context_switches();
+    let m = setup.n_generators();
+    let agents = setup.areas.members[area].clone();
+    let mut ctrl = ControlSide::new(setup, agents.clone(), hosts_centre)?;
+    ctrl.series_suffix = format!("_area{}", area + 1);
+    let mut local = plant_sim::Measurements { omega_pu: vec![1.0; m], pe_pu: vec![0.0; m], ..Default::default() };
+    let mut out: Vec<Outgoing> = Vec::new();
+    let mut recs: Vec<Record> = Vec::new();
+    let mut u = vec![0.0; m];
+    let mut waits = Waits::default();
+    let emu_id = [SENDER_EMULATOR];
+    let plant_id = [SENDER_PLANT];
+    let take = |ctrl: &mut ControlSide, inbox: &[Record], k: u64| -> Result<(), String> {
+        for r in inbox {
+            let (link, st, payload) = decode(setup, &me, k, r)?;
+            ctrl.receive(setup, Envelope { link, seq: 0, sample_tick: st, sent_tick: k, deliver_tick: k, payload })?;
+        }
+        Ok(())
+    };
+    let result = (|| -> Result<(), String> {
+        for k in 0..=setup.n_ticks {
+            if hosts_centre && k >= setup.activate_tick {
+                let exp = Expect { tick: k, phase: phase::DELIVER_A, senders: &emu_id };
+                recv_frames(ctx, &me, my_id, &deliveries, exp, digest, &mut waits, |_, r| take(&mut ctrl, r, k))?;
+                ctrl.central_commands(setup, k, &mut out);
+                recs.clear();
+                recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
+                if let Some(tx) = &to_emu {
+                    tx.send(header(k, phase::COMMANDS, my_id, digest), &recs)?;
+                }
+            }
+            let exp = Expect { tick: k, phase: phase::DELIVER_B, senders: &emu_id };
+            recv_frames(ctx, &me, my_id, &deliveries, exp, digest, &mut waits, |_, r| take(&mut ctrl, r, k))?;
+            // The plant's frame: this area's local measurements (no delay).
+            let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &plant_id };
+            recv_frames(ctx, &me, my_id, &measurements, exp, digest, &mut waits, |_, inbox| {
+                for r in inbox.iter().filter(|r| r.kind == kind::LOCAL) {
+                    let g = r.generator as usize;
+                    if g >= m {
+                        return Err(format!("{me}: local measurement of generator {g} at tick {k} rejected"));
+                    }
+                    if agents.contains(&g) {
+                        finite(&me, "a local measurement", &r.f, k)?;
+                        local.omega_pu[g] = r.f[0];
+                        local.pe_pu[g] = r.f[1];
+                    }
+                }
+                Ok(())
+            })?;
+            ctrl.agent_inputs(setup, k, &local, &mut u);
+            recs.clear();
+            for &g in &agents {
+                recs.push(Record {
+                    link: u32::MAX,
+                    kind: kind::INPUT,
+                    sample_tick: k,
+                    generator: g as u32,
+                    version: 0,
+                    f: [u[g], 0.0, 0.0, 0.0],
+                });
+            }
+            to_plant.send(header(k, phase::INPUTS, my_id, digest), &recs)?;
+            if sends_refs && k >= setup.activate_tick {
+                ctrl.references(setup, k, &mut out);
+                recs.clear();
+                recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
+                if let Some(tx) = &to_emu {
+                    tx.send(header(k, phase::REFERENCES, my_id, digest), &recs)?;
+                }
+            }
+        }
+        Ok(())
+    })();
+    ctrl.latency.write(&ctx.out.join("latency"))?;
+    write_waits(ctx, my_id, &waits, switches);
+    std::fs::write(ctx.out.join(format!("modes_area{}.csv", area + 1)), modes_csv(&ctrl.mode_changes))
+        .map_err(|e| format!("{me}: modes: {e}"))?;
+    if result.is_err() {
+        announce_stop(ctx, &me, 0, my_id, digest, &txs);
+    }
+    result
+}
+
+/// The bare-IPC floor for benchmarks: `rounds` ping-pong round trips
+/// between two processes over the same kind of services, QoS and blocking
+/// waits as the lockstep. The ping side returns the round-trip times.
+pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, String> {
+    let me = if ping { "ping" } else { "pong" };
+    let node = node::<S>(ctx, me)?;
+    let (out_name, in_name) = if ping { ("ping->pong", "pong->ping") } else { ("pong->ping", "ping->pong") };
+    let tx = services::tx(&node, &format!("cosim/{}/{out_name}", ctx.run_id), Ports::ONE_TO_ONE)?;
+    let rx = services::rx(&node, &format!("cosim/{}/{in_name}", ctx.run_id), Ports::ONE_TO_ONE)?;
+    barrier(ctx, me, &[&tx])?;
+    let (my_id, peer_id) = if ping { ([SENDER_PLANT], [SENDER_EMULATOR]) } else { ([SENDER_EMULATOR], [SENDER_PLANT]) };
+    let mut waits = Waits::default();
+    let mut times = Vec::with_capacity(rounds.min(crate::limits::MAX_PING_PONG_ROUNDS) as usize);
+    let rec = [Record::EMPTY];
+    for k in 0..rounds {
+        if ping {
+            let t = Instant::now();
+            tx.send(header(k, phase::PLANT_OUT, my_id[0], 0), &rec)?;
+            let exp = Expect { tick: k, phase: phase::INPUTS, senders: &peer_id };
+            recv_frames(ctx, me, my_id[0], &rx, exp, 0, &mut waits, |_, _| Ok(()))?;
+            times.push(t.elapsed());
+        } else {
+            let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &peer_id };
+            recv_frames(ctx, me, my_id[0], &rx, exp, 0, &mut waits, |_, _| Ok(()))?;
+            tx.send(header(k, phase::INPUTS, my_id[0], 0), &rec)?;
+        }
+    }
+    Ok(times)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2::prelude::local::Service as Local;
+
+    /// A frame of another tick (a delayed one injected on purpose) is
+    /// refused with both ticks named, never used.
+    #[test]
+    fn a_frame_of_another_tick_is_refused() {
+        let ctx = Ctx {
+            run_id: format!("lt{}", std::process::id()),
+            timeout: Duration::from_secs(5),
+            out: std::env::temp_dir(),
+            realtime: None,
+        };
+        let node = node::<Local>(&ctx, "t").unwrap();
+        let name = format!("cosim/{}/test", ctx.run_id);
+        let tx = services::tx(&node, &name, Ports::ONE_TO_ONE).unwrap();
+        let rx = services::rx(&node, &name, Ports::ONE_TO_ONE).unwrap();
+        let mut waits = Waits::default();
+        let id = [SENDER_PLANT];
+        // The frame of tick 4 arrives where tick 5 is due.
+        tx.send(header(4, phase::PLANT_OUT, SENDER_PLANT, 9), &[Record::EMPTY]).unwrap();
+        let mut used = false;
+        let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _| {
+            used = true;
+            Ok(())
+        })
+        .unwrap_err();
+        assert!(e.contains("sent tick 4 phase 1 when tick 5 phase 1 was due; frame rejected"), "{e}");
+        assert!(!used);
+        // The right tick from the wrong sender, and another scenario, are refused too.
+        tx.send(header(5, phase::PLANT_OUT, SENDER_EMULATOR, 9), &[]).unwrap();
+        let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _| Ok(())).unwrap_err();
+        assert!(e.contains("was not expected"), "{e}");
+        tx.send(header(5, phase::PLANT_OUT, SENDER_PLANT, 8), &[]).unwrap();
+        let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _| Ok(())).unwrap_err();
+        assert!(e.contains("another scenario"), "{e}");
+    }
+}
