@@ -21,9 +21,9 @@ import time
 
 import iceoryx2 as iox2
 
-MAX_RECORDS = 1024
 KIND_LOCAL, KIND_INPUT = 5, 6
-PHASE_DELIVER_B, PHASE_INPUTS, PHASE_STOP = 4, 5, 7
+PHASE_PLANT_OUT, PHASE_DELIVER_B, PHASE_INPUTS, PHASE_STOP = 1, 4, 5, 7
+SENDER_PLANT, SENDER_EMULATOR = 0, 1
 
 
 class Record(ctypes.Structure):
@@ -61,21 +61,46 @@ class FrameHeader(ctypes.Structure):
 assert ctypes.sizeof(Record) == 56 and ctypes.sizeof(FrameHeader) == 32
 
 
-def open_services(node, name):
-    svc = (node.service_builder(iox2.ServiceName.new(name))
+def open_service(node, svc_info, buffer):
+    """A service as every participant opens it (the numbers come from
+    `cosim external-info`: services must be opened with the same ones)."""
+    name = iox2.ServiceName.new(svc_info["name"])
+    svc = (node.service_builder(name)
            .publish_subscribe(iox2.Slice[Record])
            .user_header(FrameHeader)
            .enable_safe_overflow(False)
-           .subscriber_max_buffer_size(4)
+           .subscriber_max_buffer_size(buffer)
            .subscriber_max_borrowed_samples(2)
            .history_size(0)
-           .max_publishers(1)
-           .max_subscribers(2)
-           .max_nodes(4)
+           .max_publishers(svc_info["max_publishers"])
+           .max_subscribers(svc_info["max_subscribers"])
+           .max_nodes(svc_info["max_nodes"])
            .open_or_create())
-    ev = (node.service_builder(iox2.ServiceName.new(name)).event()
-          .max_listeners(2).max_notifiers(2).max_nodes(4).open_or_create())
+    ev = (node.service_builder(name).event()
+          .max_listeners(svc_info["max_subscribers"])
+          .max_notifiers(svc_info["max_publishers"])
+          .max_nodes(svc_info["max_nodes"])
+          .open_or_create())
     return svc, ev
+
+
+def receive(sub, listener, k, phase, sender, digest, timeout_s):
+    """The frame of tick k and `phase` from `sender`; every header field is
+    checked (a wake-up may be spurious: loop)."""
+    start = time.monotonic()
+    while True:
+        sample = sub.receive()
+        if sample is not None:
+            break
+        if time.monotonic() - start > timeout_s:
+            sys.exit(f"no frame (phase {phase}) for tick {k} within {timeout_s} s")
+        listener.timed_wait(iox2.Duration.from_millis(100))
+    h = sample.user_header().contents
+    if h.phase == PHASE_STOP:
+        sys.exit(f"the run was stopped at tick {h.tick}")
+    if h.tick != k or h.phase != phase or h.sender != sender or h.digest != digest:
+        sys.exit(f"unexpected frame tick {h.tick} phase {h.phase} sender {h.sender} at tick {k}")
+    return sample
 
 
 def main():
@@ -93,37 +118,36 @@ def main():
     cfg = iox2.config.default()
     cfg.global_cfg.prefix = iox2.FileName.new(f"cosim_{args.run}_")
     node = iox2.NodeBuilder.new().name(iox2.NodeName.new(f"py-controller-{info['area']}")).config(cfg).create(iox2.ServiceType.Ipc)
-    rx_name = info["services"]["receive"].replace("<run>", args.run)
-    tx_name = info["services"]["send"].replace("<run>", args.run)
-    rx_svc, rx_ev = open_services(node, rx_name)
-    tx_svc, tx_ev = open_services(node, tx_name)
-    sub = rx_svc.subscriber_builder().buffer_size(4).create()
-    listener = rx_ev.listener_builder().create()
-    pub = (tx_svc.publisher_builder().initial_max_slice_len(MAX_RECORDS)
+    services = info["services"]
+    if services["links"]["needed"]:
+        sys.exit("this example sends nothing on links (no central commands, no references)")
+    for key in ("deliveries", "measurements", "inputs"):
+        services[key]["name"] = services[key]["name"].replace("<run>", args.run)
+    buffer, max_records = services["subscriber_buffer"], services["max_records"]
+    d_svc, d_ev = open_service(node, services["deliveries"], buffer)
+    m_svc, m_ev = open_service(node, services["measurements"], buffer)
+    u_svc, u_ev = open_service(node, services["inputs"], buffer)
+    d_sub = d_svc.subscriber_builder().buffer_size(buffer).create()
+    d_listener = d_ev.listener_builder().create()
+    m_sub = m_svc.subscriber_builder().buffer_size(buffer).create()
+    m_listener = m_ev.listener_builder().create()
+    pub = (u_svc.publisher_builder().initial_max_slice_len(max_records)
            .allocation_strategy(iox2.AllocationStrategy.Static).max_loaned_samples(2).create())
-    notifier = tx_ev.notifier_builder().create()
+    notifier = u_ev.notifier_builder().create()
 
     omega = {g: 1.0 for g, _ in gens}
     try:
         for k in range(ticks):
-            # Receive phase 4 of tick k (a wake-up may be spurious: loop).
-            start = time.monotonic()
-            while True:
-                sample = sub.receive()
-                if sample is not None:
-                    break
-                if time.monotonic() - start > args.timeout_s:
-                    sys.exit(f"no frame from the emulator for tick {k}")
-                listener.timed_wait(iox2.Duration.from_millis(100))
-            h = sample.user_header().contents
-            if h.phase == PHASE_STOP:
-                sys.exit(f"the emulator stopped the run at tick {h.tick}")
-            if h.tick != k or h.phase != PHASE_DELIVER_B or h.digest != digest:
-                sys.exit(f"unexpected frame tick {h.tick} phase {h.phase} at tick {k}")
+            # Protocol v2 (docs/protocol.md): the tick's deliveries from the
+            # emulator (nothing this law uses, but they must be taken), then
+            # the plant's frame with the local measurements.
+            sample = receive(d_sub, d_listener, k, PHASE_DELIVER_B, SENDER_EMULATOR, digest, args.timeout_s)
+            del sample
+            sample = receive(m_sub, m_listener, k, PHASE_PLANT_OUT, SENDER_PLANT, digest, args.timeout_s)
             recs = sample.payload()
             for i in range(recs.len()):
                 r = recs[i]
-                if r.kind == KIND_LOCAL:
+                if r.kind == KIND_LOCAL and r.generator in omega:
                     omega[r.generator] = r.f[0]
             del sample
             # Eq. (26), zero before activation, as the Rust controller.
@@ -138,9 +162,9 @@ def main():
             notifier.notify()
     finally:
         # Release the ports, or the node is left behind as dead (iceoryx2 notes).
-        for port in (pub, sub):
+        for port in (pub, d_sub, m_sub):
             port.delete()
-        del notifier, listener, pub, sub, rx_svc, tx_svc, rx_ev, tx_ev, node
+        del notifier, d_listener, m_listener, pub, d_sub, m_sub, d_svc, m_svc, u_svc, d_ev, m_ev, u_ev, node
 
 
 if __name__ == "__main__":
