@@ -16,6 +16,29 @@ use std::process::Command;
 pub enum BenchCommand {
     /// Controller and loop latency percentiles next to a bare IPC ping-pong.
     Latency(LatencyArgs),
+    /// Lockstep speed: the default scenario in one process and across
+    /// processes, next to a bare iceoryx2 ping-pong, in one run.
+    Lockstep(LockstepArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct LockstepArgs {
+    /// Simulated seconds per run (at the default 1 ms tick).
+    #[arg(long, default_value_t = 10.0)]
+    pub t_end: f64,
+    /// Runs of each kind; the best is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
+    /// Ping-pong round trips for the floor.
+    #[arg(long, default_value_t = 20000)]
+    pub rounds: u64,
+    /// Also measure a spin-then-block wait (--wait spin:US) on the smallest
+    /// multi-process run (one control area: plant, emulator, one controller).
+    #[arg(long)]
+    pub spin_us: Option<u64>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -32,7 +55,10 @@ pub struct LatencyArgs {
 }
 
 pub fn run(cmd: BenchCommand) -> Result<(), String> {
-    let BenchCommand::Latency(args) = cmd;
+    let args = match cmd {
+        BenchCommand::Latency(a) => a,
+        BenchCommand::Lockstep(a) => return lockstep(a),
+    };
     if !(1..=cosim::limits::MAX_PING_PONG_ROUNDS).contains(&args.rounds) {
         return Err(format!("--rounds {}: use 1 to {} round trips", args.rounds, cosim::limits::MAX_PING_PONG_ROUNDS));
     }
@@ -138,4 +164,181 @@ pub fn run_latency_png(latency_dir: &std::path::Path, path: &std::path::Path) ->
         }
     }
     latency_png(&shown, path)
+}
+
+/// One multi-process run's figures, from its summary.json.
+struct MpRun {
+    loop_s: f64,
+    wakeups_per_tick: f64,
+    blocking_waits_per_tick: f64,
+    loop_latency_us: [f64; 3],
+}
+
+fn multi_process_run(
+    exe: &std::path::Path,
+    scenario: &std::path::Path,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> Result<MpRun, String> {
+    let st = Command::new(exe)
+        .arg("run")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .arg("--force")
+        .args(extra)
+        .output()
+        .map_err(|e| e.to_string())?;
+    if !st.status.success() {
+        return Err(format!("the benchmark run failed: {}", String::from_utf8_lossy(&st.stderr)));
+    }
+    let text = std::fs::read_to_string(out.join("summary.json")).map_err(|e| e.to_string())?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let f = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
+    let ll = &v["latency"]["loop_latency"];
+    Ok(MpRun {
+        loop_s: f(&v["runner"]["loop_wall_time_s"]),
+        wakeups_per_tick: f(&v["runner"]["wakeups_per_tick"]),
+        blocking_waits_per_tick: f(&v["runner"]["blocking_waits_per_tick"]),
+        loop_latency_us: [f(&ll["p50"]), f(&ll["p99"]), f(&ll["p99_9"])],
+    })
+}
+
+/// `cosim bench lockstep`: the loop's own cost, side by side with the
+/// transport's floor measured in the same run. Nothing passes or fails.
+fn lockstep(args: LockstepArgs) -> Result<(), String> {
+    if !(args.t_end.is_finite() && args.t_end > 0.0 && args.t_end <= 600.0) {
+        return Err(format!("--t-end {}: use 0 to 600 s", args.t_end));
+    }
+    if !(1..=20).contains(&args.repeat) {
+        return Err(format!("--repeat {}: use 1 to 20", args.repeat));
+    }
+    if !(1..=cosim::limits::MAX_PING_PONG_ROUNDS).contains(&args.rounds) {
+        return Err(format!("--rounds {}: use 1 to {}", args.rounds, cosim::limits::MAX_PING_PONG_ROUNDS));
+    }
+    if let Some(us) = args.spin_us
+        && !(1..=10_000).contains(&us)
+    {
+        return Err(format!("--spin-us {us}: use 1 to 10000"));
+    }
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    // A scratch folder of this program's own, removed at the end.
+    let tmp = std::env::temp_dir().join(format!("cosim-bench-lockstep-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let result = lockstep_in(&args, &exe, &tmp);
+    let _ = std::fs::remove_dir_all(&tmp);
+    result
+}
+
+fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path) -> Result<(), String> {
+    let sc = tmp.join("default.toml");
+    std::fs::write(&sc, format!("name = \"bench\"\nt_end_s = {}\n", args.t_end)).map_err(|e| e.to_string())?;
+    let s = cosim::scenario::Scenario::from_toml(&std::fs::read_to_string(&sc).map_err(|e| e.to_string())?, "bench")?;
+    let case = plant_sim::Case::ne39();
+    let ticks = s.t_end_s / (s.tick_ms * 1e-3);
+    let mut in_proc = f64::INFINITY;
+    for _ in 0..args.repeat {
+        let t = std::time::Instant::now();
+        cosim::runner::run_in_process(&s, &case)?;
+        in_proc = in_proc.min(t.elapsed().as_secs_f64());
+    }
+    let best = |runs: Vec<MpRun>| runs.into_iter().min_by(|a, b| a.loop_s.total_cmp(&b.loop_s));
+    let mut mp = Vec::new();
+    for i in 0..args.repeat {
+        mp.push(multi_process_run(exe, &sc, &tmp.join(format!("mp{i}")), &[])?);
+    }
+    let mp = best(mp).ok_or("no multi-process run")?;
+    let spin = match args.spin_us {
+        Some(us) => {
+            let small = tmp.join("one-area.toml");
+            std::fs::write(&small, format!("name = \"bench\"\nt_end_s = {}\n[control]\nareas = 1\n", args.t_end))
+                .map_err(|e| e.to_string())?;
+            let w = format!("spin:{us}");
+            let mut block = Vec::new();
+            let mut spun = Vec::new();
+            for i in 0..args.repeat {
+                block.push(multi_process_run(exe, &small, &tmp.join(format!("b{i}")), &[])?);
+                spun.push(multi_process_run(exe, &small, &tmp.join(format!("s{i}")), &["--wait", &w])?);
+            }
+            Some((us, best(block).ok_or("no run")?, best(spun).ok_or("no run")?))
+        }
+        None => None,
+    };
+    // The floor: a bare ping-pong between two processes, same services and waits.
+    let run = format!("bls{}", std::process::id());
+    let rounds = args.rounds.to_string();
+    let pp_dir = tmp.join("pingpong");
+    let mut pong = Command::new(exe)
+        .args(["participant", "--role", "pong", "--run", &run, "--rounds", &rounds, "--out"])
+        .arg(&pp_dir)
+        .spawn()
+        .map_err(|e| e.to_string())?;
+    let ping = Command::new(exe)
+        .args(["participant", "--role", "ping", "--run", &run, "--rounds", &rounds, "--out"])
+        .arg(&pp_dir)
+        .output()
+        .map_err(|e| e.to_string())?;
+    let _ = pong.wait();
+    let _ = cosim::multi::remove_run_files(&run);
+    if !ping.status.success() {
+        return Err(format!("ping-pong failed: {}", String::from_utf8_lossy(&ping.stderr)));
+    }
+    let pp = read_hlog(&pp_dir.join("latency").join("ping_pong_round_trip.hlog"))?;
+    let rtt_p50_us = pp.value_at_quantile(0.5) as f64 / 1e3;
+    let rtt_mean_us = pp.mean() / 1e3;
+    let ipc_per_step = (mp.loop_s - in_proc) / ticks * 1e6 / rtt_mean_us;
+    let j = serde_json::json!({
+        "scenario": "default (NE-39 two-axis, adaptive PFL, 4 areas, fibre links), 6 processes",
+        "ticks": ticks,
+        "in_process_steps_per_s": ticks / in_proc,
+        "multi_process_steps_per_s": ticks / mp.loop_s,
+        "ping_pong_rtt_p50_us": rtt_p50_us,
+        "ping_pong_rtt_mean_us": rtt_mean_us,
+        "ipc_per_step_round_trips": ipc_per_step,
+        "wakeups_per_tick": mp.wakeups_per_tick,
+        "blocking_waits_per_tick": mp.blocking_waits_per_tick,
+        "loop_latency_p50_us": mp.loop_latency_us[0],
+        "loop_latency_p99_us": mp.loop_latency_us[1],
+        "loop_latency_p99_9_us": mp.loop_latency_us[2],
+        "spin": spin.as_ref().map(|(us, b, s)| serde_json::json!({
+            "scenario": "default with one control area (3 processes)",
+            "spin_us": us,
+            "block_steps_per_s": ticks / b.loop_s,
+            "spin_steps_per_s": ticks / s.loop_s,
+            "block_loop_latency_p50_us": b.loop_latency_us[0],
+            "spin_loop_latency_p50_us": s.loop_latency_us[0],
+            "block_wakeups_per_tick": b.wakeups_per_tick,
+            "spin_wakeups_per_tick": s.wakeups_per_tick,
+        })),
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    println!("lockstep, default scenario, {ticks} ticks (best of {}):", args.repeat);
+    println!("  {:<44} {:>12.0} steps/s", "in one process", ticks / in_proc);
+    println!("  {:<44} {:>12.0} steps/s", "6 processes (iceoryx2, protocol v2)", ticks / mp.loop_s);
+    println!("  {:<44} {:>12.1} bare round trips", "IPC per step", ipc_per_step);
+    println!(
+        "  {:<44} {:>12.1} (blocking waits {:.1})",
+        "wake-ups per tick (voluntary switches)", mp.wakeups_per_tick, mp.blocking_waits_per_tick
+    );
+    println!(
+        "  {:<44} {:>8.1} / {:.1} / {:.1} us",
+        "loop latency p50 / p99 / p99.9", mp.loop_latency_us[0], mp.loop_latency_us[1], mp.loop_latency_us[2]
+    );
+    println!(
+        "  {:<44} {:>8.1} us p50, {:.1} us mean ({} round trips)",
+        "bare ping-pong, 2 processes",
+        rtt_p50_us,
+        rtt_mean_us,
+        pp.len()
+    );
+    if let Some((us, b, s)) = &spin {
+        println!("one control area (3 processes), blocking vs --wait spin:{us}:");
+        println!("  {:<44} {:>12.0} vs {:.0} steps/s", "speed", ticks / b.loop_s, ticks / s.loop_s);
+        println!("  {:<44} {:>8.1} vs {:.1} us", "loop latency p50", b.loop_latency_us[0], s.loop_latency_us[0]);
+        println!("  {:<44} {:>8.1} vs {:.1}", "wake-ups per tick", b.wakeups_per_tick, s.wakeups_per_tick);
+    }
+    Ok(())
 }

@@ -7,6 +7,7 @@ pub mod lockstep;
 pub mod multi;
 pub mod provenance;
 pub mod results;
+pub mod rt;
 pub mod runner;
 pub mod scenario;
 

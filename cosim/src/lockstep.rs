@@ -189,6 +189,10 @@ fn recv_frames<S: Service>(
         if count == n {
             break Ok(());
         }
+        if !ctx.spin.is_zero() && start.elapsed() < ctx.spin {
+            std::hint::spin_loop();
+            continue;
+        }
         if stop_requested() {
             break Err(format!("{me}: stopped at tick {tick} on request"));
         }
@@ -296,18 +300,25 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let node = node::<S>(ctx, me)?;
     let tx = services::tx(&node, &services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas))?;
     let rx = services::rx(&node, &services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas))?;
+    // Everything slow (the power flow, the first factorization) before the
+    // barrier, so tick 0 starts with every participant ready.
+    let mut plant = PlantSide::new(setup)?;
     barrier(ctx, me, &[&tx])?;
     let switches = context_switches();
     let m = setup.n_generators();
     let ctrls = controller_ids(setup);
-    let mut plant = PlantSide::new(setup)?;
     let mut res = RunResult::new(setup, &plant.plant);
     let mut out: Vec<Outgoing> = Vec::new();
     let mut recs: Vec<Record> = Vec::new();
     let mut u = vec![0.0; m];
     let mut waits = Waits::default();
     let loop_started = Instant::now();
-    let mut rt = Pacing { next_input: vec![0; n_areas], ..Default::default() };
+    let mut rt = Pacing {
+        next_input: vec![0; n_areas],
+        tick_ns: (setup.tick_s / ctx.realtime.unwrap_or(1.0) * 1e9).round() as u64,
+        t0_ns: crate::rt::now_ns() + REALTIME_START_MARGIN.as_nanos() as u64,
+        ..Default::default()
+    };
     let result = (|| -> Result<(), String> {
         for k in 0..=setup.n_ticks {
             plant.outgoing(setup, k, &mut out);
@@ -333,19 +344,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                     })?;
                     res.latency.record("loop_latency", "ns", sent.elapsed().as_nanos() as u64);
                 }
-                Some(factor) => realtime_tick(
-                    setup,
-                    ctx,
-                    me,
-                    k,
-                    factor,
-                    loop_started,
-                    (&tx, &rx),
-                    &recs,
-                    &mut rt,
-                    &mut u,
-                    &mut res,
-                )?,
+                Some(_) => realtime_tick(setup, ctx, me, k, (&tx, &rx), &recs, &mut rt, &mut u, &mut res)?,
             }
             res.record(&plant.meas);
             if k < setup.n_ticks {
@@ -358,7 +357,9 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let loop_s = loop_started.elapsed().as_secs_f64();
     if let Some(factor) = ctx.realtime {
         let ticks = res.t_s.len().saturating_sub(1) as f64;
-        let achieved = ticks * setup.tick_s / loop_s.max(1e-9);
+        // Paced time runs from tick 0's start (after the start margin).
+        let paced_s = loop_s - REALTIME_START_MARGIN.as_secs_f64();
+        let achieved = ticks * setup.tick_s / paced_s.max(1e-9);
         for (name, v) in [("tick_start_lateness", &rt.start_lateness_ns), ("input_lateness", &rt.input_lateness_ns)] {
             for &x in v {
                 res.latency.record(name, "ns", x);
@@ -370,6 +371,9 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
             "ticks": ticks,
             "input_frames": rt.input_lateness_ns.len(),
             "inputs_late": rt.late,
+            "slips": rt.slips,
+            "slipped_s": rt.slipped_ns as f64 * 1e-9,
+            "start_margin_s": REALTIME_START_MARGIN.as_secs_f64(),
             "late_inputs": rt.late_list.iter().take(1000).map(|(j, k)| serde_json::json!({"tick": j, "applied_at_tick": k})).collect::<Vec<_>>(),
         });
         std::fs::write(ctx.out.join("realtime.json"), report.to_string()).map_err(|e| format!("{me}: {e}"))?;
@@ -406,6 +410,10 @@ fn apply_inputs(setup: &Setup, me: &str, area: usize, k: u64, inbox: &[Record], 
 /// Real-time bookkeeping of the plant.
 #[derive(Default)]
 struct Pacing {
+    /// Tick 0's start on the monotonic clock, ns (moved by slips).
+    t0_ns: u64,
+    /// One tick of wall-clock time, ns.
+    tick_ns: u64,
     /// Per area: the next tick whose inputs are awaited.
     next_input: Vec<u64>,
     start_lateness_ns: Vec<u64>,
@@ -413,40 +421,55 @@ struct Pacing {
     late: u64,
     /// (tick of the inputs, tick they were applied from) for late input frames.
     late_list: Vec<(u64, u64)>,
+    /// Ticks that started more than a tick late, and the schedule moved by them.
+    slips: u64,
+    slipped_ns: u64,
 }
 
-/// One real-time tick of the plant: tick k starts at t0 + k * tick / factor;
-/// its inputs are due one tick later. Late inputs are applied when they
-/// arrive (the held ones meanwhile), as a real actuator would.
+/// Real time starts this long after every participant is connected and
+/// set up, so tick 0 does not meet participants still waking.
+const REALTIME_START_MARGIN: Duration = Duration::from_millis(20);
+/// The last part of a real-time wait before a tick's start is spun, not slept.
+const REALTIME_SPIN: Duration = Duration::from_micros(80);
+
+/// One real-time tick of the plant: tick k starts at t0 + k * tick / factor
+/// (an absolute deadline on the monotonic clock); its inputs are due one
+/// tick later. Late inputs are applied when they arrive (the held ones
+/// meanwhile), as a real actuator would. A tick that starts more than one
+/// tick late moves the schedule (a slip, counted) rather than running the
+/// next ticks back to back to catch up.
 #[allow(clippy::too_many_arguments)]
 fn realtime_tick<S: Service>(
     setup: &Setup,
     ctx: &Ctx,
     me: &str,
     k: u64,
-    factor: f64,
-    loop_started: Instant,
     (tx, rx): (&Tx<S>, &Rx<S>),
     recs: &[Record],
     rt: &mut Pacing,
     u: &mut [f64],
     res: &mut RunResult,
 ) -> Result<(), String> {
+    use crate::rt::{now_ns, sleep_until_ns};
     let digest = digest64(setup);
-    let tick_wall = Duration::from_secs_f64(setup.tick_s / factor);
-    let start_k = loop_started + tick_wall * k as u32;
-    let now = Instant::now();
-    if now < start_k {
-        std::thread::sleep(start_k - now);
-    }
+    let start_k = rt.t0_ns + k * rt.tick_ns;
+    sleep_until_ns(start_k, REALTIME_SPIN);
     check_orchestrator(me, k)?;
     if stop_requested() {
         return Err(format!("{me}: stopped at tick {k} on request"));
     }
-    let begun = Instant::now();
-    rt.start_lateness_ns.push(begun.saturating_duration_since(start_k).as_nanos() as u64);
+    let late_ns = now_ns().saturating_sub(start_k);
+    rt.start_lateness_ns.push(late_ns);
+    let start_k = if late_ns > rt.tick_ns {
+        rt.slips += 1;
+        rt.slipped_ns += late_ns;
+        rt.t0_ns += late_ns;
+        start_k + late_ns
+    } else {
+        start_k
+    };
     tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), recs)?;
-    let deadline = start_k + tick_wall;
+    let deadline = start_k + rt.tick_ns;
     while rt.next_input.iter().any(|&j| j <= k) {
         if let Some(sample) = rx.subscriber.receive().map_err(|e| format!("{me}: receive: {e:?}"))? {
             let h: FrameHeader = *sample.user_header();
@@ -469,25 +492,21 @@ fn realtime_tick<S: Service>(
             }
             apply_inputs(setup, me, a, k, sample.payload(), u)?;
             drop(sample);
-            let arrived = Instant::now();
-            let due = loop_started + tick_wall * (h.tick as u32 + 1);
-            rt.input_lateness_ns.push(arrived.saturating_duration_since(due).as_nanos() as u64);
+            let arrived = now_ns();
+            let tick_start = rt.t0_ns + h.tick * rt.tick_ns;
+            rt.input_lateness_ns.push(arrived.saturating_sub(tick_start + rt.tick_ns));
             if h.tick < k {
                 rt.late += 1;
                 rt.late_list.push((h.tick, k));
             }
-            res.latency.record(
-                "loop_latency",
-                "ns",
-                arrived.saturating_duration_since(loop_started + tick_wall * h.tick as u32).as_nanos() as u64,
-            );
+            res.latency.record("loop_latency", "ns", arrived.saturating_sub(tick_start));
             rt.next_input[a] += 1;
             continue;
         }
-        let now = Instant::now();
+        let now = now_ns();
         let oldest = rt.next_input.iter().copied().min().unwrap_or(k);
         if now >= deadline {
-            if now.duration_since(deadline) > ctx.timeout {
+            if now - deadline > ctx.timeout.as_nanos() as u64 {
                 let a = rt.next_input.iter().position(|&j| j == oldest).unwrap_or(0);
                 return Err(format!(
                     "{me}: no inputs from controller --area {} for tick {oldest} within {:?} of their deadline",
@@ -501,7 +520,7 @@ fn realtime_tick<S: Service>(
                 break;
             }
         }
-        let left = if now < deadline { deadline - now } else { Duration::from_millis(1) };
+        let left = Duration::from_nanos(if now < deadline { deadline - now } else { 1_000_000 });
         rx.listener
             .timed_wait(|_| {}, left.min(Duration::from_millis(100)))
             .map_err(|e| format!("{me}: wait: {e:?}"))?;
@@ -524,6 +543,7 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
         .collect::<Result<_, _>>()?;
     let (control, control_ack) = services::control_rx(&node, &ctx.run_id)?;
     let txs: Vec<&Tx<S>> = to_ctrl.iter().collect();
+    let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?;
     barrier(ctx, me, &txs)?;
     let switches = context_switches();
     let link_names = setup.link_names();
@@ -543,7 +563,6 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
     let plant_id = [SENDER_PLANT];
     let ref_ids: Vec<u32> =
         (0..n_areas).filter(|&a| setup.area_sends_references(a)).map(|a| SENDER_CONTROLLER_BASE + a as u32).collect();
-    let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?;
     let mut delivered: Vec<Envelope<Msg>> = Vec::new();
     let mut per_area: Vec<Vec<Record>> = vec![Vec::new(); n_areas];
     let mut refs: Vec<(usize, u64, Msg)> = Vec::new();
@@ -678,13 +697,13 @@ pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Resu
     } else {
         None
     };
+    let m = setup.n_generators();
+    let agents = setup.areas.members[area].clone();
+    let mut ctrl = ControlSide::new(setup, agents.clone(), hosts_centre)?;
     let mut txs: Vec<&Tx<S>> = vec![&to_plant];
     txs.extend(to_emu.iter());
     barrier(ctx, &me, &txs)?;
     let switches = context_switches();
-    let m = setup.n_generators();
-    let agents = setup.areas.members[area].clone();
-    let mut ctrl = ControlSide::new(setup, agents.clone(), hosts_centre)?;
     ctrl.series_suffix = format!("_area{}", area + 1);
     let mut local = plant_sim::Measurements { omega_pu: vec![1.0; m], pe_pu: vec![0.0; m], ..Default::default() };
     let mut out: Vec<Outgoing> = Vec::new();
@@ -808,6 +827,7 @@ mod tests {
             timeout: Duration::from_secs(5),
             out: std::env::temp_dir(),
             realtime: None,
+            spin: std::time::Duration::ZERO,
         };
         let node = node::<Local>(&ctx, "t").unwrap();
         let name = format!("cosim/{}/test", ctx.run_id);

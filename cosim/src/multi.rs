@@ -28,6 +28,9 @@ pub struct Ctx {
     /// Real-time mode: pace each tick to the wall clock at this speed-up
     /// factor (1 = real time); None: lockstep as fast as possible.
     pub realtime: Option<f64>,
+    /// Waits poll this long before they block (0: block at once, the
+    /// default; spinning only pays where cores are spare).
+    pub spin: Duration,
 }
 
 /// 64-bit digest of the scenario (from its hex digest).

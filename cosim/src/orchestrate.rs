@@ -100,6 +100,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         cmd.arg("participant").args(&role_args).args(["--run", &run]).arg("--out").arg(&staging);
         cmd.args(["--timeout-ms", &args.timeout_ms.to_string()]);
         cmd.args(["--orchestrator-pid", &std::process::id().to_string()]);
+        cmd.args(args.tuning.to_args());
         cmd.arg("--scenario").arg(dir.path("scenario.toml"));
         if let Some(f) = args.realtime
             && name == "plant-sim"
@@ -201,11 +202,12 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     }
     if let Some(rt) = &realtime {
         println!(
-            "real time x{}: achieved real-time factor {:.3}, {} of {} inputs late",
+            "real time x{}: achieved real-time factor {:.3}, {} of {} input frames late, {} slip(s)",
             rt["speed_requested"],
             rt["real_time_factor_achieved"].as_f64().unwrap_or(f64::NAN),
             rt["inputs_late"],
-            rt["ticks"]
+            rt["input_frames"],
+            rt["slips"]
         );
     }
     println!(
@@ -295,6 +297,19 @@ pub fn collect(
         }
     }
     let ticks_run = r.t_s.len().max(1) as f64;
+    // What each participant's real-time settings came to.
+    let mut rt_setup = serde_json::Map::new();
+    if let Ok(entries) = std::fs::read_dir(dir.path("")) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if let Some(who) = name.strip_prefix("rtsetup_").and_then(|n| n.strip_suffix(".txt")) {
+                let lines: Vec<String> =
+                    std::fs::read_to_string(e.path()).unwrap_or_default().lines().map(String::from).collect();
+                rt_setup.insert(who.to_string(), serde_json::json!(lines));
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
     let _ = std::fs::remove_file(dir.path("realtime.json"));
     let _ = std::fs::remove_file(dir.path("loop_time_s.txt"));
     let complete = failure.is_none() && r.t_s.len() as u64 == setup.n_ticks + 1;
@@ -309,6 +324,7 @@ pub fn collect(
         "injections": injections,
         "loop_steps_per_s": loop_s.map(|l| setup.n_ticks as f64 / l),
         "protocol": 2,
+        "participant_settings": rt_setup,
         "emulator_lookahead": setup.plant_links_have_lookahead(),
         "blocking_waits_per_tick": blocked as f64 / ticks_run,
         "wakeups_per_tick": voluntary as f64 / ticks_run,

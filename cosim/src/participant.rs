@@ -21,6 +21,59 @@ pub enum Role {
     Pong,
 }
 
+/// How participants wait and run: shared by `cosim run` (which passes them
+/// on) and `cosim participant`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct TuningArgs {
+    /// How a participant waits for a frame: "block" (the default: right on
+    /// a machine with few cores) or "spin:US" (poll up to US microseconds
+    /// first, then block; for machines with cores to spare).
+    #[arg(long, default_value = "block", value_parser = parse_wait)]
+    pub wait: std::time::Duration,
+    /// Run every participant under SCHED_FIFO at this priority (1-99), where
+    /// the user has the rights (reported in summary.json either way).
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub rt_priority: Option<i32>,
+    /// Pin every participant to these CPUs (a list "0,1" or range "0-1").
+    #[arg(long, value_parser = cosim::rt::parse_cpus)]
+    pub cpus: Option<Vec<usize>>,
+    /// Lock every participant's memory (mlockall), where the user has the rights.
+    #[arg(long)]
+    pub mlock: bool,
+}
+
+impl TuningArgs {
+    /// The same settings as command-line arguments, for a participant.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut v = vec![
+            "--wait".to_string(),
+            if self.wait.is_zero() { "block".into() } else { format!("spin:{}", self.wait.as_micros()) },
+        ];
+        if let Some(p) = self.rt_priority {
+            v.extend(["--rt-priority".into(), p.to_string()]);
+        }
+        if let Some(c) = &self.cpus {
+            v.extend(["--cpus".into(), c.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",")]);
+        }
+        if self.mlock {
+            v.push("--mlock".into());
+        }
+        v
+    }
+}
+
+fn parse_wait(s: &str) -> Result<std::time::Duration, String> {
+    if s == "block" {
+        return Ok(std::time::Duration::ZERO);
+    }
+    let us = s
+        .strip_prefix("spin:")
+        .and_then(|x| x.parse::<u64>().ok())
+        .filter(|&us| (1..=10_000).contains(&us))
+        .ok_or_else(|| format!("--wait '{s}': use block or spin:US with 1 <= US <= 10000"))?;
+    Ok(std::time::Duration::from_micros(us))
+}
+
 #[derive(Args, Debug)]
 pub struct ParticipantArgs {
     #[arg(long, value_enum)]
@@ -46,6 +99,8 @@ pub struct ParticipantArgs {
     /// Give up when a peer is silent this long, ms.
     #[arg(long, default_value_t = 2000)]
     pub timeout_ms: u64,
+    #[command(flatten)]
+    pub tuning: TuningArgs,
     /// Stop (writing the results so far) when this process, the
     /// orchestrator that started this one, dies (set by `cosim run`).
     #[arg(long)]
@@ -66,6 +121,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             timeout: Duration::from_millis(args.timeout_ms),
             out: args.out.clone(),
             realtime: None,
+            spin: args.tuning.wait,
         };
         let times =
             cosim::multi::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds)?;
@@ -88,15 +144,14 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     if !args.run.chars().all(|c| c.is_ascii_alphanumeric()) || args.run.is_empty() || args.run.len() > 32 {
         return Err(format!("--run '{}': use 1 to 32 letters and digits", args.run));
     }
-    // The emulator, the hub every frame passes, waits `timeout`; the others
-    // wait twice as long for it, so when one participant hangs, the emulator
-    // is the first to notice and names it.
-    let timeout_ms = if args.role == Role::Emulator { args.timeout_ms } else { 2 * args.timeout_ms };
+    // Every wait has the same timeout: a participant that times out names
+    // the hung one by following who waits for whom (cosim::lockstep).
     let ctx = Ctx {
         run_id: args.run.clone(),
-        timeout: Duration::from_millis(timeout_ms),
+        timeout: Duration::from_millis(args.timeout_ms),
         out: args.out.clone(),
         realtime: args.realtime,
+        spin: args.tuning.wait,
     };
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0)
@@ -104,6 +159,17 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
         return Err(format!("--realtime {f}: the speed factor must be positive"));
     }
     std::fs::create_dir_all(&ctx.out).map_err(|e| format!("--out {}: {e}", ctx.out.display()))?;
+    let rt = cosim::rt::RtOptions {
+        priority: args.tuning.rt_priority,
+        cpus: args.tuning.cpus.clone(),
+        mlock: args.tuning.mlock,
+    };
+    let report = cosim::rt::apply(&rt);
+    let tag = match args.role {
+        Role::Controller => format!("controller{}", args.area.unwrap_or(0)),
+        r => format!("{r:?}").to_lowercase(),
+    };
+    let _ = std::fs::write(ctx.out.join(format!("rtsetup_{tag}.txt")), report.join("\n") + "\n");
     match args.role {
         Role::Plant => run_plant::<Ipc>(&setup, &ctx),
         Role::Emulator => run_emulator::<Ipc>(&setup, &ctx),

@@ -36,6 +36,8 @@ pub struct RunArgs {
     /// Multi-process runs: give up when a participant is silent this long, ms.
     #[arg(long, default_value_t = 2000)]
     pub timeout_ms: u64,
+    #[command(flatten)]
+    pub tuning: crate::participant::TuningArgs,
     /// Print the built-in default scenario as TOML and exit.
     #[arg(long)]
     pub print_default: bool,

@@ -336,6 +336,7 @@ fn participants_over_the_local_service_equal_in_process() {
         timeout: std::time::Duration::from_secs(20),
         out: dir.to_path_buf(),
         realtime: None,
+        spin: std::time::Duration::ZERO,
     };
     let areas = setup.areas.members.len();
     std::thread::scope(|sc| {
@@ -357,4 +358,25 @@ fn participants_over_the_local_service_equal_in_process() {
     assert!(std::fs::read(dir.join("trajectory.csv")).unwrap() == want, "trajectory differs");
     let links = cosim::results::links_csv(&r.link_names, &r.link_counters);
     assert_eq!(std::fs::read_to_string(dir.join("links.csv")).unwrap(), links);
+}
+
+/// `cosim bench lockstep --json` reports every figure under its documented
+/// key (the figures themselves are measurements, not judged here).
+#[test]
+fn bench_lockstep_reports_its_figures() {
+    let o = run_ok(cosim().args(["bench", "lockstep", "--t-end", "1", "--repeat", "1", "--rounds", "200", "--json"]));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in [
+        "in_process_steps_per_s",
+        "multi_process_steps_per_s",
+        "ping_pong_rtt_p50_us",
+        "ipc_per_step_round_trips",
+        "wakeups_per_tick",
+        "loop_latency_p50_us",
+        "loop_latency_p99_us",
+    ] {
+        assert!(v[key].as_f64().is_some_and(|x| x.is_finite() && x > 0.0), "{key}: {}", v[key]);
+    }
+    let e = run_err(cosim().args(["bench", "lockstep", "--t-end", "1e9"]));
+    assert!(e.contains("--t-end"), "{e}");
 }
