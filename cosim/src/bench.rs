@@ -248,6 +248,12 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         mp.push(multi_process_run(exe, &sc, &tmp.join(format!("mp{i}")), &[])?);
     }
     let mp = best(mp).ok_or("no multi-process run")?;
+    // The same with waits that hand the cores over instead of sleeping.
+    let mut yielded = Vec::new();
+    for i in 0..args.repeat {
+        yielded.push(multi_process_run(exe, &sc, &tmp.join(format!("y{i}")), &["--wait", "yield:100"])?);
+    }
+    let yielded = best(yielded).ok_or("no multi-process run")?;
     let spin = match args.spin_us {
         Some(us) => {
             let small = tmp.join("one-area.toml");
@@ -265,27 +271,8 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         None => None,
     };
     // The floor: a bare ping-pong between two processes, same services and waits.
-    let run = format!("bls{}", std::process::id());
-    let rounds = args.rounds.to_string();
-    let pp_dir = tmp.join("pingpong");
-    let mut pong = Command::new(exe)
-        .args(["participant", "--role", "pong", "--run", &run, "--rounds", &rounds, "--out"])
-        .arg(&pp_dir)
-        .spawn()
-        .map_err(|e| e.to_string())?;
-    let ping = Command::new(exe)
-        .args(["participant", "--role", "ping", "--run", &run, "--rounds", &rounds, "--out"])
-        .arg(&pp_dir)
-        .output()
-        .map_err(|e| e.to_string())?;
-    let _ = pong.wait();
-    let _ = cosim::multi::remove_run_files(&run);
-    if !ping.status.success() {
-        return Err(format!("ping-pong failed: {}", String::from_utf8_lossy(&ping.stderr)));
-    }
-    let pp = read_hlog(&pp_dir.join("latency").join("ping_pong_round_trip.hlog"))?;
-    let rtt_p50_us = pp.value_at_quantile(0.5) as f64 / 1e3;
-    let rtt_mean_us = pp.mean() / 1e3;
+    let (rtt_p50_us, rtt_mean_us, pp_len) = ping_pong_floor(exe, &tmp.join("pingpong"), args.rounds, "block")?;
+    let (yrtt_p50_us, yrtt_mean_us, _) = ping_pong_floor(exe, &tmp.join("pingpong-yield"), args.rounds, "yield:100")?;
     let ipc_per_step = (mp.loop_s - in_proc) / ticks * 1e6 / rtt_mean_us;
     let j = serde_json::json!({
         "scenario": "default (NE-39 two-axis, adaptive PFL, 4 areas, fibre links), 6 processes",
@@ -300,6 +287,16 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         "loop_latency_p50_us": mp.loop_latency_us[0],
         "loop_latency_p99_us": mp.loop_latency_us[1],
         "loop_latency_p99_9_us": mp.loop_latency_us[2],
+        "yield": {
+            "wait": "yield:100",
+            "multi_process_steps_per_s": ticks / yielded.loop_s,
+            "ping_pong_rtt_p50_us": yrtt_p50_us,
+            "ipc_per_step_round_trips": (yielded.loop_s - in_proc) / ticks * 1e6 / yrtt_mean_us,
+            "wakeups_per_tick": yielded.wakeups_per_tick,
+            "loop_latency_p50_us": yielded.loop_latency_us[0],
+            "loop_latency_p99_us": yielded.loop_latency_us[1],
+            "loop_latency_p99_9_us": yielded.loop_latency_us[2],
+        },
         "spin": spin.as_ref().map(|(us, b, s)| serde_json::json!({
             "scenario": "default with one control area (3 processes)",
             "spin_us": us,
@@ -329,10 +326,23 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
     );
     println!(
         "  {:<44} {:>8.1} us p50, {:.1} us mean ({} round trips)",
-        "bare ping-pong, 2 processes",
-        rtt_p50_us,
-        rtt_mean_us,
-        pp.len()
+        "bare ping-pong, 2 processes", rtt_p50_us, rtt_mean_us, pp_len
+    );
+    println!("the same 6 processes with --wait yield:100 (cores handed over, never idle):");
+    println!("  {:<44} {:>12.0} steps/s", "speed", ticks / yielded.loop_s);
+    println!(
+        "  {:<44} {:>12.1} bare round trips",
+        "IPC per step",
+        (yielded.loop_s - in_proc) / ticks * 1e6 / yrtt_mean_us
+    );
+    println!("  {:<44} {:>12.2}", "wake-ups per tick", yielded.wakeups_per_tick);
+    println!("  {:<44} {:>8.1} us p50, {:.1} us mean", "bare ping-pong with the same wait", yrtt_p50_us, yrtt_mean_us);
+    println!(
+        "  {:<44} {:>8.1} / {:.1} / {:.1} us",
+        "loop latency p50 / p99 / p99.9",
+        yielded.loop_latency_us[0],
+        yielded.loop_latency_us[1],
+        yielded.loop_latency_us[2]
     );
     if let Some((us, b, s)) = &spin {
         println!("one control area (3 processes), blocking vs --wait spin:{us}:");
@@ -341,4 +351,31 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         println!("  {:<44} {:>8.1} vs {:.1}", "wake-ups per tick", b.wakeups_per_tick, s.wakeups_per_tick);
     }
     Ok(())
+}
+
+/// A bare ping-pong between two processes over the lockstep's kind of
+/// services, with the given wait: (p50, mean, count) of the round trip, us.
+fn ping_pong_floor(
+    exe: &std::path::Path,
+    dir: &std::path::Path,
+    rounds: u64,
+    wait: &str,
+) -> Result<(f64, f64, u64), String> {
+    let run = format!("bls{}{}", std::process::id(), wait.len());
+    let rounds = rounds.to_string();
+    let args = |role: &str| -> Vec<String> {
+        ["participant", "--role", role, "--run", &run, "--rounds", &rounds, "--wait", wait, "--out"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    };
+    let mut pong = Command::new(exe).args(args("pong")).arg(dir).spawn().map_err(|e| e.to_string())?;
+    let ping = Command::new(exe).args(args("ping")).arg(dir).output().map_err(|e| e.to_string())?;
+    let _ = pong.wait();
+    let _ = cosim::multi::remove_run_files(&run);
+    if !ping.status.success() {
+        return Err(format!("ping-pong failed: {}", String::from_utf8_lossy(&ping.stderr)));
+    }
+    let pp = read_hlog(&dir.join("latency").join("ping_pong_round_trip.hlog"))?;
+    Ok((pp.value_at_quantile(0.5) as f64 / 1e3, pp.mean() / 1e3, pp.len()))
 }

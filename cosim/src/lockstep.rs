@@ -17,7 +17,7 @@
 //! run and a dead orchestrator.
 
 use crate::multi::{
-    Ctx, apply_injection, centre_area, check_orchestrator, dead_nodes, decode, digest64, encode, finite, header,
+    Ctx, Wait, apply_injection, centre_area, check_orchestrator, dead_nodes, decode, digest64, encode, finite, header,
     links_file, node, stop_requested,
 };
 use crate::results::{links_csv, modes_csv, write_trajectory};
@@ -189,9 +189,16 @@ fn recv_frames<S: Service>(
         if count == n {
             break Ok(());
         }
-        if !ctx.spin.is_zero() && start.elapsed() < ctx.spin {
-            std::hint::spin_loop();
-            continue;
+        match ctx.wait {
+            Wait::Spin(d) if start.elapsed() < d => {
+                std::hint::spin_loop();
+                continue;
+            }
+            Wait::Yield(d) if start.elapsed() < d => {
+                std::thread::yield_now();
+                continue;
+            }
+            _ => {}
         }
         if stop_requested() {
             break Err(format!("{me}: stopped at tick {tick} on request"));
@@ -827,7 +834,7 @@ mod tests {
             timeout: Duration::from_secs(5),
             out: std::env::temp_dir(),
             realtime: None,
-            spin: std::time::Duration::ZERO,
+            wait: Wait::Block,
         };
         let node = node::<Local>(&ctx, "t").unwrap();
         let name = format!("cosim/{}/test", ctx.run_id);

@@ -28,9 +28,49 @@ pub struct Ctx {
     /// Real-time mode: pace each tick to the wall clock at this speed-up
     /// factor (1 = real time); None: lockstep as fast as possible.
     pub realtime: Option<f64>,
-    /// Waits poll this long before they block (0: block at once, the
-    /// default; spinning only pays where cores are spare).
-    pub spin: Duration,
+    /// How waits wait before they block (`cosim run --wait`).
+    pub wait: Wait,
+}
+
+/// How a participant waits for a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Wait {
+    /// Block on the listener at once (the default): no CPU spent waiting.
+    #[default]
+    Block,
+    /// Poll this long, busy, before blocking: for cores to spare.
+    Spin(Duration),
+    /// Poll this long, giving the core to any other runnable process
+    /// between polls (sched_yield), before blocking: the processes of a run
+    /// hand the cores to each other without sleeping, so no wake-up pays
+    /// the idle-exit latency; the cores stay busy meanwhile.
+    Yield(Duration),
+}
+
+impl Wait {
+    /// `block`, `spin:US` or `yield:US` (1 <= US <= 10000).
+    pub fn parse(s: &str) -> Result<Wait, String> {
+        let bad = || format!("--wait '{s}': use block, spin:US or yield:US with 1 <= US <= 10000");
+        if s == "block" {
+            return Ok(Wait::Block);
+        }
+        let (kind, us) = s.split_once(':').ok_or_else(bad)?;
+        let us = us.parse::<u64>().ok().filter(|us| (1..=10_000).contains(us)).ok_or_else(bad)?;
+        let d = Duration::from_micros(us);
+        match kind {
+            "spin" => Ok(Wait::Spin(d)),
+            "yield" => Ok(Wait::Yield(d)),
+            _ => Err(bad()),
+        }
+    }
+
+    pub fn text(&self) -> String {
+        match self {
+            Wait::Block => "block".into(),
+            Wait::Spin(d) => format!("spin:{}", d.as_micros()),
+            Wait::Yield(d) => format!("yield:{}", d.as_micros()),
+        }
+    }
 }
 
 /// 64-bit digest of the scenario (from its hex digest).

@@ -25,11 +25,13 @@ pub enum Role {
 /// on) and `cosim participant`.
 #[derive(Args, Debug, Clone, Default)]
 pub struct TuningArgs {
-    /// How a participant waits for a frame: "block" (the default: right on
-    /// a machine with few cores) or "spin:US" (poll up to US microseconds
-    /// first, then block; for machines with cores to spare).
-    #[arg(long, default_value = "block", value_parser = parse_wait)]
-    pub wait: std::time::Duration,
+    /// How a participant waits for a frame: "block" (the default: no CPU
+    /// spent waiting), "spin:US" (poll busily up to US microseconds, then
+    /// block; for cores to spare) or "yield:US" (poll up to US microseconds
+    /// handing the core to the run's other processes between polls, then
+    /// block: much faster on few cores, which then stay busy).
+    #[arg(long, default_value = "block", value_parser = cosim::multi::Wait::parse)]
+    pub wait: cosim::multi::Wait,
     /// Run every participant under SCHED_FIFO at this priority (1-99), where
     /// the user has the rights (reported in summary.json either way).
     #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
@@ -45,10 +47,7 @@ pub struct TuningArgs {
 impl TuningArgs {
     /// The same settings as command-line arguments, for a participant.
     pub fn to_args(&self) -> Vec<String> {
-        let mut v = vec![
-            "--wait".to_string(),
-            if self.wait.is_zero() { "block".into() } else { format!("spin:{}", self.wait.as_micros()) },
-        ];
+        let mut v = vec!["--wait".to_string(), self.wait.text()];
         if let Some(p) = self.rt_priority {
             v.extend(["--rt-priority".into(), p.to_string()]);
         }
@@ -60,18 +59,6 @@ impl TuningArgs {
         }
         v
     }
-}
-
-fn parse_wait(s: &str) -> Result<std::time::Duration, String> {
-    if s == "block" {
-        return Ok(std::time::Duration::ZERO);
-    }
-    let us = s
-        .strip_prefix("spin:")
-        .and_then(|x| x.parse::<u64>().ok())
-        .filter(|&us| (1..=10_000).contains(&us))
-        .ok_or_else(|| format!("--wait '{s}': use block or spin:US with 1 <= US <= 10000"))?;
-    Ok(std::time::Duration::from_micros(us))
 }
 
 #[derive(Args, Debug)]
@@ -121,7 +108,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             timeout: Duration::from_millis(args.timeout_ms),
             out: args.out.clone(),
             realtime: None,
-            spin: args.tuning.wait,
+            wait: args.tuning.wait,
         };
         let times =
             cosim::multi::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds)?;
@@ -151,7 +138,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
         timeout: Duration::from_millis(args.timeout_ms),
         out: args.out.clone(),
         realtime: args.realtime,
-        spin: args.tuning.wait,
+        wait: args.tuning.wait,
     };
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0)

@@ -336,7 +336,7 @@ fn participants_over_the_local_service_equal_in_process() {
         timeout: std::time::Duration::from_secs(20),
         out: dir.to_path_buf(),
         realtime: None,
-        spin: std::time::Duration::ZERO,
+        wait: cosim::multi::Wait::Block,
     };
     let areas = setup.areas.members.len();
     std::thread::scope(|sc| {
