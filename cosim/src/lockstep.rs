@@ -20,8 +20,8 @@ use crate::multi::{
     Ctx, Wait, apply_injection, centre_area, check_orchestrator, dead_nodes, decode, digest64, encode, finite, header,
     links_file, node, stop_requested,
 };
-use crate::results::{links_csv, modes_csv, write_trajectory};
-use crate::runner::{ControlSide, Msg, Outgoing, PlantSide, RunResult, Setup};
+use crate::results::{TrajectoryWriter, links_csv, modes_csv};
+use crate::runner::{ControlSide, Msg, Outgoing, PlantSide, Setup};
 use comm_emulator::{Emulator, Envelope};
 use iceoryx2::service::Service;
 use shared_types::services::{self, Ports, Rx, Tx};
@@ -235,7 +235,8 @@ fn recv_frames<S: Service>(
         waits.blocked += 1;
         rx.listener.timed_wait(|_| {}, left).map_err(|e| format!("{me}: wait on {}: {e:?}", rx.name))?;
     };
-    if noted {
+    // A wait that failed keeps its note: others that time out later follow it.
+    if noted && result.is_ok() {
         let _ = std::fs::remove_file(waiting_file(&ctx.run_id, my_id));
     }
     result
@@ -314,7 +315,17 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let switches = context_switches();
     let m = setup.n_generators();
     let ctrls = controller_ids(setup);
-    let mut res = RunResult::new(setup, &plant.plant);
+    // The trajectory goes to disk row by row: what was done survives a kill.
+    let mut traj = TrajectoryWriter::create(&ctx.out.join("trajectory.csv"), &setup.names)
+        .map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    let mut latency = crate::latency::Recorder::default();
+    // Row k (the measurements at k and the inputs applied over [k, k+1))
+    // is written after tick k + 1's frame is out, while the controllers
+    // compute, not on the plant's critical path.
+    let mut row = plant_sim::Measurements::default();
+    let mut row_u = vec![0.0; m];
+    let mut row_pending = false;
+    let mut rows: u64 = 0;
     let mut out: Vec<Outgoing> = Vec::new();
     let mut recs: Vec<Record> = Vec::new();
     let mut u = vec![0.0; m];
@@ -345,31 +356,52 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                 None => {
                     let sent = Instant::now();
                     tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
+                    if row_pending {
+                        traj.row(&row, &row_u).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+                        row_pending = false;
+                    }
                     let exp = Expect { tick: k, phase: phase::INPUTS, senders: &ctrls };
                     recv_frames(ctx, me, SENDER_PLANT, &rx, exp, digest, &mut waits, |a, r| {
                         apply_inputs(setup, me, a, k, r, &mut u)
                     })?;
-                    res.latency.record("loop_latency", "ns", sent.elapsed().as_nanos() as u64);
+                    latency.record("loop_latency", "ns", sent.elapsed().as_nanos() as u64);
                 }
-                Some(_) => realtime_tick(setup, ctx, me, k, (&tx, &rx), &recs, &mut rt, &mut u, &mut res)?,
+                Some(_) => realtime_tick(
+                    setup,
+                    ctx,
+                    me,
+                    k,
+                    (&tx, &rx),
+                    &recs,
+                    &mut rt,
+                    &mut u,
+                    &mut latency,
+                    (&mut traj, &row, &row_u, &mut row_pending),
+                )?,
             }
-            res.record(&plant.meas);
+            copy_measurements(&plant.meas, &mut row);
             if k < setup.n_ticks {
                 plant.step(&u)?;
             }
-            res.record_inputs(plant.plant.u_applied_pu());
+            row_u.copy_from_slice(plant.plant.u_applied_pu());
+            row_pending = true;
+            rows = k + 1;
         }
         Ok(())
     })();
+    if row_pending {
+        traj.row(&row, &row_u).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    }
+    traj.finish().map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
     let loop_s = loop_started.elapsed().as_secs_f64();
     if let Some(factor) = ctx.realtime {
-        let ticks = res.t_s.len().saturating_sub(1) as f64;
+        let ticks = rows.saturating_sub(1) as f64;
         // Paced time runs from tick 0's start (after the start margin).
         let paced_s = loop_s - REALTIME_START_MARGIN.as_secs_f64();
         let achieved = ticks * setup.tick_s / paced_s.max(1e-9);
         for (name, v) in [("tick_start_lateness", &rt.start_lateness_ns), ("input_lateness", &rt.input_lateness_ns)] {
             for &x in v {
-                res.latency.record(name, "ns", x);
+                latency.record(name, "ns", x);
             }
         }
         let report = serde_json::json!({
@@ -385,16 +417,24 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         });
         std::fs::write(ctx.out.join("realtime.json"), report.to_string()).map_err(|e| format!("{me}: {e}"))?;
     }
-    res.latency.write(&ctx.out.join("latency"))?;
+    latency.write(&ctx.out.join("latency"))?;
     std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n")).map_err(|e| format!("{me}: {e}"))?;
     write_waits(ctx, SENDER_PLANT, &waits, switches);
-    // Results so far are kept in every case.
-    let f = std::fs::File::create(ctx.out.join("trajectory.csv")).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
-    write_trajectory(&res, std::io::BufWriter::new(f)).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
     if result.is_err() {
         announce_stop(ctx, me, plant.plant.tick(), SENDER_PLANT, digest, &[&tx]);
     }
     result
+}
+
+/// Copy `from` into `to` (no allocation once `to` has its size).
+fn copy_measurements(from: &plant_sim::Measurements, to: &mut plant_sim::Measurements) {
+    to.t_s = from.t_s;
+    for (a, b) in
+        [(&from.delta_rad, &mut to.delta_rad), (&from.omega_pu, &mut to.omega_pu), (&from.pe_pu, &mut to.pe_pu)]
+    {
+        b.clear();
+        b.extend_from_slice(a);
+    }
 }
 
 /// The ESS inputs of area `area`'s frame into `u` (every value checked: the
@@ -455,7 +495,8 @@ fn realtime_tick<S: Service>(
     recs: &[Record],
     rt: &mut Pacing,
     u: &mut [f64],
-    res: &mut RunResult,
+    latency: &mut crate::latency::Recorder,
+    (traj, row, row_u, row_pending): (&mut TrajectoryWriter, &plant_sim::Measurements, &[f64], &mut bool),
 ) -> Result<(), String> {
     use crate::rt::{now_ns, sleep_until_ns};
     let digest = digest64(setup);
@@ -476,6 +517,10 @@ fn realtime_tick<S: Service>(
         start_k
     };
     tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), recs)?;
+    if *row_pending {
+        traj.row(row, row_u).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+        *row_pending = false;
+    }
     let deadline = start_k + rt.tick_ns;
     while rt.next_input.iter().any(|&j| j <= k) {
         if let Some(sample) = rx.subscriber.receive().map_err(|e| format!("{me}: receive: {e:?}"))? {
@@ -506,7 +551,7 @@ fn realtime_tick<S: Service>(
                 rt.late += 1;
                 rt.late_list.push((h.tick, k));
             }
-            res.latency.record("loop_latency", "ns", arrived.saturating_sub(tick_start));
+            latency.record("loop_latency", "ns", arrived.saturating_sub(tick_start));
             rt.next_input[a] += 1;
             continue;
         }

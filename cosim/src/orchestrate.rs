@@ -186,7 +186,13 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     if let Some(f) = failure.as_mut()
         && f.is_empty()
     {
-        let first = failures.iter().find(|x| !x.0).or(failures.first()).map(|x| x.1.clone()).unwrap_or_default();
+        let mut first = failures.iter().find(|x| !x.0).or(failures.first()).map(|x| x.1.clone()).unwrap_or_default();
+        // A killed participant says nothing: the tick comes from those that saw it go.
+        if !first.contains("tick")
+            && let Some(t) = failures.iter().find_map(|x| tick_in(&x.1))
+        {
+            first = format!("{first} at tick {t} (as its peers saw)");
+        }
         let others = failures.len().saturating_sub(1);
         *f = if others > 0 { format!("{first} ({others} other participant(s) stopped after it)") } else { first };
     }
@@ -220,6 +226,14 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         out.display()
     );
     Ok(())
+}
+
+/// The first "tick N" in a participant's message.
+fn tick_in(msg: &str) -> Option<u64> {
+    msg.split("tick ").skip(1).find_map(|rest| {
+        let digits: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
+        digits.parse().ok()
+    })
 }
 
 /// What a finished (or stopped) multi-process run's collection says.

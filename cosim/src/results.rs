@@ -5,15 +5,62 @@
 use crate::runner::{Mode, RunResult};
 use comm_emulator::Counters;
 use std::fmt::Write as _;
+use std::io::Write as _;
 
-pub fn write_trajectory(r: &RunResult, mut w: impl std::io::Write) -> std::io::Result<()> {
+fn trajectory_header(names: &[String]) -> String {
     let mut header = String::from("t_s");
     for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"] {
-        for n in &r.gen_names {
+        for n in names {
             let _ = write!(header, ",{prefix}_{n}");
         }
     }
-    writeln!(w, "{header}")?;
+    header
+}
+
+/// trajectory.csv written row by row as a run goes (the plant's process:
+/// what it has done is on disk, at most `FLUSH_EVERY` rows behind, if it is
+/// killed; its memory does not grow with the run).
+pub struct TrajectoryWriter {
+    w: std::io::BufWriter<std::fs::File>,
+    line: String,
+    rows: u64,
+}
+
+impl TrajectoryWriter {
+    /// Rows between flushes to the file.
+    pub const FLUSH_EVERY: u64 = 100;
+
+    pub fn create(path: &std::path::Path, names: &[String]) -> std::io::Result<TrajectoryWriter> {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+        writeln!(w, "{}", trajectory_header(names))?;
+        w.flush()?;
+        Ok(TrajectoryWriter { w, line: String::with_capacity(64 * 4 * names.len()), rows: 0 })
+    }
+
+    /// One row: the measurements at t and the inputs applied from t on
+    /// (the same text as [`write_trajectory`]).
+    pub fn row(&mut self, m: &plant_sim::Measurements, u: &[f64]) -> std::io::Result<()> {
+        self.line.clear();
+        let _ = write!(self.line, "{}", m.t_s);
+        for v in m.delta_rad.iter().chain(&m.omega_pu).chain(&m.pe_pu).chain(u) {
+            let _ = write!(self.line, ",{v}");
+        }
+        self.line.push('\n');
+        self.w.write_all(self.line.as_bytes())?;
+        self.rows += 1;
+        if self.rows.is_multiple_of(Self::FLUSH_EVERY) {
+            self.w.flush()?;
+        }
+        Ok(())
+    }
+
+    pub fn finish(mut self) -> std::io::Result<()> {
+        self.w.flush()
+    }
+}
+
+pub fn write_trajectory(r: &RunResult, mut w: impl std::io::Write) -> std::io::Result<()> {
+    writeln!(w, "{}", trajectory_header(&r.gen_names))?;
     let mut line = String::new();
     for k in 0..r.t_s.len() {
         line.clear();
@@ -31,7 +78,13 @@ pub fn write_trajectory(r: &RunResult, mut w: impl std::io::Write) -> std::io::R
 /// Fill `r`'s time series from a trajectory.csv written by [`write_trajectory`].
 pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
     let m = r.gen_names.len();
-    for (i, line) in text.lines().enumerate().skip(1) {
+    // A process killed while writing leaves a last line without its end:
+    // it is not a row.
+    let complete = match text.rfind('\n') {
+        Some(i) => &text[..=i],
+        None => "",
+    };
+    for (i, line) in complete.lines().enumerate().skip(1) {
         let v: Vec<f64> = line
             .split(',')
             .map(|x| x.parse::<f64>().map_err(|_| format!("trajectory.csv:{}: '{x}' is not a number", i + 1)))

@@ -98,6 +98,10 @@ fn signal(pid: u32, sig: &str) {
 }
 
 fn fails_cleanly_when(sig: &str, marker: &str, expect: &[&str]) {
+    fails_cleanly_role(sig, marker, &["controller", "2"], expect);
+}
+
+fn fails_cleanly_role(sig: &str, marker: &str, role: &[&str], expect: &[&str]) {
     let dir = scratch(marker);
     let sc = write_scenario(&dir, "long", "name = \"long\"\nt_end_s = 120.0\n");
     let out = dir.join(marker);
@@ -113,10 +117,10 @@ fn fails_cleanly_when(sig: &str, marker: &str, expect: &[&str]) {
         .unwrap();
     let start = Instant::now();
     let pid = loop {
-        if let Some(p) = participant_pid(&["controller", "2"], marker) {
+        if let Some(p) = participant_pid(role, marker) {
             break p;
         }
-        assert!(start.elapsed() < Duration::from_secs(20), "controller 2 never started");
+        assert!(start.elapsed() < Duration::from_secs(20), "{role:?} never started");
         std::thread::sleep(Duration::from_millis(20));
     };
     std::thread::sleep(Duration::from_millis(300));
@@ -144,7 +148,7 @@ fn fails_cleanly_when(sig: &str, marker: &str, expect: &[&str]) {
 
 #[test]
 fn killed_participant_stops_the_run() {
-    fails_cleanly_when("-KILL", "mp-kill", &["controller --area 2", "killed"]);
+    fails_cleanly_when("-KILL", "mp-kill", &["controller --area 2", "killed", "at tick"]);
 }
 
 /// A hung participant (stopped, alive) is found by the deadline of its peer,
@@ -379,4 +383,18 @@ fn bench_lockstep_reports_its_figures() {
     }
     let e = run_err(cosim().args(["bench", "lockstep", "--t-end", "1e9"]));
     assert!(e.contains("--t-end"), "{e}");
+}
+
+/// A hung plant (SIGSTOP) is named; the trajectory it had written so far
+/// is kept (it goes to disk as the run goes).
+#[test]
+fn hung_plant_keeps_its_trajectory() {
+    fails_cleanly_role("-STOP", "mp-stopped-plant", &["plant"], &["plant-sim", "hung"]);
+}
+
+/// A hung emulator is named as the hung one, not the controller that
+/// waited for it.
+#[test]
+fn hung_emulator_is_named() {
+    fails_cleanly_role("-STOP", "mp-stopped-emu", &["emulator"], &["comm-emulator", "hung"]);
 }
