@@ -79,12 +79,19 @@ pub fn run(args: InjectArgs) -> Result<(), String> {
         .config(&cfg)
         .create::<iceoryx2::prelude::ipc::Service>()
         .map_err(|e| format!("cannot reach run '{}': {e:?}", args.run))?;
-    shared_types::services::send_injection(&node, &args.run, inj, std::time::Duration::from_secs(5))?;
+    let reply = shared_types::services::send_injection(&node, &args.run, inj, std::time::Duration::from_secs(5))?;
+    let what = match kind {
+        injection::OUTAGE_START => "outage started",
+        injection::OUTAGE_STOP => "outage stopped",
+        injection::DOS_START => "DoS started",
+        _ => "DoS stopped",
+    };
     println!(
-        "applied by run {}: {:?} on {links} ({} link(s)); injections.csv logs the tick it took effect",
+        "run {}: {what} on {links} ({} of {} selected link(s)) at tick {}",
         args.run,
-        (args.outage, args.dos),
-        hit.len()
+        reply.n_links,
+        hit.len(),
+        reply.tick
     );
     Ok(())
 }

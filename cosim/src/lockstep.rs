@@ -593,7 +593,7 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
     let to_ctrl: Vec<Tx<S>> = (0..n_areas)
         .map(|a| services::tx(&node, &services::emu_to_ctrl(&ctx.run_id, a + 1), Ports::ONE_TO_ONE))
         .collect::<Result<_, _>>()?;
-    let (control, control_ack) = services::control_rx(&node, &ctx.run_id)?;
+    let control = services::control_rx(&node, &ctx.run_id)?;
     let txs: Vec<&Tx<S>> = to_ctrl.iter().collect();
     let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?;
     barrier(ctx, me, &txs)?;
@@ -645,14 +645,23 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
             stopped_at = k;
             // Live injections take effect at the start of the tick, before
             // anything is sent at it.
-            while let Some(sample) = control.receive().map_err(|e| format!("{me}: control: {e:?}"))? {
+            while let Some(sample) = control.injections.receive().map_err(|e| format!("{me}: control: {e:?}"))? {
                 let inj = *sample.payload();
+                let from = sample.header().publisher_id().value();
                 drop(sample);
-                match apply_injection(&mut emu, &link_names, &inj, k) {
-                    Ok(line) => injections.push(line),
-                    Err(e) => injections.push(format!("{k},rejected,\"{}\",0,0,0", e.replace('"', "'"))),
-                }
-                let _ = control_ack.notify();
+                // Each injection is answered, by the id of its sender.
+                let reply = match apply_injection(&mut emu, &link_names, &inj, k) {
+                    Ok((line, n)) => {
+                        injections.push(line);
+                        shared_types::InjectionReply::new(from, k, true, n as u32, "applied")
+                    }
+                    Err(e) => {
+                        injections.push(format!("{k},rejected,\"{}\",0,0,0", e.replace('"', "'")));
+                        shared_types::InjectionReply::new(from, k, false, 0, &e)
+                    }
+                };
+                let _ = control.replies.send_copy(reply);
+                let _ = control.ack.notify();
             }
             if !lookahead {
                 // A plant link can deliver within the tick: its frame first (a same-tick round).

@@ -294,13 +294,15 @@ pub(crate) fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(
 }
 
 /// Apply a live injection at tick `k`; returns its log line
-/// (`tick,kind,selector,links,extra_delay_ms,loss`).
+/// (`tick,kind,selector,links,extra_delay_ms,loss`) and the number of links
+/// it changed. Starting what is already in progress on every selected link,
+/// or stopping what is in progress on none, is refused.
 pub fn apply_injection(
     emu: &mut Emulator<Msg>,
     names: &[String],
     inj: &shared_types::Injection,
     k: u64,
-) -> Result<String, String> {
+) -> Result<(String, usize), String> {
     use comm_emulator::{Dos, Window};
     use shared_types::injection as ik;
     let sel = inj.selector()?;
@@ -318,7 +320,27 @@ pub fn apply_injection(
         ik::DOS_STOP => "dos_stop",
         other => return Err(format!("injection on '{sel}': unknown kind {other}")),
     };
-    for &l in &links {
+    let open_outage = |emu: &Emulator<Msg>, l: usize| emu.spec(l).outages.iter().any(|w| w.to_tick == u64::MAX);
+    let open_dos = |emu: &Emulator<Msg>, l: usize| emu.spec(l).dos.iter().any(|d| d.window.to_tick == u64::MAX);
+    let changed: Vec<usize> = links
+        .iter()
+        .copied()
+        .filter(|&l| match inj.kind {
+            ik::OUTAGE_START => !open_outage(emu, l),
+            ik::OUTAGE_STOP => open_outage(emu, l),
+            ik::DOS_START => !open_dos(emu, l),
+            _ => open_dos(emu, l),
+        })
+        .collect();
+    if changed.is_empty() {
+        return Err(match inj.kind {
+            ik::OUTAGE_START => format!("an outage is already in progress on every link of '{sel}'"),
+            ik::OUTAGE_STOP => format!("no outage is in progress on '{sel}'"),
+            ik::DOS_START => format!("a DoS is already in progress on every link of '{sel}'"),
+            _ => format!("no DoS is in progress on '{sel}'"),
+        });
+    }
+    for &l in &changed {
         let spec = emu.spec_mut(l);
         match inj.kind {
             ik::OUTAGE_START => spec.outages.push(Window { from_tick: k, to_tick: u64::MAX }),
@@ -339,7 +361,7 @@ pub fn apply_injection(
                 .for_each(|d| d.window.to_tick = k.max(d.window.from_tick + 1)),
         }
     }
-    Ok(format!("{k},{kind},{sel},{},{},{}", links.len(), inj.extra_delay_ms, inj.loss))
+    Ok((format!("{k},{kind},{sel},{},{},{}", changed.len(), inj.extra_delay_ms, inj.loss), changed.len()))
 }
 
 /// The area (0-based) whose controller hosts the central controller.

@@ -148,3 +148,58 @@ impl Injection {
         std::str::from_utf8(&self.selector[..n]).map_err(|_| "injection selector is not UTF-8".to_string())
     }
 }
+
+/// The emulator's answer to one [`Injection`], published on the run's
+/// `control-reply` service: which injection (the id of the publisher that
+/// sent it), the tick it took effect at, and whether it was applied.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("cosim.InjectionReply.v1")]
+#[repr(C)]
+pub struct InjectionReply {
+    /// The sending publisher's unique id (u128: low word, then high word).
+    pub publisher_id: [u64; 2],
+    /// The tick the injection took effect at (or was refused at).
+    pub tick: u64,
+    /// 1 applied, 2 refused.
+    pub status: u32,
+    /// Links it changed.
+    pub n_links: u32,
+    /// Length of `message` in bytes.
+    pub message_len: u32,
+    pub _pad: u32,
+    /// Why it was refused (UTF-8), or what it did.
+    pub message: [u8; 120],
+}
+
+impl InjectionReply {
+    pub const APPLIED: u32 = 1;
+    pub const REFUSED: u32 = 2;
+
+    pub fn new(publisher_id: u128, tick: u64, applied: bool, n_links: u32, message: &str) -> InjectionReply {
+        let mut m = [0u8; 120];
+        // Cut at a character boundary.
+        let mut n = message.len().min(120);
+        while !message.is_char_boundary(n) {
+            n -= 1;
+        }
+        m[..n].copy_from_slice(&message.as_bytes()[..n]);
+        InjectionReply {
+            publisher_id: [publisher_id as u64, (publisher_id >> 64) as u64],
+            tick,
+            status: if applied { Self::APPLIED } else { Self::REFUSED },
+            n_links,
+            message_len: n as u32,
+            _pad: 0,
+            message: m,
+        }
+    }
+
+    pub fn id(&self) -> u128 {
+        self.publisher_id[0] as u128 | (self.publisher_id[1] as u128) << 64
+    }
+
+    pub fn message(&self) -> String {
+        let n = (self.message_len as usize).min(120);
+        String::from_utf8_lossy(&self.message[..n]).into_owned()
+    }
+}

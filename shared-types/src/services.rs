@@ -86,32 +86,68 @@ fn open_control<S: Service>(node: &Node<S>, run: &str) -> Result<ControlService<
         .map_err(|e| format!("service {name}: {e:?}"))
 }
 
-/// The emulator's end of the control service, and the notifier of the
-/// acknowledgement it sends once an injection is applied.
-pub type ControlRx<S> = (Subscriber<S, crate::Injection, ()>, Notifier<S>);
+type ReplyService<S> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, crate::InjectionReply, ()>;
+
+/// The emulator's answers, one per injection, to every `cosim inject`.
+fn open_reply<S: Service>(node: &Node<S>, run: &str) -> Result<ReplyService<S>, String> {
+    let name = format!("{}-reply", control(run));
+    let sn = ServiceName::new(&name).map_err(|e| format!("service {name}: {e:?}"))?;
+    node.service_builder(&sn)
+        .publish_subscribe::<crate::InjectionReply>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(64)
+        .history_size(0)
+        .max_publishers(1)
+        .max_subscribers(64)
+        .max_nodes(80)
+        .open_or_create()
+        .map_err(|e| format!("service {name}: {e:?}"))
+}
+
+/// The emulator's end of the control service: the injections, the
+/// publisher of its answers, and the notifier that wakes the senders.
+pub struct ControlRx<S: Service> {
+    pub injections: Subscriber<S, crate::Injection, ()>,
+    pub replies: Publisher<S, crate::InjectionReply, ()>,
+    pub ack: Notifier<S>,
+}
 
 pub fn control_rx<S: Service>(node: &Node<S>, run: &str) -> Result<ControlRx<S>, String> {
-    let sub = open_control(node, run)?
+    let injections = open_control(node, run)?
         .subscriber_builder()
         .buffer_size(64)
         .create()
         .map_err(|e| format!("control subscriber: {e:?}"))?;
+    // Safe overflow on the answers: a sender that went away must never
+    // block the emulator.
+    let replies = open_reply(node, run)?
+        .publisher_builder()
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+        .map_err(|e| format!("control reply publisher: {e:?}"))?;
     let ack = open_event(node, &format!("{}-ack", control(run)), CONTROL_ACK_PORTS)?
         .notifier_builder()
         .create()
         .map_err(|e| format!("control acknowledgement notifier: {e:?}"))?;
-    Ok((sub, ack))
+    Ok(ControlRx { injections, replies, ack })
 }
 
-/// Send one injection to a running run and wait (up to `timeout`) until
-/// the emulator confirms it applied it; fails if no emulator listens.
+/// Send one injection to a running run and wait (up to `timeout`) for the
+/// emulator's answer to this very injection (matched by this publisher's
+/// id, so concurrent senders never take each other's answers); fails if
+/// no emulator listens, if the emulator refused it, or on the timeout.
 pub fn send_injection(
     node: &Node<ipc::Service>,
     run: &str,
     inj: crate::Injection,
     timeout: std::time::Duration,
-) -> Result<(), String> {
+) -> Result<crate::InjectionReply, String> {
     let svc = open_control(node, run)?;
+    let replies = open_reply(node, run)?
+        .subscriber_builder()
+        .buffer_size(64)
+        .create()
+        .map_err(|e| format!("control reply subscriber: {e:?}"))?;
     let ack = open_event(node, &format!("{}-ack", control(run)), CONTROL_ACK_PORTS)?
         .listener_builder()
         .create()
@@ -124,22 +160,28 @@ pub fn send_injection(
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .create()
         .map_err(|e| format!("control publisher: {e:?}"))?;
+    let me = publisher.id().value();
     let n = publisher.send_copy(inj).map_err(|e| format!("control send: {e:?}"))?;
     if n == 0 {
         return Err(format!("run '{run}': the injection reached no emulator"));
     }
-    // Keep the publisher (and its sample) alive until the emulator has it.
+    // Keep the publisher (and its sample) alive until the emulator answers.
     let start = std::time::Instant::now();
     loop {
-        let mut got = false;
-        ack.timed_wait(|_| got = true, std::time::Duration::from_millis(50))
-            .map_err(|e| format!("acknowledgement: {e:?}"))?;
-        if got {
-            return Ok(());
+        while let Some(r) = replies.receive().map_err(|e| format!("control reply: {e:?}"))? {
+            if r.payload().id() == me {
+                let reply = *r.payload();
+                return if reply.status == crate::InjectionReply::APPLIED {
+                    Ok(reply)
+                } else {
+                    Err(format!("run '{run}' refused the injection at tick {}: {}", reply.tick, reply.message()))
+                };
+            }
         }
         if start.elapsed() > timeout {
             return Err(format!("run '{run}' did not confirm the injection within {timeout:?}"));
         }
+        ack.timed_wait(|_| {}, std::time::Duration::from_millis(50)).map_err(|e| format!("acknowledgement: {e:?}"))?;
     }
 }
 

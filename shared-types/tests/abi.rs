@@ -41,3 +41,20 @@ fn injection_layout() {
     assert_eq!(i.selector().unwrap(), "G3");
     assert!(Injection::new(1, "", 0.0, 0.0).is_err());
 }
+
+#[test]
+fn injection_reply_layout() {
+    use shared_types::InjectionReply;
+    assert_eq!(size_of::<InjectionReply>(), 160);
+    assert_eq!(align_of::<InjectionReply>(), 8);
+    assert_eq!(offset_of!(InjectionReply, publisher_id), 0);
+    assert_eq!(offset_of!(InjectionReply, tick), 16);
+    assert_eq!(offset_of!(InjectionReply, status), 24);
+    assert_eq!(offset_of!(InjectionReply, n_links), 28);
+    assert_eq!(offset_of!(InjectionReply, message_len), 32);
+    assert_eq!(offset_of!(InjectionReply, message), 40);
+    let r = InjectionReply::new(u128::MAX - 5, 7, true, 3, "ok é");
+    assert_eq!((r.id(), r.tick, r.n_links, r.message().as_str()), (u128::MAX - 5, 7, 3, "ok é"));
+    let long = "é".repeat(100);
+    assert!(InjectionReply::new(1, 0, false, 0, &long).message().len() <= 120);
+}

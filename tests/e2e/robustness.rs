@@ -317,3 +317,58 @@ fn live_injection_checks_selectors_and_ctrl_c_keeps_results() {
     assert_eq!(s["runner"]["injections"].as_array().unwrap().len(), 1, "{}", s["runner"]["injections"]);
     assert!(hidden_partials(&dir).is_empty());
 }
+
+/// Concurrent `cosim inject` commands: each is applied exactly once and
+/// answered with its own tick (8 injectors toggling an outage on their own
+/// generator's links; a lost or doubled one would make a later toggle be
+/// refused); a stop of nothing is refused with a non-zero exit.
+#[test]
+fn concurrent_injections_are_each_applied_once() {
+    let dir = scratch("inject-many");
+    let sc = dir.join("long.toml");
+    std::fs::write(&sc, "t_end_s = 120.0\n").unwrap();
+    let out = dir.join("r");
+    let run = format!("injmany{}", std::process::id());
+    let child = cosim()
+        .arg("run")
+        .arg(&sc)
+        .args(["--realtime", "--run-id", &run, "--out"])
+        .arg(&out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !cosim().args(["inject", "--run", &run, "--list"]).output().unwrap().status.success() {
+        assert!(start.elapsed() < Duration::from_secs(60), "the run never started");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let e = run_err(cosim().args(["inject", "--run", &run, "--links", "G2", "--outage", "stop"]));
+    assert!(e.contains("no outage is in progress"), "{e}");
+    let per = 6;
+    std::thread::scope(|s| {
+        for g in 2..=9 {
+            let run = &run;
+            s.spawn(move || {
+                for i in 0..per {
+                    let action = if i % 2 == 0 { "start" } else { "stop" };
+                    let o = cosim()
+                        .args(["inject", "--run", run, "--links", &format!("G{g}"), "--outage", action])
+                        .output()
+                        .unwrap();
+                    let text = String::from_utf8_lossy(&o.stdout);
+                    assert!(o.status.success(), "G{g} {action}: {}", String::from_utf8_lossy(&o.stderr));
+                    assert!(text.contains("at tick"), "{text}");
+                }
+            });
+        }
+    });
+    let _ = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    let inj = s["runner"]["injections"].as_array().unwrap();
+    let applied = inj.iter().filter(|i| i["kind"] != "rejected").count();
+    assert_eq!(applied, 8 * per, "{inj:?}");
+    // The refused stop of nothing is logged as refused.
+    assert_eq!(inj.len(), 8 * per + 1);
+}
