@@ -120,4 +120,45 @@ fn main() {
             "", "", m.steps, m.rhs, m.factorizations, m.saliency_iterations, t_base, t_end
         );
     }
+    // Fill-reducing ordering and set-up on large networks (tied NE-39
+    // copies), next to the former scan ordering where it finishes in time.
+    if filter.as_deref().is_none_or(|f| "ordering".contains(f)) {
+        println!(
+            "ordering (minimum degree, Y-bus structure) and plant set-up; baseline: the scan ordering (quadratic)"
+        );
+        for copies in [128usize, 513, 2051] {
+            let case = ne39_tiled(copies);
+            let n = case.bus.len();
+            let index: std::collections::HashMap<u32, usize> =
+                case.bus.iter().enumerate().map(|(i, b)| (b.id, i)).collect();
+            let edges: Vec<(usize, usize)> = case.branch.iter().map(|b| (index[&b.from], index[&b.to])).collect();
+            let t = Instant::now();
+            let sym = plant_sim::sparse::Symbolic::new(n, edges.iter().copied());
+            let fast_s = t.elapsed().as_secs_f64();
+            let scan = if n <= 21_000 {
+                let t = Instant::now();
+                let _ = plant_sim::sparse::Symbolic::new_by_scan(n, edges.iter().copied());
+                format!("{:.3} s", t.elapsed().as_secs_f64())
+            } else {
+                "not run (about 30 s at 80,000 buses)".into()
+            };
+            // One numeric factorization and solve of a diagonally dominant
+            // matrix of that structure (the Y-bus pattern).
+            let mut triplets: Vec<(usize, usize, f64)> = (0..n).map(|i| (i, i, 10.0)).collect();
+            for &(i, j) in &edges {
+                triplets.push((i, j, -1.0));
+                triplets.push((j, i, -1.0));
+            }
+            let t = Instant::now();
+            let lu = plant_sim::sparse::SparseLu::factor(&sym, &triplets).expect("diagonally dominant");
+            let mut b = vec![1.0; n];
+            let mut work = vec![0.0; n];
+            lu.solve_in_place(&mut b, &mut work);
+            let lu_s = t.elapsed().as_secs_f64();
+            println!(
+                "  {n:>6} buses: ordering {fast_s:.3} s (fill {} per triangle), baseline {scan}; numeric factorization and one solve {lu_s:.3} s",
+                sym.fill_nnz()
+            );
+        }
+    }
 }

@@ -65,12 +65,50 @@ impl Symbolic {
                 adj[j].insert(i);
             }
         }
-        let mut eliminated = vec![false; n];
+        let mut perm = Vec::with_capacity(n);
+        let mut coupled: Vec<Vec<usize>> = vec![Vec::new(); n];
+        // The nodes left, ordered by (degree, index): the next pivot is the
+        // first, found in O(log n) instead of a scan (a scan made the
+        // ordering quadratic: 28 s for 80,000 buses). Only the neighbours
+        // of a pivot change degree, and only they are re-keyed, so the
+        // order is the same as the scan's.
+        let mut queue: BTreeSet<(usize, usize)> = (0..n).map(|i| (adj[i].len(), i)).collect();
+        while let Some((_, v)) = queue.pop_first() {
+            perm.push(v);
+            let nb: Vec<usize> = adj[v].iter().copied().collect();
+            for &a in &nb {
+                queue.remove(&(adj[a].len(), a));
+                adj[a].remove(&v);
+                for &b in &nb {
+                    if a != b {
+                        adj[a].insert(b);
+                    }
+                }
+                queue.insert((adj[a].len(), a));
+            }
+            coupled[v] = nb;
+            adj[v].clear();
+        }
+        Self::from_order(n, perm, coupled)
+    }
+
+    /// The same ordering found by scanning every remaining node for the
+    /// minimum at each step: O(n^2). Kept as the reference the queue is
+    /// tested against and as the benchmark's baseline.
+    pub fn new_by_scan(n: usize, edges: impl IntoIterator<Item = (usize, usize)>) -> Symbolic {
+        let mut adj: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+        for (i, j) in edges {
+            if i != j {
+                adj[i].insert(j);
+                adj[j].insert(i);
+            }
+        }
+        let mut done = vec![false; n];
         let mut perm = Vec::with_capacity(n);
         let mut coupled: Vec<Vec<usize>> = vec![Vec::new(); n];
         for _ in 0..n {
-            let v = (0..n).filter(|&i| !eliminated[i]).min_by_key(|&i| (adj[i].len(), i)).expect("a node remains");
-            eliminated[v] = true;
+            let v = (0..n).filter(|&i| !done[i]).min_by_key(|&i| (adj[i].len(), i)).expect("a node remains");
+            done[v] = true;
             perm.push(v);
             let nb: Vec<usize> = adj[v].iter().copied().collect();
             for &a in &nb {
@@ -84,6 +122,10 @@ impl Symbolic {
             coupled[v] = nb;
             adj[v].clear();
         }
+        Self::from_order(n, perm, coupled)
+    }
+
+    fn from_order(n: usize, perm: Vec<usize>, coupled: Vec<Vec<usize>>) -> Symbolic {
         let mut pos = vec![0; n];
         for (k, &v) in perm.iter().enumerate() {
             pos[v] = k;
@@ -263,5 +305,33 @@ mod tests {
         let sym = Symbolic::new(2, [(0, 1)]);
         let r = SparseLu::factor(&sym, &[(0, 0, 0.0), (0, 1, 1.0), (1, 0, 1.0), (1, 1, 0.0)]);
         assert!(r.is_err());
+    }
+}
+
+#[cfg(test)]
+mod ordering_tests {
+    use super::*;
+
+    /// The queue gives the scan's order (minimum degree, ties by lowest
+    /// index) on a grid with fill.
+    #[test]
+    fn queue_ordering_equals_the_scan() {
+        let w = 12;
+        let mut edges = Vec::new();
+        for r in 0..w {
+            for c in 0..w {
+                let i = r * w + c;
+                if c + 1 < w {
+                    edges.push((i, i + 1));
+                }
+                if r + 1 < w {
+                    edges.push((i, i + w));
+                }
+            }
+        }
+        let fast = Symbolic::new(w * w, edges.iter().copied());
+        let scan = Symbolic::new_by_scan(w * w, edges.iter().copied());
+        assert_eq!(fast.perm, scan.perm);
+        assert_eq!(fast.idx, scan.idx);
     }
 }
