@@ -233,7 +233,7 @@ impl Case {
         }
         let mut idx = HashMap::new();
         for b in &self.bus {
-            if idx.insert(b.id, ()).is_some() {
+            if idx.insert(b.id, b.kind).is_some() {
                 return Err(case_err(format!("bus {}", b.id), "is defined twice"));
             }
             positive(&format!("bus {}", b.id), "base_kv", b.base_kv)?;
@@ -276,6 +276,41 @@ impl Case {
         if self.generator.is_empty() {
             return Err(case_err("case", "has no generators"));
         }
+        // Every bus must reach the slack bus over branches: an island has
+        // no angle reference and its power flow cannot converge.
+        let pos: HashMap<u32, usize> = self.bus.iter().enumerate().map(|(i, b)| (b.id, i)).collect();
+        let mut nbrs: Vec<Vec<usize>> = vec![Vec::new(); self.bus.len()];
+        for br in &self.branch {
+            let (a, b) = (pos[&br.from], pos[&br.to]);
+            nbrs[a].push(b);
+            nbrs[b].push(a);
+        }
+        let slack = self.bus.iter().position(|b| b.kind == BusKind::Slack).unwrap_or(0);
+        let mut seen = vec![false; self.bus.len()];
+        let mut stack = vec![slack];
+        seen[slack] = true;
+        while let Some(v) = stack.pop() {
+            for &w in &nbrs[v] {
+                if !seen[w] {
+                    seen[w] = true;
+                    stack.push(w);
+                }
+            }
+        }
+        let island: Vec<u32> = self.bus.iter().zip(&seen).filter(|(_, s)| !**s).map(|(b, _)| b.id).collect();
+        if !island.is_empty() {
+            let shown: Vec<String> = island.iter().take(10).map(|b| b.to_string()).collect();
+            return Err(case_err(
+                format!("bus {}", island[0]),
+                format!(
+                    "is not connected to the slack bus {} by any branch ({} bus(es) cut off: {}{})",
+                    self.bus[slack].id,
+                    island.len(),
+                    shown.join(", "),
+                    if island.len() > 10 { ", ..." } else { "" }
+                ),
+            ));
+        }
         let mut names = HashMap::new();
         for g in &self.generator {
             let what = format!("generator {} at bus {}", g.name, g.bus);
@@ -283,7 +318,7 @@ impl Case {
                 return Err(case_err(&what, "name is used twice"));
             }
             known(g.bus, &what)?;
-            if self.bus.iter().any(|b| b.id == g.bus && b.kind == BusKind::Pq) {
+            if idx.get(&g.bus) == Some(&BusKind::Pq) {
                 return Err(case_err(&what, "sits on a PQ bus: a generator bus must be PV or slack"));
             }
             finite(&what, "p_mw", g.p_mw)?;

@@ -73,6 +73,25 @@ impl Reader<'_> {
     }
 }
 
+/// Whether a quote opened on this line (before any '/' comment) is not
+/// closed on it: PSS/E strings never span lines.
+fn unclosed_quote(line: &str) -> bool {
+    let mut q: Option<char> = None;
+    for c in line.chars() {
+        match (q, c) {
+            (None, '/') => return false,
+            (None, '\'' | '"') => q = Some(c),
+            (Some(open), c) if c == open => q = None,
+            _ => {}
+        }
+    }
+    q.is_some()
+}
+
+/// Largest machine constant accepted from a DYR record (H in s, D, time
+/// constants in s, reactances in pu).
+const MAX_MACHINE_PARAMETER: f64 = 1e4;
+
 /// Split one line into fields: commas or blanks separate, single quotes
 /// enclose strings, '/' outside quotes starts a comment.
 fn split_fields(line: &str) -> Vec<String> {
@@ -163,6 +182,9 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
     let mut s = 0;
     let mut ended = false;
     for (i, line) in lines.iter().enumerate().skip(3) {
+        if unclosed_quote(line) {
+            return Err(rd.err(i + 1, "a quote opened on this line is not closed on it"));
+        }
         let f = split_fields(line);
         if f.is_empty() || f.iter().all(|x| x.is_empty()) {
             continue;
@@ -283,7 +305,25 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
             continue;
         }
         let mbase = rd.num(r, 8, "MBASE")?;
+        if mbase < 0.0 {
+            return Err(
+                rd.err(r.line, format!("generator at bus {bus} id '{id}': MBASE = {mbase} MVA must not be negative"))
+            );
+        }
+        // PSS/E: MBASE 0 (or blank) means the system base SBASE.
         let mbase = if mbase > 0.0 { mbase } else { sbase };
+        let zx = rd.num(r, 10, "ZX")?;
+        if zx <= 0.0 {
+            return Err(rd.err(
+                r.line,
+                format!(
+                    "generator at bus {bus} id '{id}': ZX = {zx} pu must be positive (the machine's source reactance)"
+                ),
+            ));
+        }
+        if rd.num(r, 9, "ZR")? < 0.0 {
+            return Err(rd.err(r.line, format!("generator at bus {bus} id '{id}': ZR must not be negative")));
+        }
         let name = format!("G{}", gens.len() + 1);
         gens.push((
             Generator {
@@ -331,11 +371,21 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
                 shunts.push(Shunt { bus: b, g_mw: g * sbase, b_mvar: bb * sbase });
             }
         }
+        let (br, bx) = (rd.num(r, 3, "R")?, rd.num(r, 4, "X")?);
+        if br == 0.0 && bx == 0.0 {
+            return Err(rd.err(r.line, format!("branch {from}-{to}: R = 0 and X = 0 (a branch needs an impedance)")));
+        }
+        if br < 0.0 {
+            return Err(rd.err(r.line, format!("branch {from}-{to}: R = {br} must not be negative")));
+        }
+        if from == to {
+            return Err(rd.err(r.line, format!("branch {from}-{to}: joins a bus to itself")));
+        }
         branches.push(Branch {
             from,
             to,
-            r_pu: rd.num(r, 3, "R")?,
-            x_pu: rd.num(r, 4, "X")?,
+            r_pu: br,
+            x_pu: bx,
             b_pu: rd.num(r, 5, "B")?,
             tap: 1.0,
             shift_deg: 0.0,
@@ -494,6 +544,9 @@ fn read_dyr(dyr: &str, file: &str, gens: &mut [(Generator, usize)], warnings: &m
     let mut records: Vec<Record> = Vec::new();
     let mut cur: Option<Record> = None;
     for (i, line) in dyr.lines().enumerate() {
+        if unclosed_quote(line) {
+            return Err(rd.err(i + 1, "a quote opened on this line is not closed on it"));
+        }
         let (body, ends) = match split_outside_quotes(line) {
             Some(pos) => (&line[..pos], true),
             None => (line, false),
@@ -535,6 +588,16 @@ fn read_dyr(dyr: &str, file: &str, gens: &mut [(Generator, usize)], warnings: &m
             let v = rd.num(r, i, name)?;
             if v < 0.0 {
                 return Err(rd.err(r.line, format!("{model} at bus {bus}: {name} = {v} must not be negative")));
+            }
+            // No machine constant (seconds, per unit) comes near this: a
+            // value beyond it is a typing error, not a machine.
+            if v > MAX_MACHINE_PARAMETER {
+                return Err(rd.err(
+                    r.line,
+                    format!(
+                        "{model} at bus {bus}: {name} = {v:e} is implausibly large (at most {MAX_MACHINE_PARAMETER:e})"
+                    ),
+                ));
             }
             Ok(v)
         };

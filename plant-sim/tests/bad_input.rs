@@ -129,3 +129,47 @@ fn bad_events() {
     f.x_pu = -1.0;
     assert!(f.events(&case, 1e-3).unwrap_err().to_string().contains("fault impedance"));
 }
+
+/// Values that were accepted silently or reported in the program's own
+/// terms are refused with the file, the line and the PSS/E field name.
+#[test]
+fn raw_and_dyr_values_are_checked_where_they_are_written() {
+    // MBASE < 0 (was replaced by SBASE).
+    let raw = RAW.replacen(
+        "30,'1 ',250.0000,0.0,9999.0,-9999.0,1.04990,0,1200.0,",
+        "30,'1 ',250.0000,0.0,9999.0,-9999.0,1.04990,0,-1200.0,",
+        1,
+    );
+    let e = raw_err(&raw, DYR);
+    assert!(e.starts_with("case.raw:76:") && e.contains("MBASE = -1200"), "{e}");
+    // ZX = 0 (was "x_dp_pu_m" without a line).
+    let raw = RAW.replacen("1200.0,0.000000,0.372000,", "1200.0,0.000000,0.0,", 1);
+    let e = raw_err(&raw, DYR);
+    assert!(e.starts_with("case.raw:76:") && e.contains("ZX = 0"), "{e}");
+    // A zero-impedance branch (was "case data, branch 1-2:1").
+    let raw = RAW.replacen("1,2,'1 ',0.003500,0.041100,", "1,2,'1 ',0.0,0.0,", 1);
+    let e = raw_err(&raw, DYR);
+    assert!(e.starts_with("case.raw:78:") && e.contains("R = 0 and X = 0"), "{e}");
+    // H = 1e300.
+    let dyr = DYR.replacen("39 'GENCLS' 1 10.0000", "39 'GENCLS' 1 1e300", 1);
+    let e = raw_err(RAW, &dyr);
+    assert!(e.starts_with("case.dyr:1:") && e.contains("H = 1e300") && e.contains("implausibly large"), "{e}");
+    // An unterminated quote (was "dyr:0: ... has no GENCLS record").
+    let dyr = DYR.replacen("31 'GENCLS' 1", "31 'GENCLS 1", 1);
+    let e = raw_err(RAW, &dyr);
+    assert!(e.starts_with("case.dyr:2:") && e.contains("quote"), "{e}");
+    let raw = RAW.replacen("17,'BUS17   '", "17,'BUS17   ", 1);
+    let e = raw_err(&raw, DYR);
+    assert!(e.starts_with(&format!("case.raw:{}:", line_of(&raw, "17,'BUS17"))) && e.contains("quote"), "{e}");
+}
+
+/// A bus cut off from the slack bus is named (the power flow said "did
+/// not converge after 0 iterations").
+#[test]
+fn an_island_is_named() {
+    let mut case = Case::ne39();
+    // Bus 30 hangs on one branch (2-30, G10's transformer): without it G10's bus is an island.
+    case.branch.retain(|b| !(b.from.min(b.to) == 2 && b.from.max(b.to) == 30));
+    let e = case.validate().unwrap_err().to_string();
+    assert!(e.contains("bus 30") && e.contains("not connected to the slack bus"), "{e}");
+}
