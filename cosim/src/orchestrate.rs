@@ -172,7 +172,10 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         }
         if failure.is_some() {
             let since = *failed_at.get_or_insert_with(Instant::now);
-            if since.elapsed() > grace {
+            // Those left are stopped (SIGSTOP, state T) and cannot exit by
+            // themselves: no need to wait out the grace period for them.
+            let only_stopped = procs.iter().filter(|p| p.status.is_none()).all(|p| stopped(p.child.id()));
+            if since.elapsed() > grace || (only_stopped && since.elapsed() > Duration::from_millis(100)) {
                 for p in procs.iter_mut().filter(|p| p.status.is_none()) {
                     let _ = p.child.kill();
                     p.status = p.child.wait().ok();
@@ -226,6 +229,14 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         out.display()
     );
     Ok(())
+}
+
+/// Whether process `pid` is stopped (state T or t in /proc/PID/stat).
+fn stopped(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| s.rsplit_once(") ").map(|(_, rest)| rest.starts_with('T') || rest.starts_with('t')))
+        .unwrap_or(false)
 }
 
 /// The first "tick N" in a participant's message.
