@@ -7,6 +7,7 @@
 //! algebraic connectivity, control areas by spectral clustering and the
 //! communication scenarios A, B, C; and the PFL control laws, eqs. (25)-(29).
 
+pub mod agent;
 pub mod areas;
 pub mod coupling;
 pub mod em_wave;

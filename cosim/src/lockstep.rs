@@ -49,7 +49,7 @@ fn waiting_file(run: &str, id: u32) -> PathBuf {
 
 /// Written by the first participant that stops the run; every wait looks
 /// for it, so a stop reaches participants no STOP frame reaches.
-fn stop_file(run: &str) -> PathBuf {
+pub fn stop_file(run: &str) -> PathBuf {
     PathBuf::from(format!("/dev/shm/cosim_{run}_stopped"))
 }
 
@@ -765,7 +765,7 @@ pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Resu
     txs.extend(to_emu.iter());
     barrier(ctx, &me, &txs)?;
     let switches = context_switches();
-    ctrl.series_suffix = format!("_area{}", area + 1);
+    ctrl.set_series_suffix(&format!("_area{}", area + 1));
     let mut local = plant_sim::Measurements { omega_pu: vec![1.0; m], pe_pu: vec![0.0; m], ..Default::default() };
     let mut out: Vec<Outgoing> = Vec::new();
     let mut recs: Vec<Record> = Vec::new();
@@ -836,7 +836,7 @@ pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Resu
     })();
     ctrl.latency.write(&ctx.out.join("latency"))?;
     write_waits(ctx, my_id, &waits, switches);
-    std::fs::write(ctx.out.join(format!("modes_area{}.csv", area + 1)), modes_csv(&ctrl.mode_changes))
+    std::fs::write(ctx.out.join(format!("modes_area{}.csv", area + 1)), modes_csv(&ctrl.take_mode_changes()))
         .map_err(|e| format!("{me}: modes: {e}"))?;
     if result.is_err() {
         announce_stop(ctx, &me, 0, my_id, digest, &txs);

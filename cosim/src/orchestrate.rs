@@ -171,6 +171,11 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             }
         }
         if failure.is_some() {
+            if failed_at.is_none() {
+                // Tell every participant at once, even those a killed one
+                // left waiting without a STOP frame (e.g. in the barrier).
+                let _ = std::fs::write(cosim::lockstep::stop_file(&run), "cosim-run 0\n");
+            }
             let since = *failed_at.get_or_insert_with(Instant::now);
             // Those left are stopped (SIGSTOP, state T) and cannot exit by
             // themselves: no need to wait out the grace period for them.

@@ -19,90 +19,9 @@ use controllers::coupling::{PhysicalCoupling, coupling_weights, delay_bounds, sm
 use controllers::em_wave::{EmParams, METRES_PER_MILE};
 use controllers::pfl;
 use plant_sim::events::FaultSpec;
-use plant_sim::{Case, EventKind, MachineModel, Measurements, Plant, PlantConfig, STATE_SLOTS};
+use plant_sim::{Case, EventKind, MachineModel, Measurements, Plant, PlantConfig};
 
-/// A sensor sample as it travels.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sample {
-    pub generator: usize,
-    pub sample_tick: u64,
-    pub delta_rad: f64,
-    pub omega_pu: f64,
-    pub eqp_pu: f64,
-    pub edp_pu: f64,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub enum Msg {
-    Meas(Sample),
-    /// A central command for one ESS, with the oldest sample tick it used.
-    Cmd {
-        u_pu: f64,
-        data_tick: u64,
-    },
-    /// The plant's switching state: every event applied so far, in order
-    /// (`version` = how many), so a lost or late status message never
-    /// leaves the controller's model wrong once a newer one arrives.
-    Status {
-        version: usize,
-        events: Vec<EventKind>,
-    },
-    /// Scenario B: a head's area reference speed omega_hat (eq. 29) for its members.
-    Reference {
-        omega_hat_pu: f64,
-    },
-}
-
-/// What an agent did at a tick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    Off,
-    Central,
-    Local,
-    Distributed,
-}
-
-impl Mode {
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Off => "off",
-            Mode::Central => "central",
-            Mode::Local => "local",
-            Mode::Distributed => "distributed",
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Law {
-    Off,
-    Central,
-    Local,
-    Adaptive,
-    /// DiPFL over the agent's area (eqs. 28-29).
-    DiPfl,
-    /// Scenario B member: eq. (28) with the reference its head sends.
-    DiPflFollower,
-    /// Scenario C head: centralized PFL with its own measured P_A.
-    HeadPfl,
-}
-
-/// Where each link goes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Route {
-    SensorToCentre(usize),
-    CentreToEss(usize),
-    StatusToCentre,
-    /// Sensor of `from` to agent `to`.
-    SensorToAgent {
-        from: usize,
-        to: usize,
-    },
-    /// Scenario B: head to member, the area reference.
-    HeadToMember {
-        member: usize,
-    },
-}
+pub use controllers::agent::{AreaController, AreaSetup, Law, Mode, Msg, Outgoing, Route, Sample};
 
 /// One run's records.
 pub struct RunResult {
@@ -131,41 +50,6 @@ pub struct RunResult {
     pub diverged: Option<(u64, String)>,
     /// The tick at which Ctrl-C stopped the run (it ended there).
     pub interrupted_at: Option<u64>,
-}
-
-struct Central {
-    model: Plant,
-    topology_version: usize,
-    latest: Vec<Option<Sample>>,
-    x: Vec<f64>,
-    pe: Vec<f64>,
-    pm: Vec<f64>,
-}
-
-impl Central {
-    /// eq. (25) for every generator from the latest samples through the
-    /// controller's own network model; None until every generator has reported.
-    fn commands(&mut self, alpha: &[f64]) -> Option<(Vec<f64>, u64)> {
-        let mut oldest = u64::MAX;
-        for (g, s) in self.latest.iter().enumerate() {
-            let s = s.as_ref()?;
-            oldest = oldest.min(s.sample_tick);
-            self.x[STATE_SLOTS * g..STATE_SLOTS * g + 4].copy_from_slice(&[
-                s.delta_rad,
-                s.omega_pu,
-                s.eqp_pu,
-                s.edp_pu,
-            ]);
-        }
-        self.model.electrical_power_pu(&self.x, &mut self.pe);
-        let u = (0..self.latest.len())
-            .map(|g| {
-                let s = self.latest[g].as_ref().expect("checked");
-                pfl::centralized_u(self.pm[g] - self.pe[g], s.omega_pu - 1.0, alpha[g])
-            })
-            .collect();
-        Some((u, oldest))
-    }
 }
 
 fn model_of(s: &Scenario) -> MachineModel {
@@ -345,12 +229,14 @@ pub struct Setup {
     pub h_s: Vec<f64>,
     pub t_max_star_s: f64,
     pub t_max_star_pair: (usize, usize),
+    /// t_ij^max (Table III), s; infinite for generators not coupled.
+    pub t_max_s: Vec<Vec<f64>>,
+    pub link_names: Vec<String>,
     pub areas: Areas,
     pub alpha: Vec<f64>,
     pub link_specs: Vec<LinkSpec>,
     routes: Vec<Route>,
     sensor_links: Vec<Vec<usize>>,
-    cmd_link: Vec<Option<usize>>,
     status_link: Option<usize>,
     ref_links: Vec<(usize, usize)>,
     laws: Vec<Law>,
@@ -397,6 +283,11 @@ impl Setup {
         let pc = PhysicalCoupling::of_case(case).map_err(|e| e.to_string())?;
         let bounds = delay_bounds(&pc, &em);
         let min = smallest_bound(&bounds).ok_or("no two generators are connected")?;
+        let mut t_max_s = vec![vec![f64::INFINITY; m]; m];
+        for b in &bounds {
+            t_max_s[b.i][b.j] = b.t_max_s;
+            t_max_s[b.j][b.i] = b.t_max_s;
+        }
         let phys = coupling_weights(&pc, &em, &[]).map_err(|e| e.to_string())?;
         let areas =
             spectral_areas(&phys, &pc.h_s, s.control.areas.min(m)).map_err(|e| format!("control.areas: {e}"))?;
@@ -445,8 +336,6 @@ impl Setup {
                     .collect()
             })
             .collect();
-        let cmd_link =
-            (0..m).map(|g| routes.iter().position(|r| matches!(r, Route::CentreToEss(x) if *x == g))).collect();
         let status_link = routes.iter().position(|r| matches!(r, Route::StatusToCentre));
         let ref_links = routes
             .iter()
@@ -486,12 +375,13 @@ impl Setup {
             h_s: pc.h_s.clone(),
             t_max_star_s: min.t_max_s,
             t_max_star_pair: (min.i, min.j),
+            t_max_s,
+            link_names: link_names.clone(),
             areas,
             alpha,
             link_specs,
             routes,
             sensor_links,
-            cmd_link,
             status_link,
             ref_links,
             laws,
@@ -500,6 +390,32 @@ impl Setup {
 
     pub fn n_generators(&self) -> usize {
         self.names.len()
+    }
+
+    /// The area (0-based) whose controller hosts the central controller.
+    pub fn centre_area(&self) -> usize {
+        let centre = self.names.iter().position(|n| *n == self.scenario.control.centre).unwrap_or(0);
+        self.areas.area_of[centre]
+    }
+
+    /// What an area controller is given at set-up.
+    pub fn area_setup<'a>(&'a self, area: usize, agents: &'a [usize], hosts_centre: bool) -> AreaSetup<'a> {
+        AreaSetup {
+            area,
+            agents,
+            hosts_centre,
+            names: &self.names,
+            h_s: &self.h_s,
+            alpha: &self.alpha,
+            ess_capacity_pu: self.plant_config.ess_capacity_pu.as_deref().unwrap_or(&[]),
+            tick_s: self.tick_s,
+            activate_tick: self.activate_tick,
+            t_max_s: &self.t_max_s,
+            t_max_star_s: self.t_max_star_s,
+            link_names: &self.link_names,
+            routes: &self.routes,
+            areas: &self.areas,
+        }
     }
 
     pub fn has_central(&self) -> bool {
@@ -542,9 +458,6 @@ impl Setup {
         }
     }
 }
-
-/// A message to hand to the emulator: (link, sample tick, payload).
-pub type Outgoing = (usize, u64, Msg);
 
 /// The plant's side of the protocol: the plant, its sensors and its
 /// switching status.
@@ -604,107 +517,64 @@ impl PlantSide {
     }
 }
 
-/// The controllers' side: the central controller (if this side hosts it)
-/// and the agents of the generators in `agents`.
+/// The controllers' side of the protocol: an [`AreaController`] (the
+/// paper's laws by default, or a user's) driven in protocol order, with
+/// its compute time and the age of the data its laws used recorded.
 pub struct ControlSide {
-    agents: Vec<usize>,
-    central: Option<Central>,
-    heard: Vec<Vec<Option<Sample>>>,
-    last_cmd: Vec<Option<(f64, u64)>>,
-    ref_heard: Vec<Option<f64>>,
-    omega_hat: Vec<f64>,
-    mode: Vec<Mode>,
-    pm: Vec<f64>,
-    /// (tick, generator, mode) each time an agent's mode changes.
-    pub mode_changes: Vec<(u64, usize, Mode)>,
+    ctrl: Box<dyn AreaController + Send>,
     /// Controller compute time per tick (wall clock) and the age of the
     /// remote data each law used (simulated time).
     pub latency: crate::latency::Recorder,
     compute_ns: u64,
-    /// Suffix of this side's series names ("" in one process, "_areaN").
-    pub series_suffix: String,
+    used: Vec<u64>,
+    age_name: String,
+    compute_name: String,
 }
 
 impl ControlSide {
+    /// The paper's laws for `agents`, with the central controller if
+    /// `with_central` and the scenario has one.
     pub fn new(setup: &Setup, agents: Vec<usize>, with_central: bool) -> Result<ControlSide, String> {
-        let m = setup.n_generators();
         let model = Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?;
-        let pm = model.pm_pu();
-        let central = (with_central && setup.has_central()).then(|| Central {
-            model,
-            topology_version: 0,
-            latest: vec![None; m],
-            x: vec![0.0; STATE_SLOTS * m],
-            pe: vec![0.0; m],
-            pm: pm.clone(),
-        });
-        Ok(ControlSide {
-            agents,
-            central,
-            heard: vec![vec![None; m]; m],
-            last_cmd: vec![None; m],
-            ref_heard: vec![None; m],
-            omega_hat: vec![0.0; m],
-            mode: vec![Mode::Off; m],
-            pm,
-            mode_changes: Vec::new(),
+        let area = agents.first().map(|&g| setup.areas.area_of[g]).unwrap_or(0);
+        let a = setup.area_setup(area, &agents, with_central && setup.has_central());
+        let c = &setup.scenario.control;
+        let ctrl =
+            controllers::agent::PaperController::new(&a, setup.laws.clone(), model, c.safety_margin_s, c.gamma_per_s);
+        Ok(ControlSide::with_controller(Box::new(ctrl)))
+    }
+
+    /// Drive a controller of the user's.
+    pub fn with_controller(ctrl: Box<dyn AreaController + Send>) -> ControlSide {
+        ControlSide {
+            ctrl,
             latency: Default::default(),
             compute_ns: 0,
-            series_suffix: String::new(),
-        })
+            used: Vec::new(),
+            age_name: "age_at_use".into(),
+            compute_name: "controller_compute".into(),
+        }
+    }
+
+    /// Name this side's latency series with a suffix ("_areaN" across processes).
+    pub fn set_series_suffix(&mut self, suffix: &str) {
+        self.age_name = format!("age_at_use{suffix}");
+        self.compute_name = format!("controller_compute{suffix}");
     }
 
     /// Steps 3-4: take in a delivered message.
-    pub fn receive(&mut self, setup: &Setup, env: Envelope<Msg>) -> Result<(), String> {
-        match (&setup.routes[env.link], env.payload) {
-            (Route::SensorToCentre(_), Msg::Meas(smp)) => {
-                let c = self.central.as_mut().ok_or("a measurement for the centre reached a side without it")?;
-                if c.latest[smp.generator].is_none_or(|o| o.sample_tick < smp.sample_tick) {
-                    c.latest[smp.generator] = Some(smp);
-                }
-            }
-            (Route::StatusToCentre, Msg::Status { version, events }) => {
-                let c = self.central.as_mut().ok_or("a status message reached a side without the centre")?;
-                if version > c.topology_version {
-                    c.model.set_topology(&events).map_err(|e| format!("central controller model: {e}"))?;
-                    c.topology_version = version;
-                }
-            }
-            (Route::SensorToAgent { to, .. }, Msg::Meas(smp)) => {
-                let slot = &mut self.heard[*to][smp.generator];
-                if slot.is_none_or(|o| o.sample_tick < smp.sample_tick) {
-                    *slot = Some(smp);
-                }
-            }
-            (Route::HeadToMember { member }, Msg::Reference { omega_hat_pu }) => {
-                self.ref_heard[*member] = Some(omega_hat_pu);
-            }
-            (Route::CentreToEss(g), Msg::Cmd { u_pu, data_tick }) => {
-                if self.last_cmd[*g].is_none_or(|(_, t)| t <= data_tick) {
-                    self.last_cmd[*g] = Some((u_pu, data_tick));
-                }
-            }
-            (r, p) => return Err(format!("message {p:?} does not belong on {r:?}")),
-        }
-        Ok(())
+    pub fn receive(&mut self, _setup: &Setup, env: Envelope<Msg>) -> Result<(), String> {
+        self.ctrl.receive(env.link, env.payload)
     }
 
-    /// Step 4: the central controller's commands at tick k (if it hosts it
-    /// and every generator has reported).
+    /// Step 4: the central controller's commands at tick k (if this side
+    /// hosts it and every generator has reported).
     pub fn central_commands(&mut self, setup: &Setup, k: u64, out: &mut Vec<Outgoing>) {
         if k < setup.activate_tick {
             return;
         }
         let started = std::time::Instant::now();
-        if let Some(c) = self.central.as_mut()
-            && let Some((cmds, data_tick)) = c.commands(&setup.alpha)
-        {
-            for g in 0..setup.n_generators() {
-                if let Some(l) = setup.cmd_link[g] {
-                    out.push((l, data_tick, Msg::Cmd { u_pu: cmds[g], data_tick }));
-                }
-            }
-        }
+        self.ctrl.central_commands(k, out);
         self.compute_ns += started.elapsed().as_nanos() as u64;
     }
 
@@ -712,102 +582,85 @@ impl ControlSide {
     /// local measurement (`local`, no delay) and what it has received.
     pub fn agent_inputs(&mut self, setup: &Setup, k: u64, local: &Measurements, u: &mut [f64]) {
         let started = std::time::Instant::now();
-        let age_name = format!("age_at_use{}", self.series_suffix);
-        let us = |ticks: u64| (ticks as f64 * setup.tick_s * 1e6).round() as u64;
-        let s = &setup.scenario;
-        let areas = &setup.areas;
-        let alpha = &setup.alpha;
-        for &g in &self.agents {
-            let dw = local.omega_pu[g] - 1.0;
-            let (ug, md) = if k < setup.activate_tick {
-                (0.0, Mode::Off)
-            } else {
-                match setup.laws[g] {
-                    Law::Off => (0.0, Mode::Off),
-                    Law::Local => (pfl::decentralized_u(dw, alpha[g]), Mode::Local),
-                    Law::Central => {
-                        if let Some((_, dt)) = self.last_cmd[g] {
-                            self.latency.record(&age_name, "us_sim", us(k - dt.min(k)));
-                        }
-                        (self.last_cmd[g].map(|c| c.0).unwrap_or(0.0), Mode::Central)
-                    }
-                    Law::Adaptive => match self.last_cmd[g] {
-                        Some((uc, dt))
-                            if pfl::adaptive_uses_central(
-                                (k - dt.min(k)) as f64 * setup.tick_s,
-                                setup.t_max_star_s,
-                                s.control.safety_margin_s,
-                            ) =>
-                        {
-                            self.latency.record(&age_name, "us_sim", us(k - dt.min(k)));
-                            (uc, Mode::Central)
-                        }
-                        _ => (pfl::decentralized_u(dw, alpha[g]), Mode::Local),
-                    },
-                    Law::DiPfl => {
-                        // Own speed fresh, the area's as last heard.
-                        let area = &areas.members[areas.area_of[g]];
-                        let (mut sum, mut n) = (dw, 1.0);
-                        for &o in area.iter().filter(|&&o| o != g) {
-                            if let Some(smp) = self.heard[g][o] {
-                                sum += smp.omega_pu - 1.0;
-                                n += 1.0;
-                                self.latency.record(&age_name, "us_sim", us(k - smp.sample_tick.min(k)));
-                            }
-                        }
-                        self.omega_hat[g] =
-                            pfl::dipfl_reference_step(self.omega_hat[g], s.control.gamma_per_s, sum / n, setup.tick_s);
-                        (pfl::dipfl_u(dw, self.omega_hat[g], alpha[g]), Mode::Distributed)
-                    }
-                    Law::HeadPfl => (pfl::centralized_u(self.pm[g] - local.pe_pu[g], dw, alpha[g]), Mode::Central),
-                    Law::DiPflFollower => {
-                        (pfl::dipfl_u(dw, self.ref_heard[g].unwrap_or(0.0), alpha[g]), Mode::Distributed)
-                    }
-                }
-            };
-            u[g] = ug;
-            if md != self.mode[g] || k == 0 {
-                self.mode_changes.push((k, g, md));
-                self.mode[g] = md;
-            }
-        }
+        self.used.clear();
+        self.ctrl.inputs(k, local, u, &mut self.used);
         let total = self.compute_ns + started.elapsed().as_nanos() as u64;
-        self.latency.record(&format!("controller_compute{}", self.series_suffix), "ns", total);
+        for &t in &self.used {
+            let us = ((k - t.min(k)) as f64 * setup.tick_s * 1e6).round() as u64;
+            self.latency.record(&self.age_name, "us_sim", us);
+        }
+        self.latency.record(&self.compute_name, "ns", total);
         self.compute_ns = 0;
     }
 
-    /// Step 5, last: scenario B heads send their area reference (used by the
-    /// members from its arrival on).
-    pub fn references(&self, setup: &Setup, k: u64, out: &mut Vec<Outgoing>) {
-        if k < setup.activate_tick {
-            return;
-        }
-        for &(l, member) in &setup.ref_links {
-            let head = setup.areas.heads[setup.areas.area_of[member]];
-            if self.agents.contains(&head) {
-                out.push((l, k, Msg::Reference { omega_hat_pu: self.omega_hat[head] }));
-            }
-        }
+    /// Step 5, last: what the controller sends on links after its inputs
+    /// (scenario B heads' area references).
+    pub fn references(&mut self, _setup: &Setup, k: u64, out: &mut Vec<Outgoing>) {
+        self.ctrl.references(k, out);
+    }
+
+    /// (tick, generator, mode) each time an agent's mode changed.
+    pub fn take_mode_changes(&mut self) -> Vec<(u64, usize, Mode)> {
+        self.ctrl.take_mode_changes()
     }
 }
 
-/// The whole run in one process, in protocol order.
+/// A user's controller for each area: called once per area with what the
+/// area's controller is given; the area hosting the centre gets
+/// `hosts_centre` (the paper's laws: [`ControlSide::new`]).
+pub type ControllerFactory<'f> = dyn Fn(&AreaSetup) -> Result<Box<dyn AreaController + Send>, String> + 'f;
+
+/// The whole run in one process, in protocol order, with the paper's laws.
 pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
     let setup = Setup::new(s, case)?;
     let m = setup.n_generators();
-    let mut plant = PlantSide::new(&setup)?;
-    let mut ctrl = ControlSide::new(&setup, (0..m).collect(), true)?;
-    let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), s.seed, setup.tick_s)?;
-    let mut res = RunResult::new(&setup, &plant.plant);
+    let sides = vec![ControlSide::new(&setup, (0..m).collect(), true)?];
+    run_sides(&setup, sides, vec![0; m], 0)
+}
+
+/// The whole run in one process with a controller of the user's per area
+/// (examples/pi_deadband.rs).
+pub fn run_in_process_with(s: &Scenario, case: &Case, factory: &ControllerFactory) -> Result<RunResult, String> {
+    let setup = Setup::new(s, case)?;
+    let n_areas = setup.areas.members.len();
+    let centre = setup.centre_area();
+    let mut sides = Vec::with_capacity(n_areas);
+    for a in 0..n_areas {
+        let agents = setup.areas.members[a].clone();
+        let info = setup.area_setup(a, &agents, setup.has_central() && a == centre);
+        let mut side = ControlSide::with_controller(factory(&info).map_err(|e| format!("area {}: {e}", a + 1))?);
+        side.set_series_suffix(&format!("_area{}", a + 1));
+        sides.push(side);
+    }
+    let side_of_gen = setup.areas.area_of.clone();
+    run_sides(&setup, sides, side_of_gen, centre)
+}
+
+/// The in-process loop over controller sides: `side_of_gen[g]` holds
+/// generator g's agent, `centre_side` the central controller.
+fn run_sides(
+    setup: &Setup,
+    mut sides: Vec<ControlSide>,
+    side_of_gen: Vec<usize>,
+    centre_side: usize,
+) -> Result<RunResult, String> {
+    let m = setup.n_generators();
+    let mut plant = PlantSide::new(setup)?;
+    let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?;
+    let mut res = RunResult::new(setup, &plant.plant);
     let mut out: Vec<Outgoing> = Vec::new();
     let mut inbox: Vec<Envelope<Msg>> = Vec::new();
     let mut u = vec![0.0; m];
+    let side_of = |link: usize| match setup.destination(link) {
+        Some(g) => side_of_gen[g],
+        None => centre_side,
+    };
     // Hand `out` to the emulator at tick k, then give the controllers every
     // message due at k (recording how long each stayed in the emulator).
     let exchange = |k: u64,
                     out: &mut Vec<Outgoing>,
                     emu: &mut Emulator<Msg>,
-                    ctrl: &mut ControlSide,
+                    sides: &mut [ControlSide],
                     inbox: &mut Vec<Envelope<Msg>>,
                     res: &mut RunResult|
      -> Result<(), String> {
@@ -818,7 +671,8 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         for env in inbox.drain(..) {
             let us = ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
             res.latency.record("emulator_residence", "us_sim", us);
-            ctrl.receive(&setup, env)?;
+            let side = side_of(env.link);
+            sides[side].receive(setup, env)?;
         }
         Ok(())
     };
@@ -827,15 +681,23 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
             res.interrupted_at = Some(k);
             break;
         }
-        plant.outgoing(&setup, k, &mut out);
+        plant.outgoing(setup, k, &mut out);
         let loop_started = std::time::Instant::now();
-        exchange(k, &mut out, &mut emu, &mut ctrl, &mut inbox, &mut res)?;
-        ctrl.central_commands(&setup, k, &mut out);
-        if !out.is_empty() {
-            exchange(k, &mut out, &mut emu, &mut ctrl, &mut inbox, &mut res)?;
+        exchange(k, &mut out, &mut emu, &mut sides, &mut inbox, &mut res)?;
+        if setup.has_central() {
+            sides[centre_side].central_commands(setup, k, &mut out);
         }
-        ctrl.agent_inputs(&setup, k, &plant.meas, &mut u);
-        ctrl.references(&setup, k, &mut out);
+        if !out.is_empty() {
+            exchange(k, &mut out, &mut emu, &mut sides, &mut inbox, &mut res)?;
+        }
+        for side in sides.iter_mut() {
+            side.agent_inputs(setup, k, &plant.meas, &mut u);
+        }
+        for side in sides.iter_mut() {
+            side.references(setup, k, &mut out);
+        }
+        // References enter their links in link order, however many sides.
+        out.sort_by_key(|o| o.0);
         for (l, st, msg) in out.drain(..) {
             let _ = emu.send(l, k, st, msg);
         }
@@ -852,9 +714,13 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
         res.record_inputs(plant.plant.u_applied_pu());
     }
     res.link_counters = (0..emu.n_links()).map(|l| emu.counters(l)).collect();
-    res.mode_changes = std::mem::take(&mut ctrl.mode_changes);
-    for (name, series) in std::mem::take(&mut ctrl.latency.series) {
-        res.latency.series.insert(name, series);
+    let mut modes: Vec<(u64, usize, Mode)> = sides.iter_mut().flat_map(|s| s.take_mode_changes()).collect();
+    modes.sort_by_key(|&(k, g, _)| (k, g));
+    res.mode_changes = modes;
+    for side in sides.iter_mut() {
+        for (name, series) in std::mem::take(&mut side.latency.series) {
+            res.latency.series.insert(name, series);
+        }
     }
     Ok(res)
 }
