@@ -15,6 +15,8 @@ mod closed_loop;
 mod common;
 #[path = "e2e/multi_process.rs"]
 mod multi_process;
+#[path = "../examples/pi_deadband.rs"]
+mod pi_deadband_example;
 #[path = "e2e/readme.rs"]
 mod readme;
 #[path = "e2e/robustness.rs"]

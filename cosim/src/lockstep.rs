@@ -738,8 +738,19 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
     result
 }
 
-/// One area's controller process (area 0-based).
+/// One area's controller process (area 0-based), with the paper's laws.
 pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), String> {
+    run_controller_with::<S>(setup, ctx, area, &|a| crate::runner::paper_controller(setup, a))
+}
+
+/// One area's controller process running a controller of the user's
+/// (`factory` is called once, with what the area's controller is given).
+pub fn run_controller_with<S: Service>(
+    setup: &Setup,
+    ctx: &Ctx,
+    area: usize,
+    factory: &crate::runner::ControllerFactory,
+) -> Result<(), String> {
     let n_areas = setup.areas.members.len();
     if area >= n_areas {
         return Err(format!("controller --area {}: the scenario has {n_areas} areas", area + 1));
@@ -760,7 +771,8 @@ pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Resu
     };
     let m = setup.n_generators();
     let agents = setup.areas.members[area].clone();
-    let mut ctrl = ControlSide::new(setup, agents.clone(), hosts_centre)?;
+    let info = setup.area_setup(area, &agents, hosts_centre);
+    let mut ctrl = ControlSide::with_controller(factory(&info)?);
     let mut txs: Vec<&Tx<S>> = vec![&to_plant];
     txs.extend(to_emu.iter());
     barrier(ctx, &me, &txs)?;

@@ -5,7 +5,7 @@
 //! encoding, injections); `lockstep` holds the per-tick exchange. Only
 //! these two modules touch iceoryx2.
 
-pub use crate::lockstep::{ping_pong, run_controller, run_emulator, run_plant};
+pub use crate::lockstep::{ping_pong, run_controller, run_controller_with, run_emulator, run_plant};
 
 use crate::runner::{Msg, Sample, Setup};
 use comm_emulator::Emulator;

@@ -535,13 +535,9 @@ impl ControlSide {
     /// The paper's laws for `agents`, with the central controller if
     /// `with_central` and the scenario has one.
     pub fn new(setup: &Setup, agents: Vec<usize>, with_central: bool) -> Result<ControlSide, String> {
-        let model = Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?;
         let area = agents.first().map(|&g| setup.areas.area_of[g]).unwrap_or(0);
         let a = setup.area_setup(area, &agents, with_central && setup.has_central());
-        let c = &setup.scenario.control;
-        let ctrl =
-            controllers::agent::PaperController::new(&a, setup.laws.clone(), model, c.safety_margin_s, c.gamma_per_s);
-        Ok(ControlSide::with_controller(Box::new(ctrl)))
+        Ok(ControlSide::with_controller(paper_controller(setup, &a)?))
     }
 
     /// Drive a controller of the user's.
@@ -609,6 +605,20 @@ impl ControlSide {
 /// area's controller is given; the area hosting the centre gets
 /// `hosts_centre` (the paper's laws: [`ControlSide::new`]).
 pub type ControllerFactory<'f> = dyn Fn(&AreaSetup) -> Result<Box<dyn AreaController + Send>, String> + 'f;
+
+/// The paper's laws for one area (what [`ControlSide::new`] builds), as a
+/// factory for [`run_in_process_with`] and the participant runners.
+pub fn paper_controller(setup: &Setup, a: &AreaSetup) -> Result<Box<dyn AreaController + Send>, String> {
+    let model = Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?;
+    let c = &setup.scenario.control;
+    Ok(Box::new(controllers::agent::PaperController::new(
+        a,
+        setup.laws.clone(),
+        model,
+        c.safety_margin_s,
+        c.gamma_per_s,
+    )))
+}
 
 /// The whole run in one process, in protocol order, with the paper's laws.
 pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {

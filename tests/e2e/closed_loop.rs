@@ -225,3 +225,23 @@ fn base64_standard(s: &str) -> Vec<u8> {
     }
     out
 }
+
+/// The controller interface: the paper's laws built one per area through
+/// the factory equal the one-side run bit for bit (the same trait drives
+/// both), and the example of a user's law runs.
+#[test]
+fn controller_factory_per_area_equals_the_built_in_run() {
+    use cosim::runner::{Setup, paper_controller, run_in_process, run_in_process_with};
+    let case = plant_sim::Case::ne39();
+    for body in ["", "[control]\nkind = \"distributed\"\nscenario = \"B\"\n"] {
+        let s = cosim::scenario::Scenario::from_toml(&format!("t_end_s = 2.0\n{body}"), "s.toml").unwrap();
+        let setup = Setup::new(&s, &case).unwrap();
+        let a = run_in_process(&s, &case).unwrap();
+        let b = run_in_process_with(&s, &case, &|info| paper_controller(&setup, info)).unwrap();
+        assert_eq!(a.omega_pu, b.omega_pu, "{body}");
+        assert_eq!(a.u_pu, b.u_pu, "{body}");
+        assert_eq!(a.mode_changes, b.mode_changes, "{body}");
+        assert_eq!(a.link_counters, b.link_counters, "{body}");
+    }
+    crate::pi_deadband_example::main().unwrap();
+}
