@@ -17,7 +17,7 @@ use cosim::runner::{run_in_process, run_in_process_with, stability};
 use cosim::scenario::Scenario;
 use plant_sim::Measurements;
 
-struct PiDeadband {
+pub struct PiDeadband {
     agents: Vec<usize>,
     activate_tick: u64,
     tick_s: f64,
@@ -30,7 +30,7 @@ struct PiDeadband {
 }
 
 impl PiDeadband {
-    fn new(a: &AreaSetup) -> PiDeadband {
+    pub fn new(a: &AreaSetup) -> PiDeadband {
         let m = a.names.len();
         PiDeadband {
             agents: a.agents.to_vec(),

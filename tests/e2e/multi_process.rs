@@ -398,3 +398,50 @@ fn hung_plant_keeps_its_trajectory() {
 fn hung_emulator_is_named() {
     fails_cleanly_role("-STOP", "mp-stopped-emu", &["emulator"], &["comm-emulator", "hung"]);
 }
+
+/// A user's law (the PI example) through the controller interface gives
+/// the same results in one process and as participants (threads over the
+/// local service) in lockstep.
+#[test]
+fn a_users_law_runs_the_same_in_process_and_across_participants() {
+    use crate::pi_deadband_example::PiDeadband;
+    use cosim::multi::{Ctx, run_controller_with, run_emulator, run_plant};
+    use cosim::results::write_trajectory;
+    use cosim::runner::{Setup, run_in_process_with};
+    use iceoryx2::prelude::local::Service as Local;
+    let dir = scratch("mp-user-law");
+    let s = cosim::scenario::Scenario { t_end_s: 1.0, ..Default::default() };
+    let case = plant_sim::Case::ne39();
+    let setup = Setup::new(&s, &case).unwrap();
+    let ctx = Ctx {
+        run_id: format!("usr{}", std::process::id()),
+        timeout: std::time::Duration::from_secs(20),
+        out: dir.to_path_buf(),
+        realtime: None,
+        wait: cosim::multi::Wait::Block,
+    };
+    let factory =
+        |a: &controllers::agent::AreaSetup| -> Result<Box<dyn controllers::agent::AreaController + Send>, String> {
+            Ok(Box::new(PiDeadband::new(a)))
+        };
+    let areas = setup.areas.members.len();
+    std::thread::scope(|sc| {
+        let handles: Vec<_> =
+            [sc.spawn(|| run_plant::<Local>(&setup, &ctx)), sc.spawn(|| run_emulator::<Local>(&setup, &ctx))]
+                .into_iter()
+                .chain((0..areas).map(|a| {
+                    let (setup, ctx, factory) = (&setup, &ctx, &factory);
+                    sc.spawn(move || run_controller_with::<Local>(setup, ctx, a, factory))
+                }))
+                .collect();
+        for h in handles {
+            h.join().unwrap().unwrap();
+        }
+    });
+    let r = run_in_process_with(&s, &case, &factory).unwrap();
+    let mut want = Vec::new();
+    write_trajectory(&r, &mut want).unwrap();
+    assert!(std::fs::read(dir.join("trajectory.csv")).unwrap() == want, "trajectory differs");
+    // The law acted: not the uncontrolled run.
+    assert!(r.u_pu.iter().flatten().any(|&u| u != 0.0));
+}
