@@ -45,13 +45,25 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         None => run_id(),
     };
     let n_areas = setup.areas.members.len();
-    for &a in &args.external_controllers {
+    for (i, &a) in args.external_controllers.iter().enumerate() {
         if a == 0 || a > n_areas {
             return Err(format!("--external-controller {a}: the scenario has areas 1..{n_areas}"));
         }
-        eprintln!(
-            "waiting for an external controller of area {a} on run {run} (cosim external-info --area {a} describes its job)"
-        );
+        if args.external_controllers[..i].contains(&a) {
+            return Err(format!("--external-controller {a} is given twice"));
+        }
+        if i >= args.external_commands.len() {
+            eprintln!(
+                "waiting for an external controller of area {a} on run {run} (cosim external-info --area {a} describes its job)"
+            );
+        }
+    }
+    if args.external_commands.len() > args.external_controllers.len() {
+        return Err(format!(
+            "{} --external-command but {} --external-controller: each command runs the area given at the same position",
+            args.external_commands.len(),
+            args.external_controllers.len()
+        ));
     }
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0 && f <= 1000.0)
@@ -111,6 +123,21 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         let child = cmd.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
         procs.push(Proc { name, child, status: None });
     }
+    // External controllers the user gave a command for: started and
+    // supervised like the others.
+    for (cmd_text, &a) in args.external_commands.iter().zip(&args.external_controllers) {
+        let scen = dir.path("scenario.toml");
+        let text = cmd_text
+            .replace("{run}", &run)
+            .replace("{area}", &a.to_string())
+            .replace("{scenario}", &scen.display().to_string());
+        let name = format!("controller --area {a} (external)");
+        let mut cmd = Command::new("sh");
+        cmd.arg("-c").arg(format!("exec {text}"));
+        cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
+        let child = cmd.spawn().map_err(|e| format!("cannot start {name} ({text}): {e}"))?;
+        procs.push(Proc { name, child, status: None });
+    }
     // Supervise: the first failure stops everything.
     let mut failure: Option<String> = None;
     let mut failures: Vec<(bool, String)> = Vec::new();
@@ -131,9 +158,12 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
                             if let Some(e) = p.child.stderr.as_mut() {
                                 let _ = e.read_to_string(&mut err);
                             }
+                            // A participant says "error: ..."; a user's program
+                            // says what it says: its last line.
                             let msg = err
                                 .lines()
                                 .find(|l| l.starts_with("error:"))
+                                .or_else(|| err.lines().rev().find(|l| !l.trim().is_empty()))
                                 .unwrap_or("")
                                 .trim_start_matches("error: ");
                             let text = match st.code() {
@@ -200,6 +230,14 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             && let Some(t) = failures.iter().find_map(|x| tick_in(&x.1))
         {
             first = format!("{first} at tick {t} (as its peers saw)");
+        }
+        // Nobody connected: name the external controllers nobody started.
+        let waited: Vec<String> = args.external_controllers[args.external_commands.len()..]
+            .iter()
+            .map(|a| format!("controller --area {a} (external)"))
+            .collect();
+        if first.contains("nobody connected") && !waited.is_empty() {
+            first = format!("{} never connected: {first}", waited.join(" and "));
         }
         let others = failures.len().saturating_sub(1);
         *f = if others > 0 { format!("{first} ({others} other participant(s) stopped after it)") } else { first };

@@ -30,6 +30,12 @@ pub struct RunArgs {
     /// wait for an external one instead (docs/protocol.md; repeatable).
     #[arg(long = "external-controller")]
     pub external_controllers: Vec<usize>,
+    /// Start this command as the external controller of the
+    /// --external-controller given at the same position, with {run},
+    /// {area} and {scenario} (the resolved scenario file) replaced; it is
+    /// supervised like the others (its death or hang stops the run, named).
+    #[arg(long = "external-command")]
+    pub external_commands: Vec<String>,
     /// Multi-process runs: the run id (letters and digits), for `cosim inject`.
     #[arg(long)]
     pub run_id: Option<String>,

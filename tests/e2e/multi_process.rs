@@ -445,3 +445,43 @@ fn a_users_law_runs_the_same_in_process_and_across_participants() {
     // The law acted: not the uncontrolled run.
     assert!(r.u_pu.iter().flatten().any(|&u| u != 0.0));
 }
+
+/// `--external-command` starts an area's controller from the user's
+/// command and supervises it: here the Rust participant started as if it
+/// were the user's program gives the all-Rust results; a command that
+/// fails stops the run naming it and what it said.
+#[test]
+fn external_command_runs_and_is_supervised() {
+    let dir = scratch("mp-extcmd");
+    let sc = write_scenario(&dir, "s", "name = \"s\"\nt_end_s = 1.0\n");
+    let a = dir.join("all-rust");
+    run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&a).args(["--timeout-ms", "10000"]));
+    let b = dir.join("ext");
+    let parts = dir.join("ext-parts");
+    let cmd = format!(
+        "{} participant --role controller --area {{area}} --run {{run}} --scenario {{scenario}} --timeout-ms 10000 --out {}",
+        env!("CARGO_BIN_EXE_cosim"),
+        parts.display()
+    );
+    run_ok(
+        cosim()
+            .arg("run")
+            .arg(&sc)
+            .args(["--external-controller", "2", "--external-command", &cmd, "--timeout-ms", "10000", "--out"])
+            .arg(&b),
+    );
+    for f in ["trajectory.csv", "links.csv"] {
+        assert!(std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(), "{f} differs");
+    }
+    let e = run_err(
+        cosim()
+            .arg("run")
+            .arg(&sc)
+            .args(["--external-controller", "3", "--external-command", "sh -c 'echo my law broke >&2; exit 3'"])
+            .arg("--out")
+            .arg(dir.join("broken")),
+    );
+    assert!(e.contains("controller --area 3 (external)") && e.contains("my law broke"), "{e}");
+    let e = run_err(cosim().arg("run").arg(&sc).args(["--external-command", "true"]).arg("--out").arg(dir.join("x")));
+    assert!(e.contains("--external-command"), "{e}");
+}
