@@ -29,7 +29,8 @@ fn run_id() -> String {
 
 pub fn run(args: &RunArgs) -> Result<(), String> {
     let started = Instant::now();
-    let s = load_scenario(args.scenario.as_ref())?;
+    let s = crate::run::resolve_scenario(args)?;
+    eprintln!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
     if setup.n_generators() > shared_types::MAX_GENERATORS {

@@ -22,10 +22,22 @@ pub struct RunArgs {
     #[arg(long)]
     pub in_process: bool,
     /// Pace each tick to the wall clock (hardware-in-the-loop style), at
-    /// real time or at the factor given (2 = twice as fast). Inputs that
-    /// miss their tick's deadline are applied late and counted.
-    #[arg(long, num_args = 0..=1, default_missing_value = "1.0", conflicts_with = "in_process")]
+    /// real time or at the factor given as --realtime=FACTOR (2 = twice as
+    /// fast). Inputs that miss their tick's deadline are applied late and
+    /// counted.
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "1.0", conflicts_with = "in_process")]
     pub realtime: Option<f64>,
+    /// Override the scenario's t_end_s, s.
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Override the scenario's seed (the channel emulator's random streams).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override any scenario key, KEY=VALUE with KEY as in the file
+    /// (links.delay_ms=20, control.kind=decentralized; repeatable). The
+    /// resolved scenario is kept in the results as scenario.toml.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Multi-process runs: do not start the controller of this area (1-based);
     /// wait for an external one instead (docs/protocol.md; repeatable).
     #[arg(long = "external-controller")]
@@ -54,6 +66,47 @@ pub struct RunArgs {
     /// write (they are left alone; only this program's own files are replaced).
     #[arg(long)]
     pub force: bool,
+}
+
+/// The run's scenario: the file (or the built-in default) with the
+/// command line's overrides applied, checked as a whole.
+pub fn resolve_scenario(args: &RunArgs) -> Result<Scenario, String> {
+    let mut sets = args.set.clone();
+    if let Some(t) = args.t_end {
+        sets.push(format!("t_end_s={t}"));
+    }
+    if let Some(seed) = args.seed {
+        sets.push(format!("seed={seed}"));
+    }
+    if sets.is_empty() {
+        return load_scenario(args.scenario.as_ref());
+    }
+    let (text, file) = match &args.scenario {
+        Some(p) => (std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?, p.display().to_string()),
+        None => (Scenario::default().to_toml()?, "the default scenario".to_string()),
+    };
+    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("{file}: {}", e.message()))?;
+    for kv in &sets {
+        let (key, value) = kv.split_once('=').ok_or_else(|| format!("--set '{kv}': use KEY=VALUE"))?;
+        // The value as TOML (a number, a boolean, a quoted string), else as text.
+        let value: toml::Value = format!("v = {value}")
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.to_string()));
+        let mut at = &mut table;
+        let parts: Vec<&str> = key.trim().split('.').collect();
+        for p in &parts[..parts.len() - 1] {
+            at = at
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                .as_table_mut()
+                .ok_or_else(|| format!("--set '{kv}': '{p}' is not a table"))?;
+        }
+        at.insert(parts[parts.len() - 1].to_string(), value);
+    }
+    let text = toml::to_string(&table).map_err(|e| e.to_string())?;
+    Scenario::from_toml(&text, &format!("{file} with --set/--t-end/--seed"))
 }
 
 pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario, String> {
@@ -144,7 +197,8 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         return crate::orchestrate::run(&args);
     }
     let started = Instant::now();
-    let s = load_scenario(args.scenario.as_ref())?;
+    let s = resolve_scenario(&args)?;
+    eprintln!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
     let case = case_of(&s)?;
     let dir = ResultsDir::create(&args.out, args.force)?;
     let r = run_in_process(&s, &case)?;

@@ -189,7 +189,7 @@ fn realtime_run_reports_its_pacing_under_load() {
         .collect();
     let out = dir.join("r");
     let o = run_ok(
-        cosim().arg("run").arg(&sc).args(["--realtime", "4"]).arg("--out").arg(&out).args(["--timeout-ms", "10000"]),
+        cosim().arg("run").arg(&sc).args(["--realtime=4"]).arg("--out").arg(&out).args(["--timeout-ms", "10000"]),
     );
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     for h in hogs {

@@ -138,7 +138,7 @@ fn hostile_arguments_get_a_clean_error() {
         vec!["simulate", "--fault-bus", "999999", "--out", o],
         vec!["simulate", "--t-end", "0.1", "--no-fault", "--out", f],
         vec!["run", "--in-process", "--out", f],
-        vec!["run", "--realtime", "0", "--out", o],
+        vec!["run", "--realtime=0", "--out", o],
         vec!["run", "--external-controller", "9", "--out", o],
         vec!["run", "--run-id", "no/such", "--out", o],
         vec!["run", "/no/such/scenario.toml", "--out", o],
@@ -371,4 +371,33 @@ fn concurrent_injections_are_each_applied_once() {
     assert_eq!(applied, 8 * per, "{inj:?}");
     // The refused stop of nothing is logged as refused.
     assert_eq!(inj.len(), 8 * per + 1);
+}
+
+/// Overrides on the command line: --t-end, --seed, --set KEY=VALUE, kept
+/// in the resolved scenario.toml; an unknown key is refused by name;
+/// `--realtime SCENARIO` takes the file as the scenario (a factor needs
+/// `--realtime=FACTOR`).
+#[test]
+fn command_line_overrides_reach_the_resolved_scenario() {
+    let dir = scratch("overrides");
+    let out = dir.join("r");
+    run_ok(
+        cosim()
+            .args(["run", "--in-process", "--t-end", "1", "--seed", "5", "--set", "links.delay_ms=20", "--set"])
+            .args(["control.kind=decentralized", "--out"])
+            .arg(&out),
+    );
+    let s = cosim::scenario::Scenario::from_toml(&std::fs::read_to_string(out.join("scenario.toml")).unwrap(), "r")
+        .unwrap();
+    assert_eq!((s.t_end_s, s.seed, s.links.delay_ms, s.control.kind.as_str()), (1.0, 5, 20.0, "decentralized"));
+    assert_eq!(summary(&out)["provenance"]["seed"], 5);
+    let e = run_err(cosim().args(["run", "--in-process", "--set", "links.bogus=1", "--out"]).arg(dir.join("x")));
+    assert!(e.contains("bogus"), "{e}");
+    let e = run_err(cosim().args(["run", "--in-process", "--set", "nokey", "--out"]).arg(dir.join("x")));
+    assert!(e.contains("KEY=VALUE"), "{e}");
+    // The scenario path after a bare --realtime is the scenario, not a factor.
+    let sc = dir.join("bad.toml");
+    std::fs::write(&sc, "[control]\nkind = \"telepathy\"\n").unwrap();
+    let e = run_err(cosim().arg("run").arg("--realtime").arg(&sc).arg("--out").arg(dir.join("x")));
+    assert!(e.contains("telepathy"), "{e}");
 }

@@ -11,7 +11,7 @@ RUN=dosramp$$
 SCENARIO=$(mktemp --suffix=.toml)
 trap 'rm -f "$SCENARIO"' EXIT
 printf 'name = "live-dos-ramp"\nt_end_s = 6.0\n' > "$SCENARIO"
-"$COSIM" run "$SCENARIO" --realtime 2 --run-id "$RUN" --out "$OUT" &
+"$COSIM" run "$SCENARIO" --realtime=2 --run-id "$RUN" --out "$OUT" &
 PID=$!
 sleep 0.6
 for d in 100 200 300; do

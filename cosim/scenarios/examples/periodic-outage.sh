@@ -9,7 +9,7 @@ RUN=periodic$$
 SCENARIO=$(mktemp --suffix=.toml)
 trap 'rm -f "$SCENARIO"' EXIT
 printf 'name = "periodic-outage"\nt_end_s = 6.0\n' > "$SCENARIO"
-"$COSIM" run "$SCENARIO" --realtime 2 --run-id "$RUN" --out "$OUT" &
+"$COSIM" run "$SCENARIO" --realtime=2 --run-id "$RUN" --out "$OUT" &
 PID=$!
 sleep 0.6                                   # let the run start (wall clock)
 for i in 1 2 3; do
