@@ -41,6 +41,9 @@ enum Command {
     Bench(bench::BenchCommand),
     /// What an external controller of an area must do (JSON), for `cosim run --external-controller`.
     ExternalInfo(participant::ExternalInfoArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell):
+    /// `cosim completions bash > ~/.local/share/bash-completion/completions/cosim`.
+    Completions { shell: clap_complete::Shell },
     /// Finish the results of a multi-process run whose orchestrator was killed.
     Recover(RecoverArgs),
     /// One process of a multi-process run (started by `cosim run`; usable by hand).
@@ -92,6 +95,11 @@ fn main() -> ExitCode {
         Command::Inject(args) => inject::run(args),
         Command::ExternalInfo(args) => participant::external_info(args),
         Command::Recover(args) => orchestrate::recover(&args),
+        Command::Completions { shell } => {
+            use clap::CommandFactory as _;
+            clap_complete::generate(shell, &mut Cli::command(), "cosim", &mut std::io::stdout());
+            Ok(())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

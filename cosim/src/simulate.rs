@@ -59,6 +59,13 @@ pub struct SimulateArgs {
     /// write (they are left alone; only this program's own files are replaced).
     #[arg(long)]
     pub force: bool,
+    /// Write every Nth tick to trajectory.csv (the last tick always).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub record_every: u64,
+    /// Significant digits of the values in trajectory.csv (default: the
+    /// shortest text that reads back to the same number, exact).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=17))]
+    pub precision: Option<u32>,
 }
 
 fn parse_model(s: &str) -> Result<MachineModel, String> {
@@ -149,6 +156,8 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let sim_started = Instant::now();
     let mut last_progress = Instant::now();
     let mut printed_progress = false;
+    // Progress only for a person watching, never into a log file.
+    let on_terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
     // Synchronism is lost once two rotor angles differ by more than pi
     // (the same test as the closed-loop runs' default).
     let mut lost_synchronism_at_s: Option<f64> = None;
@@ -171,21 +180,30 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
             plant.step(&u).map_err(|e| e.to_string())?;
         }
         // u at row k is the input applied over [t_k, t_k+1) (held at the last row).
-        line.clear();
-        line.push_str(&format!("{:.6}", meas.t_s));
-        for v in meas.delta_rad.iter().chain(&meas.omega_pu).chain(&meas.pe_pu).chain(plant.u_applied_pu()) {
-            line.push(',');
-            // Shortest representation that reads back to the same f64.
-            line.push_str(&format!("{v}"));
+        if k % args.record_every == 0 || k == n_ticks {
+            use std::fmt::Write as _;
+            line.clear();
+            let _ = write!(line, "{:.6}", meas.t_s);
+            for v in meas.delta_rad.iter().chain(&meas.omega_pu).chain(&meas.pe_pu).chain(plant.u_applied_pu()) {
+                match args.precision {
+                    // Shortest representation that reads back to the same f64.
+                    None => {
+                        let _ = write!(line, ",{v}");
+                    }
+                    Some(p) => {
+                        let _ = write!(line, ",{v:.*e}", (p - 1) as usize);
+                    }
+                }
+            }
+            writeln!(csv, "{line}").map_err(|e| e.to_string())?;
         }
-        writeln!(csv, "{line}").map_err(|e| e.to_string())?;
         if k % plot_every == 0 {
             t_plot.push(meas.t_s);
             for g in 0..m_gen {
                 w_plot[g].push(meas.omega_pu[g]);
             }
         }
-        if k % 256 == 0 && last_progress.elapsed() > Duration::from_millis(500) {
+        if on_terminal && k % 256 == 0 && last_progress.elapsed() > Duration::from_millis(500) {
             eprint!(
                 "\rsimulating: t = {:.3} s of {:.3} s ({:.0} %)",
                 meas.t_s,
@@ -231,6 +249,8 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
             "dt_ms": args.dt_ms,
             "substeps": args.substeps,
             "integrator": "rk4",
+            "record_every": args.record_every,
+            "precision": args.precision.map(|p| format!("{p} significant digits")).unwrap_or_else(|| "exact (shortest round trip)".into()),
             "fault": fault.as_ref().map(|f| serde_json::json!({
                 "bus": f.bus,
                 "trip": f.trip.as_ref().map(|(a, b, c)| format!("{a}-{b}{}", c.as_ref().map(|c| format!(":{c}")).unwrap_or_default())),

@@ -161,13 +161,17 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
                     let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                     let width = 30;
                     let filled = d * width / jobs.len();
-                    eprint!("\r[{}{}] {d}/{} runs", "#".repeat(filled), " ".repeat(width - filled), jobs.len());
+                    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+                        eprint!("\r[{}{}] {d}/{} runs", "#".repeat(filled), " ".repeat(width - filled), jobs.len());
+                    }
                     let _ = std::io::stderr().flush();
                 }
             });
         }
     });
-    eprintln!();
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        eprintln!();
+    }
     let wall = started.elapsed().as_secs_f64();
     if cosim::multi::stop_requested() {
         return Err(format!(

@@ -401,3 +401,28 @@ fn command_line_overrides_reach_the_resolved_scenario() {
     let e = run_err(cosim().arg("run").arg("--realtime").arg(&sc).arg("--out").arg(dir.join("x")));
     assert!(e.contains("telepathy"), "{e}");
 }
+
+/// Shell completions, and a decimated, rounded trajectory for long runs.
+#[test]
+fn completions_and_output_size() {
+    let o = run_ok(cosim().args(["completions", "bash"]));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("_cosim") && text.contains("simulate"), "{}", &text[..200.min(text.len())]);
+    let dir = scratch("output-size");
+    let out = dir.join("r");
+    run_ok(
+        cosim()
+            .args(["simulate", "--t-end", "1", "--model", "classical", "--record-every", "100", "--precision", "6"])
+            .arg("--out")
+            .arg(&out),
+    );
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 11, "ticks 0, 100, ..., 1000");
+    assert!(rows[10].starts_with("1.000000,"), "{}", rows[10]);
+    // 6 significant digits: mantissa d.ddddd.
+    let v = rows[5].split(',').nth(1).unwrap();
+    assert!(v.trim_start_matches('-').split('e').next().unwrap().len() == 7, "{v}");
+    let e = run_err(cosim().args(["simulate", "--record-every", "0"]).arg("--out").arg(dir.join("x")));
+    assert!(e.contains("--record-every"), "{e}");
+}
