@@ -31,6 +31,9 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     let started = Instant::now();
     let s = crate::run::resolve_scenario(args)?;
     eprintln!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
+    if s.fault.case == 0 && s.fault.bus == 0 {
+        eprintln!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
+    }
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
     if setup.n_generators() > shared_types::MAX_GENERATORS {

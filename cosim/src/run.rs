@@ -199,6 +199,9 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let started = Instant::now();
     let s = resolve_scenario(&args)?;
     eprintln!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
+    if s.fault.case == 0 && s.fault.bus == 0 {
+        eprintln!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
+    }
     let case = case_of(&s)?;
     let dir = ResultsDir::create(&args.out, args.force)?;
     let r = run_in_process(&s, &case)?;
