@@ -136,18 +136,35 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
 /// Draw wall-clock latency distributions: value against "nines"
 /// (log10 of 1/(1 - percentile)), as HdrHistogram's plots do.
 pub fn latency_png(series: &[(String, hdrhistogram::Histogram<u64>)], path: &std::path::Path) -> Result<(), String> {
-    let xs: Vec<f64> = (0..=60).map(|i| i as f64 * 0.05).collect();
+    // Out to the nines of the largest count, so the maximum is on the plot.
+    let top = series.iter().map(|(_, h)| (h.len().max(10) as f64).log10()).fold(3.0, f64::max);
+    let n = (top / 0.05).ceil() as usize;
+    let xs: Vec<f64> = (0..=n).map(|i| (i as f64 * 0.05).min(top)).collect();
     let lines: Vec<(String, Vec<f64>)> = series
         .iter()
-        .map(|(n, h)| (n.clone(), xs.iter().map(|x| h.value_at_quantile(1.0 - 10f64.powf(-x)) as f64 / 1e3).collect()))
+        .map(|(n, h)| {
+            let nines = (h.len().max(10) as f64).log10();
+            let v = xs
+                .iter()
+                .map(|&x| {
+                    if x >= nines {
+                        h.max() as f64 / 1e3
+                    } else {
+                        h.value_at_quantile(1.0 - 10f64.powf(-x)) as f64 / 1e3
+                    }
+                })
+                .collect();
+            (n.clone(), v)
+        })
         .collect();
-    plot::lines_png(
+    plot::lines_png_with(
         path,
-        "Latency distribution (us)",
-        "percentile as nines: log10(1 / (1 - p))   (1 = 90 %, 2 = 99 %, 3 = 99.9 %)",
+        "Latency distribution (us, log scale)",
+        "percentile as nines: log10(1 / (1 - p))   (1 = 90 %, 2 = 99 %, 3 = 99.9 %; the last point is the maximum)",
         "latency (us)",
         &xs,
         &lines,
+        &plot::PlotOptions { log_y: true, ..Default::default() },
     )
 }
 

@@ -3,7 +3,6 @@
 //! directory, the same as the in-process runner's.
 
 use crate::output::ResultsDir;
-use crate::plot;
 use crate::run::{RunArgs, case_of, load_scenario, summary_with};
 use cosim::multi::{clean_dead_nodes, remove_run_files};
 use cosim::results::{read_links_csv, read_modes_csv, read_trajectory, write_trajectory};
@@ -415,15 +414,7 @@ pub fn collect(
         }
         dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
         verdict = crate::run::verdict_text(&sum);
-        let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();
-        plot::lines_png(
-            &dir.path("omega.png"),
-            &format!("Rotor speeds, {} ({})", s.name, s.control.kind),
-            "t (s)",
-            "omega (pu)",
-            &r.t_s,
-            &series,
-        )?;
+        crate::run::run_plots(dir, s, &r)?;
     } else {
         dir.write(
             "summary.json",

@@ -217,18 +217,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let mut sum = summary(&s, &r, wall);
     sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
     dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
-    let series: Vec<(String, Vec<f64>)> = r.gen_names.iter().cloned().zip(r.omega_pu.iter().cloned()).collect();
-    let every = (r.t_s.len() / 2000).max(1);
-    let thin = |v: &Vec<f64>| v.iter().step_by(every).copied().collect::<Vec<f64>>();
-    let series: Vec<(String, Vec<f64>)> = series.iter().map(|(n, v)| (n.clone(), thin(v))).collect();
-    plot::lines_png(
-        &dir.path("omega.png"),
-        &format!("Rotor speeds, {} ({})", s.name, s.control.kind),
-        "t (s)",
-        "omega (pu)",
-        &thin(&r.t_s),
-        &series,
-    )?;
+    run_plots(&dir, &s, &r)?;
     let out = dir.commit()?;
     if let Some(k) = r.interrupted_at {
         return Err(format!(
@@ -247,6 +236,66 @@ pub fn run(args: RunArgs) -> Result<(), String> {
         wall,
         out.display()
     );
+    Ok(())
+}
+
+/// Marked times of a run: the fault and its clearing, control's start,
+/// outage and DoS windows, and the first mode switches.
+pub fn markers(s: &Scenario, r: &RunResult) -> Vec<(f64, String)> {
+    let mut m = Vec::new();
+    if let Ok(Some(f)) = cosim::runner::fault_of(s) {
+        m.push((f.fault_at_s, "fault".to_string()));
+        m.push((f.clear_at_s, "cleared".to_string()));
+    }
+    if s.control.kind != "none" {
+        m.push((s.control.activate_at_s, "control on".to_string()));
+    }
+    for o in &s.outage {
+        m.push((o.from_s, "outage".to_string()));
+        m.push((o.to_s, "outage end".to_string()));
+    }
+    for d in &s.dos {
+        m.push((d.from_s, "DoS".to_string()));
+        m.push((d.to_s, "DoS end".to_string()));
+    }
+    let activate = (s.control.activate_at_s / r.tick_s).round() as u64;
+    let mut switches: Vec<u64> = r.mode_changes.iter().map(|c| c.0).filter(|&k| k > activate).collect();
+    switches.dedup();
+    for k in switches.into_iter().take(3) {
+        m.push((k as f64 * r.tick_s, "mode switch".to_string()));
+    }
+    m
+}
+
+/// omega.png, delta_coi.png (rotor angles relative to the centre of
+/// inertia), pe.png and u.png of a closed-loop run, with its events marked.
+pub fn run_plots(dir: &ResultsDir, s: &Scenario, r: &RunResult) -> Result<(), String> {
+    let every = (r.t_s.len() / 2000).max(1);
+    let thin = |v: &[f64]| v.iter().step_by(every).copied().collect::<Vec<f64>>();
+    let t = thin(&r.t_s);
+    let opts = plot::PlotOptions { markers: markers(s, r), ..Default::default() };
+    let named = |cols: &[Vec<f64>]| -> Vec<(String, Vec<f64>)> {
+        r.gen_names.iter().cloned().zip(cols.iter().map(|v| thin(v))).collect()
+    };
+    let h_total: f64 = r.h_s.iter().sum();
+    let coi: Vec<f64> = (0..r.t_s.len())
+        .map(|k| r.h_s.iter().zip(&r.delta_rad).map(|(h, d)| h * d[k]).sum::<f64>() / h_total)
+        .collect();
+    let rel: Vec<Vec<f64>> = r.delta_rad.iter().map(|d| d.iter().zip(&coi).map(|(a, c)| a - c).collect()).collect();
+    let what = format!("{} ({})", s.name, s.control.kind);
+    for (file, title, y, cols) in [
+        ("omega.png", format!("Rotor speeds, {what}"), "omega (pu)", &r.omega_pu),
+        (
+            "delta_coi.png",
+            format!("Rotor angles relative to the centre of inertia, {what}"),
+            "delta - delta_COI (rad)",
+            &rel,
+        ),
+        ("pe.png", format!("Electrical power, {what}"), "Pe (pu, system base)", &r.pe_pu),
+        ("u.png", format!("ESS inputs applied, {what}"), "u (pu, system base)", &r.u_pu),
+    ] {
+        plot::lines_png_with(&dir.path(file), &title, "t (s)", y, &t, &named(cols), &opts)?;
+    }
     Ok(())
 }
 

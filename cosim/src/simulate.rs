@@ -222,7 +222,11 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let sim_wall_s = sim_started.elapsed().as_secs_f64();
     let series: Vec<(String, Vec<f64>)> = names.iter().map(|n| n.to_string()).zip(w_plot).collect();
     let title = format!("Rotor speeds, {} ({})", case.name, args.model.name());
-    plot::lines_png(&dir.path("omega.png"), &title, "t (s)", "omega (pu)", &t_plot, &series)?;
+    let mut opts = plot::PlotOptions::default();
+    if let Some(f) = &fault {
+        opts.markers = vec![(f.fault_at_s, "fault".into()), (f.clear_at_s, "cleared".into())];
+    }
+    plot::lines_png_with(&dir.path("omega.png"), &title, "t (s)", "omega (pu)", &t_plot, &series, &opts)?;
 
     let max_dev = {
         let m = plant.measurements();
