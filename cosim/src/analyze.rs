@@ -20,6 +20,9 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
+#[command(
+    after_help = "Examples:\n  cosim analyze\n  cosim analyze --case ne39 --k 4 --json | jq .t_max_star_s\n  cosim analyze --links my_links.csv --out out/analyze"
+)]
 pub struct AnalyzeArgs {
     #[command(flatten)]
     pub input: CaseArgs,

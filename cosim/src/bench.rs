@@ -22,6 +22,9 @@ pub enum BenchCommand {
 }
 
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  cosim bench lockstep\n  cosim bench lockstep --t-end 2 --repeat 1 --json\n  cosim bench lockstep --spin-us 50"
+)]
 pub struct LockstepArgs {
     /// Simulated seconds per run (at the default 1 ms tick).
     #[arg(long, default_value_t = 10.0)]
@@ -42,6 +45,7 @@ pub struct LockstepArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(after_help = "Examples:\n  cosim bench latency\n  cosim bench latency --rounds 5000 --out out/bench-latency")]
 pub struct LatencyArgs {
     /// Ping-pong round trips for the floor.
     #[arg(long, default_value_t = 20000)]

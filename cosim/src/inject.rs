@@ -16,6 +16,9 @@ pub enum Action {
 
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
+#[command(
+    after_help = "Examples:\n  cosim inject --run demo --list\n  cosim inject --run demo --links G3 --outage start\n  cosim inject --run demo --links all --dos start --extra-delay-ms 200 --loss 0.1\n  cosim inject --run demo --links all --dos stop"
+)]
 pub struct InjectArgs {
     /// The run id (printed by `cosim run`, or set with its --run-id).
     #[arg(long)]

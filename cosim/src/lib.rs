@@ -28,3 +28,50 @@ pub fn forward_to_participant(role: &str) -> std::process::ExitCode {
         }
     }
 }
+
+/// How much the command line says: -q (errors and results files only),
+/// default, -v (also what it starts and writes).
+pub mod ui {
+    use std::sync::atomic::{AtomicI8, Ordering};
+    static LEVEL: AtomicI8 = AtomicI8::new(0);
+
+    pub fn set_level(level: i8) {
+        LEVEL.store(level, Ordering::Relaxed);
+    }
+    pub fn quiet() -> bool {
+        LEVEL.load(Ordering::Relaxed) < 0
+    }
+    pub fn verbose() -> bool {
+        LEVEL.load(Ordering::Relaxed) > 0
+    }
+}
+
+/// An informational line on stdout (silenced by -q).
+#[macro_export]
+macro_rules! say {
+    ($($t:tt)*) => {
+        if !$crate::ui::quiet() {
+            println!($($t)*);
+        }
+    };
+}
+
+/// An informational line on stderr (silenced by -q).
+#[macro_export]
+macro_rules! note {
+    ($($t:tt)*) => {
+        if !$crate::ui::quiet() {
+            eprintln!($($t)*);
+        }
+    };
+}
+
+/// A detail on stderr, only with -v.
+#[macro_export]
+macro_rules! detail {
+    ($($t:tt)*) => {
+        if $crate::ui::verbose() {
+            eprintln!($($t)*);
+        }
+    };
+}

@@ -19,6 +19,12 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "cosim", version, about = "Cyber-physical power-grid co-simulation")]
 struct Cli {
+    /// Say only errors (no progress, notes or summary lines).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Also say what is started and written.
+    #[arg(short, long, global = true)]
+    verbose: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -51,6 +57,7 @@ enum Command {
 }
 
 #[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:\n  cosim recover out/run")]
 pub struct RecoverArgs {
     /// The results directory the stopped run was writing (its --out).
     pub dir: std::path::PathBuf,
@@ -82,6 +89,13 @@ fn main() -> ExitCode {
         default_hook(info)
     }));
     let cli = Cli::parse();
+    cosim::ui::set_level(if cli.quiet {
+        -1
+    } else if cli.verbose {
+        1
+    } else {
+        0
+    });
     // Ctrl-C (SIGINT) and SIGTERM: every command stops at its next check,
     // keeps (and marks incomplete) what it has, and exits with 130.
     let _ = ctrlc::set_handler(cosim::multi::request_stop);

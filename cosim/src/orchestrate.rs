@@ -29,9 +29,9 @@ fn run_id() -> String {
 pub fn run(args: &RunArgs) -> Result<(), String> {
     let started = Instant::now();
     let s = crate::run::resolve_scenario(args)?;
-    eprintln!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
+    cosim::note!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
     if s.fault.case == 0 && s.fault.bus == 0 {
-        eprintln!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
+        cosim::note!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
     }
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
@@ -84,7 +84,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             live.join(", ")
         ));
     }
-    eprintln!("run {run} (inject with: cosim inject --run {run} --links ... --outage start)");
+    cosim::note!("run {run} (inject with: cosim inject --run {run} --links ... --outage start)");
     // Ctrl-C (or SIGTERM) reaches only this process (the participants run
     // in their own process group); it stops them and keeps the results so far.
     let dir = ResultsDir::create(&args.out, args.force)?;
@@ -123,6 +123,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             cmd.args(["--realtime", &f.to_string()]);
         }
         cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
+        cosim::detail!("starting {name}: {cmd:?}");
         let child = cmd.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
         procs.push(Proc { name, child, status: None });
     }
@@ -256,7 +257,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         return Err(format!("{f}; results so far (marked incomplete) in {}", out.display()));
     }
     if let Some(rt) = &realtime {
-        println!(
+        cosim::say!(
             "real time x{}: achieved real-time factor {:.3}, {} of {} input frames late, {} slip(s)",
             rt["speed_requested"],
             rt["real_time_factor_achieved"].as_f64().unwrap_or(f64::NAN),
@@ -265,7 +266,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             rt["slips"]
         );
     }
-    println!(
+    cosim::say!(
         "{}: {} processes in lockstep, {} ticks in {:.3} s ({:.0} steps/s); {verdict}; results in {}",
         s.name,
         procs.len(),
@@ -455,6 +456,6 @@ pub fn recover(args: &crate::RecoverArgs) -> Result<(), String> {
     );
     let c = collect(&dir, &s, &setup, &run, vec![], &failure, f64::NAN, (cleaned, removed))?;
     let out = dir.commit()?;
-    println!("recovered run {run}: {}; results (marked incomplete) in {}", c.verdict, out.display());
+    cosim::say!("recovered run {run}: {}; results (marked incomplete) in {}", c.verdict, out.display());
     Ok(())
 }

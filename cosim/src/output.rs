@@ -195,6 +195,7 @@ pub fn commit_staging(staging: &Path, target: &Path) -> Result<PathBuf, String> 
         .and_then(|_| fs::rename(&tmp, target.join(MANIFEST)))
         .map_err(|e| format!("cannot write {}: {e}", target.join(MANIFEST).display()))?;
     let _ = fs::remove_dir(staging);
+    cosim::detail!("wrote {}: {}", target.display(), new.iter().cloned().collect::<Vec<_>>().join(", "));
     Ok(target.to_path_buf())
 }
 

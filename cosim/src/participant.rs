@@ -172,6 +172,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
 }
 
 #[derive(Args, Debug)]
+#[command(after_help = "Examples:\n  cosim external-info --area 2 my.toml > info.json")]
 pub struct ExternalInfoArgs {
     /// Area number (1-based).
     #[arg(long)]

@@ -21,6 +21,9 @@ fn register_font() {
 pub struct PlotOptions {
     pub markers: Vec<(f64, String)>,
     pub log_y: bool,
+    /// A dot on every point, and a cross at the axis' foot for every
+    /// missing (NaN) one: sweeps, where NaN means an unstable run.
+    pub points: bool,
 }
 
 /// Tick labels with as many decimals as the range needs (not a fixed four).
@@ -165,13 +168,20 @@ pub fn lines_png_with(
         }
         for (k, (_, v)) in series.iter().enumerate() {
             for seg in draw_segments(v) {
-                if seg.len() == 1 {
+                if seg.len() == 1 || opts.points {
                     chart
-                        .draw_series(seg.iter().map(|&p| Circle::new(p, 3, colors[k].filled())))
+                        .draw_series(seg.iter().map(|&p| Circle::new(p, 4, colors[k].filled())))
                         .map_err(|e| err(&e))?;
-                } else {
+                }
+                if seg.len() > 1 {
                     chart.draw_series(LineSeries::new(seg, colors[k].stroke_width(2))).map_err(|e| err(&e))?;
                 }
+            }
+            if opts.points {
+                // Missing values (unstable runs in a sweep): a cross at the foot.
+                let foot = ylo + (yhi - ylo) * (0.02 + 0.025 * k as f64);
+                let missing = t_s.iter().zip(v).filter(|(_, y)| !y.is_finite()).map(|(&x, _)| (x, foot));
+                chart.draw_series(missing.map(|p| Cross::new(p, 5, colors[k].stroke_width(2)))).map_err(|e| err(&e))?;
             }
         }
     }

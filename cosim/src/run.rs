@@ -13,6 +13,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  cosim run\n  cosim run my.toml --out out/mine\n  cosim run --in-process --set links.delay_ms=50 --set control.kind=decentralized\n  cosim run my.toml --realtime=2 --run-id demo\n  cosim run --print-default > my.toml"
+)]
 pub struct RunArgs {
     /// Scenario file (TOML); without one, the built-in default scenario
     /// (NE-39, fault case 1, adaptive PFL, fibre links).
@@ -198,9 +201,9 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     }
     let started = Instant::now();
     let s = resolve_scenario(&args)?;
-    eprintln!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
+    cosim::note!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
     if s.fault.case == 0 && s.fault.bus == 0 {
-        eprintln!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
+        cosim::note!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
     }
     let case = case_of(&s)?;
     let dir = ResultsDir::create(&args.out, args.force)?;
@@ -226,7 +229,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
             out.display()
         ));
     }
-    println!(
+    cosim::say!(
         "{}: {} control, {} ticks, {} links; {}; {:.3} s wall; results in {}",
         s.name,
         s.control.kind,

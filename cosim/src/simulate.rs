@@ -12,6 +12,9 @@ use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
+#[command(
+    after_help = "Examples:\n  cosim simulate --fault-case 2 --t-end 5\n  cosim simulate --raw case.raw --dyr case.dyr --fault-bus 16 --trip 16-17 --fault-at 0.2 --clear-at 0.3\n  cosim simulate --no-fault --t-end 60 --record-every 10 --precision 8"
+)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub input: CaseArgs,
@@ -157,7 +160,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let mut last_progress = Instant::now();
     let mut printed_progress = false;
     // Progress only for a person watching, never into a log file.
-    let on_terminal = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let on_terminal = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !cosim::ui::quiet();
     // Synchronism is lost once two rotor angles differ by more than pi
     // (the same test as the closed-loop runs' default).
     let mut lost_synchronism_at_s: Option<f64> = None;
@@ -290,7 +293,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
             out.display()
         ));
     }
-    println!(
+    cosim::say!(
         "{} ({}), {}: {} steps of {} ms, power flow {} iterations (mismatch {:.1e} pu), {:.3} s wall ({:.0} simulated s per wall s)",
         case.name,
         loaded.source,
@@ -306,6 +309,6 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         Some(t) => format!("unstable: lost synchronism at {t:.3} s"),
         None => format!("stable: synchronism kept (largest angle difference {max_angle_difference_rad:.3} rad)"),
     };
-    println!("{verdict}; final largest speed deviation {max_dev:.3e} pu; results in {}", out.display());
+    cosim::say!("{verdict}; final largest speed deviation {max_dev:.3e} pu; results in {}", out.display());
     Ok(())
 }

@@ -24,6 +24,9 @@ pub enum Family {
 }
 
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  cosim sweep fig5 --latencies-ms 0:300:50 --t-end 10\n  cosim sweep table4 --t-end 10\n  cosim sweep all"
+)]
 pub struct SweepArgs {
     /// Which family of scenarios.
     #[arg(value_enum, default_value = "all")]
@@ -161,7 +164,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
                     let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                     let width = 30;
                     let filled = d * width / jobs.len();
-                    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+                    if std::io::IsTerminal::is_terminal(&std::io::stderr()) && !cosim::ui::quiet() {
                         eprint!("\r[{}{}] {d}/{} runs", "#".repeat(filled), " ".repeat(width - filled), jobs.len());
                     }
                     let _ = std::io::stderr().flush();
@@ -169,7 +172,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
             });
         }
     });
-    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+    if std::io::IsTerminal::is_terminal(&std::io::stderr()) && !cosim::ui::quiet() {
         eprintln!();
     }
     let wall = started.elapsed().as_secs_f64();
@@ -228,18 +231,19 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
                     .iter()
                     .zip(&results)
                     .filter(|(j, _)| j.family == "fig5" && j.fault_case == fc && j.variant == kind)
-                    .map(|(j, o)| (j.latency_ms * 1e-3, o.average_s.unwrap_or(f64::NAN)))
+                    .map(|(j, o)| (j.latency_ms, o.average_s.unwrap_or(f64::NAN)))
                     .collect();
                 xs = pts.iter().map(|p| p.0).collect();
                 series.push((format!("fault case {fc}"), pts.iter().map(|p| p.1).collect::<Vec<_>>()));
             }
-            plot::lines_png(
+            plot::lines_png_with(
                 &dir.path(&format!("fig5_{kind}.png")),
-                &format!("{kind} PFL: average stability time (missing = unstable)"),
-                "measurement latency (s)",
+                &format!("{kind} PFL: average stability time (x at the foot: unstable)"),
+                "measurement latency (ms)",
                 "stability time (s)",
                 &xs,
                 &series,
+                &plot::PlotOptions { points: true, ..Default::default() },
             )?;
         }
     }
@@ -256,7 +260,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
     dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
     let out = dir.commit()?;
     if has("fig5") {
-        println!("Fig. 5: largest latency with a stable run (ms), per fault case:");
+        cosim::say!("Fig. 5: largest latency with a stable run (ms), per fault case:");
         for kind in ["centralized", "adaptive"] {
             let mut line = format!("  {kind:<12}");
             for fc in 1..=4 {
@@ -279,18 +283,18 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
                     if first_bad.is_finite() { format!("{first_bad}") } else { "none".into() }
                 );
             }
-            println!("{line}");
+            cosim::say!("{line}");
         }
     }
     if has("table4") {
-        println!("Table IV: DiPFL average stability time (s); paper values in brackets");
+        cosim::say!("Table IV: DiPFL average stability time (s); paper values in brackets");
         let paper = [
             [4.4152, 17.8172, 8.9204],
             [4.4215, 19.3828, 7.0097],
             [4.2876, 18.6713, 6.5167],
             [4.2575, 19.1858, 7.3502],
         ];
-        println!("  fault  {:>18} {:>18} {:>18}", "A", "B", "C");
+        cosim::say!("  fault  {:>18} {:>18} {:>18}", "A", "B", "C");
         for fc in 1..=4u32 {
             let mut line = format!("  {fc:<5}");
             for (k, sc) in ["A", "B", "C"].iter().enumerate() {
@@ -303,10 +307,10 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
                 let v = o.average_s.map(|x| format!("{x:.3}")).unwrap_or_else(|| "unstable".into());
                 let _ = write!(line, " {:>18}", format!("{v} [{:.2}]", paper[fc as usize - 1][k]));
             }
-            println!("{line}");
+            cosim::say!("{line}");
         }
     }
-    println!(
+    cosim::say!(
         "{} runs on {workers} threads in {wall:.1} s ({:.1} runs/s); results in {}",
         jobs.len(),
         jobs.len() as f64 / wall,

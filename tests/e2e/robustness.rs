@@ -426,3 +426,29 @@ fn completions_and_output_size() {
     let e = run_err(cosim().args(["simulate", "--record-every", "0"]).arg("--out").arg(dir.join("x")));
     assert!(e.contains("--record-every"), "{e}");
 }
+
+/// Every command's --help ends with examples; -q says nothing on success,
+/// -v names what was written.
+#[test]
+fn help_examples_and_verbosity() {
+    for cmd in [
+        vec!["simulate"],
+        vec!["analyze"],
+        vec!["run"],
+        vec!["sweep"],
+        vec!["inject"],
+        vec!["bench", "latency"],
+        vec!["bench", "lockstep"],
+        vec!["external-info"],
+        vec!["recover"],
+    ] {
+        let o = run_ok(cosim().args(&cmd).arg("--help"));
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.contains("Examples:\n  cosim "), "{cmd:?}: {text}");
+    }
+    let dir = scratch("verbosity");
+    let o = run_ok(cosim().args(["-q", "run", "--in-process", "--t-end", "1", "--out"]).arg(dir.join("q")));
+    assert!(o.stdout.is_empty() && o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run_ok(cosim().args(["-v", "run", "--in-process", "--t-end", "1", "--out"]).arg(dir.join("v")));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("trajectory.csv"));
+}
