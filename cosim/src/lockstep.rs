@@ -379,6 +379,10 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                     (&mut traj, &row, &row_u, &mut row_pending),
                 )?,
             }
+            if k % 1000 == 0 {
+                // For the orchestrator's progress line (a person watching).
+                let _ = std::fs::write(ctx.out.join("progress.txt"), format!("{k}\n"));
+            }
             copy_measurements(&plant.meas, &mut row);
             if k < setup.n_ticks {
                 plant.step(&u)?;

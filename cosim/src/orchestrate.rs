@@ -150,7 +150,24 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     // seen within 250 ms, a silent one after the timeout), write their
     // results so far and exit; then they are killed.
     let grace = Duration::from_millis(2 * args.timeout_ms + 1000);
+    let show_progress = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !cosim::ui::quiet();
+    let mut last_progress = Instant::now();
+    let mut printed_progress = false;
     loop {
+        if show_progress && failure.is_none() && last_progress.elapsed() > Duration::from_millis(500) {
+            last_progress = Instant::now();
+            if let Some(k) =
+                std::fs::read_to_string(dir.path("progress.txt")).ok().and_then(|t| t.trim().parse::<u64>().ok())
+            {
+                eprint!(
+                    "\rrunning: t = {:.1} s of {:.1} s ({:.0} %)",
+                    k as f64 * setup.tick_s,
+                    setup.n_ticks as f64 * setup.tick_s,
+                    100.0 * k as f64 / setup.n_ticks.max(1) as f64
+                );
+                printed_progress = true;
+            }
+        }
         let mut running = 0;
         for p in procs.iter_mut() {
             if p.status.is_none() {
@@ -223,6 +240,9 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             }
         }
         std::thread::sleep(Duration::from_millis(2));
+    }
+    if printed_progress {
+        eprintln!();
     }
     // The cause: the first failure that did not just follow another's stop.
     if let Some(f) = failure.as_mut()
@@ -383,6 +403,7 @@ pub fn collect(
         }
     }
     let _ = std::fs::remove_file(dir.path("realtime.json"));
+    let _ = std::fs::remove_file(dir.path("progress.txt"));
     let _ = std::fs::remove_file(dir.path("loop_time_s.txt"));
     let complete = failure.is_none() && r.t_s.len() as u64 == setup.n_ticks + 1;
     let runner = serde_json::json!({
