@@ -4,6 +4,7 @@
 mod analyze;
 mod bench;
 mod cases;
+mod comtrade;
 mod inject;
 mod orchestrate;
 mod output;
@@ -50,6 +51,8 @@ enum Command {
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell):
     /// `cosim completions bash > ~/.local/share/bash-completion/completions/cosim`.
     Completions { shell: clap_complete::Shell },
+    /// A run's trajectories as a COMTRADE record (IEEE C37.111, ASCII .cfg/.dat).
+    Comtrade(comtrade::ComtradeArgs),
     /// Finish the results of a multi-process run whose orchestrator was killed.
     Recover(RecoverArgs),
     /// One process of a multi-process run (started by `cosim run`; usable by hand).
@@ -109,6 +112,7 @@ fn main() -> ExitCode {
         Command::Inject(args) => inject::run(args),
         Command::ExternalInfo(args) => participant::external_info(args),
         Command::Recover(args) => orchestrate::recover(&args),
+        Command::Comtrade(args) => comtrade::run(args),
         Command::Completions { shell } => {
             use clap::CommandFactory as _;
             clap_complete::generate(shell, &mut Cli::command(), "cosim", &mut std::io::stdout());

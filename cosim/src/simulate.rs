@@ -250,6 +250,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         "max_angle_difference_rad": max_angle_difference_rad,
         "case": case.name,
         "case_source": loaded.source,
+        "frequency_hz": case.frequency_hz,
         "model": args.model.name(),
         "settings": {
             "t_end_s": args.t_end,

@@ -441,6 +441,7 @@ fn help_examples_and_verbosity() {
         vec!["bench", "lockstep"],
         vec!["external-info"],
         vec!["recover"],
+        vec!["comtrade"],
     ] {
         let o = run_ok(cosim().args(&cmd).arg("--help"));
         let text = String::from_utf8_lossy(&o.stdout);
@@ -451,4 +452,34 @@ fn help_examples_and_verbosity() {
     assert!(o.stdout.is_empty() && o.stderr.is_empty(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = run_ok(cosim().args(["-v", "run", "--in-process", "--t-end", "1", "--out"]).arg(dir.join("v")));
     assert!(String::from_utf8_lossy(&o.stderr).contains("trajectory.csv"));
+}
+
+/// `cosim comtrade DIR`: the trajectories as a C37.111-1999 ASCII record
+/// whose samples read back to the CSV's values within one quantum.
+#[test]
+fn comtrade_export_reads_back() {
+    let dir = scratch("comtrade");
+    let sim = dir.join("sim");
+    run_ok(cosim().args(["simulate", "--t-end", "1", "--model", "classical", "--out"]).arg(&sim));
+    run_ok(cosim().arg("comtrade").arg(&sim));
+    let out = dir.join("sim-comtrade");
+    let cfg = std::fs::read_to_string(out.join("sim.cfg")).unwrap();
+    let dat = std::fs::read_to_string(out.join("sim.dat")).unwrap();
+    let lines: Vec<&str> = cfg.lines().collect();
+    assert_eq!(lines[0], "sim,cosim,1999");
+    assert_eq!(lines[1], "40,40A,0D");
+    assert_eq!(lines[42], "60");
+    assert_eq!(lines[44], "1000,1001");
+    assert_eq!(lines[lines.len() - 2], "ASCII");
+    // Channel 11 is omega_pu_G1: compare sample 500 with the CSV.
+    let ch: Vec<&str> = lines[2 + 10].split(',').collect();
+    assert_eq!(ch[1], "omega_pu_G1");
+    let (a, b): (f64, f64) = (ch[5].parse().unwrap(), ch[6].parse().unwrap());
+    let row: Vec<&str> = dat.lines().nth(500).unwrap().split(',').collect();
+    let x: f64 = row[2 + 10].parse().unwrap();
+    let csv = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
+    let want: f64 = csv.lines().nth(501).unwrap().split(',').nth(11).unwrap().parse().unwrap();
+    assert!((a * x + b - want).abs() <= a, "{} vs {want}", a * x + b);
+    let e = run_err(cosim().arg("comtrade").arg(dir.join("nothing")));
+    assert!(e.contains("trajectory.csv"), "{e}");
 }

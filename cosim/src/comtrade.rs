@@ -1,0 +1,147 @@
+//! `cosim comtrade DIR`: a run's trajectories (trajectory.csv of `cosim
+//! simulate` or `cosim run`) as an IEEE C37.111-1999 COMTRADE record in
+//! ASCII (.cfg + .dat), the format fault-record tools read.
+
+use crate::output::ResultsDir;
+use clap::Args;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  cosim comtrade out/run\n  cosim comtrade out/simulate --out out/simulate-comtrade"
+)]
+pub struct ComtradeArgs {
+    /// A results folder with a trajectory.csv.
+    pub dir: PathBuf,
+    /// Where to write NAME.cfg and NAME.dat (default: DIR-comtrade).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write into an --out folder that holds files this program did not write.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Analog channels: name, unit, samples.
+type Channel = (String, &'static str, Vec<f64>);
+
+/// The .cfg and .dat texts. Each channel is stored as integers x in
+/// [-99999, 99999] with value = a x + b (C37.111-1999 ASCII).
+pub fn comtrade_text(station: &str, freq_hz: f64, t_s: &[f64], channels: &[Channel]) -> (String, String) {
+    let n = t_s.len();
+    let scale: Vec<(f64, f64)> = channels
+        .iter()
+        .map(|(_, _, v)| {
+            let (lo, hi) = v
+                .iter()
+                .filter(|x| x.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+            if !(lo.is_finite() && hi.is_finite()) || hi - lo <= 0.0 {
+                let b = if lo.is_finite() { lo } else { 0.0 };
+                (1e-6_f64.max(b.abs() * 1e-9), b)
+            } else {
+                ((hi - lo) / (2.0 * 99_999.0), (hi + lo) / 2.0)
+            }
+        })
+        .collect();
+    let mut cfg = String::new();
+    let _ = writeln!(cfg, "{station},cosim,1999");
+    let _ = writeln!(cfg, "{},{}A,0D", channels.len(), channels.len());
+    for (i, ((name, unit, _), (a, b))) in channels.iter().zip(&scale).enumerate() {
+        let _ = writeln!(cfg, "{},{name},,,{unit},{a:e},{b:e},0,-99999,99999,1,1,P", i + 1);
+    }
+    let _ = writeln!(cfg, "{freq_hz}");
+    let dt = if n > 1 { t_s[1] - t_s[0] } else { 1.0 };
+    let _ = writeln!(cfg, "1");
+    let _ = writeln!(cfg, "{},{}", 1.0 / dt, n);
+    // Simulated time has no date: the record starts at the epoch's first day.
+    let _ = writeln!(cfg, "01/01/2000,00:00:00.000000");
+    let _ = writeln!(cfg, "01/01/2000,00:00:00.000000");
+    let _ = writeln!(cfg, "ASCII");
+    let _ = writeln!(cfg, "1");
+    let mut dat = String::with_capacity(n * (16 + 8 * channels.len()));
+    for k in 0..n {
+        let _ = write!(dat, "{},{}", k + 1, (t_s[k] * 1e6).round() as i64);
+        for ((_, _, v), (a, b)) in channels.iter().zip(&scale) {
+            let x = if v[k].is_finite() { ((v[k] - b) / a).round().clamp(-99_999.0, 99_999.0) as i64 } else { 99_999 };
+            let _ = write!(dat, ",{x}");
+        }
+        dat.push('\n');
+    }
+    (cfg, dat)
+}
+
+pub fn run(args: ComtradeArgs) -> Result<(), String> {
+    let csv_path = args.dir.join("trajectory.csv");
+    let text = std::fs::read_to_string(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or_else(|| format!("{}: empty", csv_path.display()))?.split(',').collect();
+    if header.first() != Some(&"t_s") || header.len() < 2 {
+        return Err(format!(
+            "{}: not a trajectory.csv of this program (header {:?})",
+            csv_path.display(),
+            header.first()
+        ));
+    }
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
+    for (i, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != header.len() {
+            return Err(format!("{}:{}: {} fields, {} expected", csv_path.display(), i + 2, f.len(), header.len()));
+        }
+        for (c, x) in f.iter().enumerate() {
+            cols[c].push(
+                x.parse::<f64>().map_err(|_| format!("{}:{}: '{x}' is not a number", csv_path.display(), i + 2))?,
+            );
+        }
+    }
+    let freq_hz = std::fs::read_to_string(args.dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["frequency_hz"].as_f64())
+        .unwrap_or(60.0);
+    let unit = |name: &str| -> &'static str {
+        if name.starts_with("delta_rad") {
+            "rad"
+        } else if name.starts_with("omega_pu") || name.starts_with("pe_pu") || name.starts_with("u_pu") {
+            "pu"
+        } else {
+            ""
+        }
+    };
+    let t = cols.remove(0);
+    let channels: Vec<Channel> = header[1..].iter().zip(cols).map(|(n, v)| (n.to_string(), unit(n), v)).collect();
+    let name = args.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
+    let (cfg, dat) = comtrade_text(&name, freq_hz, &t, &channels);
+    let out = args.out.clone().unwrap_or_else(|| args.dir.with_file_name(format!("{name}-comtrade")));
+    let dir = ResultsDir::create(&out, args.force)?;
+    dir.write(&format!("{name}.cfg"), &cfg)?;
+    dir.write(&format!("{name}.dat"), &dat)?;
+    let out = dir.commit()?;
+    cosim::say!(
+        "{} channels x {} samples as COMTRADE (C37.111-1999, ASCII) in {}",
+        channels.len(),
+        t.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// Values come back within one quantum (a) of the scaling.
+    #[test]
+    fn values_survive_the_scaling() {
+        let t = vec![0.0, 0.001, 0.002];
+        let v = vec![1.0, 1.0123, 0.9876];
+        let (cfg, dat) = super::comtrade_text("s", 60.0, &t, &[("omega_pu_G1".into(), "pu", v.clone())]);
+        let ch: Vec<&str> = cfg.lines().nth(2).unwrap().split(',').collect();
+        let (a, b): (f64, f64) = (ch[5].parse().unwrap(), ch[6].parse().unwrap());
+        for (line, want) in dat.lines().zip(&v) {
+            let x: f64 = line.split(',').nth(2).unwrap().parse().unwrap();
+            assert!((a * x + b - want).abs() <= a, "{line}");
+        }
+        assert!(cfg.contains("1000,3"), "{cfg}");
+        assert_eq!(dat.lines().nth(1).unwrap().split(',').nth(1), Some("1000"));
+    }
+}
