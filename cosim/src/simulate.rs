@@ -62,6 +62,11 @@ pub struct SimulateArgs {
     /// write (they are left alone; only this program's own files are replaced).
     #[arg(long)]
     pub force: bool,
+    /// Extra trajectory.csv columns: voltage (every bus's |V|, pu:
+    /// `v_pu_B<bus>`) and/or frequency (every bus's frequency from the rate
+    /// of change of its voltage angle, Hz: `f_hz_B<bus>`).
+    #[arg(long, value_delimiter = ',', value_parser = ["voltage", "frequency"])]
+    pub columns: Vec<String>,
     /// Write every Nth tick to trajectory.csv (the last tick always).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub record_every: u64,
@@ -149,7 +154,20 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
             header.push_str(&format!(",{prefix}_{n}"));
         }
     }
+    let want_v = args.columns.iter().any(|c| c == "voltage");
+    let want_f = args.columns.iter().any(|c| c == "frequency");
+    for (on, prefix) in [(want_v, "v_pu_B"), (want_f, "f_hz_B")] {
+        if on {
+            for b in &case.bus {
+                header.push_str(&format!(",{prefix}{}", b.id));
+            }
+        }
+    }
     writeln!(csv, "{header}").map_err(|e| e.to_string())?;
+    // Bus voltages: reused buffers; angles of the previous tick for the frequency.
+    let (mut v_bus, mut v_work) = (Vec::new(), Vec::new());
+    let mut prev_angle: Vec<f64> = Vec::new();
+    let mut f_bus: Vec<f64> = vec![case.frequency_hz; case.bus.len()];
     let plot_every = (n_ticks / 2000).max(1);
     let mut t_plot = Vec::new();
     let mut w_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
@@ -178,6 +196,21 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         if lost_synchronism_at_s.is_none() && hi - lo > std::f64::consts::PI {
             lost_synchronism_at_s = Some(meas.t_s);
         }
+        if want_v || want_f {
+            plant.bus_voltages_into(&mut v_bus, &mut v_work);
+            if want_f {
+                // f = f0 + (d theta / dt) / 2 pi, the angle step unwrapped to (-pi, pi].
+                if prev_angle.len() == v_bus.len() {
+                    for (i, v) in v_bus.iter().enumerate() {
+                        let mut d = v.arg() - prev_angle[i];
+                        d -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
+                        f_bus[i] = case.frequency_hz + d / (std::f64::consts::TAU * tick_s);
+                    }
+                }
+                prev_angle.clear();
+                prev_angle.extend(v_bus.iter().map(|v| v.arg()));
+            }
+        }
         let stepping = k < n_ticks;
         if stepping {
             plant.step(&u).map_err(|e| e.to_string())?;
@@ -195,6 +228,18 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
                     }
                     Some(p) => {
                         let _ = write!(line, ",{v:.*e}", (p - 1) as usize);
+                    }
+                }
+            }
+            let extra_v = want_v.then_some(&v_bus).into_iter().flat_map(|v| v.iter().map(|x| x.norm()));
+            let extra_f = want_f.then_some(&f_bus).into_iter().flat_map(|f| f.iter().copied());
+            for x in extra_v.chain(extra_f) {
+                match args.precision {
+                    None => {
+                        let _ = write!(line, ",{x}");
+                    }
+                    Some(p) => {
+                        let _ = write!(line, ",{x:.*e}", (p - 1) as usize);
                     }
                 }
             }

@@ -97,6 +97,16 @@ impl NetworkModel {
         Ok(Reduced { lu, y_red })
     }
 
+    /// Bus voltages (in `case.bus` order) for machine source voltages `e`:
+    /// the machines' Norton injections through the factored network.
+    pub fn bus_voltages(&self, red: &Reduced, e: &[C64], v: &mut [C64], work: &mut [C64]) {
+        v.iter_mut().for_each(|x| *x = C64::new(0.0, 0.0));
+        for (g, &b) in self.gen_bus.iter().enumerate() {
+            v[b] += self.y_gen_pu[g] * e[g];
+        }
+        red.lu.solve_in_place(v, work);
+    }
+
     /// Machine currents for internal voltages `e` by sparse solves;
     /// `v` (length n) and `work` are scratch.
     pub fn currents_sparse(&self, red: &Reduced, e: &[C64], i_out: &mut [C64], v: &mut [C64], work: &mut [C64]) {

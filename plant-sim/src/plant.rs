@@ -465,6 +465,16 @@ impl Plant {
         }
     }
 
+    /// Every bus voltage at the current tick (complex, pu, `case.bus`
+    /// order) into `v`; `work` is scratch. Both are resized once and then
+    /// reused: nothing is allocated per call after the first.
+    pub fn bus_voltages_into(&self, v: &mut Vec<C64>, work: &mut Vec<C64>) {
+        let n = self.case.bus.len();
+        v.resize(n, C64::default());
+        work.resize(n, C64::default());
+        self.net.bus_voltages(&self.reduced, &self.alg.e_src, v, work);
+    }
+
     pub fn measurements(&self) -> Measurements {
         let mut m = Measurements::default();
         self.measure_into(&mut m);

@@ -118,3 +118,30 @@ fn bad_input_fails_cleanly_without_results() {
     }
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "only broken.raw should be there");
 }
+
+/// Optional bus columns: |V| of every bus equals the power-flow solution
+/// before the fault (MATPOWER case39: bus 17 at 1.0342 pu, printed to 4
+/// digits), the faulted bus collapses during the fault, and an undisturbed
+/// run's bus frequencies stay at 60 Hz (1e-9 Hz: round-off).
+#[test]
+fn bus_voltage_and_frequency_columns() {
+    let dir = scratch("bus-columns");
+    let out = dir.join("r");
+    run_ok(cosim().args(["simulate", "--t-end", "0.7", "--columns", "voltage,frequency", "--out"]).arg(&out));
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    let col = |name: &str| rows[0].iter().position(|h| *h == name).unwrap();
+    let v = |k: usize, c: usize| rows[k + 1][c].parse::<f64>().unwrap();
+    assert_eq!(rows[0].len(), 1 + 4 * 10 + 2 * 39);
+    let v17 = col("v_pu_B17");
+    assert!((v(0, v17) - 1.0342).abs() < 1e-4, "{}", v(0, v17));
+    assert!(v(550, v17) < 0.05, "faulted bus 17 at {}", v(550, v17));
+    let flat = dir.join("flat");
+    run_ok(cosim().args(["simulate", "--no-fault", "--t-end", "1", "--columns", "frequency", "--out"]).arg(&flat));
+    let csv = std::fs::read_to_string(flat.join("trajectory.csv")).unwrap();
+    for line in csv.lines().skip(1) {
+        for f in line.split(',').skip(41) {
+            assert!((f.parse::<f64>().unwrap() - 60.0).abs() < 1e-9, "{f}");
+        }
+    }
+}
