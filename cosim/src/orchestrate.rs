@@ -5,7 +5,7 @@
 use crate::output::ResultsDir;
 use crate::run::{RunArgs, case_of, load_scenario, summary_with};
 use cosim::multi::{clean_dead_nodes, remove_run_files};
-use cosim::results::{read_links_csv, read_modes_csv, read_trajectory, write_trajectory};
+use cosim::results::{read_links_csv, read_modes_csv, read_trajectory};
 use cosim::runner::{PlantSide, RunResult, Setup};
 use std::io::Read as _;
 use std::os::unix::process::CommandExt as _;
@@ -271,7 +271,17 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
 
     let wall = started.elapsed().as_secs_f64();
     let names: Vec<String> = procs.iter().map(|p| p.name.clone()).collect();
-    let Collected { verdict, realtime } = collect(&dir, &s, &setup, &run, names, &failure, wall, (cleaned, removed))?;
+    let Collected { verdict, realtime } = collect(
+        &dir,
+        &s,
+        &setup,
+        &run,
+        names,
+        &failure,
+        wall,
+        (cleaned, removed),
+        (args.record_every, args.precision),
+    )?;
     let out = dir.commit()?;
     if let Some(f) = failure {
         return Err(format!("{f}; results so far (marked incomplete) in {}", out.display()));
@@ -333,6 +343,7 @@ pub fn collect(
     failure: &Option<String>,
     wall: f64,
     (cleaned, removed): (usize, usize),
+    output: (u64, Option<u32>),
 ) -> Result<Collected, String> {
     // Collect what the participants wrote.
     let plant = PlantSide::new(setup)?;
@@ -428,7 +439,7 @@ pub fn collect(
     let mut verdict = "incomplete run: no stability verdict".to_string();
     if !r.t_s.is_empty() {
         let f = dir.file("trajectory.csv")?;
-        write_trajectory(&r, f).map_err(|e| format!("trajectory.csv: {e}"))?;
+        cosim::results::write_trajectory_with(&r, f, output.0, output.1).map_err(|e| format!("trajectory.csv: {e}"))?;
         let mut sum = summary_with(s, &r, wall, complete, runner);
         sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
         if dir.path("latency").exists() {
@@ -475,7 +486,7 @@ pub fn recover(args: &crate::RecoverArgs) -> Result<(), String> {
         "the orchestrator (cosim run) stopped before it could finish the results; recovered by cosim recover"
             .to_string(),
     );
-    let c = collect(&dir, &s, &setup, &run, vec![], &failure, f64::NAN, (cleaned, removed))?;
+    let c = collect(&dir, &s, &setup, &run, vec![], &failure, f64::NAN, (cleaned, removed), (1, None))?;
     let out = dir.commit()?;
     cosim::say!("recovered run {run}: {}; results (marked incomplete) in {}", c.verdict, out.display());
     Ok(())

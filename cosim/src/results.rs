@@ -59,15 +59,37 @@ impl TrajectoryWriter {
     }
 }
 
-pub fn write_trajectory(r: &RunResult, mut w: impl std::io::Write) -> std::io::Result<()> {
+pub fn write_trajectory(r: &RunResult, w: impl std::io::Write) -> std::io::Result<()> {
+    write_trajectory_with(r, w, 1, None)
+}
+
+/// trajectory.csv with every `every`-th row (the last always) and values
+/// to `precision` significant digits (None: the shortest exact text).
+pub fn write_trajectory_with(
+    r: &RunResult,
+    mut w: impl std::io::Write,
+    every: u64,
+    precision: Option<u32>,
+) -> std::io::Result<()> {
     writeln!(w, "{}", trajectory_header(&r.gen_names))?;
     let mut line = String::new();
-    for k in 0..r.t_s.len() {
+    let n = r.t_s.len();
+    for k in 0..n {
+        if !(k as u64).is_multiple_of(every.max(1)) && k + 1 != n {
+            continue;
+        }
         line.clear();
         let _ = write!(line, "{}", r.t_s[k]);
         for col in [&r.delta_rad, &r.omega_pu, &r.pe_pu, &r.u_pu] {
             for g in col {
-                let _ = write!(line, ",{}", g[k]);
+                match precision {
+                    None => {
+                        let _ = write!(line, ",{}", g[k]);
+                    }
+                    Some(p) => {
+                        let _ = write!(line, ",{:.*e}", p.saturating_sub(1) as usize, g[k]);
+                    }
+                }
             }
         }
         writeln!(w, "{line}")?;

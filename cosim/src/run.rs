@@ -5,7 +5,7 @@ use crate::cases::load_case;
 use crate::output::ResultsDir;
 use crate::plot;
 use clap::Args;
-use cosim::results::{links_csv, write_trajectory};
+use cosim::results::links_csv;
 use cosim::runner::{RunResult, run_in_process, stability};
 use cosim::scenario::Scenario;
 use std::io::Write as _;
@@ -59,6 +59,12 @@ pub struct RunArgs {
     pub timeout_ms: u64,
     #[command(flatten)]
     pub tuning: crate::participant::TuningArgs,
+    /// Write every Nth tick to trajectory.csv (the last tick always).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub record_every: u64,
+    /// Significant digits in trajectory.csv (default: exact shortest text).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=17))]
+    pub precision: Option<u32>,
     /// Print the built-in default scenario as TOML and exit.
     #[arg(long)]
     pub print_default: bool,
@@ -211,7 +217,8 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let wall = started.elapsed().as_secs_f64();
     dir.write("scenario.toml", &s.to_toml()?)?;
     let mut f = dir.file("trajectory.csv")?;
-    write_trajectory(&r, &mut f).map_err(|e| format!("trajectory.csv: {e}"))?;
+    cosim::results::write_trajectory_with(&r, &mut f, args.record_every, args.precision)
+        .map_err(|e| format!("trajectory.csv: {e}"))?;
     f.flush().map_err(|e| e.to_string())?;
     drop(f);
     dir.write("links.csv", &links_csv(&r.link_names, &r.link_counters))?;

@@ -483,3 +483,17 @@ fn comtrade_export_reads_back() {
     let e = run_err(cosim().arg("comtrade").arg(dir.join("nothing")));
     assert!(e.contains("trajectory.csv"), "{e}");
 }
+
+/// `cosim run --record-every N`, in one process and across processes
+/// (the same rows), the verdict still from every tick.
+#[test]
+fn run_record_every() {
+    let dir = scratch("run-record-every");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    run_ok(cosim().args(["run", "--in-process", "--t-end", "1", "--record-every", "10", "--out"]).arg(&a));
+    run_ok(cosim().args(["run", "--t-end", "1", "--record-every", "10", "--out"]).arg(&b));
+    let ta = std::fs::read_to_string(a.join("trajectory.csv")).unwrap();
+    assert_eq!(ta.lines().count(), 1 + 101);
+    assert_eq!(ta, std::fs::read_to_string(b.join("trajectory.csv")).unwrap());
+    assert_eq!(summary(&a)["stable"], summary(&b)["stable"]);
+}
