@@ -13,6 +13,7 @@
 
 use iceoryx2::prelude::*;
 
+pub mod c_header;
 pub mod services;
 
 /// Largest number of generators a multi-process run carries.

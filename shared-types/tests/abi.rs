@@ -58,3 +58,87 @@ fn injection_reply_layout() {
     let long = "é".repeat(100);
     assert!(InjectionReply::new(1, 0, false, 0, &long).message().len() <= 120);
 }
+
+/// The C header: its table matches the Rust layout, the committed file is
+/// the generator's output, and the C compiler agrees on every offset.
+#[test]
+fn c_header_matches_the_rust_layout() {
+    use shared_types::c_header::{STRUCTS, c_layout, header};
+    use shared_types::{InjectionReply, kind, phase};
+    let rust: [(usize, Vec<usize>); 4] = [
+        (
+            size_of::<FrameHeader>(),
+            vec![
+                offset_of!(FrameHeader, tick),
+                offset_of!(FrameHeader, phase),
+                offset_of!(FrameHeader, sender),
+                offset_of!(FrameHeader, digest),
+                offset_of!(FrameHeader, n_records),
+                offset_of!(FrameHeader, _pad),
+            ],
+        ),
+        (
+            size_of::<Record>(),
+            vec![
+                offset_of!(Record, link),
+                offset_of!(Record, kind),
+                offset_of!(Record, sample_tick),
+                offset_of!(Record, generator),
+                offset_of!(Record, version),
+                offset_of!(Record, f),
+            ],
+        ),
+        (
+            size_of::<Injection>(),
+            vec![
+                offset_of!(Injection, kind),
+                offset_of!(Injection, selector_len),
+                offset_of!(Injection, selector),
+                offset_of!(Injection, extra_delay_ms),
+                offset_of!(Injection, loss),
+            ],
+        ),
+        (
+            size_of::<InjectionReply>(),
+            vec![
+                offset_of!(InjectionReply, publisher_id),
+                offset_of!(InjectionReply, tick),
+                offset_of!(InjectionReply, status),
+                offset_of!(InjectionReply, n_links),
+                offset_of!(InjectionReply, message_len),
+                offset_of!(InjectionReply, _pad),
+                offset_of!(InjectionReply, message),
+            ],
+        ),
+    ];
+    for ((name, _, fields), (size, offs)) in STRUCTS.iter().zip(&rust) {
+        let (c_offs, c_size) = c_layout(fields);
+        assert_eq!((&c_offs, c_size), (offs, *size), "{name}");
+    }
+    assert_eq!((kind::INPUT, phase::REFERENCES, phase::STOP), (6, 8, 7));
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/include/cosim_wire.h");
+    let committed = std::fs::read_to_string(path).unwrap_or_default();
+    assert!(
+        committed == header(),
+        "include/cosim_wire.h is not the generator's output: write shared_types::c_header::header() to it"
+    );
+    // The C compiler's own offsets (cc is what Rust links with).
+    let dir = std::env::temp_dir().join(format!("cosim-abi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut c = format!("#include <stddef.h>\n#include \"{path}\"\n");
+    for ((name, _, fields), (size, offs)) in STRUCTS.iter().zip(&rust) {
+        c.push_str(&format!("_Static_assert(sizeof(struct {name}) == {size}, \"{name} size\");\n"));
+        for ((_, field, _), off) in fields.iter().zip(offs) {
+            c.push_str(&format!("_Static_assert(offsetof(struct {name}, {field}) == {off}, \"{name}.{field}\");\n"));
+        }
+    }
+    c.push_str("int main(void) { return 0; }\n");
+    std::fs::write(dir.join("abi.c"), c).unwrap();
+    let o = std::process::Command::new("cc")
+        .args(["-std=c11", "-fsyntax-only"])
+        .arg(dir.join("abi.c"))
+        .output()
+        .expect("cc (the C compiler Rust links with) runs");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -1,0 +1,3 @@
+fn main() {
+    print!("{}", shared_types::c_header::header());
+}
