@@ -201,9 +201,34 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
     }
     let a = args.area - 1;
     let hosts_centre = setup.has_central() && a == cosim::multi::centre_area(&setup);
+    let pm = plant_sim::Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?.pm_pu();
+    let law_name = |l: cosim::runner::Law| format!("{l:?}");
     let gens: Vec<serde_json::Value> = setup.areas.members[a]
         .iter()
-        .map(|&g| serde_json::json!({"index": g, "name": setup.names[g], "alpha_pu": setup.alpha[g]}))
+        .map(|&g| {
+            serde_json::json!({
+                "index": g, "name": setup.names[g], "alpha_pu": setup.alpha[g], "pm_pu": pm[g],
+                "law": law_name(setup.laws_of()[g]),
+                "area_members": setup.areas.members[setup.areas.area_of[g]],
+                "head": setup.areas.heads[setup.areas.area_of[g]],
+            })
+        })
+        .collect();
+    // Every link that delivers to or leaves this area, with its route.
+    let routes = setup.routes_of();
+    let links: Vec<serde_json::Value> = routes
+        .iter()
+        .enumerate()
+        .map(|(l, r)| {
+            let (kind, from, to) = match *r {
+                cosim::runner::Route::SensorToCentre(g) => ("sensor_to_centre", Some(g), None),
+                cosim::runner::Route::CentreToEss(g) => ("centre_to_ess", None, Some(g)),
+                cosim::runner::Route::StatusToCentre => ("status_to_centre", None, None),
+                cosim::runner::Route::SensorToAgent { from, to } => ("sensor_to_agent", Some(from), Some(to)),
+                cosim::runner::Route::HeadToMember { member } => ("head_to_member", None, Some(member)),
+            };
+            serde_json::json!({"index": l, "name": setup.link_names[l], "route": kind, "from": from, "to": to})
+        })
         .collect();
     let info = serde_json::json!({
         "area": args.area,
@@ -225,6 +250,9 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
         "control": s.control.kind,
         "hosts_centre": hosts_centre,
         "generators": gens,
+        "gamma_per_s": s.control.gamma_per_s,
+        "distributed_scenario": s.control.scenario,
+        "links": links,
     });
     println!("{}", serde_json::to_string_pretty(&info).map_err(|e| e.to_string())?);
     Ok(())

@@ -392,6 +392,16 @@ impl Setup {
         self.names.len()
     }
 
+    /// Each generator's law (the paper's, as the scenario chooses them).
+    pub fn laws_of(&self) -> &[Law] {
+        &self.laws
+    }
+
+    /// Every link's route, by link index.
+    pub fn routes_of(&self) -> &[Route] {
+        &self.routes
+    }
+
     /// The area (0-based) whose controller hosts the central controller.
     pub fn centre_area(&self) -> usize {
         let centre = self.names.iter().position(|n| *n == self.scenario.control.centre).unwrap_or(0);

@@ -485,3 +485,63 @@ fn external_command_runs_and_is_supervised() {
     let e = run_err(cosim().arg("run").arg(&sc).args(["--external-command", "true"]).arg("--out").arg(dir.join("x")));
     assert!(e.contains("--external-command"), "{e}");
 }
+
+/// The Python SDK (python/cosim_sdk) and examples/python/pfl_controller.py:
+/// DiPFL scenarios A and C with lossy links, the Python law as area 1 and
+/// as area 2, give trajectory.csv and links.csv byte-identical to the
+/// all-Rust run; the central controller is refused by name.
+#[test]
+#[cfg_attr(no_python_iceoryx2, ignore = "python3 has no iceoryx2 module (pip install iceoryx2==0.10.0)")]
+fn python_sdk_laws_equal_the_rust_ones() {
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let root = crate::common::repo_root();
+    let dir = scratch("mp-python-sdk");
+    for sc in ["A", "C"] {
+        let scen = write_scenario(
+            &dir,
+            &format!("d{sc}"),
+            &format!(
+                "name = \"d{sc}\"\nt_end_s = 1.5\n[control]\nkind = \"distributed\"\nscenario = \"{sc}\"\n[links]\nloss = 0.1\n"
+            ),
+        );
+        let rust = dir.join(format!("rust{sc}"));
+        run_ok(cosim().arg("run").arg(&scen).args(["--timeout-ms", "10000", "--out"]).arg(&rust));
+        for area in ["1", "2"] {
+            let info = dir.join(format!("info{sc}{area}.json"));
+            let o = run_ok(cosim().args(["external-info", "--area", area]).arg(&scen));
+            std::fs::write(&info, &o.stdout).unwrap();
+            let py = dir.join(format!("py{sc}{area}"));
+            let cmd = format!(
+                "{python} {} --run {{run}} --info {}",
+                root.join("examples/python/pfl_controller.py").display(),
+                info.display()
+            );
+            run_ok(
+                cosim()
+                    .arg("run")
+                    .arg(&scen)
+                    .args(["--external-controller", area, "--external-command", &cmd, "--timeout-ms", "10000", "--out"])
+                    .arg(&py)
+                    .env("PYTHONPATH", root.join("python")),
+            );
+            same_files(&rust, &py);
+        }
+    }
+    // The centre's area (adaptive PFL) is refused with the reason.
+    let scen = write_scenario(&dir, "adaptive", "name = \"ad\"\nt_end_s = 1.0\n");
+    let info = dir.join("info-centre.json");
+    std::fs::write(&info, run_ok(cosim().args(["external-info", "--area", "1"]).arg(&scen)).stdout).unwrap();
+    let o = std::process::Command::new(&python)
+        .arg(root.join("examples/python/pfl_controller.py"))
+        .args(["--run", "nosuchrun", "--info"])
+        .arg(&info)
+        .env("PYTHONPATH", root.join("python"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("central controller"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
