@@ -56,6 +56,18 @@ pub enum Route {
     HeadToMember { member: usize },
 }
 
+/// The scenario B reference links: (link, member it goes to), in link order.
+pub fn reference_links(routes: &[Route]) -> Vec<(usize, usize)> {
+    routes
+        .iter()
+        .enumerate()
+        .filter_map(|(l, r)| match r {
+            Route::HeadToMember { member } => Some((l, *member)),
+            _ => None,
+        })
+        .collect()
+}
+
 /// A message to send: (link, sample tick, payload).
 pub type Outgoing = (usize, u64, Msg);
 
@@ -238,15 +250,7 @@ impl PaperController {
             pm: pm.clone(),
             cmd_link,
         });
-        let ref_links = setup
-            .routes
-            .iter()
-            .enumerate()
-            .filter_map(|(l, r)| match r {
-                Route::HeadToMember { member } => Some((l, *member)),
-                _ => None,
-            })
-            .collect();
+        let ref_links = reference_links(setup.routes);
         PaperController {
             agents: setup.agents.to_vec(),
             laws,

@@ -245,7 +245,8 @@ fn lockstep(args: LockstepArgs) -> Result<(), String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     // A scratch folder of this program's own, removed at the end.
     let tmp = std::env::temp_dir().join(format!("cosim-bench-lockstep-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    // Created here (never an existing folder), so removing it removes only what this run made.
+    std::fs::create_dir(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
     let result = lockstep_in(&args, &exe, &tmp);
     let _ = std::fs::remove_dir_all(&tmp);
     result

@@ -337,14 +337,7 @@ impl Setup {
             })
             .collect();
         let status_link = routes.iter().position(|r| matches!(r, Route::StatusToCentre));
-        let ref_links = routes
-            .iter()
-            .enumerate()
-            .filter_map(|(l, r)| match r {
-                Route::HeadToMember { member } => Some((l, *member)),
-                _ => None,
-            })
-            .collect();
+        let ref_links = controllers::agent::reference_links(&routes);
         let laws = (0..m)
             .map(|g| match s.control.kind.as_str() {
                 "centralized" => Law::Central,

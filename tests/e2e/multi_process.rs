@@ -320,23 +320,22 @@ fn bad_multi_process_requests_fail_clearly() {
     assert!(!dir.join("r").exists());
 }
 
-/// The same participant code over iceoryx2's `local` service variant, each
-/// participant a thread of this process: the protocol alone, without
-/// processes, gives the in-process runner's results bit for bit.
-#[test]
-fn participants_over_the_local_service_equal_in_process() {
-    use cosim::multi::{Ctx, run_controller, run_emulator, run_plant};
-    use cosim::results::write_trajectory;
-    use cosim::runner::{Setup, run_in_process};
+/// Run every participant as a thread of this process over iceoryx2's
+/// `local` service, each area's controller from `factory`; the plant and
+/// the emulator write their parts into `dir`.
+fn run_local_threads(
+    setup: &cosim::runner::Setup,
+    dir: &Path,
+    run_prefix: &str,
+    factory: &(
+         dyn Fn(&controllers::agent::AreaSetup) -> Result<Box<dyn controllers::agent::AreaController + Send>, String>
+             + Sync
+     ),
+) {
+    use cosim::multi::{Ctx, run_controller_with, run_emulator, run_plant};
     use iceoryx2::prelude::local::Service as Local;
-    let dir = scratch("mp-local");
-    let mut s = cosim::scenario::Scenario { t_end_s: 1.0, ..Default::default() };
-    s.links.jitter = "uniform".into();
-    s.links.jitter_ms = 5.0;
-    let case = plant_sim::Case::ne39();
-    let setup = Setup::new(&s, &case).unwrap();
     let ctx = Ctx {
-        run_id: format!("loc{}", std::process::id()),
+        run_id: format!("{run_prefix}{}", std::process::id()),
         timeout: std::time::Duration::from_secs(20),
         out: dir.to_path_buf(),
         realtime: None,
@@ -344,18 +343,32 @@ fn participants_over_the_local_service_equal_in_process() {
     };
     let areas = setup.areas.members.len();
     std::thread::scope(|sc| {
+        let ctx = &ctx;
         let handles: Vec<_> =
-            [sc.spawn(|| run_plant::<Local>(&setup, &ctx)), sc.spawn(|| run_emulator::<Local>(&setup, &ctx))]
+            [sc.spawn(|| run_plant::<Local>(setup, ctx)), sc.spawn(|| run_emulator::<Local>(setup, ctx))]
                 .into_iter()
-                .chain((0..areas).map(|a| {
-                    let (setup, ctx) = (&setup, &ctx);
-                    sc.spawn(move || run_controller::<Local>(setup, ctx, a))
-                }))
+                .chain((0..areas).map(|a| sc.spawn(move || run_controller_with::<Local>(setup, ctx, a, factory))))
                 .collect();
         for h in handles {
             h.join().unwrap().unwrap();
         }
     });
+}
+
+/// The same participant code over iceoryx2's `local` service variant, each
+/// participant a thread of this process: the protocol alone, without
+/// processes, gives the in-process runner's results bit for bit.
+#[test]
+fn participants_over_the_local_service_equal_in_process() {
+    use cosim::results::write_trajectory;
+    use cosim::runner::{Setup, paper_controller, run_in_process};
+    let dir = scratch("mp-local");
+    let mut s = cosim::scenario::Scenario { t_end_s: 1.0, ..Default::default() };
+    s.links.jitter = "uniform".into();
+    s.links.jitter_ms = 5.0;
+    let case = plant_sim::Case::ne39();
+    let setup = Setup::new(&s, &case).unwrap();
+    run_local_threads(&setup, &dir, "loc", &|a| paper_controller(&setup, a));
     let r = run_in_process(&s, &case).unwrap();
     let mut want = Vec::new();
     write_trajectory(&r, &mut want).unwrap();
@@ -405,39 +418,17 @@ fn hung_emulator_is_named() {
 #[test]
 fn a_users_law_runs_the_same_in_process_and_across_participants() {
     use crate::pi_deadband_example::PiDeadband;
-    use cosim::multi::{Ctx, run_controller_with, run_emulator, run_plant};
     use cosim::results::write_trajectory;
     use cosim::runner::{Setup, run_in_process_with};
-    use iceoryx2::prelude::local::Service as Local;
     let dir = scratch("mp-user-law");
     let s = cosim::scenario::Scenario { t_end_s: 1.0, ..Default::default() };
     let case = plant_sim::Case::ne39();
     let setup = Setup::new(&s, &case).unwrap();
-    let ctx = Ctx {
-        run_id: format!("usr{}", std::process::id()),
-        timeout: std::time::Duration::from_secs(20),
-        out: dir.to_path_buf(),
-        realtime: None,
-        wait: cosim::multi::Wait::Block,
-    };
     let factory =
         |a: &controllers::agent::AreaSetup| -> Result<Box<dyn controllers::agent::AreaController + Send>, String> {
             Ok(Box::new(PiDeadband::new(a)))
         };
-    let areas = setup.areas.members.len();
-    std::thread::scope(|sc| {
-        let handles: Vec<_> =
-            [sc.spawn(|| run_plant::<Local>(&setup, &ctx)), sc.spawn(|| run_emulator::<Local>(&setup, &ctx))]
-                .into_iter()
-                .chain((0..areas).map(|a| {
-                    let (setup, ctx, factory) = (&setup, &ctx, &factory);
-                    sc.spawn(move || run_controller_with::<Local>(setup, ctx, a, factory))
-                }))
-                .collect();
-        for h in handles {
-            h.join().unwrap().unwrap();
-        }
-    });
+    run_local_threads(&setup, &dir, "usr", &factory);
     let r = run_in_process_with(&s, &case, &factory).unwrap();
     let mut want = Vec::new();
     write_trajectory(&r, &mut want).unwrap();

@@ -276,16 +276,13 @@ fn closed_stdout_pipe_is_not_a_panic() {
     assert!(matches!(o.status.code(), Some(0) | Some(141)), "{:?}: {err}", o.status);
 }
 
-/// A live run lists its links; an unknown selector fails before anything
-/// is sent, naming the valid ones; Ctrl-C of `cosim run` exits 130 with
-/// its results so far marked incomplete.
-#[test]
-fn live_injection_checks_selectors_and_ctrl_c_keeps_results() {
-    let dir = scratch("inject-check");
+/// Start a real-time multi-process run of `t_end_s` that live injections
+/// can reach; returns it once it lists its links (child, --out, run id, links).
+fn start_live_run(dir: &Path, name: &str, t_end_s: f64) -> (std::process::Child, std::path::PathBuf, String, String) {
     let sc = dir.join("long.toml");
-    std::fs::write(&sc, "t_end_s = 60.0\n").unwrap();
+    std::fs::write(&sc, format!("t_end_s = {t_end_s}\n")).unwrap();
     let out = dir.join("r");
-    let run = format!("injcheck{}", std::process::id());
+    let run = format!("{name}{}", std::process::id());
     let child = cosim()
         .arg("run")
         .arg(&sc)
@@ -303,6 +300,16 @@ fn live_injection_checks_selectors_and_ctrl_c_keeps_results() {
         assert!(start.elapsed() < Duration::from_secs(60), "the run never listed its links");
         std::thread::sleep(Duration::from_millis(100));
     };
+    (child, out, run, listed)
+}
+
+/// A live run lists its links; an unknown selector fails before anything
+/// is sent, naming the valid ones; Ctrl-C of `cosim run` exits 130 with
+/// its results so far marked incomplete.
+#[test]
+fn live_injection_checks_selectors_and_ctrl_c_keeps_results() {
+    let dir = scratch("inject-check");
+    let (child, out, run, listed) = start_live_run(&dir, "injcheck", 60.0);
     assert!(listed.lines().any(|l| l == "meas:G6->centre"), "{listed}");
     let e = run_err(cosim().args(["inject", "--run", &run, "--links", "G33", "--outage", "start"]));
     assert!(e.contains("'G33' names no link") && e.contains("meas:G6->centre"), "{e}");
@@ -325,23 +332,7 @@ fn live_injection_checks_selectors_and_ctrl_c_keeps_results() {
 #[test]
 fn concurrent_injections_are_each_applied_once() {
     let dir = scratch("inject-many");
-    let sc = dir.join("long.toml");
-    std::fs::write(&sc, "t_end_s = 120.0\n").unwrap();
-    let out = dir.join("r");
-    let run = format!("injmany{}", std::process::id());
-    let child = cosim()
-        .arg("run")
-        .arg(&sc)
-        .args(["--realtime", "--run-id", &run, "--out"])
-        .arg(&out)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while !cosim().args(["inject", "--run", &run, "--list"]).output().unwrap().status.success() {
-        assert!(start.elapsed() < Duration::from_secs(60), "the run never started");
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    let (child, out, run, _) = start_live_run(&dir, "injmany", 120.0);
     let e = run_err(cosim().args(["inject", "--run", &run, "--links", "G2", "--outage", "stop"]));
     assert!(e.contains("no outage is in progress"), "{e}");
     let per = 6;
