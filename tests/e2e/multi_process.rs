@@ -320,18 +320,14 @@ fn bad_multi_process_requests_fail_clearly() {
     assert!(!dir.join("r").exists());
 }
 
+/// A controller factory that threads can share.
+type SyncFactory =
+    dyn Fn(&controllers::agent::AreaSetup) -> Result<Box<dyn controllers::agent::AreaController + Send>, String> + Sync;
+
 /// Run every participant as a thread of this process over iceoryx2's
 /// `local` service, each area's controller from `factory`; the plant and
 /// the emulator write their parts into `dir`.
-fn run_local_threads(
-    setup: &cosim::runner::Setup,
-    dir: &Path,
-    run_prefix: &str,
-    factory: &(
-         dyn Fn(&controllers::agent::AreaSetup) -> Result<Box<dyn controllers::agent::AreaController + Send>, String>
-             + Sync
-     ),
-) {
+fn run_local_threads(setup: &cosim::runner::Setup, dir: &Path, run_prefix: &str, factory: &SyncFactory) {
     use cosim::multi::{Ctx, run_controller_with, run_emulator, run_plant};
     use iceoryx2::prelude::local::Service as Local;
     let ctx = Ctx {
