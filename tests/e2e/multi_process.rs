@@ -321,13 +321,14 @@ fn bad_multi_process_requests_fail_clearly() {
 }
 
 /// A controller factory that threads can share.
-type SyncFactory =
-    dyn Fn(&controllers::agent::AreaSetup) -> Result<Box<dyn controllers::agent::AreaController + Send>, String> + Sync;
+type SyncFactory<'f> = dyn Fn(&controllers::agent::AreaSetup) -> Result<Box<dyn controllers::agent::AreaController + Send>, String>
+    + Sync
+    + 'f;
 
 /// Run every participant as a thread of this process over iceoryx2's
 /// `local` service, each area's controller from `factory`; the plant and
 /// the emulator write their parts into `dir`.
-fn run_local_threads(setup: &cosim::runner::Setup, dir: &Path, run_prefix: &str, factory: &SyncFactory) {
+fn run_local_threads(setup: &cosim::runner::Setup, dir: &Path, run_prefix: &str, factory: &SyncFactory<'_>) {
     use cosim::multi::{Ctx, run_controller_with, run_emulator, run_plant};
     use iceoryx2::prelude::local::Service as Local;
     let ctx = Ctx {
