@@ -19,6 +19,32 @@ pub enum BenchCommand {
     /// Lockstep speed: the default scenario in one process and across
     /// processes, next to a bare iceoryx2 ping-pong, in one run.
     Lockstep(LockstepArgs),
+    /// A Python controller (cosim_sdk) against the Rust one: loop speed and
+    /// compute-time percentiles of the same area in the same scenario.
+    Python(PythonArgs),
+}
+
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  cosim bench python --python venv/bin/python\n  cosim bench python --areas 2 --t-end 2"
+)]
+pub struct PythonArgs {
+    /// The Python with cosim_sdk and iceoryx2 (pip install ./python).
+    #[arg(long, default_value = "python3")]
+    pub python: PathBuf,
+    /// The controller script (run with --run, --info, --scenario).
+    #[arg(long, default_value = "examples/python/pfl_controller.py")]
+    pub script: PathBuf,
+    /// Areas of the default scenario to run in Python, one at a time
+    /// (area 1 hosts the central controller).
+    #[arg(long, value_delimiter = ',', default_values_t = [1usize, 2])]
+    pub areas: Vec<usize>,
+    /// Simulated seconds per run (at the default 1 ms tick).
+    #[arg(long, default_value_t = 5.0)]
+    pub t_end: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -62,6 +88,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
     let args = match cmd {
         BenchCommand::Latency(a) => a,
         BenchCommand::Lockstep(a) => return lockstep(a),
+        BenchCommand::Python(a) => return python(a),
     };
     if !(1..=cosim::limits::MAX_PING_PONG_ROUNDS).contains(&args.rounds) {
         return Err(format!("--rounds {}: use 1 to {} round trips", args.rounds, cosim::limits::MAX_PING_PONG_ROUNDS));
@@ -400,4 +427,131 @@ fn ping_pong_floor(
     }
     let pp = read_hlog(&dir.join("latency").join("ping_pong_round_trip.hlog"))?;
     Ok((pp.value_at_quantile(0.5) as f64 / 1e3, pp.mean() / 1e3, pp.len()))
+}
+
+/// `cosim bench python`: each area of `--areas` run by the Python script,
+/// next to the all-Rust run of the same scenario measured in the same
+/// invocation. Nothing passes or fails; the trajectories are compared and
+/// reported (they are equal when the script implements the same laws).
+fn python(args: PythonArgs) -> Result<(), String> {
+    if !(args.t_end.is_finite() && args.t_end > 0.0 && args.t_end <= 600.0) {
+        return Err(format!("--t-end {}: use 0 to 600 s", args.t_end));
+    }
+    if args.areas.is_empty() || args.areas.iter().any(|&a| !(1..=4).contains(&a)) {
+        return Err(format!("--areas {:?}: the default scenario has areas 1 to 4", args.areas));
+    }
+    if !args.script.is_file() {
+        return Err(format!(
+            "--script {}: no such file (run from the checkout, or give its path)",
+            args.script.display()
+        ));
+    }
+    let script = std::fs::canonicalize(&args.script).map_err(|e| format!("{}: {e}", args.script.display()))?;
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let tmp = std::env::temp_dir().join(format!("cosim-bench-python-{}", std::process::id()));
+    // Created here (never an existing folder), so removing it removes only what this run made.
+    std::fs::create_dir(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let result = python_in(&args, &script, &exe, &tmp);
+    let _ = std::fs::remove_dir_all(&tmp);
+    result
+}
+
+fn python_in(
+    args: &PythonArgs,
+    script: &std::path::Path,
+    exe: &std::path::Path,
+    tmp: &std::path::Path,
+) -> Result<(), String> {
+    let sc = tmp.join("default.toml");
+    std::fs::write(&sc, format!("name = \"bench\"\nt_end_s = {}\n", args.t_end)).map_err(|e| e.to_string())?;
+    let ticks = (args.t_end * 1000.0).round();
+    let compute = |dir: &std::path::Path, a: usize| -> Result<[f64; 5], String> {
+        let h = read_hlog(&dir.join("latency").join(format!("controller_compute_area{a}.hlog")))?;
+        Ok(percentiles_us(&h, "ns"))
+    };
+    let rust_dir = tmp.join("rust");
+    let rust = multi_process_run(exe, &sc, &rust_dir, &[])?;
+    // The SDK from the checkout next to the script when it is not installed.
+    let sdk = script.parent().and_then(|p| p.parent()).and_then(|p| p.parent()).map(|p| p.join("python"));
+    let mut rows = Vec::new();
+    for &a in &args.areas {
+        let info = tmp.join(format!("info{a}.json"));
+        let o = Command::new(exe)
+            .args(["external-info", "--area", &a.to_string()])
+            .arg(&sc)
+            .output()
+            .map_err(|e| e.to_string())?;
+        if !o.status.success() {
+            return Err(format!("external-info: {}", String::from_utf8_lossy(&o.stderr)));
+        }
+        std::fs::write(&info, &o.stdout).map_err(|e| e.to_string())?;
+        let cmd = format!(
+            "{} {} --run {{run}} --info {} --scenario {{scenario}}",
+            args.python.display(),
+            script.display(),
+            info.display()
+        );
+        let dir = tmp.join(format!("py{a}"));
+        let mut c = Command::new(exe);
+        c.arg("run").arg(&sc).arg("--out").arg(&dir).args([
+            "--external-controller",
+            &a.to_string(),
+            "--external-command",
+            &cmd,
+        ]);
+        if let Some(p) = sdk.as_ref().filter(|p| p.join("cosim_sdk").is_dir()) {
+            c.env("PYTHONPATH", p);
+        }
+        let st = c.output().map_err(|e| e.to_string())?;
+        if !st.status.success() {
+            return Err(format!("the run with Python as area {a} failed: {}", String::from_utf8_lossy(&st.stderr)));
+        }
+        let text = std::fs::read_to_string(dir.join("summary.json")).map_err(|e| e.to_string())?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+        let loop_s = v["runner"]["loop_wall_time_s"].as_f64().unwrap_or(f64::NAN);
+        let same = ["trajectory.csv", "links.csv"]
+            .iter()
+            .all(|f| std::fs::read(rust_dir.join(f)).ok().is_some_and(|x| std::fs::read(dir.join(f)).ok() == Some(x)));
+        rows.push((a, loop_s, compute(&rust_dir, a)?, compute(&dir, a)?, same));
+    }
+    if args.json {
+        let j = serde_json::json!({
+            "scenario": "default (NE-39, adaptive PFL, 4 areas), 6 processes",
+            "ticks": ticks,
+            "rust_steps_per_s": ticks / rust.loop_s,
+            "areas": rows.iter().map(|(a, l, r, p, same)| serde_json::json!({
+                "area": a, "python_steps_per_s": ticks / l,
+                "rust_compute_us": {"p50": r[0], "p90": r[1], "p99": r[2], "p99_9": r[3], "max": r[4]},
+                "python_compute_us": {"p50": p[0], "p90": p[1], "p99": p[2], "p99_9": p[3], "max": p[4]},
+                "identical_results": same,
+            })).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    println!("Python controller vs Rust, default scenario, {ticks} ticks, 6 processes:");
+    println!("  {:<34} {:>10} {:>9} {:>9} {:>9} {:>9}", "run", "steps/s", "p50 us", "p99 us", "p99.9 us", "identical");
+    for (a, l, r, p, same) in &rows {
+        println!(
+            "  {:<34} {:>10.0} {:>9.1} {:>9.1} {:>9.1}",
+            format!("all Rust (area {a}'s controller)"),
+            ticks / rust.loop_s,
+            r[0],
+            r[2],
+            r[3]
+        );
+        println!(
+            "  {:<34} {:>10.0} {:>9.1} {:>9.1} {:>9.1} {:>9}",
+            format!("Python as area {a}"),
+            ticks / l,
+            p[0],
+            p[2],
+            p[3],
+            if *same { "yes" } else { "NO" }
+        );
+    }
+    println!(
+        "compute = the controller's own work per tick (wall clock); the centre's includes the network model's pipe"
+    );
+    Ok(())
 }

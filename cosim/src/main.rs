@@ -48,6 +48,9 @@ enum Command {
     Bench(bench::BenchCommand),
     /// What an external controller of an area must do (JSON), for `cosim run --external-controller`.
     ExternalInfo(participant::ExternalInfoArgs),
+    /// The central controller's network model as a pipe (binary, stdin/stdout),
+    /// for an external central controller (docs/controllers.md).
+    NetworkModel(participant::NetworkModelArgs),
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell):
     /// `cosim completions bash > ~/.local/share/bash-completion/completions/cosim`.
     Completions { shell: clap_complete::Shell },
@@ -111,6 +114,7 @@ fn main() -> ExitCode {
         Command::Bench(cmd) => bench::run(cmd),
         Command::Inject(args) => inject::run(args),
         Command::ExternalInfo(args) => participant::external_info(args),
+        Command::NetworkModel(args) => participant::network_model(args),
         Command::Recover(args) => orchestrate::recover(&args),
         Command::Comtrade(args) => comtrade::run(args),
         Command::Completions { shell } => {

@@ -16,6 +16,52 @@ struct Proc {
     name: String,
     child: Child,
     status: Option<std::process::ExitStatus>,
+    stderr: StderrTail,
+}
+
+/// A child's stderr, read as it comes (a participant that writes more than
+/// a pipe holds, 64 KiB, would otherwise block mid-run and hang the
+/// lockstep); the last `STDERR_KEEP` bytes are kept for its error message.
+struct StderrTail(std::sync::Arc<(std::sync::Mutex<Vec<u8>>, std::sync::atomic::AtomicBool)>);
+
+const STDERR_KEEP: usize = 64 * 1024;
+
+impl StderrTail {
+    fn start(child: &mut Child) -> StderrTail {
+        let shared =
+            std::sync::Arc::new((std::sync::Mutex::new(Vec::new()), std::sync::atomic::AtomicBool::new(false)));
+        if let Some(mut pipe) = child.stderr.take() {
+            let sink = shared.clone();
+            std::thread::spawn(move || {
+                let mut chunk = [0u8; 8192];
+                while let Ok(n) = pipe.read(&mut chunk) {
+                    if n == 0 {
+                        break;
+                    }
+                    let mut b = sink.0.lock().unwrap_or_else(|e| e.into_inner());
+                    b.extend_from_slice(&chunk[..n]);
+                    if b.len() > 2 * STDERR_KEEP {
+                        let cut = b.len() - STDERR_KEEP;
+                        b.drain(..cut);
+                    }
+                }
+                sink.1.store(true, std::sync::atomic::Ordering::Release);
+            });
+        } else {
+            shared.1.store(true, std::sync::atomic::Ordering::Release);
+        }
+        StderrTail(shared)
+    }
+
+    /// What it wrote (after its exit: up to 0.5 s for the reader to reach
+    /// the end, which a grandchild holding the pipe may delay).
+    fn text(&self) -> String {
+        let until = Instant::now() + Duration::from_millis(500);
+        while !self.0.1.load(std::sync::atomic::Ordering::Acquire) && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        String::from_utf8_lossy(&self.0.0.lock().unwrap_or_else(|e| e.into_inner())).into_owned()
+    }
 }
 
 /// A run id unique on this machine: the pid plus the clock's nanoseconds
@@ -124,8 +170,9 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         }
         cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
         cosim::detail!("starting {name}: {cmd:?}");
-        let child = cmd.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
-        procs.push(Proc { name, child, status: None });
+        let mut child = cmd.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
+        let stderr = StderrTail::start(&mut child);
+        procs.push(Proc { name, child, status: None, stderr });
     }
     // External controllers the user gave a command for: started and
     // supervised like the others.
@@ -138,9 +185,16 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         let name = format!("controller --area {a} (external)");
         let mut cmd = Command::new("sh");
         cmd.arg("-c").arg(format!("exec {text}"));
+        // The SDK finds this program (its network model) through COSIM_EXE
+        // and writes its compute times under COSIM_OUT.
+        if let Ok(exe) = std::env::current_exe() {
+            cmd.env("COSIM_EXE", exe);
+        }
+        cmd.env("COSIM_OUT", dir.path(""));
         cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
-        let child = cmd.spawn().map_err(|e| format!("cannot start {name} ({text}): {e}"))?;
-        procs.push(Proc { name, child, status: None });
+        let mut child = cmd.spawn().map_err(|e| format!("cannot start {name} ({text}): {e}"))?;
+        let stderr = StderrTail::start(&mut child);
+        procs.push(Proc { name, child, status: None, stderr });
     }
     // Supervise: the first failure stops everything.
     let mut failure: Option<String> = None;
@@ -175,10 +229,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
                     Ok(Some(st)) => {
                         p.status = Some(st);
                         if !st.success() {
-                            let mut err = String::new();
-                            if let Some(e) = p.child.stderr.as_mut() {
-                                let _ = e.read_to_string(&mut err);
-                            }
+                            let err = p.stderr.text();
                             // A participant says "error: ..."; a user's program
                             // says what it says: its last line.
                             let msg = err
@@ -361,6 +412,26 @@ pub fn collect(
             modes.extend(read_modes_csv(&m)?);
         }
         let _ = std::fs::remove_file(dir.path(&format!("modes_area{a}.csv")));
+    }
+    // External controllers' own compute times (cosim_sdk writes one ns
+    // value per tick): the same histogram series a Rust controller writes.
+    for a in 1..=setup.areas.members.len() {
+        let name = format!("external_compute_ns_area{a}.txt");
+        if let Some(t) = read(&name) {
+            let mut rec = cosim::latency::Recorder::default();
+            for (i, line) in t.lines().enumerate() {
+                match line.trim().parse::<u64>() {
+                    Ok(ns) => rec.record(&format!("controller_compute_area{a}"), "ns", ns),
+                    Err(_) => {
+                        cosim::note!("{name}:{}: not a compute time in ns ({line:?}); series left out", i + 1);
+                        rec = Default::default();
+                        break;
+                    }
+                }
+            }
+            rec.write(&dir.path("latency"))?;
+            let _ = std::fs::remove_file(dir.path(&name));
+        }
     }
     modes.sort_by_key(|&(k, g, _)| (k, g));
     r.mode_changes = modes;

@@ -249,11 +249,93 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
         "activate_tick": setup.activate_tick,
         "control": s.control.kind,
         "hosts_centre": hosts_centre,
+        "sends_references": setup.area_sends_references(a),
         "generators": gens,
+        "alpha_pu_all": setup.alpha,
         "gamma_per_s": s.control.gamma_per_s,
+        "t_max_star_s": setup.t_max_star_s,
+        "safety_margin_s": s.control.safety_margin_s,
         "distributed_scenario": s.control.scenario,
         "links": links,
     });
     println!("{}", serde_json::to_string_pretty(&info).map_err(|e| e.to_string())?);
+    Ok(())
+}
+
+#[derive(Args, Debug)]
+#[command(after_help = "Protocol (little-endian): on start it writes u32 m, then m f64 (each\n\
+generator's Pm, pu). Then per request it reads u32 status version (how many of the\n\
+scenario's events have happened) and 4 m f64 (delta rad, omega pu, e'q pu, e'd pu of\n\
+every generator) and writes m f64 (each generator's electrical power Pe, pu). It\n\
+exits 0 at end of input.\n\nExamples:\n  cosim network-model my.toml")]
+pub struct NetworkModelArgs {
+    /// Scenario file (the built-in default without one).
+    pub scenario: Option<PathBuf>,
+}
+
+/// `cosim network-model`: the central controller's own copy of the plant
+/// (the same `Plant` the Rust central law uses, so an external centre
+/// computes the same bits), answering Pe for given machine states.
+pub fn network_model(args: NetworkModelArgs) -> Result<(), String> {
+    use std::io::{Read, Write};
+    let s = load_scenario(args.scenario.as_ref())?;
+    let case = case_of(&s)?;
+    let setup = Setup::new(&s, &case)?;
+    let mut model =
+        plant_sim::Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?;
+    let m = setup.n_generators();
+    let stdin = std::io::stdin();
+    let stdout = std::io::stdout();
+    let mut input = std::io::BufReader::new(stdin.lock());
+    let mut output = std::io::BufWriter::new(stdout.lock());
+    let io = |e: std::io::Error| format!("network-model: {e}");
+    let mut hello = Vec::with_capacity(4 + 8 * m);
+    hello.extend_from_slice(&(m as u32).to_le_bytes());
+    for p in model.pm_pu() {
+        hello.extend_from_slice(&p.to_le_bytes());
+    }
+    output.write_all(&hello).and_then(|_| output.flush()).map_err(io)?;
+    let mut version = 0usize;
+    let mut x = vec![0.0; plant_sim::STATE_SLOTS * m];
+    let mut pe = vec![0.0; m];
+    let mut request = vec![0u8; 4 + 32 * m];
+    let mut reply = vec![0u8; 8 * m];
+    for n in 0u64.. {
+        // A clean end of input between requests ends the server.
+        match input.read(&mut request[..1]) {
+            Ok(0) => return Ok(()),
+            Ok(_) => {
+                input.read_exact(&mut request[1..]).map_err(|e| format!("network-model: request {n} cut short: {e}"))?
+            }
+            Err(e) => return Err(io(e)),
+        }
+        let v = u32::from_le_bytes(request[..4].try_into().expect("4 bytes")) as usize;
+        if v > setup.events.len() {
+            return Err(format!(
+                "network-model: request {n}: status version {v} exceeds the scenario's {} events",
+                setup.events.len()
+            ));
+        }
+        if v != version {
+            let events: Vec<_> = setup.events[..v].iter().map(|e| e.kind.clone()).collect();
+            model.set_topology(&events).map_err(|e| format!("network-model: request {n}: {e}"))?;
+            version = v;
+        }
+        for g in 0..m {
+            for j in 0..4 {
+                let at = 4 + 32 * g + 8 * j;
+                let value = f64::from_le_bytes(request[at..at + 8].try_into().expect("8 bytes"));
+                if !value.is_finite() {
+                    return Err(format!("network-model: request {n}: state {j} of generator {g} is not finite"));
+                }
+                x[plant_sim::STATE_SLOTS * g + j] = value;
+            }
+        }
+        model.electrical_power_pu(&x, &mut pe);
+        for (g, p) in pe.iter().enumerate() {
+            reply[8 * g..8 * g + 8].copy_from_slice(&p.to_le_bytes());
+        }
+        output.write_all(&reply).and_then(|_| output.flush()).map_err(io)?;
+    }
     Ok(())
 }

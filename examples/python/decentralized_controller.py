@@ -145,7 +145,12 @@ def main():
             del sample
             sample = receive(m_sub, m_listener, k, PHASE_PLANT_OUT, SENDER_PLANT, digest, args.timeout_s)
             recs = sample.payload()
-            for i in range(recs.len()):
+            # len() of a payload is in bytes in the Python binding: the
+            # header's n_records says how many records the frame holds.
+            n = sample.user_header().contents.n_records
+            if n * ctypes.sizeof(Record) != recs.len():
+                sys.exit(f"frame at tick {k}: {n} records in a {recs.len()}-byte payload")
+            for i in range(n):
                 r = recs[i]
                 if r.kind == KIND_LOCAL and r.generator in omega:
                     omega[r.generator] = r.f[0]

@@ -1,15 +1,16 @@
 #!/usr/bin/env python3
 """The paper's laws for one area, on the cosim_sdk package (pip install
-./python): decentralized PFL (eq. 26) and DiPFL (eqs. 28-29) with the
-communication scenarios A, B (heads send the area reference, members
-follow it) and C (heads run centralized PFL on their own measured power).
-The central controller (centralized and adaptive PFL) needs the plant's
-network model and runs in Rust. Same arithmetic as the Rust laws, so a run
-with this controller equals the all-Rust run bit for bit (a test checks it).
+./python): centralized (eq. 25) and adaptive (eq. 27) PFL with the central
+controller when the area hosts it, decentralized PFL (eq. 26) and DiPFL
+(eqs. 28-29) with the communication scenarios A, B (heads send the area
+reference, members follow it) and C (heads run centralized PFL on their own
+measured power). The central controller's network model is the Rust one
+behind a pipe (cosim_sdk.NetworkModel). Same arithmetic as the Rust laws,
+so a run with this controller equals the all-Rust run bit for bit (tests).
 
     cosim external-info --area 2 SCENARIO.toml > info.json
-    cosim run SCENARIO.toml --external-controller 2 \\
-      --external-command "python3 examples/python/pfl_controller.py --run {run} --info info.json"
+    cosim run SCENARIO.toml --external-controller 2 --external-command \\
+      "python3 examples/python/pfl_controller.py --run {run} --info info.json --scenario {scenario}"
 """
 import argparse
 import sys
@@ -30,13 +31,26 @@ class Pfl(cosim_sdk.Controller):
         self.heard = {g: {} for g in self.agents}  # heard[to][from] = (sample_tick, omega)
         self.ref = {}
         self.omega_hat = {g: 0.0 for g in self.agents}
-        unknown = {l for l in self.law.values()} - {"Off", "Local", "DiPfl", "DiPflFollower", "HeadPfl"}
-        if unknown:
-            sys.exit(f"laws {sorted(unknown)} need the central controller: run them in Rust")
+        self.cmd = {}  # cmd[g] = (u, data_tick): the newest central command
+        self.bound_s = info["t_max_star_s"] - info["safety_margin_s"]
+        if info["hosts_centre"]:
+            self.model = cosim_sdk.NetworkModel(SCENARIO)
+            self.latest = [None] * self.model.m  # (sample_tick, delta, omega, e'q, e'd)
+            self.version = 0
 
     def receive(self, link, r):
         route = self.links[link]
-        if route["route"] == "sensor_to_agent" and r.kind == cosim_sdk.KIND_MEASUREMENT:
+        if route["route"] == "sensor_to_centre" and r.kind == cosim_sdk.KIND_MEASUREMENT:
+            old = self.latest[r.generator]
+            if old is None or old[0] < r.sample_tick:
+                self.latest[r.generator] = (r.sample_tick, *r.f)
+        elif route["route"] == "status_to_centre" and r.kind == cosim_sdk.KIND_STATUS:
+            self.version = max(self.version, r.version)
+        elif route["route"] == "centre_to_ess" and r.kind == cosim_sdk.KIND_COMMAND:
+            old = self.cmd.get(route["to"])
+            if old is None or old[1] <= r.sample_tick:
+                self.cmd[route["to"]] = (r.f[0], r.sample_tick)
+        elif route["route"] == "sensor_to_agent" and r.kind == cosim_sdk.KIND_MEASUREMENT:
             slot = self.heard[route["to"]]
             old = slot.get(r.generator)
             if old is None or old[0] < r.sample_tick:
@@ -44,14 +58,25 @@ class Pfl(cosim_sdk.Controller):
         elif route["route"] == "head_to_member" and r.kind == cosim_sdk.KIND_REFERENCE:
             self.ref[route["to"]] = r.f[0]
 
+    def central_commands(self, k):
+        if any(x is None for x in self.latest):
+            return []  # until every generator has reported
+        pe = self.model.electrical_power(self.version, [x[1:] for x in self.latest])
+        oldest = min(x[0] for x in self.latest)
+        ess = sorted((l["to"], l["index"]) for l in self.links.values() if l["route"] == "centre_to_ess")
+        pm, alpha = self.model.pm, self.info["alpha_pu_all"]
+        return [(l, oldest, -(pm[g] - pe[g]) - alpha[g] * (self.latest[g][2] - 1.0)) for g, l in ess]
+
     def inputs(self, k, local, u):
         for g in self.agents:
             dw = local[g][0] - 1.0
             law = self.law[g]
             if k < self.activate or law == "Off":
                 u[g] = 0.0
-            elif law == "Local":
+            elif law == "Local" or (law == "Adaptive" and not self.fresh(g, k)):
                 u[g] = -self.alpha[g] * dw
+            elif law in ("Central", "Adaptive"):
+                u[g] = self.cmd[g][0] if g in self.cmd else 0.0
             elif law == "DiPfl":
                 s, n = dw, 1.0
                 for o in self.members[g]:
@@ -64,6 +89,10 @@ class Pfl(cosim_sdk.Controller):
                 u[g] = -(self.pm[g] - local[g][1]) - self.alpha[g] * dw
             else:  # DiPflFollower
                 u[g] = -self.alpha[g] * (dw - self.ref.get(g, 0.0))
+
+    def fresh(self, g, k):
+        """eq. (27): the central command's data is younger than t^max* - T_s."""
+        return g in self.cmd and (k - min(self.cmd[g][1], k)) * self.dt < self.bound_s
 
     def references(self, k):
         out = []
@@ -80,8 +109,11 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--run", required=True)
     ap.add_argument("--info", required=True, help="output of `cosim external-info`")
+    ap.add_argument("--scenario", help="the run's scenario (for the centre's network model; {scenario})")
     ap.add_argument("--timeout-s", type=float, default=10.0)
     args = ap.parse_args()
+    global SCENARIO
+    SCENARIO = args.scenario
     try:
         times = cosim_sdk.join(args.run, cosim_sdk.load_info(args.info), Pfl, args.timeout_s)
     except cosim_sdk.RunError as e:

@@ -18,6 +18,9 @@ comes from `cosim external-info --area N SCENARIO` (JSON).
 """
 import ctypes
 import json
+import os
+import struct
+import subprocess
 import time
 
 import iceoryx2 as iox2
@@ -83,6 +86,12 @@ class Controller:
     def receive(self, link, record):
         """One delivered record (a MEASUREMENT, COMMAND, STATUS or REFERENCE)."""
 
+    def central_commands(self, tick):
+        """On the centre's host only (info['hosts_centre']): the central
+        controller's commands at this tick, as (link, data_tick, u_pu)
+        records for the centre_to_ess links."""
+        return []
+
     def inputs(self, tick, local, u):
         """Write u[g] for every agent g; local[g] = (omega_pu, pe_pu), no delay."""
         raise NotImplementedError
@@ -90,6 +99,47 @@ class Controller:
     def references(self, tick):
         """(link, sample_tick, value) records to send on links after the inputs."""
         return []
+
+
+class NetworkModel:
+    """The central controller's network model: `cosim network-model` (the
+    same Rust plant model the built-in central law uses) behind a pipe.
+    `pm[g]` is each generator's mechanical power; `electrical_power(version,
+    states)` gives every generator's Pe for states[g] = (delta_rad,
+    omega_pu, e'q_pu, e'd_pu) with the scenario's first `version` events
+    applied. The program is $COSIM_EXE (set by `cosim run`) or `cosim`."""
+
+    def __init__(self, scenario=None, exe=None):
+        exe = exe or os.environ.get("COSIM_EXE", "cosim")
+        cmd = [exe, "network-model"] + ([scenario] if scenario else [])
+        try:
+            self._p = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        except OSError as e:
+            raise RunError(f"cannot start the network model ({' '.join(cmd)}): {e}")
+        head = self._p.stdout.read(4)
+        if len(head) != 4:
+            raise RunError(f"the network model ({' '.join(cmd)}) ended before its greeting")
+        (self.m,) = struct.unpack("<I", head)
+        self.pm = list(struct.unpack(f"<{self.m}d", self._read(8 * self.m)))
+        self._req = struct.Struct(f"<I{4 * self.m}d")
+        self._rep = struct.Struct(f"<{self.m}d")
+
+    def _read(self, n):
+        data = self._p.stdout.read(n)
+        if len(data) != n:
+            raise RunError(f"the network model stopped (exit {self._p.poll()})")
+        return data
+
+    def electrical_power(self, version, states):
+        flat = [v for st in states for v in st]
+        self._p.stdin.write(self._req.pack(version, *flat))
+        self._p.stdin.flush()
+        return list(self._rep.unpack(self._read(self._rep.size)))
+
+    def close(self):
+        if self._p.poll() is None:
+            self._p.stdin.close()
+            self._p.wait()
 
 
 def load_info(path):
@@ -111,97 +161,151 @@ def _open(node, svc, buffer):
     return ps, ev
 
 
-def join(run, info, controller_class, timeout_s=10.0):
-    """Join run `run` as the controller of area info['area']; returns the
-    per-tick compute times (s) of the controller."""
-    if info["hosts_centre"]:
-        raise RunError("the central controller needs the plant's network model: run it in Rust")
-    ctrl = controller_class(info)
-    services = {k: dict(v) for k, v in info["services"].items() if isinstance(v, dict)}
-    for v in services.values():
-        v["name"] = v["name"].replace("<run>", run)
-    buffer, max_records = info["services"]["subscriber_buffer"], info["services"]["max_records"]
-    digest, me, ticks, activate = info["digest"], info["sender"], info["ticks"], info["activate_tick"]
-    cfg = iox2.config.default()
-    cfg.global_cfg.prefix = iox2.FileName.new(f"cosim_{run}_")
-    node = iox2.NodeBuilder.new().name(iox2.NodeName.new(f"py-controller-{info['area']}")).config(cfg).create(
-        iox2.ServiceType.Ipc)
-    d_svc, d_ev = _open(node, services["deliveries"], buffer)
-    m_svc, m_ev = _open(node, services["measurements"], buffer)
-    u_svc, u_ev = _open(node, services["inputs"], buffer)
-    ports = []
-    d_sub = d_svc.subscriber_builder().buffer_size(buffer).create()
-    m_sub = m_svc.subscriber_builder().buffer_size(buffer).create()
-    d_lis, m_lis = d_ev.listener_builder().create(), m_ev.listener_builder().create()
-    u_pub = (u_svc.publisher_builder().initial_max_slice_len(max_records)
-             .allocation_strategy(iox2.AllocationStrategy.Static).max_loaned_samples(2).create())
-    u_not = u_ev.notifier_builder().create()
-    ports += [d_sub, m_sub, u_pub]
-    l_pub = l_not = None
-    if services["links"]["needed"]:
-        l_svc, l_ev = _open(node, services["links"], buffer)
-        l_pub = (l_svc.publisher_builder().initial_max_slice_len(max_records)
-                 .allocation_strategy(iox2.AllocationStrategy.Static).max_loaned_samples(2).create())
-        l_not = l_ev.notifier_builder().create()
-        ports.append(l_pub)
+class Session:
+    """The frames layer under `join`: the area's ports on run `run`, and
+    `receive` / `records` / `send` with every check the protocol asks for
+    (tick, phase, sender, digest, record count). For a controller that
+    drives the protocol itself (docs/protocol.md); `close()` releases the
+    ports."""
 
-    def receive(sub, lis, k, phase, sender):
+    def __init__(self, run, info, timeout_s=10.0):
+        services = {k: dict(v) for k, v in info["services"].items() if isinstance(v, dict)}
+        for v in services.values():
+            v["name"] = v["name"].replace("<run>", run)
+        buffer, max_records = info["services"]["subscriber_buffer"], info["services"]["max_records"]
+        self.digest, self.me, self.timeout_s = info["digest"], info["sender"], timeout_s
+        cfg = iox2.config.default()
+        cfg.global_cfg.prefix = iox2.FileName.new(f"cosim_{run}_")
+        node = iox2.NodeBuilder.new().name(iox2.NodeName.new(f"py-controller-{info['area']}")).config(cfg).create(
+            iox2.ServiceType.Ipc)
+        self._node = node
+
+        def publisher(svc):
+            ps, ev = _open(node, svc, buffer)
+            pub = (ps.publisher_builder().initial_max_slice_len(max_records)
+                   .allocation_strategy(iox2.AllocationStrategy.Static).max_loaned_samples(2).create())
+            return pub, ev.notifier_builder().create()
+
+        def subscriber(svc):
+            ps, ev = _open(node, svc, buffer)
+            return ps.subscriber_builder().buffer_size(buffer).create(), ev.listener_builder().create()
+
+        self.deliveries = subscriber(services["deliveries"])
+        self.measurements = subscriber(services["measurements"])
+        self.inputs = publisher(services["inputs"])
+        self.links = publisher(services["links"]) if services["links"]["needed"] else None
+        self._ports = [self.deliveries[0], self.measurements[0], self.inputs[0]] + (
+            [self.links[0]] if self.links else [])
+
+    def receive(self, port, k, phase, sender):
+        """The next frame on `port` (a (subscriber, listener) pair), which
+        must be tick k's of `phase` from `sender`, of this scenario."""
+        sub, lis = port
         start = time.monotonic()
         while True:
             sample = sub.receive()
             if sample is not None:
                 break
-            if time.monotonic() - start > timeout_s:
-                raise RunError(f"no frame (phase {phase}) for tick {k} within {timeout_s} s")
+            if time.monotonic() - start > self.timeout_s:
+                raise RunError(f"no frame (phase {phase}) for tick {k} within {self.timeout_s} s")
             lis.timed_wait(iox2.Duration.from_millis(100))
         h = sample.user_header().contents
         if h.phase == PHASE_STOP:
             raise RunError(f"the run was stopped at tick {h.tick}")
         if h.tick != k or h.phase != phase or h.sender != sender:
             raise RunError(f"frame tick {h.tick} phase {h.phase} sender {h.sender} refused at tick {k}")
-        if h.digest != digest:
-            raise RunError(f"the run has another scenario (digest {h.digest:016x}, mine {digest:016x})")
+        if h.digest != self.digest:
+            raise RunError(f"the run has another scenario (digest {h.digest:016x}, mine {self.digest:016x})")
         return sample
 
-    def send(pub, notifier, k, phase, recs):
+    def records(self, port, k, phase, sender):
+        """receive(), copied out as a list of Records (the sample released)."""
+        sample = self.receive(port, k, phase, sender)
+        recs = sample.payload()
+        # The payload's len() is in bytes in the Python binding; the header
+        # says how many records the frame holds (checked against it).
+        n = sample.user_header().contents.n_records
+        if n * ctypes.sizeof(Record) != recs.len():
+            raise RunError(f"frame at tick {k}: {n} records in a {recs.len()}-byte payload; refused")
+        out = [Record.from_buffer_copy(recs[i]) for i in range(n)]
+        del sample
+        return out
+
+    def send(self, port, k, phase, recs, digest=None, n_records=None):
+        """Publish tick k's frame of `phase` on `port` (a (publisher,
+        notifier) pair). `digest` and `n_records` override the header's
+        (only to test how a run refuses a wrong frame)."""
+        pub, notifier = port
         out = pub.loan_slice_uninit(len(recs))
         hdr = out.user_header().contents
-        hdr.tick, hdr.phase, hdr.sender, hdr.digest, hdr.n_records, hdr._pad = k, phase, me, digest, len(recs), 0
+        hdr.tick, hdr.phase, hdr.sender, hdr._pad = k, phase, self.me, 0
+        hdr.digest = self.digest if digest is None else digest
+        hdr.n_records = len(recs) if n_records is None else n_records
         payload = out.payload()
         for i, r in enumerate(recs):
             payload[i] = r
         out.assume_init().send()
         notifier.notify()
 
+    def close(self):
+        # Release the ports, or iceoryx2 keeps the node as dead.
+        for p in self._ports:
+            p.delete()
+        self._ports = []
+
+
+def _value(v):
+    return (ctypes.c_double * 4)(v, 0.0, 0.0, 0.0)
+
+
+def join(run, info, controller_class, timeout_s=10.0):
+    """Join run `run` as the controller of area info['area']; returns the
+    per-tick compute times (s) of the controller."""
+    ctrl = controller_class(info)
+    centre, refs_on = info["hosts_centre"], info["sends_references"]
+    ticks, activate = info["ticks"], info["activate_tick"]
+    ses = Session(run, info, timeout_s)
     local = {g: (1.0, 0.0) for g in ctrl.agents}
     u = {g: 0.0 for g in ctrl.agents}
     compute_s = []
     try:
         for k in range(ticks):
-            sample = receive(d_sub, d_lis, k, PHASE_DELIVER_B, SENDER_EMULATOR)
-            recs = sample.payload()
-            delivered = [Record.from_buffer_copy(recs[i]) for i in range(recs.len())]
-            del sample
-            sample = receive(m_sub, m_lis, k, PHASE_PLANT_OUT, SENDER_PLANT)
-            recs = sample.payload()
-            for i in range(recs.len()):
-                r = recs[i]
+            central_s = 0.0
+            if centre and k >= activate:
+                delivered = ses.records(ses.deliveries, k, PHASE_DELIVER_A, SENDER_EMULATOR)
+                t0 = time.perf_counter()
+                for r in delivered:
+                    ctrl.receive(r.link, r)
+                cmds = ctrl.central_commands(k)
+                central_s = time.perf_counter() - t0
+                ses.send(ses.links, k, PHASE_COMMANDS, [Record(l, KIND_COMMAND, dt, 0, 0, _value(v)) for l, dt, v in cmds])
+            delivered = ses.records(ses.deliveries, k, PHASE_DELIVER_B, SENDER_EMULATOR)
+            for r in ses.records(ses.measurements, k, PHASE_PLANT_OUT, SENDER_PLANT):
                 if r.kind == KIND_LOCAL and r.generator in local:
                     local[r.generator] = (r.f[0], r.f[1])
-            del sample
             t0 = time.perf_counter()
             for r in delivered:
                 ctrl.receive(r.link, r)
             ctrl.inputs(k, local, u)
-            refs = ctrl.references(k) if k >= activate else []
-            compute_s.append(time.perf_counter() - t0)
-            send(u_pub, u_not, k, PHASE_INPUTS,
-                 [Record(NO_LINK, KIND_INPUT, k, g, 0, (ctypes.c_double * 4)(u[g], 0.0, 0.0, 0.0)) for g in ctrl.agents])
-            if l_pub is not None and k >= activate:
-                send(l_pub, l_not, k, PHASE_REFERENCES,
-                     [Record(l, KIND_REFERENCE, st, 0, 0, (ctypes.c_double * 4)(v, 0.0, 0.0, 0.0)) for l, st, v in refs])
+            refs = ctrl.references(k) if refs_on and k >= activate else []
+            compute_s.append(central_s + time.perf_counter() - t0)
+            ses.send(ses.inputs, k, PHASE_INPUTS, [Record(NO_LINK, KIND_INPUT, k, g, 0, _value(u[g])) for g in ctrl.agents])
+            if refs_on and k >= activate:
+                ses.send(ses.links, k, PHASE_REFERENCES, [Record(l, KIND_REFERENCE, st, 0, 0, _value(v)) for l, st, v in refs])
     finally:
-        # Release the ports, or iceoryx2 keeps the node as dead.
-        for p in ports:
-            p.delete()
+        ses.close()
+        _write_compute_times(info["area"], compute_s)
     return compute_s
+
+
+def _write_compute_times(area, compute_s):
+    """Into the run's results (cosim run sets COSIM_OUT): one compute time
+    per tick, ns, which `cosim run` turns into the latency histogram
+    controller_compute_areaN like a Rust controller's."""
+    out = os.environ.get("COSIM_OUT")
+    if not out:
+        return
+    path = os.path.join(out, f"external_compute_ns_area{area}.txt")
+    with open(path + ".part", "w") as f:
+        f.write("".join(f"{round(t * 1e9)}\n" for t in compute_s))
+    os.replace(path + ".part", path)

@@ -436,8 +436,10 @@ fn a_users_law_runs_the_same_in_process_and_across_participants() {
 
 /// `--external-command` starts an area's controller from the user's
 /// command and supervises it: here the Rust participant started as if it
-/// were the user's program gives the all-Rust results; a command that
-/// fails stops the run naming it and what it said.
+/// were the user's program gives the all-Rust results, even when it first
+/// writes far more to stderr than a pipe holds (it used to block there and
+/// hang the run); a command that fails stops the run naming it and what
+/// it said.
 #[test]
 fn external_command_runs_and_is_supervised() {
     let dir = scratch("mp-extcmd");
@@ -447,7 +449,7 @@ fn external_command_runs_and_is_supervised() {
     let b = dir.join("ext");
     let parts = dir.join("ext-parts");
     let cmd = format!(
-        "{} participant --role controller --area {{area}} --run {{run}} --scenario {{scenario}} --timeout-ms 10000 --out {}",
+        "sh -c 'yes noise | head -c 300000 >&2; exec {} participant --role controller --area {{area}} --run {{run}} --scenario {{scenario}} --timeout-ms 10000 --out {}'",
         env!("CARGO_BIN_EXE_cosim"),
         parts.display()
     );
@@ -475,32 +477,41 @@ fn external_command_runs_and_is_supervised() {
 }
 
 /// The Python SDK (python/cosim_sdk) and examples/python/pfl_controller.py:
-/// DiPFL scenarios A and C with lossy links, the Python law as area 1 and
-/// as area 2, give trajectory.csv and links.csv byte-identical to the
-/// all-Rust run; the central controller is refused by name.
+/// DiPFL scenarios A, B and C with lossy links, the Python laws as area 1
+/// and as area 2, and the default adaptive scenario with the Python
+/// central controller (area 1, through `cosim network-model`), give
+/// trajectory.csv and links.csv byte-identical to the all-Rust run; the
+/// Python compute times land in the run's latency histograms.
 #[test]
 #[cfg_attr(no_python_iceoryx2, ignore = "python3 has no iceoryx2 module (pip install iceoryx2==0.10.0)")]
 fn python_sdk_laws_equal_the_rust_ones() {
     let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
     let root = crate::common::repo_root();
     let dir = scratch("mp-python-sdk");
-    for sc in ["A", "C"] {
-        let scen = write_scenario(
-            &dir,
-            &format!("d{sc}"),
-            &format!(
-                "name = \"d{sc}\"\nt_end_s = 1.5\n[control]\nkind = \"distributed\"\nscenario = \"{sc}\"\n[links]\nloss = 0.1\n"
-            ),
-        );
-        let rust = dir.join(format!("rust{sc}"));
+    let mut cases: Vec<(String, String, Vec<&str>)> = ["A", "B", "C"]
+        .iter()
+        .map(|sc| {
+            (
+                format!("d{sc}"),
+                format!(
+                    "name = \"d{sc}\"\nt_end_s = 1.5\n[control]\nkind = \"distributed\"\nscenario = \"{sc}\"\n[links]\nloss = 0.1\n"
+                ),
+                vec!["1", "2"],
+            )
+        })
+        .collect();
+    cases.push(("adaptive".into(), "name = \"ad\"\nt_end_s = 1.5\n[links]\nloss = 0.1\n".into(), vec!["1"]));
+    for (name, text, areas) in cases {
+        let scen = write_scenario(&dir, &name, &text);
+        let rust = dir.join(format!("rust-{name}"));
         run_ok(cosim().arg("run").arg(&scen).args(["--timeout-ms", "10000", "--out"]).arg(&rust));
-        for area in ["1", "2"] {
-            let info = dir.join(format!("info{sc}{area}.json"));
+        for area in areas {
+            let info = dir.join(format!("info-{name}-{area}.json"));
             let o = run_ok(cosim().args(["external-info", "--area", area]).arg(&scen));
             std::fs::write(&info, &o.stdout).unwrap();
-            let py = dir.join(format!("py{sc}{area}"));
+            let py = dir.join(format!("py-{name}-{area}"));
             let cmd = format!(
-                "{python} {} --run {{run}} --info {}",
+                "{python} {} --run {{run}} --info {} --scenario {{scenario}}",
                 root.join("examples/python/pfl_controller.py").display(),
                 info.display()
             );
@@ -513,23 +524,46 @@ fn python_sdk_laws_equal_the_rust_ones() {
                     .env("PYTHONPATH", root.join("python")),
             );
             same_files(&rust, &py);
+            let sum: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(py.join("summary.json")).unwrap()).unwrap();
+            let n = &sum["latency"][format!("controller_compute_area{area}")]["count"];
+            assert_eq!(n.as_u64(), Some(1501), "{name} area {area}: {n}");
         }
     }
-    // The centre's area (adaptive PFL) is refused with the reason.
-    let scen = write_scenario(&dir, "adaptive", "name = \"ad\"\nt_end_s = 1.0\n");
-    let info = dir.join("info-centre.json");
-    std::fs::write(&info, run_ok(cosim().args(["external-info", "--area", "1"]).arg(&scen)).stdout).unwrap();
-    let o = std::process::Command::new(&python)
-        .arg(root.join("examples/python/pfl_controller.py"))
-        .args(["--run", "nosuchrun", "--info"])
-        .arg(&info)
-        .env("PYTHONPATH", root.join("python"))
-        .output()
-        .unwrap();
-    assert!(!o.status.success());
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("central controller"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+}
+
+/// An external controller that sends a wrong digest, a NaN, a generator
+/// of another area, a header that miscounts its records, or nothing, stops
+/// the run with a message naming it (tests/e2e/python/bad_controller.py).
+#[test]
+#[cfg_attr(no_python_iceoryx2, ignore = "python3 has no iceoryx2 module (pip install iceoryx2==0.10.0)")]
+fn bad_external_frames_are_refused_by_name() {
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let root = crate::common::repo_root();
+    let dir = scratch("mp-python-bad");
+    let scen = write_scenario(&dir, "s", "name = \"s\"\nt_end_s = 1.0\n");
+    let info = dir.join("info.json");
+    std::fs::write(&info, run_ok(cosim().args(["external-info", "--area", "2"]).arg(&scen)).stdout).unwrap();
+    for (mode, says) in [
+        ("digest", "runs another scenario"),
+        ("nan", "rejected"),
+        ("generator", "generator: 999"),
+        ("count", "says 3 records and holds 2"),
+        ("silent", "silent"),
+    ] {
+        let cmd = format!(
+            "{python} {} {mode} --run {{run}} --info {}",
+            root.join("tests/e2e/python/bad_controller.py").display(),
+            info.display()
+        );
+        let e = run_err(
+            cosim()
+                .arg("run")
+                .arg(&scen)
+                .args(["--external-controller", "2", "--external-command", &cmd, "--timeout-ms", "3000", "--out"])
+                .arg(dir.join(mode))
+                .env("PYTHONPATH", root.join("python")),
+        );
+        assert!(e.contains("controller --area 2") && e.contains(says), "{mode}: {e}");
+    }
 }
