@@ -165,6 +165,7 @@ pub fn summary_with(
         "seed": s.seed,
         "case": s.case,
         "model": s.model,
+        "controls": s.controls,
         "control": s.control.kind,
         "distributed_scenario": (s.control.kind == "distributed").then_some(&s.control.scenario),
         "stable": verdict(st.stable),

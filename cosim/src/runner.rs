@@ -275,6 +275,7 @@ impl Setup {
             tick_s,
             substeps: s.substeps,
             ess_capacity_pu: Some(capacity),
+            controls: plant_sim::controls::Preset::parse(&s.controls).unwrap_or_default().controls_checked(case)?,
             ..Default::default()
         };
         let m = case.generator.len();

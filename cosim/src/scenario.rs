@@ -14,6 +14,11 @@ pub struct Scenario {
     pub case: String,
     /// "classical" or "two-axis".
     pub model: String,
+    /// Machine controls: "none" (constant Efd and Pm, the paper's study),
+    /// "ne39" (the data set's IEEE DC1 exciters + TGOV1 governors),
+    /// "ne39-exciters" or "ne39-governors" (docs/models.md, "Controls").
+    #[serde(skip_serializing_if = "is_none_str")]
+    pub controls: String,
     pub t_end_s: f64,
     pub tick_ms: f64,
     pub substeps: u32,
@@ -129,6 +134,7 @@ impl Default for Scenario {
             name: "default".into(),
             case: "ne39".into(),
             model: "two-axis".into(),
+            controls: "none".into(),
             t_end_s: 10.0,
             tick_ms: 1.0,
             substeps: 1,
@@ -226,6 +232,18 @@ impl Scenario {
         )?;
         if !matches!(self.model.as_str(), "classical" | "two-axis") {
             return Err(format!("model = '{}' must be 'classical' or 'two-axis'", self.model));
+        }
+        if plant_sim::controls::Preset::parse(&self.controls).is_none() {
+            return Err(format!(
+                "controls = '{}' must be 'none', 'ne39', 'ne39-exciters' or 'ne39-governors'",
+                self.controls
+            ));
+        }
+        if self.controls != "none" && self.model != "two-axis" {
+            return Err(format!(
+                "controls = '{}' needs model = 'two-axis' (an exciter drives a field winding)",
+                self.controls
+            ));
         }
         let f = &self.fault;
         if f.case > 4 {
@@ -355,4 +373,8 @@ mod tests {
         assert_eq!(back, s, "{text}");
         assert_eq!(back.digest(), s.digest());
     }
+}
+
+fn is_none_str(s: &str) -> bool {
+    s == "none"
 }

@@ -21,6 +21,12 @@ pub struct SimulateArgs {
     /// Machine model: classical or two-axis.
     #[arg(long, default_value = "two-axis", value_parser = parse_model)]
     pub model: MachineModel,
+    /// Machine controls: none (constant Efd and Pm), ne39 (the NE-39 data
+    /// set's IEEE DC1 exciters + TGOV1 governors), ne39-exciters,
+    /// ne39-governors. With controls, trajectory.csv gains efd_pu_G* and
+    /// pm_pu_G* and the plots efd.png and pm.png.
+    #[arg(long, default_value = "none", value_parser = ["none", "ne39", "ne39-exciters", "ne39-governors"])]
+    pub controls: String,
     /// The paper's Table II fault case (1..4): fault at 0.5 s, cleared at 0.6 s by a line trip.
     /// Used when no --fault-bus is given.
     #[arg(long, default_value_t = 1, conflicts_with = "fault_bus")]
@@ -139,7 +145,15 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
         None => vec![],
     };
-    let config = PlantConfig { model: args.model, tick_s, substeps: args.substeps, ..Default::default() };
+    let preset = plant_sim::controls::Preset::parse(&args.controls).unwrap_or_default();
+    if preset != plant_sim::controls::Preset::None && args.model != MachineModel::TwoAxis {
+        return Err(format!(
+            "--controls {}: needs --model two-axis (an exciter drives a field winding)",
+            args.controls
+        ));
+    }
+    let controls = preset.controls_checked(case)?;
+    let config = PlantConfig { model: args.model, tick_s, substeps: args.substeps, controls, ..Default::default() };
     let mut plant = Plant::new(case, config, events).map_err(|e| e.to_string())?;
     let pf = plant.power_flow().clone();
 
@@ -156,6 +170,14 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     }
     let want_v = args.columns.iter().any(|c| c == "voltage");
     let want_f = args.columns.iter().any(|c| c == "frequency");
+    let want_c = plant.has_controls();
+    for (on, prefix) in [(want_c, "efd_pu_"), (want_c, "pm_pu_")] {
+        if on {
+            for n in &names {
+                header.push_str(&format!(",{prefix}{n}"));
+            }
+        }
+    }
     for (on, prefix) in [(want_v, "v_pu_B"), (want_f, "f_hz_B")] {
         if on {
             for b in &case.bus {
@@ -171,6 +193,8 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let plot_every = (n_ticks / 2000).max(1);
     let mut t_plot = Vec::new();
     let mut w_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
+    let mut efd_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
+    let mut pm_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
     let u = vec![0.0; m_gen];
     let mut meas = Measurements::default();
     let mut line = String::with_capacity(64 * 4 * m_gen);
@@ -231,9 +255,10 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
                     }
                 }
             }
+            let extra_c = want_c.then_some(&meas).into_iter().flat_map(|m| m.efd_pu.iter().chain(&m.pm_pu).copied());
             let extra_v = want_v.then_some(&v_bus).into_iter().flat_map(|v| v.iter().map(|x| x.norm()));
             let extra_f = want_f.then_some(&f_bus).into_iter().flat_map(|f| f.iter().copied());
-            for x in extra_v.chain(extra_f) {
+            for x in extra_c.chain(extra_v).chain(extra_f) {
                 match args.precision {
                     None => {
                         let _ = write!(line, ",{x}");
@@ -249,6 +274,8 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
             t_plot.push(meas.t_s);
             for g in 0..m_gen {
                 w_plot[g].push(meas.omega_pu[g]);
+                efd_plot[g].push(meas.efd_pu[g]);
+                pm_plot[g].push(meas.pm_pu[g]);
             }
         }
         if on_terminal && k % 256 == 0 && last_progress.elapsed() > Duration::from_millis(500) {
@@ -275,6 +302,22 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         opts.markers = vec![(f.fault_at_s, "fault".into()), (f.clear_at_s, "cleared".into())];
     }
     plot::lines_png_with(&dir.path("omega.png"), &title, "t (s)", "omega (pu)", &t_plot, &series, &opts)?;
+    if want_c {
+        let named =
+            |v: Vec<Vec<f64>>| -> Vec<(String, Vec<f64>)> { names.iter().map(|n| n.to_string()).zip(v).collect() };
+        let t = format!("Field voltage, {} ({})", case.name, args.controls);
+        plot::lines_png_with(&dir.path("efd.png"), &t, "t (s)", "Efd (pu)", &t_plot, &named(efd_plot), &opts)?;
+        let t = format!("Mechanical power, {} ({})", case.name, args.controls);
+        plot::lines_png_with(
+            &dir.path("pm.png"),
+            &t,
+            "t (s)",
+            "Pm (pu, system base)",
+            &t_plot,
+            &named(pm_plot),
+            &opts,
+        )?;
+    }
 
     let max_dev = {
         let m = plant.measurements();
@@ -297,6 +340,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         "case_source": loaded.source,
         "frequency_hz": case.frequency_hz,
         "model": args.model.name(),
+        "controls": args.controls,
         "settings": {
             "t_end_s": args.t_end,
             "dt_ms": args.dt_ms,

@@ -8,6 +8,7 @@
 //! base, `_s` seconds, `_rad` radians, `omega_pu` = 1 at synchronous speed.
 
 pub mod case;
+pub mod controls;
 pub mod error;
 pub mod events;
 pub mod network;
@@ -19,6 +20,7 @@ pub mod synthetic;
 pub mod ybus;
 
 pub use case::Case;
+pub use controls::Controls;
 pub use error::{PlantError, Result};
 pub use events::{Event, EventKind, FaultSpec};
 pub use plant::{MachineModel, Measurements, NetworkSolve, Plant, PlantConfig, STATE_SLOTS};

@@ -4,6 +4,7 @@
 //! its measurements are taken (see docs/models.md, "step protocol").
 
 use crate::case::{Case, MachinePu};
+use crate::controls::{Controls, Exciter, Governor};
 use crate::error::{PlantError, Result};
 use crate::events::{Event, EventKind};
 use crate::network::{NetworkModel, Reduced, Topology};
@@ -46,6 +47,9 @@ pub struct PlantConfig {
     pub refactor_every_evaluation: bool,
     /// How machine currents are found (Auto: by cost).
     pub network_solve: NetworkSolve,
+    /// Exciters and governors by generator (none: constant Efd and Pm,
+    /// as the paper's study assumes).
+    pub controls: Controls,
 }
 
 /// The two ways to get machine currents (docs/models.md).
@@ -70,6 +74,7 @@ impl Default for PlantConfig {
             power_flow: PowerFlowOptions::default(),
             refactor_every_evaluation: false,
             network_solve: NetworkSolve::Auto,
+            controls: Controls::default(),
         }
     }
 }
@@ -88,6 +93,16 @@ struct Machine {
     c_pu: f64,
     pm_pu: f64,
     efd_pu: f64,
+}
+
+/// A machine's controls with where their states start in the state vector
+/// and their references (Vref, Pref on the machine base).
+#[derive(Debug, Clone, Default)]
+struct MachineControls {
+    exciter: Option<(Exciter, usize, f64)>,
+    governor: Option<(Governor, usize, f64)>,
+    /// MBASE / SBASE: a governor's machine-base Pm to system base.
+    to_system: f64,
 }
 
 /// Number of state slots per machine: delta, omega, E'q, E'd.
@@ -110,6 +125,9 @@ pub struct Measurements {
     pub edp_pu: Vec<f64>,
     /// Terminal voltage magnitude.
     pub vt_pu: Vec<f64>,
+    /// Field voltage and mechanical power (constant without controls).
+    pub efd_pu: Vec<f64>,
+    pub pm_pu: Vec<f64>,
 }
 
 /// Counters of the work done, pinned by tests and reported by benchmarks.
@@ -183,6 +201,7 @@ pub struct Plant {
     /// The events applied at the current tick (for status messages).
     applied_now: Vec<EventKind>,
     x: Vec<f64>,
+    ctl: Vec<MachineControls>,
     k: [Vec<f64>; 4],
     xs: Vec<f64>,
     alg: Algebraic,
@@ -284,6 +303,7 @@ impl Plant {
             machines.push(mach);
             x[NS * g..NS * g + NS].copy_from_slice(&state);
         }
+        let ctl = init_controls(case, &config.controls, &machines, &pf, &gen_bus, &mut x)?;
         let y_gen_pu = machines.iter().map(|mc| C64::new(1.0, 0.0) / C64::new(mc.p.ra_pu, mc.p.x_dp_pu)).collect();
         let net = NetworkModel::new(case, y_load_pu, y_gen_pu, gen_bus);
         let topo = Topology { in_service: vec![true; case.branch.len()], faults: Vec::new() };
@@ -313,9 +333,10 @@ impl Plant {
             events,
             next_event: 0,
             applied_now: Vec::new(),
-            k: std::array::from_fn(|_| vec![0.0; NS * m]),
-            xs: vec![0.0; NS * m],
+            k: std::array::from_fn(|_| vec![0.0; x.len()]),
+            xs: vec![0.0; x.len()],
             x,
+            ctl,
             alg: Algebraic::new(m),
             scratch: Scratch {
                 rot: vec![C64::default(); m],
@@ -408,7 +429,7 @@ impl Plant {
     /// network. A controller that keeps its own copy of the plant model uses
     /// this to estimate accelerating powers from (delayed) measured states.
     pub fn electrical_power_pu(&mut self, x: &[f64], out: &mut [f64]) {
-        assert_eq!(x.len(), self.x.len(), "one state block per machine");
+        assert!(x.len() >= NS * self.machines.len(), "one state block per machine");
         let mut alg = std::mem::take(&mut self.alg);
         self.network_solve(x, &mut alg);
         out.copy_from_slice(&alg.pe);
@@ -446,6 +467,8 @@ impl Plant {
             &mut out.eqp_pu,
             &mut out.edp_pu,
             &mut out.vt_pu,
+            &mut out.efd_pu,
+            &mut out.pm_pu,
         ] {
             resize(v);
         }
@@ -457,12 +480,34 @@ impl Plant {
             out.delta_rad[g] = s[0];
             out.omega_pu[g] = s[1];
             out.pe_pu[g] = self.alg.pe[g];
-            out.pa_pu[g] = mc.pm_pu - self.alg.pe[g];
+            let (efd, pm) = self.efd_pm(g);
+            out.efd_pu[g] = efd;
+            out.pm_pu[g] = pm;
+            out.pa_pu[g] = pm - self.alg.pe[g];
             out.eqp_pu[g] = s[2];
             out.edp_pu[g] = s[3];
             let vt = self.alg.e_src[g] - C64::new(mc.p.ra_pu, mc.p.x_dp_pu) * self.alg.i_net[g];
             out.vt_pu[g] = vt.norm();
         }
+    }
+
+    /// Generator g's field voltage and mechanical power (system base) now.
+    pub fn efd_pm(&self, g: usize) -> (f64, f64) {
+        let (mc, c) = (&self.machines[g], &self.ctl[g]);
+        let efd = match &c.exciter {
+            None => mc.efd_pu,
+            Some((Exciter::Ieeet1(_), at, _)) => crate::controls::Ieeet1::efd(&self.x[*at..*at + 4]),
+        };
+        let pm = match &c.governor {
+            None => mc.pm_pu,
+            Some((Governor::Tgov1(t), at, _)) => t.pm(&self.x[*at..*at + 2], self.x[NS * g + 1] - 1.0) * c.to_system,
+        };
+        (efd, pm)
+    }
+
+    /// Whether any machine has an exciter or a governor.
+    pub fn has_controls(&self) -> bool {
+        self.ctl.iter().any(|c| c.exciter.is_some() || c.governor.is_some())
     }
 
     /// Every bus voltage at the current tick (complex, pu, `case.bus`
@@ -565,13 +610,31 @@ impl Plant {
         self.network_solve(x, &mut alg);
         for (g, mc) in self.machines.iter().enumerate() {
             let s = &x[NS * g..NS * g + NS];
-            let d = &mut dx[NS * g..NS * g + NS];
             let dw = s[1] - 1.0;
+            let c = &self.ctl[g];
+            let efd = match &c.exciter {
+                None => mc.efd_pu,
+                Some((Exciter::Ieeet1(e), at, vref)) => {
+                    let vt = (alg.e_src[g] - C64::new(mc.p.ra_pu, mc.p.x_dp_pu) * alg.i_net[g]).norm();
+                    let (xs, dxs) = (&x[*at..*at + 4], &mut dx[*at..*at + 4]);
+                    e.derivatives(xs, *vref, vt, 0.0, dxs);
+                    crate::controls::Ieeet1::efd(xs)
+                }
+            };
+            let pm = match &c.governor {
+                None => mc.pm_pu,
+                Some((Governor::Tgov1(t), at, pref)) => {
+                    let (xs, dxs) = (&x[*at..*at + 2], &mut dx[*at..*at + 2]);
+                    t.derivatives(xs, *pref, dw, dxs);
+                    t.pm(xs, dw) * c.to_system
+                }
+            };
+            let d = &mut dx[NS * g..NS * g + NS];
             d[0] = self.omega_s * dw;
-            d[1] = (mc.pm_pu - alg.pe[g] - mc.p.d_pu * dw + u[g]) / (2.0 * mc.p.h_s);
+            d[1] = (pm - alg.pe[g] - mc.p.d_pu * dw + u[g]) / (2.0 * mc.p.h_s);
             match (mc.two_axis, mc.p.two_axis) {
                 (true, Some(t)) => {
-                    d[2] = (-s[2] - (t.x_d_pu - mc.p.x_dp_pu) * alg.id[g] + mc.efd_pu) / t.t_d0p_s;
+                    d[2] = (-s[2] - (t.x_d_pu - mc.p.x_dp_pu) * alg.id[g] + efd) / t.t_d0p_s;
                     d[3] =
                         if t.t_q0p_s > 0.0 { (-s[3] + (t.x_q_pu - mc.x_qp_pu) * alg.iq[g]) / t.t_q0p_s } else { 0.0 };
                 }
@@ -713,12 +776,19 @@ impl Plant {
 
     fn check_finite(&self) -> Result<()> {
         const NAMES: [&str; NS] = ["rotor angle", "rotor speed", "E'q", "E'd"];
+        let nm = NS * self.machines.len();
         for (i, v) in self.x.iter().enumerate() {
             if !v.is_finite() {
+                let (g, quantity) = if i < nm {
+                    (i / NS, NAMES[i % NS])
+                } else {
+                    let g = self.ctl.iter().position(|c| c.owns(i)).unwrap_or(0);
+                    (g, "a control state")
+                };
                 return Err(PlantError::NonFinite {
                     tick: self.tick,
-                    generator: self.case.generator[i / NS].name.clone(),
-                    quantity: NAMES[i % NS],
+                    generator: self.case.generator[g].name.clone(),
+                    quantity,
                 });
             }
         }
@@ -894,4 +964,90 @@ fn eliminate_with_pivoting(a: &mut [f64], b: &mut [f64], n: usize) {
         }
     }
     back_substitute(a, b, n);
+}
+
+impl MachineControls {
+    /// Whether state index i is one of this machine's control states.
+    fn owns(&self, i: usize) -> bool {
+        let inside = |at: usize, n: usize| (at..at + n).contains(&i);
+        self.exciter.as_ref().is_some_and(|(e, at, _)| inside(*at, e.n_states()))
+            || self.governor.as_ref().is_some_and(|(g, at, _)| inside(*at, g.n_states()))
+    }
+}
+
+/// Attach and initialise the controls: each exciter from its machine's
+/// initial Efd and terminal voltage, each governor from its Pm, appending
+/// their states to `x`.
+fn init_controls(
+    case: &Case,
+    controls: &Controls,
+    machines: &[Machine],
+    pf: &PowerFlowSolution,
+    gen_bus: &[usize],
+    x: &mut Vec<f64>,
+) -> Result<Vec<MachineControls>> {
+    let m = machines.len();
+    let mut ctl: Vec<MachineControls> = case
+        .generator
+        .iter()
+        .map(|g| MachineControls { to_system: g.mbase_mva / case.base_mva, ..Default::default() })
+        .collect();
+    let bad = |g: usize, model: &str, field: &str, reason: String| PlantError::Case {
+        element: format!("{model} of generator {} (bus {}), {field}", case.generator[g].name, case.generator[g].bus),
+        reason,
+    };
+    for (g, exc) in &controls.exciters {
+        let g = *g;
+        if g >= m {
+            return Err(PlantError::Config {
+                setting: "exciter".into(),
+                reason: format!("generator index {g} of {m}"),
+            });
+        }
+        if ctl[g].exciter.is_some() {
+            return Err(bad(g, exc.name(), "record", "a second exciter for the same machine".into()));
+        }
+        exc.validate().map_err(|e| bad(g, exc.name(), e.field, e.reason))?;
+        if !machines[g].two_axis {
+            return Err(bad(
+                g,
+                exc.name(),
+                "machine",
+                "an exciter needs a machine with a field winding: the two-axis model (model = \"two-axis\")".into(),
+            ));
+        }
+        let vt0 = pf.v_pu[gen_bus[g]].norm();
+        let at = x.len();
+        match exc {
+            Exciter::Ieeet1(e) => {
+                let (s, vref) =
+                    e.init(machines[g].efd_pu, vt0).map_err(|er| bad(g, exc.name(), er.field, er.reason))?;
+                x.extend_from_slice(&s);
+                ctl[g].exciter = Some((exc.clone(), at, vref));
+            }
+        }
+    }
+    for (g, gov) in &controls.governors {
+        let g = *g;
+        if g >= m {
+            return Err(PlantError::Config {
+                setting: "governor".into(),
+                reason: format!("generator index {g} of {m}"),
+            });
+        }
+        if ctl[g].governor.is_some() {
+            return Err(bad(g, gov.name(), "record", "a second governor for the same machine".into()));
+        }
+        gov.validate().map_err(|e| bad(g, gov.name(), e.field, e.reason))?;
+        let at = x.len();
+        match gov {
+            Governor::Tgov1(t) => {
+                let pm0_m = machines[g].pm_pu / ctl[g].to_system;
+                let (s, pref) = t.init(pm0_m).map_err(|er| bad(g, gov.name(), er.field, er.reason))?;
+                x.extend_from_slice(&s);
+                ctl[g].governor = Some((gov.clone(), at, pref));
+            }
+        }
+    }
+    Ok(ctl)
 }

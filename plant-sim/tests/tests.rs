@@ -6,10 +6,12 @@
 //! - events_ess:  events on tick boundaries, the ESS limit of eq. 24
 //! - bad_input:   malformed case data and events give errors naming the place
 //! - reference:   NE-39 fault trajectories against ANDES (see reference/)
+//! - controls:    exciters and governors: flat start, action after a fault, bad data
 
 mod matpower_case39;
 
 mod bad_input;
+mod controls;
 mod convergence;
 mod events_ess;
 mod flat;

@@ -1,0 +1,110 @@
+//! Exciters and governors on the plant: a flat start stays flat, the
+//! controls act the way their physics says after a fault, and bad data is
+//! refused by name.
+use plant_sim::controls::{Exciter, Governor, Preset};
+use plant_sim::{Case, FaultSpec, MachineModel, Plant, PlantConfig};
+
+fn config(preset: Preset, case: &Case) -> PlantConfig {
+    PlantConfig { model: MachineModel::TwoAxis, controls: preset.controls(case), ..Default::default() }
+}
+
+/// 10 s undisturbed with every NE-39 control: every derivative is at the
+/// power flow's residual at t = 0 and the speed deviation stays below 1e-8 pu.
+#[test]
+fn flat_start_with_controls_stays_flat() {
+    let case = Case::ne39();
+    for preset in [Preset::Ne39, Preset::Ne39Exciters, Preset::Ne39Governors] {
+        let mut plant = Plant::new(&case, config(preset, &case), vec![]).unwrap();
+        assert!(plant.has_controls());
+        let dx = plant.derivatives();
+        let worst = dx.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        assert!(worst < 1e-7, "{preset:?}: largest initial derivative {worst}");
+        let u = vec![0.0; 10];
+        let efd0: Vec<f64> = (0..10).map(|g| plant.efd_pm(g).0).collect();
+        let mut max_dev = 0.0_f64;
+        let mut max_defd = 0.0_f64;
+        for _ in 0..10_000 {
+            plant.step(&u).unwrap();
+            let m = plant.measurements();
+            max_dev = m.omega_pu.iter().fold(max_dev, |a, w| a.max((w - 1.0).abs()));
+            max_defd = m.efd_pu.iter().zip(&efd0).fold(max_defd, |a, (e, e0)| a.max((e - e0).abs()));
+        }
+        assert!(max_dev < 1e-8, "{preset:?}: speed deviation {max_dev}");
+        assert!(max_defd < 1e-6, "{preset:?}: field voltage moved by {max_defd}");
+    }
+}
+
+/// Through Table II fault 1 (bus 17, cleared by tripping 16-17): without
+/// governors the system's frequency keeps drifting away; with TGOV1 on every
+/// machine it is pulled back towards synchronous speed (droop leaves a
+/// small offset). Exciters raise the field of machines near the fault
+/// while it is on.
+#[test]
+fn governors_and_exciters_act_after_a_fault() {
+    let case = Case::ne39();
+    let run = |preset: Preset| {
+        let events = FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap();
+        let mut plant = Plant::new(&case, config(preset, &case), events).unwrap();
+        let u = vec![0.0; 10];
+        let mut efd_peak = vec![0.0_f64; 10];
+        let mut pm_change = 0.0_f64;
+        let pm0: Vec<f64> = plant.measurements().pm_pu;
+        for _ in 0..10_000 {
+            plant.step(&u).unwrap();
+            let m = plant.measurements();
+            for g in 0..10 {
+                efd_peak[g] = efd_peak[g].max(m.efd_pu[g]);
+                pm_change = pm_change.max((m.pm_pu[g] - pm0[g]).abs());
+            }
+        }
+        let m = plant.measurements();
+        let h: Vec<f64> = (0..10).map(|g| case.generator[g].h_s * case.generator[g].mbase_mva).collect();
+        let coi = m.omega_pu.iter().zip(&h).map(|(w, h)| w * h).sum::<f64>() / h.iter().sum::<f64>();
+        let efd0: Vec<f64> = Plant::new(&case, config(preset, &case), vec![]).unwrap().measurements().efd_pu;
+        let rise = efd_peak.iter().zip(&efd0).fold(0.0_f64, |a, (p, e)| a.max(p - e));
+        (coi - 1.0, rise, pm_change)
+    };
+    let (none_dev, none_rise, none_pm) = run(Preset::None);
+    let (gov_dev, _, gov_pm) = run(Preset::Ne39Governors);
+    let (_, exc_rise, _) = run(Preset::Ne39Exciters);
+    assert_eq!((none_rise, none_pm), (0.0, 0.0), "constant Efd and Pm without controls");
+    assert!(gov_pm > 1e-3, "the governors moved Pm by {gov_pm}");
+    assert!(
+        gov_dev.abs() < 0.5 * none_dev.abs(),
+        "COI speed deviation at 10 s: {gov_dev} with governors, {none_dev} without"
+    );
+    assert!(exc_rise > 0.1, "the exciters raised Efd by {exc_rise} pu at most");
+}
+
+/// Bad control data is refused naming the generator, the model and the field.
+#[test]
+fn bad_control_data_is_refused_by_name() {
+    let case = Case::ne39();
+    let mut cfg = config(Preset::Ne39, &case);
+    if let (_, Exciter::Ieeet1(e)) = &mut cfg.controls.exciters[0] {
+        e.ta_s = -0.1;
+    }
+    let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
+    assert!(e.contains("IEEET1") && e.contains("TA") && e.contains("must be positive"), "{e}");
+    let mut cfg = config(Preset::Ne39Governors, &case);
+    if let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[3] {
+        t.vmin_pu = 2.0;
+    }
+    let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
+    assert!(e.contains("TGOV1") && e.contains("VMAX") && e.contains(&case.generator[3].name), "{e}");
+    // An exciter on a classical machine has nothing to drive.
+    let cfg = PlantConfig {
+        model: MachineModel::Classical,
+        controls: Preset::Ne39Exciters.controls(&case),
+        ..Default::default()
+    };
+    let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
+    assert!(e.contains("two-axis"), "{e}");
+    // A governor whose gate limit is below the unit's initial output.
+    let mut cfg = config(Preset::Ne39Governors, &case);
+    if let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[0] {
+        t.vmax_pu = 1e-3;
+    }
+    let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
+    assert!(e.contains("initial mechanical power"), "{e}");
+}
