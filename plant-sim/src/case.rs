@@ -176,6 +176,10 @@ pub struct Case {
     pub shunt: Vec<Shunt>,
     pub branch: Vec<Branch>,
     pub generator: Vec<Generator>,
+    /// Exciters and governors read from a DYR file (used with
+    /// `controls = "dyr"`); none from a TOML case.
+    #[serde(skip)]
+    pub dyr_controls: crate::controls::Controls,
 }
 
 /// The built-in New England 39-bus case, in this project's case format.

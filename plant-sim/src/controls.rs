@@ -319,6 +319,8 @@ pub enum Preset {
     Ne39Exciters,
     /// Only the TGOV1 governors.
     Ne39Governors,
+    /// What the case's DYR file has (IEEET1, TGOV1 records).
+    Dyr,
 }
 
 impl Preset {
@@ -328,17 +330,29 @@ impl Preset {
             Preset::Ne39 => "ne39",
             Preset::Ne39Exciters => "ne39-exciters",
             Preset::Ne39Governors => "ne39-governors",
+            Preset::Dyr => "dyr",
         }
     }
 
     pub fn parse(s: &str) -> Option<Preset> {
-        [Preset::None, Preset::Ne39, Preset::Ne39Exciters, Preset::Ne39Governors].into_iter().find(|p| p.name() == s)
+        [Preset::None, Preset::Ne39, Preset::Ne39Exciters, Preset::Ne39Governors, Preset::Dyr]
+            .into_iter()
+            .find(|p| p.name() == s)
     }
 
     /// The controls for `case` (generators matched by bus number); an
     /// NE-39 preset on a case whose generators are not NE-39's ten (buses
     /// 30 to 39) is refused.
     pub fn controls_checked(self, case: &crate::Case) -> Result<Controls, String> {
+        if self == Preset::Dyr {
+            if case.dyr_controls.is_empty() {
+                return Err(format!(
+                    "controls = 'dyr': case {} has no exciter or governor records (IEEET1, TGOV1) in a DYR file",
+                    case.name
+                ));
+            }
+            return Ok(case.dyr_controls.clone());
+        }
         if self != Preset::None {
             let mut buses: Vec<u32> = case.generator.iter().map(|g| g.bus).collect();
             buses.sort_unstable();
@@ -357,6 +371,7 @@ impl Preset {
     pub fn controls(self, case: &crate::Case) -> Controls {
         let (exc, gov) = match self {
             Preset::None => (false, false),
+            Preset::Dyr => return case.dyr_controls.clone(),
             Preset::Ne39 => (true, true),
             Preset::Ne39Exciters => (true, false),
             Preset::Ne39Governors => (false, true),

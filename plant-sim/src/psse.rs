@@ -488,7 +488,7 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
     }
 
     // Dynamic data.
-    read_dyr(dyr, dyr_file, &mut gens, &mut warnings)?;
+    let dyr_controls = read_dyr(dyr, dyr_file, &mut gens, &mut warnings)?;
     if !skipped.is_empty() {
         let list: Vec<String> = skipped.iter().map(|(k, n)| format!("{n} {k} record(s)")).collect();
         warnings.push(format!("{raw_file}: not modelled, ignored: {}", list.join(", ")));
@@ -532,6 +532,7 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
         shunt: shunts,
         branch: branches,
         generator: gens.drain(..).map(|(g, _)| g).collect(),
+        dyr_controls,
     };
     case.validate()?;
     Ok((case, warnings))
@@ -539,7 +540,12 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
 
 /// Parse DYR records ("BUS 'MODEL' ID params... /", possibly over several
 /// lines) and fill in the generators' dynamic data.
-fn read_dyr(dyr: &str, file: &str, gens: &mut [(Generator, usize)], warnings: &mut Vec<String>) -> Result<()> {
+fn read_dyr(
+    dyr: &str,
+    file: &str,
+    gens: &mut [(Generator, usize)],
+    warnings: &mut Vec<String>,
+) -> Result<crate::controls::Controls> {
     let rd = Reader { file };
     let mut records: Vec<Record> = Vec::new();
     let mut cur: Option<Record> = None;
@@ -566,10 +572,72 @@ fn read_dyr(dyr: &str, file: &str, gens: &mut [(Generator, usize)], warnings: &m
     let mut two_axis = 0;
     let mut saturation = 0;
     let mut seen: HashMap<(u32, String), usize> = HashMap::new();
+    let mut controls = crate::controls::Controls::default();
+    let mut control_seen: HashMap<(u32, String, bool), usize> = HashMap::new();
     for r in &records {
         let bus = rd.bus_no(r, 0, "bus")?;
         let model = rd.text(r, 1).to_ascii_uppercase();
         let id = rd.text(r, 2);
+        if matches!(model.as_str(), "IEEET1" | "TGOV1") {
+            let exciter = model == "IEEET1";
+            let g = gens.iter().position(|(g, _)| g.bus == bus && g.machine_id == id).ok_or_else(|| {
+                rd.err(r.line, format!("{model} for bus {bus} id '{id}': there is no in-service generator with that bus and id in the RAW file"))
+            })?;
+            if let Some(prev) = control_seen.insert((bus, id.clone(), exciter), r.line) {
+                let what = if exciter { "an exciter" } else { "a governor" };
+                return Err(
+                    rd.err(r.line, format!("generator at bus {bus} id '{id}' already has {what} (line {prev})"))
+                );
+            }
+            let names: &[&str] = if exciter {
+                &["TR", "KA", "TA", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF", "SWITCH", "E1", "SE(E1)", "E2", "SE(E2)"]
+            } else {
+                &["R", "T1", "VMAX", "VMIN", "T2", "T3", "Dt"]
+            };
+            if r.fields.len() < 3 + names.len() {
+                return Err(rd.err(
+                    r.line,
+                    format!("{model} at bus {bus}: {} fields, {} expected", r.fields.len(), 3 + names.len()),
+                ));
+            }
+            let mut v = Vec::with_capacity(names.len());
+            for (i, n) in names.iter().enumerate() {
+                let x = rd.num(r, 3 + i, n)?;
+                if x.abs() > MAX_MACHINE_PARAMETER {
+                    return Err(rd.err(r.line, format!("{model} at bus {bus}: {n} = {x:e} is implausibly large")));
+                }
+                v.push(x);
+            }
+            use crate::controls::{Exciter, Governor, Ieeet1, Tgov1};
+            let checked = if exciter {
+                let e = Ieeet1 {
+                    tr_s: v[0],
+                    ka_pu: v[1],
+                    ta_s: v[2],
+                    vrmax_pu: v[3],
+                    vrmin_pu: v[4],
+                    ke_pu: v[5],
+                    te_s: v[6],
+                    kf_pu: v[7],
+                    tf_s: v[8],
+                    e1_pu: v[10],
+                    se1: v[11],
+                    e2_pu: v[12],
+                    se2: v[13],
+                };
+                let ok = e.validate();
+                controls.exciters.push((g, Exciter::Ieeet1(e)));
+                ok
+            } else {
+                let t =
+                    Tgov1 { r_pu: v[0], t1_s: v[1], vmax_pu: v[2], vmin_pu: v[3], t2_s: v[4], t3_s: v[5], dt_pu: v[6] };
+                let ok = t.validate();
+                controls.governors.push((g, Governor::Tgov1(t)));
+                ok
+            };
+            checked.map_err(|e| rd.err(r.line, format!("{model} at bus {bus}: {}: {}", e.field, e.reason)))?;
+            continue;
+        }
         if !matches!(model.as_str(), "GENCLS" | "GENROU" | "GENSAL") {
             *unknown.entry(model).or_default() += 1;
             continue;
@@ -654,11 +722,18 @@ fn read_dyr(dyr: &str, file: &str, gens: &mut [(Generator, usize)], warnings: &m
             if saturation > 0 { format!(", saturation of {saturation} machine(s) ignored") } else { String::new() }
         ));
     }
+    if !controls.is_empty() {
+        warnings.push(format!(
+            "{file}: {} exciter(s) (IEEET1) and {} governor(s) (TGOV1) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
+            controls.exciters.len(),
+            controls.governors.len()
+        ));
+    }
     if !unknown.is_empty() {
         let list: Vec<String> = unknown.iter().map(|(k, n)| format!("{n} {k}")).collect();
         warnings.push(format!("{file}: dynamic models not modelled, ignored: {}", list.join(", ")));
     }
-    Ok(())
+    Ok(controls)
 }
 
 /// Position of the first '/' outside quotes.

@@ -22,6 +22,7 @@ pub fn ne39_tiled(copies: usize) -> Case {
         shunt: Vec::new(),
         branch: Vec::new(),
         generator: Vec::new(),
+        dyr_controls: Default::default(),
     };
     for k in 0..copies {
         let off = COPY_BUS_OFFSET * k as u32;

@@ -87,11 +87,11 @@ fn dyr_errors() {
 #[test]
 fn unmodelled_dyr_records_are_listed_in_one_warning() {
     let dyr = format!(
-        "{DYR}30 'IEEET1' 1 0.0 400.0 0.04 7.3 -7.3 1.0 0.46 3.36 0.05 0.3 0.0 0.0 0.0 0.0 /\n31 'TGOV1' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n"
+        "{DYR}30 'IEEEST' 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 /\n31 'HYGOV' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n32 'HYGOV' 1 /\n"
     );
     let (_, warnings) = read_case(RAW, "r.raw", &dyr, "d.dyr").unwrap();
     assert_eq!(warnings.len(), 1, "{warnings:?}");
-    assert!(warnings[0].contains("1 IEEET1") && warnings[0].contains("1 TGOV1"), "{warnings:?}");
+    assert!(warnings[0].contains("1 IEEEST") && warnings[0].contains("2 HYGOV"), "{warnings:?}");
 }
 
 #[test]
@@ -172,4 +172,65 @@ fn an_island_is_named() {
     case.branch.retain(|b| !(b.from.min(b.to) == 2 && b.from.max(b.to) == 30));
     let e = case.validate().unwrap_err().to_string();
     assert!(e.contains("bus 30") && e.contains("not connected to the slack bus"), "{e}");
+}
+
+/// IEEET1 and TGOV1 records in PSS/E's field order, written from the NE-39
+/// preset: read back, they are the preset's controls, and a run with them
+/// equals a run with the preset on the same case.
+#[test]
+fn dyr_controls_read_in_psse_field_order() {
+    use plant_sim::controls::{Exciter, Governor, Preset};
+    let (case, _) = read_case(RAW, "ne39.raw", include_str!("data/ne39_genrou.dyr"), "g.dyr").unwrap();
+    let preset = Preset::Ne39.controls(&case);
+    let mut dyr = String::from(include_str!("data/ne39_genrou.dyr"));
+    for (g, e) in &preset.exciters {
+        let Exciter::Ieeet1(e) = e;
+        dyr.push_str(&format!(
+            "{} 'IEEET1' 1 {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} 0 {:?} {:?} {:?} {:?} /\n",
+            case.generator[*g].bus,
+            e.tr_s,
+            e.ka_pu,
+            e.ta_s,
+            e.vrmax_pu,
+            e.vrmin_pu,
+            e.ke_pu,
+            e.te_s,
+            e.kf_pu,
+            e.tf_s,
+            e.e1_pu,
+            e.se1,
+            e.e2_pu,
+            e.se2
+        ));
+    }
+    for (g, t) in &preset.governors {
+        let Governor::Tgov1(t) = t;
+        dyr.push_str(&format!(
+            "{} 'TGOV1' 1 {:?} {:?} {:?} {:?} {:?} {:?} {:?} /\n",
+            case.generator[*g].bus, t.r_pu, t.t1_s, t.vmax_pu, t.vmin_pu, t.t2_s, t.t3_s, t.dt_pu
+        ));
+    }
+    let (with, warnings) = read_case(RAW, "ne39.raw", &dyr, "c.dyr").unwrap();
+    assert_eq!(with.dyr_controls, preset);
+    assert!(warnings.iter().any(|w| w.contains("controls = \"dyr\"")), "{warnings:?}");
+    assert_eq!(Preset::Dyr.controls_checked(&with).unwrap(), preset);
+    assert!(Preset::Dyr.controls_checked(&case).unwrap_err().contains("no exciter or governor records"));
+
+    // Bad records name file, line and field.
+    let line = dyr.lines().count() + 1;
+    let bad = |rec: &str| raw_err(RAW, &format!("{dyr}{rec}\n"));
+    let e = bad("30 'TGOV1' 2 0.05 0.5 1.5 0.0 1.0 5.0 0.0 /");
+    assert!(e.starts_with(&format!("case.dyr:{line}:")) && e.contains("no in-service generator"), "{e}");
+    let e = bad("30 'TGOV1' 1 0.05 0.5 1.5 0.0 1.0 5.0 0.0 /");
+    assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("already has a governor"), "{e}");
+    let base = dyr.replace("30 'TGOV1' 1", "30 'XGOV' 1");
+    let e = raw_err(RAW, &format!("{base}30 'TGOV1' 1 0.05 -0.5 1.5 0.0 1.0 5.0 0.0 /\n"));
+    assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("T1") && e.contains("must be positive"), "{e}");
+    let e = raw_err(RAW, &format!("{base}30 'TGOV1' 1 0.05 0.5 0.0 1.5 1.0 5.0 0.0 /\n"));
+    assert!(e.contains("VMAX") && e.contains("must exceed VMIN"), "{e}");
+    let e = raw_err(RAW, &format!("{base}30 'TGOV1' 1 0.05 0.5 1.5 0.0 /\n"));
+    assert!(e.contains("TGOV1 at bus 30: 7 fields, 10 expected"), "{e}");
+    let base = dyr.replace("31 'IEEET1' 1", "31 'XEXC' 1");
+    let e = raw_err(RAW, &format!("{base}31 'IEEET1' 1 0 6.2 0.05 -5 5 0.63 0.41 0.06 0.5 0 3 0.66 4 0.88 /\n"));
+    assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("VRMAX") && e.contains("must exceed VRMIN"), "{e}");
 }

@@ -53,6 +53,7 @@ fn multi_process_equals_in_process_on_every_fault_case() {
         ("dipfl-c", "[control]\nkind = \"distributed\"\nscenario = \"C\"\n", true),
         ("uniform", "[links]\njitter = \"uniform\"\njitter_ms = 5.0\nactuation_delay_ms = 2.0\nloss = 0.05\n", true),
         ("zero-delay", "[control]\nkind = \"centralized\"\n[links]\nkind = \"constant\"\ndelay_ms = 0.0\n", false),
+        ("controls", "controls = \"ne39\"\n[links]\nloss = 0.05\n", true),
     ] {
         scenarios.push(write_scenario(&dir, name, &format!("name = \"{name}\"\nt_end_s = 1.5\n{body}")));
         lookahead.push(ahead);

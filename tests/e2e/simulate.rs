@@ -145,3 +145,48 @@ fn bus_voltage_and_frequency_columns() {
         }
     }
 }
+
+/// `--controls ne39`: trajectory.csv gains Efd and Pm columns, efd.png and
+/// pm.png are drawn, the governors hold the frequency that drifts without
+/// them; wrong combinations are refused before anything is written.
+#[test]
+fn controls_add_columns_plots_and_hold_the_frequency() {
+    let dir = scratch("sim-controls");
+    let final_omega = |out: &std::path::Path| -> Vec<f64> {
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let last: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
+        header.iter().zip(&last).filter(|(h, _)| h.starts_with("omega_pu_")).map(|(_, v)| v.parse().unwrap()).collect()
+    };
+    let with = dir.join("with");
+    run_ok(cosim().args(["simulate", "--controls", "ne39", "--t-end", "5", "--out"]).arg(&with));
+    let csv = std::fs::read_to_string(with.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 1 + 6 * 10);
+    assert_eq!(header[41], "efd_pu_G1");
+    assert_eq!(header[60], "pm_pu_G10");
+    for png in ["omega.png", "efd.png", "pm.png"] {
+        assert_eq!(&std::fs::read(with.join(png)).unwrap()[1..4], b"PNG", "{png}");
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(with.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["controls"], "ne39");
+    let without = dir.join("without");
+    run_ok(cosim().args(["simulate", "--t-end", "5", "--out"]).arg(&without));
+    let dev = |w: Vec<f64>| w.iter().map(|x| (x - 1.0).abs()).fold(0.0, f64::max);
+    let (d_with, d_without) = (dev(final_omega(&with)), dev(final_omega(&without)));
+    assert!(d_with < 0.5 * d_without, "speed deviation at 5 s: {d_with} with controls, {d_without} without");
+    // Refused: exciters on classical machines; a preset on another case.
+    let e =
+        run_err(cosim().args(["simulate", "--controls", "ne39", "--model", "classical", "--out"]).arg(dir.join("x")));
+    assert!(e.contains("--controls ne39") && e.contains("two-axis"), "{e}");
+    assert!(!dir.join("x").exists());
+    let sc = dir.join("s.toml");
+    std::fs::write(&sc, "controls = \"ieee\"\n").unwrap();
+    let e = run_err(cosim().arg("run").arg(&sc).args(["--in-process", "--out"]).arg(dir.join("y")));
+    assert!(e.contains("controls = 'ieee'") && e.contains("'ne39'"), "{e}");
+    std::fs::write(&sc, "controls = \"dyr\"\n").unwrap();
+    let e = run_err(cosim().arg("run").arg(&sc).args(["--in-process", "--out"]).arg(dir.join("y")));
+    assert!(e.contains("no exciter or governor records"), "{e}");
+    assert!(!dir.join("y").exists());
+}
