@@ -116,6 +116,9 @@ fn link_without_physical_path_is_refused() {
         x_qp_pu_m: None,
         t_d0p_s: None,
         t_q0p_s: None,
+        q_mvar: None,
+        q_max_mvar: None,
+        q_min_mvar: None,
     };
     let br = |f: u32, t: u32| Branch {
         from: f,

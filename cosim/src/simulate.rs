@@ -156,6 +156,9 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
     let config = PlantConfig { model: args.model, tick_s, substeps: args.substeps, controls, ..Default::default() };
     let mut plant = Plant::new(case, config, events).map_err(|e| e.to_string())?;
     let pf = plant.power_flow().clone();
+    for (b, q, w) in &pf.at_q_limit {
+        cosim::note!("note: bus {b} is held at its generators' reactive limit {w} = {q:.1} Mvar (solved as PQ)");
+    }
 
     // Everything is valid: now results may be written.
     let dir = ResultsDir::create(&args.out, args.force)?;
@@ -367,7 +370,10 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
             "model": if plant.is_two_axis(g) { "two-axis" } else { "classical" },
             "ess_capacity_pu": plant.ess_capacity_pu()[g],
         })).collect::<Vec<_>>(),
-        "power_flow": { "iterations": pf.iterations, "mismatch_pu": pf.mismatch_pu },
+        "power_flow": {
+            "iterations": pf.iterations, "mismatch_pu": pf.mismatch_pu,
+            "at_reactive_limit": pf.at_q_limit.iter().map(|(b, q, w)| serde_json::json!({"bus": b, "q_mvar": q, "limit": w})).collect::<Vec<_>>(),
+        },
         "warnings": loaded.warnings,
         "work": { "rhs_calls": work.rhs_calls, "network_reductions": work.network_reductions, "events_applied": work.events_applied },
         "final_max_speed_deviation_pu": max_dev,

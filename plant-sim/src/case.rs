@@ -108,6 +108,16 @@ pub struct Generator {
     pub t_d0p_s: Option<f64>,
     #[serde(default)]
     pub t_q0p_s: Option<f64>,
+    /// The case's reactive output QG (a solved case's value, kept when
+    /// several machines share a bus; docs/psse.md).
+    #[serde(default)]
+    pub q_mvar: Option<f64>,
+    /// Reactive limits QT, QB: with them the power flow turns the bus
+    /// from PV to PQ at a limit (and back).
+    #[serde(default)]
+    pub q_max_mvar: Option<f64>,
+    #[serde(default)]
+    pub q_min_mvar: Option<f64>,
 }
 
 /// Two-axis data converted to the system base.
@@ -328,6 +338,16 @@ impl Case {
             finite(&what, "p_mw", g.p_mw)?;
             positive(&what, "vset_pu", g.vset_pu)?;
             positive(&what, "mbase_mva", g.mbase_mva)?;
+            for (k, v) in [("q_mvar", g.q_mvar), ("q_max_mvar", g.q_max_mvar), ("q_min_mvar", g.q_min_mvar)] {
+                if let Some(v) = v {
+                    finite(&what, k, v)?;
+                }
+            }
+            if let (Some(hi), Some(lo)) = (g.q_max_mvar, g.q_min_mvar)
+                && hi < lo
+            {
+                return Err(case_err(&what, &format!("q_max_mvar = {hi} is below q_min_mvar = {lo}")));
+            }
             positive(&what, "h_s", g.h_s)?;
             non_negative(&what, "d_pu_m", g.d_pu_m)?;
             non_negative(&what, "ra_pu_m", g.ra_pu_m)?;

@@ -324,6 +324,15 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
         if rd.num(r, 9, "ZR")? < 0.0 {
             return Err(rd.err(r.line, format!("generator at bus {bus} id '{id}': ZR must not be negative")));
         }
+        let ireg = rd.int(r, 7, "IREG")?;
+        if ireg != 0 && ireg != bus as i64 {
+            return Err(rd.err(
+                r.line,
+                format!(
+                    "generator at bus {bus} id '{id}' regulates remote bus {ireg} (IREG); remote voltage regulation is not modelled: set IREG = 0 to regulate its own terminal"
+                ),
+            ));
+        }
         let name = format!("G{}", gens.len() + 1);
         gens.push((
             Generator {
@@ -342,6 +351,9 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
                 x_qp_pu_m: None,
                 t_d0p_s: None,
                 t_q0p_s: None,
+                q_mvar: Some(rd.num(r, 3, "QG")?),
+                q_max_mvar: Some(rd.num(r, 4, "QT")?),
+                q_min_mvar: Some(rd.num(r, 5, "QB")?),
             },
             r.line,
         ));

@@ -234,3 +234,11 @@ fn dyr_controls_read_in_psse_field_order() {
     let e = raw_err(RAW, &format!("{base}31 'IEEET1' 1 0 6.2 0.05 -5 5 0.63 0.41 0.06 0.5 0 3 0.66 4 0.88 /\n"));
     assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("VRMAX") && e.contains("must exceed VRMIN"), "{e}");
 }
+
+/// A generator regulating a remote bus (IREG) is refused with its line.
+#[test]
+fn remote_regulation_is_refused_by_line() {
+    let raw = RAW.replacen("250.0000,0.0,9999.0,-9999.0,1.04990,0,", "250.0000,0.0,9999.0,-9999.0,1.04990,2,", 1);
+    let e = raw_err(&raw, DYR);
+    assert!(e.starts_with("case.raw:76:") && e.contains("remote bus 2 (IREG)"), "{e}");
+}

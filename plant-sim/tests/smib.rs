@@ -24,6 +24,9 @@ fn two_machine(d_pu_m: f64) -> Case {
         x_qp_pu_m: None,
         t_d0p_s: None,
         t_q0p_s: None,
+        q_mvar: None,
+        q_max_mvar: None,
+        q_min_mvar: None,
     };
     Case {
         name: "two-machine".into(),
