@@ -53,7 +53,11 @@ pub struct RunResult {
 }
 
 fn model_of(s: &Scenario) -> MachineModel {
-    if s.model == "classical" { MachineModel::Classical } else { MachineModel::TwoAxis }
+    match s.model.as_str() {
+        "classical" => MachineModel::Classical,
+        "dyr" => MachineModel::Dyr,
+        _ => MachineModel::TwoAxis,
+    }
 }
 
 fn parse_trip(t: &str) -> Result<Option<(u32, u32, Option<String>)>, String> {

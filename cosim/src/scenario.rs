@@ -12,7 +12,8 @@ pub struct Scenario {
     pub name: String,
     /// Built-in case name, case file (TOML), or "raw:FILE.raw,FILE.dyr".
     pub case: String,
-    /// "classical" or "two-axis".
+    /// "classical", "two-axis" or "dyr" (each machine as its DYR record
+    /// says: GENROU with subtransient circuits and saturation).
     pub model: String,
     /// Machine controls: "none" (constant Efd and Pm, the paper's study),
     /// "ne39" (the data set's IEEE DC1 exciters + TGOV1 governors),
@@ -231,8 +232,8 @@ impl Scenario {
             0,
             ("t_end_s", "tick_ms", "substeps"),
         )?;
-        if !matches!(self.model.as_str(), "classical" | "two-axis") {
-            return Err(format!("model = '{}' must be 'classical' or 'two-axis'", self.model));
+        if !matches!(self.model.as_str(), "classical" | "two-axis" | "dyr") {
+            return Err(format!("model = '{}' must be 'classical', 'two-axis' or 'dyr'", self.model));
         }
         if plant_sim::controls::Preset::parse(&self.controls).is_none() {
             return Err(format!(
@@ -240,9 +241,9 @@ impl Scenario {
                 self.controls
             ));
         }
-        if self.controls != "none" && self.model != "two-axis" {
+        if self.controls != "none" && self.model == "classical" {
             return Err(format!(
-                "controls = '{}' needs model = 'two-axis' (an exciter drives a field winding)",
+                "controls = '{}' needs model = 'two-axis' or 'dyr' (an exciter drives a field winding)",
                 self.controls
             ));
         }

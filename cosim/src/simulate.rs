@@ -18,7 +18,8 @@ use std::time::{Duration, Instant};
 pub struct SimulateArgs {
     #[command(flatten)]
     pub input: CaseArgs,
-    /// Machine model: classical or two-axis.
+    /// Machine model: classical, two-axis, or dyr (each machine as its DYR
+    /// record says: GENROU with subtransient circuits and saturation).
     #[arg(long, default_value = "two-axis", value_parser = parse_model)]
     pub model: MachineModel,
     /// Machine controls: none (constant Efd and Pm), ne39 (the NE-39 data
@@ -86,6 +87,7 @@ fn parse_model(s: &str) -> Result<MachineModel, String> {
     match s {
         "classical" => Ok(MachineModel::Classical),
         "two-axis" => Ok(MachineModel::TwoAxis),
+        "dyr" => Ok(MachineModel::Dyr),
         _ => Err(format!("unknown machine model '{s}' (use classical or two-axis)")),
     }
 }
@@ -146,9 +148,9 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         None => vec![],
     };
     let preset = plant_sim::controls::Preset::parse(&args.controls).unwrap_or_default();
-    if preset != plant_sim::controls::Preset::None && args.model != MachineModel::TwoAxis {
+    if preset != plant_sim::controls::Preset::None && args.model == MachineModel::Classical {
         return Err(format!(
-            "--controls {}: needs --model two-axis (an exciter drives a field winding)",
+            "--controls {}: needs --model two-axis or dyr (an exciter drives a field winding)",
             args.controls
         ));
     }
@@ -367,7 +369,7 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
             "name": gen_.name,
             "bus": gen_.bus,
             "machine_id": gen_.machine_id,
-            "model": if plant.is_two_axis(g) { "two-axis" } else { "classical" },
+            "model": plant.model_of(g),
             "ess_capacity_pu": plant.ess_capacity_pu()[g],
         })).collect::<Vec<_>>(),
         "power_flow": {

@@ -110,6 +110,21 @@ pub struct Generator {
     pub t_q0p_s: Option<f64>,
     /// The case's reactive output QG (a solved case's value, kept when
     /// several machines share a bus; docs/psse.md).
+    /// GENROU's subtransient and saturation data (machine base): X''d =
+    /// X''q, leakage Xl, T''do, T''qo, S(1.0), S(1.2); run with the
+    /// `dyr` machine model.
+    #[serde(default)]
+    pub x_dpp_pu_m: Option<f64>,
+    #[serde(default)]
+    pub x_l_pu_m: Option<f64>,
+    #[serde(default)]
+    pub t_d0pp_s: Option<f64>,
+    #[serde(default)]
+    pub t_q0pp_s: Option<f64>,
+    #[serde(default)]
+    pub s10: Option<f64>,
+    #[serde(default)]
+    pub s12: Option<f64>,
     #[serde(default)]
     pub q_mvar: Option<f64>,
     /// Reactive limits QT, QB: with them the power flow turns the bus
@@ -131,6 +146,17 @@ pub struct TwoAxisPu {
     pub t_q0p_s: f64,
 }
 
+/// GENROU's subtransient data on the system base.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubtransientPu {
+    pub x_pp_pu: f64,
+    pub x_l_pu: f64,
+    pub t_d0pp_s: f64,
+    pub t_q0pp_s: f64,
+    pub s10: f64,
+    pub s12: f64,
+}
+
 /// A generator's dynamic data on the system base.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MachinePu {
@@ -139,6 +165,7 @@ pub struct MachinePu {
     pub ra_pu: f64,
     pub x_dp_pu: f64,
     pub two_axis: Option<TwoAxisPu>,
+    pub subtransient: Option<SubtransientPu>,
 }
 
 impl Generator {
@@ -153,13 +180,62 @@ impl Generator {
             }
             _ => None,
         };
+        let subtransient = match (self.x_dpp_pu_m, self.x_l_pu_m, self.t_d0pp_s, self.t_q0pp_s, self.s10, self.s12) {
+            (Some(xpp), Some(xl), Some(td), Some(tq), Some(s10), Some(s12)) if two_axis.is_some() => {
+                Some(SubtransientPu { x_pp_pu: z(xpp), x_l_pu: z(xl), t_d0pp_s: td, t_q0pp_s: tq, s10, s12 })
+            }
+            _ => None,
+        };
         MachinePu {
             h_s: self.h_s * k,
             d_pu: self.d_pu_m * k,
             ra_pu: z(self.ra_pu_m),
             x_dp_pu: z(self.x_dp_pu_m),
             two_axis,
+            subtransient,
         }
+    }
+
+    /// GENROU's constraints: all of its fields or none, on top of
+    /// two-axis data with T'qo > 0; 0 <= Xl < X'd, X'q and X'' < X'd, X'q;
+    /// 0 < T''do < T'do, 0 < T''qo < T'qo; S(1.0) = S(1.2) = 0 or 0 <= S(1.0) < S(1.2).
+    pub fn check_subtransient(&self) -> std::result::Result<(), String> {
+        let f = [self.x_dpp_pu_m, self.x_l_pu_m, self.t_d0pp_s, self.t_q0pp_s, self.s10, self.s12];
+        let given = f.iter().filter(|v| v.is_some()).count();
+        if given == 0 {
+            return Ok(());
+        }
+        let [Some(xpp), Some(xl), Some(tdpp), Some(tqpp), Some(s10), Some(s12)] = f else {
+            return Err("subtransient data is incomplete: give all of x_dpp_pu_m, x_l_pu_m, t_d0pp_s, t_q0pp_s, s10, s12 or none".into());
+        };
+        let (Some(xqp), Some(tdp), Some(tqp)) = (self.x_qp_pu_m, self.t_d0p_s, self.t_q0p_s) else {
+            return Err("subtransient data needs the two-axis data too".into());
+        };
+        for (k, v) in [("X''", xpp), ("Xl", xl), ("T''do", tdpp), ("T''qo", tqpp), ("S(1.0)", s10), ("S(1.2)", s12)] {
+            if !v.is_finite() {
+                return Err(format!("{k} = {v} is not a number"));
+            }
+        }
+        let xdp = self.x_dp_pu_m;
+        // Xl above X'' is unusual but occurs in published data (NE-39's G2):
+        // accepted, as PSS/E and ANDES do; only the constants' denominators
+        // must stay positive.
+        if !(xl >= 0.0 && xl < xdp && xl < xqp) {
+            return Err(format!("Xl = {xl} must be at least 0 and below X'd = {xdp} and X'q = {xqp}"));
+        }
+        if !(xpp < xdp && xpp < xqp) {
+            return Err(format!("X''d = {xpp} must be below X'd = {xdp} and X'q = {xqp}"));
+        }
+        if !(tdpp > 0.0 && tdpp < tdp) {
+            return Err(format!("T''do = {tdpp} s must be positive and below T'do = {tdp} s"));
+        }
+        if !(tqpp > 0.0 && tqpp < tqp) {
+            return Err(format!("T''qo = {tqpp} s must be positive and below T'qo = {tqp} s"));
+        }
+        if !((s10 == 0.0 && s12 == 0.0) || (s10 >= 0.0 && s12 > s10)) {
+            return Err(format!("saturation S(1.0) = {s10}, S(1.2) = {s12}: need both 0, or 0 <= S(1.0) < S(1.2)"));
+        }
+        Ok(())
     }
 
     fn has_two_axis_fields(&self) -> usize {
@@ -375,6 +451,7 @@ impl Case {
                     ));
                 }
             }
+            g.check_subtransient().map_err(|reason| case_err(&what, reason))?;
         }
         for b in &self.bus {
             let gens = self.generator.iter().filter(|g| g.bus == b.id).count();

@@ -19,6 +19,10 @@ pub enum MachineModel {
     /// Two-axis (E'q, E'd, delta, omega; eqs. 15-22 of the paper), with
     /// saliency x'd != x'q. Generators without two-axis data stay classical.
     TwoAxis,
+    /// Each machine as its data says: PSS/E's GENROU (subtransient circuits
+    /// and saturation) where the case has its data (DYR GENROU records),
+    /// else two-axis, else classical.
+    Dyr,
 }
 
 impl MachineModel {
@@ -26,6 +30,7 @@ impl MachineModel {
         match self {
             MachineModel::Classical => "classical",
             MachineModel::TwoAxis => "two-axis",
+            MachineModel::Dyr => "dyr",
         }
     }
 }
@@ -93,6 +98,44 @@ struct Machine {
     c_pu: f64,
     pm_pu: f64,
     efd_pu: f64,
+    /// The reactance the machine's source sits behind in the network:
+    /// x'd (classical, two-axis) or X'' (GENROU).
+    x_src_pu: f64,
+    genrou: Option<Genrou>,
+}
+
+/// PSS/E GENROU's constants on the system base, and where its two extra
+/// states (E'q, E'd) sit. Its four slots hold delta, omega, E''q, E''d:
+/// the source behind X'' the network sees (docs/models.md, "GENROU").
+#[derive(Debug, Clone, Copy)]
+struct Genrou {
+    xd: f64,
+    xq: f64,
+    xdp: f64,
+    xqp: f64,
+    xl: f64,
+    tdp: f64,
+    tqp: f64,
+    tdpp: f64,
+    tqpp: f64,
+    /// (X''d - Xl)/(X'd - Xl), (X''q - Xl)/(X'q - Xl), (X'd - X''d)/(X'd - Xl)^2,
+    /// (X'q - X''q)/(X'q - Xl)^2, (Xq - Xl)/(Xd - Xl).
+    gd1: f64,
+    gq1: f64,
+    gd2: f64,
+    gq2: f64,
+    gqd: f64,
+    /// Quadratic saturation S(psi'') psi'' = B (psi'' - A)^2 above A.
+    sat_a: f64,
+    sat_b: f64,
+    at: usize,
+}
+
+impl Genrou {
+    /// S(|psi''|), the saturation factor.
+    fn se(&self, psi: f64) -> f64 {
+        if self.sat_b > 0.0 && psi > self.sat_a { self.sat_b * (psi - self.sat_a).powi(2) / psi } else { 0.0 }
+    }
 }
 
 /// A machine's controls with where their states start in the state vector
@@ -267,44 +310,123 @@ impl Plant {
         }
         let mut machines = Vec::with_capacity(m);
         let mut x = vec![0.0; NS * m];
+        let mut extra: Vec<f64> = Vec::new();
         for (g, generator) in case.generator.iter().enumerate() {
             let p = generator.on_system_base(case.base_mva);
             let v = pf.v_pu[gen_bus[g]];
             let i = (pf.s_gen_pu[g] / v).conj();
             let zd = C64::new(p.ra_pu, p.x_dp_pu);
-            let (mach, state) = match (config.model, p.two_axis) {
-                (MachineModel::TwoAxis, Some(t)) => {
-                    let x_qp = if t.t_q0p_s == 0.0 { t.x_q_pu } else { t.x_qp_pu };
-                    let eq_axis = v + C64::new(p.ra_pu, t.x_q_pu) * i;
-                    let delta = eq_axis.arg();
-                    let r = rotor(delta);
-                    let idq = i * r.conj();
-                    let vdq = v * r.conj();
-                    let edp = if t.t_q0p_s == 0.0 { 0.0 } else { vdq.re + p.ra_pu * idq.re - x_qp * idq.im };
-                    let eqp = vdq.im + p.ra_pu * idq.im + p.x_dp_pu * idq.re;
-                    let efd = eqp + (t.x_d_pu - p.x_dp_pu) * idq.re;
-                    let c = x_qp - p.x_dp_pu;
-                    let e_src = C64::new(edp + c * idq.im, eqp) * r;
-                    let pm = (e_src * i.conj()).re;
-                    (
-                        Machine { p, two_axis: true, x_qp_pu: x_qp, c_pu: c, pm_pu: pm, efd_pu: efd },
-                        [delta, 1.0, eqp, edp],
-                    )
-                }
-                _ => {
-                    let e = v + zd * i;
-                    let pm = (e * i.conj()).re;
-                    (
-                        Machine { p, two_axis: false, x_qp_pu: p.x_dp_pu, c_pu: 0.0, pm_pu: pm, efd_pu: 0.0 },
-                        [e.arg(), 1.0, e.norm(), 0.0],
-                    )
-                }
-            };
+            let (mach, state) =
+                match (config.model, p.two_axis, p.subtransient) {
+                    (MachineModel::Dyr, Some(t), Some(sub)) => {
+                        let (sat_a, sat_b) = crate::controls::quadratic_saturation(1.0, sub.s10, 1.2, sub.s12)
+                            .map_err(|e| PlantError::Case {
+                                element: format!("generator {} (GENROU), {}", generator.name, e.field),
+                                reason: e.reason,
+                            })?;
+                        let (xd, xq, xdp, xqp, xpp, xl) =
+                            (t.x_d_pu, t.x_q_pu, p.x_dp_pu, t.x_qp_pu, sub.x_pp_pu, sub.x_l_pu);
+                        let k = Genrou {
+                            xd,
+                            xq,
+                            xdp,
+                            xqp,
+                            xl,
+                            tdp: t.t_d0p_s,
+                            tqp: t.t_q0p_s,
+                            tdpp: sub.t_d0pp_s,
+                            tqpp: sub.t_q0pp_s,
+                            gd1: (xpp - xl) / (xdp - xl),
+                            gq1: (xpp - xl) / (xqp - xl),
+                            gd2: (xdp - xpp) / (xdp - xl).powi(2),
+                            gq2: (xqp - xpp) / (xqp - xl).powi(2),
+                            gqd: (xq - xl) / (xd - xl),
+                            sat_a,
+                            sat_b,
+                            at: NS * m + extra.len(),
+                        };
+                        // The source behind X'' from the power flow; the rotor's
+                        // q axis is along k E'' + j (Xq - X'') I with k = 1 +
+                        // S(|E''|) (Xq - Xl)/(Xd - Xl) (the steady state of the
+                        // q-axis circuits with saturation).
+                        let e_pp = v + C64::new(p.ra_pu, xpp) * i;
+                        let se = k.se(e_pp.norm());
+                        let q_axis = (1.0 + se * k.gqd) * e_pp + C64::new(0.0, xq - xpp) * i;
+                        let delta = q_axis.arg();
+                        let r = rotor(delta);
+                        let idq = i * r.conj();
+                        let edq = e_pp * r.conj();
+                        let (epp_d, epp_q) = (edq.re, edq.im);
+                        let ep_d = (xq - xqp) * idq.im - se * k.gqd * epp_d;
+                        let ep_q = epp_q + (xdp - xpp) * idq.re;
+                        let efd = ep_q + (xd - xdp) * idq.re + se * epp_q;
+                        let pm = (e_pp * i.conj()).re;
+                        extra.extend_from_slice(&[ep_q, ep_d]);
+                        (
+                            Machine {
+                                p,
+                                two_axis: false,
+                                x_qp_pu: xpp,
+                                c_pu: 0.0,
+                                pm_pu: pm,
+                                efd_pu: efd,
+                                x_src_pu: xpp,
+                                genrou: Some(k),
+                            },
+                            [delta, 1.0, epp_q, epp_d],
+                        )
+                    }
+                    (MachineModel::TwoAxis | MachineModel::Dyr, Some(t), _) => {
+                        let x_qp = if t.t_q0p_s == 0.0 { t.x_q_pu } else { t.x_qp_pu };
+                        let eq_axis = v + C64::new(p.ra_pu, t.x_q_pu) * i;
+                        let delta = eq_axis.arg();
+                        let r = rotor(delta);
+                        let idq = i * r.conj();
+                        let vdq = v * r.conj();
+                        let edp = if t.t_q0p_s == 0.0 { 0.0 } else { vdq.re + p.ra_pu * idq.re - x_qp * idq.im };
+                        let eqp = vdq.im + p.ra_pu * idq.im + p.x_dp_pu * idq.re;
+                        let efd = eqp + (t.x_d_pu - p.x_dp_pu) * idq.re;
+                        let c = x_qp - p.x_dp_pu;
+                        let e_src = C64::new(edp + c * idq.im, eqp) * r;
+                        let pm = (e_src * i.conj()).re;
+                        (
+                            Machine {
+                                p,
+                                two_axis: true,
+                                x_qp_pu: x_qp,
+                                c_pu: c,
+                                pm_pu: pm,
+                                efd_pu: efd,
+                                x_src_pu: p.x_dp_pu,
+                                genrou: None,
+                            },
+                            [delta, 1.0, eqp, edp],
+                        )
+                    }
+                    _ => {
+                        let e = v + zd * i;
+                        let pm = (e * i.conj()).re;
+                        (
+                            Machine {
+                                p,
+                                two_axis: false,
+                                x_qp_pu: p.x_dp_pu,
+                                c_pu: 0.0,
+                                pm_pu: pm,
+                                efd_pu: 0.0,
+                                x_src_pu: p.x_dp_pu,
+                                genrou: None,
+                            },
+                            [e.arg(), 1.0, e.norm(), 0.0],
+                        )
+                    }
+                };
             machines.push(mach);
             x[NS * g..NS * g + NS].copy_from_slice(&state);
         }
+        x.extend_from_slice(&extra);
         let ctl = init_controls(case, &config.controls, &machines, &pf, &gen_bus, &mut x)?;
-        let y_gen_pu = machines.iter().map(|mc| C64::new(1.0, 0.0) / C64::new(mc.p.ra_pu, mc.p.x_dp_pu)).collect();
+        let y_gen_pu = machines.iter().map(|mc| C64::new(1.0, 0.0) / C64::new(mc.p.ra_pu, mc.x_src_pu)).collect();
         let net = NetworkModel::new(case, y_load_pu, y_gen_pu, gen_bus);
         let topo = Topology { in_service: vec![true; case.branch.len()], faults: Vec::new() };
         let salient = (0..m).filter(|&g| machines[g].c_pu != 0.0).collect::<Vec<_>>();
@@ -405,6 +527,18 @@ impl Plant {
     pub fn is_two_axis(&self, g: usize) -> bool {
         self.machines[g].two_axis
     }
+
+    /// The model generator g runs: "classical", "two-axis" or "genrou".
+    pub fn model_of(&self, g: usize) -> &'static str {
+        let mc = &self.machines[g];
+        if mc.genrou.is_some() {
+            "genrou"
+        } else if mc.two_axis {
+            "two-axis"
+        } else {
+            "classical"
+        }
+    }
     /// The full state vector, NS slots per machine (delta, omega, E'q, E'd).
     pub fn state(&self) -> &[f64] {
         &self.x
@@ -486,7 +620,7 @@ impl Plant {
             out.pa_pu[g] = pm - self.alg.pe[g];
             out.eqp_pu[g] = s[2];
             out.edp_pu[g] = s[3];
-            let vt = self.alg.e_src[g] - C64::new(mc.p.ra_pu, mc.p.x_dp_pu) * self.alg.i_net[g];
+            let vt = self.alg.e_src[g] - C64::new(mc.p.ra_pu, mc.x_src_pu) * self.alg.i_net[g];
             out.vt_pu[g] = vt.norm();
         }
     }
@@ -615,7 +749,7 @@ impl Plant {
             let efd = match &c.exciter {
                 None => mc.efd_pu,
                 Some((Exciter::Ieeet1(e), at, vref)) => {
-                    let vt = (alg.e_src[g] - C64::new(mc.p.ra_pu, mc.p.x_dp_pu) * alg.i_net[g]).norm();
+                    let vt = (alg.e_src[g] - C64::new(mc.p.ra_pu, mc.x_src_pu) * alg.i_net[g]).norm();
                     let (xs, dxs) = (&x[*at..*at + 4], &mut dx[*at..*at + 4]);
                     e.derivatives(xs, *vref, vt, 0.0, dxs);
                     crate::controls::Ieeet1::efd(xs)
@@ -632,6 +766,27 @@ impl Plant {
             let d = &mut dx[NS * g..NS * g + NS];
             d[0] = self.omega_s * dw;
             d[1] = (pm - alg.pe[g] - mc.p.d_pu * dw + u[g]) / (2.0 * mc.p.h_s);
+            if let Some(k) = &mc.genrou {
+                // GENROU (PSS/E): states E''q, E''d here, E'q, E'd at k.at;
+                // psi_kd and psi_kq follow from them (gd1, gq1 < 1).
+                let (epp_q, epp_d) = (s[2], s[3]);
+                let (ep_q, ep_d) = (x[k.at], x[k.at + 1]);
+                let (id, iq) = (alg.id[g], alg.iq[g]);
+                let psi_kd = (epp_q - k.gd1 * ep_q) / (1.0 - k.gd1);
+                let psi_kq = (epp_d - k.gq1 * ep_d) / (1.0 - k.gq1);
+                let se = k.se(epp_d.hypot(epp_q));
+                let xad_ifd = ep_q + (k.xd - k.xdp) * (k.gd1 * id + k.gd2 * (ep_q - psi_kd)) + se * epp_q;
+                let xaq_i1q = ep_d + (k.xq - k.xqp) * (k.gq2 * (ep_d - psi_kq) - k.gq1 * iq) + se * k.gqd * epp_d;
+                let d_ep_q = (efd - xad_ifd) / k.tdp;
+                let d_ep_d = -xaq_i1q / k.tqp;
+                let d_psi_kd = (ep_q - psi_kd - (k.xdp - k.xl) * id) / k.tdpp;
+                let d_psi_kq = (ep_d - psi_kq + (k.xqp - k.xl) * iq) / k.tqpp;
+                d[2] = k.gd1 * d_ep_q + (1.0 - k.gd1) * d_psi_kd;
+                d[3] = k.gq1 * d_ep_d + (1.0 - k.gq1) * d_psi_kq;
+                dx[k.at] = d_ep_q;
+                dx[k.at + 1] = d_ep_d;
+                continue;
+            }
             match (mc.two_axis, mc.p.two_axis) {
                 (true, Some(t)) => {
                     d[2] = (-s[2] - (t.x_d_pu - mc.p.x_dp_pu) * alg.id[g] + efd) / t.t_d0p_s;
@@ -781,6 +936,10 @@ impl Plant {
             if !v.is_finite() {
                 let (g, quantity) = if i < nm {
                     (i / NS, NAMES[i % NS])
+                } else if let Some(g) =
+                    self.machines.iter().position(|mc| mc.genrou.is_some_and(|k| (k.at..k.at + 2).contains(&i)))
+                {
+                    (g, "GENROU E'q or E'd")
                 } else {
                     let g = self.ctl.iter().position(|c| c.owns(i)).unwrap_or(0);
                     (g, "a control state")
@@ -1008,7 +1167,7 @@ fn init_controls(
             return Err(bad(g, exc.name(), "record", "a second exciter for the same machine".into()));
         }
         exc.validate().map_err(|e| bad(g, exc.name(), e.field, e.reason))?;
-        if !machines[g].two_axis {
+        if !machines[g].two_axis && machines[g].genrou.is_none() {
             return Err(bad(
                 g,
                 exc.name(),

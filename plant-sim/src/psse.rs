@@ -351,6 +351,12 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
                 x_qp_pu_m: None,
                 t_d0p_s: None,
                 t_q0p_s: None,
+                x_dpp_pu_m: None,
+                x_l_pu_m: None,
+                t_d0pp_s: None,
+                t_q0pp_s: None,
+                s10: None,
+                s12: None,
                 q_mvar: Some(rd.num(r, 3, "QG")?),
                 q_max_mvar: Some(rd.num(r, 4, "QT")?),
                 q_min_mvar: Some(rd.num(r, 5, "QB")?),
@@ -581,6 +587,7 @@ fn read_dyr(
         return Err(rd.err(r.line, "record is not terminated by '/' before the end of the file"));
     }
     let mut unknown: BTreeMap<String, usize> = BTreeMap::new();
+    let mut genrou = 0;
     let mut two_axis = 0;
     let mut saturation = 0;
     let mut seen: HashMap<(u32, String), usize> = HashMap::new();
@@ -703,10 +710,14 @@ fn read_dyr(
                 g.x_q_pu_m = Some(p(10, "Xq")?);
                 g.x_dp_pu_m = p(11, "X'd")?;
                 g.x_qp_pu_m = Some(p(12, "X'q")?);
-                if p(15, "S(1.0)")? != 0.0 || p(16, "S(1.2)")? != 0.0 {
-                    saturation += 1;
-                }
-                two_axis += 1;
+                g.t_d0pp_s = Some(p(4, "T''do")?);
+                g.t_q0pp_s = Some(p(6, "T''qo")?);
+                g.x_dpp_pu_m = Some(p(13, "X''d")?);
+                g.x_l_pu_m = Some(p(14, "Xl")?);
+                g.s10 = Some(p(15, "S(1.0)")?);
+                g.s12 = Some(p(16, "S(1.2)")?);
+                g.check_subtransient().map_err(|why| rd.err(r.line, format!("GENROU at bus {bus}: {why}")))?;
+                genrou += 1;
             }
             _ => {
                 g.t_d0p_s = Some(p(3, "T'do")?);
@@ -728,9 +739,14 @@ fn read_dyr(
             return Err(rd.err(r.line, format!("{model} at bus {bus}: H = 0; a machine needs inertia")));
         }
     }
+    if genrou > 0 {
+        warnings.push(format!(
+            "{file}: {genrou} GENROU machine(s) run as PSS/E's GENROU with --model dyr (model = \"dyr\"), as the two-axis model with --model two-axis"
+        ));
+    }
     if two_axis > 0 {
         warnings.push(format!(
-            "{file}: {two_axis} GENROU/GENSAL machine(s) run as the two-axis model: subtransient data (T''do, T''qo, X''d, Xl) dropped{}",
+            "{file}: {two_axis} GENSAL machine(s) run as the two-axis model: subtransient data (T''do, T''qo, X''d, Xl) dropped{}",
             if saturation > 0 { format!(", saturation of {saturation} machine(s) ignored") } else { String::new() }
         ));
     }

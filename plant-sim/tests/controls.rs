@@ -108,3 +108,34 @@ fn bad_control_data_is_refused_by_name() {
     let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
     assert!(e.contains("initial mechanical power"), "{e}");
 }
+
+/// GENROU (`MachineModel::Dyr` on DYR GENROU records), with and without
+/// saturation, with and without the NE-39 exciters and governors: a flat
+/// start stays flat for 10 s and every initial derivative is at the power
+/// flow's residual.
+#[test]
+fn genrou_flat_start_stays_flat() {
+    use plant_sim::psse::read_case;
+    let raw = include_str!("data/ne39.raw");
+    let plain = include_str!("data/ne39_genrou.dyr");
+    // S(1.0) = 0.1, S(1.2) = 0.4 on every GENROU record (fields 16, 17).
+    let saturated = plain.replace(" 0.0 0.0 /", " 0.1 0.4 /");
+    assert_ne!(plain, saturated);
+    for (dyr, preset) in [(plain, Preset::None), (saturated.as_str(), Preset::None), (saturated.as_str(), Preset::Ne39)]
+    {
+        let (case, _) = read_case(raw, "ne39.raw", dyr, "g.dyr").unwrap();
+        let cfg = PlantConfig { model: MachineModel::Dyr, controls: preset.controls(&case), ..Default::default() };
+        let mut plant = Plant::new(&case, cfg, vec![]).unwrap();
+        assert_eq!((0..10).filter(|&g| plant.model_of(g) == "genrou").count(), 9, "G10 is GENSAL: two-axis");
+        let dx = plant.derivatives();
+        let worst = dx.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        assert!(worst < 1e-7, "{preset:?}: largest initial derivative {worst}");
+        let u = vec![0.0; 10];
+        let mut max_dev = 0.0_f64;
+        for _ in 0..10_000 {
+            plant.step(&u).unwrap();
+            max_dev = plant.measurements().omega_pu.iter().fold(max_dev, |a, w| a.max((w - 1.0).abs()));
+        }
+        assert!(max_dev < 1e-8, "{preset:?}: speed deviation {max_dev}");
+    }
+}

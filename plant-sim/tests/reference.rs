@@ -111,3 +111,62 @@ fn raw_genrou_equals_built_in_two_axis() {
         assert!((a.edp_pu[g] - b.edp_pu[g]).abs() < 1e-9, "G{}", g + 1);
     }
 }
+
+/// GENROU machines with saturation, IEEET1 exciters and TGOV1 governors
+/// (the case reference/andes_controls.py writes: ne39.raw +
+/// ne39_controls.dyr, G10 classical) through Table II fault 1 for 10 s,
+/// against ANDES 2.0.0 at 0.25 ms (andes_ne39_controls.csv). The bar is
+/// 1e-3 rad and 1e-4 pu; measured: docs/verification.md.
+#[test]
+fn genrou_with_exciters_and_governors_matches_andes() {
+    use plant_sim::controls::Preset;
+    let (case, _) = read_case(
+        include_str!("data/ne39.raw"),
+        "ne39.raw",
+        include_str!("data/ne39_controls.dyr"),
+        "ne39_controls.dyr",
+    )
+    .unwrap();
+    let path = format!("{}/tests/data/andes_ne39_controls.csv", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let tick_s = 1e-3;
+    let events = FaultSpec::table_ii(1).unwrap().events(&case, tick_s).unwrap();
+    let controls = Preset::Dyr.controls_checked(&case).unwrap();
+    assert_eq!((controls.exciters.len(), controls.governors.len()), (8, 10));
+    let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, controls, ..Default::default() };
+    let mut plant = Plant::new(&case, cfg, events).unwrap();
+    assert_eq!((0..10).filter(|&g| plant.model_of(g) == "genrou").count(), 9);
+    let u = vec![0.0; 10];
+    let (mut worst_d, mut worst_w) = ((0.0_f64, 0.0, 0), (0.0_f64, 0.0, 0));
+    for line in text.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let k = (v[0] / tick_s).round() as u64;
+        while plant.tick() < k {
+            plant.step(&u).unwrap();
+        }
+        let m = plant.measurements();
+        for g in 1..10 {
+            let d = ((m.delta_rad[g] - m.delta_rad[0]) - (v[1 + g] - v[1])).abs();
+            if d > worst_d.0 {
+                worst_d = (d, v[0], g);
+            }
+        }
+        for g in 0..10 {
+            let d = (m.omega_pu[g] - v[11 + g]).abs();
+            if d > worst_w.0 {
+                worst_w = (d, v[0], g);
+            }
+        }
+    }
+    eprintln!(
+        "GENROU + IEEET1 + TGOV1 vs ANDES: angle differences within {:.2e} rad (G{} at {} s), speeds within {:.2e} pu (G{} at {} s)",
+        worst_d.0,
+        worst_d.2 + 1,
+        worst_d.1,
+        worst_w.0,
+        worst_w.2 + 1,
+        worst_w.1
+    );
+    assert!(worst_d.0 < 1e-3, "angle difference off by {:.3e} rad (G{} at {} s)", worst_d.0, worst_d.2 + 1, worst_d.1);
+    assert!(worst_w.0 < 1e-4, "speed off by {:.3e} pu (G{} at {} s)", worst_w.0, worst_w.2 + 1, worst_w.1);
+}

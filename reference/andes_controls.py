@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""Reference trajectories of NE-39 with PSS/E GENROU machines, IEEET1
+exciters and TGOV1 governors from ANDES (an independent simulator), for
+plant-sim's GENROU and controls tests.
+
+Pinned: andes==2.0.0 (PyPI). Not run by CI; CI compares against the CSV
+this writes (reference/README.md).
+
+    python3 -m venv /tmp/andes-venv && /tmp/andes-venv/bin/pip install andes==2.0.0
+    /tmp/andes-venv/bin/python reference/andes_controls.py
+
+Writes plant-sim/tests/data/ne39_controls.dyr (the case, also read by the
+Rust test) and plant-sim/tests/data/andes_ne39_controls.csv.
+
+The case: plant-sim/tests/data/ne39.raw; G1..G9 GENROU as in
+ne39_genrou.dyr but with saturation S(1.0) = 0.05, S(1.2) = 0.3 (ANDES
+replaces S(1.2) = 0 by 1, so zero saturation cannot be compared); G10
+GENCLS (ANDES has no GENSAL); IEEET1 on G2..G9 with NE-39's DC1 data
+(plant_sim::controls::ne39_ieeet1) and TR = 0.02 s; TGOV1 on all ten
+with plant_sim::controls::NE39_TGOV1. Table II fault 1 (bus 17, 0 + j1e-4
+pu, 0.5 s to 0.6 s, line 17-18 tripped at 0.6 s), 10 s.
+Integration as reference/andes_ne39.py (trapezoid, fixed step, honest
+Newton, events re-stored with eps = 1e-7), at 0.25 ms.
+Output: t_s, delta_rad_G1..G10, omega_pu_G1..G10 every 10 ms.
+"""
+import pathlib
+import re
+
+import andes
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+DATA = ROOT / "plant-sim/tests/data"
+GEN_BUS = [39, 31, 32, 33, 34, 35, 36, 37, 38, 30]
+T_END, SAMPLE, TSTEP = 10.0, 0.01, 2.5e-4
+# bus: KA, TA, VRMAX, VRMIN, KE, TE, E1, SE1, E2, SE2, KF, TF (controls.rs ne39_ieeet1)
+IEEET1 = {
+    31: (6.2, 0.05, 5.0, -5.0, 0.63, 0.41, 3.0, 0.66, 4.0, 0.88, 0.06, 0.5),
+    32: (5.0, 0.06, 5.0, -5.0, -0.02, 0.5, 3.0, 0.13, 4.0, 0.34, 0.08, 1.0),
+    33: (5.0, 0.06, 5.0, -5.0, -0.05, 0.5, 3.0, 0.08, 4.0, 0.31, 0.08, 1.0),
+    34: (40.0, 0.02, 10.0, -10.0, -0.04, 0.785, 3.0, 0.03, 4.0, 0.91, 0.03, 1.0),
+    35: (5.0, 0.02, 5.0, -5.0, 1.0, 0.471, 3.0, 0.08, 4.0, 0.25, 0.08, 1.25),
+    36: (40.0, 0.02, 6.5, -6.5, 1.0, 0.73, 3.0, 0.03, 4.0, 0.74, 0.03, 1.0),
+    37: (5.0, 0.02, 5.0, -5.0, -0.05, 0.528, 3.0, 0.09, 4.0, 0.28, 0.09, 1.26),
+    38: (40.0, 0.02, 10.5, -10.5, 1.0, 1.4, 3.0, 0.03, 4.0, 0.85, 0.03, 1.0),
+}
+TGOV1 = (0.05, 0.5, 1.5, 0.0, 1.0, 5.0, 0.0)  # R, T1, VMAX, VMIN, T2, T3, Dt (NE39_TGOV1)
+
+
+def write_dyr():
+    src = (DATA / "ne39_genrou.dyr").read_text()
+    records = re.findall(r"[^/]*/", src)
+    out = []
+    for rec in records:
+        rec = rec.strip()
+        if "'GENSAL'" in rec:
+            # G10: GENCLS with its H (field 7 of GENSAL: BUS MODEL ID T'do T''do T''qo H ...).
+            f = rec.replace("/", "").split()
+            out.append(f"{f[0]} 'GENCLS' {f[2]} {f[6]} 0.0 /")
+        else:
+            out.append(re.sub(r"0\.0 0\.0 /$", "0.05 0.3 /", rec))
+    for bus, (ka, ta, vrmax, vrmin, ke, te, e1, se1, e2, se2, kf, tf) in IEEET1.items():
+        out.append(f"{bus} 'IEEET1' 1 0.02 {ka} {ta} {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
+    for bus in GEN_BUS:
+        out.append(f"{bus} 'TGOV1' 1 " + " ".join(str(v) for v in TGOV1) + " /")
+    path = DATA / "ne39_controls.dyr"
+    path.write_text("\n".join(out) + "\n")
+    print("wrote", path)
+    return path
+
+
+def run(dyr):
+    ss = andes.load(
+        str(DATA / "ne39.raw"), addfile=str(dyr), setup=False, no_output=True, default_config=True,
+        config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0", "PQ.q2z=1",
+                       "PFlow.tol=1e-10", "TDS.method=trapezoid", f"TDS.tstep={TSTEP}", "TDS.fixt=1",
+                       "TDS.shrinkt=0", "TDS.tol=1e-8", "TDS.honest=1", "TDS.criteria=0"])
+    ss.add("Fault", {"bus": 17, "tf": 0.5, "tc": 0.6, "rf": 0.0, "xf": 1e-4})
+    lines = [i for i, b1, b2 in zip(ss.Line.idx.v, ss.Line.bus1.v, ss.Line.bus2.v) if {b1, b2} == {17, 18}]
+    assert len(lines) == 1, lines
+    ss.add("Toggle", {"model": "Line", "dev": lines[0], "t": 0.6})
+    ss.setup()
+    assert ss.GENROU.n == 9 and ss.GENCLS.n == 1 and ss.IEEET1.n == 8 and ss.TGOV1.n == 10
+    ss.PFlow.run()
+    assert ss.PFlow.converged
+    ss.TDS.config.tf = T_END
+    ss.TDS.init()
+    ss.switch_dict.clear()
+    ss.store_switch_times(ss.exist.pflow_tds, eps=1e-7)
+    ss.TDS.run()
+    t = np.array(ss.dae.ts.t)
+    cols_d, cols_w = [], []
+    for b in GEN_BUS:
+        for model in (ss.GENROU, ss.GENCLS):
+            buses = list(model.bus.v)
+            if b in buses:
+                k = buses.index(b)
+                cols_d.append(ss.dae.ts.x[:, model.delta.a[k]])
+                cols_w.append(ss.dae.ts.x[:, model.omega.a[k]])
+    grid = np.round(np.arange(SAMPLE, T_END + SAMPLE / 2, SAMPLE), 9)
+    out = DATA / "andes_ne39_controls.csv"
+    with out.open("w") as fh:
+        fh.write("t_s," + ",".join(f"delta_rad_G{k + 1}" for k in range(10)) + ","
+                 + ",".join(f"omega_pu_G{k + 1}" for k in range(10)) + "\n")
+        vals = [np.interp(grid, t, c) for c in cols_d + cols_w]
+        for i, tg in enumerate(grid):
+            fh.write(f"{tg:.3f}," + ",".join(f"{v[i]:.10f}" for v in vals) + "\n")
+    print("wrote", out)
+
+
+if __name__ == "__main__":
+    run(write_dyr())
