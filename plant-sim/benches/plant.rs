@@ -120,6 +120,51 @@ fn main() {
             "", "", m.steps, m.rhs, m.factorizations, m.saliency_iterations, t_base, t_end
         );
     }
+    // Machine models and controls on NE-39 (the RAW/DYR fixtures of the
+    // ANDES comparison), next to the two-axis run without controls in the
+    // same process: what subtransient circuits and controller states cost.
+    if filter.as_deref().is_none_or(|f| "controls".contains(f)) {
+        use plant_sim::controls::Preset;
+        let raw = include_str!("../tests/data/ne39.raw");
+        let (genrou, _) =
+            plant_sim::psse::read_case(raw, "ne39.raw", include_str!("../tests/data/ne39_controls.dyr"), "c.dyr")
+                .expect("fixture");
+        let rows: [(&str, &Case, MachineModel, Preset); 5] = [
+            ("two-axis (baseline)", &ne39, MachineModel::TwoAxis, Preset::None),
+            ("two-axis + DC1 + TGOV1", &ne39, MachineModel::TwoAxis, Preset::Ne39),
+            ("GENROU, no controls", &genrou, MachineModel::Dyr, Preset::None),
+            ("GENROU + IEEET1 + TGOV1", &genrou, MachineModel::Dyr, Preset::Dyr),
+            ("GENROU + TGOV1 only", &genrou, MachineModel::Dyr, Preset::Ne39Governors),
+        ];
+        println!("NE-39, 5 s at 1 ms through Table II fault 1, machine models and controls (best of 20):");
+        println!("  {:<26} {:>7} {:>9} {:>11} {:>14}", "plant", "states", "run ms", "steps/s", "vs baseline");
+        let mut base_ms = None;
+        for (label, case, model, preset) in rows {
+            let mut best_s = f64::INFINITY;
+            let mut states = 0;
+            for _ in 0..20 {
+                let tick_s = 1e-3;
+                let events = FaultSpec::table_ii(1).unwrap().events(case, tick_s).unwrap();
+                let cfg = PlantConfig {
+                    model,
+                    tick_s,
+                    controls: preset.controls_checked(case).unwrap(),
+                    ..Default::default()
+                };
+                let mut plant = Plant::new(case, cfg, events).unwrap();
+                states = plant.state().len();
+                let u = vec![0.0; plant.n_generators()];
+                let t = Instant::now();
+                for _ in 0..5000 {
+                    plant.step(&u).unwrap();
+                }
+                best_s = best_s.min(t.elapsed().as_secs_f64());
+            }
+            let ms = best_s * 1e3;
+            let base = *base_ms.get_or_insert(ms);
+            println!("  {label:<26} {states:>7} {ms:>9.2} {:>11.0} {:>13.2}x", 5000.0 / best_s, ms / base);
+        }
+    }
     // Fill-reducing ordering and set-up on large networks (tied NE-39
     // copies), next to the former scan ordering where it finishes in time.
     if filter.as_deref().is_none_or(|f| "ordering".contains(f)) {
