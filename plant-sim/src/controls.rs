@@ -12,17 +12,18 @@
 pub struct Controls {
     pub exciters: Vec<(usize, Exciter)>,
     pub governors: Vec<(usize, Governor)>,
+    pub stabilizers: Vec<(usize, Stabilizer)>,
 }
 
 impl Default for Controls {
     fn default() -> Self {
-        Controls { exciters: Vec::new(), governors: Vec::new() }
+        Controls { exciters: Vec::new(), governors: Vec::new(), stabilizers: Vec::new() }
     }
 }
 
 impl Controls {
     pub fn is_empty(&self) -> bool {
-        self.exciters.is_empty() && self.governors.is_empty()
+        self.exciters.is_empty() && self.governors.is_empty() && self.stabilizers.is_empty()
     }
 }
 
@@ -30,6 +31,44 @@ impl Controls {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Exciter {
     Ieeet1(Ieeet1),
+    Sexs(Sexs),
+}
+
+/// A power system stabilizer (its output Vs enters the exciter's summing point).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stabilizer {
+    Ieeest(Ieeest),
+}
+
+/// PSS/E SEXS, simplified excitation system: lead-lag (1 + s TA)/(1 + s TB)
+/// (given as TA/TB and TB) on Vref - Vt + Vs, then K/(1 + s TE) with
+/// non-windup limits EMIN..EMAX (algebraic and clamped when TE = 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sexs {
+    pub ta_tb: f64,
+    pub tb_s: f64,
+    pub k_pu: f64,
+    pub te_s: f64,
+    pub emin_pu: f64,
+    pub emax_pu: f64,
+}
+
+/// PSS/E IEEEST stabilizer: input by MODE (1 speed deviation, 3 electrical
+/// power on MBASE, 4 accelerating power Pm - Pe on MBASE, 5 terminal
+/// voltage), filter (1 + A5 s + A6 s^2)/((1 + A1 s + A2 s^2)(1 + A3 s + A4 s^2)),
+/// lead-lags (1 + s T1)/(1 + s T2), (1 + s T3)/(1 + s T4), KS s T5/(1 + s T6)
+/// (1/(1 + s T6) when T5 = 0), output limited to LSMIN..LSMAX and cut to 0
+/// when Vt leaves VCL..VCU (a bound of 0 is not used).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ieeest {
+    pub mode: u8,
+    pub a: [f64; 6],
+    pub t_s: [f64; 6],
+    pub ks: f64,
+    pub lsmax: f64,
+    pub lsmin: f64,
+    pub vcu: f64,
+    pub vcl: f64,
 }
 
 /// A turbine-governor.
@@ -231,17 +270,209 @@ impl Exciter {
     pub fn name(&self) -> &'static str {
         match self {
             Exciter::Ieeet1(_) => "IEEET1",
+            Exciter::Sexs(_) => "SEXS",
         }
     }
     pub fn n_states(&self) -> usize {
         match self {
             Exciter::Ieeet1(_) => Ieeet1::STATES,
+            Exciter::Sexs(_) => Sexs::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
         match self {
             Exciter::Ieeet1(p) => p.validate(),
+            Exciter::Sexs(p) => p.validate(),
         }
+    }
+    /// Its states and Vref for field voltage `efd0`, terminal voltage `vt0`
+    /// and stabilizer signal `vs0` at the initial point.
+    pub fn init(&self, efd0: f64, vt0: f64, vs0: f64) -> Result<(Vec<f64>, f64), ControlError> {
+        match self {
+            Exciter::Ieeet1(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
+            Exciter::Sexs(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
+        }
+    }
+    /// Field voltage from the states (and, for an algebraic output stage,
+    /// the present inputs).
+    pub fn efd(&self, s: &[f64], vref: f64, vt: f64, vs: f64) -> f64 {
+        match self {
+            Exciter::Ieeet1(_) => Ieeet1::efd(s),
+            Exciter::Sexs(p) => p.efd(s, vref, vt, vs),
+        }
+    }
+    pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
+        match self {
+            Exciter::Ieeet1(p) => p.derivatives(s, vref, vt, vs, d),
+            Exciter::Sexs(p) => p.derivatives(s, vref, vt, vs, d),
+        }
+    }
+}
+
+impl Stabilizer {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Stabilizer::Ieeest(_) => "IEEEST",
+        }
+    }
+    pub fn n_states(&self) -> usize {
+        match self {
+            Stabilizer::Ieeest(_) => Ieeest::STATES,
+        }
+    }
+    pub fn validate(&self) -> Result<(), ControlError> {
+        match self {
+            Stabilizer::Ieeest(p) => p.validate(),
+        }
+    }
+}
+
+impl Sexs {
+    pub const STATES: usize = 2;
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let p = self;
+        finite(&[
+            ("TA/TB", p.ta_tb),
+            ("TB", p.tb_s),
+            ("K", p.k_pu),
+            ("TE", p.te_s),
+            ("EMIN", p.emin_pu),
+            ("EMAX", p.emax_pu),
+        ])?;
+        need(p.ta_tb >= 0.0, "TA/TB", || format!("{} must not be negative", p.ta_tb))?;
+        need(p.tb_s > 0.0, "TB", || format!("{} s must be positive", p.tb_s))?;
+        need(p.k_pu > 0.0, "K", || format!("{} must be positive", p.k_pu))?;
+        need(p.te_s >= 0.0, "TE", || format!("{} s must not be negative", p.te_s))?;
+        need(p.emax_pu > p.emin_pu, "EMAX", || format!("EMAX {} must exceed EMIN {}", p.emax_pu, p.emin_pu))?;
+        Ok(())
+    }
+
+    /// States [lead-lag, Efd] and Vref (without a stabilizer signal).
+    pub fn init(&self, efd0: f64, vt0: f64) -> Result<([f64; 2], f64), ControlError> {
+        need((self.emin_pu..=self.emax_pu).contains(&efd0), "EMAX/EMIN", || {
+            format!("the initial field voltage {efd0:.4} pu is outside EMIN..EMAX = {}..{}", self.emin_pu, self.emax_pu)
+        })?;
+        let e0 = efd0 / self.k_pu;
+        Ok(([e0, efd0], vt0 + e0))
+    }
+
+    fn lead_lag(&self, s: &[f64], e: f64) -> (f64, f64) {
+        let dx = (e - s[0]) / self.tb_s;
+        (s[0] + self.ta_tb * self.tb_s * dx, dx)
+    }
+
+    /// With TE = 0 the output stage is algebraic: Efd = K y limited.
+    pub fn efd(&self, s: &[f64], vref: f64, vt: f64, vs: f64) -> f64 {
+        if self.te_s > 0.0 {
+            s[1].clamp(self.emin_pu, self.emax_pu)
+        } else {
+            (self.k_pu * self.lead_lag(s, vref - vt + vs).0).clamp(self.emin_pu, self.emax_pu)
+        }
+    }
+
+    pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
+        let (y, dx) = self.lead_lag(s, vref - vt + vs);
+        d[0] = dx;
+        // With TE = 0 the second state is unused (the output is algebraic).
+        d[1] = if self.te_s > 0.0 {
+            non_windup(s[1], (self.k_pu * y - s[1]) / self.te_s, self.emin_pu, self.emax_pu)
+        } else {
+            0.0
+        };
+    }
+}
+
+impl Ieeest {
+    pub const STATES: usize = 7;
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let p = self;
+        need(matches!(p.mode, 1 | 3 | 4 | 5), "MODE", || match p.mode {
+            2 | 6 => format!("input {} (bus frequency / voltage derivative) is not modelled: use 1, 3, 4 or 5", p.mode),
+            m => format!("{m} is not an IEEEST input (1 to 6)"),
+        })?;
+        const A: [&str; 6] = ["A1", "A2", "A3", "A4", "A5", "A6"];
+        const T: [&str; 6] = ["T1", "T2", "T3", "T4", "T5", "T6"];
+        for (i, &v) in p.a.iter().enumerate() {
+            finite(&[(A[i], v)])?;
+            need(v >= 0.0, A[i], || format!("{v} must not be negative"))?;
+        }
+        for (i, &v) in p.t_s.iter().enumerate() {
+            finite(&[(T[i], v)])?;
+            need(v >= 0.0, T[i], || format!("{v} s must not be negative"))?;
+        }
+        finite(&[("KS", p.ks), ("LSMAX", p.lsmax), ("LSMIN", p.lsmin), ("VCU", p.vcu), ("VCL", p.vcl)])?;
+        let [a1, a2, a3, a4, a5, a6] = p.a;
+        let [t1, t2, t3, t4, t5, t6] = p.t_s;
+        need(a2 > 0.0 || a1 >= 0.0, "A1", String::new)?;
+        need(a4 > 0.0 || a6 == 0.0, "A6", || "A6 > 0 needs A4 > 0 (the filter would be improper)".into())?;
+        need(a3 > 0.0 || a4 > 0.0 || a5 == 0.0, "A5", || {
+            "A5 > 0 needs A3 or A4 > 0 (the filter would be improper)".into()
+        })?;
+        need(t2 > 0.0 || t1 == 0.0, "T1", || "T1 > 0 needs T2 > 0 (the lead-lag would be improper)".into())?;
+        need(t4 > 0.0 || t3 == 0.0, "T3", || "T3 > 0 needs T4 > 0 (the lead-lag would be improper)".into())?;
+        need(t6 > 0.0 || t5 == 0.0, "T6", || "T6 must be positive when T5 > 0 (a pure derivative)".into())?;
+        need(p.lsmax > p.lsmin, "LSMAX", || format!("LSMAX {} must exceed LSMIN {}", p.lsmax, p.lsmin))?;
+        Ok(())
+    }
+
+    /// States at steady state for input `u0`.
+    pub fn init(&self, u0: f64) -> [f64; 7] {
+        [u0, 0.0, u0, 0.0, u0, u0, self.ks * u0]
+    }
+
+    /// The output Vs for input `u` and terminal voltage `vt`, and (when
+    /// `d` is given) the states' derivatives.
+    pub fn eval(&self, s: &[f64], u: f64, vt: f64, d: Option<&mut [f64]>) -> f64 {
+        let [a1, a2, a3, a4, a5, a6] = self.a;
+        let [t1, t2, t3, t4, t5, t6] = self.t_s;
+        let mut dd = [0.0; 7];
+        // 1 / (1 + A1 s + A2 s^2)
+        let y1 = if a2 > 0.0 {
+            dd[0] = s[1];
+            dd[1] = (u - a1 * s[1] - s[0]) / a2;
+            s[0]
+        } else if a1 > 0.0 {
+            dd[0] = (u - s[0]) / a1;
+            s[0]
+        } else {
+            u
+        };
+        // (1 + A5 s + A6 s^2) / (1 + A3 s + A4 s^2)
+        let y2 = if a4 > 0.0 {
+            let zdd = (y1 - a3 * s[3] - s[2]) / a4;
+            dd[2] = s[3];
+            dd[3] = zdd;
+            s[2] + a5 * s[3] + a6 * zdd
+        } else if a3 > 0.0 {
+            dd[2] = (y1 - s[2]) / a3;
+            s[2] + a5 * dd[2]
+        } else {
+            y1
+        };
+        let lead_lag = |x: f64, u: f64, tn: f64, td: f64, dx: &mut f64| {
+            if td > 0.0 {
+                *dx = (u - x) / td;
+                x + tn * *dx
+            } else {
+                u
+            }
+        };
+        let y3 = lead_lag(s[4], y2, t1, t2, &mut dd[4]);
+        let y4 = lead_lag(s[5], y3, t3, t4, &mut dd[5]);
+        let v = self.ks * y4;
+        let y5 = if t6 > 0.0 {
+            dd[6] = (v - s[6]) / t6;
+            if t5 > 0.0 { t5 * dd[6] } else { s[6] }
+        } else {
+            v
+        };
+        if let Some(d) = d {
+            d[..7].copy_from_slice(&dd);
+        }
+        let cut = (self.vcu > 0.0 && vt > self.vcu) || (self.vcl > 0.0 && vt < self.vcl);
+        if cut { 0.0 } else { y5.clamp(self.lsmin, self.lsmax) }
     }
 }
 
@@ -455,6 +686,132 @@ mod tests {
             max_err = max_err.max((g.pm(&s, dw) - want).abs());
         }
         assert!(max_err < 1e-9, "{max_err}");
+    }
+
+    /// Integrate `f` (d = f(x)) with RK4 for `steps` of `h`.
+    fn rk4<const N: usize>(x: &mut [f64; N], h: f64, steps: usize, f: impl Fn(&[f64; N]) -> [f64; N]) {
+        for _ in 0..steps {
+            let k1 = f(x);
+            let mut y = *x;
+            for i in 0..N {
+                y[i] = x[i] + 0.5 * h * k1[i];
+            }
+            let k2 = f(&y);
+            for i in 0..N {
+                y[i] = x[i] + 0.5 * h * k2[i];
+            }
+            let k3 = f(&y);
+            for i in 0..N {
+                y[i] = x[i] + h * k3[i];
+            }
+            let k4 = f(&y);
+            for i in 0..N {
+                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+    }
+
+    /// SEXS against its transfer function: a step dv of Vref (Vt held)
+    /// gives Efd(t) = Efd0 + K dv (1 - cb e^{-t/TB} - ce e^{-t/TE}), the
+    /// step response of K (1 + s TA)/((1 + s TB)(1 + s TE)) by partial
+    /// fractions; checked at every step over 5 s.
+    #[test]
+    fn sexs_step_response_matches_its_transfer_function() {
+        let e = Sexs { ta_tb: 0.1, tb_s: 10.0, k_pu: 100.0, te_s: 0.05, emin_pu: -50.0, emax_pu: 50.0 };
+        e.validate().unwrap();
+        let (s0, vref) = e.init(2.0, 1.0).unwrap();
+        let mut s = s0;
+        let dv = 0.001;
+        let (ta, tb, te, k) = (e.ta_tb * e.tb_s, e.tb_s, e.te_s, e.k_pu);
+        // Partial fractions of (1 + s TA) / (s (1 + s TB)(1 + s TE)).
+        let cb = (tb - ta) / (tb - te);
+        let ce = (te - ta) / (te - tb);
+        let h = 1e-4;
+        let mut worst = 0.0_f64;
+        for step in 1..=50_000 {
+            rk4(&mut s, h, 1, |x| {
+                let mut d = [0.0; 2];
+                e.derivatives(x, vref + dv, 1.0, 0.0, &mut d);
+                d
+            });
+            let t = step as f64 * h;
+            let want = 2.0 + k * dv * (1.0 - cb * (-t / tb).exp() - ce * (-t / te).exp());
+            worst = worst.max((e.efd(&s, vref + dv, 1.0, 0.0) - want).abs());
+        }
+        assert!(worst < 1e-9, "{worst}");
+        // Limits: a large step stops at EMAX, and the output leaves the
+        // limit as soon as its input turns (non-windup: nothing to unwind).
+        let mut s = s0;
+        rk4(&mut s, h, 20_000, |x| {
+            let mut d = [0.0; 2];
+            e.derivatives(x, vref + 5.0, 1.0, 0.0, &mut d);
+            d
+        });
+        assert_eq!(e.efd(&s, vref + 5.0, 1.0, 0.0), 50.0);
+        let mut d = [0.0; 2];
+        e.derivatives(&s, vref - 5.0, 1.0, 0.0, &mut d);
+        assert!(d[1] < 0.0, "non-windup: leaves the limit at once");
+    }
+
+    /// IEEEST against its transfer function with the lead-lags and the
+    /// washout (A = 0): the step response of
+    /// KS s T5 (1 + s T1)(1 + s T3)/((1 + s T2)(1 + s T4)(1 + s T6)) by
+    /// partial fractions, at every step over 3 s; then the output limits,
+    /// the voltage cut-off and refused data.
+    #[test]
+    fn ieeest_step_response_matches_its_transfer_function() {
+        let p = Ieeest {
+            mode: 1,
+            a: [0.0; 6],
+            t_s: [0.5, 0.1, 0.3, 0.05, 2.0, 2.0],
+            ks: 10.0,
+            lsmax: 1e3,
+            lsmin: -1e3,
+            vcu: 0.0,
+            vcl: 0.0,
+        };
+        p.validate().unwrap();
+        let mut s = p.init(0.0);
+        let du = 0.001;
+        let [t1, t2, t3, t4, t5, t6] = p.t_s;
+        // Y(s)/U(s) = KS T5 s (1+sT1)(1+sT3) / ((1+sT2)(1+sT4)(1+sT6)); step
+        // response = KS T5 sum over poles p_i = -1/T_i of residues.
+        let poles = [(t2, 1.0 / t2), (t4, 1.0 / t4), (t6, 1.0 / t6)];
+        let num = |x: f64| p.ks * t5 * (1.0 + x * t1) * (1.0 + x * t3);
+        let want = |t: f64| -> f64 {
+            poles
+                .iter()
+                .map(|&(ti, ai)| {
+                    let x = -ai;
+                    let den: f64 = poles.iter().filter(|q| q.0 != ti).map(|&(tj, _)| 1.0 + x * tj).product();
+                    num(x) / (den * ti) * (-ai * t).exp()
+                })
+                .sum::<f64>()
+                * du
+        };
+        let h = 1e-4;
+        let mut worst = 0.0_f64;
+        for step in 1..=30_000 {
+            rk4(&mut s, h, 1, |x| {
+                let mut d = [0.0; 7];
+                p.eval(x, du, 1.0, Some(&mut d));
+                d
+            });
+            let t = step as f64 * h;
+            worst = worst.max((p.eval(&s, du, 1.0, None) - want(t)).abs());
+        }
+        assert!(worst < 1e-9, "{worst}");
+        // Limits and cut-off.
+        let q = Ieeest { lsmax: 0.01, lsmin: -0.01, vcu: 1.2, vcl: 0.8, ..p };
+        let s = q.init(0.0);
+        assert_eq!(q.eval(&s, 1.0, 1.0, None), 0.01);
+        assert_eq!(q.eval(&s, 1.0, 1.3, None), 0.0);
+        assert_eq!(q.eval(&s, 1.0, 0.7, None), 0.0);
+        for bad in
+            [Ieeest { mode: 2, ..p }, Ieeest { t_s: [0.5, 0.0, 0.3, 0.05, 2.0, 2.0], ..p }, Ieeest { lsmin: 2e3, ..p }]
+        {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
     }
 
     /// IEEET1 with the terminal voltage held (no machine), no saturation

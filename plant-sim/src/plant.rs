@@ -4,7 +4,7 @@
 //! its measurements are taken (see docs/models.md, "step protocol").
 
 use crate::case::{Case, MachinePu};
-use crate::controls::{Controls, Exciter, Governor};
+use crate::controls::{Controls, Exciter, Governor, Stabilizer};
 use crate::error::{PlantError, Result};
 use crate::events::{Event, EventKind};
 use crate::network::{NetworkModel, Reduced, Topology};
@@ -144,6 +144,7 @@ impl Genrou {
 struct MachineControls {
     exciter: Option<(Exciter, usize, f64)>,
     governor: Option<(Governor, usize, f64)>,
+    stabilizer: Option<(Stabilizer, usize)>,
     /// MBASE / SBASE: a governor's machine-base Pm to system base.
     to_system: f64,
 }
@@ -627,21 +628,12 @@ impl Plant {
 
     /// Generator g's field voltage and mechanical power (system base) now.
     pub fn efd_pm(&self, g: usize) -> (f64, f64) {
-        let (mc, c) = (&self.machines[g], &self.ctl[g]);
-        let efd = match &c.exciter {
-            None => mc.efd_pu,
-            Some((Exciter::Ieeet1(_), at, _)) => crate::controls::Ieeet1::efd(&self.x[*at..*at + 4]),
-        };
-        let pm = match &c.governor {
-            None => mc.pm_pu,
-            Some((Governor::Tgov1(t), at, _)) => t.pm(&self.x[*at..*at + 2], self.x[NS * g + 1] - 1.0) * c.to_system,
-        };
-        (efd, pm)
+        control_outputs(&self.machines[g], &self.ctl[g], g, &self.x, &self.alg, None)
     }
 
-    /// Whether any machine has an exciter or a governor.
+    /// Whether any machine has an exciter, a governor or a stabilizer.
     pub fn has_controls(&self) -> bool {
-        self.ctl.iter().any(|c| c.exciter.is_some() || c.governor.is_some())
+        self.ctl.iter().any(|c| c.exciter.is_some() || c.governor.is_some() || c.stabilizer.is_some())
     }
 
     /// Every bus voltage at the current tick (complex, pu, `case.bus`
@@ -745,24 +737,7 @@ impl Plant {
         for (g, mc) in self.machines.iter().enumerate() {
             let s = &x[NS * g..NS * g + NS];
             let dw = s[1] - 1.0;
-            let c = &self.ctl[g];
-            let efd = match &c.exciter {
-                None => mc.efd_pu,
-                Some((Exciter::Ieeet1(e), at, vref)) => {
-                    let vt = (alg.e_src[g] - C64::new(mc.p.ra_pu, mc.x_src_pu) * alg.i_net[g]).norm();
-                    let (xs, dxs) = (&x[*at..*at + 4], &mut dx[*at..*at + 4]);
-                    e.derivatives(xs, *vref, vt, 0.0, dxs);
-                    crate::controls::Ieeet1::efd(xs)
-                }
-            };
-            let pm = match &c.governor {
-                None => mc.pm_pu,
-                Some((Governor::Tgov1(t), at, pref)) => {
-                    let (xs, dxs) = (&x[*at..*at + 2], &mut dx[*at..*at + 2]);
-                    t.derivatives(xs, *pref, dw, dxs);
-                    t.pm(xs, dw) * c.to_system
-                }
-            };
+            let (efd, pm) = control_outputs(mc, &self.ctl[g], g, x, &alg, Some(&mut *dx));
             let d = &mut dx[NS * g..NS * g + NS];
             d[0] = self.omega_s * dw;
             d[1] = (pm - alg.pe[g] - mc.p.d_pu * dw + u[g]) / (2.0 * mc.p.h_s);
@@ -1131,7 +1106,70 @@ impl MachineControls {
         let inside = |at: usize, n: usize| (at..at + n).contains(&i);
         self.exciter.as_ref().is_some_and(|(e, at, _)| inside(*at, e.n_states()))
             || self.governor.as_ref().is_some_and(|(g, at, _)| inside(*at, g.n_states()))
+            || self.stabilizer.as_ref().is_some_and(|(p, at)| inside(*at, p.n_states()))
     }
+}
+
+/// The stabilizer's input signal (PSS/E IEEEST MODE) for machine g.
+fn stabilizer_input(mode: u8, dw: f64, pe_pu: f64, pm_pu: f64, vt: f64, to_system: f64) -> f64 {
+    match mode {
+        1 => dw,
+        3 => pe_pu / to_system,
+        4 => (pm_pu - pe_pu) / to_system,
+        _ => vt,
+    }
+}
+
+/// Machine g's field voltage and mechanical power (system base) from its
+/// controls at state `x`: governor first (Pm), then the stabilizer (its
+/// signal may use Pm), then the exciter (its input adds Vs). With `dx`,
+/// the controls' derivatives are written there.
+fn control_outputs(
+    mc: &Machine,
+    c: &MachineControls,
+    g: usize,
+    x: &[f64],
+    alg: &Algebraic,
+    mut dx: Option<&mut [f64]>,
+) -> (f64, f64) {
+    let dw = x[NS * g + 1] - 1.0;
+    let pm = match &c.governor {
+        None => mc.pm_pu,
+        Some((Governor::Tgov1(t), at, pref)) => {
+            let xs = &x[*at..*at + 2];
+            if let Some(d) = dx.as_deref_mut() {
+                t.derivatives(xs, *pref, dw, &mut d[*at..*at + 2]);
+            }
+            t.pm(xs, dw) * c.to_system
+        }
+    };
+    if c.exciter.is_none() && c.stabilizer.is_none() {
+        return (mc.efd_pu, pm);
+    }
+    let vt = (alg.e_src[g] - C64::new(mc.p.ra_pu, mc.x_src_pu) * alg.i_net[g]).norm();
+    let vs = match &c.stabilizer {
+        None => 0.0,
+        Some((Stabilizer::Ieeest(p), at)) => {
+            let sig = stabilizer_input(p.mode, dw, alg.pe[g], pm, vt, c.to_system);
+            let xs = &x[*at..*at + 7];
+            match dx.as_deref_mut() {
+                Some(d) => p.eval(xs, sig, vt, Some(&mut d[*at..*at + 7])),
+                None => p.eval(xs, sig, vt, None),
+            }
+        }
+    };
+    let efd = match &c.exciter {
+        None => mc.efd_pu,
+        Some((e, at, vref)) => {
+            let n = e.n_states();
+            let xs = &x[*at..*at + n];
+            if let Some(d) = dx.as_deref_mut() {
+                e.derivatives(xs, *vref, vt, vs, &mut d[*at..*at + n]);
+            }
+            e.efd(xs, *vref, vt, vs)
+        }
+    };
+    (efd, pm)
 }
 
 /// Attach and initialise the controls: each exciter from its machine's
@@ -1155,6 +1193,56 @@ fn init_controls(
         element: format!("{model} of generator {} (bus {}), {field}", case.generator[g].name, case.generator[g].bus),
         reason,
     };
+    for (g, gov) in &controls.governors {
+        let g = *g;
+        if g >= m {
+            return Err(PlantError::Config {
+                setting: "governor".into(),
+                reason: format!("generator index {g} of {m}"),
+            });
+        }
+        if ctl[g].governor.is_some() {
+            return Err(bad(g, gov.name(), "record", "a second governor for the same machine".into()));
+        }
+        gov.validate().map_err(|e| bad(g, gov.name(), e.field, e.reason))?;
+        let at = x.len();
+        match gov {
+            Governor::Tgov1(t) => {
+                let pm0_m = machines[g].pm_pu / ctl[g].to_system;
+                let (s, pref) = t.init(pm0_m).map_err(|er| bad(g, gov.name(), er.field, er.reason))?;
+                x.extend_from_slice(&s);
+                ctl[g].governor = Some((gov.clone(), at, pref));
+            }
+        }
+    }
+    // Initial stabilizer outputs, which the exciters' references absorb.
+    let mut vs0 = vec![0.0; m];
+    for (g, pss) in &controls.stabilizers {
+        let g = *g;
+        if g >= m {
+            return Err(PlantError::Config {
+                setting: "stabilizer".into(),
+                reason: format!("generator index {g} of {m}"),
+            });
+        }
+        if ctl[g].stabilizer.is_some() {
+            return Err(bad(g, pss.name(), "record", "a second stabilizer for the same machine".into()));
+        }
+        pss.validate().map_err(|e| bad(g, pss.name(), e.field, e.reason))?;
+        let at = x.len();
+        match pss {
+            Stabilizer::Ieeest(p) => {
+                let mc = &machines[g];
+                let vt0 = pf.v_pu[gen_bus[g]].norm();
+                // Electrical power = mechanical at the initial point.
+                let u0 = stabilizer_input(p.mode, 0.0, mc.pm_pu, mc.pm_pu, vt0, ctl[g].to_system);
+                let s0 = p.init(u0);
+                vs0[g] = p.eval(&s0, u0, vt0, None);
+                x.extend_from_slice(&s0);
+                ctl[g].stabilizer = Some((pss.clone(), at));
+            }
+        }
+    }
     for (g, exc) in &controls.exciters {
         let g = *g;
         if g >= m {
@@ -1177,35 +1265,19 @@ fn init_controls(
         }
         let vt0 = pf.v_pu[gen_bus[g]].norm();
         let at = x.len();
-        match exc {
-            Exciter::Ieeet1(e) => {
-                let (s, vref) =
-                    e.init(machines[g].efd_pu, vt0).map_err(|er| bad(g, exc.name(), er.field, er.reason))?;
-                x.extend_from_slice(&s);
-                ctl[g].exciter = Some((exc.clone(), at, vref));
-            }
-        }
+        let (s, vref) =
+            exc.init(machines[g].efd_pu, vt0, vs0[g]).map_err(|er| bad(g, exc.name(), er.field, er.reason))?;
+        x.extend_from_slice(&s);
+        ctl[g].exciter = Some((exc.clone(), at, vref));
     }
-    for (g, gov) in &controls.governors {
-        let g = *g;
-        if g >= m {
-            return Err(PlantError::Config {
-                setting: "governor".into(),
-                reason: format!("generator index {g} of {m}"),
-            });
-        }
-        if ctl[g].governor.is_some() {
-            return Err(bad(g, gov.name(), "record", "a second governor for the same machine".into()));
-        }
-        gov.validate().map_err(|e| bad(g, gov.name(), e.field, e.reason))?;
-        let at = x.len();
-        match gov {
-            Governor::Tgov1(t) => {
-                let pm0_m = machines[g].pm_pu / ctl[g].to_system;
-                let (s, pref) = t.init(pm0_m).map_err(|er| bad(g, gov.name(), er.field, er.reason))?;
-                x.extend_from_slice(&s);
-                ctl[g].governor = Some((gov.clone(), at, pref));
-            }
+    for (g, _) in &controls.stabilizers {
+        if ctl[*g].exciter.is_none() {
+            return Err(bad(
+                *g,
+                "IEEEST",
+                "machine",
+                "a stabilizer needs an exciter on the same machine to act on".into(),
+            ));
         }
     }
     Ok(ctl)

@@ -592,26 +592,36 @@ fn read_dyr(
     let mut saturation = 0;
     let mut seen: HashMap<(u32, String), usize> = HashMap::new();
     let mut controls = crate::controls::Controls::default();
-    let mut control_seen: HashMap<(u32, String, bool), usize> = HashMap::new();
+    let mut control_seen: HashMap<(u32, String, &str), usize> = HashMap::new();
     for r in &records {
         let bus = rd.bus_no(r, 0, "bus")?;
         let model = rd.text(r, 1).to_ascii_uppercase();
         let id = rd.text(r, 2);
-        if matches!(model.as_str(), "IEEET1" | "TGOV1") {
-            let exciter = model == "IEEET1";
+        if matches!(model.as_str(), "IEEET1" | "SEXS" | "TGOV1" | "IEEEST") {
+            let role = match model.as_str() {
+                "IEEET1" | "SEXS" => "an exciter",
+                "TGOV1" => "a governor",
+                _ => "a stabilizer",
+            };
             let g = gens.iter().position(|(g, _)| g.bus == bus && g.machine_id == id).ok_or_else(|| {
                 rd.err(r.line, format!("{model} for bus {bus} id '{id}': there is no in-service generator with that bus and id in the RAW file"))
             })?;
-            if let Some(prev) = control_seen.insert((bus, id.clone(), exciter), r.line) {
-                let what = if exciter { "an exciter" } else { "a governor" };
+            if let Some(prev) = control_seen.insert((bus, id.clone(), role), r.line) {
                 return Err(
-                    rd.err(r.line, format!("generator at bus {bus} id '{id}' already has {what} (line {prev})"))
+                    rd.err(r.line, format!("generator at bus {bus} id '{id}' already has {role} (line {prev})"))
                 );
             }
-            let names: &[&str] = if exciter {
-                &["TR", "KA", "TA", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF", "SWITCH", "E1", "SE(E1)", "E2", "SE(E2)"]
-            } else {
-                &["R", "T1", "VMAX", "VMIN", "T2", "T3", "Dt"]
+            let names: &[&str] = match model.as_str() {
+                "IEEET1" => &[
+                    "TR", "KA", "TA", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF", "SWITCH", "E1", "SE(E1)", "E2",
+                    "SE(E2)",
+                ],
+                "SEXS" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX"],
+                "TGOV1" => &["R", "T1", "VMAX", "VMIN", "T2", "T3", "Dt"],
+                _ => &[
+                    "MODE", "BUSR", "A1", "A2", "A3", "A4", "A5", "A6", "T1", "T2", "T3", "T4", "T5", "T6", "KS",
+                    "LSMAX", "LSMIN", "VCU", "VCL",
+                ],
             };
             if r.fields.len() < 3 + names.len() {
                 return Err(rd.err(
@@ -627,32 +637,77 @@ fn read_dyr(
                 }
                 v.push(x);
             }
-            use crate::controls::{Exciter, Governor, Ieeet1, Tgov1};
-            let checked = if exciter {
-                let e = Ieeet1 {
-                    tr_s: v[0],
-                    ka_pu: v[1],
-                    ta_s: v[2],
-                    vrmax_pu: v[3],
-                    vrmin_pu: v[4],
-                    ke_pu: v[5],
-                    te_s: v[6],
-                    kf_pu: v[7],
-                    tf_s: v[8],
-                    e1_pu: v[10],
-                    se1: v[11],
-                    e2_pu: v[12],
-                    se2: v[13],
-                };
-                let ok = e.validate();
-                controls.exciters.push((g, Exciter::Ieeet1(e)));
-                ok
-            } else {
-                let t =
-                    Tgov1 { r_pu: v[0], t1_s: v[1], vmax_pu: v[2], vmin_pu: v[3], t2_s: v[4], t3_s: v[5], dt_pu: v[6] };
-                let ok = t.validate();
-                controls.governors.push((g, Governor::Tgov1(t)));
-                ok
+            use crate::controls::{Exciter, Governor, Ieeest, Ieeet1, Sexs, Stabilizer, Tgov1};
+            let checked = match model.as_str() {
+                "IEEET1" => {
+                    let e = Ieeet1 {
+                        tr_s: v[0],
+                        ka_pu: v[1],
+                        ta_s: v[2],
+                        vrmax_pu: v[3],
+                        vrmin_pu: v[4],
+                        ke_pu: v[5],
+                        te_s: v[6],
+                        kf_pu: v[7],
+                        tf_s: v[8],
+                        e1_pu: v[10],
+                        se1: v[11],
+                        e2_pu: v[12],
+                        se2: v[13],
+                    };
+                    let ok = e.validate();
+                    controls.exciters.push((g, Exciter::Ieeet1(e)));
+                    ok
+                }
+                "SEXS" => {
+                    let e = Sexs { ta_tb: v[0], tb_s: v[1], k_pu: v[2], te_s: v[3], emin_pu: v[4], emax_pu: v[5] };
+                    let ok = e.validate();
+                    controls.exciters.push((g, Exciter::Sexs(e)));
+                    ok
+                }
+                "TGOV1" => {
+                    let t = Tgov1 {
+                        r_pu: v[0],
+                        t1_s: v[1],
+                        vmax_pu: v[2],
+                        vmin_pu: v[3],
+                        t2_s: v[4],
+                        t3_s: v[5],
+                        dt_pu: v[6],
+                    };
+                    let ok = t.validate();
+                    controls.governors.push((g, Governor::Tgov1(t)));
+                    ok
+                }
+                _ => {
+                    if v[1] != 0.0 && v[1] != bus as f64 {
+                        return Err(rd.err(
+                            r.line,
+                            format!(
+                                "IEEEST at bus {bus}: BUSR = {} (a remote bus's signal) is not modelled: use 0",
+                                v[1]
+                            ),
+                        ));
+                    }
+                    if v[0].fract() != 0.0 || !(0.0..=255.0).contains(&v[0]) {
+                        return Err(
+                            rd.err(r.line, format!("IEEEST at bus {bus}: MODE = {} is not an input code", v[0]))
+                        );
+                    }
+                    let p = Ieeest {
+                        mode: v[0] as u8,
+                        a: [v[2], v[3], v[4], v[5], v[6], v[7]],
+                        t_s: [v[8], v[9], v[10], v[11], v[12], v[13]],
+                        ks: v[14],
+                        lsmax: v[15],
+                        lsmin: v[16],
+                        vcu: v[17],
+                        vcl: v[18],
+                    };
+                    let ok = p.validate();
+                    controls.stabilizers.push((g, Stabilizer::Ieeest(p)));
+                    ok
+                }
             };
             checked.map_err(|e| rd.err(r.line, format!("{model} at bus {bus}: {}: {}", e.field, e.reason)))?;
             continue;
@@ -752,9 +807,10 @@ fn read_dyr(
     }
     if !controls.is_empty() {
         warnings.push(format!(
-            "{file}: {} exciter(s) (IEEET1) and {} governor(s) (TGOV1) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
+            "{file}: {} exciter(s) (IEEET1, SEXS), {} governor(s) (TGOV1) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
             controls.exciters.len(),
-            controls.governors.len()
+            controls.governors.len(),
+            controls.stabilizers.len()
         ));
     }
     if !unknown.is_empty() {

@@ -87,11 +87,11 @@ fn dyr_errors() {
 #[test]
 fn unmodelled_dyr_records_are_listed_in_one_warning() {
     let dyr = format!(
-        "{DYR}30 'IEEEST' 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 /\n31 'HYGOV' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n32 'HYGOV' 1 /\n"
+        "{DYR}30 'ST2CUT' 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 /\n31 'HYGOV' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n32 'HYGOV' 1 /\n"
     );
     let (_, warnings) = read_case(RAW, "r.raw", &dyr, "d.dyr").unwrap();
     assert_eq!(warnings.len(), 1, "{warnings:?}");
-    assert!(warnings[0].contains("1 IEEEST") && warnings[0].contains("2 HYGOV"), "{warnings:?}");
+    assert!(warnings[0].contains("1 ST2CUT") && warnings[0].contains("2 HYGOV"), "{warnings:?}");
 }
 
 #[test]
@@ -184,7 +184,7 @@ fn dyr_controls_read_in_psse_field_order() {
     let preset = Preset::Ne39.controls(&case);
     let mut dyr = String::from(include_str!("data/ne39_genrou.dyr"));
     for (g, e) in &preset.exciters {
-        let Exciter::Ieeet1(e) = e;
+        let Exciter::Ieeet1(e) = e else { panic!("the NE-39 preset has IEEET1 exciters") };
         dyr.push_str(&format!(
             "{} 'IEEET1' 1 {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} 0 {:?} {:?} {:?} {:?} /\n",
             case.generator[*g].bus,

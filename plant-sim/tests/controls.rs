@@ -87,7 +87,8 @@ fn bad_control_data_is_refused_by_name() {
     let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
     assert!(e.contains("IEEET1") && e.contains("TA") && e.contains("must be positive"), "{e}");
     let mut cfg = config(Preset::Ne39Governors, &case);
-    if let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[3] {
+    {
+        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[3];
         t.vmin_pu = 2.0;
     }
     let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
@@ -102,7 +103,8 @@ fn bad_control_data_is_refused_by_name() {
     assert!(e.contains("two-axis"), "{e}");
     // A governor whose gate limit is below the unit's initial output.
     let mut cfg = config(Preset::Ne39Governors, &case);
-    if let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[0] {
+    {
+        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[0];
         t.vmax_pu = 1e-3;
     }
     let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
