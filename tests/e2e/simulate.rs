@@ -78,7 +78,50 @@ fn raw_case_maps_generators_to_buses() {
     assert_eq!(s["generators"][1]["name"], "G2");
     assert_eq!(s["generators"][1]["bus"], 31);
     assert_eq!(s["generators"][1]["machine_id"], "1");
-    assert_eq!(s["warnings"].as_array().unwrap().len(), 1);
+    // One warning for the GENROU records (run as two-axis here; GENROU
+    // with --model dyr), one for the GENSAL record.
+    let w = s["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 2, "{w:?}");
+    assert!(w[0].as_str().unwrap().contains("--model dyr"), "{w:?}");
+    assert_eq!(s["generators"][1]["model"], "two-axis");
+}
+
+/// `--model dyr --controls dyr` on the ANDES comparison case: GENROU
+/// machines, the DYR's exciters and governors, efd/pm columns.
+#[test]
+fn dyr_models_and_controls_run_from_the_command_line() {
+    let dir = scratch("raw-dyr");
+    let data = repo_root().join("plant-sim/tests/data");
+    let out = dir.join("r");
+    run_ok(
+        cosim()
+            .args(["simulate", "--model", "dyr", "--controls", "dyr", "--t-end", "1"])
+            .arg("--raw")
+            .arg(data.join("ne39.raw"))
+            .arg("--dyr")
+            .arg(data.join("ne39_controls.dyr"))
+            .arg("--out")
+            .arg(&out),
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["generators"][1]["model"], "genrou");
+    assert_eq!(s["generators"][9]["model"], "classical");
+    assert_eq!(s["controls"], "dyr");
+    let header = std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().next().unwrap().to_string();
+    assert!(header.contains("efd_pu_G2") && header.contains("pm_pu_G10"), "{header}");
+    // The same records without --controls dyr: read, and a warning says how to use them.
+    let o = run_ok(
+        cosim()
+            .args(["simulate", "--model", "dyr", "--no-fault", "--t-end", "0.1"])
+            .arg("--raw")
+            .arg(data.join("ne39.raw"))
+            .arg("--dyr")
+            .arg(data.join("ne39_controls.dyr"))
+            .arg("--out")
+            .arg(dir.join("q")),
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--controls dyr"));
 }
 
 /// Bad input: a clear message naming the place, a non-zero exit, and no
