@@ -9,8 +9,9 @@ this writes (reference/README.md).
     python3 -m venv /tmp/andes-venv && /tmp/andes-venv/bin/pip install andes==2.0.0
     /tmp/andes-venv/bin/python reference/andes_controls.py
 
-Writes plant-sim/tests/data/ne39_controls.dyr (the case, also read by the
-Rust test) and plant-sim/tests/data/andes_ne39_controls.csv.
+Writes plant-sim/tests/data/ne39_{controls,pss}.dyr (the cases, also read
+by the Rust tests) and plant-sim/tests/data/andes_ne39_{controls,pss}.csv
+(`andes_controls.py controls` or `pss` for one of them).
 
 The case: plant-sim/tests/data/ne39.raw; G1..G9 GENROU as in
 ne39_genrou.dyr but with saturation S(1.0) = 0.05, S(1.2) = 0.3 (ANDES
@@ -20,7 +21,7 @@ GENCLS (ANDES has no GENSAL); IEEET1 on G2..G9 with NE-39's DC1 data
 with plant_sim::controls::NE39_TGOV1. Table II fault 1 (bus 17, 0 + j1e-4
 pu, 0.5 s to 0.6 s, line 17-18 tripped at 0.6 s), 10 s.
 Integration as reference/andes_ne39.py (trapezoid, fixed step, honest
-Newton, events re-stored with eps = 1e-7), at 0.25 ms.
+Newton, events re-stored with eps = 1e-7), at 0.1 ms (about 9 min).
 Output: t_s, delta_rad_G1..G10, omega_pu_G1..G10 every 10 ms.
 """
 import pathlib
@@ -32,7 +33,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DATA = ROOT / "plant-sim/tests/data"
 GEN_BUS = [39, 31, 32, 33, 34, 35, 36, 37, 38, 30]
-T_END, SAMPLE, TSTEP = 10.0, 0.01, 2.5e-4
+T_END, SAMPLE, TSTEP = 10.0, 0.01, 1e-4
 # bus: KA, TA, VRMAX, VRMIN, KE, TE, E1, SE1, E2, SE2, KF, TF (controls.rs ne39_ieeet1)
 IEEET1 = {
     31: (6.2, 0.05, 5.0, -5.0, 0.63, 0.41, 3.0, 0.66, 4.0, 0.88, 0.06, 0.5),
@@ -45,9 +46,21 @@ IEEET1 = {
     38: (40.0, 0.02, 10.5, -10.5, 1.0, 1.4, 3.0, 0.03, 4.0, 0.85, 0.03, 1.0),
 }
 TGOV1 = (0.05, 0.5, 1.5, 0.0, 1.0, 5.0, 0.0)  # R, T1, VMAX, VMIN, T2, T3, Dt (NE39_TGOV1)
+# Second case ("pss"): G6..G9 SEXS instead of IEEET1 (TA/TB, TB, K, TE, EMIN, EMAX),
+# and an IEEEST on G2..G9 with the lead-lags of Hiskens' NE-39 PSS data
+# (datane_hiskens.m pss_con: KS = (k Tw)/Tw, T5 = T6 = Tw = 10 s), inputs:
+# speed (MODE 1) on G2..G5, electrical power (MODE 3) on G6, G7, terminal
+# voltage (MODE 5) on G8, G9 (MODE 4 is left out: ANDES uses Pm - Pm0).
+SEXS = (0.1, 10.0, 100.0, 0.05, 0.0, 6.0)
+PSS = {  # bus: MODE, KS, T1, T2, T3, T4
+    31: (1, 0.5, 5.0, 0.4, 1.0, 0.1), 32: (1, 0.5, 3.0, 0.2, 2.0, 0.2),
+    33: (1, 2.0, 1.0, 0.1, 1.0, 0.3), 34: (1, 1.0, 1.5, 0.2, 1.0, 0.1),
+    35: (3, 0.4, 0.5, 0.1, 0.5, 0.05), 36: (3, 0.3, 0.2, 0.02, 0.5, 0.1),
+    37: (5, 2.0, 1.0, 0.2, 1.0, 0.1), 38: (5, 2.0, 1.0, 0.5, 2.0, 0.1),
+}
 
 
-def write_dyr():
+def write_dyr(case="controls"):
     src = (DATA / "ne39_genrou.dyr").read_text()
     records = re.findall(r"[^/]*/", src)
     out = []
@@ -60,16 +73,22 @@ def write_dyr():
         else:
             out.append(re.sub(r"0\.0 0\.0 /$", "0.05 0.3 /", rec))
     for bus, (ka, ta, vrmax, vrmin, ke, te, e1, se1, e2, se2, kf, tf) in IEEET1.items():
-        out.append(f"{bus} 'IEEET1' 1 0.02 {ka} {ta} {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
+        if case == "pss" and bus >= 35:
+            out.append(f"{bus} 'SEXS' 1 " + " ".join(str(v) for v in SEXS) + " /")
+        else:
+            out.append(f"{bus} 'IEEET1' 1 0.02 {ka} {ta} {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
     for bus in GEN_BUS:
         out.append(f"{bus} 'TGOV1' 1 " + " ".join(str(v) for v in TGOV1) + " /")
-    path = DATA / "ne39_controls.dyr"
+    if case == "pss":
+        for bus, (mode, ks, t1, t2, t3, t4) in PSS.items():
+            out.append(f"{bus} 'IEEEST' 1 {mode} 0 0 0 0 0 0 0 {t1} {t2} {t3} {t4} 10.0 10.0 {ks} 0.2 -0.2 0 0 /")
+    path = DATA / f"ne39_{case}.dyr"
     path.write_text("\n".join(out) + "\n")
     print("wrote", path)
     return path
 
 
-def run(dyr):
+def run(dyr, case="controls"):
     ss = andes.load(
         str(DATA / "ne39.raw"), addfile=str(dyr), setup=False, no_output=True, default_config=True,
         config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0", "PQ.q2z=1",
@@ -80,7 +99,10 @@ def run(dyr):
     assert len(lines) == 1, lines
     ss.add("Toggle", {"model": "Line", "dev": lines[0], "t": 0.6})
     ss.setup()
-    assert ss.GENROU.n == 9 and ss.GENCLS.n == 1 and ss.IEEET1.n == 8 and ss.TGOV1.n == 10
+    if case == "pss":
+        assert ss.GENROU.n == 9 and ss.IEEET1.n == 4 and ss.SEXS.n == 4 and ss.IEEEST.n == 8 and ss.TGOV1.n == 10
+    else:
+        assert ss.GENROU.n == 9 and ss.GENCLS.n == 1 and ss.IEEET1.n == 8 and ss.TGOV1.n == 10
     ss.PFlow.run()
     assert ss.PFlow.converged
     ss.TDS.config.tf = T_END
@@ -98,7 +120,7 @@ def run(dyr):
                 cols_d.append(ss.dae.ts.x[:, model.delta.a[k]])
                 cols_w.append(ss.dae.ts.x[:, model.omega.a[k]])
     grid = np.round(np.arange(SAMPLE, T_END + SAMPLE / 2, SAMPLE), 9)
-    out = DATA / "andes_ne39_controls.csv"
+    out = DATA / f"andes_ne39_{case}.csv"
     with out.open("w") as fh:
         fh.write("t_s," + ",".join(f"delta_rad_G{k + 1}" for k in range(10)) + ","
                  + ",".join(f"omega_pu_G{k + 1}" for k in range(10)) + "\n")
@@ -109,4 +131,6 @@ def run(dyr):
 
 
 if __name__ == "__main__":
-    run(write_dyr())
+    import sys
+    for case in sys.argv[1:] or ["controls", "pss"]:
+        run(write_dyr(case), case)

@@ -115,8 +115,11 @@ fn raw_genrou_equals_built_in_two_axis() {
 /// GENROU machines with saturation, IEEET1 exciters and TGOV1 governors
 /// (the case reference/andes_controls.py writes: ne39.raw +
 /// ne39_controls.dyr, G10 classical) through Table II fault 1 for 10 s,
-/// against ANDES 2.0.0 at 0.25 ms (andes_ne39_controls.csv). The bar is
-/// 1e-3 rad and 1e-4 pu; measured: docs/verification.md.
+/// against ANDES 2.0.0 at 0.1 ms (andes_ne39_controls.csv). Measured:
+/// 8.0e-5 rad and 6.4e-7 pu; ANDES's own step error is of that order (its
+/// 0.25 ms run differs from its 0.1 ms run by 1.9e-4 rad, and ours by
+/// 2.5e-4 rad from the 0.25 ms run), so 3e-4 rad and 5e-6 pu, well inside
+/// the 1e-3 rad / 1e-4 pu asked for, leave room for that error alone.
 #[test]
 fn genrou_with_exciters_and_governors_matches_andes() {
     use plant_sim::controls::Preset;
@@ -167,6 +170,6 @@ fn genrou_with_exciters_and_governors_matches_andes() {
         worst_w.2 + 1,
         worst_w.1
     );
-    assert!(worst_d.0 < 1e-3, "angle difference off by {:.3e} rad (G{} at {} s)", worst_d.0, worst_d.2 + 1, worst_d.1);
-    assert!(worst_w.0 < 1e-4, "speed off by {:.3e} pu (G{} at {} s)", worst_w.0, worst_w.2 + 1, worst_w.1);
+    assert!(worst_d.0 < 3e-4, "angle difference off by {:.3e} rad (G{} at {} s)", worst_d.0, worst_d.2 + 1, worst_d.1);
+    assert!(worst_w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", worst_w.0, worst_w.2 + 1, worst_w.1);
 }
