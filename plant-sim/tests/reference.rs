@@ -120,22 +120,19 @@ fn raw_genrou_equals_built_in_two_axis() {
 /// 0.25 ms run differs from its 0.1 ms run by 1.9e-4 rad, and ours by
 /// 2.5e-4 rad from the 0.25 ms run), so 3e-4 rad and 5e-6 pu, well inside
 /// the 1e-3 rad / 1e-4 pu asked for, leave room for that error alone.
-#[test]
-fn genrou_with_exciters_and_governors_matches_andes() {
+/// Worst (angle-difference error, time, generator) and (speed error,
+/// time, generator) of our GENROU + DYR-controls run of `dyr` (with
+/// ne39.raw) through Table II fault 1 against ANDES's `csv`; `counts` =
+/// (exciters, governors, stabilizers) expected in the DYR file.
+fn against_andes(dyr: &str, csv: &str, counts: (usize, usize, usize)) -> ((f64, f64, usize), (f64, f64, usize)) {
     use plant_sim::controls::Preset;
-    let (case, _) = read_case(
-        include_str!("data/ne39.raw"),
-        "ne39.raw",
-        include_str!("data/ne39_controls.dyr"),
-        "ne39_controls.dyr",
-    )
-    .unwrap();
-    let path = format!("{}/tests/data/andes_ne39_controls.csv", env!("CARGO_MANIFEST_DIR"));
+    let (case, _) = read_case(include_str!("data/ne39.raw"), "ne39.raw", dyr, "case.dyr").unwrap();
+    let path = format!("{}/tests/data/{csv}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let tick_s = 1e-3;
     let events = FaultSpec::table_ii(1).unwrap().events(&case, tick_s).unwrap();
     let controls = Preset::Dyr.controls_checked(&case).unwrap();
-    assert_eq!((controls.exciters.len(), controls.governors.len()), (8, 10));
+    assert_eq!((controls.exciters.len(), controls.governors.len(), controls.stabilizers.len()), counts);
     let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, controls, ..Default::default() };
     let mut plant = Plant::new(&case, cfg, events).unwrap();
     assert_eq!((0..10).filter(|&g| plant.model_of(g) == "genrou").count(), 9);
@@ -162,14 +159,21 @@ fn genrou_with_exciters_and_governors_matches_andes() {
         }
     }
     eprintln!(
-        "GENROU + IEEET1 + TGOV1 vs ANDES: angle differences within {:.2e} rad (G{} at {} s), speeds within {:.2e} pu (G{} at {} s)",
+        "{dyr_name} vs ANDES: angle differences within {:.2e} rad (G{} at {} s), speeds within {:.2e} pu (G{} at {} s)",
         worst_d.0,
         worst_d.2 + 1,
         worst_d.1,
         worst_w.0,
         worst_w.2 + 1,
-        worst_w.1
+        worst_w.1,
+        dyr_name = csv
     );
-    assert!(worst_d.0 < 3e-4, "angle difference off by {:.3e} rad (G{} at {} s)", worst_d.0, worst_d.2 + 1, worst_d.1);
-    assert!(worst_w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", worst_w.0, worst_w.2 + 1, worst_w.1);
+    (worst_d, worst_w)
+}
+
+#[test]
+fn genrou_with_exciters_and_governors_matches_andes() {
+    let (d, w) = against_andes(include_str!("data/ne39_controls.dyr"), "andes_ne39_controls.csv", (8, 10, 0));
+    assert!(d.0 < 3e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }
