@@ -49,15 +49,17 @@ TGOV1 = (0.05, 0.5, 1.5, 0.0, 1.0, 5.0, 0.0)  # R, T1, VMAX, VMIN, T2, T3, Dt (N
 # Second case ("pss"): G6..G9 SEXS instead of IEEET1 (TA/TB, TB, K, TE, EMIN, EMAX),
 # and an IEEEST on G2..G9 with the lead-lags of Hiskens' NE-39 PSS data
 # (datane_hiskens.m pss_con: KS = (k Tw)/Tw, T5 = T6 = Tw = 10 s), inputs:
-# speed (MODE 1) on G2..G7; electrical power (MODE 3) on G8 and terminal
-# voltage (MODE 5) on G9, with KS = -0.2 (the speed gains of the data set
-# make those inputs unstable; MODE 4 is left out: ANDES uses Pm - Pm0).
+# speed (MODE 1) on all eight. MODES 3 (electrical power) and 5 (terminal
+# voltage), tried on G8 and G9 with KS = -0.2, stop ANDES 2.0.0 at the
+# fault ("Time step reduced to zero" at t = 0.5 s, with or without step
+# shrinking) while our run of the same case goes through; they are checked
+# by step tests only. MODE 4 differs by definition (ANDES: Pm - Pm0).
 SEXS = (0.1, 10.0, 100.0, 0.05, 0.0, 6.0)
 PSS = {  # bus: MODE, KS, T1, T2, T3, T4
     31: (1, 0.5, 5.0, 0.4, 1.0, 0.1), 32: (1, 0.5, 3.0, 0.2, 2.0, 0.2),
     33: (1, 2.0, 1.0, 0.1, 1.0, 0.3), 34: (1, 1.0, 1.5, 0.2, 1.0, 0.1),
     35: (1, 4.0, 0.5, 0.1, 0.5, 0.05), 36: (1, 7.5, 0.2, 0.02, 0.5, 0.1),
-    37: (3, -0.2, 1.0, 0.2, 1.0, 0.1), 38: (5, -0.2, 1.0, 0.5, 2.0, 0.1),
+    37: (1, 2.0, 1.0, 0.2, 1.0, 0.1), 38: (1, 2.0, 1.0, 0.5, 2.0, 0.1),
 }
 
 

@@ -316,7 +316,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let m = setup.n_generators();
     let ctrls = controller_ids(setup);
     // The trajectory goes to disk row by row: what was done survives a kill.
-    let mut traj = TrajectoryWriter::create(&ctx.out.join("trajectory.csv"), &setup.names)
+    let mut traj = TrajectoryWriter::create(&ctx.out.join("trajectory.csv"), &setup.names, plant.plant.has_controls())
         .map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
     let mut latency = crate::latency::Recorder::default();
     // Row k (the measurements at k and the inputs applied over [k, k+1))
@@ -433,9 +433,13 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
 /// Copy `from` into `to` (no allocation once `to` has its size).
 fn copy_measurements(from: &plant_sim::Measurements, to: &mut plant_sim::Measurements) {
     to.t_s = from.t_s;
-    for (a, b) in
-        [(&from.delta_rad, &mut to.delta_rad), (&from.omega_pu, &mut to.omega_pu), (&from.pe_pu, &mut to.pe_pu)]
-    {
+    for (a, b) in [
+        (&from.delta_rad, &mut to.delta_rad),
+        (&from.omega_pu, &mut to.omega_pu),
+        (&from.pe_pu, &mut to.pe_pu),
+        (&from.efd_pu, &mut to.efd_pu),
+        (&from.pm_pu, &mut to.pm_pu),
+    ] {
         b.clear();
         b.extend_from_slice(a);
     }

@@ -7,9 +7,12 @@ use comm_emulator::Counters;
 use std::fmt::Write as _;
 use std::io::Write as _;
 
-fn trajectory_header(names: &[String]) -> String {
+/// The columns: t_s, then delta, omega, Pe, u of every generator, then Efd
+/// and Pm when the plant has controls.
+fn trajectory_header(names: &[String], with_controls: bool) -> String {
     let mut header = String::from("t_s");
-    for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"] {
+    let extra: &[&str] = if with_controls { &["efd_pu", "pm_pu"] } else { &[] };
+    for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"].iter().chain(extra) {
         for n in names {
             let _ = write!(header, ",{prefix}_{n}");
         }
@@ -24,17 +27,18 @@ pub struct TrajectoryWriter {
     w: std::io::BufWriter<std::fs::File>,
     line: String,
     rows: u64,
+    with_controls: bool,
 }
 
 impl TrajectoryWriter {
     /// Rows between flushes to the file.
     pub const FLUSH_EVERY: u64 = 100;
 
-    pub fn create(path: &std::path::Path, names: &[String]) -> std::io::Result<TrajectoryWriter> {
+    pub fn create(path: &std::path::Path, names: &[String], with_controls: bool) -> std::io::Result<TrajectoryWriter> {
         let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-        writeln!(w, "{}", trajectory_header(names))?;
+        writeln!(w, "{}", trajectory_header(names, with_controls))?;
         w.flush()?;
-        Ok(TrajectoryWriter { w, line: String::with_capacity(64 * 4 * names.len()), rows: 0 })
+        Ok(TrajectoryWriter { w, line: String::with_capacity(64 * 6 * names.len()), rows: 0, with_controls })
     }
 
     /// One row: the measurements at t and the inputs applied from t on
@@ -44,6 +48,11 @@ impl TrajectoryWriter {
         let _ = write!(self.line, "{}", m.t_s);
         for v in m.delta_rad.iter().chain(&m.omega_pu).chain(&m.pe_pu).chain(u) {
             let _ = write!(self.line, ",{v}");
+        }
+        if self.with_controls {
+            for v in m.efd_pu.iter().chain(&m.pm_pu) {
+                let _ = write!(self.line, ",{v}");
+            }
         }
         self.line.push('\n');
         self.w.write_all(self.line.as_bytes())?;
@@ -71,7 +80,7 @@ pub fn write_trajectory_with(
     every: u64,
     precision: Option<u32>,
 ) -> std::io::Result<()> {
-    writeln!(w, "{}", trajectory_header(&r.gen_names))?;
+    writeln!(w, "{}", trajectory_header(&r.gen_names, r.with_controls()))?;
     let mut line = String::new();
     let n = r.t_s.len();
     for k in 0..n {
@@ -80,7 +89,7 @@ pub fn write_trajectory_with(
         }
         line.clear();
         let _ = write!(line, "{}", r.t_s[k]);
-        for col in [&r.delta_rad, &r.omega_pu, &r.pe_pu, &r.u_pu] {
+        for col in [&r.delta_rad, &r.omega_pu, &r.pe_pu, &r.u_pu, &r.efd_pu, &r.pm_pu] {
             for g in col {
                 match precision {
                     None => {
@@ -111,8 +120,9 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
             .split(',')
             .map(|x| x.parse::<f64>().map_err(|_| format!("trajectory.csv:{}: '{x}' is not a number", i + 1)))
             .collect::<Result<_, _>>()?;
-        if v.len() != 1 + 4 * m {
-            return Err(format!("trajectory.csv:{}: {} columns, {} expected", i + 1, v.len(), 1 + 4 * m));
+        let cols = if r.with_controls() { 1 + 6 * m } else { 1 + 4 * m };
+        if v.len() != cols {
+            return Err(format!("trajectory.csv:{}: {} columns, {cols} expected", i + 1, v.len()));
         }
         r.t_s.push(v[0]);
         for g in 0..m {
@@ -120,6 +130,12 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
             r.omega_pu[g].push(v[1 + m + g]);
             r.pe_pu[g].push(v[1 + 2 * m + g]);
             r.u_pu[g].push(v[1 + 3 * m + g]);
+        }
+        if r.with_controls() {
+            for g in 0..m {
+                r.efd_pu[g].push(v[1 + 4 * m + g]);
+                r.pm_pu[g].push(v[1 + 5 * m + g]);
+            }
         }
     }
     Ok(())

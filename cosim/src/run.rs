@@ -307,6 +307,12 @@ pub fn run_plots(dir: &ResultsDir, s: &Scenario, r: &RunResult) -> Result<(), St
     ] {
         plot::lines_png_with(&dir.path(file), &title, "t (s)", y, &t, &named(cols), &opts)?;
     }
+    if r.with_controls() {
+        let t_efd = format!("Field voltage, {what}");
+        plot::lines_png_with(&dir.path("efd.png"), &t_efd, "t (s)", "Efd (pu)", &t, &named(&r.efd_pu), &opts)?;
+        let t_pm = format!("Mechanical power, {what}");
+        plot::lines_png_with(&dir.path("pm.png"), &t_pm, "t (s)", "Pm (pu, system base)", &t, &named(&r.pm_pu), &opts)?;
+    }
     Ok(())
 }
 

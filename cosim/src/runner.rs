@@ -31,6 +31,10 @@ pub struct RunResult {
     pub omega_pu: Vec<Vec<f64>>,
     pub pe_pu: Vec<Vec<f64>>,
     pub u_pu: Vec<Vec<f64>>,
+    /// Field voltage and mechanical power (system base), recorded when the
+    /// plant has controls (`controls` other than "none"); else empty.
+    pub efd_pu: Vec<Vec<f64>>,
+    pub pm_pu: Vec<Vec<f64>>,
     pub link_names: Vec<String>,
     pub link_counters: Vec<comm_emulator::Counters>,
     /// (tick, generator, mode) each time an agent's mode changes.
@@ -754,6 +758,8 @@ impl RunResult {
             omega_pu: vec![Vec::new(); m],
             pe_pu: vec![Vec::new(); m],
             u_pu: vec![Vec::new(); m],
+            efd_pu: if plant.has_controls() { vec![Vec::new(); m] } else { Vec::new() },
+            pm_pu: if plant.has_controls() { vec![Vec::new(); m] } else { Vec::new() },
             link_names: setup.link_names(),
             link_counters: vec![],
             mode_changes: vec![],
@@ -779,6 +785,17 @@ impl RunResult {
             self.omega_pu[g].push(meas.omega_pu[g]);
             self.pe_pu[g].push(meas.pe_pu[g]);
         }
+        for (g, v) in self.efd_pu.iter_mut().enumerate() {
+            v.push(meas.efd_pu[g]);
+        }
+        for (g, v) in self.pm_pu.iter_mut().enumerate() {
+            v.push(meas.pm_pu[g]);
+        }
+    }
+
+    /// Whether the trajectory has Efd and Pm columns.
+    pub fn with_controls(&self) -> bool {
+        !self.efd_pu.is_empty()
     }
 
     /// The inputs applied over the step that starts at the last row.

@@ -360,6 +360,10 @@ impl Scenario {
     }
 }
 
+fn is_none_str(s: &str) -> bool {
+    s == "none"
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,8 +379,4 @@ mod tests {
         assert_eq!(back, s, "{text}");
         assert_eq!(back.digest(), s.digest());
     }
-}
-
-fn is_none_str(s: &str) -> bool {
-    s == "none"
 }

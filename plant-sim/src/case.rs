@@ -422,7 +422,7 @@ impl Case {
             if let (Some(hi), Some(lo)) = (g.q_max_mvar, g.q_min_mvar)
                 && hi < lo
             {
-                return Err(case_err(&what, &format!("q_max_mvar = {hi} is below q_min_mvar = {lo}")));
+                return Err(case_err(&what, format!("q_max_mvar = {hi} is below q_min_mvar = {lo}")));
             }
             positive(&what, "h_s", g.h_s)?;
             non_negative(&what, "d_pu_m", g.d_pu_m)?;

@@ -8,17 +8,11 @@
 //! whatever makes every derivative zero there.
 
 /// Which generator (index into `case.generator`) a control belongs to.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Controls {
     pub exciters: Vec<(usize, Exciter)>,
     pub governors: Vec<(usize, Governor)>,
     pub stabilizers: Vec<(usize, Stabilizer)>,
-}
-
-impl Default for Controls {
-    fn default() -> Self {
-        Controls { exciters: Vec::new(), governors: Vec::new(), stabilizers: Vec::new() }
-    }
 }
 
 impl Controls {
@@ -500,7 +494,8 @@ impl Governor {
 /// generator bus. KE as published there (signs as in that file).
 pub fn ne39_ieeet1(bus: usize) -> Option<Ieeet1> {
     // bus, KA, TA, VRMAX, VRMIN, KE, TE, E1, SE(E1), E2, SE(E2), KF, TF
-    const T: [(usize, f64, f64, f64, f64, f64, f64, f64, f64, f64, f64, f64, f64); 9] = [
+    type Row = (usize, f64, f64, f64, f64, f64, f64, f64, f64, f64, f64, f64, f64);
+    const T: [Row; 9] = [
         (30, 5.0, 0.06, 5.0, -5.0, -0.05, 0.25, 1.7, 0.5, 3.0, 2.0, 0.04, 1.0),
         (31, 6.2, 0.05, 5.0, -5.0, 0.63, 0.41, 3.0, 0.66, 4.0, 0.88, 0.06, 0.5),
         (32, 5.0, 0.06, 5.0, -5.0, -0.02, 0.5, 3.0, 0.13, 4.0, 0.34, 0.08, 1.0),

@@ -1137,7 +1137,7 @@ fn control_outputs(
         None => mc.pm_pu,
         Some((Governor::Tgov1(t), at, pref)) => {
             let xs = &x[*at..*at + 2];
-            if let Some(d) = dx.as_deref_mut() {
+            if let Some(d) = &mut dx {
                 t.derivatives(xs, *pref, dw, &mut d[*at..*at + 2]);
             }
             t.pm(xs, dw) * c.to_system
@@ -1163,7 +1163,7 @@ fn control_outputs(
         Some((e, at, vref)) => {
             let n = e.n_states();
             let xs = &x[*at..*at + n];
-            if let Some(d) = dx.as_deref_mut() {
+            if let Some(d) = dx {
                 e.derivatives(xs, *vref, vt, vs, &mut d[*at..*at + n]);
             }
             e.efd(xs, *vref, vt, vs)

@@ -46,7 +46,7 @@ fn governors_and_exciters_act_after_a_fault() {
         let events = FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap();
         let mut plant = Plant::new(&case, config(preset, &case), events).unwrap();
         let u = vec![0.0; 10];
-        let mut efd_peak = vec![0.0_f64; 10];
+        let mut efd_peak = [0.0_f64; 10];
         let mut pm_change = 0.0_f64;
         let pm0: Vec<f64> = plant.measurements().pm_pu;
         for _ in 0..10_000 {

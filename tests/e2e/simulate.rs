@@ -219,6 +219,17 @@ fn controls_add_columns_plots_and_hold_the_frequency() {
     let dev = |w: Vec<f64>| w.iter().map(|x| (x - 1.0).abs()).fold(0.0, f64::max);
     let (d_with, d_without) = (dev(final_omega(&with)), dev(final_omega(&without)));
     assert!(d_with < 0.5 * d_without, "speed deviation at 5 s: {d_with} with controls, {d_without} without");
+    // A closed-loop run with controls: Efd and Pm columns and plots too.
+    let sc = dir.join("c.toml");
+    std::fs::write(&sc, "name = \"c\"\ncontrols = \"ne39\"\nt_end_s = 1.0\n").unwrap();
+    let run = dir.join("run");
+    run_ok(cosim().arg("run").arg(&sc).args(["--in-process", "--out"]).arg(&run));
+    let csv = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!((header.len(), header[41], header[60]), (61, "efd_pu_G1", "pm_pu_G10"));
+    for png in ["efd.png", "pm.png", "delta_coi.png"] {
+        assert_eq!(&std::fs::read(run.join(png)).unwrap()[1..4], b"PNG", "{png}");
+    }
     // Refused: exciters on classical machines; a preset on another case.
     let e =
         run_err(cosim().args(["simulate", "--controls", "ne39", "--model", "classical", "--out"]).arg(dir.join("x")));
