@@ -136,6 +136,32 @@ fn main() {
             ("GENROU + IEEET1 + TGOV1", &genrou, MachineModel::Dyr, Preset::Dyr),
             ("GENROU + TGOV1 only", &genrou, MachineModel::Dyr, Preset::Ne39Governors),
         ];
+        let big_genrou = plant_sim::synthetic::tiled(&genrou, 51);
+        let big_rows: [(&str, &Case, MachineModel, Preset); 2] = [
+            ("two-axis, no controls", &big, MachineModel::TwoAxis, Preset::None),
+            ("GENROU + IEEET1 + TGOV1", &big_genrou, MachineModel::Dyr, Preset::Dyr),
+        ];
+        println!("NE-39 x 51 (1,989 buses, 510 machines), 5 s at 1 ms through Table II fault 1 (one run each):");
+        for (label, case, model, preset) in big_rows {
+            let tick_s = 1e-3;
+            let events = FaultSpec::table_ii(1).unwrap().events(case, tick_s).unwrap();
+            let cfg =
+                PlantConfig { model, tick_s, controls: preset.controls_checked(case).unwrap(), ..Default::default() };
+            let t0 = Instant::now();
+            let mut plant = Plant::new(case, cfg, events).unwrap();
+            let setup_s = t0.elapsed().as_secs_f64();
+            let u = vec![0.0; plant.n_generators()];
+            let t = Instant::now();
+            for _ in 0..5000 {
+                plant.step(&u).unwrap();
+            }
+            println!(
+                "  {label:<26} {:>7} states  set-up {:>7.1} ms  run {:>9.1} ms",
+                plant.state().len(),
+                setup_s * 1e3,
+                t.elapsed().as_secs_f64() * 1e3
+            );
+        }
         println!("NE-39, 5 s at 1 ms through Table II fault 1, machine models and controls (best of 20):");
         println!("  {:<26} {:>7} {:>9} {:>11} {:>14}", "plant", "states", "run ms", "steps/s", "vs baseline");
         let mut base_ms = None;

@@ -11,9 +11,23 @@ pub const COPY_BUS_OFFSET: u32 = 100;
 /// bus 31 becomes PV at MATPOWER's solved slack output (677.871 MW), so the
 /// ties carry little power. Generators are G1..G(10 copies), copy by copy.
 pub fn ne39_tiled(copies: usize) -> Case {
-    let base = Case::ne39();
+    tiled(&Case::ne39(), copies)
+}
+
+/// `copies` of an NE-39 case of any origin (the built-in one, or one read
+/// from RAW/DYR with its machine models and controls, which are copied
+/// too), tied as [`ne39_tiled`] says.
+pub fn tiled(base: &Case, copies: usize) -> Case {
+    let m = base.generator.len();
+    let mut controls = crate::controls::Controls::default();
+    for k in 0..copies {
+        let at = |g: usize| m * k + g;
+        controls.exciters.extend(base.dyr_controls.exciters.iter().map(|(g, e)| (at(*g), e.clone())));
+        controls.governors.extend(base.dyr_controls.governors.iter().map(|(g, e)| (at(*g), e.clone())));
+        controls.stabilizers.extend(base.dyr_controls.stabilizers.iter().map(|(g, e)| (at(*g), e.clone())));
+    }
     let mut case = Case {
-        name: format!("ne39x{copies}"),
+        name: format!("{}x{copies}", base.name),
         title: format!("{copies} copies of the New England 39-bus system tied by lines"),
         base_mva: base.base_mva,
         frequency_hz: base.frequency_hz,
@@ -22,7 +36,7 @@ pub fn ne39_tiled(copies: usize) -> Case {
         shunt: Vec::new(),
         branch: Vec::new(),
         generator: Vec::new(),
-        dyr_controls: Default::default(),
+        dyr_controls: controls,
     };
     for k in 0..copies {
         let off = COPY_BUS_OFFSET * k as u32;
@@ -53,7 +67,7 @@ pub fn ne39_tiled(copies: usize) -> Case {
         for (g, gen_) in base.generator.iter().enumerate() {
             let mut gen_ = gen_.clone();
             gen_.bus += off;
-            gen_.name = format!("G{}", 10 * k + g + 1);
+            gen_.name = format!("G{}", m * k + g + 1);
             case.generator.push(gen_);
         }
         if k + 1 < copies {

@@ -122,9 +122,15 @@ fn raw_genrou_equals_built_in_two_axis() {
 /// the 1e-3 rad / 1e-4 pu asked for, leave room for that error alone.
 /// Worst (angle-difference error, time, generator) and (speed error,
 /// time, generator) of our GENROU + DYR-controls run of `dyr` (with
-/// ne39.raw) through Table II fault 1 against ANDES's `csv`; `counts` =
-/// (exciters, governors, stabilizers) expected in the DYR file.
-fn against_andes(dyr: &str, csv: &str, counts: (usize, usize, usize)) -> ((f64, f64, usize), (f64, f64, usize)) {
+/// ne39.raw) through Table II fault 1 against ANDES's `csv`, 1 ms ticks of
+/// `substeps` RK4 steps; `counts` = (exciters, governors, stabilizers)
+/// expected in the DYR file.
+fn against_andes(
+    dyr: &str,
+    csv: &str,
+    counts: (usize, usize, usize),
+    substeps: u32,
+) -> ((f64, f64, usize), (f64, f64, usize)) {
     use plant_sim::controls::Preset;
     let (case, _) = read_case(include_str!("data/ne39.raw"), "ne39.raw", dyr, "case.dyr").unwrap();
     let path = format!("{}/tests/data/{csv}", env!("CARGO_MANIFEST_DIR"));
@@ -133,7 +139,7 @@ fn against_andes(dyr: &str, csv: &str, counts: (usize, usize, usize)) -> ((f64, 
     let events = FaultSpec::table_ii(1).unwrap().events(&case, tick_s).unwrap();
     let controls = Preset::Dyr.controls_checked(&case).unwrap();
     assert_eq!((controls.exciters.len(), controls.governors.len(), controls.stabilizers.len()), counts);
-    let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, controls, ..Default::default() };
+    let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, substeps, controls, ..Default::default() };
     let mut plant = Plant::new(&case, cfg, events).unwrap();
     assert_eq!((0..10).filter(|&g| plant.model_of(g) == "genrou").count(), 9);
     let u = vec![0.0; 10];
@@ -173,7 +179,21 @@ fn against_andes(dyr: &str, csv: &str, counts: (usize, usize, usize)) -> ((f64, 
 
 #[test]
 fn genrou_with_exciters_and_governors_matches_andes() {
-    let (d, w) = against_andes(include_str!("data/ne39_controls.dyr"), "andes_ne39_controls.csv", (8, 10, 0));
+    let (d, w) = against_andes(include_str!("data/ne39_controls.dyr"), "andes_ne39_controls.csv", (8, 10, 0), 1);
     assert!(d.0 < 3e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+}
+
+/// The same with SEXS exciters on G6..G9 and an IEEEST speed-input
+/// stabilizer on G2..G9 (Hiskens' NE-39 PSS lead-lags): ne39_pss.dyr
+/// against ANDES 2.0.0 at 0.1 ms (andes_ne39_pss.csv). The SEXS outputs
+/// reach EMAX during the fault, and at a limit our 1 ms RK4 step errs by
+/// 2.9e-4 rad (1 ms against 0.125 ms steps), ANDES's by 5e-5 (0.25 against
+/// 0.1 ms): so this compares at 8 substeps, where we differ by 2.3e-5 rad
+/// and 2.3e-7 pu (1 ms: 3.0e-4 rad, 2.5e-6 pu); 1e-4 rad and 1e-6 pu.
+#[test]
+fn genrou_with_stabilizers_matches_andes() {
+    let (d, w) = against_andes(include_str!("data/ne39_pss.dyr"), "andes_ne39_pss.csv", (8, 10, 8), 8);
+    assert!(d.0 < 1e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 1e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }
