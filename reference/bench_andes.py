@@ -4,8 +4,10 @@ NE-39, classical machines (GENCLS), Table II fault 1, 5 s at a fixed 1 ms
 step (implicit trapezoid, ANDES's default method), power flow included.
 Kept out of CI; the figure goes into docs/performance.md by hand.
 
-    /tmp/andes-venv/bin/python reference/bench_andes.py
+    /tmp/andes-venv/bin/python reference/bench_andes.py            # GENCLS
+    /tmp/andes-venv/bin/python reference/bench_andes.py controls   # GENROU + IEEET1 + TGOV1
 """
+import sys
 import pathlib
 import time
 
@@ -15,10 +17,12 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 DATA = ROOT / "plant-sim/tests/data"
 andes.config_logger(stream_level=40)
 
+CASE = sys.argv[1] if len(sys.argv) > 1 else "gencls"
+DYR = {"gencls": "ne39_gencls.dyr", "controls": "ne39_controls.dyr", "pss": "ne39_pss.dyr"}[CASE]
 best = None
-for rep in range(3):
+for rep in range(3 if CASE == "gencls" else 1):
     t0 = time.perf_counter()
-    ss = andes.load(str(DATA / "ne39.raw"), addfile=str(DATA / "ne39_gencls.dyr"), setup=False, no_output=True,
+    ss = andes.load(str(DATA / "ne39.raw"), addfile=str(DATA / DYR), setup=False, no_output=True,
                     default_config=True,
                     config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0",
                                    "PQ.q2z=1", "TDS.tstep=1e-3", "TDS.fixt=1", "TDS.shrinkt=0", "TDS.criteria=0"])
@@ -33,4 +37,4 @@ for rep in range(3):
     t2 = time.perf_counter()
     print(f"run {rep + 1}: load+setup {t1 - t0:.3f} s, power flow + 5 s simulation {t2 - t1:.3f} s")
     best = t2 - t1 if best is None else min(best, t2 - t1)
-print(f"ANDES 2.0.0 NE-39 classical, 5 s at 1 ms: best {best:.3f} s (power flow + simulation)")
+print(f"ANDES 2.0.0 NE-39 {CASE}, 5 s at 1 ms: best {best:.3f} s (power flow + simulation)")
