@@ -9,9 +9,10 @@ this writes (reference/README.md).
     python3 -m venv /tmp/andes-venv && /tmp/andes-venv/bin/pip install andes==2.0.0
     /tmp/andes-venv/bin/python reference/andes_controls.py
 
-Writes plant-sim/tests/data/ne39_{controls,pss}.dyr (the cases, also read
-by the Rust tests) and plant-sim/tests/data/andes_ne39_{controls,pss}.csv
-(`andes_controls.py controls` or `pss` for one of them).
+Writes plant-sim/tests/data/ne39_{controls,pss,esdc1a}.dyr (the cases,
+also read by the Rust tests) and plant-sim/tests/data/andes_ne39_*.csv
+(`andes_controls.py controls`, `pss` or `esdc1a` for one of them; the
+third replaces the IEEET1 by ESDC1A with a lag-lead TC = 1 s, TB = 10 s).
 
 The case: plant-sim/tests/data/ne39.raw; G1..G9 GENROU as in
 ne39_genrou.dyr but with saturation S(1.0) = 0.05, S(1.2) = 0.3 (ANDES
@@ -76,7 +77,10 @@ def write_dyr(case="controls"):
         else:
             out.append(re.sub(r"0\.0 0\.0 /$", "0.05 0.3 /", rec))
     for bus, (ka, ta, vrmax, vrmin, ke, te, e1, se1, e2, se2, kf, tf) in IEEET1.items():
-        if case == "pss" and bus >= 35:
+        if case == "esdc1a":
+            # ESDC1A: the same DC1 data with a lag-lead TC = 1 s, TB = 10 s, TR = 0.
+            out.append(f"{bus} 'ESDC1A' 1 0 {ka} {ta} 10.0 1.0 {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
+        elif case == "pss" and bus >= 35:
             out.append(f"{bus} 'SEXS' 1 " + " ".join(str(v) for v in SEXS) + " /")
         else:
             out.append(f"{bus} 'IEEET1' 1 0.02 {ka} {ta} {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
@@ -102,7 +106,9 @@ def run(dyr, case="controls"):
     assert len(lines) == 1, lines
     ss.add("Toggle", {"model": "Line", "dev": lines[0], "t": 0.6})
     ss.setup()
-    if case == "pss":
+    if case == "esdc1a":
+        assert ss.GENROU.n == 9 and ss.ESDC1A.n == 8 and ss.TGOV1.n == 10
+    elif case == "pss":
         assert ss.GENROU.n == 9 and ss.IEEET1.n == 4 and ss.SEXS.n == 4 and ss.IEEEST.n == 8 and ss.TGOV1.n == 10
     else:
         assert ss.GENROU.n == 9 and ss.GENCLS.n == 1 and ss.IEEET1.n == 8 and ss.TGOV1.n == 10
@@ -135,5 +141,5 @@ def run(dyr, case="controls"):
 
 if __name__ == "__main__":
     import sys
-    for case in sys.argv[1:] or ["controls", "pss"]:
+    for case in sys.argv[1:] or ["controls", "pss", "esdc1a"]:
         run(write_dyr(case), case)

@@ -17,8 +17,8 @@ pub struct Scenario {
     pub model: String,
     /// Machine controls: "none" (constant Efd and Pm, the paper's study),
     /// "ne39" (the data set's IEEE DC1 exciters + TGOV1 governors),
-    /// "ne39-exciters", "ne39-governors" or "dyr" (the case's DYR IEEET1 and
-    /// TGOV1 records) (docs/models.md, "Controls").
+    /// "ne39-exciters", "ne39-governors" or "dyr" (the exciter, governor and
+    /// stabilizer records of the case's DYR file) (docs/models.md, "Controls").
     #[serde(skip_serializing_if = "is_none_str")]
     pub controls: String,
     pub t_end_s: f64,

@@ -25,7 +25,53 @@ impl Controls {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Exciter {
     Ieeet1(Ieeet1),
+    Esdc1a(Esdc1a),
     Sexs(Sexs),
+}
+
+/// PSS/E ESDC1A, IEEE 421.5-2005 type DC1A: IEEET1 with a lead-lag
+/// (1 + s TC)/(1 + s TB) between the summing point and the regulator
+/// (bypassed when TB = 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Esdc1a {
+    pub dc: Ieeet1,
+    pub tb_s: f64,
+    pub tc_s: f64,
+}
+
+impl Esdc1a {
+    pub const STATES: usize = 5;
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        self.dc.validate()?;
+        finite(&[("TB", self.tb_s), ("TC", self.tc_s)])?;
+        need(self.tb_s >= 0.0, "TB", || format!("{} s must not be negative", self.tb_s))?;
+        need(self.tc_s >= 0.0, "TC", || format!("{} s must not be negative", self.tc_s))?;
+        need(self.tb_s > 0.0 || self.tc_s == 0.0, "TC", || {
+            "TC > 0 needs TB > 0 (the lead-lag would be improper)".into()
+        })?;
+        Ok(())
+    }
+
+    /// States [Vc, VR, Efd, xf, lead-lag] and Vref.
+    pub fn init(&self, efd0: f64, vt0: f64) -> Result<([f64; 5], f64), ControlError> {
+        let ([vc, vr, efd, xf], vref) = self.dc.init(efd0, vt0)?;
+        Ok(([vc, vr, efd, xf, vref - vt0], vref))
+    }
+
+    pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
+        let p = &self.dc;
+        let vc = if p.tr_s > 0.0 { s[0] } else { vt };
+        let e = vref - vc + vs - p.kf_pu / p.tf_s * (s[2] - s[3]);
+        let y = if self.tb_s > 0.0 {
+            d[4] = (e - s[4]) / self.tb_s;
+            s[4] + self.tc_s * d[4]
+        } else {
+            d[4] = 0.0;
+            e
+        };
+        p.derivatives_from(&s[..4], vt, y, &mut d[..4]);
+    }
 }
 
 /// A power system stabilizer (its output Vs enters the exciter's summing point).
@@ -196,12 +242,18 @@ impl Ieeet1 {
 
     /// d/dt of [Vc, VR, Efd, xf] for terminal voltage `vt` and stabilizer signal `vs`.
     pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
-        let (vc, vr, efd, xf) = (s[0], s[1], s[2], s[3]);
         // With TR = 0 the transducer is algebraic: Vc follows Vt (its state is kept equal).
-        let vc_now = if self.tr_s > 0.0 { vc } else { vt };
+        let vc_now = if self.tr_s > 0.0 { s[0] } else { vt };
+        let vf = self.kf_pu / self.tf_s * (s[2] - s[3]);
+        self.derivatives_from(s, vt, vref - vc_now + vs - vf, d);
+    }
+
+    /// The same with the regulator's input `e` given (ESDC1A puts a
+    /// lead-lag in front of it).
+    fn derivatives_from(&self, s: &[f64], vt: f64, e: f64, d: &mut [f64]) {
+        let (vc, vr, efd, xf) = (s[0], s[1], s[2], s[3]);
         d[0] = if self.tr_s > 0.0 { (vt - vc) / self.tr_s } else { 0.0 };
-        let vf = self.kf_pu / self.tf_s * (efd - xf);
-        let dvr = (self.ka_pu * (vref - vc_now + vs - vf) - vr) / self.ta_s;
+        let dvr = (self.ka_pu * e - vr) / self.ta_s;
         d[1] = non_windup(vr, dvr, self.vrmin_pu, self.vrmax_pu);
         d[2] = (vr.clamp(self.vrmin_pu, self.vrmax_pu) - self.ke_pu * efd - self.saturation(efd)) / self.te_s;
         d[3] = (efd - xf) / self.tf_s;
@@ -264,18 +316,21 @@ impl Exciter {
     pub fn name(&self) -> &'static str {
         match self {
             Exciter::Ieeet1(_) => "IEEET1",
+            Exciter::Esdc1a(_) => "ESDC1A",
             Exciter::Sexs(_) => "SEXS",
         }
     }
     pub fn n_states(&self) -> usize {
         match self {
             Exciter::Ieeet1(_) => Ieeet1::STATES,
+            Exciter::Esdc1a(_) => Esdc1a::STATES,
             Exciter::Sexs(_) => Sexs::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
         match self {
             Exciter::Ieeet1(p) => p.validate(),
+            Exciter::Esdc1a(p) => p.validate(),
             Exciter::Sexs(p) => p.validate(),
         }
     }
@@ -284,6 +339,7 @@ impl Exciter {
     pub fn init(&self, efd0: f64, vt0: f64, vs0: f64) -> Result<(Vec<f64>, f64), ControlError> {
         match self {
             Exciter::Ieeet1(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
+            Exciter::Esdc1a(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
             Exciter::Sexs(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
         }
     }
@@ -291,13 +347,14 @@ impl Exciter {
     /// the present inputs).
     pub fn efd(&self, s: &[f64], vref: f64, vt: f64, vs: f64) -> f64 {
         match self {
-            Exciter::Ieeet1(_) => Ieeet1::efd(s),
+            Exciter::Ieeet1(_) | Exciter::Esdc1a(_) => Ieeet1::efd(s),
             Exciter::Sexs(p) => p.efd(s, vref, vt, vs),
         }
     }
     pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
         match self {
             Exciter::Ieeet1(p) => p.derivatives(s, vref, vt, vs, d),
+            Exciter::Esdc1a(p) => p.derivatives(s, vref, vt, vs, d),
             Exciter::Sexs(p) => p.derivatives(s, vref, vt, vs, d),
         }
     }
@@ -807,6 +864,40 @@ mod tests {
         {
             assert!(bad.validate().is_err(), "{bad:?}");
         }
+    }
+
+    /// ESDC1A with TB = TC (its lead-lag is 1) or TB = 0 (bypassed) is
+    /// IEEET1 step for step; with a lag-lead it starts at the same flat
+    /// point and moves more slowly after a Vref step.
+    #[test]
+    fn esdc1a_is_ieeet1_with_a_lead_lag() {
+        let dc = ne39_ieeet1(34).unwrap();
+        let t1 = Exciter::Ieeet1(dc);
+        let step = |e: &Exciter| {
+            let (mut s, vref) = e.init(2.0, 1.02, 0.0).unwrap();
+            let n = s.len();
+            let mut out = Vec::new();
+            for _ in 0..2000 {
+                let mut k1 = vec![0.0; n];
+                e.derivatives(&s, vref + 0.01, 1.02, 0.0, &mut k1);
+                for i in 0..n {
+                    s[i] += 1e-3 * k1[i];
+                }
+                out.push(e.efd(&s, vref + 0.01, 1.02, 0.0));
+            }
+            out
+        };
+        let base = step(&t1);
+        for (tb, tc) in [(0.0, 0.0), (2.0, 2.0)] {
+            let e = Exciter::Esdc1a(Esdc1a { dc, tb_s: tb, tc_s: tc });
+            e.validate().unwrap();
+            let got = step(&e);
+            let worst = got.iter().zip(&base).fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
+            assert!(worst < 1e-12, "TB = {tb}, TC = {tc}: {worst}");
+        }
+        let lagged = step(&Exciter::Esdc1a(Esdc1a { dc, tb_s: 10.0, tc_s: 1.0 }));
+        assert!((lagged[0] - base[0]).abs() < 1e-3 && lagged[500] < base[500], "{} vs {}", lagged[500], base[500]);
+        assert!(Esdc1a { dc, tb_s: 0.0, tc_s: 1.0 }.validate().is_err());
     }
 
     /// IEEET1 with the terminal voltage held (no machine), no saturation

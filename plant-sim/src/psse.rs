@@ -597,9 +597,9 @@ fn read_dyr(
         let bus = rd.bus_no(r, 0, "bus")?;
         let model = rd.text(r, 1).to_ascii_uppercase();
         let id = rd.text(r, 2);
-        if matches!(model.as_str(), "IEEET1" | "SEXS" | "TGOV1" | "IEEEST") {
+        if matches!(model.as_str(), "IEEET1" | "ESDC1A" | "SEXS" | "TGOV1" | "IEEEST") {
             let role = match model.as_str() {
-                "IEEET1" | "SEXS" => "an exciter",
+                "IEEET1" | "ESDC1A" | "SEXS" => "an exciter",
                 "TGOV1" => "a governor",
                 _ => "a stabilizer",
             };
@@ -615,6 +615,10 @@ fn read_dyr(
                 "IEEET1" => &[
                     "TR", "KA", "TA", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF", "SWITCH", "E1", "SE(E1)", "E2",
                     "SE(E2)",
+                ],
+                "ESDC1A" => &[
+                    "TR", "KA", "TA", "TB", "TC", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF1", "SWITCH", "E1", "SE(E1)",
+                    "E2", "SE(E2)",
                 ],
                 "SEXS" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX"],
                 "TGOV1" => &["R", "T1", "VMAX", "VMIN", "T2", "T3", "Dt"],
@@ -637,7 +641,7 @@ fn read_dyr(
                 }
                 v.push(x);
             }
-            use crate::controls::{Exciter, Governor, Ieeest, Ieeet1, Sexs, Stabilizer, Tgov1};
+            use crate::controls::{Esdc1a, Exciter, Governor, Ieeest, Ieeet1, Sexs, Stabilizer, Tgov1};
             let checked = match model.as_str() {
                 "IEEET1" => {
                     let e = Ieeet1 {
@@ -657,6 +661,27 @@ fn read_dyr(
                     };
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Ieeet1(e)));
+                    ok
+                }
+                "ESDC1A" => {
+                    let dc = Ieeet1 {
+                        tr_s: v[0],
+                        ka_pu: v[1],
+                        ta_s: v[2],
+                        vrmax_pu: v[5],
+                        vrmin_pu: v[6],
+                        ke_pu: v[7],
+                        te_s: v[8],
+                        kf_pu: v[9],
+                        tf_s: v[10],
+                        e1_pu: v[12],
+                        se1: v[13],
+                        e2_pu: v[14],
+                        se2: v[15],
+                    };
+                    let e = Esdc1a { dc, tb_s: v[3], tc_s: v[4] };
+                    let ok = e.validate();
+                    controls.exciters.push((g, Exciter::Esdc1a(e)));
                     ok
                 }
                 "SEXS" => {
@@ -807,7 +832,7 @@ fn read_dyr(
     }
     if !controls.is_empty() {
         warnings.push(format!(
-            "{file}: {} exciter(s) (IEEET1, SEXS), {} governor(s) (TGOV1) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
+            "{file}: {} exciter(s) (IEEET1, ESDC1A, SEXS), {} governor(s) (TGOV1) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
             controls.exciters.len(),
             controls.governors.len(),
             controls.stabilizers.len()
