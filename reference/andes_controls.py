@@ -11,8 +11,9 @@ this writes (reference/README.md).
 
 Writes plant-sim/tests/data/ne39_{controls,pss,esdc1a}.dyr (the cases,
 also read by the Rust tests) and plant-sim/tests/data/andes_ne39_*.csv
-(`andes_controls.py controls`, `pss` or `esdc1a` for one of them; the
-third replaces the IEEET1 by ESDC1A with a lag-lead TC = 1 s, TB = 10 s).
+(`andes_controls.py controls`, `pss`, `esdc1a` or `esdc2a` for one of
+them; the last two replace the IEEET1 by ESDC1A / ESDC2A with a lag-lead
+TC = 1 s, TB = 10 s).
 
 The case: plant-sim/tests/data/ne39.raw; G1..G9 GENROU as in
 ne39_genrou.dyr but with saturation S(1.0) = 0.05, S(1.2) = 0.3 (ANDES
@@ -77,9 +78,9 @@ def write_dyr(case="controls"):
         else:
             out.append(re.sub(r"0\.0 0\.0 /$", "0.05 0.3 /", rec))
     for bus, (ka, ta, vrmax, vrmin, ke, te, e1, se1, e2, se2, kf, tf) in IEEET1.items():
-        if case == "esdc1a":
-            # ESDC1A: the same DC1 data with a lag-lead TC = 1 s, TB = 10 s, TR = 0.
-            out.append(f"{bus} 'ESDC1A' 1 0 {ka} {ta} 10.0 1.0 {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
+        if case in ("esdc1a", "esdc2a"):
+            # ESDC1A / ESDC2A: the same DC1 data with a lag-lead TC = 1 s, TB = 10 s, TR = 0.
+            out.append(f"{bus} '{case.upper()}' 1 0 {ka} {ta} 10.0 1.0 {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
         elif case == "pss" and bus >= 35:
             out.append(f"{bus} 'SEXS' 1 " + " ".join(str(v) for v in SEXS) + " /")
         else:
@@ -100,14 +101,17 @@ def run(dyr, case="controls"):
         str(DATA / "ne39.raw"), addfile=str(dyr), setup=False, no_output=True, default_config=True,
         config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0", "PQ.q2z=1",
                        "PFlow.tol=1e-10", "TDS.method=trapezoid", f"TDS.tstep={TSTEP}", "TDS.fixt=1",
-                       "TDS.shrinkt=0", "TDS.tol=1e-8", "TDS.honest=1", "TDS.criteria=0"])
+                       "TDS.shrinkt=0", "TDS.tol=1e-8", "TDS.honest=1", "TDS.criteria=0",
+                       # ANDES 2.0.0 crashes reporting an initial limit adjustment of ESDC1A/2A
+                       # (an IndexError in Limiter._show_adjust); no adjustment is needed here.
+                       "ESDC1A.allow_adjust=0", "ESDC2A.allow_adjust=0"])
     ss.add("Fault", {"bus": 17, "tf": 0.5, "tc": 0.6, "rf": 0.0, "xf": 1e-4})
     lines = [i for i, b1, b2 in zip(ss.Line.idx.v, ss.Line.bus1.v, ss.Line.bus2.v) if {b1, b2} == {17, 18}]
     assert len(lines) == 1, lines
     ss.add("Toggle", {"model": "Line", "dev": lines[0], "t": 0.6})
     ss.setup()
-    if case == "esdc1a":
-        assert ss.GENROU.n == 9 and ss.ESDC1A.n == 8 and ss.TGOV1.n == 10
+    if case in ("esdc1a", "esdc2a"):
+        assert ss.GENROU.n == 9 and getattr(ss, case.upper()).n == 8 and ss.TGOV1.n == 10
     elif case == "pss":
         assert ss.GENROU.n == 9 and ss.IEEET1.n == 4 and ss.SEXS.n == 4 and ss.IEEEST.n == 8 and ss.TGOV1.n == 10
     else:
@@ -141,5 +145,5 @@ def run(dyr, case="controls"):
 
 if __name__ == "__main__":
     import sys
-    for case in sys.argv[1:] or ["controls", "pss", "esdc1a"]:
+    for case in sys.argv[1:] or ["controls", "pss", "esdc1a", "esdc2a"]:
         run(write_dyr(case), case)

@@ -31,12 +31,15 @@ pub enum Exciter {
 
 /// PSS/E ESDC1A, IEEE 421.5-2005 type DC1A: IEEET1 with a lead-lag
 /// (1 + s TC)/(1 + s TB) between the summing point and the regulator
-/// (bypassed when TB = 0).
+/// (bypassed when TB = 0); with `limits_times_vt`, ESDC2A (type DC2A).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Esdc1a {
     pub dc: Ieeet1,
     pub tb_s: f64,
     pub tc_s: f64,
+    /// ESDC2A: the regulator's limits are VRMAX Vt and VRMIN Vt (a
+    /// rectifier fed from the terminals); ESDC1A: VRMAX and VRMIN.
+    pub limits_times_vt: bool,
 }
 
 impl Esdc1a {
@@ -53,9 +56,15 @@ impl Esdc1a {
         Ok(())
     }
 
+    /// The regulator's limits at terminal voltage `vt`.
+    fn limits(&self, vt: f64) -> Ieeet1 {
+        let k = if self.limits_times_vt { vt } else { 1.0 };
+        Ieeet1 { vrmax_pu: self.dc.vrmax_pu * k, vrmin_pu: self.dc.vrmin_pu * k, ..self.dc }
+    }
+
     /// States [Vc, VR, Efd, xf, lead-lag] and Vref.
     pub fn init(&self, efd0: f64, vt0: f64) -> Result<([f64; 5], f64), ControlError> {
-        let ([vc, vr, efd, xf], vref) = self.dc.init(efd0, vt0)?;
+        let ([vc, vr, efd, xf], vref) = self.limits(vt0).init(efd0, vt0)?;
         Ok(([vc, vr, efd, xf, vref - vt0], vref))
     }
 
@@ -70,7 +79,11 @@ impl Esdc1a {
             d[4] = 0.0;
             e
         };
-        p.derivatives_from(&s[..4], vt, y, &mut d[..4]);
+        if self.limits_times_vt {
+            self.limits(vt).derivatives_from(&s[..4], vt, y, &mut d[..4]);
+        } else {
+            p.derivatives_from(&s[..4], vt, y, &mut d[..4]);
+        }
     }
 }
 
@@ -316,6 +329,7 @@ impl Exciter {
     pub fn name(&self) -> &'static str {
         match self {
             Exciter::Ieeet1(_) => "IEEET1",
+            Exciter::Esdc1a(p) if p.limits_times_vt => "ESDC2A",
             Exciter::Esdc1a(_) => "ESDC1A",
             Exciter::Sexs(_) => "SEXS",
         }
@@ -889,15 +903,35 @@ mod tests {
         };
         let base = step(&t1);
         for (tb, tc) in [(0.0, 0.0), (2.0, 2.0)] {
-            let e = Exciter::Esdc1a(Esdc1a { dc, tb_s: tb, tc_s: tc });
+            let e = Exciter::Esdc1a(Esdc1a { dc, tb_s: tb, tc_s: tc, limits_times_vt: false });
             e.validate().unwrap();
             let got = step(&e);
             let worst = got.iter().zip(&base).fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
             assert!(worst < 1e-12, "TB = {tb}, TC = {tc}: {worst}");
         }
-        let lagged = step(&Exciter::Esdc1a(Esdc1a { dc, tb_s: 10.0, tc_s: 1.0 }));
+        let lagged = step(&Exciter::Esdc1a(Esdc1a { dc, tb_s: 10.0, tc_s: 1.0, limits_times_vt: false }));
         assert!((lagged[0] - base[0]).abs() < 1e-3 && lagged[500] < base[500], "{} vs {}", lagged[500], base[500]);
-        assert!(Esdc1a { dc, tb_s: 0.0, tc_s: 1.0 }.validate().is_err());
+        assert!(Esdc1a { dc, tb_s: 0.0, tc_s: 1.0, limits_times_vt: false }.validate().is_err());
+        // ESDC2A: the limits scale with Vt (at Vt = 0.5 the regulator stops at VRMAX / 2).
+        let tight = Ieeet1 { vrmax_pu: 2.0, vrmin_pu: -2.0, ..dc };
+        let e2 = Esdc1a { dc: tight, tb_s: 0.0, tc_s: 0.0, limits_times_vt: true };
+        let (mut s, vref) = e2.init(1.0, 1.0).unwrap();
+        for _ in 0..20_000 {
+            let mut d = [0.0; 5];
+            e2.derivatives(&s, vref + 1.0, 0.5, 0.0, &mut d);
+            for i in 0..5 {
+                s[i] += 1e-4 * d[i];
+            }
+        }
+        // An explicit step can carry the state past the limit by one
+        // step's increment (the derivative stops only at the limit); what
+        // acts is the limited value. Projecting the state back after each
+        // step was tried and moved the ANDES comparisons further off
+        // (8.0e-5 to 1.3e-4 rad), so it is not done.
+        assert!((s[1].min(1.0) - 1.0).abs() < 1e-12 && s[1] >= 1.0, "VR {} at VRMAX Vt = 1.0", s[1]);
+        let mut d = [0.0; 5];
+        e2.derivatives(&s, vref + 1.0, 0.5, 0.0, &mut d);
+        assert_eq!(d[1], 0.0, "held at the limit");
     }
 
     /// IEEET1 with the terminal voltage held (no machine), no saturation

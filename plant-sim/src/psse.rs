@@ -597,9 +597,9 @@ fn read_dyr(
         let bus = rd.bus_no(r, 0, "bus")?;
         let model = rd.text(r, 1).to_ascii_uppercase();
         let id = rd.text(r, 2);
-        if matches!(model.as_str(), "IEEET1" | "ESDC1A" | "SEXS" | "TGOV1" | "IEEEST") {
+        if matches!(model.as_str(), "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "TGOV1" | "IEEEST") {
             let role = match model.as_str() {
-                "IEEET1" | "ESDC1A" | "SEXS" => "an exciter",
+                "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" => "an exciter",
                 "TGOV1" => "a governor",
                 _ => "a stabilizer",
             };
@@ -616,7 +616,7 @@ fn read_dyr(
                     "TR", "KA", "TA", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF", "SWITCH", "E1", "SE(E1)", "E2",
                     "SE(E2)",
                 ],
-                "ESDC1A" => &[
+                "ESDC1A" | "ESDC2A" => &[
                     "TR", "KA", "TA", "TB", "TC", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF1", "SWITCH", "E1", "SE(E1)",
                     "E2", "SE(E2)",
                 ],
@@ -663,7 +663,7 @@ fn read_dyr(
                     controls.exciters.push((g, Exciter::Ieeet1(e)));
                     ok
                 }
-                "ESDC1A" => {
+                "ESDC1A" | "ESDC2A" => {
                     let dc = Ieeet1 {
                         tr_s: v[0],
                         ka_pu: v[1],
@@ -679,7 +679,7 @@ fn read_dyr(
                         e2_pu: v[14],
                         se2: v[15],
                     };
-                    let e = Esdc1a { dc, tb_s: v[3], tc_s: v[4] };
+                    let e = Esdc1a { dc, tb_s: v[3], tc_s: v[4], limits_times_vt: model == "ESDC2A" };
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Esdc1a(e)));
                     ok
@@ -832,7 +832,7 @@ fn read_dyr(
     }
     if !controls.is_empty() {
         warnings.push(format!(
-            "{file}: {} exciter(s) (IEEET1, ESDC1A, SEXS), {} governor(s) (TGOV1) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
+            "{file}: {} exciter(s) (IEEET1, ESDC1A, ESDC2A, SEXS), {} governor(s) (TGOV1) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
             controls.exciters.len(),
             controls.governors.len(),
             controls.stabilizers.len()
