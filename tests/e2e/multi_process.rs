@@ -58,6 +58,16 @@ fn multi_process_equals_in_process_on_every_fault_case() {
         scenarios.push(write_scenario(&dir, name, &format!("name = \"{name}\"\nt_end_s = 1.5\n{body}")));
         lookahead.push(ahead);
     }
+    // A PSS/E case as PSS/E runs it: GENROU machines, exciters, governors
+    // and stabilizers from its DYR file.
+    let data = crate::common::repo_root().join("plant-sim/tests/data");
+    let body = format!(
+        "name = \"raw-dyr\"\nt_end_s = 1.5\ncase = \"raw:{},{}\"\nmodel = \"dyr\"\ncontrols = \"dyr\"\n[links]\nloss = 0.05\n",
+        data.join("ne39.raw").display(),
+        data.join("ne39_pss.dyr").display()
+    );
+    scenarios.push(write_scenario(&dir, "raw-dyr", &body));
+    lookahead.push(true);
     for (i, sc) in scenarios.iter().enumerate() {
         let a = dir.join(format!("in{i}"));
         let b = dir.join(format!("mp{i}"));
