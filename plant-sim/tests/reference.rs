@@ -197,3 +197,14 @@ fn genrou_with_stabilizers_matches_andes() {
     assert!(d.0 < 1e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 1e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }
+
+/// ESDC2A (IEEET1's DC1 data with a lag-lead TC = 1 s, TB = 10 s, limits
+/// times Vt) in place of the IEEET1: ne39_esdc2a.dyr against ANDES 2.0.0
+/// at 0.1 ms. Measured 1.9e-4 rad, 1.7e-6 pu, and the same at 8 substeps
+/// (so not our step error; not traced further); tolerances as for IEEET1.
+#[test]
+fn genrou_with_esdc2a_matches_andes() {
+    let (d, w) = against_andes(include_str!("data/ne39_esdc2a.dyr"), "andes_ne39_esdc2a.csv", (8, 10, 0), 1);
+    assert!(d.0 < 3e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+}
