@@ -80,12 +80,10 @@ def write_dyr(case="controls"):
     for bus, (ka, ta, vrmax, vrmin, ke, te, e1, se1, e2, se2, kf, tf) in IEEET1.items():
         if case in ("esdc1a", "esdc2a"):
             # ESDC1A / ESDC2A: the same DC1 data with a lag-lead TC = 1 s, TB = 10 s, TR = 0.
-            # ESDC1A with one VRMAX/VRMIN for all: ANDES 2.0.0's ESDC1A takes a single
-            # limit for every device (its VRU/VRL services come out scalar: the initial
-            # limit check crashes with an IndexError, and with allow_adjust = 0 the
-            # case with the data's per-unit limits loses synchronism from the start).
-            if case == "esdc1a":
-                vrmax, vrmin = 10.5, -10.5
+            # ESDC1A is not usable as a reference with ANDES 2.0.0: its initial
+            # limit check crashes (an IndexError in Limiter._show_adjust), and with
+            # allow_adjust = 0 the case loses synchronism after the fault (also with
+            # one VRMAX/VRMIN for every unit) while ours stays stable. Not traced.
             out.append(f"{bus} '{case.upper()}' 1 0 {ka} {ta} 10.0 1.0 {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
         elif case == "pss" and bus >= 35:
             out.append(f"{bus} 'SEXS' 1 " + " ".join(str(v) for v in SEXS) + " /")
