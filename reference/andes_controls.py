@@ -149,5 +149,5 @@ def run(dyr, case="controls"):
 
 if __name__ == "__main__":
     import sys
-    for case in sys.argv[1:] or ["controls", "pss", "esdc1a", "esdc2a"]:
+    for case in sys.argv[1:] or ["controls", "pss", "esdc2a"]:
         run(write_dyr(case), case)
