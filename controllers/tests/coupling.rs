@@ -111,20 +111,7 @@ fn link_without_physical_path_is_refused() {
         d_pu_m: 0.0,
         ra_pu_m: 0.0,
         x_dp_pu_m: 0.2,
-        x_d_pu_m: None,
-        x_q_pu_m: None,
-        x_qp_pu_m: None,
-        t_d0p_s: None,
-        t_q0p_s: None,
-        x_dpp_pu_m: None,
-        x_l_pu_m: None,
-        t_d0pp_s: None,
-        t_q0pp_s: None,
-        s10: None,
-        s12: None,
-        q_mvar: None,
-        q_max_mvar: None,
-        q_min_mvar: None,
+        ..Default::default()
     };
     let br = |f: u32, t: u32| Branch {
         from: f,

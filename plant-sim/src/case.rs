@@ -76,7 +76,7 @@ fn default_ckt() -> String {
 
 /// A synchronous generator: power-flow set points and dynamic data on its
 /// own machine base (`_pu_m`, `h_s` on `mbase_mva`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct Generator {
     /// User-facing name (G1..Gn).

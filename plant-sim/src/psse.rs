@@ -346,20 +346,11 @@ pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result
                 d_pu_m: 0.0,
                 ra_pu_m: rd.num(r, 9, "ZR")?,
                 x_dp_pu_m: rd.num(r, 10, "ZX")?,
-                x_d_pu_m: None,
-                x_q_pu_m: None,
-                x_qp_pu_m: None,
-                t_d0p_s: None,
-                t_q0p_s: None,
-                x_dpp_pu_m: None,
-                x_l_pu_m: None,
-                t_d0pp_s: None,
-                t_q0pp_s: None,
-                s10: None,
-                s12: None,
                 q_mvar: Some(rd.num(r, 3, "QG")?),
                 q_max_mvar: Some(rd.num(r, 4, "QT")?),
                 q_min_mvar: Some(rd.num(r, 5, "QB")?),
+                // Machine data from the DYR records.
+                ..Default::default()
             },
             r.line,
         ));

@@ -19,20 +19,7 @@ fn two_machine(d_pu_m: f64) -> Case {
         d_pu_m: d,
         ra_pu_m: 0.0,
         x_dp_pu_m: x,
-        x_d_pu_m: None,
-        x_q_pu_m: None,
-        x_qp_pu_m: None,
-        t_d0p_s: None,
-        t_q0p_s: None,
-        x_dpp_pu_m: None,
-        x_l_pu_m: None,
-        t_d0pp_s: None,
-        t_q0pp_s: None,
-        s10: None,
-        s12: None,
-        q_mvar: None,
-        q_max_mvar: None,
-        q_min_mvar: None,
+        ..Default::default()
     };
     Case {
         name: "two-machine".into(),
