@@ -56,19 +56,25 @@ impl Esdc1a {
         Ok(())
     }
 
-    /// The regulator's limits at terminal voltage `vt`.
-    fn limits(&self, vt: f64) -> Ieeet1 {
+    /// The regulator's limits (VRMIN, VRMAX) at terminal voltage `vt`.
+    fn limits(&self, vt: f64) -> (f64, f64) {
         let k = if self.limits_times_vt { vt } else { 1.0 };
-        Ieeet1 { vrmax_pu: self.dc.vrmax_pu * k, vrmin_pu: self.dc.vrmin_pu * k, ..self.dc }
+        (self.dc.vrmin_pu * k, self.dc.vrmax_pu * k)
     }
 
     /// States [Vc, VR, Efd, xf, lead-lag] and Vref.
     pub fn init(&self, efd0: f64, vt0: f64) -> Result<([f64; 5], f64), ControlError> {
-        let ([vc, vr, efd, xf], vref) = self.limits(vt0).init(efd0, vt0)?;
+        let (vrmin_pu, vrmax_pu) = self.limits(vt0);
+        let ([vc, vr, efd, xf], vref) = Ieeet1 { vrmin_pu, vrmax_pu, ..self.dc }.init(efd0, vt0)?;
         Ok(([vc, vr, efd, xf, vref - vt0], vref))
     }
 
     pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
+        self.derivatives_with(self.dc.saturation(), s, vref, vt, vs, d);
+    }
+
+    /// The same with the saturation curve computed once by the caller.
+    pub fn derivatives_with(&self, sat: Saturation, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
         let p = &self.dc;
         let vc = if p.tr_s > 0.0 { s[0] } else { vt };
         let e = vref - vc + vs - p.kf_pu / p.tf_s * (s[2] - s[3]);
@@ -79,11 +85,7 @@ impl Esdc1a {
             d[4] = 0.0;
             e
         };
-        if self.limits_times_vt {
-            self.limits(vt).derivatives_from(&s[..4], vt, y, &mut d[..4]);
-        } else {
-            p.derivatives_from(&s[..4], vt, y, &mut d[..4]);
-        }
+        p.derivatives_from(&s[..4], vt, y, self.limits(vt), sat, &mut d[..4]);
     }
 }
 
@@ -200,6 +202,21 @@ pub fn quadratic_saturation(e1: f64, se1: f64, e2: f64, se2: f64) -> Result<(f64
     Ok((a, b))
 }
 
+/// A quadratic saturation curve, SE(E) E = B (E - A)^2 above A (none when
+/// B = 0), computed once from its two points ([`quadratic_saturation`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Saturation {
+    pub a: f64,
+    pub b: f64,
+}
+
+impl Saturation {
+    /// SE(x) x, the saturation voltage (or flux) at x.
+    pub fn voltage(&self, x: f64) -> f64 {
+        if self.b > 0.0 && x > self.a { self.b * (x - self.a).powi(2) } else { 0.0 }
+    }
+}
+
 impl Ieeet1 {
     pub const STATES: usize = 4;
 
@@ -231,15 +248,15 @@ impl Ieeet1 {
         Ok(())
     }
 
-    /// SE(Efd) Efd, the saturation voltage.
-    fn saturation(&self, efd: f64) -> f64 {
+    /// The exciter's saturation curve (none for data [`validate`](Self::validate) refuses).
+    pub fn saturation(&self) -> Saturation {
         let (a, b) = quadratic_saturation(self.e1_pu, self.se1, self.e2_pu, self.se2).unwrap_or((0.0, 0.0));
-        if b > 0.0 && efd > a { b * (efd - a).powi(2) } else { 0.0 }
+        Saturation { a, b }
     }
 
     /// States [Vc, VR, Efd, xf] and Vref at the initial point.
     pub fn init(&self, efd0: f64, vt0: f64) -> Result<([f64; 4], f64), ControlError> {
-        let vr0 = self.ke_pu * efd0 + self.saturation(efd0);
+        let vr0 = self.ke_pu * efd0 + self.saturation().voltage(efd0);
         need((self.vrmin_pu..=self.vrmax_pu).contains(&vr0), "VRMAX/VRMIN", || {
             format!(
                 "the initial regulator output VR = {vr0:.4} pu (for Efd = {efd0:.4} pu) is outside VRMIN..VRMAX = {}..{}",
@@ -255,20 +272,25 @@ impl Ieeet1 {
 
     /// d/dt of [Vc, VR, Efd, xf] for terminal voltage `vt` and stabilizer signal `vs`.
     pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
+        self.derivatives_with(self.saturation(), s, vref, vt, vs, d);
+    }
+
+    /// The same with the saturation curve computed once by the caller.
+    pub fn derivatives_with(&self, sat: Saturation, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
         // With TR = 0 the transducer is algebraic: Vc follows Vt (its state is kept equal).
         let vc_now = if self.tr_s > 0.0 { s[0] } else { vt };
         let vf = self.kf_pu / self.tf_s * (s[2] - s[3]);
-        self.derivatives_from(s, vt, vref - vc_now + vs - vf, d);
+        self.derivatives_from(s, vt, vref - vc_now + vs - vf, (self.vrmin_pu, self.vrmax_pu), sat, d);
     }
 
-    /// The same with the regulator's input `e` given (ESDC1A puts a
-    /// lead-lag in front of it).
-    fn derivatives_from(&self, s: &[f64], vt: f64, e: f64, d: &mut [f64]) {
+    /// The same with the regulator's input `e` and limits given (ESDC1A
+    /// puts a lead-lag in front of it, ESDC2A scales the limits by Vt).
+    fn derivatives_from(&self, s: &[f64], vt: f64, e: f64, (lo, hi): (f64, f64), sat: Saturation, d: &mut [f64]) {
         let (vc, vr, efd, xf) = (s[0], s[1], s[2], s[3]);
         d[0] = if self.tr_s > 0.0 { (vt - vc) / self.tr_s } else { 0.0 };
         let dvr = (self.ka_pu * e - vr) / self.ta_s;
-        d[1] = non_windup(vr, dvr, self.vrmin_pu, self.vrmax_pu);
-        d[2] = (vr.clamp(self.vrmin_pu, self.vrmax_pu) - self.ke_pu * efd - self.saturation(efd)) / self.te_s;
+        d[1] = non_windup(vr, dvr, lo, hi);
+        d[2] = (vr.clamp(lo, hi) - self.ke_pu * efd - sat.voltage(efd)) / self.te_s;
         d[3] = (efd - xf) / self.tf_s;
     }
 }
@@ -365,10 +387,22 @@ impl Exciter {
             Exciter::Sexs(p) => p.efd(s, vref, vt, vs),
         }
     }
-    pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
+    /// Its saturation curve (none for SEXS), for [`derivatives_with`](Self::derivatives_with).
+    pub fn saturation(&self) -> Saturation {
         match self {
-            Exciter::Ieeet1(p) => p.derivatives(s, vref, vt, vs, d),
-            Exciter::Esdc1a(p) => p.derivatives(s, vref, vt, vs, d),
+            Exciter::Ieeet1(p) => p.saturation(),
+            Exciter::Esdc1a(p) => p.dc.saturation(),
+            Exciter::Sexs(_) => Saturation::default(),
+        }
+    }
+    pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
+        self.derivatives_with(self.saturation(), s, vref, vt, vs, d);
+    }
+    /// The same with the saturation curve computed once (the plant's hot path).
+    pub fn derivatives_with(&self, sat: Saturation, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
+        match self {
+            Exciter::Ieeet1(p) => p.derivatives_with(sat, s, vref, vt, vs, d),
+            Exciter::Esdc1a(p) => p.derivatives_with(sat, s, vref, vt, vs, d),
             Exciter::Sexs(p) => p.derivatives(s, vref, vt, vs, d),
         }
     }

@@ -4,7 +4,7 @@
 //! its measurements are taken (see docs/models.md, "step protocol").
 
 use crate::case::{Case, MachinePu};
-use crate::controls::{Controls, Exciter, Governor, Stabilizer};
+use crate::controls::{Controls, Exciter, Governor, Saturation, Stabilizer};
 use crate::error::{PlantError, Result};
 use crate::events::{Event, EventKind};
 use crate::network::{NetworkModel, Reduced, Topology};
@@ -126,15 +126,14 @@ struct Genrou {
     gq2: f64,
     gqd: f64,
     /// Quadratic saturation S(psi'') psi'' = B (psi'' - A)^2 above A.
-    sat_a: f64,
-    sat_b: f64,
+    sat: Saturation,
     at: usize,
 }
 
 impl Genrou {
     /// S(|psi''|), the saturation factor.
     fn se(&self, psi: f64) -> f64 {
-        if self.sat_b > 0.0 && psi > self.sat_a { self.sat_b * (psi - self.sat_a).powi(2) / psi } else { 0.0 }
+        if psi > 0.0 { self.sat.voltage(psi) / psi } else { 0.0 }
     }
 }
 
@@ -142,7 +141,9 @@ impl Genrou {
 /// and their references (Vref, Pref on the machine base).
 #[derive(Debug, Clone, Default)]
 struct MachineControls {
-    exciter: Option<(Exciter, usize, f64)>,
+    /// The exciter, where its states start, Vref, and its saturation curve
+    /// (computed once, not per evaluation).
+    exciter: Option<(Exciter, usize, f64, Saturation)>,
     governor: Option<(Governor, usize, f64)>,
     stabilizer: Option<(Stabilizer, usize)>,
     /// MBASE / SBASE: a governor's machine-base Pm to system base.
@@ -317,111 +318,110 @@ impl Plant {
             let v = pf.v_pu[gen_bus[g]];
             let i = (pf.s_gen_pu[g] / v).conj();
             let zd = C64::new(p.ra_pu, p.x_dp_pu);
-            let (mach, state) =
-                match (config.model, p.two_axis, p.subtransient) {
-                    (MachineModel::Dyr, Some(t), Some(sub)) => {
-                        let (sat_a, sat_b) = crate::controls::quadratic_saturation(1.0, sub.s10, 1.2, sub.s12)
-                            .map_err(|e| PlantError::Case {
-                                element: format!("generator {} (GENROU), {}", generator.name, e.field),
-                                reason: e.reason,
-                            })?;
-                        let (xd, xq, xdp, xqp, xpp, xl) =
-                            (t.x_d_pu, t.x_q_pu, p.x_dp_pu, t.x_qp_pu, sub.x_pp_pu, sub.x_l_pu);
-                        let k = Genrou {
-                            xd,
-                            xq,
-                            xdp,
-                            xqp,
-                            xl,
-                            tdp: t.t_d0p_s,
-                            tqp: t.t_q0p_s,
-                            tdpp: sub.t_d0pp_s,
-                            tqpp: sub.t_q0pp_s,
-                            gd1: (xpp - xl) / (xdp - xl),
-                            gq1: (xpp - xl) / (xqp - xl),
-                            gd2: (xdp - xpp) / (xdp - xl).powi(2),
-                            gq2: (xqp - xpp) / (xqp - xl).powi(2),
-                            gqd: (xq - xl) / (xd - xl),
-                            sat_a,
-                            sat_b,
-                            at: NS * m + extra.len(),
-                        };
-                        // The source behind X'' from the power flow; the rotor's
-                        // q axis is along k E'' + j (Xq - X'') I with k = 1 +
-                        // S(|E''|) (Xq - Xl)/(Xd - Xl) (the steady state of the
-                        // q-axis circuits with saturation).
-                        let e_pp = v + C64::new(p.ra_pu, xpp) * i;
-                        let se = k.se(e_pp.norm());
-                        let q_axis = (1.0 + se * k.gqd) * e_pp + C64::new(0.0, xq - xpp) * i;
-                        let delta = q_axis.arg();
-                        let r = rotor(delta);
-                        let idq = i * r.conj();
-                        let edq = e_pp * r.conj();
-                        let (epp_d, epp_q) = (edq.re, edq.im);
-                        let ep_d = (xq - xqp) * idq.im - se * k.gqd * epp_d;
-                        let ep_q = epp_q + (xdp - xpp) * idq.re;
-                        let efd = ep_q + (xd - xdp) * idq.re + se * epp_q;
-                        let pm = (e_pp * i.conj()).re;
-                        extra.extend_from_slice(&[ep_q, ep_d]);
-                        (
-                            Machine {
-                                p,
-                                two_axis: false,
-                                x_qp_pu: xpp,
-                                c_pu: 0.0,
-                                pm_pu: pm,
-                                efd_pu: efd,
-                                x_src_pu: xpp,
-                                genrou: Some(k),
-                            },
-                            [delta, 1.0, epp_q, epp_d],
-                        )
-                    }
-                    (MachineModel::TwoAxis | MachineModel::Dyr, Some(t), _) => {
-                        let x_qp = if t.t_q0p_s == 0.0 { t.x_q_pu } else { t.x_qp_pu };
-                        let eq_axis = v + C64::new(p.ra_pu, t.x_q_pu) * i;
-                        let delta = eq_axis.arg();
-                        let r = rotor(delta);
-                        let idq = i * r.conj();
-                        let vdq = v * r.conj();
-                        let edp = if t.t_q0p_s == 0.0 { 0.0 } else { vdq.re + p.ra_pu * idq.re - x_qp * idq.im };
-                        let eqp = vdq.im + p.ra_pu * idq.im + p.x_dp_pu * idq.re;
-                        let efd = eqp + (t.x_d_pu - p.x_dp_pu) * idq.re;
-                        let c = x_qp - p.x_dp_pu;
-                        let e_src = C64::new(edp + c * idq.im, eqp) * r;
-                        let pm = (e_src * i.conj()).re;
-                        (
-                            Machine {
-                                p,
-                                two_axis: true,
-                                x_qp_pu: x_qp,
-                                c_pu: c,
-                                pm_pu: pm,
-                                efd_pu: efd,
-                                x_src_pu: p.x_dp_pu,
-                                genrou: None,
-                            },
-                            [delta, 1.0, eqp, edp],
-                        )
-                    }
-                    _ => {
-                        let e = v + zd * i;
-                        let pm = (e * i.conj()).re;
-                        (
-                            Machine {
-                                p,
-                                two_axis: false,
-                                x_qp_pu: p.x_dp_pu,
-                                c_pu: 0.0,
-                                pm_pu: pm,
-                                efd_pu: 0.0,
-                                x_src_pu: p.x_dp_pu,
-                                genrou: None,
-                            },
-                            [e.arg(), 1.0, e.norm(), 0.0],
-                        )
-                    }
-                };
+            let (mach, state) = match (config.model, p.two_axis, p.subtransient) {
+                (MachineModel::Dyr, Some(t), Some(sub)) => {
+                    let (a, b) = crate::controls::quadratic_saturation(1.0, sub.s10, 1.2, sub.s12).map_err(|e| {
+                        PlantError::Case {
+                            element: format!("generator {} (GENROU), {}", generator.name, e.field),
+                            reason: e.reason,
+                        }
+                    })?;
+                    let (xd, xq, xdp, xqp, xpp, xl) =
+                        (t.x_d_pu, t.x_q_pu, p.x_dp_pu, t.x_qp_pu, sub.x_pp_pu, sub.x_l_pu);
+                    let k = Genrou {
+                        xd,
+                        xq,
+                        xdp,
+                        xqp,
+                        xl,
+                        tdp: t.t_d0p_s,
+                        tqp: t.t_q0p_s,
+                        tdpp: sub.t_d0pp_s,
+                        tqpp: sub.t_q0pp_s,
+                        gd1: (xpp - xl) / (xdp - xl),
+                        gq1: (xpp - xl) / (xqp - xl),
+                        gd2: (xdp - xpp) / (xdp - xl).powi(2),
+                        gq2: (xqp - xpp) / (xqp - xl).powi(2),
+                        gqd: (xq - xl) / (xd - xl),
+                        sat: Saturation { a, b },
+                        at: NS * m + extra.len(),
+                    };
+                    // The source behind X'' from the power flow; the rotor's
+                    // q axis is along k E'' + j (Xq - X'') I with k = 1 +
+                    // S(|E''|) (Xq - Xl)/(Xd - Xl) (the steady state of the
+                    // q-axis circuits with saturation).
+                    let e_pp = v + C64::new(p.ra_pu, xpp) * i;
+                    let se = k.se(e_pp.norm());
+                    let q_axis = (1.0 + se * k.gqd) * e_pp + C64::new(0.0, xq - xpp) * i;
+                    let delta = q_axis.arg();
+                    let r = rotor(delta);
+                    let idq = i * r.conj();
+                    let edq = e_pp * r.conj();
+                    let (epp_d, epp_q) = (edq.re, edq.im);
+                    let ep_d = (xq - xqp) * idq.im - se * k.gqd * epp_d;
+                    let ep_q = epp_q + (xdp - xpp) * idq.re;
+                    let efd = ep_q + (xd - xdp) * idq.re + se * epp_q;
+                    let pm = (e_pp * i.conj()).re;
+                    extra.extend_from_slice(&[ep_q, ep_d]);
+                    (
+                        Machine {
+                            p,
+                            two_axis: false,
+                            x_qp_pu: xpp,
+                            c_pu: 0.0,
+                            pm_pu: pm,
+                            efd_pu: efd,
+                            x_src_pu: xpp,
+                            genrou: Some(k),
+                        },
+                        [delta, 1.0, epp_q, epp_d],
+                    )
+                }
+                (MachineModel::TwoAxis | MachineModel::Dyr, Some(t), _) => {
+                    let x_qp = if t.t_q0p_s == 0.0 { t.x_q_pu } else { t.x_qp_pu };
+                    let eq_axis = v + C64::new(p.ra_pu, t.x_q_pu) * i;
+                    let delta = eq_axis.arg();
+                    let r = rotor(delta);
+                    let idq = i * r.conj();
+                    let vdq = v * r.conj();
+                    let edp = if t.t_q0p_s == 0.0 { 0.0 } else { vdq.re + p.ra_pu * idq.re - x_qp * idq.im };
+                    let eqp = vdq.im + p.ra_pu * idq.im + p.x_dp_pu * idq.re;
+                    let efd = eqp + (t.x_d_pu - p.x_dp_pu) * idq.re;
+                    let c = x_qp - p.x_dp_pu;
+                    let e_src = C64::new(edp + c * idq.im, eqp) * r;
+                    let pm = (e_src * i.conj()).re;
+                    (
+                        Machine {
+                            p,
+                            two_axis: true,
+                            x_qp_pu: x_qp,
+                            c_pu: c,
+                            pm_pu: pm,
+                            efd_pu: efd,
+                            x_src_pu: p.x_dp_pu,
+                            genrou: None,
+                        },
+                        [delta, 1.0, eqp, edp],
+                    )
+                }
+                _ => {
+                    let e = v + zd * i;
+                    let pm = (e * i.conj()).re;
+                    (
+                        Machine {
+                            p,
+                            two_axis: false,
+                            x_qp_pu: p.x_dp_pu,
+                            c_pu: 0.0,
+                            pm_pu: pm,
+                            efd_pu: 0.0,
+                            x_src_pu: p.x_dp_pu,
+                            genrou: None,
+                        },
+                        [e.arg(), 1.0, e.norm(), 0.0],
+                    )
+                }
+            };
             machines.push(mach);
             x[NS * g..NS * g + NS].copy_from_slice(&state);
         }
@@ -1104,7 +1104,7 @@ impl MachineControls {
     /// Whether state index i is one of this machine's control states.
     fn owns(&self, i: usize) -> bool {
         let inside = |at: usize, n: usize| (at..at + n).contains(&i);
-        self.exciter.as_ref().is_some_and(|(e, at, _)| inside(*at, e.n_states()))
+        self.exciter.as_ref().is_some_and(|(e, at, _, _)| inside(*at, e.n_states()))
             || self.governor.as_ref().is_some_and(|(g, at, _)| inside(*at, g.n_states()))
             || self.stabilizer.as_ref().is_some_and(|(p, at)| inside(*at, p.n_states()))
     }
@@ -1160,11 +1160,11 @@ fn control_outputs(
     };
     let efd = match &c.exciter {
         None => mc.efd_pu,
-        Some((e, at, vref)) => {
+        Some((e, at, vref, sat)) => {
             let n = e.n_states();
             let xs = &x[*at..*at + n];
             if let Some(d) = dx {
-                e.derivatives(xs, *vref, vt, vs, &mut d[*at..*at + n]);
+                e.derivatives_with(*sat, xs, *vref, vt, vs, &mut d[*at..*at + n]);
             }
             e.efd(xs, *vref, vt, vs)
         }
@@ -1268,7 +1268,7 @@ fn init_controls(
         let (s, vref) =
             exc.init(machines[g].efd_pu, vt0, vs0[g]).map_err(|er| bad(g, exc.name(), er.field, er.reason))?;
         x.extend_from_slice(&s);
-        ctl[g].exciter = Some((exc.clone(), at, vref));
+        ctl[g].exciter = Some((exc.clone(), at, vref, exc.saturation()));
     }
     for (g, _) in &controls.stabilizers {
         if ctl[*g].exciter.is_none() {
