@@ -632,44 +632,17 @@ fn read_dyr(
                 }
                 v.push(x);
             }
-            use crate::controls::{Esdc1a, Exciter, Governor, Ieeest, Ieeet1, Sexs, Stabilizer, Tgov1};
+            use crate::controls::{Esdc1a, Exciter, Governor, Ieeest, Sexs, Stabilizer, Tgov1};
             let checked = match model.as_str() {
                 "IEEET1" => {
-                    let e = Ieeet1 {
-                        tr_s: v[0],
-                        ka_pu: v[1],
-                        ta_s: v[2],
-                        vrmax_pu: v[3],
-                        vrmin_pu: v[4],
-                        ke_pu: v[5],
-                        te_s: v[6],
-                        kf_pu: v[7],
-                        tf_s: v[8],
-                        e1_pu: v[10],
-                        se1: v[11],
-                        e2_pu: v[12],
-                        se2: v[13],
-                    };
+                    let e = ieeet1_of(&v);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Ieeet1(e)));
                     ok
                 }
                 "ESDC1A" | "ESDC2A" => {
-                    let dc = Ieeet1 {
-                        tr_s: v[0],
-                        ka_pu: v[1],
-                        ta_s: v[2],
-                        vrmax_pu: v[5],
-                        vrmin_pu: v[6],
-                        ke_pu: v[7],
-                        te_s: v[8],
-                        kf_pu: v[9],
-                        tf_s: v[10],
-                        e1_pu: v[12],
-                        se1: v[13],
-                        e2_pu: v[14],
-                        se2: v[15],
-                    };
+                    // IEEET1's constants with TB, TC after TA.
+                    let dc = ieeet1_of(&[&v[..3], &v[5..]].concat());
                     let e = Esdc1a { dc, tb_s: v[3], tc_s: v[4], limits_times_vt: model == "ESDC2A" };
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Esdc1a(e)));
@@ -834,6 +807,26 @@ fn read_dyr(
         warnings.push(format!("{file}: dynamic models not modelled, ignored: {}", list.join(", ")));
     }
     Ok(controls)
+}
+
+/// IEEET1's constants in its DYR order (TR KA TA VRMAX VRMIN KE TE KF TF
+/// SWITCH E1 SE(E1) E2 SE(E2)); ESDC1A/2A share them.
+fn ieeet1_of(v: &[f64]) -> crate::controls::Ieeet1 {
+    crate::controls::Ieeet1 {
+        tr_s: v[0],
+        ka_pu: v[1],
+        ta_s: v[2],
+        vrmax_pu: v[3],
+        vrmin_pu: v[4],
+        ke_pu: v[5],
+        te_s: v[6],
+        kf_pu: v[7],
+        tf_s: v[8],
+        e1_pu: v[10],
+        se1: v[11],
+        e2_pu: v[12],
+        se2: v[13],
+    }
 }
 
 /// Position of the first '/' outside quotes.
