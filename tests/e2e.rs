@@ -4,6 +4,7 @@
 //! - analyze:  Table III, areas, Fig. 7 data, user links, bad input
 //! - multi_process: cosim run across processes: equal to in-process, kill -9, hangs
 //! - robustness: no data loss, bounded sizes, Ctrl-C, hostile arguments, a killed orchestrator
+//! - readings: the paper's ambiguous points as scenario keys, each changing only what it should
 //! - closed_loop: the in-process runner: control laws against their
 //!   linear solution, switching, determinism, outages, scenario errors
 
@@ -17,6 +18,8 @@ mod common;
 mod multi_process;
 #[path = "../examples/pi_deadband.rs"]
 mod pi_deadband_example;
+#[path = "e2e/readings.rs"]
+mod readings;
 #[path = "e2e/readme.rs"]
 mod readme;
 #[path = "e2e/robustness.rs"]

@@ -54,6 +54,12 @@ pub enum Route {
     SensorToAgent { from: usize, to: usize },
     /// Scenario B: head to member, the area reference.
     HeadToMember { member: usize },
+    /// Scenario C with `c_head_pa = "communicated"`: head `from` relays the
+    /// samples it holds of its area's members to head `to`.
+    HeadToHead { from: usize, to: usize },
+    /// Scenario C with `c_head_pa = "communicated"`: the plant's switching
+    /// status to head `to` (its network model, like the centre's).
+    StatusToAgent { to: usize },
 }
 
 /// The scenario B reference links: (link, member it goes to), in link order.
@@ -63,6 +69,18 @@ pub fn reference_links(routes: &[Route]) -> Vec<(usize, usize)> {
         .enumerate()
         .filter_map(|(l, r)| match r {
             Route::HeadToMember { member } => Some((l, *member)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The relay links between heads: (link, from, to), in link order.
+pub fn relay_links(routes: &[Route]) -> Vec<(usize, usize, usize)> {
+    routes
+        .iter()
+        .enumerate()
+        .filter_map(|(l, r)| match r {
+            Route::HeadToHead { from, to } => Some((l, *from, *to)),
             _ => None,
         })
         .collect()
@@ -162,24 +180,58 @@ pub enum Law {
     DiPflFollower,
     /// Scenario C head: centralized PFL with its own measured P_A.
     HeadPfl,
+    /// Scenario C head with `c_head_pa = "communicated"`: centralized PFL
+    /// with P_A estimated, as the central controller does, from the latest
+    /// communicated states of every machine through its own network model
+    /// (the decentralized law until every machine has been heard of).
+    HeadPflCommunicated,
 }
 
-/// The central controller: the latest sample of every generator, run
-/// through its own network model.
-struct Central {
+/// The DiPFL first level (scenario key `control.dipfl_law`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DipflLaw {
+    /// Eq. (28) as printed: u = -alpha (omega - omega_hat).
+    #[default]
+    Eq28,
+    /// "Frequency is controlled with a feedback linearization": u = -P_A -
+    /// alpha (omega - omega_hat), P_A = Pm - Pe measured at the machine.
+    FeedbackLinearized,
+}
+
+/// A network model fed with the latest communicated states: the central
+/// controller's P_A estimate, and a scenario C head's with
+/// `c_head_pa = "communicated"`.
+struct Estimator {
     model: Plant,
     topology_version: usize,
     latest: Vec<Option<Sample>>,
     x: Vec<f64>,
     pe: Vec<f64>,
-    pm: Vec<f64>,
-    cmd_link: Vec<Option<usize>>,
 }
 
-impl Central {
-    /// eq. (25) for every generator from the latest samples through the
-    /// controller's own network model; None until every generator has reported.
-    fn commands(&mut self, alpha: &[f64]) -> Option<(Vec<f64>, u64)> {
+impl Estimator {
+    fn new(model: Plant, m: usize) -> Estimator {
+        Estimator { model, topology_version: 0, latest: vec![None; m], x: vec![0.0; STATE_SLOTS * m], pe: vec![0.0; m] }
+    }
+
+    /// Keep a sample if it is newer than the one held.
+    fn take(&mut self, smp: Sample) {
+        if self.latest[smp.generator].is_none_or(|o| o.sample_tick < smp.sample_tick) {
+            self.latest[smp.generator] = Some(smp);
+        }
+    }
+
+    fn status(&mut self, version: usize, events: &[EventKind]) -> Result<(), String> {
+        if version > self.topology_version {
+            self.model.set_topology(events).map_err(|e| e.to_string())?;
+            self.topology_version = version;
+        }
+        Ok(())
+    }
+
+    /// Every machine's Pe from the latest samples (into `self.pe`) and the
+    /// oldest sample tick used; None until every machine has reported.
+    fn electrical_power(&mut self) -> Option<u64> {
         let mut oldest = u64::MAX;
         for (g, s) in self.latest.iter().enumerate() {
             let s = s.as_ref()?;
@@ -192,10 +244,28 @@ impl Central {
             ]);
         }
         self.model.electrical_power_pu(&self.x, &mut self.pe);
-        let u = (0..self.latest.len())
+        Some(oldest)
+    }
+}
+
+/// The central controller: the latest sample of every generator, run
+/// through its own network model.
+struct Central {
+    est: Estimator,
+    pm: Vec<f64>,
+    cmd_link: Vec<Option<usize>>,
+}
+
+impl Central {
+    /// eq. (25) for every generator from the latest samples through the
+    /// controller's own network model; None until every generator has reported.
+    fn commands(&mut self, alpha: &[f64]) -> Option<(Vec<f64>, u64)> {
+        let oldest = self.est.electrical_power()?;
+        let est = &self.est;
+        let u = (0..est.latest.len())
             .map(|g| {
-                let s = self.latest[g].as_ref().expect("checked");
-                pfl::centralized_u(self.pm[g] - self.pe[g], s.omega_pu - 1.0, alpha[g])
+                let s = est.latest[g].as_ref().expect("checked");
+                pfl::centralized_u(self.pm[g] - est.pe[g], s.omega_pu - 1.0, alpha[g])
             })
             .collect();
         Some((u, oldest))
@@ -218,6 +288,12 @@ pub struct PaperController {
     safety_margin_s: f64,
     gamma_per_s: f64,
     central: Option<Central>,
+    dipfl_law: DipflLaw,
+    /// Scenario C heads' estimators (`c_head_pa = "communicated"`), by generator.
+    head_est: Vec<Option<Estimator>>,
+    relays: Vec<(usize, usize, usize)>,
+    /// The newest sample tick relayed, by (relay, generator).
+    relayed: Vec<Vec<Option<u64>>>,
     heard: Vec<Vec<Option<Sample>>>,
     last_cmd: Vec<Option<(f64, u64)>>,
     ref_heard: Vec<Option<f64>>,
@@ -241,16 +317,10 @@ impl PaperController {
         let pm = model.pm_pu();
         let cmd_link =
             (0..m).map(|g| setup.routes.iter().position(|r| matches!(r, Route::CentreToEss(x) if *x == g))).collect();
-        let central = setup.hosts_centre.then(|| Central {
-            model,
-            topology_version: 0,
-            latest: vec![None; m],
-            x: vec![0.0; STATE_SLOTS * m],
-            pe: vec![0.0; m],
-            pm: pm.clone(),
-            cmd_link,
-        });
+        let central = setup.hosts_centre.then(|| Central { est: Estimator::new(model, m), pm: pm.clone(), cmd_link });
         let ref_links = reference_links(setup.routes);
+        let relays: Vec<(usize, usize, usize)> =
+            relay_links(setup.routes).into_iter().filter(|(_, from, _)| setup.agents.contains(from)).collect();
         PaperController {
             agents: setup.agents.to_vec(),
             laws,
@@ -264,6 +334,10 @@ impl PaperController {
             safety_margin_s,
             gamma_per_s,
             central,
+            dipfl_law: DipflLaw::default(),
+            head_est: (0..m).map(|_| None).collect(),
+            relayed: vec![vec![None; m]; relays.len()],
+            relays,
             heard: vec![vec![None; m]; m],
             last_cmd: vec![None; m],
             ref_heard: vec![None; m],
@@ -273,6 +347,37 @@ impl PaperController {
             mode_changes: Vec::new(),
         }
     }
+
+    /// Use this DiPFL first level (default: eq. 28 as printed).
+    pub fn with_dipfl_law(mut self, law: DipflLaw) -> PaperController {
+        self.dipfl_law = law;
+        self
+    }
+
+    /// Give each scenario C head of this side whose law is
+    /// [`Law::HeadPflCommunicated`] its own network model; `model` builds one.
+    pub fn with_head_models(
+        mut self,
+        mut model: impl FnMut() -> Result<Plant, String>,
+    ) -> Result<PaperController, String> {
+        let m = self.laws.len();
+        for &g in &self.agents {
+            if self.laws[g] == Law::HeadPflCommunicated {
+                self.head_est[g] = Some(Estimator::new(model()?, m));
+            }
+        }
+        Ok(self)
+    }
+
+    /// The DiPFL first level for agent g.
+    fn dipfl_first_level(&self, g: usize, dw: f64, omega_hat: f64, local: &Measurements) -> f64 {
+        match self.dipfl_law {
+            DipflLaw::Eq28 => pfl::dipfl_u(dw, omega_hat, self.alpha[g]),
+            DipflLaw::FeedbackLinearized => {
+                pfl::dipfl_feedback_linearized_u(self.pm[g] - local.pe_pu[g], dw, omega_hat, self.alpha[g])
+            }
+        }
+    }
 }
 
 impl AreaController for PaperController {
@@ -280,22 +385,30 @@ impl AreaController for PaperController {
         match (&self.routes[link], msg) {
             (Route::SensorToCentre(_), Msg::Meas(smp)) => {
                 let c = self.central.as_mut().ok_or("a measurement for the centre reached a side without it")?;
-                if c.latest[smp.generator].is_none_or(|o| o.sample_tick < smp.sample_tick) {
-                    c.latest[smp.generator] = Some(smp);
-                }
+                c.est.take(smp);
             }
             (Route::StatusToCentre, Msg::Status { version, events }) => {
                 let c = self.central.as_mut().ok_or("a status message reached a side without the centre")?;
-                if version > c.topology_version {
-                    c.model.set_topology(&events).map_err(|e| format!("central controller model: {e}"))?;
-                    c.topology_version = version;
-                }
+                c.est.status(version, &events).map_err(|e| format!("central controller model: {e}"))?;
             }
             (Route::SensorToAgent { to, .. }, Msg::Meas(smp)) => {
                 let slot = &mut self.heard[*to][smp.generator];
                 if slot.is_none_or(|o| o.sample_tick < smp.sample_tick) {
                     *slot = Some(smp);
                 }
+                if let Some(e) = self.head_est[*to].as_mut() {
+                    e.take(smp);
+                }
+            }
+            (Route::HeadToHead { to, .. }, Msg::Meas(smp)) => {
+                let e =
+                    self.head_est[*to].as_mut().ok_or("relayed samples reached a generator that is not a C head")?;
+                e.take(smp);
+            }
+            (Route::StatusToAgent { to }, Msg::Status { version, events }) => {
+                let e =
+                    self.head_est[*to].as_mut().ok_or("a status message reached a generator that is not a C head")?;
+                e.status(version, &events).map_err(|e| format!("head's network model: {e}"))?;
             }
             (Route::HeadToMember { member }, Msg::Reference { omega_hat_pu }) => {
                 self.ref_heard[*member] = Some(omega_hat_pu);
@@ -368,11 +481,21 @@ impl AreaController for PaperController {
                         }
                         self.omega_hat[g] =
                             pfl::dipfl_reference_step(self.omega_hat[g], self.gamma_per_s, sum / n, self.tick_s);
-                        (pfl::dipfl_u(dw, self.omega_hat[g], alpha[g]), Mode::Distributed)
+                        (self.dipfl_first_level(g, dw, self.omega_hat[g], local), Mode::Distributed)
                     }
                     Law::HeadPfl => (pfl::centralized_u(self.pm[g] - local.pe_pu[g], dw, alpha[g]), Mode::Central),
+                    Law::HeadPflCommunicated => {
+                        let e = self.head_est[g].as_mut().expect("built with with_head_models");
+                        match e.electrical_power() {
+                            Some(oldest) => {
+                                used.push(oldest);
+                                (pfl::centralized_u(self.pm[g] - e.pe[g], dw, alpha[g]), Mode::Central)
+                            }
+                            None => (pfl::decentralized_u(dw, alpha[g]), Mode::Local),
+                        }
+                    }
                     Law::DiPflFollower => {
-                        (pfl::dipfl_u(dw, self.ref_heard[g].unwrap_or(0.0), alpha[g]), Mode::Distributed)
+                        (self.dipfl_first_level(g, dw, self.ref_heard[g].unwrap_or(0.0), local), Mode::Distributed)
                     }
                 }
             };
@@ -392,6 +515,21 @@ impl AreaController for PaperController {
             let head = self.areas.heads[self.areas.area_of[member]];
             if self.agents.contains(&head) {
                 out.push((l, k, Msg::Reference { omega_hat_pu: self.omega_hat[head] }));
+            }
+        }
+        // A C head relays the newest sample it holds of each member of
+        // its area (once per sample), with the tick it was taken at.
+        for (r, &(l, from, _)) in self.relays.iter().enumerate() {
+            for &g in &self.areas.members[self.areas.area_of[from]] {
+                if g == from {
+                    continue;
+                }
+                if let Some(smp) = self.heard[from][g]
+                    && self.relayed[r][g].is_none_or(|t| t < smp.sample_tick)
+                {
+                    self.relayed[r][g] = Some(smp.sample_tick);
+                    out.push((l, smp.sample_tick, Msg::Meas(smp)));
+                }
             }
         }
     }

@@ -25,6 +25,13 @@ pub fn dipfl_u(domega_pu: f64, omega_hat_pu: f64, alpha_pu: f64) -> f64 {
     -alpha_pu * (domega_pu - omega_hat_pu)
 }
 
+/// The feedback-linearized reading of the DiPFL first level (the text
+/// before eq. 28: "frequency is controlled with a feedback linearization"):
+/// u = -P_A - alpha (omega - omega_hat).
+pub fn dipfl_feedback_linearized_u(pa_pu: f64, domega_pu: f64, omega_hat_pu: f64, alpha_pu: f64) -> f64 {
+    -pa_pu - alpha_pu * (domega_pu - omega_hat_pu)
+}
+
 /// Eq. (29), DiPFL second level, one explicit Euler step of
 /// d omega_hat / dt = gamma (omega_ref - mean over the area of omega),
 /// with omega_ref = 0 (the normalized reference speed).

@@ -226,6 +226,8 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
                 cosim::runner::Route::StatusToCentre => ("status_to_centre", None, None),
                 cosim::runner::Route::SensorToAgent { from, to } => ("sensor_to_agent", Some(from), Some(to)),
                 cosim::runner::Route::HeadToMember { member } => ("head_to_member", None, Some(member)),
+                cosim::runner::Route::HeadToHead { from, to } => ("head_to_head", Some(from), Some(to)),
+                cosim::runner::Route::StatusToAgent { to } => ("status_to_agent", None, Some(to)),
             };
             serde_json::json!({"index": l, "name": setup.link_names[l], "route": kind, "from": from, "to": to})
         })

@@ -177,20 +177,50 @@ fn build_links(
             for (a, b) in sc.links(areas) {
                 if sc == CommScenario::B {
                     // Members report to their head; the head sends back the
-                    // area reference (eq. 29 computed once, at the head).
+                    // area reference (eq. 29 computed once, at the head),
+                    // unless only the heads actuate.
                     let (head, member) = if areas.heads.contains(&a) { (a, b) } else { (b, a) };
                     specs.push(spec(format!("meas:{}->{}", names[member], names[head]), fibre_s(member, head) + d));
                     routes.push(Route::SensorToAgent { from: member, to: head });
-                    specs.push(spec(
-                        format!("ref:{}->{}", names[head], names[member]),
-                        fibre_s(member, head) + s.links.actuation_delay_ms * 1e-3,
-                    ));
-                    routes.push(Route::HeadToMember { member });
+                    if s.control.b_actuators == "all" {
+                        specs.push(spec(
+                            format!("ref:{}->{}", names[head], names[member]),
+                            fibre_s(member, head) + s.links.actuation_delay_ms * 1e-3,
+                        ));
+                        routes.push(Route::HeadToMember { member });
+                    }
+                } else if sc == CommScenario::C
+                    && s.control.c_head_pa == "communicated"
+                    && areas.heads.contains(&a)
+                    && areas.heads.contains(&b)
+                {
+                    // Between heads: each head's own samples (sensor), and
+                    // the samples it holds of its members (relayed).
+                    for (from, to) in [(a, b), (b, a)] {
+                        specs.push(spec(format!("meas:{}->{}", names[from], names[to]), fibre_s(from, to) + d));
+                        routes.push(Route::SensorToAgent { from, to });
+                        specs.push(spec(
+                            format!("relay:{}->{}", names[from], names[to]),
+                            fibre_s(from, to) + s.links.actuation_delay_ms * 1e-3,
+                        ));
+                        routes.push(Route::HeadToHead { from, to });
+                    }
                 } else {
                     for (from, to) in [(a, b), (b, a)] {
                         specs.push(spec(format!("meas:{}->{}", names[from], names[to]), fibre_s(from, to) + d));
                         routes.push(Route::SensorToAgent { from, to });
                     }
+                }
+            }
+            if sc == CommScenario::C && s.control.c_head_pa == "communicated" {
+                // A head's own state reaches its estimator through its
+                // sensor's fixed delay (as G1's reaches the centre), and the
+                // switching status reaches its network model.
+                for &h in &areas.heads {
+                    specs.push(spec(format!("meas:{}->{}", names[h], names[h]), d));
+                    routes.push(Route::SensorToAgent { from: h, to: h });
+                    specs.push(spec(format!("status:plant->{}", names[h]), d));
+                    routes.push(Route::StatusToAgent { to: h });
                 }
             }
         }
@@ -245,7 +275,7 @@ pub struct Setup {
     pub link_specs: Vec<LinkSpec>,
     routes: Vec<Route>,
     sensor_links: Vec<Vec<usize>>,
-    status_link: Option<usize>,
+    status_links: Vec<usize>,
     ref_links: Vec<(usize, usize)>,
     laws: Vec<Law>,
 }
@@ -345,7 +375,12 @@ impl Setup {
                     .collect()
             })
             .collect();
-        let status_link = routes.iter().position(|r| matches!(r, Route::StatusToCentre));
+        let status_links: Vec<usize> = routes
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| matches!(r, Route::StatusToCentre | Route::StatusToAgent { .. }))
+            .map(|(l, _)| l)
+            .collect();
         let ref_links = controllers::agent::reference_links(&routes);
         let laws = (0..m)
             .map(|g| match s.control.kind.as_str() {
@@ -356,7 +391,9 @@ impl Setup {
                     let head = areas.heads.contains(&g);
                     match s.control.scenario.as_str() {
                         "B" if head => Law::DiPfl,
+                        "B" if s.control.b_actuators == "heads" => Law::Off,
                         "B" => Law::DiPflFollower,
+                        "C" if head && s.control.c_head_pa == "communicated" => Law::HeadPflCommunicated,
                         "C" if head => Law::HeadPfl,
                         _ => Law::DiPfl,
                     }
@@ -384,7 +421,7 @@ impl Setup {
             link_specs,
             routes,
             sensor_links,
-            status_link,
+            status_links,
             ref_links,
             laws,
         })
@@ -440,7 +477,8 @@ impl Setup {
     /// and the emulator works one tick ahead (docs/protocol.md).
     pub fn plant_links_have_lookahead(&self) -> bool {
         self.routes.iter().zip(&self.link_specs).all(|(r, l)| {
-            matches!(r, Route::CentreToEss(_) | Route::HeadToMember { .. }) || l.delay.min_delay_ticks(self.tick_s) >= 1
+            matches!(r, Route::CentreToEss(_) | Route::HeadToMember { .. } | Route::HeadToHead { .. })
+                || l.delay.min_delay_ticks(self.tick_s) >= 1
         })
     }
 
@@ -450,9 +488,15 @@ impl Setup {
         self.link_specs.iter().map(|l| l.delay.min_delay_ticks(self.tick_s)).min()
     }
 
-    /// Whether area `area`'s controller sends DiPFL references (scenario B heads).
+    /// Whether area `area`'s controller sends messages after its inputs:
+    /// DiPFL references (scenario B heads) or relayed samples (scenario C
+    /// heads with `c_head_pa = "communicated"`).
     pub fn area_sends_references(&self, area: usize) -> bool {
         self.ref_links.iter().any(|&(_, member)| self.areas.area_of[member] == area)
+            || self
+                .routes
+                .iter()
+                .any(|r| matches!(r, Route::HeadToHead { from, .. } if self.areas.area_of[*from] == area))
     }
 
     pub fn link_names(&self) -> Vec<String> {
@@ -467,6 +511,7 @@ impl Setup {
             Route::CentreToEss(g) => Some(g),
             Route::SensorToAgent { to, .. } => Some(to),
             Route::HeadToMember { member } => Some(member),
+            Route::HeadToHead { to, .. } | Route::StatusToAgent { to } => Some(to),
         }
     }
 }
@@ -489,11 +534,11 @@ impl PlantSide {
     /// Steps 1-2 at tick k: the status of the events applied at k, then
     /// every sensor sample, in a fixed order.
     pub fn outgoing(&mut self, setup: &Setup, k: u64, out: &mut Vec<Outgoing>) {
-        if let Some(l) = setup.status_link
-            && !self.plant.events_this_tick().is_empty()
-        {
+        if !setup.status_links.is_empty() && !self.plant.events_this_tick().is_empty() {
             self.applied.extend(self.plant.events_this_tick().iter().cloned());
-            out.push((l, k, Msg::Status { version: self.applied.len(), events: self.applied.clone() }));
+            for &l in &setup.status_links {
+                out.push((l, k, Msg::Status { version: self.applied.len(), events: self.applied.clone() }));
+            }
         }
         self.plant.measure_into(&mut self.meas);
         if k.is_multiple_of(setup.scenario.control.sensor_period_ticks) {
@@ -621,15 +666,17 @@ pub type ControllerFactory<'f> = dyn Fn(&AreaSetup) -> Result<Box<dyn AreaContro
 /// The paper's laws for one area (what [`ControlSide::new`] builds), as a
 /// factory for [`run_in_process_with`] and the participant runners.
 pub fn paper_controller(setup: &Setup, a: &AreaSetup) -> Result<Box<dyn AreaController + Send>, String> {
-    let model = Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?;
+    let model = || Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string());
     let c = &setup.scenario.control;
-    Ok(Box::new(controllers::agent::PaperController::new(
-        a,
-        setup.laws.clone(),
-        model,
-        c.safety_margin_s,
-        c.gamma_per_s,
-    )))
+    let dipfl_law = match c.dipfl_law.as_str() {
+        "feedback-linearized" => controllers::agent::DipflLaw::FeedbackLinearized,
+        _ => controllers::agent::DipflLaw::Eq28,
+    };
+    let ctrl =
+        controllers::agent::PaperController::new(a, setup.laws.clone(), model()?, c.safety_margin_s, c.gamma_per_s)
+            .with_dipfl_law(dipfl_law)
+            .with_head_models(model)?;
+    Ok(Box::new(ctrl))
 }
 
 /// The whole run in one process, in protocol order, with the paper's laws.

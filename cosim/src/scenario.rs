@@ -71,6 +71,24 @@ pub struct Control {
     pub sensor_period_ticks: u64,
     /// The generator whose bus hosts the central controller.
     pub centre: String,
+    /// Readings of the paper where it is ambiguous (docs/experiments.md,
+    /// "Readings"); each default is the documented one.
+    /// DiPFL first level: "eq28" (as printed, u = -alpha (omega - omega_hat))
+    /// or "feedback-linearized" (u = -P_A - alpha (omega - omega_hat), P_A
+    /// measured at the machine).
+    #[serde(skip_serializing_if = "is_eq28")]
+    pub dipfl_law: String,
+    /// Who actuates in DiPFL scenario B: "all" (the head sends its area
+    /// reference, every generator applies eq. 28) or "heads" (only the heads'
+    /// ESS act, from their members' measurements).
+    #[serde(skip_serializing_if = "is_all")]
+    pub b_actuators: String,
+    /// Where a scenario C head's P_A comes from: "local" (measured at the
+    /// head) or "communicated" (estimated from the latest communicated states
+    /// of every machine through the head's network model, as the central
+    /// controller does; other areas' states relayed by their heads).
+    #[serde(skip_serializing_if = "is_local")]
+    pub c_head_pa: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -170,6 +188,9 @@ impl Default for Control {
             ess_fraction_of_rating: 0.5,
             sensor_period_ticks: 1,
             centre: "G1".into(),
+            dipfl_law: "eq28".into(),
+            b_actuators: "all".into(),
+            c_head_pa: "local".into(),
         }
     }
 }
@@ -264,6 +285,15 @@ impl Scenario {
         }
         if !matches!(c.scenario.as_str(), "A" | "B" | "C") {
             return Err(format!("control.scenario = '{}' must be A, B or C", c.scenario));
+        }
+        if !matches!(c.dipfl_law.as_str(), "eq28" | "feedback-linearized") {
+            return Err(format!("control.dipfl_law = '{}' must be 'eq28' or 'feedback-linearized'", c.dipfl_law));
+        }
+        if !matches!(c.b_actuators.as_str(), "all" | "heads") {
+            return Err(format!("control.b_actuators = '{}' must be 'all' or 'heads'", c.b_actuators));
+        }
+        if !matches!(c.c_head_pa.as_str(), "local" | "communicated") {
+            return Err(format!("control.c_head_pa = '{}' must be 'local' or 'communicated'", c.c_head_pa));
         }
         if c.areas == 0 {
             return Err("control.areas = 0 must be at least 1".into());
@@ -362,6 +392,18 @@ impl Scenario {
 
 fn is_none_str(s: &str) -> bool {
     s == "none"
+}
+
+fn is_eq28(s: &str) -> bool {
+    s == "eq28"
+}
+
+fn is_all(s: &str) -> bool {
+    s == "all"
+}
+
+fn is_local(s: &str) -> bool {
+    s == "local"
 }
 
 #[cfg(test)]

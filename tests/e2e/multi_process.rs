@@ -30,8 +30,8 @@ fn assert_nothing_left(summary: &serde_json::Value) {
 }
 
 /// Determinism: every Table II fault, adaptive PFL with jittered, lossy
-/// links, and DiPFL scenario B (head references), in-process and across
-/// processes.
+/// links, DiPFL scenario B (head references), the readings' relays between
+/// scenario C heads, in-process and across processes.
 #[test]
 fn multi_process_equals_in_process_on_every_fault_case() {
     let dir = scratch("mp-determinism");
@@ -51,6 +51,18 @@ fn multi_process_equals_in_process_on_every_fault_case() {
         ("dipfl-a", "[control]\nkind = \"distributed\"\nscenario = \"A\"\n[links]\nloss = 0.1\n", true),
         ("dipfl-b", "[control]\nkind = \"distributed\"\nscenario = \"B\"\n[links]\nloss = 0.1\n", true),
         ("dipfl-c", "[control]\nkind = \"distributed\"\nscenario = \"C\"\n", true),
+        // The readings (docs/experiments.md): members silent; heads relaying
+        // their areas' samples to each other, with the switching status.
+        (
+            "dipfl-b-heads",
+            "[control]\nkind = \"distributed\"\nscenario = \"B\"\nb_actuators = \"heads\"\n[links]\nloss = 0.1\n",
+            true,
+        ),
+        (
+            "dipfl-c-communicated",
+            "[control]\nkind = \"distributed\"\nscenario = \"C\"\nc_head_pa = \"communicated\"\ndipfl_law = \"feedback-linearized\"\n[links]\nloss = 0.1\n",
+            true,
+        ),
         ("uniform", "[links]\njitter = \"uniform\"\njitter_ms = 5.0\nactuation_delay_ms = 2.0\nloss = 0.05\n", true),
         ("zero-delay", "[control]\nkind = \"centralized\"\n[links]\nkind = \"constant\"\ndelay_ms = 0.0\n", false),
         ("controls", "controls = \"ne39\"\n[links]\nloss = 0.05\n", true),
