@@ -87,16 +87,26 @@ pub fn resolve_scenario(args: &RunArgs) -> Result<Scenario, String> {
     if let Some(seed) = args.seed {
         sets.push(format!("seed={seed}"));
     }
+    scenario_with_sets(args.scenario.as_ref(), &sets)
+}
+
+/// A scenario file (or the built-in default) with `--set KEY=VALUE`
+/// overrides (dotted keys, values as TOML or else as text) applied, then
+/// checked as a whole; every error names the key.
+pub fn scenario_with_sets(path: Option<&PathBuf>, sets: &[String]) -> Result<Scenario, String> {
     if sets.is_empty() {
-        return load_scenario(args.scenario.as_ref());
+        return load_scenario(path);
     }
-    let (text, file) = match &args.scenario {
+    let (text, file) = match path {
         Some(p) => (std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?, p.display().to_string()),
         None => (Scenario::default().to_toml()?, "the default scenario".to_string()),
     };
     let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("{file}: {}", e.message()))?;
-    for kv in &sets {
+    for kv in sets {
         let (key, value) = kv.split_once('=').ok_or_else(|| format!("--set '{kv}': use KEY=VALUE"))?;
+        if key.trim().is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
+            return Err(format!("--set '{kv}': '{key}' is not a key (use names such as control.tau_s)"));
+        }
         // The value as TOML (a number, a boolean, a quoted string), else as text.
         let value: toml::Value = format!("v = {value}")
             .parse::<toml::Table>()

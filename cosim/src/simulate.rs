@@ -13,11 +13,21 @@ use std::time::{Duration, Instant};
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
 #[command(
-    after_help = "Examples:\n  cosim simulate --fault-case 2 --t-end 5\n  cosim simulate --raw case.raw --dyr case.dyr --fault-bus 16 --trip 16-17 --fault-at 0.2 --clear-at 0.3\n  cosim simulate --no-fault --t-end 60 --record-every 10 --precision 8"
+    after_help = "Examples:\n  cosim simulate --fault-case 2 --t-end 5\n  cosim simulate --scenario my.toml --set controls=ne39 --set fault.case=3\n  cosim simulate --raw case.raw --dyr case.dyr --fault-bus 16 --trip 16-17 --fault-at 0.2 --clear-at 0.3\n  cosim simulate --no-fault --t-end 60 --record-every 10 --precision 8"
 )]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub input: CaseArgs,
+    /// Take the plant from a scenario file: its case, model, controls,
+    /// fault, t_end_s, tick_ms and substeps (its control and links are not
+    /// used: simulate runs the plant alone). Instead of the options below.
+    #[arg(long, conflicts_with_all = PLANT_OPTIONS)]
+    pub scenario: Option<PathBuf>,
+    /// Change a key of the scenario (the built-in default without
+    /// --scenario), as `cosim run --set`: case, model, controls, t_end_s,
+    /// tick_ms, substeps or fault.* (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with_all = PLANT_OPTIONS)]
+    pub set: Vec<String>,
     /// Machine model: classical, two-axis, or dyr (each machine as its DYR
     /// record says: GENROU with subtransient circuits and saturation).
     #[arg(long, default_value = "two-axis", value_parser = parse_model)]
@@ -83,12 +93,83 @@ pub struct SimulateArgs {
     pub precision: Option<u32>,
 }
 
+/// The options a scenario's plant replaces.
+const PLANT_OPTIONS: [&str; 16] = [
+    "case",
+    "raw",
+    "dyr",
+    "model",
+    "controls",
+    "fault_case",
+    "fault_bus",
+    "trip",
+    "fault_at",
+    "clear_at",
+    "fault_r_pu",
+    "fault_x_pu",
+    "no_fault",
+    "t_end",
+    "dt_ms",
+    "substeps",
+];
+
+/// The scenario keys simulate uses (the plant's); a `--set` of any other
+/// would silently change nothing, so it is refused.
+const PLANT_KEYS: [&str; 7] = ["case", "model", "controls", "t_end_s", "tick_ms", "substeps", "fault"];
+
+/// With --scenario or --set: the plant options from the resolved scenario
+/// (returned, for summary.json).
+fn plant_from_scenario(args: &mut SimulateArgs) -> Result<Option<cosim::scenario::Scenario>, String> {
+    if args.scenario.is_none() && args.set.is_empty() {
+        return Ok(None);
+    }
+    for kv in &args.set {
+        let key = kv.split_once('=').map(|(k, _)| k.trim()).unwrap_or(kv);
+        let top = key.split('.').next().unwrap_or(key);
+        if !PLANT_KEYS.contains(&top) {
+            return Err(format!(
+                "--set '{kv}': simulate runs the plant alone and uses only {}, and fault.* (use cosim run for {key})",
+                PLANT_KEYS[..6].join(", ")
+            ));
+        }
+    }
+    let s = crate::run::scenario_with_sets(args.scenario.as_ref(), &args.set)?;
+    match s.case.strip_prefix("raw:") {
+        Some(rest) => {
+            let (raw, dyr) =
+                rest.split_once(',').ok_or_else(|| format!("case = '{}': use raw:FILE.raw,FILE.dyr", s.case))?;
+            args.input.raw = Some(PathBuf::from(raw.trim()));
+            args.input.dyr = Some(PathBuf::from(dyr.trim()));
+        }
+        None => args.input.case = s.case.clone(),
+    }
+    args.model = parse_model(&s.model)?;
+    args.controls = s.controls.clone();
+    args.t_end = s.t_end_s;
+    args.dt_ms = s.tick_ms;
+    args.substeps = s.substeps;
+    let f = &s.fault;
+    args.fault_r_pu = f.r_pu;
+    args.fault_x_pu = f.x_pu;
+    if f.case > 0 {
+        args.fault_case = f.case as usize;
+    } else if f.bus == 0 {
+        args.no_fault = true;
+    } else {
+        args.fault_bus = Some(f.bus);
+        args.trip = if f.trip.trim().is_empty() { None } else { Some(parse_trip(&f.trip)?) };
+        args.fault_at = f.at_s;
+        args.clear_at = f.clear_s;
+    }
+    Ok(Some(s))
+}
+
 fn parse_model(s: &str) -> Result<MachineModel, String> {
     match s {
         "classical" => Ok(MachineModel::Classical),
         "two-axis" => Ok(MachineModel::TwoAxis),
         "dyr" => Ok(MachineModel::Dyr),
-        _ => Err(format!("unknown machine model '{s}' (use classical or two-axis)")),
+        _ => Err(format!("unknown machine model '{s}' (use classical, two-axis or dyr)")),
     }
 }
 
@@ -102,8 +183,9 @@ fn parse_trip(s: &str) -> Result<(u32, u32, Option<String>), String> {
     Ok((bus(f)?, bus(t)?, ckt))
 }
 
-pub fn run(args: SimulateArgs) -> Result<(), String> {
+pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     let started = Instant::now();
+    let scenario = plant_from_scenario(&mut args)?;
     let loaded = args.input.load()?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
@@ -346,6 +428,11 @@ pub fn run(args: SimulateArgs) -> Result<(), String> {
         "frequency_hz": case.frequency_hz,
         "model": args.model.name(),
         "controls": args.controls,
+        "from_scenario": scenario.as_ref().map(|sc| serde_json::json!({
+            "file": args.scenario.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "the default scenario".into()),
+            "set": args.set,
+            "scenario_digest": sc.digest(),
+        })),
         "settings": {
             "t_end_s": args.t_end,
             "dt_ms": args.dt_ms,

@@ -245,3 +245,54 @@ fn controller_factory_per_area_equals_the_built_in_run() {
     }
     crate::pi_deadband_example::main().unwrap();
 }
+
+/// `sweep --vary` gives the same numbers as separate runs with `--set`,
+/// and writes one folder per value with the resolved scenario.
+#[test]
+fn sweep_vary_equals_separate_runs_with_set() {
+    use crate::common::{cosim, run_ok, scratch};
+    let dir = scratch("sweep-vary");
+    let out = dir.join("v");
+    run_ok(
+        cosim()
+            .args(["sweep", "table4", "--t-end", "3", "--jobs", "2", "-q"])
+            .args(["--vary", "control.gamma_per_s=0.5,5", "--set", "control.b_actuators=heads"])
+            .arg("--out")
+            .arg(&out),
+    );
+    let t = std::fs::read_to_string(out.join("vary_table4.csv")).unwrap();
+    let mut lines = t.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "control.gamma_per_s,fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s"
+    );
+    let rows: Vec<Vec<String>> = lines.map(|l| l.split(',').map(String::from).collect()).collect();
+    assert_eq!(rows.len(), 2 * 12);
+    for gamma in ["0.5", "5"] {
+        let folder = out.join(format!("control.gamma_per_s={gamma}"));
+        let resolved = std::fs::read_to_string(folder.join("scenario.toml")).unwrap();
+        assert!(resolved.contains(&format!("gamma_per_s = {}", gamma.parse::<f64>().unwrap())), "{resolved}");
+        assert!(resolved.contains("b_actuators = \"heads\""), "{resolved}");
+        assert!(folder.join("table4.csv").exists());
+    }
+    let mut differ = false;
+    for (gamma, fc, sc) in [("0.5", "1", "A"), ("5", "1", "A"), ("0.5", "3", "C"), ("5", "3", "C"), ("5", "2", "B")] {
+        let row = rows.iter().find(|r| r[0] == gamma && r[1] == fc && r[2] == sc).unwrap();
+        let run = dir.join(format!("run-{gamma}-{fc}-{sc}"));
+        run_ok(
+            cosim()
+                .args(["run", "--in-process", "-q", "--t-end", "3"])
+                .args(["--set", "control.kind=distributed", "--set", &format!("control.scenario={sc}")])
+                .args(["--set", &format!("fault.case={fc}"), "--set", &format!("control.gamma_per_s={gamma}")])
+                .args(["--set", "control.b_actuators=heads", "--out"])
+                .arg(&run),
+        );
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(row[3], s["stable"].as_bool().unwrap().to_string(), "{row:?}");
+        let avg = s["stability_time_s"]["average"].as_f64();
+        assert_eq!(row[4].parse::<f64>().ok(), avg, "{row:?}");
+        differ |= rows.iter().any(|r| r[0] != gamma && r[1] == fc && r[2] == sc && r[4] != row[4]);
+    }
+    assert!(differ, "gamma changed no result: {t}");
+}

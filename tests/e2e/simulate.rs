@@ -244,3 +244,32 @@ fn controls_add_columns_plots_and_hold_the_frequency() {
     assert!(e.contains("no exciter or governor records"), "{e}");
     assert!(!dir.join("y").exists());
 }
+
+/// `simulate --set` (scenario keys) runs the same plant as the equivalent
+/// options; keys simulate would not use are refused, not ignored.
+#[test]
+fn simulate_set_equals_the_options_and_refuses_unused_keys() {
+    let dir = scratch("simulate-set");
+    run_ok(
+        cosim()
+            .args(["simulate", "-q", "--controls", "ne39", "--fault-case", "3", "--t-end", "2", "--out"])
+            .arg(dir.join("a")),
+    );
+    let scen = dir.join("s.toml");
+    std::fs::write(&scen, "t_end_s = 2.0\n[fault]\ncase = 3\n[control]\nkind = \"centralized\"\n").unwrap();
+    run_ok(
+        cosim()
+            .args(["simulate", "-q", "--scenario"])
+            .arg(&scen)
+            .args(["--set", "controls=ne39", "--out"])
+            .arg(dir.join("b")),
+    );
+    let a = std::fs::read(dir.join("a/trajectory.csv")).unwrap();
+    let b = std::fs::read(dir.join("b/trajectory.csv")).unwrap();
+    assert!(a == b, "trajectories differ");
+    let o = cosim().args(["simulate", "--set", "links.delay_ms=5", "--out"]).arg(dir.join("c")).output().unwrap();
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("links.delay_ms") && e.contains("plant alone"), "{e}");
+    assert!(!dir.join("c").exists());
+}
