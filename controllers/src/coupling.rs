@@ -183,3 +183,92 @@ pub fn coupling_weights(pc: &PhysicalCoupling, em: &EmParams, links: &[CommLink]
     }
     Ok(w)
 }
+
+/// G_cp on the paper's node set (its section II: "the node set V-bar = V
+/// denotes ... the physical graph buses"): one node per bus, in case order.
+/// Physical edges weigh |1 / (r + j x)| of each branch (parallel branches
+/// summed; charging, taps and loads left out, as in the generator graph).
+/// A communication link between generators a and b joins their buses with
+/// the association of eq. (14): its cyber admittance (eq. 10, with the
+/// generators' coupling impedance and inertias, as in the generator graph)
+/// while its delay is below t_ab^max; beyond, the buses keep only the line
+/// between them if there is one (eq. 5: no edge otherwise).
+pub fn bus_coupling_weights(
+    case: &Case,
+    pc: &PhysicalCoupling,
+    em: &EmParams,
+    links: &[CommLink],
+) -> Result<DMatrix<f64>> {
+    let idx = case.bus_index();
+    let n = case.bus.len();
+    let mut w = DMatrix::<f64>::zeros(n, n);
+    for br in &case.branch {
+        let (i, j) = (idx[&br.from], idx[&br.to]);
+        if i == j {
+            continue;
+        }
+        let y = 1.0 / C64::new(br.r_pu, br.x_pu).norm();
+        w[(i, j)] += y;
+        w[(j, i)] += y;
+    }
+    let physical = w.clone();
+    for l in links {
+        let name = |k: usize| pc.names.get(k).cloned().unwrap_or_else(|| format!("#{k}"));
+        let label = format!("{}-{}", name(l.a), name(l.b));
+        let err = |reason: String| AnalysisError::Link { link: label.clone(), reason };
+        if l.a >= pc.len() || l.b >= pc.len() {
+            return Err(err(format!("refers to an agent outside 1..{}", pc.len())));
+        }
+        let (i, j) = (idx[&pc.buses[l.a]], idx[&pc.buses[l.b]]);
+        if i == j {
+            return Err(err(format!("both generators are at bus {}: the bus graph has no edge for it", pc.buses[l.a])));
+        }
+        if !(l.delay_s.is_finite() && l.delay_s > 0.0) {
+            return Err(err(format!("delay {} s must be a positive, finite number", l.delay_s)));
+        }
+        if !pc.connected(l.a, l.b) {
+            return Err(err("the agents have no physical path between them; eq. (5) needs one".into()));
+        }
+        let (h_a, h_b, z) = (pc.h_s[l.a], pc.h_s[l.b], pc.z_pu(l.a, l.b));
+        let y = associate(
+            physical[(i, j)],
+            em.y_cyber_between_pu(l.delay_s, z, h_a, h_b),
+            l.delay_s,
+            em.t_max_between_s(z, h_a, h_b),
+        );
+        w[(i, j)] = y;
+        w[(j, i)] = y;
+    }
+    Ok(w)
+}
+
+#[cfg(test)]
+mod bus_graph_tests {
+    use super::*;
+
+    /// A fast link joins the two generator buses with its cyber admittance;
+    /// beyond t_max the edge is gone (no line joins NE-39's generator buses),
+    /// and every other weight is the line admittance.
+    #[test]
+    fn bus_graph_edges_follow_eq_5_and_14() {
+        let case = Case::ne39();
+        let pc = PhysicalCoupling::of_case(&case).unwrap();
+        let em = EmParams::paper(case.frequency_hz);
+        let idx = case.bus_index();
+        let (a, b) = (5, 6); // G6, G7: t_max about 0.206 s
+        let (i, j) = (idx[&pc.buses[a]], idx[&pc.buses[b]]);
+        let phys = bus_coupling_weights(&case, &pc, &em, &[]).unwrap();
+        assert_eq!(phys[(i, j)], 0.0);
+        let t_max = em.t_max_between_s(pc.z_pu(a, b), pc.h_s[a], pc.h_s[b]);
+        let fast = bus_coupling_weights(&case, &pc, &em, &[CommLink { a, b, delay_s: 0.5 * t_max }]).unwrap();
+        let y = em.y_cyber_between_pu(0.5 * t_max, pc.z_pu(a, b), pc.h_s[a], pc.h_s[b]);
+        assert_eq!(fast[(i, j)], y);
+        assert_eq!(fast[(j, i)], y);
+        let slow = bus_coupling_weights(&case, &pc, &em, &[CommLink { a, b, delay_s: 1.01 * t_max }]).unwrap();
+        assert_eq!(slow, phys);
+        let k = case.find_branch(16, 17, None).unwrap();
+        let br = &case.branch[k];
+        let y_line = 1.0 / (br.r_pu * br.r_pu + br.x_pu * br.x_pu).sqrt();
+        assert!((fast[(idx[&16], idx[&17])] - y_line).abs() < 1e-12 * y_line);
+    }
+}

@@ -1,6 +1,7 @@
 //! `cosim analyze`: EM-wave delay bounds (Table III), control areas and
 //! heads, and the algebraic connectivity of the cyber-physical coupling
-//! graph against measurement delay for scenarios A, B, C (Fig. 7).
+//! graph against measurement delay for scenarios A, B, C (Fig. 7), on the
+//! generators (Kron-reduced weights) and on the paper's node set, the buses.
 
 use crate::cases::CaseArgs;
 use crate::output::ResultsDir;
@@ -8,8 +9,8 @@ use crate::plot;
 use clap::Args;
 use controllers::areas::{Areas, Scenario, spectral_areas};
 use controllers::coupling::{
-    CommLink, DelayBound, PhysicalCoupling, coupling_weights, delay_bounds, fibre_delay_s, ne39_table_iii_case,
-    smallest_bound,
+    CommLink, DelayBound, PhysicalCoupling, bus_coupling_weights, coupling_weights, delay_bounds, fibre_delay_s,
+    ne39_table_iii_case, smallest_bound,
 };
 use controllers::em_wave::{EmParams, FIBRE_SPEED_M_PER_S};
 use controllers::graph::{algebraic_connectivity, algebraic_connectivity_normalized};
@@ -73,6 +74,10 @@ struct Analysis {
     sweep: Vec<(f64, f64, [f64; 3])>,
     /// The same with the combinatorial Laplacian (Fiedler values).
     fiedler: Vec<(f64, [f64; 3])>,
+    /// The bus-level graph: (physical, [A, B, C]) normalized, then
+    /// combinatorial, per delay step; None when the case is too large.
+    bus_sweep: Option<Vec<(f64, [f64; 3], f64, [f64; 3])>>,
+    n_buses: usize,
     user: Option<(Vec<CommLink>, DMatrix<f64>, f64)>,
 }
 
@@ -167,6 +172,27 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
         sweep.push((extra_s, l2_phys, l2));
         fiedler.push((f_phys, f2));
     }
+    // The bus graph is dense here: eigenvalues of an n-bus matrix per step.
+    let bus_sweep = if case.bus.len() <= MAX_BUS_GRAPH {
+        let phys = bus_coupling_weights(&case, &pc, &em, &[]).map_err(|e| e.to_string())?;
+        let (p_norm, p_comb) = (algebraic_connectivity_normalized(&phys), algebraic_connectivity(&phys));
+        let mut out = Vec::with_capacity(steps + 1);
+        for s in 0..=steps {
+            let extra_s = s as f64 * args.delay_step_ms * 1e-3;
+            let (mut l2, mut f2) = ([0.0; 3], [0.0; 3]);
+            for (k, links) in scenario_links.iter().enumerate() {
+                let links: Vec<CommLink> =
+                    links.iter().map(|&(a, b)| CommLink { a, b, delay_s: fibre(a, b, extra_s) }).collect();
+                let w = bus_coupling_weights(&case, &pc, &em, &links).map_err(|e| e.to_string())?;
+                l2[k] = algebraic_connectivity_normalized(&w);
+                f2[k] = algebraic_connectivity(&w);
+            }
+            out.push((p_norm, l2, p_comb, f2));
+        }
+        Some(out)
+    } else {
+        None
+    };
     Ok(Analysis {
         case_label: format!("{} ({})", case.name, loaded.source),
         interpretation,
@@ -176,8 +202,44 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
         areas,
         sweep,
         fiedler,
+        bus_sweep,
+        n_buses: case.bus.len(),
         user,
     })
+}
+
+/// Largest case whose bus-level graph is analysed (a dense eigenproblem
+/// per delay step and scenario).
+const MAX_BUS_GRAPH: usize = 400;
+
+/// The A-B gap of a sweep: (gap at zero added delay, largest gap, the
+/// added delay where it is largest, s).
+fn a_b_gap(delays_s: &[f64], a: &[f64], b: &[f64]) -> (f64, f64, f64) {
+    let gaps: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    let (k, largest) = gaps
+        .iter()
+        .enumerate()
+        .fold((0, 0.0f64), |(bk, bv), (k, g)| if g.abs() > bv.abs() { (k, *g) } else { (bk, bv) });
+    (gaps.first().copied().unwrap_or(0.0), largest, delays_s.get(k).copied().unwrap_or(0.0))
+}
+
+/// The A-B gaps of both graphs and Laplacians, as JSON and text.
+fn gaps(a: &Analysis) -> Vec<(&'static str, (f64, f64, f64))> {
+    let t: Vec<f64> = a.sweep.iter().map(|s| s.0).collect();
+    let col = |f: &dyn Fn(usize) -> f64, n: usize| (0..n).map(f).collect::<Vec<f64>>();
+    let n = a.sweep.len();
+    let mut out = vec![
+        ("generator graph, normalized", a_b_gap(&t, &col(&|k| a.sweep[k].2[0], n), &col(&|k| a.sweep[k].2[1], n))),
+        (
+            "generator graph, combinatorial",
+            a_b_gap(&t, &col(&|k| a.fiedler[k].1[0], n), &col(&|k| a.fiedler[k].1[1], n)),
+        ),
+    ];
+    if let Some(bs) = &a.bus_sweep {
+        out.push(("bus graph, normalized", a_b_gap(&t, &col(&|k| bs[k].1[0], n), &col(&|k| bs[k].1[1], n))));
+        out.push(("bus graph, combinatorial", a_b_gap(&t, &col(&|k| bs[k].3[0], n), &col(&|k| bs[k].3[1], n))));
+    }
+    out
 }
 
 fn table_iii_text(a: &Analysis) -> String {
@@ -222,6 +284,19 @@ fn summary_json(a: &Analysis, args: &AnalyzeArgs) -> serde_json::Value {
         })).collect::<Vec<_>>(),
         "lambda2_physical": a.sweep.first().map(|s| s.1),
         "lambda2_at_zero_added_delay": a.sweep.first().map(|s| json!({"A": s.2[0], "B": s.2[1], "C": s.2[2]})),
+        "bus_graph": match &a.bus_sweep {
+            Some(bs) => json!({
+                "buses": a.n_buses,
+                "lambda2_physical": bs[0].0,
+                "lambda2_at_zero_added_delay": {"A": bs[0].1[0], "B": bs[0].1[1], "C": bs[0].1[2]},
+                "fiedler_physical": bs[0].2,
+                "fiedler_at_zero_added_delay": {"A": bs[0].3[0], "B": bs[0].3[1], "C": bs[0].3[2]},
+            }),
+            None => json!(format!("not analysed: {} buses, more than {MAX_BUS_GRAPH}", a.n_buses)),
+        },
+        "a_minus_b": gaps(a).iter().map(|(what, (z, g, t))| json!({
+            "graph": what, "at_zero_added_delay": z, "largest": g, "largest_at_added_delay_s": t
+        })).collect::<Vec<_>>(),
         "links": a.user.as_ref().map(|(l, _, l2)| json!({
             "count": l.len(), "lambda2": l2
         })),
@@ -251,6 +326,15 @@ pub fn run(args: AnalyzeArgs) -> Result<(), String> {
         let _ = writeln!(sw, "{t},{p},{},{},{},{fp},{},{},{}", l[0], l[1], l[2], f[0], f[1], f[2]);
     }
     dir.write("lambda2_vs_delay.csv", &sw)?;
+    if let Some(bs) = &a.bus_sweep {
+        let mut c = String::from(
+            "added_delay_s,lambda2_physical,lambda2_A,lambda2_B,lambda2_C,fiedler_physical,fiedler_A,fiedler_B,fiedler_C\n",
+        );
+        for ((t, _, _), (p, l, fp, f)) in a.sweep.iter().zip(bs) {
+            let _ = writeln!(c, "{t},{p},{},{},{},{fp},{},{},{}", l[0], l[1], l[2], f[0], f[1], f[2]);
+        }
+        dir.write("lambda2_bus_vs_delay.csv", &c)?;
+    }
     if let Some((links, w, _)) = &a.user {
         let mut c = String::from("a,b,delay_s,y_physical_pu,y_coupling_pu\n");
         let phys = |i: usize, j: usize| a.pc.y_pu(i, j);
@@ -268,12 +352,28 @@ pub fn run(args: AnalyzeArgs) -> Result<(), String> {
     series.push(("physical only".into(), a.sweep.iter().map(|x| x.1).collect()));
     plot::lines_png(
         &dir.path("lambda2_vs_delay.png"),
-        "Algebraic connectivity of the normalized cyber-physical Laplacian",
+        "Algebraic connectivity of the normalized cyber-physical Laplacian (generators)",
         "added measurement delay (s), on top of fibre propagation",
         "lambda_2",
         &t,
         &series,
     )?;
+    if let Some(bs) = &a.bus_sweep {
+        let mut series: Vec<(String, Vec<f64>)> = Scenario::ALL
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (format!("Scenario {}", s.name()), bs.iter().map(|x| x.1[k]).collect()))
+            .collect();
+        series.push(("physical only".into(), bs.iter().map(|x| x.0).collect()));
+        plot::lines_png(
+            &dir.path("lambda2_bus_vs_delay.png"),
+            "Algebraic connectivity of the normalized cyber-physical Laplacian (buses)",
+            "added measurement delay (s), on top of fibre propagation",
+            "lambda_2",
+            &t,
+            &series,
+        )?;
+    }
     let summary = summary_json(&a, &args);
     dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
     let out = dir.commit()?;
@@ -296,6 +396,16 @@ pub fn run(args: AnalyzeArgs) -> Result<(), String> {
         "lambda_2 (normalized) with fibre links and no added delay: A {:.4}, B {:.4}, C {:.4}; physical only {:.4}",
         first.2[0], first.2[1], first.2[2], first.1
     );
+    match &a.bus_sweep {
+        Some(bs) => println!(
+            "lambda_2 (normalized) on the {} buses, same links: A {:.4}, B {:.4}, C {:.4}; physical only {:.4}",
+            a.n_buses, bs[0].1[0], bs[0].1[1], bs[0].1[2], bs[0].0
+        ),
+        None => println!("bus graph not analysed: {} buses, more than {MAX_BUS_GRAPH}", a.n_buses),
+    }
+    for (what, (z, g, t)) in gaps(&a) {
+        println!("A - B, {what}: {z:.3e} with no added delay, largest {g:.3e} at {:.0} ms added", t * 1e3);
+    }
     if let Some((l, _, l2)) = &a.user {
         println!("your {} links: lambda_2 = {l2:.4}", l.len());
     }

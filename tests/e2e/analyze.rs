@@ -17,6 +17,21 @@ fn analyze_prints_table_iii_and_writes_results() {
     assert!(sweep.starts_with("added_delay_s,lambda2_physical,lambda2_A,lambda2_B,lambda2_C,"));
     assert_eq!(sweep.lines().count(), 1 + 161);
     assert_eq!(&std::fs::read(out.join("lambda2_vs_delay.png")).unwrap()[1..4], b"PNG");
+    // Fig. 7 on the paper's node set, the 39 buses, with the A-B gap.
+    let bus = std::fs::read_to_string(out.join("lambda2_bus_vs_delay.csv")).unwrap();
+    assert_eq!(bus.lines().next(), sweep.lines().next());
+    assert_eq!(bus.lines().count(), 1 + 161);
+    assert_eq!(&std::fs::read(out.join("lambda2_bus_vs_delay.png")).unwrap()[1..4], b"PNG");
+    assert!(text.contains("lambda_2 (normalized) on the 39 buses"), "{text}");
+    assert_eq!(text.matches("A - B, ").count(), 4, "{text}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["bus_graph"]["buses"], 39);
+    assert_eq!(s["a_minus_b"].as_array().unwrap().len(), 4);
+    // Far beyond every t_max the links add nothing: both graphs reduce to
+    // their physical coupling (the paper's remark on Fig. 7).
+    let last: Vec<f64> = bus.lines().last().unwrap().split(',').map(|x| x.parse().unwrap()).collect();
+    assert!((last[2] - last[1]).abs() < 1e-12 && (last[3] - last[1]).abs() < 1e-12, "{last:?}");
 }
 
 #[test]
