@@ -76,7 +76,7 @@ struct Analysis {
     fiedler: Vec<(f64, [f64; 3])>,
     /// The bus-level graph: (physical, [A, B, C]) normalized, then
     /// combinatorial, per delay step; None when the case is too large.
-    bus_sweep: Option<Vec<(f64, [f64; 3], f64, [f64; 3])>>,
+    bus_sweep: Option<Vec<BusStep>>,
     n_buses: usize,
     user: Option<(Vec<CommLink>, DMatrix<f64>, f64)>,
 }
@@ -207,6 +207,10 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
         user,
     })
 }
+
+/// One delay step of the bus-level sweep: (physical, [A, B, C]) of the
+/// normalized Laplacian, then the same of the combinatorial one.
+type BusStep = (f64, [f64; 3], f64, [f64; 3]);
 
 /// Largest case whose bus-level graph is analysed (a dense eigenproblem
 /// per delay step and scenario).
