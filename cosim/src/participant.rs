@@ -258,6 +258,11 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
         "t_max_star_s": setup.t_max_star_s,
         "safety_margin_s": s.control.safety_margin_s,
         "distributed_scenario": s.control.scenario,
+        "readings": {
+            "dipfl_law": s.control.dipfl_law,
+            "b_actuators": s.control.b_actuators,
+            "c_head_pa": s.control.c_head_pa,
+        },
         "links": links,
     });
     println!("{}", serde_json::to_string_pretty(&info).map_err(|e| e.to_string())?);

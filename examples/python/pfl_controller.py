@@ -23,6 +23,12 @@ class Pfl(cosim_sdk.Controller):
         super().__init__(info)
         gens = {g["index"]: g for g in info["generators"]}
         self.law = {g: gens[g]["law"] for g in self.agents}
+        known = {"Off", "Central", "Local", "Adaptive", "DiPfl", "DiPflFollower", "HeadPfl"}
+        for g, law in self.law.items():
+            if law not in known:
+                sys.exit(f"pfl_controller: generator {g}'s law {law} is not in this example; run its area with the built-in controller")
+        # docs/experiments.md, "Readings": eq. (28) as printed, or with -P_A.
+        self.feedback_linearized = info.get("readings", {}).get("dipfl_law") == "feedback-linearized"
         self.pm = {g: gens[g]["pm_pu"] for g in self.agents}
         self.members = {g: gens[g]["area_members"] for g in self.agents}
         self.head = {g: gens[g]["head"] for g in self.agents}
@@ -84,11 +90,18 @@ class Pfl(cosim_sdk.Controller):
                         s += self.heard[g][o][1] - 1.0
                         n += 1.0
                 self.omega_hat[g] = self.omega_hat[g] + self.dt * self.gamma * (0.0 - s / n)
-                u[g] = -self.alpha[g] * (dw - self.omega_hat[g])
+                u[g] = self.first_level(g, dw, self.omega_hat[g], local)
             elif law == "HeadPfl":
                 u[g] = -(self.pm[g] - local[g][1]) - self.alpha[g] * dw
             else:  # DiPflFollower
-                u[g] = -self.alpha[g] * (dw - self.ref.get(g, 0.0))
+                u[g] = self.first_level(g, dw, self.ref.get(g, 0.0), local)
+
+    def first_level(self, g, dw, omega_hat, local):
+        """eq. (28), or its feedback-linearized reading (docs/experiments.md)."""
+        u = -self.alpha[g] * (dw - omega_hat)
+        if self.feedback_linearized:
+            u = -(self.pm[g] - local[g][1]) + u
+        return u
 
     def fresh(self, g, k):
         """eq. (27): the central command's data is younger than t^max* - T_s."""

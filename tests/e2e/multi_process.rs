@@ -524,6 +524,13 @@ fn python_sdk_laws_equal_the_rust_ones() {
         })
         .collect();
     cases.push(("adaptive".into(), "name = \"ad\"\nt_end_s = 1.5\n[links]\nloss = 0.1\n".into(), vec!["1"]));
+    // The readings the example implements: the feedback-linearized first
+    // level, and scenario B with only the heads acting.
+    cases.push((
+        "readings".into(),
+        "name = \"rd\"\nt_end_s = 1.5\n[control]\nkind = \"distributed\"\nscenario = \"B\"\ndipfl_law = \"feedback-linearized\"\nb_actuators = \"heads\"\n[links]\nloss = 0.1\n".into(),
+        vec!["1", "2"],
+    ));
     for (name, text, areas) in cases {
         let scen = write_scenario(&dir, &name, &text);
         let rust = dir.join(format!("rust-{name}"));
