@@ -380,7 +380,14 @@ impl Scenario {
     /// A short digest of the scenario's content (FNV-1a of its canonical
     /// debug form), so results can be traced to their inputs.
     pub fn digest(&self) -> String {
-        let text = format!("{self:?}");
+        // Keys added later (the readings) at their defaults are left out,
+        // so a scenario that does not use them keeps the digest its results
+        // were recorded with. (Debug escapes quotes inside strings, so no
+        // value can contain these patterns.)
+        let mut text = format!("{self:?}");
+        for default in [", dipfl_law: \"eq28\"", ", b_actuators: \"all\"", ", c_head_pa: \"local\""] {
+            text = text.replacen(default, "", 1);
+        }
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         for b in text.bytes() {
             h ^= b as u64;
@@ -409,6 +416,24 @@ fn is_local(s: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The readings at their defaults leave the digest as it was before
+    /// they existed (the default scenario's digest then: a5b6840a68efba48);
+    /// a reading that is used changes it.
+    #[test]
+    fn readings_at_their_defaults_keep_the_digest() {
+        let s = Scenario::default();
+        assert_eq!(s.digest(), "a5b6840a68efba48");
+        for (k, v) in [("dipfl_law", "feedback-linearized"), ("b_actuators", "heads"), ("c_head_pa", "communicated")] {
+            let mut t = s.clone();
+            match k {
+                "dipfl_law" => t.control.dipfl_law = v.into(),
+                "b_actuators" => t.control.b_actuators = v.into(),
+                _ => t.control.c_head_pa = v.into(),
+            }
+            assert_ne!(t.digest(), s.digest(), "{k}");
+        }
+    }
 
     #[test]
     fn scenario_toml_reads_back_identically() {
