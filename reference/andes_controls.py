@@ -9,10 +9,10 @@ this writes (reference/README.md).
     python3 -m venv /tmp/andes-venv && /tmp/andes-venv/bin/pip install andes==2.0.0
     /tmp/andes-venv/bin/python reference/andes_controls.py
 
-Writes plant-sim/tests/data/ne39_{controls,pss,esdc1a}.dyr (the cases,
+Writes plant-sim/tests/data/ne39_{controls,pss,esdc2a,gast}.dyr (the cases,
 also read by the Rust tests) and plant-sim/tests/data/andes_ne39_*.csv
-(`andes_controls.py controls`, `pss`, `esdc1a` or `esdc2a` for one of
-them; the last two replace the IEEET1 by ESDC1A / ESDC2A with a lag-lead
+(`andes_controls.py controls`, `pss`, `esdc1a`, `esdc2a` or `gast` for one
+of them; `gast` puts GAST governors on four machines; esdc1a and esdc2a replace the IEEET1 by ESDC1A / ESDC2A with a lag-lead
 TC = 1 s, TB = 10 s).
 
 The case: plant-sim/tests/data/ne39.raw; G1..G9 GENROU as in
@@ -64,6 +64,15 @@ PSS = {  # bus: MODE, KS, T1, T2, T3, T4
     37: (1, 2.0, 1.0, 0.2, 1.0, 0.1), 38: (1, 2.0, 1.0, 0.5, 2.0, 0.1),
 }
 
+# Fourth case ("gast"): GAST instead of TGOV1 on four machines (G10, G3,
+# G4, G7: initial outputs 0.21, 0.75, 0.67, 0.70 pu on their machine
+# bases), typical values (R, T1, T2, T3, KT, VMAX, VMIN, DTURB), and an
+# ambient temperature limit AT 0.01-0.015 pu above each initial output, so
+# that the temperature limit AT + KT (AT - x3) is reached after the fault
+# and the low-value gate acts.
+GAST_AT = {30: 0.22, 32: 0.76, 33: 0.68, 36: 0.71}
+GAST = "0.05 0.4 0.1 3.0 {at} 2.0 1.0 -0.05 0.0"
+
 
 def write_dyr(case="controls"):
     src = (DATA / "ne39_genrou.dyr").read_text()
@@ -90,7 +99,10 @@ def write_dyr(case="controls"):
         else:
             out.append(f"{bus} 'IEEET1' 1 0.02 {ka} {ta} {vrmax} {vrmin} {ke} {te} {kf} {tf} 0 {e1} {se1} {e2} {se2} /")
     for bus in GEN_BUS:
-        out.append(f"{bus} 'TGOV1' 1 " + " ".join(str(v) for v in TGOV1) + " /")
+        if case == "gast" and bus in GAST_AT:
+            out.append(f"{bus} 'GAST' 1 " + GAST.format(at=GAST_AT[bus]) + " /")
+        else:
+            out.append(f"{bus} 'TGOV1' 1 " + " ".join(str(v) for v in TGOV1) + " /")
     if case == "pss":
         for bus, (mode, ks, t1, t2, t3, t4) in PSS.items():
             out.append(f"{bus} 'IEEEST' 1 {mode} 0 0 0 0 0 0 0 {t1} {t2} {t3} {t4} 10.0 10.0 {ks} 0.2 -0.2 0 0 /")
@@ -116,6 +128,8 @@ def run(dyr, case="controls"):
     ss.setup()
     if case in ("esdc1a", "esdc2a"):
         assert ss.GENROU.n == 9 and getattr(ss, case.upper()).n == 8 and ss.TGOV1.n == 10
+    elif case == "gast":
+        assert ss.GENROU.n == 9 and ss.IEEET1.n == 8 and ss.TGOV1.n == 6 and ss.GAST.n == 4
     elif case == "pss":
         assert ss.GENROU.n == 9 and ss.IEEET1.n == 4 and ss.SEXS.n == 4 and ss.IEEEST.n == 8 and ss.TGOV1.n == 10
     else:

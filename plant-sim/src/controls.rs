@@ -130,6 +130,29 @@ pub struct Ieeest {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Governor {
     Tgov1(Tgov1),
+    Gast(Gast),
+}
+
+/// PSS/E GAST gas turbine-governor: the load reference minus the speed
+/// deviation over the droop R, taken through a low-value gate with the
+/// exhaust-temperature limit AT + KT (AT - x3), into the fuel valve
+/// 1/(1 + s T1) with non-windup limits VMIN..VMAX (x1), the fuel flow
+/// 1/(1 + s T2) (x2, the turbine's power) and the exhaust temperature
+/// measurement 1/(1 + s T3) (x3, of x2); Pm = x2 - DTURB times the speed
+/// deviation. Machine base.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gast {
+    pub r_pu: f64,
+    pub t1_s: f64,
+    pub t2_s: f64,
+    pub t3_s: f64,
+    /// Ambient temperature load limit.
+    pub at_pu: f64,
+    /// Temperature limiter gain.
+    pub kt_pu: f64,
+    pub vmax_pu: f64,
+    pub vmin_pu: f64,
+    pub dturb_pu: f64,
 }
 
 /// PSS/E IEEET1, IEEE (1968) type 1 / DC1 excitation system: voltage
@@ -338,6 +361,66 @@ impl Tgov1 {
         let dgate = (pref - domega_pu / self.r_pu - s[0]) / self.t1_s;
         d[0] = non_windup(s[0], dgate, self.vmin_pu, self.vmax_pu);
         d[1] = (s[0].clamp(self.vmin_pu, self.vmax_pu) - s[1]) / self.t3_s;
+    }
+}
+
+impl Gast {
+    pub const STATES: usize = 3;
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let p = self;
+        finite(&[
+            ("R", p.r_pu),
+            ("T1", p.t1_s),
+            ("T2", p.t2_s),
+            ("T3", p.t3_s),
+            ("AT", p.at_pu),
+            ("KT", p.kt_pu),
+            ("VMAX", p.vmax_pu),
+            ("VMIN", p.vmin_pu),
+            ("DTURB", p.dturb_pu),
+        ])?;
+        need(p.r_pu > 0.0, "R", || format!("{} must be positive", p.r_pu))?;
+        for (f, t) in [("T1", p.t1_s), ("T2", p.t2_s), ("T3", p.t3_s)] {
+            need(t > 0.0, f, || format!("{t} s must be positive"))?;
+        }
+        need(p.kt_pu >= 0.0, "KT", || format!("{} must not be negative", p.kt_pu))?;
+        need(p.vmax_pu > p.vmin_pu, "VMAX", || format!("VMAX {} must exceed VMIN {}", p.vmax_pu, p.vmin_pu))?;
+        Ok(())
+    }
+
+    /// States [valve, fuel flow, exhaust temperature] and Pref (machine
+    /// base) for Pm0 (machine base). The temperature limit must not be
+    /// what sets the initial point (Pm0 below AT), else the flat run would
+    /// start against it.
+    pub fn init(&self, pm0_pu_m: f64) -> Result<([f64; 3], f64), ControlError> {
+        need((self.vmin_pu..=self.vmax_pu).contains(&pm0_pu_m), "VMAX/VMIN", || {
+            format!(
+                "the initial mechanical power {pm0_pu_m:.4} pu (machine base) is outside VMIN..VMAX = {}..{}",
+                self.vmin_pu, self.vmax_pu
+            )
+        })?;
+        need(pm0_pu_m < self.at_pu, "AT", || {
+            format!(
+                "the initial mechanical power {pm0_pu_m:.4} pu (machine base) is not below the temperature load limit AT = {}",
+                self.at_pu
+            )
+        })?;
+        Ok(([pm0_pu_m; 3], pm0_pu_m))
+    }
+
+    /// Mechanical power, machine base.
+    pub fn pm(&self, s: &[f64], domega_pu: f64) -> f64 {
+        s[1] - self.dturb_pu * domega_pu
+    }
+
+    pub fn derivatives(&self, s: &[f64], pref: f64, domega_pu: f64, d: &mut [f64]) {
+        let demand = pref - domega_pu / self.r_pu;
+        let temperature_limit = self.at_pu + self.kt_pu * (self.at_pu - s[2]);
+        let valve_in = demand.min(temperature_limit);
+        d[0] = non_windup(s[0], (valve_in - s[0]) / self.t1_s, self.vmin_pu, self.vmax_pu);
+        d[1] = (s[0].clamp(self.vmin_pu, self.vmax_pu) - s[1]) / self.t2_s;
+        d[2] = (s[1] - s[2]) / self.t3_s;
     }
 }
 
@@ -579,16 +662,19 @@ impl Governor {
     pub fn name(&self) -> &'static str {
         match self {
             Governor::Tgov1(_) => "TGOV1",
+            Governor::Gast(_) => "GAST",
         }
     }
     pub fn n_states(&self) -> usize {
         match self {
             Governor::Tgov1(_) => Tgov1::STATES,
+            Governor::Gast(_) => Gast::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
         match self {
             Governor::Tgov1(p) => p.validate(),
+            Governor::Gast(p) => p.validate(),
         }
     }
 }
@@ -752,6 +838,69 @@ mod tests {
         g.derivatives(&s, pref, 0.0, &mut d);
         assert_eq!(d, [0.0, 0.0]);
         assert_eq!(g.pm(&s, 0.0), 0.7);
+        let g = TEST_GAST;
+        let (s, pref) = g.init(0.7).unwrap();
+        let mut d = [1.0; 3];
+        g.derivatives(&s, pref, 0.0, &mut d);
+        assert_eq!(d, [0.0; 3]);
+        assert_eq!(g.pm(&s, 0.0), 0.7);
+        let e = g.init(0.95).unwrap_err();
+        assert_eq!(e.field, "AT");
+    }
+
+    /// GAST data of the tests and the ANDES case (reference/andes_controls.py,
+    /// "gast"): typical values (the PowerWorld/PSS/E defaults' order of
+    /// magnitude), with AT below the largest output so the limit can bind.
+    const TEST_GAST: Gast = Gast {
+        r_pu: 0.05,
+        t1_s: 0.4,
+        t2_s: 0.1,
+        t3_s: 3.0,
+        at_pu: 0.9,
+        kt_pu: 2.0,
+        vmax_pu: 1.0,
+        vmin_pu: -0.05,
+        dturb_pu: 0.0,
+    };
+
+    /// GAST against its transfer function while neither the valve limits
+    /// nor the temperature limit act: a speed step of -dw gives
+    /// Pm(t) = Pm0 + (dw/R) (1 - (T1 e^{-t/T1} - T2 e^{-t/T2}) / (T1 - T2)),
+    /// the step response of 1 / ((1 + s T1)(1 + s T2)). A larger step runs
+    /// into the temperature limit: the output settles where
+    /// x = AT + KT (AT - x), at AT.
+    #[test]
+    fn gast_step_response_matches_its_transfer_function_and_its_limit() {
+        let g = Gast { dturb_pu: 0.3, ..TEST_GAST };
+        let (s0, pref) = g.init(0.5).unwrap();
+        let dw = -0.001; // demand rises by dw / R = 0.02 pu: far from AT
+        let h = 1e-4;
+        let (t1, t2) = (g.t1_s, g.t2_s);
+        let f = |x: &[f64; 3]| {
+            let mut d = [0.0; 3];
+            g.derivatives(x, pref, dw, &mut d);
+            d
+        };
+        let mut s = s0;
+        let mut max_err = 0.0_f64;
+        for step in 1..=50_000 {
+            rk4(&mut s, h, 1, f);
+            let t = step as f64 * h;
+            let want = 0.5 + (-dw / g.r_pu) * (1.0 - (t1 * (-t / t1).exp() - t2 * (-t / t2).exp()) / (t1 - t2))
+                - g.dturb_pu * dw;
+            max_err = max_err.max((g.pm(&s, dw) - want).abs());
+        }
+        assert!(max_err < 1e-9, "{max_err}");
+        // -5 % speed: a demand of 1.5 pu, above VMAX and AT; the
+        // temperature loop holds the output at AT.
+        let big = -0.05;
+        let mut s = s0;
+        rk4(&mut s, 1e-3, 100_000, |x: &[f64; 3]| {
+            let mut d = [0.0; 3];
+            g.derivatives(x, pref, big, &mut d);
+            d
+        });
+        assert!((s[1] - g.at_pu).abs() < 1e-9, "{s:?}");
     }
 
     /// TGOV1 against its transfer function: a speed step of -dw gives, with

@@ -4,7 +4,7 @@
 //! its measurements are taken (see docs/models.md, "step protocol").
 
 use crate::case::{Case, MachinePu};
-use crate::controls::{Controls, Exciter, Governor, Saturation, Stabilizer};
+use crate::controls::{Controls, Exciter, Gast, Governor, Saturation, Stabilizer};
 use crate::error::{PlantError, Result};
 use crate::events::{Event, EventKind};
 use crate::network::{NetworkModel, Reduced, Topology};
@@ -1142,6 +1142,13 @@ fn control_outputs(
             }
             t.pm(xs, dw) * c.to_system
         }
+        Some((Governor::Gast(t), at, pref)) => {
+            let xs = &x[*at..*at + Gast::STATES];
+            if let Some(d) = &mut dx {
+                t.derivatives(xs, *pref, dw, &mut d[*at..*at + Gast::STATES]);
+            }
+            t.pm(xs, dw) * c.to_system
+        }
     };
     if c.exciter.is_none() && c.stabilizer.is_none() {
         return (mc.efd_pu, pm);
@@ -1208,6 +1215,12 @@ fn init_controls(
         let at = x.len();
         match gov {
             Governor::Tgov1(t) => {
+                let pm0_m = machines[g].pm_pu / ctl[g].to_system;
+                let (s, pref) = t.init(pm0_m).map_err(|er| bad(g, gov.name(), er.field, er.reason))?;
+                x.extend_from_slice(&s);
+                ctl[g].governor = Some((gov.clone(), at, pref));
+            }
+            Governor::Gast(t) => {
                 let pm0_m = machines[g].pm_pu / ctl[g].to_system;
                 let (s, pref) = t.init(pm0_m).map_err(|er| bad(g, gov.name(), er.field, er.reason))?;
                 x.extend_from_slice(&s);

@@ -588,10 +588,10 @@ fn read_dyr(
         let bus = rd.bus_no(r, 0, "bus")?;
         let model = rd.text(r, 1).to_ascii_uppercase();
         let id = rd.text(r, 2);
-        if matches!(model.as_str(), "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "TGOV1" | "IEEEST") {
+        if matches!(model.as_str(), "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "TGOV1" | "GAST" | "IEEEST") {
             let role = match model.as_str() {
                 "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" => "an exciter",
-                "TGOV1" => "a governor",
+                "TGOV1" | "GAST" => "a governor",
                 _ => "a stabilizer",
             };
             let g = gens.iter().position(|(g, _)| g.bus == bus && g.machine_id == id).ok_or_else(|| {
@@ -613,6 +613,7 @@ fn read_dyr(
                 ],
                 "SEXS" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX"],
                 "TGOV1" => &["R", "T1", "VMAX", "VMIN", "T2", "T3", "Dt"],
+                "GAST" => &["R", "T1", "T2", "T3", "AT", "KT", "VMAX", "VMIN", "DTURB"],
                 _ => &[
                     "MODE", "BUSR", "A1", "A2", "A3", "A4", "A5", "A6", "T1", "T2", "T3", "T4", "T5", "T6", "KS",
                     "LSMAX", "LSMIN", "VCU", "VCL",
@@ -632,7 +633,7 @@ fn read_dyr(
                 }
                 v.push(x);
             }
-            use crate::controls::{Esdc1a, Exciter, Governor, Ieeest, Sexs, Stabilizer, Tgov1};
+            use crate::controls::{Esdc1a, Exciter, Gast, Governor, Ieeest, Sexs, Stabilizer, Tgov1};
             let checked = match model.as_str() {
                 "IEEET1" => {
                     let e = ieeet1_of(&v);
@@ -666,6 +667,22 @@ fn read_dyr(
                     };
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Tgov1(t)));
+                    ok
+                }
+                "GAST" => {
+                    let t = Gast {
+                        r_pu: v[0],
+                        t1_s: v[1],
+                        t2_s: v[2],
+                        t3_s: v[3],
+                        at_pu: v[4],
+                        kt_pu: v[5],
+                        vmax_pu: v[6],
+                        vmin_pu: v[7],
+                        dturb_pu: v[8],
+                    };
+                    let ok = t.validate();
+                    controls.governors.push((g, Governor::Gast(t)));
                     ok
                 }
                 _ => {
@@ -796,7 +813,7 @@ fn read_dyr(
     }
     if !controls.is_empty() {
         warnings.push(format!(
-            "{file}: {} exciter(s) (IEEET1, ESDC1A, ESDC2A, SEXS), {} governor(s) (TGOV1) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
+            "{file}: {} exciter(s) (IEEET1, ESDC1A, ESDC2A, SEXS), {} governor(s) (TGOV1, GAST) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
             controls.exciters.len(),
             controls.governors.len(),
             controls.stabilizers.len()

@@ -204,7 +204,7 @@ fn dyr_controls_read_in_psse_field_order() {
         ));
     }
     for (g, t) in &preset.governors {
-        let Governor::Tgov1(t) = t;
+        let Governor::Tgov1(t) = t else { panic!("the NE-39 preset has TGOV1 governors") };
         dyr.push_str(&format!(
             "{} 'TGOV1' 1 {:?} {:?} {:?} {:?} {:?} {:?} {:?} /\n",
             case.generator[*g].bus, t.r_pu, t.t1_s, t.vmax_pu, t.vmin_pu, t.t2_s, t.t3_s, t.dt_pu
@@ -230,6 +230,22 @@ fn dyr_controls_read_in_psse_field_order() {
     assert!(e.contains("VMAX") && e.contains("must exceed VMIN"), "{e}");
     let e = raw_err(RAW, &format!("{base}30 'TGOV1' 1 0.05 0.5 1.5 0.0 /\n"));
     assert!(e.contains("TGOV1 at bus 30: 7 fields, 10 expected"), "{e}");
+    // GAST: a time constant that must be positive, limits the wrong way
+    // round, too few fields, and an initial output at the temperature limit.
+    let e = raw_err(RAW, &format!("{base}30 'GAST' 1 0.05 0.4 -0.1 3.0 0.9 2.0 1.0 -0.05 0.0 /\n"));
+    assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("T2") && e.contains("must be positive"), "{e}");
+    let e = raw_err(RAW, &format!("{base}30 'GAST' 1 0.05 0.4 0.1 3.0 0.9 2.0 -0.05 1.0 0.0 /\n"));
+    assert!(e.contains("VMAX") && e.contains("must exceed VMIN"), "{e}");
+    let e = raw_err(RAW, &format!("{base}30 'GAST' 1 0.05 0.4 0.1 3.0 0.9 2.0 1.0 /\n"));
+    assert!(e.contains("GAST at bus 30: 10 fields, 12 expected"), "{e}");
+    let (low_at, _) = read_case(RAW, "r.raw", &format!("{base}30 'GAST' 1 0.05 0.4 0.1 3.0 0.1 2.0 1.0 -0.05 0.0 /\n"), "c.dyr").unwrap();
+    let cfg = plant_sim::PlantConfig {
+        model: plant_sim::MachineModel::Dyr,
+        controls: Preset::Dyr.controls_checked(&low_at).unwrap(),
+        ..Default::default()
+    };
+    let e = plant_sim::Plant::new(&low_at, cfg, vec![]).err().unwrap().to_string();
+    assert!(e.contains("GAST") && e.contains("AT") && e.contains("temperature load limit"), "{e}");
     let base = dyr.replace("31 'IEEET1' 1", "31 'XEXC' 1");
     let e = raw_err(RAW, &format!("{base}31 'IEEET1' 1 0 6.2 0.05 -5 5 0.63 0.41 0.06 0.5 0 3 0.66 4 0.88 /\n"));
     assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("VRMAX") && e.contains("must exceed VRMIN"), "{e}");

@@ -88,7 +88,7 @@ fn bad_control_data_is_refused_by_name() {
     assert!(e.contains("IEEET1") && e.contains("TA") && e.contains("must be positive"), "{e}");
     let mut cfg = config(Preset::Ne39Governors, &case);
     {
-        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[3];
+        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[3] else { panic!("the NE-39 preset has TGOV1 governors") };
         t.vmin_pu = 2.0;
     }
     let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
@@ -104,7 +104,7 @@ fn bad_control_data_is_refused_by_name() {
     // A governor whose gate limit is below the unit's initial output.
     let mut cfg = config(Preset::Ne39Governors, &case);
     {
-        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[0];
+        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[0] else { panic!("the NE-39 preset has TGOV1 governors") };
         t.vmax_pu = 1e-3;
     }
     let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
@@ -140,4 +140,45 @@ fn genrou_flat_start_stays_flat() {
         }
         assert!(max_dev < 1e-8, "{preset:?}: speed deviation {max_dev}");
     }
+}
+
+/// GAST on four machines (ne39_gast.dyr, reference/andes_controls.py), the
+/// rest TGOV1, with GENROU and IEEET1: a flat start stays flat; after
+/// Table II fault 1 G7's GAST runs into its temperature limit (its
+/// demand exceeds AT + KT (AT - x3)), so its output stays below what the
+/// same governor without the limit gives.
+#[test]
+fn gast_flat_start_stays_flat_and_its_temperature_limit_acts() {
+    use plant_sim::psse::read_case;
+    let raw = include_str!("data/ne39.raw");
+    let dyr = include_str!("data/ne39_gast.dyr");
+    let run = |dyr: &str, fault: bool| {
+        let (case, _) = read_case(raw, "ne39.raw", dyr, "g.dyr").unwrap();
+        let controls = Preset::Dyr.controls_checked(&case).unwrap();
+        let gast = controls.governors.iter().filter(|(_, g)| matches!(g, Governor::Gast(_))).count();
+        assert_eq!(gast, 4);
+        let events = if fault { FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap() } else { vec![] };
+        let cfg = PlantConfig { model: MachineModel::Dyr, controls, ..Default::default() };
+        let mut plant = Plant::new(&case, cfg, events).unwrap();
+        if !fault {
+            let worst = plant.derivatives().iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            assert!(worst < 1e-7, "largest initial derivative {worst}");
+        }
+        let u = vec![0.0; 10];
+        let (mut max_dev, mut pm_g7) = (0.0_f64, Vec::new());
+        for _ in 0..5_000 {
+            plant.step(&u).unwrap();
+            let m = plant.measurements();
+            max_dev = m.omega_pu.iter().fold(max_dev, |a, w| a.max((w - 1.0).abs()));
+            pm_g7.push(m.pm_pu[6]);
+        }
+        (max_dev, pm_g7)
+    };
+    let (flat, _) = run(dyr, false);
+    assert!(flat < 1e-8, "speed deviation {flat}");
+    let (_, limited) = run(dyr, true);
+    let (_, free) = run(&dyr.replace("3.0 0.71 2.0", "3.0 5.0 2.0"), true);
+    let (lim_max, free_max) =
+        (limited.iter().fold(f64::MIN, |a, &b| a.max(b)), free.iter().fold(f64::MIN, |a, &b| a.max(b)));
+    assert!(lim_max < free_max - 1e-4, "limited peak {lim_max}, free peak {free_max}");
 }
