@@ -238,7 +238,9 @@ fn dyr_controls_read_in_psse_field_order() {
     assert!(e.contains("VMAX") && e.contains("must exceed VMIN"), "{e}");
     let e = raw_err(RAW, &format!("{base}30 'GAST' 1 0.05 0.4 0.1 3.0 0.9 2.0 1.0 /\n"));
     assert!(e.contains("GAST at bus 30: 10 fields, 12 expected"), "{e}");
-    let (low_at, _) = read_case(RAW, "r.raw", &format!("{base}30 'GAST' 1 0.05 0.4 0.1 3.0 0.1 2.0 1.0 -0.05 0.0 /\n"), "c.dyr").unwrap();
+    let (low_at, _) =
+        read_case(RAW, "r.raw", &format!("{base}30 'GAST' 1 0.05 0.4 0.1 3.0 0.1 2.0 1.0 -0.05 0.0 /\n"), "c.dyr")
+            .unwrap();
     let cfg = plant_sim::PlantConfig {
         model: plant_sim::MachineModel::Dyr,
         controls: Preset::Dyr.controls_checked(&low_at).unwrap(),

@@ -88,7 +88,9 @@ fn bad_control_data_is_refused_by_name() {
     assert!(e.contains("IEEET1") && e.contains("TA") && e.contains("must be positive"), "{e}");
     let mut cfg = config(Preset::Ne39Governors, &case);
     {
-        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[3] else { panic!("the NE-39 preset has TGOV1 governors") };
+        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[3] else {
+            panic!("the NE-39 preset has TGOV1 governors")
+        };
         t.vmin_pu = 2.0;
     }
     let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
@@ -104,7 +106,9 @@ fn bad_control_data_is_refused_by_name() {
     // A governor whose gate limit is below the unit's initial output.
     let mut cfg = config(Preset::Ne39Governors, &case);
     {
-        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[0] else { panic!("the NE-39 preset has TGOV1 governors") };
+        let (_, Governor::Tgov1(t)) = &mut cfg.controls.governors[0] else {
+            panic!("the NE-39 preset has TGOV1 governors")
+        };
         t.vmax_pu = 1e-3;
     }
     let e = Plant::new(&case, cfg, vec![]).err().unwrap().to_string();
