@@ -27,6 +27,49 @@ pub enum Exciter {
     Ieeet1(Ieeet1),
     Esdc1a(Esdc1a),
     Sexs(Sexs),
+    Scrx(Scrx),
+}
+
+/// PSS/E SCRX, bus- or solid-fed SCR excitation system: SEXS's lead-lag
+/// and K/(1 + s TE) stage with EMIN..EMAX, times the terminal voltage when
+/// bus fed (CSWITCH = 0; solid fed, CSWITCH = 1, not); when the field
+/// current would be negative the bridge blocks it and Efd = -rc/rfd
+/// times the field current (Xad Ifd), 0 for rc/rfd = 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scrx {
+    pub sexs: Sexs,
+    /// CSWITCH = 0: the bridge is fed from the machine's terminals.
+    pub bus_fed: bool,
+    /// rc/rfd: crowbar over field resistance.
+    pub rc_rfd: f64,
+}
+
+impl Scrx {
+    pub const STATES: usize = Sexs::STATES;
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        self.sexs.validate()?;
+        finite(&[("rc/rfd", self.rc_rfd)])?;
+        need(self.rc_rfd >= 0.0, "rc/rfd", || format!("{} must not be negative", self.rc_rfd))
+    }
+
+    /// States and Vref for Efd0, Vt0 (the field current at the initial
+    /// point is Efd0 in Xad Ifd units, so it is positive when Efd0 is).
+    pub fn init(&self, efd0: f64, vt0: f64) -> Result<([f64; 2], f64), ControlError> {
+        need(efd0 > 0.0, "rc/rfd", || {
+            format!("the initial field voltage {efd0:.4} pu is not positive: the bridge cannot start in its negative-current mode")
+        })?;
+        self.sexs.init(if self.bus_fed { efd0 / vt0 } else { efd0 }, vt0)
+    }
+
+    /// Field voltage; `xad_ifd` is the machine's field current (Xad Ifd, pu).
+    pub fn efd(&self, s: &[f64], vref: f64, vt: f64, vs: f64, xad_ifd: f64) -> f64 {
+        if xad_ifd < 0.0 {
+            return -self.rc_rfd * xad_ifd;
+        }
+        let e = self.sexs.efd(s, vref, vt, vs);
+        if self.bus_fed { e * vt } else { e }
+    }
 }
 
 /// PSS/E ESDC1A, IEEE 421.5-2005 type DC1A: IEEET1 with a lead-lag
@@ -437,6 +480,7 @@ impl Exciter {
             Exciter::Esdc1a(p) if p.limits_times_vt => "ESDC2A",
             Exciter::Esdc1a(_) => "ESDC1A",
             Exciter::Sexs(_) => "SEXS",
+            Exciter::Scrx(_) => "SCRX",
         }
     }
     pub fn n_states(&self) -> usize {
@@ -444,6 +488,7 @@ impl Exciter {
             Exciter::Ieeet1(_) => Ieeet1::STATES,
             Exciter::Esdc1a(_) => Esdc1a::STATES,
             Exciter::Sexs(_) => Sexs::STATES,
+            Exciter::Scrx(_) => Scrx::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
@@ -451,7 +496,12 @@ impl Exciter {
             Exciter::Ieeet1(p) => p.validate(),
             Exciter::Esdc1a(p) => p.validate(),
             Exciter::Sexs(p) => p.validate(),
+            Exciter::Scrx(p) => p.validate(),
         }
+    }
+    /// Whether its output depends on the machine's field current.
+    pub fn needs_field_current(&self) -> bool {
+        matches!(self, Exciter::Scrx(_))
     }
     /// Its states and Vref for field voltage `efd0`, terminal voltage `vt0`
     /// and stabilizer signal `vs0` at the initial point.
@@ -460,14 +510,17 @@ impl Exciter {
             Exciter::Ieeet1(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
             Exciter::Esdc1a(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
             Exciter::Sexs(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
+            Exciter::Scrx(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
         }
     }
     /// Field voltage from the states (and, for an algebraic output stage,
-    /// the present inputs).
-    pub fn efd(&self, s: &[f64], vref: f64, vt: f64, vs: f64) -> f64 {
+    /// the present inputs); `xad_ifd` is the machine's field current
+    /// (used only where [`needs_field_current`](Self::needs_field_current)).
+    pub fn efd(&self, s: &[f64], vref: f64, vt: f64, vs: f64, xad_ifd: f64) -> f64 {
         match self {
             Exciter::Ieeet1(_) | Exciter::Esdc1a(_) => Ieeet1::efd(s),
             Exciter::Sexs(p) => p.efd(s, vref, vt, vs),
+            Exciter::Scrx(p) => p.efd(s, vref, vt, vs, xad_ifd),
         }
     }
     /// Its saturation curve (none for SEXS), for [`derivatives_with`](Self::derivatives_with).
@@ -475,7 +528,7 @@ impl Exciter {
         match self {
             Exciter::Ieeet1(p) => p.saturation(),
             Exciter::Esdc1a(p) => p.dc.saturation(),
-            Exciter::Sexs(_) => Saturation::default(),
+            Exciter::Sexs(_) | Exciter::Scrx(_) => Saturation::default(),
         }
     }
     pub fn derivatives(&self, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
@@ -487,6 +540,7 @@ impl Exciter {
             Exciter::Ieeet1(p) => p.derivatives_with(sat, s, vref, vt, vs, d),
             Exciter::Esdc1a(p) => p.derivatives_with(sat, s, vref, vt, vs, d),
             Exciter::Sexs(p) => p.derivatives(s, vref, vt, vs, d),
+            Exciter::Scrx(p) => p.sexs.derivatives(s, vref, vt, vs, d),
         }
     }
 }
@@ -848,6 +902,39 @@ mod tests {
         assert_eq!(e.field, "AT");
     }
 
+    /// SCRX against its block diagram: solid fed it is SEXS; bus fed it is
+    /// SEXS times the terminal voltage; with a negative field current the
+    /// bridge blocks and Efd = -rc/rfd Xad Ifd. The initial point (bus fed)
+    /// is an equilibrium giving Efd0.
+    #[test]
+    fn scrx_is_sexs_times_vt_and_blocks_negative_field_current() {
+        let sexs = Sexs { ta_tb: 0.1, tb_s: 10.0, k_pu: 100.0, te_s: 0.05, emin_pu: 0.0, emax_pu: 5.0 };
+        let solid = Exciter::Scrx(Scrx { sexs, bus_fed: false, rc_rfd: 10.0 });
+        let bus = Exciter::Scrx(Scrx { sexs, bus_fed: true, rc_rfd: 10.0 });
+        let (efd0, vt0) = (2.1, 1.03);
+        let (s0, vref) = bus.init(efd0, vt0, 0.0).unwrap();
+        assert!((bus.efd(&s0, vref, vt0, 0.0, efd0) - efd0).abs() < 1e-12);
+        let mut d = [1.0; 2];
+        bus.derivatives(&s0, vref, vt0, 0.0, &mut d);
+        assert!(d.iter().all(|x| x.abs() < 1e-12), "{d:?}");
+        // Away from the initial point: the same states through each.
+        let st = [0.03, 1.7];
+        for vt in [0.4, 1.0, 1.1] {
+            let e = sexs.efd(&st, vref, vt, 0.0);
+            assert_eq!(solid.efd(&st, vref, vt, 0.0, 1.0), e);
+            assert_eq!(bus.efd(&st, vref, vt, 0.0, 1.0), e * vt);
+            let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+            bus.derivatives(&st, vref, vt, 0.0, &mut a);
+            sexs.derivatives(&st, vref, vt, 0.0, &mut b);
+            assert_eq!(a, b);
+        }
+        assert_eq!(bus.efd(&st, vref, 1.0, 0.0, -0.2), 2.0);
+        let blocked = Exciter::Scrx(Scrx { sexs, bus_fed: true, rc_rfd: 0.0 });
+        assert_eq!(blocked.efd(&st, vref, 1.0, 0.0, -0.2), 0.0);
+        let e = Scrx { sexs, bus_fed: true, rc_rfd: -1.0 }.validate().unwrap_err();
+        assert_eq!(e.field, "rc/rfd");
+    }
+
     /// GAST data of the tests and the ANDES case (reference/andes_controls.py,
     /// "gast"): typical values (the PowerWorld/PSS/E defaults' order of
     /// magnitude), with AT below the largest output so the limit can bind.
@@ -1080,7 +1167,7 @@ mod tests {
                 for i in 0..n {
                     s[i] += 1e-3 * k1[i];
                 }
-                out.push(e.efd(&s, vref + 0.01, 1.02, 0.0));
+                out.push(e.efd(&s, vref + 0.01, 1.02, 0.0, 0.0));
             }
             out
         };

@@ -135,6 +135,27 @@ impl Genrou {
     fn se(&self, psi: f64) -> f64 {
         if psi > 0.0 { self.sat.voltage(psi) / psi } else { 0.0 }
     }
+
+    /// The field current Xad Ifd from E'q, E''q, E''d and Id, with psi_kd
+    /// and the saturation factor it needed.
+    fn field_current(&self, ep_q: f64, epp_q: f64, epp_d: f64, id: f64) -> (f64, f64, f64) {
+        let psi_kd = (epp_q - self.gd1 * ep_q) / (1.0 - self.gd1);
+        let se = self.se(epp_d.hypot(epp_q));
+        (ep_q + (self.xd - self.xdp) * (self.gd1 * id + self.gd2 * (ep_q - psi_kd)) + se * epp_q, psi_kd, se)
+    }
+}
+
+/// Machine g's field current Xad Ifd (pu) at state `x`: GENROU's, or the
+/// two-axis model's E'q + (Xd - X'd) Id.
+fn xad_ifd(mc: &Machine, g: usize, x: &[f64], alg: &Algebraic) -> f64 {
+    let id = alg.id[g];
+    if let Some(k) = &mc.genrou {
+        return k.field_current(x[k.at], x[NS * g + 2], x[NS * g + 3], id).0;
+    }
+    match mc.p.two_axis {
+        Some(t) => x[NS * g + 2] + (t.x_d_pu - mc.p.x_dp_pu) * id,
+        None => mc.efd_pu,
+    }
 }
 
 /// A machine's controls with where their states start in the state vector
@@ -747,10 +768,8 @@ impl Plant {
                 let (epp_q, epp_d) = (s[2], s[3]);
                 let (ep_q, ep_d) = (x[k.at], x[k.at + 1]);
                 let (id, iq) = (alg.id[g], alg.iq[g]);
-                let psi_kd = (epp_q - k.gd1 * ep_q) / (1.0 - k.gd1);
+                let (xad_ifd, psi_kd, se) = k.field_current(ep_q, epp_q, epp_d, id);
                 let psi_kq = (epp_d - k.gq1 * ep_d) / (1.0 - k.gq1);
-                let se = k.se(epp_d.hypot(epp_q));
-                let xad_ifd = ep_q + (k.xd - k.xdp) * (k.gd1 * id + k.gd2 * (ep_q - psi_kd)) + se * epp_q;
                 let xaq_i1q = ep_d + (k.xq - k.xqp) * (k.gq2 * (ep_d - psi_kq) - k.gq1 * iq) + se * k.gqd * epp_d;
                 let d_ep_q = (efd - xad_ifd) / k.tdp;
                 let d_ep_d = -xaq_i1q / k.tqp;
@@ -1173,7 +1192,8 @@ fn control_outputs(
             if let Some(d) = dx {
                 e.derivatives_with(*sat, xs, *vref, vt, vs, &mut d[*at..*at + n]);
             }
-            e.efd(xs, *vref, vt, vs)
+            let ifd = if e.needs_field_current() { xad_ifd(mc, g, x, alg) } else { 0.0 };
+            e.efd(xs, *vref, vt, vs, ifd)
         }
     };
     (efd, pm)

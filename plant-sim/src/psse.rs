@@ -588,9 +588,9 @@ fn read_dyr(
         let bus = rd.bus_no(r, 0, "bus")?;
         let model = rd.text(r, 1).to_ascii_uppercase();
         let id = rd.text(r, 2);
-        if matches!(model.as_str(), "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "TGOV1" | "GAST" | "IEEEST") {
+        if matches!(model.as_str(), "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "SCRX" | "TGOV1" | "GAST" | "IEEEST") {
             let role = match model.as_str() {
-                "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" => "an exciter",
+                "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "SCRX" => "an exciter",
                 "TGOV1" | "GAST" => "a governor",
                 _ => "a stabilizer",
             };
@@ -612,6 +612,7 @@ fn read_dyr(
                     "E2", "SE(E2)",
                 ],
                 "SEXS" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX"],
+                "SCRX" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX", "CSWITCH", "rc/rfd"],
                 "TGOV1" => &["R", "T1", "VMAX", "VMIN", "T2", "T3", "Dt"],
                 "GAST" => &["R", "T1", "T2", "T3", "AT", "KT", "VMAX", "VMIN", "DTURB"],
                 _ => &[
@@ -633,7 +634,7 @@ fn read_dyr(
                 }
                 v.push(x);
             }
-            use crate::controls::{Esdc1a, Exciter, Gast, Governor, Ieeest, Sexs, Stabilizer, Tgov1};
+            use crate::controls::{Esdc1a, Exciter, Gast, Governor, Ieeest, Scrx, Sexs, Stabilizer, Tgov1};
             let checked = match model.as_str() {
                 "IEEET1" => {
                     let e = ieeet1_of(&v);
@@ -653,6 +654,19 @@ fn read_dyr(
                     let e = Sexs { ta_tb: v[0], tb_s: v[1], k_pu: v[2], te_s: v[3], emin_pu: v[4], emax_pu: v[5] };
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Sexs(e)));
+                    ok
+                }
+                "SCRX" => {
+                    if v[6] != 0.0 && v[6] != 1.0 {
+                        return Err(rd.err(
+                            r.line,
+                            format!("SCRX at bus {bus}: CSWITCH = {} must be 0 (bus fed) or 1 (solid fed)", v[6]),
+                        ));
+                    }
+                    let sexs = Sexs { ta_tb: v[0], tb_s: v[1], k_pu: v[2], te_s: v[3], emin_pu: v[4], emax_pu: v[5] };
+                    let e = Scrx { sexs, bus_fed: v[6] == 0.0, rc_rfd: v[7] };
+                    let ok = e.validate();
+                    controls.exciters.push((g, Exciter::Scrx(e)));
                     ok
                 }
                 "TGOV1" => {
@@ -813,7 +827,7 @@ fn read_dyr(
     }
     if !controls.is_empty() {
         warnings.push(format!(
-            "{file}: {} exciter(s) (IEEET1, ESDC1A, ESDC2A, SEXS), {} governor(s) (TGOV1, GAST) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
+            "{file}: {} exciter(s) (IEEET1, ESDC1A, ESDC2A, SEXS, SCRX), {} governor(s) (TGOV1, GAST) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
             controls.exciters.len(),
             controls.governors.len(),
             controls.stabilizers.len()

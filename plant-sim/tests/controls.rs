@@ -186,3 +186,49 @@ fn gast_flat_start_stays_flat_and_its_temperature_limit_acts() {
         (limited.iter().fold(f64::MIN, |a, &b| a.max(b)), free.iter().fold(f64::MIN, |a, &b| a.max(b)));
     assert!(lim_max < free_max - 1e-4, "limited peak {lim_max}, free peak {free_max}");
 }
+
+/// SCRX (ne39_genrou.dyr with an SCRX on G2..G9, K = 100, TE = 0.05 s):
+/// bus fed and solid fed, a flat start stays flat; through Table II fault 1
+/// (bus 17) the bus-fed bridges lose ceiling with their terminal voltage,
+/// so during the fault the machines near it (G4..G7) get less field
+/// voltage than from solid-fed bridges with the same data.
+#[test]
+fn scrx_flat_start_and_bus_fed_ceiling_drops_in_a_fault() {
+    use plant_sim::psse::read_case;
+    let raw = include_str!("data/ne39.raw");
+    let base = include_str!("data/ne39_genrou.dyr");
+    let run = |cswitch: u8, fault: bool| {
+        let mut dyr = base.to_string();
+        for bus in 31..=38 {
+            dyr.push_str(&format!("{bus} 'SCRX' 1 0.1 10.0 100.0 0.05 -5.0 6.0 {cswitch} 10.0 /\n"));
+        }
+        let (case, _) = read_case(raw, "ne39.raw", &dyr, "scrx.dyr").unwrap();
+        let controls = Preset::Dyr.controls_checked(&case).unwrap();
+        assert_eq!(controls.exciters.iter().filter(|(_, e)| e.name() == "SCRX").count(), 8);
+        let events = if fault { FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap() } else { vec![] };
+        let cfg = PlantConfig { model: MachineModel::Dyr, controls, ..Default::default() };
+        let mut plant = Plant::new(&case, cfg, events).unwrap();
+        let worst = plant.derivatives().iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        assert!(worst < 1e-7, "CSWITCH {cswitch}: largest initial derivative {worst}");
+        let u = vec![0.0; 10];
+        let (mut max_dev, mut efd_mid_fault) = (0.0_f64, vec![]);
+        for k in 1..=if fault { 700 } else { 10_000 } {
+            plant.step(&u).unwrap();
+            let m = plant.measurements();
+            max_dev = m.omega_pu.iter().fold(max_dev, |a, w| a.max((w - 1.0).abs()));
+            if k == 550 {
+                efd_mid_fault = m.efd_pu.clone();
+            }
+        }
+        (max_dev, efd_mid_fault)
+    };
+    for cswitch in [0, 1] {
+        let (dev, _) = run(cswitch, false);
+        assert!(dev < 1e-8, "CSWITCH {cswitch}: speed deviation {dev}");
+    }
+    let (_, bus_fed) = run(0, true);
+    let (_, solid) = run(1, true);
+    for g in 3..=6 {
+        assert!(bus_fed[g] < solid[g] - 0.05, "G{}: bus fed {} solid fed {}", g + 1, bus_fed[g], solid[g]);
+    }
+}
