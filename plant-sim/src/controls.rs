@@ -57,7 +57,9 @@ impl Scrx {
     /// point is Efd0 in Xad Ifd units, so it is positive when Efd0 is).
     pub fn init(&self, efd0: f64, vt0: f64) -> Result<([f64; 2], f64), ControlError> {
         need(efd0 > 0.0, "rc/rfd", || {
-            format!("the initial field voltage {efd0:.4} pu is not positive: the bridge cannot start in its negative-current mode")
+            format!(
+                "the initial field voltage {efd0:.4} pu is not positive: the bridge cannot start in its negative-current mode"
+            )
         })?;
         self.sexs.init(if self.bus_fed { efd0 / vt0 } else { efd0 }, vt0)
     }

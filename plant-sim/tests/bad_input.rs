@@ -252,7 +252,10 @@ fn dyr_controls_read_in_psse_field_order() {
     let e = raw_err(RAW, &format!("{base}31 'SCRX' 1 0.1 10.0 100.0 0.05 -5.0 6.0 2 10.0 /\n"));
     assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("CSWITCH = 2"), "{e}");
     let e = raw_err(RAW, &format!("{base}31 'SCRX' 1 0.1 10.0 100.0 0.05 -5.0 6.0 0 -1.0 /\n"));
-    assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("rc/rfd") && e.contains("must not be negative"), "{e}");
+    assert!(
+        e.contains(&format!("case.dyr:{line}:")) && e.contains("rc/rfd") && e.contains("must not be negative"),
+        "{e}"
+    );
     let e = raw_err(RAW, &format!("{base}31 'IEEET1' 1 0 6.2 0.05 -5 5 0.63 0.41 0.06 0.5 0 3 0.66 4 0.88 /\n"));
     assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("VRMAX") && e.contains("must exceed VRMIN"), "{e}");
 }

@@ -208,3 +208,16 @@ fn genrou_with_esdc2a_matches_andes() {
     assert!(d.0 < 3e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }
+
+/// GAST in place of TGOV1 on G3, G4, G7 and G10, with its temperature
+/// limit 0.01-0.015 pu above their initial outputs (reached after the
+/// fault): ne39_gast.dyr against ANDES 2.0.0 at 0.1 ms
+/// (andes_ne39_gast.csv, reference/andes_controls.py gast). Measured
+/// 7.4e-5 rad and 6.1e-7 pu, both worst on G7, whose GAST runs into its
+/// temperature limit; tolerances as for TGOV1.
+#[test]
+fn genrou_with_gast_governors_matches_andes() {
+    let (d, w) = against_andes(include_str!("data/ne39_gast.dyr"), "andes_ne39_gast.csv", (8, 10, 0), 1);
+    assert!(d.0 < 3e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+}
