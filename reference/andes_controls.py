@@ -11,8 +11,9 @@ this writes (reference/README.md).
 
 Writes plant-sim/tests/data/ne39_{controls,pss,esdc2a,gast}.dyr (the cases,
 also read by the Rust tests) and plant-sim/tests/data/andes_ne39_*.csv
-(`andes_controls.py controls`, `pss`, `esdc1a`, `esdc2a` or `gast` for one
-of them; `gast` puts GAST governors on four machines; esdc1a and esdc2a replace the IEEET1 by ESDC1A / ESDC2A with a lag-lead
+(`andes_controls.py controls`, `pss`, `esdc1a`, `esdc2a`, `gast` or
+`st2cut` for one of them; `gast` puts GAST governors on four machines,
+`st2cut` an ST2CUT stabilizer with two speed inputs on G2..G9; esdc1a and esdc2a replace the IEEET1 by ESDC1A / ESDC2A with a lag-lead
 TC = 1 s, TB = 10 s).
 
 The case: plant-sim/tests/data/ne39.raw; G1..G9 GENROU as in
@@ -103,6 +104,11 @@ def write_dyr(case="controls"):
             out.append(f"{bus} 'GAST' 1 " + GAST.format(at=GAST_AT[bus]) + " /")
         else:
             out.append(f"{bus} 'TGOV1' 1 " + " ".join(str(v) for v in TGOV1) + " /")
+    if case == "st2cut":
+        # ST2CUT on G2..G9: both inputs speed (K2 = KS / 2 through a slower
+        # transducer), washout 10 s, the PSS lead-lags as T5..T8, T9 = T10 = 0.
+        for bus, (mode, ks, t1, t2, t3, t4) in PSS.items():
+            out.append(f"{bus} 'ST2CUT' 1 1 0 1 0 {ks} {ks / 2} 0.02 0.05 10.0 10.0 {t1} {t2} {t3} {t4} 0 0 0.2 -0.2 0 0 /")
     if case == "pss":
         for bus, (mode, ks, t1, t2, t3, t4) in PSS.items():
             out.append(f"{bus} 'IEEEST' 1 {mode} 0 0 0 0 0 0 0 {t1} {t2} {t3} {t4} 10.0 10.0 {ks} 0.2 -0.2 0 0 /")
@@ -128,6 +134,8 @@ def run(dyr, case="controls"):
     ss.setup()
     if case in ("esdc1a", "esdc2a"):
         assert ss.GENROU.n == 9 and getattr(ss, case.upper()).n == 8 and ss.TGOV1.n == 10
+    elif case == "st2cut":
+        assert ss.GENROU.n == 9 and ss.IEEET1.n == 8 and ss.TGOV1.n == 10 and ss.ST2CUT.n == 8
     elif case == "gast":
         assert ss.GENROU.n == 9 and ss.IEEET1.n == 8 and ss.TGOV1.n == 6 and ss.GAST.n == 4
     elif case == "pss":

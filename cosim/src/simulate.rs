@@ -34,7 +34,7 @@ pub struct SimulateArgs {
     pub model: MachineModel,
     /// Machine controls: none (constant Efd and Pm), ne39 (the NE-39 data
     /// set's IEEE DC1 exciters + TGOV1 governors), ne39-exciters,
-    /// ne39-governors, dyr (the IEEET1, ESDC1A, ESDC2A, SEXS, SCRX, TGOV1, GAST and IEEEST records of --dyr). With controls, trajectory.csv gains efd_pu_G* and
+    /// ne39-governors, dyr (the IEEET1, ESDC1A, ESDC2A, SEXS, SCRX, TGOV1, GAST, IEEEST and ST2CUT records of --dyr). With controls, trajectory.csv gains efd_pu_G* and
     /// pm_pu_G* and the plots efd.png and pm.png.
     #[arg(long, default_value = "none", value_parser = ["none", "ne39", "ne39-exciters", "ne39-governors", "dyr"])]
     pub controls: String,

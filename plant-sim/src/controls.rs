@@ -138,6 +138,26 @@ impl Esdc1a {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Stabilizer {
     Ieeest(Ieeest),
+    St2cut(St2cut),
+}
+
+/// PSS/E ST2CUT, dual-input stabilizer: two inputs by MODE (0 none, 1 speed
+/// deviation, 3 electrical power on MBASE, 4 accelerating power on MBASE,
+/// 5 terminal voltage), transducers K1/(1 + s T1) and K2/(1 + s T2),
+/// summed into a washout s T3/(1 + s T4), lead-lags (1 + s T5)/(1 + s T6),
+/// (1 + s T7)/(1 + s T8), (1 + s T9)/(1 + s T10), output limited to
+/// LSMIN..LSMAX and cut to 0 when Vt leaves VCL..VCU (a bound of 0 is not
+/// used).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct St2cut {
+    pub modes: [u8; 2],
+    pub k: [f64; 2],
+    /// T1..T10.
+    pub t_s: [f64; 10],
+    pub lsmax: f64,
+    pub lsmin: f64,
+    pub vcu: f64,
+    pub vcl: f64,
 }
 
 /// PSS/E SEXS, simplified excitation system: lead-lag (1 + s TA)/(1 + s TB)
@@ -551,17 +571,101 @@ impl Stabilizer {
     pub fn name(&self) -> &'static str {
         match self {
             Stabilizer::Ieeest(_) => "IEEEST",
+            Stabilizer::St2cut(_) => "ST2CUT",
         }
     }
     pub fn n_states(&self) -> usize {
         match self {
             Stabilizer::Ieeest(_) => Ieeest::STATES,
+            Stabilizer::St2cut(_) => St2cut::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
         match self {
             Stabilizer::Ieeest(p) => p.validate(),
+            Stabilizer::St2cut(p) => p.validate(),
         }
+    }
+}
+
+/// A lead-lag (1 + s tn)/(1 + s td) on state `x` (bypassed when td = 0):
+/// its output, with the state's derivative written to `dx`.
+fn lead_lag(x: f64, u: f64, tn: f64, td: f64, dx: &mut f64) -> f64 {
+    if td > 0.0 {
+        *dx = (u - x) / td;
+        x + tn * *dx
+    } else {
+        u
+    }
+}
+
+/// A stabilizer's output limits and voltage cut-off (a bound of 0 unused).
+fn stabilizer_output(y: f64, vt: f64, (lsmin, lsmax): (f64, f64), (vcl, vcu): (f64, f64)) -> f64 {
+    let cut = (vcu > 0.0 && vt > vcu) || (vcl > 0.0 && vt < vcl);
+    if cut { 0.0 } else { y.clamp(lsmin, lsmax) }
+}
+
+impl St2cut {
+    pub const STATES: usize = 6;
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let p = self;
+        for (field, mode) in [("MODE", p.modes[0]), ("MODE2", p.modes[1])] {
+            need(matches!(mode, 0 | 1 | 3 | 4 | 5), field, || match mode {
+                2 | 6 => {
+                    format!("input {mode} (bus frequency / voltage derivative) is not modelled: use 0, 1, 3, 4 or 5")
+                }
+                m => format!("{m} is not an ST2CUT input (0 to 6)"),
+            })?;
+        }
+        finite(&[("K1", p.k[0]), ("K2", p.k[1])])?;
+        const T: [&str; 10] = ["T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9", "T10"];
+        for (i, &v) in p.t_s.iter().enumerate() {
+            finite(&[(T[i], v)])?;
+            need(v >= 0.0, T[i], || format!("{v} s must not be negative"))?;
+        }
+        need(p.t_s[3] > 0.0, "T4", || format!("{} s must be positive (the washout s T3/(1 + s T4))", p.t_s[3]))?;
+        for (n, d) in [(4, 5), (6, 7), (8, 9)] {
+            need(p.t_s[d] > 0.0 || p.t_s[n] == 0.0, T[n], || {
+                format!("{} > 0 needs {} > 0 (the lead-lag would be improper)", T[n], T[d])
+            })?;
+        }
+        finite(&[("LSMAX", p.lsmax), ("LSMIN", p.lsmin), ("VCU", p.vcu), ("VCL", p.vcl)])?;
+        need(p.lsmax > p.lsmin, "LSMAX", || format!("LSMAX {} must exceed LSMIN {}", p.lsmax, p.lsmin))?;
+        Ok(())
+    }
+
+    /// States at steady state for inputs `u0` (the washout's output and so
+    /// every later stage's is 0).
+    pub fn init(&self, u0: [f64; 2]) -> [f64; 6] {
+        let (y1, y2) = (self.k[0] * u0[0], self.k[1] * u0[1]);
+        [y1, y2, y1 + y2, 0.0, 0.0, 0.0]
+    }
+
+    /// The output Vs for inputs `u` and terminal voltage `vt`, and (when
+    /// `d` is given) the states' derivatives.
+    pub fn eval(&self, s: &[f64], u: [f64; 2], vt: f64, d: Option<&mut [f64]>) -> f64 {
+        let t = &self.t_s;
+        let mut dd = [0.0; 6];
+        let mut transducer = |i: usize| {
+            let v = self.k[i] * u[i];
+            if t[i] > 0.0 {
+                dd[i] = (v - s[i]) / t[i];
+                s[i]
+            } else {
+                v
+            }
+        };
+        let sum = transducer(0) + transducer(1);
+        dd[2] = (sum - s[2]) / t[3];
+        let w = t[2] * dd[2];
+        let y = lead_lag(s[3], w, t[4], t[5], &mut dd[3]);
+        let y = lead_lag(s[4], y, t[6], t[7], &mut dd[4]);
+        let y = lead_lag(s[5], y, t[8], t[9], &mut dd[5]);
+        if let Some(d) = d {
+            d[..6].copy_from_slice(&dd);
+        }
+        stabilizer_output(y, vt, (self.lsmin, self.lsmax), (self.vcl, self.vcu))
     }
 }
 
@@ -689,14 +793,6 @@ impl Ieeest {
         } else {
             y1
         };
-        let lead_lag = |x: f64, u: f64, tn: f64, td: f64, dx: &mut f64| {
-            if td > 0.0 {
-                *dx = (u - x) / td;
-                x + tn * *dx
-            } else {
-                u
-            }
-        };
         let y3 = lead_lag(s[4], y2, t1, t2, &mut dd[4]);
         let y4 = lead_lag(s[5], y3, t3, t4, &mut dd[5]);
         let v = self.ks * y4;
@@ -709,8 +805,7 @@ impl Ieeest {
         if let Some(d) = d {
             d[..7].copy_from_slice(&dd);
         }
-        let cut = (self.vcu > 0.0 && vt > self.vcu) || (self.vcl > 0.0 && vt < self.vcl);
-        if cut { 0.0 } else { y5.clamp(self.lsmin, self.lsmax) }
+        stabilizer_output(y5, vt, (self.lsmin, self.lsmax), (self.vcl, self.vcu))
     }
 }
 
@@ -935,6 +1030,76 @@ mod tests {
         assert_eq!(blocked.efd(&st, vref, 1.0, 0.0, -0.2), 0.0);
         let e = Scrx { sexs, bus_fed: true, rc_rfd: -1.0 }.validate().unwrap_err();
         assert_eq!(e.field, "rc/rfd");
+    }
+
+    /// ST2CUT against IEEEST, itself checked against its transfer function
+    /// (above) and ANDES: with one input, no limits reached, a transducer
+    /// lag T1, a washout s T3/(1 + s T4) and two lead-lags it is the IEEEST
+    /// with A1 = T1, the same lead-lags and KS s T5/(1 + s T6), T5 = T3,
+    /// T6 = T4: linear stages commute, so their step responses agree (to
+    /// the integration error). The second input adds linearly; input 0 is
+    /// none.
+    #[test]
+    fn st2cut_equals_ieeest_on_one_input_and_adds_its_second() {
+        let st = St2cut {
+            modes: [1, 1],
+            k: [2.0, 0.0],
+            t_s: [0.05, 0.1, 3.0, 3.0, 1.0, 0.2, 0.5, 0.1, 0.0, 0.0],
+            lsmax: 10.0,
+            lsmin: -10.0,
+            vcu: 0.0,
+            vcl: 0.0,
+        };
+        st.validate().unwrap();
+        let ie = Ieeest {
+            mode: 1,
+            a: [0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
+            t_s: [1.0, 0.2, 0.5, 0.1, 3.0, 3.0],
+            ks: 2.0,
+            lsmax: 10.0,
+            lsmin: -10.0,
+            vcu: 0.0,
+            vcl: 0.0,
+        };
+        ie.validate().unwrap();
+        let u = 0.01;
+        let (h, steps) = (1e-4, 40_000);
+        let mut a = st.init([0.0, 0.0]);
+        let mut b = ie.init(0.0);
+        let mut worst = 0.0_f64;
+        for _ in 0..steps {
+            rk4(&mut a, h, 1, |x: &[f64; 6]| {
+                let mut d = [0.0; 6];
+                st.eval(x, [u, 0.0], 1.0, Some(&mut d));
+                d
+            });
+            rk4(&mut b, h, 1, |x: &[f64; 7]| {
+                let mut d = [0.0; 7];
+                ie.eval(x, u, 1.0, Some(&mut d));
+                d
+            });
+            worst = worst.max((st.eval(&a, [u, 0.0], 1.0, None) - ie.eval(&b, u, 1.0, None)).abs());
+        }
+        assert!(worst < 1e-9, "{worst}");
+        // Superposition of the two inputs, and input 0 contributes nothing.
+        let two = St2cut { k: [2.0, -0.7], ..st };
+        let run = |p: St2cut, u: [f64; 2]| {
+            let mut x = p.init([0.0, 0.0]);
+            rk4(&mut x, 1e-3, 2_000, |y: &[f64; 6]| {
+                let mut d = [0.0; 6];
+                p.eval(y, u, 1.0, Some(&mut d));
+                d
+            });
+            p.eval(&x, u, 1.0, None)
+        };
+        let both = run(two, [0.01, 0.03]);
+        let sum = run(two, [0.01, 0.0]) + run(two, [0.0, 0.03]);
+        assert!((both - sum).abs() < 1e-12, "{both} vs {sum}");
+        assert!(St2cut { modes: [1, 2], ..st }.validate().unwrap_err().field == "MODE2");
+        assert!(
+            St2cut { t_s: [0.05, 0.1, 3.0, 0.0, 1.0, 0.2, 0.5, 0.1, 0.0, 0.0], ..st }.validate().unwrap_err().field
+                == "T4"
+        );
     }
 
     /// GAST data of the tests and the ANDES case (reference/andes_controls.py,

@@ -4,7 +4,7 @@
 //! its measurements are taken (see docs/models.md, "step protocol").
 
 use crate::case::{Case, MachinePu};
-use crate::controls::{Controls, Exciter, Gast, Governor, Saturation, Stabilizer};
+use crate::controls::{Controls, Exciter, Gast, Governor, Saturation, St2cut, Stabilizer};
 use crate::error::{PlantError, Result};
 use crate::events::{Event, EventKind};
 use crate::network::{NetworkModel, Reduced, Topology};
@@ -1132,6 +1132,7 @@ impl MachineControls {
 /// The stabilizer's input signal (PSS/E IEEEST MODE) for machine g.
 fn stabilizer_input(mode: u8, dw: f64, pe_pu: f64, pm_pu: f64, vt: f64, to_system: f64) -> f64 {
     match mode {
+        0 => 0.0,
         1 => dw,
         3 => pe_pu / to_system,
         4 => (pm_pu - pe_pu) / to_system,
@@ -1180,6 +1181,14 @@ fn control_outputs(
             let xs = &x[*at..*at + 7];
             match dx.as_deref_mut() {
                 Some(d) => p.eval(xs, sig, vt, Some(&mut d[*at..*at + 7])),
+                None => p.eval(xs, sig, vt, None),
+            }
+        }
+        Some((Stabilizer::St2cut(p), at)) => {
+            let sig = p.modes.map(|mode| stabilizer_input(mode, dw, alg.pe[g], pm, vt, c.to_system));
+            let xs = &x[*at..*at + St2cut::STATES];
+            match dx.as_deref_mut() {
+                Some(d) => p.eval(xs, sig, vt, Some(&mut d[*at..*at + St2cut::STATES])),
                 None => p.eval(xs, sig, vt, None),
             }
         }
@@ -1274,6 +1283,15 @@ fn init_controls(
                 x.extend_from_slice(&s0);
                 ctl[g].stabilizer = Some((pss.clone(), at));
             }
+            Stabilizer::St2cut(p) => {
+                let mc = &machines[g];
+                let vt0 = pf.v_pu[gen_bus[g]].norm();
+                let u0 = p.modes.map(|mode| stabilizer_input(mode, 0.0, mc.pm_pu, mc.pm_pu, vt0, ctl[g].to_system));
+                let s0 = p.init(u0);
+                vs0[g] = p.eval(&s0, u0, vt0, None);
+                x.extend_from_slice(&s0);
+                ctl[g].stabilizer = Some((pss.clone(), at));
+            }
         }
     }
     for (g, exc) in &controls.exciters {
@@ -1303,11 +1321,11 @@ fn init_controls(
         x.extend_from_slice(&s);
         ctl[g].exciter = Some((exc.clone(), at, vref, exc.saturation()));
     }
-    for (g, _) in &controls.stabilizers {
+    for (g, pss) in &controls.stabilizers {
         if ctl[*g].exciter.is_none() {
             return Err(bad(
                 *g,
-                "IEEEST",
+                pss.name(),
                 "machine",
                 "a stabilizer needs an exciter on the same machine to act on".into(),
             ));

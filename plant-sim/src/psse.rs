@@ -588,7 +588,10 @@ fn read_dyr(
         let bus = rd.bus_no(r, 0, "bus")?;
         let model = rd.text(r, 1).to_ascii_uppercase();
         let id = rd.text(r, 2);
-        if matches!(model.as_str(), "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "SCRX" | "TGOV1" | "GAST" | "IEEEST") {
+        if matches!(
+            model.as_str(),
+            "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "SCRX" | "TGOV1" | "GAST" | "IEEEST" | "ST2CUT"
+        ) {
             let role = match model.as_str() {
                 "IEEET1" | "ESDC1A" | "ESDC2A" | "SEXS" | "SCRX" => "an exciter",
                 "TGOV1" | "GAST" => "a governor",
@@ -615,6 +618,10 @@ fn read_dyr(
                 "SCRX" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX", "CSWITCH", "rc/rfd"],
                 "TGOV1" => &["R", "T1", "VMAX", "VMIN", "T2", "T3", "Dt"],
                 "GAST" => &["R", "T1", "T2", "T3", "AT", "KT", "VMAX", "VMIN", "DTURB"],
+                "ST2CUT" => &[
+                    "MODE", "BUSR", "MODE2", "BUSR2", "K1", "K2", "T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9",
+                    "T10", "LSMAX", "LSMIN", "VCU", "VCL",
+                ],
                 _ => &[
                     "MODE", "BUSR", "A1", "A2", "A3", "A4", "A5", "A6", "T1", "T2", "T3", "T4", "T5", "T6", "KS",
                     "LSMAX", "LSMIN", "VCU", "VCL",
@@ -634,7 +641,7 @@ fn read_dyr(
                 }
                 v.push(x);
             }
-            use crate::controls::{Esdc1a, Exciter, Gast, Governor, Ieeest, Scrx, Sexs, Stabilizer, Tgov1};
+            use crate::controls::{Esdc1a, Exciter, Gast, Governor, Ieeest, Scrx, Sexs, St2cut, Stabilizer, Tgov1};
             let checked = match model.as_str() {
                 "IEEET1" => {
                     let e = ieeet1_of(&v);
@@ -697,6 +704,39 @@ fn read_dyr(
                     };
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Gast(t)));
+                    ok
+                }
+                "ST2CUT" => {
+                    for (mode, busr, names) in [(v[0], v[1], ("MODE", "BUSR")), (v[2], v[3], ("MODE2", "BUSR2"))] {
+                        if busr != 0.0 && busr != bus as f64 {
+                            return Err(rd.err(
+                                r.line,
+                                format!(
+                                    "ST2CUT at bus {bus}: {} = {busr} (a remote bus's signal) is not modelled: use 0",
+                                    names.1
+                                ),
+                            ));
+                        }
+                        if mode.fract() != 0.0 || !(0.0..=255.0).contains(&mode) {
+                            return Err(rd.err(
+                                r.line,
+                                format!("ST2CUT at bus {bus}: {} = {mode} is not an input code", names.0),
+                            ));
+                        }
+                    }
+                    let mut t_s = [0.0; 10];
+                    t_s.copy_from_slice(&v[6..16]);
+                    let p = St2cut {
+                        modes: [v[0] as u8, v[2] as u8],
+                        k: [v[4], v[5]],
+                        t_s,
+                        lsmax: v[16],
+                        lsmin: v[17],
+                        vcu: v[18],
+                        vcl: v[19],
+                    };
+                    let ok = p.validate();
+                    controls.stabilizers.push((g, Stabilizer::St2cut(p)));
                     ok
                 }
                 _ => {
@@ -827,7 +867,7 @@ fn read_dyr(
     }
     if !controls.is_empty() {
         warnings.push(format!(
-            "{file}: {} exciter(s) (IEEET1, ESDC1A, ESDC2A, SEXS, SCRX), {} governor(s) (TGOV1, GAST) and {} stabilizer(s) (IEEEST) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
+            "{file}: {} exciter(s) (IEEET1, ESDC1A, ESDC2A, SEXS, SCRX), {} governor(s) (TGOV1, GAST) and {} stabilizer(s) (IEEEST, ST2CUT) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
             controls.exciters.len(),
             controls.governors.len(),
             controls.stabilizers.len()

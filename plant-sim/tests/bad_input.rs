@@ -249,6 +249,15 @@ fn dyr_controls_read_in_psse_field_order() {
     let e = plant_sim::Plant::new(&low_at, cfg, vec![]).err().unwrap().to_string();
     assert!(e.contains("GAST") && e.contains("AT") && e.contains("temperature load limit"), "{e}");
     let base = dyr.replace("31 'IEEET1' 1", "31 'XEXC' 1");
+    let st2 = |modes: &str, t4: &str| {
+        format!("{dyr}31 'ST2CUT' 1 {modes} 0.5 0.25 0.02 0.05 10.0 {t4} 5.0 0.4 1.0 0.1 0 0 0.2 -0.2 0 0 /\n")
+    };
+    let e = raw_err(RAW, &st2("1 0 2 0", "10.0"));
+    assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("MODE2") && e.contains("not modelled"), "{e}");
+    let e = raw_err(RAW, &st2("1 0 1 5", "10.0"));
+    assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("BUSR2 = 5"), "{e}");
+    let e = raw_err(RAW, &st2("1 0 1 0", "0.0"));
+    assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("T4") && e.contains("must be positive"), "{e}");
     let e = raw_err(RAW, &format!("{base}31 'SCRX' 1 0.1 10.0 100.0 0.05 -5.0 6.0 2 10.0 /\n"));
     assert!(e.contains(&format!("case.dyr:{line}:")) && e.contains("CSWITCH = 2"), "{e}");
     let e = raw_err(RAW, &format!("{base}31 'SCRX' 1 0.1 10.0 100.0 0.05 -5.0 6.0 0 -1.0 /\n"));

@@ -232,3 +232,39 @@ fn scrx_flat_start_and_bus_fed_ceiling_drops_in_a_fault() {
         assert!(bus_fed[g] < solid[g] - 0.05, "G{}: bus fed {} solid fed {}", g + 1, bus_fed[g], solid[g]);
     }
 }
+
+/// ST2CUT on G2..G9 (ne39_st2cut.dyr, reference/andes_controls.py
+/// st2cut: two speed inputs) with GENROU, IEEET1 and TGOV1: a flat start
+/// stays flat, and after Table II fault 1 the stabilizers act (their
+/// output leaves 0).
+#[test]
+fn st2cut_flat_start_stays_flat_and_acts_after_a_fault() {
+    use plant_sim::psse::read_case;
+    let (case, _) =
+        read_case(include_str!("data/ne39.raw"), "ne39.raw", include_str!("data/ne39_st2cut.dyr"), "s.dyr").unwrap();
+    let controls = Preset::Dyr.controls_checked(&case).unwrap();
+    assert_eq!(controls.stabilizers.iter().filter(|(_, p)| p.name() == "ST2CUT").count(), 8);
+    for fault in [false, true] {
+        let events = if fault { FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap() } else { vec![] };
+        let cfg = PlantConfig { model: MachineModel::Dyr, controls: controls.clone(), ..Default::default() };
+        let mut plant = Plant::new(&case, cfg, events).unwrap();
+        let efd0: Vec<f64> = (0..10).map(|g| plant.efd_pm(g).0).collect();
+        if !fault {
+            let worst = plant.derivatives().iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            assert!(worst < 1e-7, "largest initial derivative {worst}");
+        }
+        let u = vec![0.0; 10];
+        let mut max_dev = 0.0_f64;
+        for _ in 0..if fault { 2_000 } else { 10_000 } {
+            plant.step(&u).unwrap();
+            max_dev = plant.measurements().omega_pu.iter().fold(max_dev, |a, w| a.max((w - 1.0).abs()));
+        }
+        if fault {
+            assert!(max_dev > 1e-3, "the fault did not move the speeds");
+            let moved = (1..9).filter(|&g| (plant.efd_pm(g).0 - efd0[g]).abs() > 1e-3).count();
+            assert_eq!(moved, 8);
+        } else {
+            assert!(max_dev < 1e-8, "speed deviation {max_dev}");
+        }
+    }
+}
