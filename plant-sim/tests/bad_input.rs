@@ -87,11 +87,11 @@ fn dyr_errors() {
 #[test]
 fn unmodelled_dyr_records_are_listed_in_one_warning() {
     let dyr = format!(
-        "{DYR}30 'ST2CUT' 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 /\n31 'HYGOV' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n32 'HYGOV' 1 /\n"
+        "{DYR}30 'EXST1' 1 0 0 0 0 0 0 0 0 0 0 0 0 /\n31 'HYGOV' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n32 'HYGOV' 1 /\n"
     );
     let (_, warnings) = read_case(RAW, "r.raw", &dyr, "d.dyr").unwrap();
     assert_eq!(warnings.len(), 1, "{warnings:?}");
-    assert!(warnings[0].contains("1 ST2CUT") && warnings[0].contains("2 HYGOV"), "{warnings:?}");
+    assert!(warnings[0].contains("1 EXST1") && warnings[0].contains("2 HYGOV"), "{warnings:?}");
 }
 
 #[test]
