@@ -221,3 +221,18 @@ fn genrou_with_gast_governors_matches_andes() {
     assert!(d.0 < 3e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }
+
+/// ST2CUT on G2..G9 (both inputs speed, K2 = KS / 2 through a slower
+/// transducer, the NE-39 PSS lead-lags, LSMAX/LSMIN = +-0.2) with IEEET1
+/// and TGOV1: ne39_st2cut.dyr against ANDES 2.0.0 at 0.1 ms
+/// (andes_ne39_st2cut.csv, reference/andes_controls.py st2cut). Measured
+/// 2.2e-4 rad and 1.5e-6 pu; at 8 substeps 3.1e-4 rad, so the difference
+/// is not our step error but something in the models' definitions, not
+/// traced yet; inside the 1e-3 rad / 1e-4 pu asked for, so 5e-4 rad and
+/// 5e-6 pu here.
+#[test]
+fn genrou_with_st2cut_stabilizers_matches_andes() {
+    let (d, w) = against_andes(include_str!("data/ne39_st2cut.dyr"), "andes_ne39_st2cut.csv", (8, 10, 8), 1);
+    assert!(d.0 < 5e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 5e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+}
