@@ -159,40 +159,37 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
     let fibre = |i: usize, j: usize, extra: f64| {
         fibre_delay_s(&pc, &em, i, j, 0.0) * (FIBRE_SPEED_M_PER_S / args.fibre_speed_m_per_s) + extra
     };
+    // The bus graph is dense here: eigenvalues of an n-bus matrix per step.
+    let with_buses = case.bus.len() <= MAX_BUS_GRAPH;
+    let bus_phys = if with_buses {
+        let w = bus_coupling_weights(&case, &pc, &em, &[]).map_err(|e| e.to_string())?;
+        Some((algebraic_connectivity_normalized(&w), algebraic_connectivity(&w)))
+    } else {
+        None
+    };
+    let mut bus_sweep: Vec<BusStep> = Vec::with_capacity(if with_buses { steps + 1 } else { 0 });
     for s in 0..=steps {
         let extra_s = s as f64 * args.delay_step_ms * 1e-3;
-        let (mut l2, mut f2) = ([0.0; 3], [0.0; 3]);
+        let (mut l2, mut f2, mut bl2, mut bf2) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
         for (k, links) in scenario_links.iter().enumerate() {
             let links: Vec<CommLink> =
                 links.iter().map(|&(a, b)| CommLink { a, b, delay_s: fibre(a, b, extra_s) }).collect();
             let w = coupling_weights(&pc, &em, &links).map_err(|e| e.to_string())?;
             l2[k] = algebraic_connectivity_normalized(&w);
             f2[k] = algebraic_connectivity(&w);
+            if with_buses {
+                let w = bus_coupling_weights(&case, &pc, &em, &links).map_err(|e| e.to_string())?;
+                bl2[k] = algebraic_connectivity_normalized(&w);
+                bf2[k] = algebraic_connectivity(&w);
+            }
         }
         sweep.push((extra_s, l2_phys, l2));
         fiedler.push((f_phys, f2));
-    }
-    // The bus graph is dense here: eigenvalues of an n-bus matrix per step.
-    let bus_sweep = if case.bus.len() <= MAX_BUS_GRAPH {
-        let phys = bus_coupling_weights(&case, &pc, &em, &[]).map_err(|e| e.to_string())?;
-        let (p_norm, p_comb) = (algebraic_connectivity_normalized(&phys), algebraic_connectivity(&phys));
-        let mut out = Vec::with_capacity(steps + 1);
-        for s in 0..=steps {
-            let extra_s = s as f64 * args.delay_step_ms * 1e-3;
-            let (mut l2, mut f2) = ([0.0; 3], [0.0; 3]);
-            for (k, links) in scenario_links.iter().enumerate() {
-                let links: Vec<CommLink> =
-                    links.iter().map(|&(a, b)| CommLink { a, b, delay_s: fibre(a, b, extra_s) }).collect();
-                let w = bus_coupling_weights(&case, &pc, &em, &links).map_err(|e| e.to_string())?;
-                l2[k] = algebraic_connectivity_normalized(&w);
-                f2[k] = algebraic_connectivity(&w);
-            }
-            out.push((p_norm, l2, p_comb, f2));
+        if let Some((p_norm, p_comb)) = bus_phys {
+            bus_sweep.push((p_norm, bl2, p_comb, bf2));
         }
-        Some(out)
-    } else {
-        None
-    };
+    }
+    let bus_sweep = with_buses.then_some(bus_sweep);
     Ok(Analysis {
         case_label: format!("{} ({})", case.name, loaded.source),
         interpretation,
