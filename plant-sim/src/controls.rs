@@ -407,12 +407,7 @@ impl Tgov1 {
 
     /// States [gate, reheater] and Pref (machine base) for Pm0 (machine base).
     pub fn init(&self, pm0_pu_m: f64) -> Result<([f64; 2], f64), ControlError> {
-        need((self.vmin_pu..=self.vmax_pu).contains(&pm0_pu_m), "VMAX/VMIN", || {
-            format!(
-                "the initial mechanical power {pm0_pu_m:.4} pu (machine base) is outside VMIN..VMAX = {}..{}",
-                self.vmin_pu, self.vmax_pu
-            )
-        })?;
+        within_valve_limits(pm0_pu_m, self.vmin_pu, self.vmax_pu)?;
         Ok(([pm0_pu_m, pm0_pu_m], pm0_pu_m))
     }
 
@@ -459,12 +454,7 @@ impl Gast {
     /// what sets the initial point (Pm0 below AT), else the flat run would
     /// start against it.
     pub fn init(&self, pm0_pu_m: f64) -> Result<([f64; 3], f64), ControlError> {
-        need((self.vmin_pu..=self.vmax_pu).contains(&pm0_pu_m), "VMAX/VMIN", || {
-            format!(
-                "the initial mechanical power {pm0_pu_m:.4} pu (machine base) is outside VMIN..VMAX = {}..{}",
-                self.vmin_pu, self.vmax_pu
-            )
-        })?;
+        within_valve_limits(pm0_pu_m, self.vmin_pu, self.vmax_pu)?;
         need(pm0_pu_m < self.at_pu, "AT", || {
             format!(
                 "the initial mechanical power {pm0_pu_m:.4} pu (machine base) is not below the temperature load limit AT = {}",
@@ -487,6 +477,13 @@ impl Gast {
         d[1] = (s[0].clamp(self.vmin_pu, self.vmax_pu) - s[1]) / self.t2_s;
         d[2] = (s[1] - s[2]) / self.t3_s;
     }
+}
+
+/// A governor's initial output must lie within its valve (gate) limits.
+fn within_valve_limits(pm0_pu_m: f64, vmin: f64, vmax: f64) -> Result<(), ControlError> {
+    need((vmin..=vmax).contains(&pm0_pu_m), "VMAX/VMIN", || {
+        format!("the initial mechanical power {pm0_pu_m:.4} pu (machine base) is outside VMIN..VMAX = {vmin}..{vmax}")
+    })
 }
 
 /// A non-windup (anti-windup) limiter on an integrating state: at a limit
@@ -826,6 +823,26 @@ impl Governor {
         match self {
             Governor::Tgov1(p) => p.validate(),
             Governor::Gast(p) => p.validate(),
+        }
+    }
+    /// Its states and Pref (machine base) for Pm0 (machine base).
+    pub fn init(&self, pm0_pu_m: f64) -> Result<(Vec<f64>, f64), ControlError> {
+        match self {
+            Governor::Tgov1(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
+            Governor::Gast(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
+        }
+    }
+    /// Mechanical power, machine base.
+    pub fn pm(&self, s: &[f64], domega_pu: f64) -> f64 {
+        match self {
+            Governor::Tgov1(p) => p.pm(s, domega_pu),
+            Governor::Gast(p) => p.pm(s, domega_pu),
+        }
+    }
+    pub fn derivatives(&self, s: &[f64], pref: f64, domega_pu: f64, d: &mut [f64]) {
+        match self {
+            Governor::Tgov1(p) => p.derivatives(s, pref, domega_pu, d),
+            Governor::Gast(p) => p.derivatives(s, pref, domega_pu, d),
         }
     }
 }

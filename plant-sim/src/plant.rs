@@ -4,7 +4,7 @@
 //! its measurements are taken (see docs/models.md, "step protocol").
 
 use crate::case::{Case, MachinePu};
-use crate::controls::{Controls, Exciter, Gast, Governor, Saturation, St2cut, Stabilizer};
+use crate::controls::{Controls, Exciter, Governor, Saturation, St2cut, Stabilizer};
 use crate::error::{PlantError, Result};
 use crate::events::{Event, EventKind};
 use crate::network::{NetworkModel, Reduced, Topology};
@@ -1155,19 +1155,13 @@ fn control_outputs(
     let dw = x[NS * g + 1] - 1.0;
     let pm = match &c.governor {
         None => mc.pm_pu,
-        Some((Governor::Tgov1(t), at, pref)) => {
-            let xs = &x[*at..*at + 2];
+        Some((gov, at, pref)) => {
+            let n = gov.n_states();
+            let xs = &x[*at..*at + n];
             if let Some(d) = &mut dx {
-                t.derivatives(xs, *pref, dw, &mut d[*at..*at + 2]);
+                gov.derivatives(xs, *pref, dw, &mut d[*at..*at + n]);
             }
-            t.pm(xs, dw) * c.to_system
-        }
-        Some((Governor::Gast(t), at, pref)) => {
-            let xs = &x[*at..*at + Gast::STATES];
-            if let Some(d) = &mut dx {
-                t.derivatives(xs, *pref, dw, &mut d[*at..*at + Gast::STATES]);
-            }
-            t.pm(xs, dw) * c.to_system
+            gov.pm(xs, dw) * c.to_system
         }
     };
     if c.exciter.is_none() && c.stabilizer.is_none() {
@@ -1242,20 +1236,10 @@ fn init_controls(
         }
         gov.validate().map_err(|e| bad(g, gov.name(), e.field, e.reason))?;
         let at = x.len();
-        match gov {
-            Governor::Tgov1(t) => {
-                let pm0_m = machines[g].pm_pu / ctl[g].to_system;
-                let (s, pref) = t.init(pm0_m).map_err(|er| bad(g, gov.name(), er.field, er.reason))?;
-                x.extend_from_slice(&s);
-                ctl[g].governor = Some((gov.clone(), at, pref));
-            }
-            Governor::Gast(t) => {
-                let pm0_m = machines[g].pm_pu / ctl[g].to_system;
-                let (s, pref) = t.init(pm0_m).map_err(|er| bad(g, gov.name(), er.field, er.reason))?;
-                x.extend_from_slice(&s);
-                ctl[g].governor = Some((gov.clone(), at, pref));
-            }
-        }
+        let pm0_m = machines[g].pm_pu / ctl[g].to_system;
+        let (s, pref) = gov.init(pm0_m).map_err(|er| bad(g, gov.name(), er.field, er.reason))?;
+        x.extend_from_slice(&s);
+        ctl[g].governor = Some((gov.clone(), at, pref));
     }
     // Initial stabilizer outputs, which the exciters' references absorb.
     let mut vs0 = vec![0.0; m];
