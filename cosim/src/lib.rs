@@ -10,6 +10,9 @@ pub mod results;
 pub mod rt;
 pub mod runner;
 pub mod scenario;
+pub mod transport;
+#[cfg(feature = "zenoh")]
+pub mod zlink;
 
 /// The body of the thin `plant-sim`, `comm-emulator` and `controller`
 /// programs: run `cosim participant --role ROLE` (the `cosim` next to this

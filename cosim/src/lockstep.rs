@@ -17,14 +17,15 @@
 //! run and a dead orchestrator.
 
 use crate::multi::{
-    Ctx, Wait, apply_injection, centre_area, check_orchestrator, dead_nodes, decode, digest64, encode, finite, header,
-    links_file, node, stop_requested,
+    Ctx, Wait, apply_injection, centre_area, check_orchestrator, decode, digest64, encode, finite, header, links_file,
+    stop_requested,
 };
 use crate::results::{TrajectoryWriter, links_csv, modes_csv};
 use crate::runner::{ControlSide, Msg, Outgoing, PlantSide, Setup};
+use crate::transport::{Net, PeerWatch, Rx, Tx};
 use comm_emulator::{Emulator, Envelope};
 use iceoryx2::service::Service;
-use shared_types::services::{self, Ports, Rx, Tx};
+use shared_types::services::{self, Ports};
 use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT, kind, phase};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -71,7 +72,7 @@ struct Expect<'a> {
 
 /// The error of a wait that timed out: who is silent, and if that one
 /// itself waits for another, the chain to the one that is hung.
-fn silent_message(ctx: &Ctx, me: &str, missing: u32, tick: u64) -> String {
+fn silent_message(ctx: &Ctx, watch: &PeerWatch, me: &str, missing: u32, tick: u64) -> String {
     let mut chain = String::new();
     let mut at = missing;
     let mut seen = vec![missing];
@@ -87,7 +88,7 @@ fn silent_message(ctx: &Ctx, me: &str, missing: u32, tick: u64) -> String {
         seen.push(next);
         at = next;
     }
-    let dead = dead_nodes_any(ctx);
+    let dead = watch.dead();
     let why = if !dead.is_empty() {
         format!("; dead: {}", dead.join(", "))
     } else if chain.is_empty() {
@@ -96,12 +97,6 @@ fn silent_message(ctx: &Ctx, me: &str, missing: u32, tick: u64) -> String {
         format!("{chain}; {} is alive but silent (hung?)", sender_name(at))
     };
     format!("{me}: no frame from {} for tick {tick} within {:?}{why}", sender_name(missing), ctx.timeout)
-}
-
-fn dead_nodes_any(ctx: &Ctx) -> Vec<String> {
-    // Liveness is a property of processes: ask the ipc variant (the local
-    // variant's threads cannot die alone).
-    dead_nodes::<iceoryx2::prelude::ipc::Service>(&ctx.run_id)
 }
 
 /// Stop every other participant: the STOP frame reaches the direct
@@ -141,50 +136,52 @@ fn recv_frames<S: Service>(
     let result = loop {
         // Take everything that is ready before sleeping again.
         while count < n {
-            let Some(sample) = rx.subscriber.receive().map_err(|e| format!("{me}: receive on {}: {e:?}", rx.name))?
-            else {
+            let took = rx
+                .take(&mut |h: &FrameHeader, recs: &[Record]| {
+                    if h.phase == phase::STOP {
+                        return Err(format!("{me}: {} stopped the run at tick {}", sender_name(h.sender), h.tick));
+                    }
+                    let i = exp.senders.iter().position(|&s| s == h.sender).ok_or_else(|| {
+                        format!(
+                            "{me}: a frame from {} (tick {} phase {}) on {} was not expected; rejected",
+                            sender_name(h.sender),
+                            h.tick,
+                            h.phase,
+                            rx.name
+                        )
+                    })?;
+                    if h.tick != tick || h.phase != ph || have & (1 << i) != 0 {
+                        return Err(format!(
+                            "{me}: {} sent tick {} phase {} when tick {tick} phase {ph} was due; frame rejected",
+                            sender_name(h.sender),
+                            h.tick,
+                            h.phase
+                        ));
+                    }
+                    if h.digest != digest {
+                        return Err(format!(
+                            "{me}: {} runs another scenario (digest {:016x}, mine {digest:016x})",
+                            sender_name(h.sender),
+                            h.digest
+                        ));
+                    }
+                    if h.n_records as usize != recs.len() {
+                        return Err(format!(
+                            "{me}: {}'s frame of tick {tick} says {} records and holds {}",
+                            sender_name(h.sender),
+                            h.n_records,
+                            recs.len()
+                        ));
+                    }
+                    on(i, recs)?;
+                    have |= 1 << i;
+                    count += 1;
+                    Ok(())
+                })
+                .map_err(|e| if e.starts_with(me) { e } else { format!("{me}: {e}") })?;
+            if !took {
                 break;
-            };
-            let h: FrameHeader = *sample.user_header();
-            if h.phase == phase::STOP {
-                return Err(format!("{me}: {} stopped the run at tick {}", sender_name(h.sender), h.tick));
             }
-            let i = exp.senders.iter().position(|&s| s == h.sender).ok_or_else(|| {
-                format!(
-                    "{me}: a frame from {} (tick {} phase {}) on {} was not expected; rejected",
-                    sender_name(h.sender),
-                    h.tick,
-                    h.phase,
-                    rx.name
-                )
-            })?;
-            if h.tick != tick || h.phase != ph || have & (1 << i) != 0 {
-                return Err(format!(
-                    "{me}: {} sent tick {} phase {} when tick {tick} phase {ph} was due; frame rejected",
-                    sender_name(h.sender),
-                    h.tick,
-                    h.phase
-                ));
-            }
-            if h.digest != digest {
-                return Err(format!(
-                    "{me}: {} runs another scenario (digest {:016x}, mine {digest:016x})",
-                    sender_name(h.sender),
-                    h.digest
-                ));
-            }
-            let recs = sample.payload();
-            if h.n_records as usize != recs.len() {
-                return Err(format!(
-                    "{me}: {}'s frame of tick {tick} says {} records and holds {}",
-                    sender_name(h.sender),
-                    h.n_records,
-                    recs.len()
-                ));
-            }
-            on(i, recs)?;
-            have |= 1 << i;
-            count += 1;
         }
         if count == n {
             break Ok(());
@@ -206,7 +203,7 @@ fn recv_frames<S: Service>(
         let missing = exp.senders[(0..n).find(|&i| have & (1 << i) == 0).unwrap_or(0)];
         let waited = start.elapsed();
         if waited >= ctx.timeout {
-            break Err(silent_message(ctx, me, missing, tick));
+            break Err(silent_message(ctx, &rx.watch, me, missing, tick));
         }
         if waited >= WAIT_NOTE_AFTER {
             if !noted {
@@ -221,7 +218,7 @@ fn recv_frames<S: Service>(
         if last_check.elapsed() > Duration::from_millis(250) {
             last_check = Instant::now();
             check_orchestrator(me, tick)?;
-            let dead = dead_nodes::<S>(&ctx.run_id);
+            let dead = rx.watch.dead();
             if !dead.is_empty() {
                 break Err(format!(
                     "{me}: waiting for {} at tick {tick}: {} died",
@@ -233,7 +230,7 @@ fn recv_frames<S: Service>(
         // A wake-up may be spurious: loop and look again, deadline by elapsed time.
         let left = (ctx.timeout - waited).min(Duration::from_millis(100));
         waits.blocked += 1;
-        rx.listener.timed_wait(|_| {}, left).map_err(|e| format!("{me}: wait on {}: {e:?}", rx.name))?;
+        rx.wait(left).map_err(|e| format!("{me}: {e}"))?;
     };
     // A wait that failed keeps its note: others that time out later follow it.
     if noted && result.is_ok() {
@@ -245,7 +242,8 @@ fn recv_frames<S: Service>(
 /// Wait until every sender's receivers are connected (samples sent before
 /// that would vanish), within the timeout; peers that die meanwhile are
 /// named within 100 ms.
-fn barrier<S: Service>(ctx: &Ctx, me: &str, txs: &[&Tx<S>]) -> Result<(), String> {
+fn barrier<S: Service>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx<S>]) -> Result<(), String> {
+    net.ready().map_err(|e| format!("{me}: {e}"))?;
     let start = Instant::now();
     // Participants may be started by hand, one terminal at a time.
     let limit = ctx.timeout.max(crate::multi::CONNECT_TIMEOUT);
@@ -257,7 +255,7 @@ fn barrier<S: Service>(ctx: &Ctx, me: &str, txs: &[&Tx<S>]) -> Result<(), String
         if last_check.elapsed() > Duration::from_millis(100) {
             last_check = Instant::now();
             check_orchestrator(me, 0)?;
-            let dead = dead_nodes::<S>(&ctx.run_id);
+            let dead = net.watch().dead();
             if !dead.is_empty() {
                 return Err(format!("{me}: while connecting (before tick 0): {} died", dead.join(", ")));
             }
@@ -305,16 +303,18 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let me = "plant-sim";
     let digest = digest64(setup);
     let n_areas = setup.areas.members.len();
-    let node = node::<S>(ctx, me)?;
-    let tx = services::tx(&node, &services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas))?;
-    let rx = services::rx(&node, &services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas))?;
+    let net = Net::<S>::open(ctx, me, SENDER_PLANT)?;
+    let ctrls = controller_ids(setup);
+    let mut everyone = vec![SENDER_EMULATOR];
+    everyone.extend(&ctrls);
+    let tx = net.tx(&services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas), &everyone)?;
+    let rx = net.rx(&services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas), &ctrls)?;
     // Everything slow (the power flow, the first factorization) before the
     // barrier, so tick 0 starts with every participant ready.
     let mut plant = PlantSide::new(setup)?;
-    barrier(ctx, me, &[&tx])?;
+    barrier(ctx, &net, me, &[&tx])?;
     let switches = context_switches();
     let m = setup.n_generators();
-    let ctrls = controller_ids(setup);
     // The trajectory goes to disk row by row: what was done survives a kill.
     let mut traj = TrajectoryWriter::create(&ctx.out.join("trajectory.csv"), &setup.names, plant.plant.has_controls())
         .map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
@@ -426,6 +426,8 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     write_waits(ctx, SENDER_PLANT, &waits, switches);
     if result.is_err() {
         announce_stop(ctx, me, plant.plant.tick(), SENDER_PLANT, digest, &[&tx]);
+    } else {
+        net.finish();
     }
     result
 }
@@ -531,8 +533,8 @@ fn realtime_tick<S: Service>(
     }
     let deadline = start_k + rt.tick_ns;
     while rt.next_input.iter().any(|&j| j <= k) {
-        if let Some(sample) = rx.subscriber.receive().map_err(|e| format!("{me}: receive: {e:?}"))? {
-            let h: FrameHeader = *sample.user_header();
+        let mut got: Option<FrameHeader> = None;
+        rx.take(&mut |h: &FrameHeader, recs: &[Record]| {
             if h.phase == phase::STOP {
                 return Err(format!("{me}: {} stopped the run at tick {}", sender_name(h.sender), h.tick));
             }
@@ -541,7 +543,7 @@ fn realtime_tick<S: Service>(
                 || h.phase != phase::INPUTS
                 || h.tick != rt.next_input[a]
                 || h.digest != digest
-                || h.n_records as usize != sample.payload().len()
+                || h.n_records as usize != recs.len()
             {
                 return Err(format!(
                     "{me}: unexpected frame from {} tick {} phase {}; rejected",
@@ -550,8 +552,13 @@ fn realtime_tick<S: Service>(
                     h.phase
                 ));
             }
-            apply_inputs(setup, me, a, k, sample.payload(), u)?;
-            drop(sample);
+            apply_inputs(setup, me, a, k, recs, u)?;
+            got = Some(*h);
+            Ok(())
+        })
+        .map_err(|e| if e.starts_with(me) { e } else { format!("{me}: {e}") })?;
+        if let Some(h) = got {
+            let a = h.sender.wrapping_sub(SENDER_CONTROLLER_BASE) as usize;
             let arrived = now_ns();
             let tick_start = rt.t0_ns + h.tick * rt.tick_ns;
             rt.input_lateness_ns.push(arrived.saturating_sub(tick_start + rt.tick_ns));
@@ -581,9 +588,7 @@ fn realtime_tick<S: Service>(
             }
         }
         let left = Duration::from_nanos(if now < deadline { deadline - now } else { 1_000_000 });
-        rx.listener
-            .timed_wait(|_| {}, left.min(Duration::from_millis(100)))
-            .map_err(|e| format!("{me}: wait: {e:?}"))?;
+        rx.wait(left.min(Duration::from_millis(100))).map_err(|e| format!("{me}: {e}"))?;
     }
     Ok(())
 }
@@ -594,17 +599,23 @@ fn realtime_tick<S: Service>(
 pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
     let me = "comm-emulator";
     let digest = digest64(setup);
-    let node = node::<S>(ctx, me)?;
+    let net = Net::<S>::open(ctx, me, SENDER_EMULATOR)?;
     let n_areas = setup.areas.members.len();
-    let from_plant = services::rx(&node, &services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas))?;
-    let from_ctrl = services::rx(&node, &services::ctrl_to_emu(&ctx.run_id), Ports::ctrls_to_one(n_areas))?;
+    let from_plant = net.rx(&services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas), &[SENDER_PLANT])?;
+    let link_senders: Vec<u32> = (0..n_areas)
+        .filter(|&a| setup.area_sends_references(a) || (setup.has_central() && a == centre_area(setup)))
+        .map(|a| SENDER_CONTROLLER_BASE + a as u32)
+        .collect();
+    let from_ctrl = net.rx(&services::ctrl_to_emu(&ctx.run_id), Ports::ctrls_to_one(n_areas), &link_senders)?;
     let to_ctrl: Vec<Tx<S>> = (0..n_areas)
-        .map(|a| services::tx(&node, &services::emu_to_ctrl(&ctx.run_id, a + 1), Ports::ONE_TO_ONE))
+        .map(|a| {
+            net.tx(&services::emu_to_ctrl(&ctx.run_id, a + 1), Ports::ONE_TO_ONE, &[SENDER_CONTROLLER_BASE + a as u32])
+        })
         .collect::<Result<_, _>>()?;
-    let control = services::control_rx(&node, &ctx.run_id)?;
+    let control = services::control_rx(net.node(), &ctx.run_id)?;
     let txs: Vec<&Tx<S>> = to_ctrl.iter().collect();
     let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?;
-    barrier(ctx, me, &txs)?;
+    barrier(ctx, &net, me, &txs)?;
     let switches = context_switches();
     let link_names = setup.link_names();
     // The run's link names, for `cosim inject` to check selectors against
@@ -742,6 +753,8 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
         .map_err(|e| format!("{me}: links.csv: {e}"))?;
     if result.is_err() {
         announce_stop(ctx, me, stopped_at, SENDER_EMULATOR, digest, &txs);
+    } else {
+        net.finish();
     }
     result
 }
@@ -766,14 +779,15 @@ pub fn run_controller_with<S: Service>(
     let me = format!("controller --area {}", area + 1);
     let my_id = SENDER_CONTROLLER_BASE + area as u32;
     let digest = digest64(setup);
-    let node = node::<S>(ctx, &format!("controller-{}", area + 1))?;
+    let net = Net::<S>::open(ctx, &format!("controller-{}", area + 1), my_id)?;
     let hosts_centre = setup.has_central() && area == centre_area(setup);
     let sends_refs = setup.area_sends_references(area);
-    let deliveries = services::rx(&node, &services::emu_to_ctrl(&ctx.run_id, area + 1), Ports::ONE_TO_ONE)?;
-    let measurements = services::rx(&node, &services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas))?;
-    let to_plant = services::tx(&node, &services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas))?;
+    let (emu, plant) = ([SENDER_EMULATOR], [SENDER_PLANT]);
+    let deliveries = net.rx(&services::emu_to_ctrl(&ctx.run_id, area + 1), Ports::ONE_TO_ONE, &emu)?;
+    let measurements = net.rx(&services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas), &plant)?;
+    let to_plant = net.tx(&services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas), &plant)?;
     let to_emu = if hosts_centre || sends_refs {
-        Some(services::tx(&node, &services::ctrl_to_emu(&ctx.run_id), Ports::ctrls_to_one(n_areas))?)
+        Some(net.tx(&services::ctrl_to_emu(&ctx.run_id), Ports::ctrls_to_one(n_areas), &emu)?)
     } else {
         None
     };
@@ -783,7 +797,7 @@ pub fn run_controller_with<S: Service>(
     let mut ctrl = ControlSide::with_controller(factory(&info)?);
     let mut txs: Vec<&Tx<S>> = vec![&to_plant];
     txs.extend(to_emu.iter());
-    barrier(ctx, &me, &txs)?;
+    barrier(ctx, &net, &me, &txs)?;
     let switches = context_switches();
     ctrl.set_series_suffix(&format!("_area{}", area + 1));
     let mut local = plant_sim::Measurements { omega_pu: vec![1.0; m], pe_pu: vec![0.0; m], ..Default::default() };
@@ -860,6 +874,8 @@ pub fn run_controller_with<S: Service>(
         .map_err(|e| format!("{me}: modes: {e}"))?;
     if result.is_err() {
         announce_stop(ctx, &me, 0, my_id, digest, &txs);
+    } else {
+        net.finish();
     }
     result
 }
@@ -869,12 +885,12 @@ pub fn run_controller_with<S: Service>(
 /// waits as the lockstep. The ping side returns the round-trip times.
 pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, String> {
     let me = if ping { "ping" } else { "pong" };
-    let node = node::<S>(ctx, me)?;
-    let (out_name, in_name) = if ping { ("ping->pong", "pong->ping") } else { ("pong->ping", "ping->pong") };
-    let tx = services::tx(&node, &format!("cosim/{}/{out_name}", ctx.run_id), Ports::ONE_TO_ONE)?;
-    let rx = services::rx(&node, &format!("cosim/{}/{in_name}", ctx.run_id), Ports::ONE_TO_ONE)?;
-    barrier(ctx, me, &[&tx])?;
     let (my_id, peer_id) = if ping { ([SENDER_PLANT], [SENDER_EMULATOR]) } else { ([SENDER_EMULATOR], [SENDER_PLANT]) };
+    let net = Net::<S>::open(ctx, me, my_id[0])?;
+    let (out_name, in_name) = if ping { ("ping->pong", "pong->ping") } else { ("pong->ping", "ping->pong") };
+    let tx = net.tx(&format!("cosim/{}/{out_name}", ctx.run_id), Ports::ONE_TO_ONE, &peer_id)?;
+    let rx = net.rx(&format!("cosim/{}/{in_name}", ctx.run_id), Ports::ONE_TO_ONE, &peer_id)?;
+    barrier(ctx, &net, me, &[&tx])?;
     let mut waits = Waits::default();
     let mut times = Vec::with_capacity(rounds.min(crate::limits::MAX_PING_PONG_ROUNDS) as usize);
     let rec = [Record::EMPTY];
@@ -891,6 +907,7 @@ pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<D
             tx.send(header(k, phase::INPUTS, my_id[0], 0), &rec)?;
         }
     }
+    net.finish();
     Ok(times)
 }
 
@@ -909,11 +926,12 @@ mod tests {
             out: std::env::temp_dir(),
             realtime: None,
             wait: Wait::Block,
+            net: Default::default(),
         };
-        let node = node::<Local>(&ctx, "t").unwrap();
+        let net = Net::<Local>::open(&ctx, "t", SENDER_EMULATOR).unwrap();
         let name = format!("cosim/{}/test", ctx.run_id);
-        let tx = services::tx(&node, &name, Ports::ONE_TO_ONE).unwrap();
-        let rx = services::rx(&node, &name, Ports::ONE_TO_ONE).unwrap();
+        let tx = net.tx(&name, Ports::ONE_TO_ONE, &[SENDER_EMULATOR]).unwrap();
+        let rx = net.rx(&name, Ports::ONE_TO_ONE, &[SENDER_PLANT]).unwrap();
         let mut waits = Waits::default();
         let id = [SENDER_PLANT];
         // The frame of tick 4 arrives where tick 5 is due.

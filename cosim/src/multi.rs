@@ -30,6 +30,8 @@ pub struct Ctx {
     pub realtime: Option<f64>,
     /// How waits wait before they block (`cosim run --wait`).
     pub wait: Wait,
+    /// Where the peers are and how to reach them (iceoryx2 here, zenoh elsewhere).
+    pub net: crate::transport::NetPlan,
 }
 
 /// How a participant waits for a frame.

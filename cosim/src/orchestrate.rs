@@ -107,6 +107,27 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             );
         }
     }
+    let remote_areas: Vec<usize> = args.remote.iter().map(|r| r.0).collect();
+    for (i, &a) in remote_areas.iter().enumerate() {
+        if a == 0 || a > n_areas {
+            return Err(format!("--remote {a}=...: the scenario has areas 1..{n_areas}"));
+        }
+        if remote_areas[..i].contains(&a) {
+            return Err(format!("--remote {a}=... is given twice"));
+        }
+        if args.external_controllers.contains(&a) {
+            return Err(format!("area {a} is given to both --remote and --external-controller"));
+        }
+    }
+    let zenoh_run = args.transport == crate::participant::Transport::Zenoh;
+    if zenoh_run && !remote_areas.is_empty() {
+        return Err("--remote leaves areas to other hosts over zenoh and keeps the rest on shared memory; \
+                    --transport zenoh puts every link on zenoh: give one of them"
+            .into());
+    }
+    if zenoh_run && !args.external_controllers.is_empty() {
+        return Err("--external-controller joins over shared memory: it does not go with --transport zenoh".into());
+    }
     if args.external_commands.len() > args.external_controllers.len() {
         return Err(format!(
             "{} --external-command but {} --external-controller: each command runs the area given at the same position",
@@ -144,12 +165,14 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             .unwrap_or_default()
             + "\n"),
     )?;
+    // A run over zenoh has its router here, for as long as the run lasts.
+    let (_router, net_args) = start_router(args, &run, &remote_areas, zenoh_run, dir.path("scenario.toml"))?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the cosim executable: {e}"))?;
     let mut roles: Vec<(String, Vec<String>)> = vec![
         ("plant-sim".into(), vec!["--role".into(), "plant".into()]),
         ("comm-emulator".into(), vec!["--role".into(), "emulator".into()]),
     ];
-    for a in (1..=n_areas).filter(|a| !args.external_controllers.contains(a)) {
+    for a in (1..=n_areas).filter(|a| !args.external_controllers.contains(a) && !remote_areas.contains(a)) {
         roles.push((
             format!("controller --area {a}"),
             vec!["--role".into(), "controller".into(), "--area".into(), a.to_string()],
@@ -162,6 +185,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         cmd.args(["--timeout-ms", &args.timeout_ms.to_string()]);
         cmd.args(["--orchestrator-pid", &std::process::id().to_string()]);
         cmd.args(args.tuning.to_args());
+        cmd.args(&net_args);
         cmd.arg("--scenario").arg(dir.path("scenario.toml"));
         if let Some(f) = args.realtime
             && name == "plant-sim"
@@ -311,8 +335,11 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             .iter()
             .map(|a| format!("controller --area {a} (external)"))
             .collect();
+        let remote: Vec<String> = remote_areas.iter().map(|a| format!("controller --area {a} (remote)")).collect();
         if first.contains("nobody connected") && !waited.is_empty() {
             first = format!("{} never connected: {first}", waited.join(" and "));
+        } else if first.contains("nobody connected") && !remote.is_empty() {
+            first = format!("{} never connected: {first}", remote.join(" and "));
         }
         let others = failures.len().saturating_sub(1);
         *f = if others > 0 { format!("{first} ({others} other participant(s) stopped after it)") } else { first };
@@ -357,6 +384,58 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         out.display()
     );
     Ok(())
+}
+
+#[cfg(feature = "zenoh")]
+type Router = cosim::zlink::Router;
+#[cfg(not(feature = "zenoh"))]
+type Router = ();
+
+/// The zenoh router of a run over zenoh (none for shared memory only),
+/// and the arguments that tell the participants started here how to
+/// reach their peers. For --remote, what to start on each remote host
+/// is printed.
+fn start_router(
+    args: &RunArgs,
+    run: &str,
+    remote_areas: &[usize],
+    zenoh_run: bool,
+    scenario: std::path::PathBuf,
+) -> Result<(Option<Router>, Vec<String>), String> {
+    if !zenoh_run && remote_areas.is_empty() {
+        return Ok((None, vec![]));
+    }
+    #[cfg(not(feature = "zenoh"))]
+    {
+        let _ = (args, run, scenario);
+        Err("this cosim was built without zenoh (cargo build --features zenoh)".into())
+    }
+    #[cfg(feature = "zenoh")]
+    {
+        let mut listen: Vec<String> = vec![];
+        for (_, ep) in &args.remote {
+            if !listen.contains(ep) {
+                listen.push(ep.clone());
+            }
+        }
+        let router = cosim::zlink::Router::open(&listen)?;
+        let lo = router.loopback().ok_or("the zenoh router has no loopback endpoint")?;
+        cosim::detail!("zenoh router of run {run} at {}", router.locators().join(", "));
+        let mut a = vec!["--connect".to_string(), lo];
+        if zenoh_run {
+            a.extend(["--transport".into(), "zenoh".into()]);
+        } else {
+            a.push("--remote-areas".into());
+            a.push(remote_areas.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","));
+            for (area, ep) in &args.remote {
+                eprintln!(
+                    "waiting for controller --area {area} over zenoh at {ep}; on its host run:\n  cosim participant --role controller --area {area} --transport zenoh --connect {ep} --run {run} --scenario {} --out DIR",
+                    scenario.display()
+                );
+            }
+        }
+        Ok((Some(router), a))
+    }
 }
 
 /// Whether process `pid` is stopped (state T or t in /proc/PID/stat).

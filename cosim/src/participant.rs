@@ -61,6 +61,57 @@ impl TuningArgs {
     }
 }
 
+/// How a participant reaches its peers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum)]
+pub enum Transport {
+    /// iceoryx2 shared memory: every participant on this host (the default).
+    #[default]
+    Ipc,
+    /// zenoh over TCP: participants on any hosts, through the run's router.
+    Zenoh,
+}
+
+/// Where a participant's peers are: shared by `cosim participant` and
+/// what `cosim run` passes on.
+#[derive(Args, Debug, Clone, Default)]
+pub struct NetArgs {
+    /// How to reach the other participants: ipc (this host, shared memory)
+    /// or zenoh (any host, through the run's router at --connect).
+    #[arg(long, value_enum, default_value_t = Transport::Ipc)]
+    pub transport: Transport,
+    /// The run's zenoh router, tcp/HOST:PORT (printed by `cosim run
+    /// --remote`); repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// With --transport ipc: the controllers of these areas run on other
+    /// hosts; the links to them go over zenoh (set by `cosim run --remote`).
+    #[arg(long, value_delimiter = ',', value_name = "AREAS")]
+    pub remote_areas: Vec<usize>,
+}
+
+impl NetArgs {
+    /// The plan, checked: endpoints well formed, areas given once.
+    pub fn plan(&self) -> Result<cosim::transport::NetPlan, String> {
+        use cosim::transport::Placement;
+        #[cfg(feature = "zenoh")]
+        for ep in &self.connect {
+            cosim::zlink::check_endpoint(ep).map_err(|e| format!("--connect {e}"))?;
+        }
+        let placement = match (self.transport, self.remote_areas.is_empty()) {
+            (Transport::Ipc, true) => Placement::Local,
+            (Transport::Ipc, false) => Placement::Remote(self.remote_areas.clone()),
+            (Transport::Zenoh, true) => Placement::Zenoh,
+            (Transport::Zenoh, false) => {
+                return Err("--remote-areas goes with --transport ipc (with zenoh every link is remote)".into());
+            }
+        };
+        if placement.uses_zenoh() && self.connect.is_empty() {
+            return Err("a participant over zenoh needs --connect tcp/HOST:PORT (the run's router)".into());
+        }
+        Ok(cosim::transport::NetPlan { placement, connect: self.connect.clone() })
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct ParticipantArgs {
     #[arg(long, value_enum)]
@@ -88,6 +139,8 @@ pub struct ParticipantArgs {
     pub timeout_ms: u64,
     #[command(flatten)]
     pub tuning: TuningArgs,
+    #[command(flatten)]
+    pub net: NetArgs,
     /// Stop (writing the results so far) when this process, the
     /// orchestrator that started this one, dies (set by `cosim run`).
     #[arg(long)]
@@ -109,6 +162,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             out: args.out.clone(),
             realtime: None,
             wait: args.tuning.wait,
+            net: args.net.plan()?,
         };
         let times =
             cosim::multi::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds)?;
@@ -128,6 +182,17 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     let s = load_scenario(args.scenario.as_ref())?;
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
+    let n_areas = setup.areas.members.len();
+    for &a in &args.net.remote_areas {
+        if a == 0 || a > n_areas {
+            return Err(format!("--remote-areas {a}: the scenario has areas 1..{n_areas}"));
+        }
+        if args.role == Role::Controller && args.area == Some(a) {
+            return Err(format!(
+                "--remote-areas {a}: area {a}'s own controller runs with --transport zenoh where it is remote"
+            ));
+        }
+    }
     if !args.run.chars().all(|c| c.is_ascii_alphanumeric()) || args.run.is_empty() || args.run.len() > 32 {
         return Err(format!("--run '{}': use 1 to 32 letters and digits", args.run));
     }
@@ -139,6 +204,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
         out: args.out.clone(),
         realtime: args.realtime,
         wait: args.tuning.wait,
+        net: args.net.plan()?,
     };
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0)

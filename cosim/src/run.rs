@@ -51,6 +51,17 @@ pub struct RunArgs {
     /// supervised like the others (its death or hang stops the run, named).
     #[arg(long = "external-command")]
     pub external_commands: Vec<String>,
+    /// Multi-process runs: how the participants reach each other: ipc
+    /// (iceoryx2 shared memory, the default) or zenoh (every participant a
+    /// local process talking over zenoh on loopback TCP, through a router
+    /// this command hosts; docs/network.md).
+    #[arg(long, value_enum, default_value_t = crate::participant::Transport::Ipc, conflicts_with = "in_process")]
+    pub transport: crate::participant::Transport,
+    /// Leave area AREA's controller to a participant on another host that
+    /// joins over zenoh at ENDPOINT (tcp/HOST:PORT, where this command's
+    /// router listens); the rest stays on shared memory (repeatable).
+    #[arg(long = "remote", value_name = "AREA=ENDPOINT", value_parser = parse_remote, conflicts_with = "in_process")]
+    pub remote: Vec<(usize, String)>,
     /// Multi-process runs: the run id (letters and digits), for `cosim inject`.
     #[arg(long)]
     pub run_id: Option<String>,
@@ -75,6 +86,19 @@ pub struct RunArgs {
     /// write (they are left alone; only this program's own files are replaced).
     #[arg(long)]
     pub force: bool,
+}
+
+/// `AREA=tcp/HOST:PORT` for --remote.
+fn parse_remote(s: &str) -> Result<(usize, String), String> {
+    let (a, ep) =
+        s.split_once('=').ok_or_else(|| format!("'{s}': use AREA=tcp/HOST:PORT (e.g. 3=tcp/0.0.0.0:7447)"))?;
+    let a = a.trim().parse::<usize>().map_err(|_| format!("'{s}': the area '{a}' is not a number"))?;
+    #[cfg(feature = "zenoh")]
+    cosim::zlink::check_endpoint(ep)?;
+    #[cfg(not(feature = "zenoh"))]
+    return Err(format!("'{s}': this cosim was built without zenoh (cargo build --features zenoh)"));
+    #[allow(unreachable_code)]
+    Ok((a, ep.to_string()))
 }
 
 /// The run's scenario: the file (or the built-in default) with the

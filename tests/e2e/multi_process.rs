@@ -371,6 +371,7 @@ fn run_local_threads(setup: &cosim::runner::Setup, dir: &Path, run_prefix: &str,
         out: dir.to_path_buf(),
         realtime: None,
         wait: cosim::multi::Wait::Block,
+        net: Default::default(),
     };
     let areas = setup.areas.members.len();
     std::thread::scope(|sc| {
