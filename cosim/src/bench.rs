@@ -323,6 +323,19 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
     let (rtt_p50_us, rtt_mean_us, pp_len) = ping_pong_floor(exe, &tmp.join("pingpong"), args.rounds, "block")?;
     let (yrtt_p50_us, yrtt_mean_us, _) = ping_pong_floor(exe, &tmp.join("pingpong-yield"), args.rounds, "yield:100")?;
     let ipc_per_step = (mp.loop_s - in_proc) / ticks * 1e6 / rtt_mean_us;
+    // The same 6 processes over zenoh on loopback TCP, through a router,
+    // next to a bare zenoh ping-pong through a router.
+    let zenoh = if cfg!(feature = "zenoh") {
+        let mut runs = Vec::new();
+        for i in 0..args.repeat {
+            runs.push(multi_process_run(exe, &sc, &tmp.join(format!("z{i}")), &["--transport", "zenoh"])?);
+        }
+        let run = best(runs).ok_or("no zenoh run")?;
+        let (p50, mean, _) = ping_pong_over(exe, &tmp.join("pingpong-zenoh"), args.rounds, "block", true)?;
+        Some((run, p50, mean))
+    } else {
+        None
+    };
     let j = serde_json::json!({
         "scenario": "default (NE-39 two-axis, adaptive PFL, 4 areas, fibre links), 6 processes",
         "ticks": ticks,
@@ -346,6 +359,16 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
             "loop_latency_p99_us": yielded.loop_latency_us[1],
             "loop_latency_p99_9_us": yielded.loop_latency_us[2],
         },
+        "zenoh": zenoh.as_ref().map(|(z, p50, mean)| serde_json::json!({
+            "transport": "zenoh 1.x, TCP loopback, peers with direct links",
+            "multi_process_steps_per_s": ticks / z.loop_s,
+            "ping_pong_rtt_p50_us": p50,
+            "ping_pong_rtt_mean_us": mean,
+            "network_per_step_round_trips": (z.loop_s - in_proc) / ticks * 1e6 / mean,
+            "loop_latency_p50_us": z.loop_latency_us[0],
+            "loop_latency_p99_us": z.loop_latency_us[1],
+            "loop_latency_p99_9_us": z.loop_latency_us[2],
+        })),
         "spin": spin.as_ref().map(|(us, b, s)| serde_json::json!({
             "scenario": "default with one control area (3 processes)",
             "spin_us": us,
@@ -393,6 +416,16 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         yielded.loop_latency_us[1],
         yielded.loop_latency_us[2]
     );
+    if let Some((z, p50, mean)) = &zenoh {
+        println!("the same 6 processes over zenoh (loopback TCP, direct peer links):");
+        println!("  {:<44} {:>12.0} steps/s", "speed", ticks / z.loop_s);
+        println!("  {:<44} {:>12.1} bare round trips", "network per step", (z.loop_s - in_proc) / ticks * 1e6 / mean);
+        println!(
+            "  {:<44} {:>8.1} / {:.1} / {:.1} us",
+            "loop latency p50 / p99 / p99.9", z.loop_latency_us[0], z.loop_latency_us[1], z.loop_latency_us[2]
+        );
+        println!("  {:<44} {:>8.1} us p50, {:.1} us mean", "bare zenoh ping-pong, 2 processes", p50, mean);
+    }
     if let Some((us, b, s)) = &spin {
         println!("one control area (3 processes), blocking vs --wait spin:{us}:");
         println!("  {:<44} {:>12.0} vs {:.0} steps/s", "speed", ticks / b.loop_s, ticks / s.loop_s);
@@ -410,13 +443,47 @@ fn ping_pong_floor(
     rounds: u64,
     wait: &str,
 ) -> Result<(f64, f64, u64), String> {
-    let run = format!("bls{}{}", std::process::id(), wait.len());
+    ping_pong_over(exe, dir, rounds, wait, false)
+}
+
+/// The bare round trip over iceoryx2, or over zenoh between two peers on
+/// loopback (`zenoh`), as the lockstep's participants use them.
+fn ping_pong_over(
+    exe: &std::path::Path,
+    dir: &std::path::Path,
+    rounds: u64,
+    wait: &str,
+    zenoh: bool,
+) -> Result<(f64, f64, u64), String> {
+    let run = format!("bls{}{}{}", std::process::id(), wait.len(), zenoh as u8);
     let rounds = rounds.to_string();
+    // Two free loopback ports (both bound at once, then let go): pong
+    // listens on the first, ping on the second and connects to pong.
+    let ports: Vec<u16> = if zenoh {
+        let held: Vec<std::net::TcpListener> = (0..2)
+            .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())?;
+        held.iter().map(|l| l.local_addr().map(|a| a.port())).collect::<Result<_, _>>().map_err(|e| e.to_string())?
+    } else {
+        vec![]
+    };
     let args = |role: &str| -> Vec<String> {
-        ["participant", "--role", role, "--run", &run, "--rounds", &rounds, "--wait", wait, "--out"]
+        let mut v: Vec<String> = ["participant", "--role", role, "--run", &run, "--rounds", &rounds, "--wait", wait]
             .iter()
             .map(|s| s.to_string())
-            .collect()
+            .collect();
+        if let [pong, ping] = ports[..] {
+            let ep = |p: u16| format!("tcp/127.0.0.1:{p}");
+            v.extend(["--transport".into(), "zenoh".into(), "--listen".into()]);
+            if role == "pong" {
+                v.push(ep(pong));
+            } else {
+                v.extend([ep(ping), "--connect".into(), ep(pong)]);
+            }
+        }
+        v.push("--out".into());
+        v
     };
     let mut pong = Command::new(exe).args(args("pong")).arg(dir).spawn().map_err(|e| e.to_string())?;
     let ping = Command::new(exe).args(args("ping")).arg(dir).output().map_err(|e| e.to_string())?;

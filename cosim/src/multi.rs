@@ -80,8 +80,16 @@ pub fn digest64(setup: &Setup) -> u64 {
     u64::from_str_radix(&setup.scenario.digest(), 16).unwrap_or(0)
 }
 
+impl Ctx {
+    /// The iceoryx2 domain of this participant's shared memory: the run
+    /// id, unless the participant was given one of its own.
+    pub fn ipc_domain(&self) -> &str {
+        self.net.ipc_domain.as_deref().unwrap_or(&self.run_id)
+    }
+}
+
 pub(crate) fn node<S: Service>(ctx: &Ctx, name: &str) -> Result<Node<S>, String> {
-    let cfg = services::config(&ctx.run_id)?;
+    let cfg = services::config(ctx.ipc_domain())?;
     NodeBuilder::new()
         .name(&NodeName::new(name).map_err(|e| format!("node name {name}: {e:?}"))?)
         .config(&cfg)

@@ -165,8 +165,6 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             .unwrap_or_default()
             + "\n"),
     )?;
-    // A run over zenoh has its router here, for as long as the run lasts.
-    let (_router, net_args) = start_router(args, &run, &remote_areas, zenoh_run, dir.path("scenario.toml"))?;
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the cosim executable: {e}"))?;
     let mut roles: Vec<(String, Vec<String>)> = vec![
         ("plant-sim".into(), vec!["--role".into(), "plant".into()]),
@@ -178,14 +176,18 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             vec!["--role".into(), "controller".into(), "--area".into(), a.to_string()],
         ));
     }
+    // A run with remote areas has its zenoh router here, for as long as
+    // the run lasts; a run all over zenoh, a mesh of peers on loopback.
+    let (_router, net_args) =
+        start_router(args, &run, &remote_areas, zenoh_run, args.out.join("scenario.toml"), roles.len())?;
     let mut procs = Vec::new();
-    for (name, role_args) in roles {
+    for (i, (name, role_args)) in roles.into_iter().enumerate() {
         let mut cmd = Command::new(&exe);
         cmd.arg("participant").args(&role_args).args(["--run", &run]).arg("--out").arg(&staging);
         cmd.args(["--timeout-ms", &args.timeout_ms.to_string()]);
         cmd.args(["--orchestrator-pid", &std::process::id().to_string()]);
         cmd.args(args.tuning.to_args());
-        cmd.args(&net_args);
+        cmd.args(&net_args[i]);
         cmd.arg("--scenario").arg(dir.path("scenario.toml"));
         if let Some(f) = args.realtime
             && name == "plant-sim"
@@ -324,6 +326,27 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         && f.is_empty()
     {
         let mut first = failures.iter().find(|x| !x.0).or(failures.first()).map(|x| x.1.clone()).unwrap_or_default();
+        // A remote participant's own error stays on its host: name it as the cause.
+        if failures.iter().all(|x| x.0)
+            && let Some(a) = remote_areas.iter().find(|a| {
+                let who = format!("controller --area {a}");
+                failures.iter().any(|x| {
+                    x.1.contains(&format!("{who} stopped the run")) || x.1.contains(&format!("{who} (lost over zenoh)"))
+                })
+            })
+        {
+            let lost = failures.iter().any(|x| x.1.contains(&format!("controller --area {a} (lost over zenoh)")));
+            let tick = failures.iter().find_map(|x| tick_in(&x.1)).map(|t| format!(" at tick {t}")).unwrap_or_default();
+            first = if lost {
+                format!(
+                    "controller --area {a} (remote) was lost over zenoh{tick}: it died, or its host or the network went away"
+                )
+            } else {
+                format!(
+                    "controller --area {a} (remote) stopped the run{tick}; its own error output, on its host, says why"
+                )
+            };
+        }
         // A killed participant says nothing: the tick comes from those that saw it go.
         if !first.contains("tick")
             && let Some(t) = failures.iter().find_map(|x| tick_in(&x.1))
@@ -375,9 +398,11 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         );
     }
     cosim::say!(
-        "{}: {} processes in lockstep, {} ticks in {:.3} s ({:.0} steps/s); {verdict}; results in {}",
+        "{}: {} processes in lockstep{}{}, {} ticks in {:.3} s ({:.0} steps/s); {verdict}; results in {}",
         s.name,
         procs.len(),
+        if remote_areas.is_empty() { String::new() } else { format!(" (+{} remote)", remote_areas.len()) },
+        if zenoh_run || !remote_areas.is_empty() { " over zenoh" } else { "" },
         setup.n_ticks,
         wall,
         setup.n_ticks as f64 / wall,
@@ -391,19 +416,23 @@ type Router = cosim::zlink::Router;
 #[cfg(not(feature = "zenoh"))]
 type Router = ();
 
-/// The zenoh router of a run over zenoh (none for shared memory only),
-/// and the arguments that tell the participants started here how to
-/// reach their peers. For --remote, what to start on each remote host
-/// is printed.
+/// For a run with remote areas, its zenoh router (listening at the
+/// endpoints given and on loopback); and for each of the `n` participants
+/// started here, the arguments that tell it how to reach its peers. For
+/// --remote, what to start on each remote host is printed. A run all over
+/// zenoh (on this host) needs no router: its participants are peers, each
+/// listening on a loopback port of its own and connecting to those
+/// started before it, so every link is direct.
 fn start_router(
     args: &RunArgs,
     run: &str,
     remote_areas: &[usize],
     zenoh_run: bool,
     scenario: std::path::PathBuf,
-) -> Result<(Option<Router>, Vec<String>), String> {
+    n: usize,
+) -> Result<(Option<Router>, Vec<Vec<String>>), String> {
     if !zenoh_run && remote_areas.is_empty() {
-        return Ok((None, vec![]));
+        return Ok((None, vec![vec![]; n]));
     }
     #[cfg(not(feature = "zenoh"))]
     {
@@ -412,6 +441,30 @@ fn start_router(
     }
     #[cfg(feature = "zenoh")]
     {
+        if zenoh_run {
+            // Distinct free ports: all bound at once, then let go.
+            let held: Vec<std::net::TcpListener> = (0..n)
+                .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("no free loopback ports for the zenoh peers: {e}"))?;
+            let eps: Vec<String> = held
+                .iter()
+                .map(|l| l.local_addr().map(|a| format!("tcp/127.0.0.1:{}", a.port())))
+                .collect::<Result<_, _>>()
+                .map_err(|e| e.to_string())?;
+            drop(held);
+            let per: Vec<Vec<String>> = (0..n)
+                .map(|i| {
+                    let mut a = vec!["--transport".to_string(), "zenoh".into(), "--listen".into(), eps[i].clone()];
+                    for ep in &eps[..i] {
+                        a.extend(["--connect".into(), ep.clone()]);
+                    }
+                    a
+                })
+                .collect();
+            cosim::detail!("zenoh peers of run {run} at {}", eps.join(", "));
+            return Ok((None, per));
+        }
         let mut listen: Vec<String> = vec![];
         for (_, ep) in &args.remote {
             if !listen.contains(ep) {
@@ -421,20 +474,17 @@ fn start_router(
         let router = cosim::zlink::Router::open(&listen)?;
         let lo = router.loopback().ok_or("the zenoh router has no loopback endpoint")?;
         cosim::detail!("zenoh router of run {run} at {}", router.locators().join(", "));
-        let mut a = vec!["--connect".to_string(), lo];
-        if zenoh_run {
-            a.extend(["--transport".into(), "zenoh".into()]);
-        } else {
-            a.push("--remote-areas".into());
-            a.push(remote_areas.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","));
-            for (area, ep) in &args.remote {
-                eprintln!(
-                    "waiting for controller --area {area} over zenoh at {ep}; on its host run:\n  cosim participant --role controller --area {area} --transport zenoh --connect {ep} --run {run} --scenario {} --out DIR",
-                    scenario.display()
-                );
-            }
+        let areas = remote_areas.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",");
+        let a = vec!["--connect".to_string(), lo, "--remote-areas".into(), areas];
+        for (area, ep) in &args.remote {
+            // A wildcard address is where this host listens, not where to connect.
+            let to = ep.replace("0.0.0.0", "THIS-HOST").replace("[::]", "THIS-HOST");
+            eprintln!(
+                "waiting for controller --area {area} over zenoh at {ep}; on its host run (with a copy of {}):\n  cosim participant --role controller --area {area} --transport zenoh --connect {to} --run {run} --scenario scenario.toml --out DIR",
+                scenario.display()
+            );
         }
-        Ok((Some(router), a))
+        Ok((Some(router), vec![a; n]))
     }
 }
 

@@ -87,6 +87,15 @@ pub struct NetArgs {
     /// hosts; the links to them go over zenoh (set by `cosim run --remote`).
     #[arg(long, value_delimiter = ',', value_name = "AREAS")]
     pub remote_areas: Vec<usize>,
+    /// With --transport zenoh: be a zenoh peer listening here, and reach
+    /// the peers at --connect directly, without a router (the mesh `cosim
+    /// run --transport zenoh` builds on loopback); repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// The iceoryx2 domain of this participant's shared memory (default:
+    /// the run id), e.g. another host's own when two share one machine.
+    #[arg(long, value_name = "NAME")]
+    pub ipc_domain: Option<String>,
 }
 
 impl NetArgs {
@@ -97,6 +106,13 @@ impl NetArgs {
         for ep in &self.connect {
             cosim::zlink::check_endpoint(ep).map_err(|e| format!("--connect {e}"))?;
         }
+        #[cfg(feature = "zenoh")]
+        for ep in &self.listen {
+            cosim::zlink::check_endpoint(ep).map_err(|e| format!("--listen {e}"))?;
+        }
+        if !self.listen.is_empty() && self.transport != Transport::Zenoh {
+            return Err("--listen makes a zenoh peer: it goes with --transport zenoh".into());
+        }
         let placement = match (self.transport, self.remote_areas.is_empty()) {
             (Transport::Ipc, true) => Placement::Local,
             (Transport::Ipc, false) => Placement::Remote(self.remote_areas.clone()),
@@ -105,10 +121,20 @@ impl NetArgs {
                 return Err("--remote-areas goes with --transport ipc (with zenoh every link is remote)".into());
             }
         };
-        if placement.uses_zenoh() && self.connect.is_empty() {
+        if placement.uses_zenoh() && self.connect.is_empty() && self.listen.is_empty() {
             return Err("a participant over zenoh needs --connect tcp/HOST:PORT (the run's router)".into());
         }
-        Ok(cosim::transport::NetPlan { placement, connect: self.connect.clone() })
+        if let Some(d) = &self.ipc_domain
+            && (d.is_empty() || d.len() > 32 || !d.chars().all(|c| c.is_ascii_alphanumeric()))
+        {
+            return Err(format!("--ipc-domain '{d}': use 1 to 32 letters and digits"));
+        }
+        Ok(cosim::transport::NetPlan {
+            placement,
+            connect: self.connect.clone(),
+            listen: self.listen.clone(),
+            ipc_domain: self.ipc_domain.clone(),
+        })
     }
 }
 

@@ -58,8 +58,13 @@ impl Placement {
 #[derive(Debug, Clone, Default)]
 pub struct NetPlan {
     pub placement: Placement,
-    /// The zenoh router's endpoints (`tcp/HOST:PORT`).
+    /// Where to reach the zenoh router (or, with `listen`, the other peers): `tcp/HOST:PORT`.
     pub connect: Vec<String>,
+    /// Where this participant listens as a zenoh peer (none: a client of the router).
+    pub listen: Vec<String>,
+    /// The iceoryx2 domain (prefix) of this participant's shared memory,
+    /// when not the run id's: a host's own domain.
+    pub ipc_domain: Option<String>,
 }
 
 /// What a wait asks when a peer is silent: the dead of this host's
@@ -67,6 +72,8 @@ pub struct NetPlan {
 #[derive(Clone)]
 pub struct PeerWatch {
     run: String,
+    #[cfg(feature = "zenoh")]
+    me: u32,
     #[cfg(feature = "zenoh")]
     book: Option<std::sync::Arc<std::sync::Mutex<crate::zlink::Book>>>,
 }
@@ -81,7 +88,12 @@ impl PeerWatch {
         #[cfg(feature = "zenoh")]
         if let Some(b) = &self.book {
             let b = b.lock().unwrap_or_else(|e| e.into_inner());
-            dead.extend(b.lost.iter().map(|&id| format!("{} (lost over zenoh)", crate::lockstep::sender_name(id))));
+            dead.extend(
+                b.lost
+                    .iter()
+                    .filter(|&&id| id != self.me)
+                    .map(|&id| format!("{} (lost over zenoh)", crate::lockstep::sender_name(id))),
+            );
         }
         dead
     }
@@ -104,7 +116,7 @@ impl<S: Service> Net<S> {
         let node = crate::multi::node::<S>(ctx, node_name)?;
         #[cfg(feature = "zenoh")]
         let zenoh = if ctx.net.placement.uses_zenoh() {
-            if ctx.net.connect.is_empty() {
+            if ctx.net.connect.is_empty() && ctx.net.listen.is_empty() {
                 return Err(format!(
                     "{}: a zenoh transport needs the run's router (--connect tcp/HOST:PORT)",
                     crate::lockstep::sender_name(my_id)
@@ -114,6 +126,7 @@ impl<S: Service> Net<S> {
                 &ctx.run_id,
                 my_id,
                 &ctx.net.connect,
+                &ctx.net.listen,
                 ctx.timeout.max(crate::multi::CONNECT_TIMEOUT),
             )?)
         } else {
@@ -124,7 +137,9 @@ impl<S: Service> Net<S> {
             return Err("this cosim was built without zenoh (cargo build --features zenoh)".into());
         }
         let watch = PeerWatch {
-            run: ctx.run_id.clone(),
+            run: ctx.ipc_domain().to_string(),
+            #[cfg(feature = "zenoh")]
+            me: my_id,
             #[cfg(feature = "zenoh")]
             book: zenoh.as_ref().map(|z| z.book.clone()),
         };

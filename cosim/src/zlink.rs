@@ -54,15 +54,23 @@ fn done_key(run: &str, id: u32) -> String {
     format!("cosim/{run}/live/done/{id}")
 }
 
-/// The zenoh configuration of a participant: a client of the router at
-/// `connect`, no scouting, a short lease.
-pub fn client_config(connect: &[String], connect_timeout: Duration) -> Result<zenoh::Config, String> {
+/// The zenoh configuration of a participant, no scouting, a short lease:
+/// without `listen`, a client of the router at `connect`; with it, a peer
+/// that listens there and connects to the peers at `connect` (a mesh of
+/// direct links, as `cosim run --transport zenoh` builds on loopback).
+/// Opening waits up to `connect_timeout` for every endpoint to answer.
+pub fn participant_config(
+    connect: &[String],
+    listen: &[String],
+    connect_timeout: Duration,
+) -> Result<zenoh::Config, String> {
     let mut c = base_config()?;
-    let eps = serde_json::to_string(connect).map_err(|e| e.to_string())?;
-    set(&mut c, "mode", "\"client\"")?;
-    set(&mut c, "connect/endpoints", &eps)?;
+    let json = |v: &[String]| serde_json::to_string(v).map_err(|e| e.to_string());
+    set(&mut c, "mode", if listen.is_empty() { "\"client\"" } else { "\"peer\"" })?;
+    set(&mut c, "connect/endpoints", &json(connect)?)?;
     set(&mut c, "connect/timeout_ms", &connect_timeout.as_millis().to_string())?;
-    set(&mut c, "listen/endpoints", "[]")?;
+    set(&mut c, "connect/exit_on_failure", "true")?;
+    set(&mut c, "listen/endpoints", &json(listen)?)?;
     Ok(c)
 }
 
@@ -81,6 +89,11 @@ fn base_config() -> Result<zenoh::Config, String> {
     set(&mut c, "scouting/multicast/enabled", "false")?;
     set(&mut c, "scouting/gossip/enabled", "false")?;
     set(&mut c, "transport/link/tx/lease", &LEASE_MS.to_string())?;
+    // Each frame is written to the socket as it is put: no batching
+    // pipeline (and so no priorities, which the lockstep does not need).
+    // Frames (at most 57 kB) fit one 64 kB batch, as this mode requires.
+    set(&mut c, "transport/unicast/lowlatency", "true")?;
+    set(&mut c, "transport/unicast/qos/enabled", "false")?;
     // No timestamps, no admin space: nothing the lockstep does not use.
     set(&mut c, "timestamping/enabled", "false")?;
     set(&mut c, "adminspace/enabled", "false")?;
@@ -153,11 +166,21 @@ pub struct Session {
 }
 
 impl Session {
-    pub fn open(run: &str, my_id: u32, connect: &[String], connect_timeout: Duration) -> Result<Session, String> {
+    pub fn open(
+        run: &str,
+        my_id: u32,
+        connect: &[String],
+        listen: &[String],
+        connect_timeout: Duration,
+    ) -> Result<Session, String> {
         let who = crate::lockstep::sender_name(my_id);
-        let session = zenoh::open(client_config(connect, connect_timeout)?)
-            .wait()
-            .map_err(|e| format!("{who}: cannot reach the run's zenoh router at {}: {e}", connect.join(", ")))?;
+        let session = zenoh::open(participant_config(connect, listen, connect_timeout)?).wait().map_err(|e| {
+            if listen.is_empty() {
+                format!("{who}: cannot reach the run's zenoh router at {}: {e}", connect.join(", "))
+            } else {
+                format!("{who}: zenoh peer at {} cannot reach {}: {e}", listen.join(", "), connect.join(", "))
+            }
+        })?;
         let book = Arc::new(Mutex::new(Book::default()));
         let b = book.clone();
         let prefix = format!("cosim/{run}/live/");
