@@ -3,6 +3,7 @@
 //! - simulate: output files, their columns, and bad input on the command line
 //! - analyze:  Table III, areas, Fig. 7 data, user links, bad input
 //! - multi_process: cosim run across processes: equal to in-process, kill -9, hangs
+//! - network: participants over zenoh: equal bytes, two domains, a killed remote, a wrong digest
 //! - robustness: no data loss, bounded sizes, Ctrl-C, hostile arguments, a killed orchestrator
 //! - readings: the paper's ambiguous points as scenario keys, each changing only what it should
 //! - closed_loop: the in-process runner: control laws against their
@@ -16,6 +17,8 @@ mod closed_loop;
 mod common;
 #[path = "e2e/multi_process.rs"]
 mod multi_process;
+#[path = "e2e/network.rs"]
+mod network;
 #[path = "../examples/pi_deadband.rs"]
 mod pi_deadband_example;
 #[path = "e2e/readings.rs"]

@@ -191,7 +191,9 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             net: args.net.plan()?,
         };
         let times =
-            cosim::multi::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds)?;
+            cosim::multi::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds);
+        clean_own_domain(&ctx, args.orchestrator_pid);
+        let times = times?;
         if args.role == Role::Ping {
             let mut rec = cosim::latency::Recorder::default();
             for t in &times {
@@ -249,7 +251,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
         r => format!("{r:?}").to_lowercase(),
     };
     let _ = std::fs::write(ctx.out.join(format!("rtsetup_{tag}.txt")), report.join("\n") + "\n");
-    match args.role {
+    let result = match args.role {
         Role::Plant => run_plant::<Ipc>(&setup, &ctx),
         Role::Emulator => run_emulator::<Ipc>(&setup, &ctx),
         Role::Controller => {
@@ -260,6 +262,23 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             run_controller::<Ipc>(&setup, &ctx, a - 1)
         }
         Role::Ping | Role::Pong => unreachable!("handled above"),
+    };
+    clean_own_domain(&ctx, args.orchestrator_pid);
+    result
+}
+
+/// A participant over zenoh started by hand (on a host of its own, or in
+/// a domain of its own) has nobody to clean up after it: the last one out
+/// of its iceoryx2 domain removes the domain's files. One that `cosim run`
+/// started leaves that to the run.
+fn clean_own_domain(ctx: &Ctx, orchestrator_pid: Option<u32>) {
+    use iceoryx2::prelude::ipc::Service as Ipc;
+    if orchestrator_pid.is_none() && ctx.net.placement == cosim::transport::Placement::Zenoh {
+        let domain = ctx.ipc_domain();
+        cosim::multi::clean_dead_nodes::<Ipc>(domain);
+        if cosim::multi::live_nodes::<Ipc>(domain).is_empty() {
+            cosim::multi::remove_run_files(domain);
+        }
     }
 }
 

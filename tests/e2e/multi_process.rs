@@ -426,6 +426,11 @@ fn bench_lockstep_reports_its_figures() {
     ] {
         assert!(v[key].as_f64().is_some_and(|x| x.is_finite() && x > 0.0), "{key}: {}", v[key]);
     }
+    // The same figures over zenoh, next to a bare zenoh ping-pong.
+    for key in ["multi_process_steps_per_s", "ping_pong_rtt_p50_us", "loop_latency_p50_us", "loop_latency_p99_us"] {
+        let x = &v["zenoh"][key];
+        assert!(x.as_f64().is_some_and(|x| x.is_finite() && x > 0.0), "zenoh {key}: {x}");
+    }
     let e = run_err(cosim().args(["bench", "lockstep", "--t-end", "1e9"]));
     assert!(e.contains("--t-end"), "{e}");
 }

@@ -1,0 +1,237 @@
+//! Participants over zenoh (docs/network.md): every link over zenoh on
+//! loopback, one area left to a participant of another iceoryx2 domain
+//! joined only by zenoh, a remote participant killed mid-run, and one
+//! that runs another scenario.
+
+use crate::common::{cosim, run_ok, scratch};
+use std::path::Path;
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+
+fn write(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+fn same_files(a: &Path, b: &Path) {
+    for f in ["trajectory.csv", "links.csv"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
+    }
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// A loopback port nobody listens on now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// `cosim run SC --remote AREA=tcp/127.0.0.1:PORT --run-id RUN`, started.
+fn run_with_remote(sc: &Path, out: &Path, area: usize, port: u16, run: &str) -> Child {
+    cosim()
+        .arg("run")
+        .arg(sc)
+        .arg("--out")
+        .arg(out)
+        .args(["--remote", &format!("{area}=tcp/127.0.0.1:{port}"), "--run-id", run, "--timeout-ms", "10000"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The remote side: area `area`'s controller in an iceoryx2 domain of its
+/// own (another prefix: no shared memory with the run), over zenoh only.
+fn remote_controller(sc: &Path, out: &Path, area: usize, port: u16, run: &str) -> Child {
+    cosim()
+        .args(["participant", "--role", "controller", "--area", &area.to_string(), "--transport", "zenoh"])
+        .args(["--connect", &format!("tcp/127.0.0.1:{port}"), "--run", run, "--ipc-domain", &format!("{run}b")])
+        .args(["--timeout-ms", "10000"])
+        .arg("--scenario")
+        .arg(sc)
+        .arg("--out")
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Every Table II fault (adaptive PFL over jittered, lossy links) and
+/// DiPFL scenario C: the same bytes over zenoh as in one process.
+#[test]
+fn zenoh_runs_equal_in_process_on_table_ii_faults_and_dipfl_c() {
+    let dir = scratch("zenoh-identity");
+    let mut scenarios = Vec::new();
+    for fc in 1..=4 {
+        let body = format!(
+            "name = \"z{fc}\"\nt_end_s = 1.0\nseed = {fc}\n[fault]\ncase = {fc}\n[links]\njitter = \"normal\"\njitter_ms = 20.0\nloss = 0.05\n"
+        );
+        scenarios.push(write(&dir, &format!("fault{fc}"), &body));
+    }
+    scenarios.push(write(
+        &dir,
+        "dipfl-c",
+        "name = \"zc\"\nt_end_s = 1.0\n[control]\nkind = \"distributed\"\nscenario = \"C\"\n[links]\nloss = 0.05\n",
+    ));
+    for (i, sc) in scenarios.iter().enumerate() {
+        let a = dir.join(format!("in{i}"));
+        let b = dir.join(format!("z{i}"));
+        run_ok(cosim().arg("run").arg("--in-process").arg(sc).arg("--out").arg(&a));
+        // A generous deadline: the test suite loads both cores.
+        let o = run_ok(cosim().arg("run").arg(sc).arg("--out").arg(&b).args([
+            "--transport",
+            "zenoh",
+            "--timeout-ms",
+            "10000",
+        ]));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("over zenoh"), "{}", String::from_utf8_lossy(&o.stdout));
+        same_files(&a, &b);
+        let (s, t) = (summary(&b), summary(&a));
+        assert_eq!(s["runner"]["complete"], true);
+        assert_eq!(s["mode_changes"], t["mode_changes"], "{}", sc.display());
+    }
+}
+
+/// Two iceoryx2 domains on one machine joined only by zenoh over loopback
+/// TCP: plant, emulator and areas 1, 2, 4 in the run's domain, area 3 in
+/// its own. The same bytes as in one process; the remote's mode changes
+/// are in its own folder.
+#[test]
+fn two_iceoryx2_domains_joined_by_zenoh_give_the_same_bytes() {
+    let dir = scratch("zenoh-domains");
+    let sc = write(
+        &dir,
+        "mixed",
+        "name = \"mixed\"\nt_end_s = 1.5\n[links]\njitter = \"normal\"\njitter_ms = 5.0\nloss = 0.05\n",
+    );
+    let a = dir.join("in");
+    run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
+    let port = free_port();
+    let run = format!("zd{}", std::process::id());
+    let b = dir.join("run");
+    let r = dir.join("remote");
+    let host = run_with_remote(&sc, &b, 3, port, &run);
+    let remote = remote_controller(&sc, &r, 3, port, &run);
+    let (ho, ro) = (host.wait_with_output().unwrap(), remote.wait_with_output().unwrap());
+    assert!(ro.status.success(), "remote: {}", String::from_utf8_lossy(&ro.stderr));
+    assert!(ho.status.success(), "run: {}", String::from_utf8_lossy(&ho.stderr));
+    let err = String::from_utf8_lossy(&ho.stderr);
+    assert!(err.contains("--role controller --area 3 --transport zenoh --connect tcp/127.0.0.1:"), "{err}");
+    assert!(String::from_utf8_lossy(&ho.stdout).contains("5 processes in lockstep (+1 remote) over zenoh"));
+    same_files(&a, &b);
+    assert!(r.join("modes_area3.csv").is_file());
+    // No shared memory was shared: the remote's domain left nothing behind either.
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(&run))
+        .collect();
+    assert!(left.is_empty(), "left in /dev/shm: {left:?}");
+}
+
+/// A remote participant killed mid-run (its TCP connection closes) is
+/// named by the run as lost, within a second of the kill; the results so
+/// far are kept and marked incomplete.
+#[test]
+fn a_killed_remote_participant_is_named_within_a_second() {
+    let dir = scratch("zenoh-kill");
+    let sc = write(&dir, "long", "name = \"long\"\nt_end_s = 120.0\n");
+    let port = free_port();
+    let run = format!("zk{}", std::process::id());
+    let b = dir.join("run");
+    let host = run_with_remote(&sc, &b, 2, port, &run);
+    let mut remote = remote_controller(&sc, &dir.join("remote"), 2, port, &run);
+    // Let the loop run a little (the progress file counts ticks).
+    let start = Instant::now();
+    let progress = || {
+        std::fs::read_dir(&dir).ok().into_iter().flatten().flatten().find_map(|e| {
+            std::fs::read_to_string(e.path().join("progress.txt")).ok().and_then(|t| t.trim().parse::<u64>().ok())
+        })
+    };
+    while progress().unwrap_or(0) < 1000 {
+        assert!(start.elapsed() < Duration::from_secs(60), "the run never got going");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    remote.kill().unwrap();
+    let killed = Instant::now();
+    let _ = remote.wait();
+    let o = host.wait_with_output().unwrap();
+    let ended = killed.elapsed();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("controller --area 2 (remote) was lost over zenoh at tick"), "{err}");
+    // The peers notice within their 250 ms liveness check; the run then
+    // writes its results and exits. A loaded machine gets some slack.
+    eprintln!("killed remote participant: the run ended {ended:?} after the kill");
+    assert!(ended < Duration::from_secs(3), "the run ended only {ended:?} after the kill");
+    let s = summary(&b);
+    assert_eq!(s["runner"]["complete"], false);
+    assert!(std::fs::read_to_string(b.join("trajectory.csv")).unwrap().lines().count() > 100);
+}
+
+/// A remote participant that runs another scenario is refused by the
+/// digest every frame carries, and the run names it.
+#[test]
+fn a_wrong_digest_over_the_network_is_refused() {
+    let dir = scratch("zenoh-digest");
+    let sc = write(&dir, "mine", "name = \"mine\"\nt_end_s = 1.0\n");
+    let other = write(&dir, "other", "name = \"mine\"\nt_end_s = 1.0\nseed = 99\n");
+    let port = free_port();
+    let run = format!("zg{}", std::process::id());
+    let host = run_with_remote(&sc, &dir.join("run"), 1, port, &run);
+    let remote = remote_controller(&other, &dir.join("remote"), 1, port, &run);
+    let (ho, ro) = (host.wait_with_output().unwrap(), remote.wait_with_output().unwrap());
+    assert!(!ho.status.success() && !ro.status.success());
+    let rerr = String::from_utf8_lossy(&ro.stderr);
+    assert!(rerr.contains("runs another scenario (digest"), "{rerr}");
+    let herr = String::from_utf8_lossy(&ho.stderr);
+    assert!(herr.contains("controller --area 1 (remote)"), "{herr}");
+}
+
+/// Bad network requests fail before anything starts, naming what is wrong.
+#[test]
+fn bad_network_requests_fail_clearly() {
+    let dir = scratch("zenoh-bad");
+    for (args, expect) in [
+        (vec!["--remote", "9=tcp/127.0.0.1:7447"], "--remote 9=...: the scenario has areas 1..4"),
+        (vec!["--remote", "3"], "use AREA=tcp/HOST:PORT"),
+        (vec!["--remote", "3=udp/1.2.3.4:7447"], "only tcp is built in"),
+        (vec!["--remote", "3=tcp/1.2.3.4"], "no port"),
+        (vec!["--remote", "2=tcp/127.0.0.1:7447", "--remote", "2=tcp/127.0.0.1:7448"], "given twice"),
+        (vec!["--transport", "zenoh", "--remote", "2=tcp/127.0.0.1:7447"], "give one of them"),
+        (vec!["--transport", "zenoh", "--external-controller", "2"], "does not go with --transport zenoh"),
+    ] {
+        let o = cosim().arg("run").args(&args).arg("--out").arg(dir.join("r")).output().unwrap();
+        assert!(!o.status.success(), "{args:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(expect), "{args:?}: {e}");
+        assert!(!dir.join("r").exists(), "{args:?} wrote results");
+    }
+    for (args, expect) in [
+        (vec!["--transport", "zenoh"], "needs --connect tcp/HOST:PORT"),
+        (vec!["--transport", "zenoh", "--connect", "tcp/nowhere"], "--connect endpoint 'tcp/nowhere'"),
+        (vec!["--listen", "tcp/127.0.0.1:7447"], "goes with --transport zenoh"),
+        (
+            vec!["--remote-areas", "7", "--connect", "tcp/127.0.0.1:7447"],
+            "--remote-areas 7: the scenario has areas 1..4",
+        ),
+        (vec!["--transport", "zenoh", "--connect", "tcp/127.0.0.1:1", "--ipc-domain", "a/b"], "--ipc-domain 'a/b'"),
+    ] {
+        let o = cosim()
+            .args(["participant", "--role", "controller", "--area", "1", "--run", "x"])
+            .args(&args)
+            .arg("--out")
+            .arg(dir.join("p"))
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{args:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(expect), "{args:?}: {e}");
+    }
+}
