@@ -123,7 +123,7 @@ fn recv_frames<S: Service>(
     exp: Expect,
     digest: u64,
     waits: &mut Waits,
-    mut on: impl FnMut(usize, &[Record]) -> Result<(), String>,
+    mut on: impl FnMut(usize, &FrameHeader, &[Record]) -> Result<(), String>,
 ) -> Result<(), String> {
     check_orchestrator(me, exp.tick)?;
     let n = exp.senders.len();
@@ -173,7 +173,7 @@ fn recv_frames<S: Service>(
                             recs.len()
                         ));
                     }
-                    on(i, recs)?;
+                    on(i, h, recs)?;
                     have |= 1 << i;
                     count += 1;
                     Ok(())
@@ -361,10 +361,18 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
                         row_pending = false;
                     }
                     let exp = Expect { tick: k, phase: phase::INPUTS, senders: &ctrls };
-                    recv_frames(ctx, me, SENDER_PLANT, &rx, exp, digest, &mut waits, |a, r| {
+                    let mut last_compute_ns = 0;
+                    recv_frames(ctx, me, SENDER_PLANT, &rx, exp, digest, &mut waits, |a, h, r| {
+                        last_compute_ns = h.compute_ns as u64;
                         apply_inputs(setup, me, a, k, r, &mut u)
                     })?;
-                    latency.record("loop_latency", "ns", sent.elapsed().as_nanos() as u64);
+                    let loop_ns = sent.elapsed().as_nanos() as u64;
+                    latency.record("loop_latency", "ns", loop_ns);
+                    // The last controller to answer closed the loop: its
+                    // compute time is the loop's; the rest is the transport
+                    // and the waits (docs/network.md).
+                    latency.record("loop_compute", "ns", last_compute_ns.min(loop_ns));
+                    latency.record("loop_network", "ns", loop_ns.saturating_sub(last_compute_ns));
                 }
                 Some(_) => realtime_tick(
                     setup,
@@ -566,7 +574,10 @@ fn realtime_tick<S: Service>(
                 rt.late += 1;
                 rt.late_list.push((h.tick, k));
             }
-            latency.record("loop_latency", "ns", arrived.saturating_sub(tick_start));
+            let loop_ns = arrived.saturating_sub(tick_start);
+            latency.record("loop_latency", "ns", loop_ns);
+            latency.record("loop_compute", "ns", (h.compute_ns as u64).min(loop_ns));
+            latency.record("loop_network", "ns", loop_ns.saturating_sub(h.compute_ns as u64));
             rt.next_input[a] += 1;
             continue;
         }
@@ -646,7 +657,7 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
         // The plant's frame of tick k: its sensor samples and status enter the links.
         let take_plant = |k: u64, emu: &mut Emulator<Msg>, waits: &mut Waits| -> Result<(), String> {
             let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &plant_id };
-            recv_frames(ctx, me, SENDER_EMULATOR, &from_plant, exp, digest, waits, |_, recs| {
+            recv_frames(ctx, me, SENDER_EMULATOR, &from_plant, exp, digest, waits, |_, _, recs| {
                 for r in recs {
                     if r.kind == kind::LOCAL {
                         if r.generator as usize >= m || !r.f.iter().all(|x| x.is_finite()) {
@@ -702,7 +713,7 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
                 to_ctrl[centre].send(header(k, phase::DELIVER_A, SENDER_EMULATOR, digest), &per_area[centre])?;
                 per_area[centre].clear();
                 let exp = Expect { tick: k, phase: phase::COMMANDS, senders: &centre_id };
-                recv_frames(ctx, me, SENDER_EMULATOR, &from_ctrl, exp, digest, &mut waits, |_, recs| {
+                recv_frames(ctx, me, SENDER_EMULATOR, &from_ctrl, exp, digest, &mut waits, |_, _, recs| {
                     for r in recs {
                         let (l, st, msg) = decode(setup, me, k, r)?;
                         let _ = emu.send(l, k, st, msg);
@@ -726,7 +737,7 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
             if k >= setup.activate_tick && !ref_ids.is_empty() {
                 refs.clear();
                 let exp = Expect { tick: k, phase: phase::REFERENCES, senders: &ref_ids };
-                recv_frames(ctx, me, SENDER_EMULATOR, &from_ctrl, exp, digest, &mut waits, |_, recs| {
+                recv_frames(ctx, me, SENDER_EMULATOR, &from_ctrl, exp, digest, &mut waits, |_, _, recs| {
                     for r in recs {
                         refs.push(decode(setup, me, k, r)?);
                     }
@@ -818,7 +829,7 @@ pub fn run_controller_with<S: Service>(
         for k in 0..=setup.n_ticks {
             if hosts_centre && k >= setup.activate_tick {
                 let exp = Expect { tick: k, phase: phase::DELIVER_A, senders: &emu_id };
-                recv_frames(ctx, &me, my_id, &deliveries, exp, digest, &mut waits, |_, r| take(&mut ctrl, r, k))?;
+                recv_frames(ctx, &me, my_id, &deliveries, exp, digest, &mut waits, |_, _, r| take(&mut ctrl, r, k))?;
                 ctrl.central_commands(setup, k, &mut out);
                 recs.clear();
                 recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
@@ -827,10 +838,10 @@ pub fn run_controller_with<S: Service>(
                 }
             }
             let exp = Expect { tick: k, phase: phase::DELIVER_B, senders: &emu_id };
-            recv_frames(ctx, &me, my_id, &deliveries, exp, digest, &mut waits, |_, r| take(&mut ctrl, r, k))?;
+            recv_frames(ctx, &me, my_id, &deliveries, exp, digest, &mut waits, |_, _, r| take(&mut ctrl, r, k))?;
             // The plant's frame: this area's local measurements (no delay).
             let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &plant_id };
-            recv_frames(ctx, &me, my_id, &measurements, exp, digest, &mut waits, |_, inbox| {
+            recv_frames(ctx, &me, my_id, &measurements, exp, digest, &mut waits, |_, _, inbox| {
                 for r in inbox.iter().filter(|r| r.kind == kind::LOCAL) {
                     let g = r.generator as usize;
                     if g >= m {
@@ -856,7 +867,8 @@ pub fn run_controller_with<S: Service>(
                     f: [u[g], 0.0, 0.0, 0.0],
                 });
             }
-            to_plant.send(header(k, phase::INPUTS, my_id, digest), &recs)?;
+            let compute = ctrl.last_compute_ns().min(u32::MAX as u64) as u32;
+            to_plant.send(FrameHeader { compute_ns: compute, ..header(k, phase::INPUTS, my_id, digest) }, &recs)?;
             if sends_refs && k >= setup.activate_tick {
                 ctrl.references(setup, k, &mut out);
                 recs.clear();
@@ -899,11 +911,11 @@ pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<D
             let t = Instant::now();
             tx.send(header(k, phase::PLANT_OUT, my_id[0], 0), &rec)?;
             let exp = Expect { tick: k, phase: phase::INPUTS, senders: &peer_id };
-            recv_frames(ctx, me, my_id[0], &rx, exp, 0, &mut waits, |_, _| Ok(()))?;
+            recv_frames(ctx, me, my_id[0], &rx, exp, 0, &mut waits, |_, _, _| Ok(()))?;
             times.push(t.elapsed());
         } else {
             let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &peer_id };
-            recv_frames(ctx, me, my_id[0], &rx, exp, 0, &mut waits, |_, _| Ok(()))?;
+            recv_frames(ctx, me, my_id[0], &rx, exp, 0, &mut waits, |_, _, _| Ok(()))?;
             tx.send(header(k, phase::INPUTS, my_id[0], 0), &rec)?;
         }
     }
@@ -938,7 +950,7 @@ mod tests {
         tx.send(header(4, phase::PLANT_OUT, SENDER_PLANT, 9), &[Record::EMPTY]).unwrap();
         let mut used = false;
         let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
-        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _| {
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _, _| {
             used = true;
             Ok(())
         })
@@ -948,11 +960,11 @@ mod tests {
         // The right tick from the wrong sender, and another scenario, are refused too.
         tx.send(header(5, phase::PLANT_OUT, SENDER_EMULATOR, 9), &[]).unwrap();
         let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
-        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _| Ok(())).unwrap_err();
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _, _| Ok(())).unwrap_err();
         assert!(e.contains("was not expected"), "{e}");
         tx.send(header(5, phase::PLANT_OUT, SENDER_PLANT, 8), &[]).unwrap();
         let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
-        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _| Ok(())).unwrap_err();
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _, _| Ok(())).unwrap_err();
         assert!(e.contains("another scenario"), "{e}");
     }
 }

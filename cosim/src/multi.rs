@@ -222,7 +222,7 @@ pub fn links_file(run_id: &str) -> PathBuf {
 }
 
 pub(crate) fn header(tick: u64, ph: u32, sender: u32, digest: u64) -> FrameHeader {
-    FrameHeader { tick, phase: ph, sender, digest, n_records: 0, _pad: 0 }
+    FrameHeader { tick, phase: ph, sender, digest, n_records: 0, compute_ns: 0 }
 }
 
 pub(crate) fn finite(me: &str, what: &str, v: &[f64], tick: u64) -> Result<(), String> {

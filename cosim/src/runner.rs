@@ -583,6 +583,8 @@ pub struct ControlSide {
     /// remote data each law used (simulated time).
     pub latency: crate::latency::Recorder,
     compute_ns: u64,
+    /// The last tick's compute time, ns (sent with the inputs across processes).
+    last_compute_ns: u64,
     used: Vec<u64>,
     age_name: String,
     compute_name: String,
@@ -603,6 +605,7 @@ impl ControlSide {
             ctrl,
             latency: Default::default(),
             compute_ns: 0,
+            last_compute_ns: 0,
             used: Vec::new(),
             age_name: "age_at_use".into(),
             compute_name: "controller_compute".into(),
@@ -643,7 +646,13 @@ impl ControlSide {
             self.latency.record(&self.age_name, "us_sim", us);
         }
         self.latency.record(&self.compute_name, "ns", total);
+        self.last_compute_ns = total;
         self.compute_ns = 0;
+    }
+
+    /// This tick's compute time so far (central commands and inputs), ns.
+    pub fn last_compute_ns(&self) -> u64 {
+        self.last_compute_ns
     }
 
     /// Step 5, last: what the controller sends on links after its inputs

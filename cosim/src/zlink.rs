@@ -100,6 +100,15 @@ fn base_config() -> Result<zenoh::Config, String> {
     Ok(c)
 }
 
+/// A zenoh error as a user reads it: without the source file it came from.
+fn said(e: impl std::fmt::Display) -> String {
+    let t = e.to_string();
+    match t.find(" at /") {
+        Some(i) => t[..i].trim_end_matches('.').to_string(),
+        None => t,
+    }
+}
+
 fn set(c: &mut zenoh::Config, key: &str, value: &str) -> Result<(), String> {
     c.insert_json5(key, value).map_err(|e| format!("zenoh configuration {key} = {value}: {e}"))
 }
@@ -139,8 +148,9 @@ impl Router {
         let loopback = format!("tcp/127.0.0.1:{port}");
         let mut all = vec![loopback.clone()];
         all.extend(listen.iter().filter(|l| **l != loopback).cloned());
-        let session =
-            zenoh::open(router_config(&all)?).wait().map_err(|e| format!("zenoh router on {}: {e}", all.join(", ")))?;
+        let session = zenoh::open(router_config(&all)?)
+            .wait()
+            .map_err(|e| format!("zenoh router on {}: {}", all.join(", "), said(e)))?;
         Ok(Router { _session: session, listen: all, loopback })
     }
 
@@ -176,9 +186,9 @@ impl Session {
         let who = crate::lockstep::sender_name(my_id);
         let session = zenoh::open(participant_config(connect, listen, connect_timeout)?).wait().map_err(|e| {
             if listen.is_empty() {
-                format!("{who}: cannot reach the run's zenoh router at {}: {e}", connect.join(", "))
+                format!("{who}: cannot reach the run's zenoh router at {}: {}", connect.join(", "), said(e))
             } else {
-                format!("{who}: zenoh peer at {} cannot reach {}: {e}", listen.join(", "), connect.join(", "))
+                format!("{who}: zenoh peer at {} cannot reach {}: {}", listen.join(", "), connect.join(", "), said(e))
             }
         })?;
         let book = Arc::new(Mutex::new(Book::default()));
@@ -349,7 +359,7 @@ pub fn encode_frame(h: &FrameHeader, records: &[Record], out: &mut Vec<u8>) {
     out.extend_from_slice(&h.sender.to_le_bytes());
     out.extend_from_slice(&h.digest.to_le_bytes());
     out.extend_from_slice(&(records.len() as u32).to_le_bytes());
-    out.extend_from_slice(&h._pad.to_le_bytes());
+    out.extend_from_slice(&h.compute_ns.to_le_bytes());
     for r in records {
         out.extend_from_slice(&r.link.to_le_bytes());
         out.extend_from_slice(&r.kind.to_le_bytes());
@@ -379,7 +389,7 @@ pub fn decode_frame(b: &[u8], records: &mut Vec<Record>) -> Result<FrameHeader, 
         sender: u32_at(12),
         digest: u64_at(16),
         n_records: u32_at(24),
-        _pad: u32_at(28),
+        compute_ns: u32_at(28),
     };
     let n = (b.len() - HEADER_BYTES) / RECORD_BYTES;
     if n > shared_types::MAX_RECORDS {
@@ -413,7 +423,8 @@ mod tests {
     /// frame is refused by its length.
     #[test]
     fn frames_survive_the_wire() {
-        let h = FrameHeader { tick: 7, phase: 5, sender: 102, digest: 0xdead_beef_0123_4567, n_records: 2, _pad: 0 };
+        let h =
+            FrameHeader { tick: 7, phase: 5, sender: 102, digest: 0xdead_beef_0123_4567, n_records: 2, compute_ns: 0 };
         let recs = [
             Record { link: 3, kind: 1, sample_tick: 6, generator: 9, version: 2, f: [0.1, -2.5, f64::NAN, 1e-300] },
             Record::EMPTY,

@@ -50,7 +50,7 @@ class FrameHeader(ctypes.Structure):
         ("sender", ctypes.c_uint32),
         ("digest", ctypes.c_uint64),
         ("n_records", ctypes.c_uint32),
-        ("_pad", ctypes.c_uint32),
+        ("compute_ns", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -158,7 +158,7 @@ def main():
             # Eq. (26), zero before activation, as the Rust controller.
             out = pub.loan_slice_uninit(len(gens))
             hdr = out.user_header().contents
-            hdr.tick, hdr.phase, hdr.sender, hdr.digest, hdr.n_records, hdr._pad = k, PHASE_INPUTS, sender, digest, len(gens), 0
+            hdr.tick, hdr.phase, hdr.sender, hdr.digest, hdr.n_records, hdr.compute_ns = k, PHASE_INPUTS, sender, digest, len(gens), 0
             payload = out.payload()
             for i, (g, alpha) in enumerate(gens):
                 u = 0.0 if k < activate else -alpha * (omega[g] - 1.0)

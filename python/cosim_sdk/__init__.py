@@ -57,7 +57,7 @@ class FrameHeader(ctypes.Structure):
         ("sender", ctypes.c_uint32),
         ("digest", ctypes.c_uint64),
         ("n_records", ctypes.c_uint32),
-        ("_pad", ctypes.c_uint32),
+        ("compute_ns", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -238,7 +238,7 @@ class Session:
         pub, notifier = port
         out = pub.loan_slice_uninit(len(recs))
         hdr = out.user_header().contents
-        hdr.tick, hdr.phase, hdr.sender, hdr._pad = k, phase, self.me, 0
+        hdr.tick, hdr.phase, hdr.sender, hdr.compute_ns = k, phase, self.me, 0
         hdr.digest = self.digest if digest is None else digest
         hdr.n_records = len(recs) if n_records is None else n_records
         payload = out.payload()

@@ -94,7 +94,10 @@ pub struct FrameHeader {
     /// Digest of the scenario the sender runs (FNV-1a, 64 bits).
     pub digest: u64,
     pub n_records: u32,
-    pub _pad: u32,
+    /// INPUTS frames: the controller's compute time for this tick, ns
+    /// (saturating; 0 = not given), so the plant can tell network time
+    /// from compute time. 0 in every other frame.
+    pub compute_ns: u32,
 }
 
 /// Participant ids used in `FrameHeader::sender`.

@@ -26,7 +26,7 @@ fn header_layout() {
     assert_eq!(offset_of!(FrameHeader, sender), 12);
     assert_eq!(offset_of!(FrameHeader, digest), 16);
     assert_eq!(offset_of!(FrameHeader, n_records), 24);
-    assert_eq!(offset_of!(FrameHeader, _pad), 28);
+    assert_eq!(offset_of!(FrameHeader, compute_ns), 28);
 }
 
 #[test]
@@ -74,7 +74,7 @@ fn c_header_matches_the_rust_layout() {
                 offset_of!(FrameHeader, sender),
                 offset_of!(FrameHeader, digest),
                 offset_of!(FrameHeader, n_records),
-                offset_of!(FrameHeader, _pad),
+                offset_of!(FrameHeader, compute_ns),
             ],
         ),
         (
