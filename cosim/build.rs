@@ -29,5 +29,18 @@ fn main() {
             "cargo:warning={python} has no iceoryx2 module: the Python external-controller test is ignored (pip install iceoryx2==0.10.0)"
         );
     }
+    // The same for the Python controller over zenoh (eclipse-zenoh and
+    // the SDK from python/).
+    println!("cargo::rustc-check-cfg=cfg(no_python_zenoh)");
+    let have = std::process::Command::new(&python)
+        .args(["-c", "import zenoh, cosim_sdk"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        println!("cargo:rustc-cfg=no_python_zenoh");
+        println!(
+            "cargo:warning={python} lacks eclipse-zenoh or cosim_sdk: the Python-over-zenoh test is ignored (pip install ./python[zenoh])"
+        );
+    }
     println!("cargo:rerun-if-changed=../.git/index");
 }

@@ -124,11 +124,12 @@ def main():
     ap.add_argument("--info", required=True, help="output of `cosim external-info`")
     ap.add_argument("--scenario", help="the run's scenario (for the centre's network model; {scenario})")
     ap.add_argument("--timeout-s", type=float, default=10.0)
+    ap.add_argument("--connect", help="join over zenoh through the run's router at tcp/HOST:PORT (cosim run --remote)")
     args = ap.parse_args()
     global SCENARIO
     SCENARIO = args.scenario
     try:
-        times = cosim_sdk.join(args.run, cosim_sdk.load_info(args.info), Pfl, args.timeout_s)
+        times = cosim_sdk.join(args.run, cosim_sdk.load_info(args.info), Pfl, args.timeout_s, connect=args.connect)
     except cosim_sdk.RunError as e:
         sys.exit(f"pfl_controller: {e}")
     times.sort()

@@ -15,6 +15,10 @@ comes from `cosim external-info --area N SCENARIO` (JSON).
                 u[g] = 0.0 if tick < self.info["activate_tick"] else -self.alpha[g] * (local[g][0] - 1.0)
 
     cosim_sdk.join("demo", cosim_sdk.load_info("info.json"), Mine)
+
+Over the network (docs/network.md): `join(..., connect="tcp/PLANT-PC:7447")`
+joins a `cosim run --remote AREA=...` through zenoh (PyPI `eclipse-zenoh`)
+with the same frames and checks.
 """
 import ctypes
 import json
@@ -23,7 +27,10 @@ import struct
 import subprocess
 import time
 
-import iceoryx2 as iox2
+try:
+    import iceoryx2 as iox2
+except ImportError:  # a controller on another host needs only zenoh
+    iox2 = None
 
 PROTOCOL = 2
 KIND_MEASUREMENT, KIND_COMMAND, KIND_STATUS, KIND_REFERENCE, KIND_LOCAL, KIND_INPUT = 1, 2, 3, 4, 5, 6
@@ -231,14 +238,16 @@ class Session:
         del sample
         return out
 
-    def send(self, port, k, phase, recs, digest=None, n_records=None):
+    def send(self, port, k, phase, recs, digest=None, n_records=None, compute_ns=0):
         """Publish tick k's frame of `phase` on `port` (a (publisher,
         notifier) pair). `digest` and `n_records` override the header's
-        (only to test how a run refuses a wrong frame)."""
+        (only to test how a run refuses a wrong frame); `compute_ns` is the
+        tick's compute time an INPUTS frame carries."""
         pub, notifier = port
         out = pub.loan_slice_uninit(len(recs))
         hdr = out.user_header().contents
-        hdr.tick, hdr.phase, hdr.sender, hdr.compute_ns = k, phase, self.me, 0
+        hdr.tick, hdr.phase, hdr.sender = k, phase, self.me
+        hdr.compute_ns = min(int(compute_ns), 0xFFFFFFFF)
         hdr.digest = self.digest if digest is None else digest
         hdr.n_records = len(recs) if n_records is None else n_records
         payload = out.payload()
@@ -254,17 +263,165 @@ class Session:
         self._ports = []
 
 
+_HEADER = struct.Struct("<QIIQII")
+_RECORD_BYTES = ctypes.sizeof(Record)
+
+
+class ZenohSession:
+    """The same frames layer as `Session`, over zenoh: a client of the
+    run's router at `connect` (`cosim run --remote AREA=ENDPOINT` hosts
+    it). A frame is one sample: the 32-byte header and the records,
+    little-endian. Presence and loss are liveliness tokens
+    (`cosim/<run>/live/alive/<sender>`; `.../done/<sender>` at the end)."""
+
+    def __init__(self, run, info, connect, timeout_s=10.0):
+        import queue
+        import threading
+        import zenoh
+        self._zenoh = zenoh
+        services = {k: dict(v) for k, v in info["services"].items() if isinstance(v, dict)}
+        for v in services.values():
+            v["name"] = v["name"].replace("<run>", run)
+        self.digest, self.me, self.timeout_s, self.run = info["digest"], info["sender"], timeout_s, run
+        conf = zenoh.Config()
+        for key, value in [
+            ("mode", '"client"'), ("connect/endpoints", json.dumps([connect])),
+            ("connect/timeout_ms", str(int(max(timeout_s, 30.0) * 1000))), ("connect/exit_on_failure", "true"),
+            ("listen/endpoints", "[]"), ("scouting/multicast/enabled", "false"),
+            ("scouting/gossip/enabled", "false"), ("transport/link/tx/lease", "1000"),
+            ("transport/unicast/lowlatency", "true"), ("transport/unicast/qos/enabled", "false"),
+            ("timestamping/enabled", "false"), ("adminspace/enabled", "false"),
+        ]:
+            conf.insert_json5(key, value)
+        try:
+            self._session = zenoh.open(conf)
+        except Exception as e:
+            raise RunError(f"cannot reach the run's zenoh router at {connect}: {e}")
+        self._lock = threading.Lock()
+        self.alive, self.done, self.lost = set(), set(), set()
+        prefix = f"cosim/{run}/live/"
+
+        def on_token(sample):
+            rest = str(sample.key_expr)[len(prefix):]
+            what, _, ident = rest.partition("/")
+            if not ident.isdigit():
+                return
+            ident = int(ident)
+            with self._lock:
+                if what == "alive" and sample.kind == zenoh.SampleKind.PUT:
+                    self.alive.add(ident)
+                elif what == "alive":
+                    self.alive.discard(ident)
+                    if ident not in self.done:
+                        self.lost.add(ident)
+                elif what == "done" and sample.kind == zenoh.SampleKind.PUT:
+                    self.done.add(ident)
+
+        self._watch = self._session.liveliness().declare_subscriber(f"{prefix}**", on_token, history=True)
+
+        def subscriber(svc):
+            q = queue.Queue()
+            sub = self._session.declare_subscriber(svc["name"], lambda s: q.put(s.payload.to_bytes()))
+            return (sub, q)
+
+        def publisher(svc):
+            return self._session.declare_publisher(
+                svc["name"], congestion_control=zenoh.CongestionControl.BLOCK, express=True)
+
+        self.deliveries = subscriber(services["deliveries"])
+        self.measurements = subscriber(services["measurements"])
+        self.inputs = publisher(services["inputs"])
+        self.links = publisher(services["links"]) if services["links"]["needed"] else None
+        self._tokens = [self._session.liveliness().declare_token(f"{prefix}alive/{self.me}")]
+        # The connection barrier: the plant and the emulator are there.
+        self._wait_for(lambda: {SENDER_PLANT, SENDER_EMULATOR} <= self.alive | self.done,
+                       "the plant and the emulator to connect")
+
+    def _wait_for(self, cond, what, limit=None):
+        start = time.monotonic()
+        while True:
+            with self._lock:
+                if cond():
+                    return
+                lost = sorted(self.lost)
+            if lost:
+                raise RunError(f"lost over zenoh: {', '.join(_sender_name(i) for i in lost)}")
+            if time.monotonic() - start > (limit or max(self.timeout_s, 30.0)):
+                raise RunError(f"gave up waiting for {what}")
+            time.sleep(0.001)
+
+    def records(self, port, k, phase, sender):
+        """Tick k's frame of `phase` from `sender`, checked, as a list of Records."""
+        import queue
+        _, q = port
+        start = time.monotonic()
+        while True:
+            try:
+                b = q.get(timeout=0.1)
+                break
+            except queue.Empty:
+                with self._lock:
+                    lost = sorted(self.lost)
+                if lost:
+                    raise RunError(f"waiting for tick {k}: lost over zenoh: {', '.join(_sender_name(i) for i in lost)}")
+                if time.monotonic() - start > self.timeout_s:
+                    raise RunError(f"no frame (phase {phase}) for tick {k} within {self.timeout_s} s")
+        if len(b) < _HEADER.size or (len(b) - _HEADER.size) % _RECORD_BYTES:
+            raise RunError(f"a frame of {len(b)} bytes at tick {k} is not a header and whole records; refused")
+        tick, ph, snd, digest, n, _ = _HEADER.unpack_from(b)
+        if ph == PHASE_STOP:
+            raise RunError(f"the run was stopped at tick {tick}")
+        if tick != k or ph != phase or snd != sender:
+            raise RunError(f"frame tick {tick} phase {ph} sender {snd} refused at tick {k}")
+        if digest != self.digest:
+            raise RunError(f"the run has another scenario (digest {digest:016x}, mine {self.digest:016x})")
+        if n * _RECORD_BYTES != len(b) - _HEADER.size:
+            raise RunError(f"frame at tick {k}: {n} records in a {len(b) - _HEADER.size}-byte payload; refused")
+        return [Record.from_buffer_copy(b, _HEADER.size + i * _RECORD_BYTES) for i in range(n)]
+
+    def send(self, port, k, phase, recs, digest=None, n_records=None, compute_ns=0):
+        digest = self.digest if digest is None else digest
+        n = len(recs) if n_records is None else n_records
+        head = _HEADER.pack(k, phase, self.me, digest, n, min(int(compute_ns), 0xFFFFFFFF))
+        port.put(head + b"".join(bytes(r) for r in recs))
+
+    def close(self):
+        """Say this participant is done; keep the session until the plant
+        and the emulator are done or gone (frames in flight arrive)."""
+        if self._session is None:
+            return
+        try:
+            self._tokens.append(self._session.liveliness().declare_token(f"cosim/{self.run}/live/done/{self.me}"))
+            self._wait_for(lambda: {SENDER_PLANT, SENDER_EMULATOR} <= self.done | self.lost, "the run's end",
+                           limit=self.timeout_s)
+        except RunError:
+            pass
+        finally:
+            self._session.close()
+            self._session = None
+
+
+def _sender_name(i):
+    return {SENDER_PLANT: "plant-sim", SENDER_EMULATOR: "comm-emulator"}.get(i, f"controller --area {i - 99}")
+
+
 def _value(v):
     return (ctypes.c_double * 4)(v, 0.0, 0.0, 0.0)
 
 
-def join(run, info, controller_class, timeout_s=10.0):
-    """Join run `run` as the controller of area info['area']; returns the
+def join(run, info, controller_class, timeout_s=10.0, connect=None):
+    """Join run `run` as the controller of area info['area'] (over shared
+    memory, or over zenoh through the router at `connect`); returns the
     per-tick compute times (s) of the controller."""
     ctrl = controller_class(info)
     centre, refs_on = info["hosts_centre"], info["sends_references"]
     ticks, activate = info["ticks"], info["activate_tick"]
-    ses = Session(run, info, timeout_s)
+    if connect:
+        ses = ZenohSession(run, info, connect, timeout_s)
+    elif iox2 is None:
+        raise RunError("the iceoryx2 package is not installed: pip install iceoryx2==0.10.0, or join over zenoh")
+    else:
+        ses = Session(run, info, timeout_s)
     local = {g: (1.0, 0.0) for g in ctrl.agents}
     u = {g: 0.0 for g in ctrl.agents}
     compute_s = []
@@ -289,7 +446,8 @@ def join(run, info, controller_class, timeout_s=10.0):
             ctrl.inputs(k, local, u)
             refs = ctrl.references(k) if refs_on and k >= activate else []
             compute_s.append(central_s + time.perf_counter() - t0)
-            ses.send(ses.inputs, k, PHASE_INPUTS, [Record(NO_LINK, KIND_INPUT, k, g, 0, _value(u[g])) for g in ctrl.agents])
+            ses.send(ses.inputs, k, PHASE_INPUTS, [Record(NO_LINK, KIND_INPUT, k, g, 0, _value(u[g])) for g in ctrl.agents],
+                     compute_ns=compute_s[-1] * 1e9)
             if refs_on and k >= activate:
                 ses.send(ses.links, k, PHASE_REFERENCES, [Record(l, KIND_REFERENCE, st, 0, 0, _value(v)) for l, st, v in refs])
     finally:

@@ -235,3 +235,52 @@ fn bad_network_requests_fail_clearly() {
         assert!(e.contains(expect), "{args:?}: {e}");
     }
 }
+
+/// The Python package joins over zenoh (PyPI eclipse-zenoh) as a remote
+/// area: DiPFL scenario B's references and the adaptive scenario's central
+/// controller (area 1, its commands and the emulator's deliveries over
+/// zenoh) give the same bytes as one process. Needs Python with
+/// eclipse-zenoh and the SDK (.ci/run installs both, `pip install
+/// ./python[zenoh]`); where they are missing the build marks this test
+/// ignored, so `cargo test` says so in its listing.
+#[test]
+#[cfg_attr(no_python_zenoh, ignore = "python3 lacks eclipse-zenoh or cosim_sdk (pip install ./python[zenoh])")]
+fn python_controller_joins_over_zenoh() {
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let root = crate::common::repo_root();
+    let dir = scratch("zenoh-python");
+    for (name, body, area) in [
+        (
+            "dipfl-b",
+            "name = \"pb\"\nt_end_s = 1.0\n[control]\nkind = \"distributed\"\nscenario = \"B\"\n[links]\nloss = 0.1\n",
+            2,
+        ),
+        ("adaptive", "name = \"pa\"\nt_end_s = 1.0\n[links]\nloss = 0.1\n", 1),
+    ] {
+        let sc = write(&dir, name, body);
+        let a = dir.join(format!("in-{name}"));
+        run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
+        let info = dir.join(format!("info-{name}.json"));
+        std::fs::write(&info, run_ok(cosim().args(["external-info", "--area", &area.to_string()]).arg(&sc)).stdout)
+            .unwrap();
+        let port = free_port();
+        let run = format!("zp{}{area}", std::process::id());
+        let b = dir.join(format!("run-{name}"));
+        let host = run_with_remote(&sc, &b, area, port, &run);
+        let py = std::process::Command::new(&python)
+            .arg(root.join("examples/python/pfl_controller.py"))
+            .args(["--run", &run, "--info"])
+            .arg(&info)
+            .arg("--scenario")
+            .arg(&sc)
+            .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+            .env("PYTHONPATH", root.join("python"))
+            .env("COSIM_EXE", env!("CARGO_BIN_EXE_cosim"))
+            .output()
+            .unwrap();
+        let o = host.wait_with_output().unwrap();
+        assert!(py.status.success(), "{name}: python: {}", String::from_utf8_lossy(&py.stderr));
+        assert!(o.status.success(), "{name}: run: {}", String::from_utf8_lossy(&o.stderr));
+        same_files(&a, &b);
+    }
+}
