@@ -303,11 +303,13 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         yielded.push(multi_process_run(exe, &sc, &tmp.join(format!("y{i}")), &["--wait", "yield:100"])?);
     }
     let yielded = best(yielded).ok_or("no multi-process run")?;
+    // The smallest multi-process run (one area: plant, emulator, one
+    // controller), the shape of the 3-party loops in docs/performance.md.
+    let small = tmp.join("one-area.toml");
+    std::fs::write(&small, format!("name = \"bench\"\nt_end_s = {}\n[control]\nareas = 1\n", args.t_end))
+        .map_err(|e| e.to_string())?;
     let spin = match args.spin_us {
         Some(us) => {
-            let small = tmp.join("one-area.toml");
-            std::fs::write(&small, format!("name = \"bench\"\nt_end_s = {}\n[control]\nareas = 1\n", args.t_end))
-                .map_err(|e| e.to_string())?;
             let w = format!("spin:{us}");
             let mut block = Vec::new();
             let mut spun = Vec::new();
@@ -331,8 +333,13 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
             runs.push(multi_process_run(exe, &sc, &tmp.join(format!("z{i}")), &["--transport", "zenoh"])?);
         }
         let run = best(runs).ok_or("no zenoh run")?;
+        let mut three = Vec::new();
+        for i in 0..args.repeat {
+            three.push(multi_process_run(exe, &small, &tmp.join(format!("z3-{i}")), &["--transport", "zenoh"])?);
+        }
+        let three = best(three).ok_or("no zenoh run")?;
         let (p50, mean, _) = ping_pong_over(exe, &tmp.join("pingpong-zenoh"), args.rounds, "block", true)?;
-        Some((run, p50, mean))
+        Some((run, three, p50, mean))
     } else {
         None
     };
@@ -359,7 +366,7 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
             "loop_latency_p99_us": yielded.loop_latency_us[1],
             "loop_latency_p99_9_us": yielded.loop_latency_us[2],
         },
-        "zenoh": zenoh.as_ref().map(|(z, p50, mean)| serde_json::json!({
+        "zenoh": zenoh.as_ref().map(|(z, z3, p50, mean)| serde_json::json!({
             "transport": "zenoh 1.x, TCP loopback, peers with direct links",
             "multi_process_steps_per_s": ticks / z.loop_s,
             "ping_pong_rtt_p50_us": p50,
@@ -368,6 +375,9 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
             "loop_latency_p50_us": z.loop_latency_us[0],
             "loop_latency_p99_us": z.loop_latency_us[1],
             "loop_latency_p99_9_us": z.loop_latency_us[2],
+            "three_processes_steps_per_s": ticks / z3.loop_s,
+            "three_processes_loop_latency_p50_us": z3.loop_latency_us[0],
+            "three_processes_loop_latency_p99_us": z3.loop_latency_us[1],
         })),
         "spin": spin.as_ref().map(|(us, b, s)| serde_json::json!({
             "scenario": "default with one control area (3 processes)",
@@ -416,7 +426,7 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         yielded.loop_latency_us[1],
         yielded.loop_latency_us[2]
     );
-    if let Some((z, p50, mean)) = &zenoh {
+    if let Some((z, z3, p50, mean)) = &zenoh {
         println!("the same 6 processes over zenoh (loopback TCP, direct peer links):");
         println!("  {:<44} {:>12.0} steps/s", "speed", ticks / z.loop_s);
         println!("  {:<44} {:>12.1} bare round trips", "network per step", (z.loop_s - in_proc) / ticks * 1e6 / mean);
@@ -425,6 +435,13 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
             "loop latency p50 / p99 / p99.9", z.loop_latency_us[0], z.loop_latency_us[1], z.loop_latency_us[2]
         );
         println!("  {:<44} {:>8.1} us p50, {:.1} us mean", "bare zenoh ping-pong, 2 processes", p50, mean);
+        println!(
+            "  {:<44} {:>12.0} steps/s, loop p50 / p99 {:.1} / {:.1} us",
+            "one area (3 processes) over zenoh",
+            ticks / z3.loop_s,
+            z3.loop_latency_us[0],
+            z3.loop_latency_us[1]
+        );
     }
     if let Some((us, b, s)) = &spin {
         println!("one control area (3 processes), blocking vs --wait spin:{us}:");
