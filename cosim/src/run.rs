@@ -94,11 +94,15 @@ fn parse_remote(s: &str) -> Result<(usize, String), String> {
         s.split_once('=').ok_or_else(|| format!("'{s}': use AREA=tcp/HOST:PORT (e.g. 3=tcp/0.0.0.0:7447)"))?;
     let a = a.trim().parse::<usize>().map_err(|_| format!("'{s}': the area '{a}' is not a number"))?;
     #[cfg(feature = "zenoh")]
-    cosim::zlink::check_endpoint(ep)?;
+    {
+        cosim::zlink::check_endpoint(ep)?;
+        Ok((a, ep.to_string()))
+    }
     #[cfg(not(feature = "zenoh"))]
-    return Err(format!("'{s}': this cosim was built without zenoh (cargo build --features zenoh)"));
-    #[allow(unreachable_code)]
-    Ok((a, ep.to_string()))
+    {
+        let _ = (a, ep);
+        Err(format!("'{s}': this cosim was built without zenoh (cargo build --features zenoh)"))
+    }
 }
 
 /// The run's scenario: the file (or the built-in default) with the

@@ -51,6 +51,17 @@ impl Placement {
     pub fn uses_zenoh(&self) -> bool {
         !matches!(self, Placement::Local)
     }
+
+    /// Whether participant `me` has a link over zenoh: a local controller
+    /// of a run with remote areas talks only to the plant and the
+    /// emulator, here, and needs no zenoh session.
+    pub fn needs_zenoh(&self, me: u32) -> bool {
+        match self {
+            Placement::Local => false,
+            Placement::Zenoh => true,
+            Placement::Remote(_) => me < SENDER_CONTROLLER_BASE || self.remote_area(me),
+        }
+    }
 }
 
 /// How a participant is to reach its peers (`cosim participant
@@ -115,7 +126,7 @@ impl<S: Service> Net<S> {
     pub fn open(ctx: &Ctx, node_name: &str, my_id: u32) -> Result<Net<S>, String> {
         let node = crate::multi::node::<S>(ctx, node_name)?;
         #[cfg(feature = "zenoh")]
-        let zenoh = if ctx.net.placement.uses_zenoh() {
+        let zenoh = if ctx.net.placement.needs_zenoh(my_id) {
             if ctx.net.connect.is_empty() && ctx.net.listen.is_empty() {
                 return Err(format!(
                     "{}: a zenoh transport needs the run's router (--connect tcp/HOST:PORT)",

@@ -100,6 +100,25 @@ fn base_config() -> Result<zenoh::Config, String> {
     Ok(c)
 }
 
+/// Open a zenoh session. zenoh reads its own `ZENOH_RUNTIME` variable
+/// (thread pools) when its first session opens, and panics on a value it
+/// cannot parse; that is turned into an error naming the variable.
+fn open_session(config: zenoh::Config) -> Result<zenoh::Result<zenoh::Session>, String> {
+    let Some(v) = std::env::var_os("ZENOH_RUNTIME") else {
+        return Ok(zenoh::open(config).wait());
+    };
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| zenoh::open(config).wait()));
+    std::panic::set_hook(hook);
+    r.map_err(|_| {
+        format!(
+            "ZENOH_RUNTIME={} is not a zenoh runtime configuration (zenoh's own variable: fix or unset it)",
+            v.to_string_lossy()
+        )
+    })
+}
+
 /// A zenoh error as a user reads it: without the source file it came from.
 fn said(e: impl std::fmt::Display) -> String {
     let t = e.to_string();
@@ -148,8 +167,7 @@ impl Router {
         let loopback = format!("tcp/127.0.0.1:{port}");
         let mut all = vec![loopback.clone()];
         all.extend(listen.iter().filter(|l| **l != loopback).cloned());
-        let session = zenoh::open(router_config(&all)?)
-            .wait()
+        let session = open_session(router_config(&all)?)?
             .map_err(|e| format!("zenoh router on {}: {}", all.join(", "), said(e)))?;
         Ok(Router { _session: session, listen: all, loopback })
     }
@@ -184,7 +202,7 @@ impl Session {
         connect_timeout: Duration,
     ) -> Result<Session, String> {
         let who = crate::lockstep::sender_name(my_id);
-        let session = zenoh::open(participant_config(connect, listen, connect_timeout)?).wait().map_err(|e| {
+        let session = open_session(participant_config(connect, listen, connect_timeout)?)?.map_err(|e| {
             if listen.is_empty() {
                 format!("{who}: cannot reach the run's zenoh router at {}: {}", connect.join(", "), said(e))
             } else {

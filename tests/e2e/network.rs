@@ -234,6 +234,17 @@ fn bad_network_requests_fail_clearly() {
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(e.contains(expect), "{args:?}: {e}");
     }
+    // zenoh's own ZENOH_RUNTIME variable, malformed: an error, not a panic.
+    let o = cosim()
+        .args(["participant", "--role", "plant", "--run", "x", "--transport", "zenoh", "--listen", "tcp/127.0.0.1:0"])
+        .arg("--out")
+        .arg(dir.join("p"))
+        .env("ZENOH_RUNTIME", "garbage")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("ZENOH_RUNTIME=garbage is not a zenoh runtime configuration") && !e.contains("panicked"), "{e}");
 }
 
 /// The Python package joins over zenoh (PyPI eclipse-zenoh) as a remote
@@ -283,4 +294,35 @@ fn python_controller_joins_over_zenoh() {
         assert!(o.status.success(), "{name}: run: {}", String::from_utf8_lossy(&o.stderr));
         same_files(&a, &b);
     }
+}
+
+/// Real time over zenoh: the plant paces the ticks, late inputs are
+/// applied late and counted, and the loop's latency is split into network
+/// and compute time.
+#[test]
+fn realtime_over_zenoh_paces_and_splits_the_loop() {
+    let dir = scratch("zenoh-realtime");
+    let sc = write(&dir, "rt", "name = \"rt\"\nt_end_s = 1.0\n");
+    let out = dir.join("r");
+    let o = run_ok(
+        cosim()
+            .arg("run")
+            .arg(&sc)
+            .args(["--transport", "zenoh", "--realtime=1", "--timeout-ms", "10000", "--out"])
+            .arg(&out),
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("achieved real-time factor"));
+    let s = summary(&out);
+    let rt = &s["runner"]["realtime"];
+    assert_eq!(rt["ticks"], 1000.0);
+    assert!(rt["inputs_late"].as_u64().is_some());
+    assert_eq!(s["runner"]["complete"], true);
+    let l = &s["latency"];
+    let n = l["loop_latency"]["count"].as_u64().unwrap();
+    assert!(n > 0);
+    assert_eq!(l["loop_network"]["count"].as_u64(), Some(n));
+    assert_eq!(l["loop_compute"]["count"].as_u64(), Some(n));
+    // The compute time of a loop is part of it.
+    assert!(l["loop_compute"]["p50"].as_f64().unwrap() <= l["loop_latency"]["p50"].as_f64().unwrap());
+    assert_eq!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count(), 1002);
 }
