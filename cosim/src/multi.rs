@@ -2,8 +2,8 @@
 //! runner (PlantSide, the emulator, ControlSide per area), each in its own
 //! process, exchanging frames through iceoryx2 (docs/protocol.md). This
 //! module holds what every participant shares (nodes, liveness, the wire
-//! encoding, injections); `lockstep` holds the per-tick exchange. Only
-//! these two modules touch iceoryx2.
+//! encoding, injections); `lockstep` holds the per-tick exchange, over
+//! `transport` (iceoryx2 on one host, zenoh across hosts; docs/network.md).
 
 pub use crate::lockstep::{ping_pong, run_controller, run_controller_with, run_emulator, run_plant};
 

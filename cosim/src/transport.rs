@@ -16,6 +16,10 @@ use shared_types::services::{self, Ports};
 use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE};
 use std::time::Duration;
 
+/// What a receiver does with one frame: its header and its records
+/// (over shared memory, in place).
+pub type OnFrame<'a> = dyn FnMut(&FrameHeader, &[Record]) -> Result<(), String> + 'a;
+
 /// Where the other participants of a run are, seen from one participant.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub enum Placement {
@@ -321,7 +325,7 @@ pub struct Rx<S: Service> {
 impl<S: Service> Rx<S> {
     /// Hand the next frame, if one is there, to `on` (over shared memory in
     /// place: nothing is copied); false if none is there.
-    pub fn take(&self, on: &mut dyn FnMut(&FrameHeader, &[Record]) -> Result<(), String>) -> Result<bool, String> {
+    pub fn take(&self, on: &mut OnFrame) -> Result<bool, String> {
         match &self.end {
             RxEnd::Ipc(rx, bridge) => {
                 if let Some(b) = bridge {

@@ -1,6 +1,8 @@
-//! The zenoh side of the transport (docs/network.md): one client session
-//! per participant, connected to the run's router (`cosim run` hosts it)
-//! at explicit endpoints, without multicast scouting. A frame is one zenoh
+//! The zenoh side of the transport (docs/network.md): one session per
+//! participant at explicit endpoints, without scouting: a client of the
+//! run's router (`cosim run --remote` hosts it), or a peer of a mesh of
+//! direct links (`cosim run --transport zenoh`). A frame's key is its
+//! service's name. A frame is one zenoh
 //! sample: the 32-byte [`FrameHeader`] and its records, little-endian in
 //! the `#[repr(C)]` layout of shared-types (the bytes an iceoryx2 sample
 //! holds on x86-64 and arm64), so a Python peer decodes it with `struct`.
@@ -39,11 +41,6 @@ pub struct Book {
     pub done: BTreeSet<u32>,
     /// Tokens that went without their `done`: dead or cut off.
     pub lost: BTreeSet<u32>,
-}
-
-/// The key of a run's frames on a service (the iceoryx2 service name).
-pub fn key(service: &str) -> String {
-    service.to_string()
 }
 
 fn alive_key(run: &str, id: u32) -> String {
@@ -277,7 +274,7 @@ impl Session {
     pub fn tx(&self, service: &str, receivers: Vec<u32>) -> Result<ZTx, String> {
         let publisher = self
             .session
-            .declare_publisher(key(service))
+            .declare_publisher(service.to_string())
             .congestion_control(zenoh::qos::CongestionControl::Block)
             .priority(zenoh::qos::Priority::RealTime)
             .express(true)
@@ -289,7 +286,7 @@ impl Session {
     pub fn rx(&self, service: &str) -> Result<ZRx, String> {
         let subscriber = self
             .session
-            .declare_subscriber(key(service))
+            .declare_subscriber(service.to_string())
             .with(zenoh::handlers::FifoChannel::new(64))
             .wait()
             .map_err(|e| format!("zenoh subscriber on {service}: {e}"))?;
@@ -329,11 +326,7 @@ pub struct ZRx {
 
 impl ZRx {
     /// Hand the next frame, if one is there, to `on`; false if none.
-    pub fn take(
-        &self,
-        name: &str,
-        on: &mut dyn FnMut(&FrameHeader, &[Record]) -> Result<(), String>,
-    ) -> Result<bool, String> {
+    pub fn take(&self, name: &str, on: &mut crate::transport::OnFrame) -> Result<bool, String> {
         let sample = match self.pending.borrow_mut().take() {
             Some(s) => s,
             None => match self.subscriber.try_recv() {
