@@ -474,31 +474,14 @@ fn ping_pong_over(
 ) -> Result<(f64, f64, u64), String> {
     let run = format!("bls{}{}{}", std::process::id(), wait.len(), zenoh as u8);
     let rounds = rounds.to_string();
-    // Two free loopback ports (both bound at once, then let go): pong
-    // listens on the first, ping on the second and connects to pong.
-    let ports: Vec<u16> = if zenoh {
-        let held: Vec<std::net::TcpListener> = (0..2)
-            .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
-            .collect::<Result<_, _>>()
-            .map_err(|e| e.to_string())?;
-        held.iter().map(|l| l.local_addr().map(|a| a.port())).collect::<Result<_, _>>().map_err(|e| e.to_string())?
-    } else {
-        vec![]
-    };
+    // Over zenoh a mesh of two peers: pong listens, ping connects to it.
+    let mesh = if zenoh { cosim::transport::mesh_args(2)? } else { vec![vec![]; 2] };
     let args = |role: &str| -> Vec<String> {
         let mut v: Vec<String> = ["participant", "--role", role, "--run", &run, "--rounds", &rounds, "--wait", wait]
             .iter()
             .map(|s| s.to_string())
             .collect();
-        if let [pong, ping] = ports[..] {
-            let ep = |p: u16| format!("tcp/127.0.0.1:{p}");
-            v.extend(["--transport".into(), "zenoh".into(), "--listen".into()]);
-            if role == "pong" {
-                v.push(ep(pong));
-            } else {
-                v.extend([ep(ping), "--connect".into(), ep(pong)]);
-            }
-        }
+        v.extend(mesh[if role == "pong" { 0 } else { 1 }].iter().cloned());
         v.push("--out".into());
         v
     };

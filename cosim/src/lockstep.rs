@@ -541,7 +541,7 @@ fn realtime_tick<S: Service>(
     }
     let deadline = start_k + rt.tick_ns;
     while rt.next_input.iter().any(|&j| j <= k) {
-        let mut got: Option<FrameHeader> = None;
+        let mut got: Option<(usize, FrameHeader)> = None;
         rx.take(&mut |h: &FrameHeader, recs: &[Record]| {
             if h.phase == phase::STOP {
                 return Err(format!("{me}: {} stopped the run at tick {}", sender_name(h.sender), h.tick));
@@ -561,12 +561,11 @@ fn realtime_tick<S: Service>(
                 ));
             }
             apply_inputs(setup, me, a, k, recs, u)?;
-            got = Some(*h);
+            got = Some((a, *h));
             Ok(())
         })
         .map_err(|e| if e.starts_with(me) { e } else { format!("{me}: {e}") })?;
-        if let Some(h) = got {
-            let a = h.sender.wrapping_sub(SENDER_CONTROLLER_BASE) as usize;
+        if let Some((a, h)) = got {
             let arrived = now_ns();
             let tick_start = rt.t0_ns + h.tick * rt.tick_ns;
             rt.input_lateness_ns.push(arrived.saturating_sub(tick_start + rt.tick_ns));

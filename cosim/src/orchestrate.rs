@@ -442,27 +442,8 @@ fn start_router(
     #[cfg(feature = "zenoh")]
     {
         if zenoh_run {
-            // Distinct free ports: all bound at once, then let go.
-            let held: Vec<std::net::TcpListener> = (0..n)
-                .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
-                .collect::<Result<_, _>>()
-                .map_err(|e| format!("no free loopback ports for the zenoh peers: {e}"))?;
-            let eps: Vec<String> = held
-                .iter()
-                .map(|l| l.local_addr().map(|a| format!("tcp/127.0.0.1:{}", a.port())))
-                .collect::<Result<_, _>>()
-                .map_err(|e| e.to_string())?;
-            drop(held);
-            let per: Vec<Vec<String>> = (0..n)
-                .map(|i| {
-                    let mut a = vec!["--transport".to_string(), "zenoh".into(), "--listen".into(), eps[i].clone()];
-                    for ep in &eps[..i] {
-                        a.extend(["--connect".into(), ep.clone()]);
-                    }
-                    a
-                })
-                .collect();
-            cosim::detail!("zenoh peers of run {run} at {}", eps.join(", "));
+            let per = cosim::transport::mesh_args(n)?;
+            cosim::detail!("zenoh peers of run {run}: {per:?}");
             return Ok((None, per));
         }
         let mut listen: Vec<String> = vec![];
@@ -472,7 +453,7 @@ fn start_router(
             }
         }
         let router = cosim::zlink::Router::open(&listen)?;
-        let lo = router.loopback().ok_or("the zenoh router has no loopback endpoint")?;
+        let lo = router.loopback().to_string();
         cosim::detail!("zenoh router of run {run} at {}", router.locators().join(", "));
         let areas = remote_areas.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",");
         let a = vec!["--connect".to_string(), lo, "--remote-areas".into(), areas];

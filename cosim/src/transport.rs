@@ -68,6 +68,32 @@ impl Placement {
     }
 }
 
+/// `n` distinct free loopback ports: all bound at once, then let go for
+/// their users to take (a zenoh router or peers started next).
+pub fn free_loopback_ports(n: usize) -> Result<Vec<u16>, String> {
+    let held: Vec<std::net::TcpListener> = (0..n)
+        .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("no free loopback ports for zenoh: {e}"))?;
+    held.iter().map(|l| l.local_addr().map(|a| a.port())).collect::<Result<_, _>>().map_err(|e| e.to_string())
+}
+
+/// The arguments that make `n` participants on this host a mesh of zenoh
+/// peers: participant i listens on a loopback port of its own and connects
+/// to those of participants 0..i, so every pair has a direct link.
+pub fn mesh_args(n: usize) -> Result<Vec<Vec<String>>, String> {
+    let eps: Vec<String> = free_loopback_ports(n)?.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
+    Ok((0..n)
+        .map(|i| {
+            let mut a = vec!["--transport".to_string(), "zenoh".into(), "--listen".into(), eps[i].clone()];
+            for ep in &eps[..i] {
+                a.extend(["--connect".into(), ep.clone()]);
+            }
+            a
+        })
+        .collect())
+}
+
 /// How a participant is to reach its peers (`cosim participant
 /// --transport`, `--remote-areas`, `--connect`).
 #[derive(Debug, Clone, Default)]

@@ -154,13 +154,9 @@ pub struct Router {
 
 impl Router {
     /// A router at `listen` and at a free loopback port, for the
-    /// participants on this host. The port is found by binding it and
-    /// letting it go just before the router takes it.
+    /// participants on this host.
     pub fn open(listen: &[String]) -> Result<Router, String> {
-        let port = std::net::TcpListener::bind("127.0.0.1:0")
-            .and_then(|l| l.local_addr())
-            .map_err(|e| format!("no free loopback port for the zenoh router: {e}"))?
-            .port();
+        let port = crate::transport::free_loopback_ports(1)?[0];
         let loopback = format!("tcp/127.0.0.1:{port}");
         let mut all = vec![loopback.clone()];
         all.extend(listen.iter().filter(|l| **l != loopback).cloned());
@@ -175,8 +171,8 @@ impl Router {
     }
 
     /// Its loopback endpoint, for the participants on this host.
-    pub fn loopback(&self) -> Option<String> {
-        Some(self.loopback.clone())
+    pub fn loopback(&self) -> &str {
+        &self.loopback
     }
 }
 

@@ -47,6 +47,26 @@ pub fn scratch(name: &str) -> Scratch {
     Scratch(d)
 }
 
+/// A scenario file NAME.toml in `dir`.
+pub fn write_scenario(dir: &Path, name: &str, body: &str) -> PathBuf {
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+/// The two runs' trajectory.csv and links.csv are equal byte for byte.
+pub fn same_files(a: &Path, b: &Path) {
+    for f in ["trajectory.csv", "links.csv"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
+    }
+}
+
+/// A results folder's summary.json.
+pub fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
 pub fn run_ok(cmd: &mut Command) -> Output {
     let out = cmd.output().unwrap();
     assert!(

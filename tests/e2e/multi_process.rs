@@ -1,22 +1,9 @@
 //! `cosim run` across processes: the same results as --in-process, bit for
 //! bit, and clean failure when a participant dies or hangs.
 
-use crate::common::{cosim, run_err, run_ok, scratch};
+use crate::common::{cosim, run_err, run_ok, same_files, scratch, write_scenario};
 use std::path::Path;
 use std::time::{Duration, Instant};
-
-fn write_scenario(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
-    let p = dir.join(format!("{name}.toml"));
-    std::fs::write(&p, body).unwrap();
-    p
-}
-
-fn same_files(a: &Path, b: &Path) {
-    for f in ["trajectory.csv", "links.csv"] {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
-    }
-}
 
 /// No file of the run (named in its summary) is left in /dev/shm.
 fn assert_nothing_left(summary: &serde_json::Value) {

@@ -3,27 +3,10 @@
 //! joined only by zenoh, a remote participant killed mid-run, and one
 //! that runs another scenario.
 
-use crate::common::{cosim, run_ok, scratch};
+use crate::common::{cosim, run_ok, same_files, scratch, summary, write_scenario};
 use std::path::Path;
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
-
-fn write(dir: &Path, name: &str, body: &str) -> std::path::PathBuf {
-    let p = dir.join(format!("{name}.toml"));
-    std::fs::write(&p, body).unwrap();
-    p
-}
-
-fn same_files(a: &Path, b: &Path) {
-    for f in ["trajectory.csv", "links.csv"] {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
-    }
-}
-
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
 
 /// A loopback port nobody listens on now.
 fn free_port() -> u16 {
@@ -71,9 +54,9 @@ fn zenoh_runs_equal_in_process_on_table_ii_faults_and_dipfl_c() {
         let body = format!(
             "name = \"z{fc}\"\nt_end_s = 1.0\nseed = {fc}\n[fault]\ncase = {fc}\n[links]\njitter = \"normal\"\njitter_ms = 20.0\nloss = 0.05\n"
         );
-        scenarios.push(write(&dir, &format!("fault{fc}"), &body));
+        scenarios.push(write_scenario(&dir, &format!("fault{fc}"), &body));
     }
-    scenarios.push(write(
+    scenarios.push(write_scenario(
         &dir,
         "dipfl-c",
         "name = \"zc\"\nt_end_s = 1.0\n[control]\nkind = \"distributed\"\nscenario = \"C\"\n[links]\nloss = 0.05\n",
@@ -104,7 +87,7 @@ fn zenoh_runs_equal_in_process_on_table_ii_faults_and_dipfl_c() {
 #[test]
 fn two_iceoryx2_domains_joined_by_zenoh_give_the_same_bytes() {
     let dir = scratch("zenoh-domains");
-    let sc = write(
+    let sc = write_scenario(
         &dir,
         "mixed",
         "name = \"mixed\"\nt_end_s = 1.5\n[links]\njitter = \"normal\"\njitter_ms = 5.0\nloss = 0.05\n",
@@ -141,7 +124,7 @@ fn two_iceoryx2_domains_joined_by_zenoh_give_the_same_bytes() {
 #[test]
 fn a_killed_remote_participant_is_named_within_a_second() {
     let dir = scratch("zenoh-kill");
-    let sc = write(&dir, "long", "name = \"long\"\nt_end_s = 120.0\n");
+    let sc = write_scenario(&dir, "long", "name = \"long\"\nt_end_s = 120.0\n");
     let port = free_port();
     let run = format!("zk{}", std::process::id());
     let b = dir.join("run");
@@ -180,8 +163,8 @@ fn a_killed_remote_participant_is_named_within_a_second() {
 #[test]
 fn a_wrong_digest_over_the_network_is_refused() {
     let dir = scratch("zenoh-digest");
-    let sc = write(&dir, "mine", "name = \"mine\"\nt_end_s = 1.0\n");
-    let other = write(&dir, "other", "name = \"mine\"\nt_end_s = 1.0\nseed = 99\n");
+    let sc = write_scenario(&dir, "mine", "name = \"mine\"\nt_end_s = 1.0\n");
+    let other = write_scenario(&dir, "other", "name = \"mine\"\nt_end_s = 1.0\nseed = 99\n");
     let port = free_port();
     let run = format!("zg{}", std::process::id());
     let host = run_with_remote(&sc, &dir.join("run"), 1, port, &run);
@@ -268,7 +251,7 @@ fn python_controller_joins_over_zenoh() {
         ),
         ("adaptive", "name = \"pa\"\nt_end_s = 1.0\n[links]\nloss = 0.1\n", 1),
     ] {
-        let sc = write(&dir, name, body);
+        let sc = write_scenario(&dir, name, body);
         let a = dir.join(format!("in-{name}"));
         run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
         let info = dir.join(format!("info-{name}.json"));
@@ -302,7 +285,7 @@ fn python_controller_joins_over_zenoh() {
 #[test]
 fn realtime_over_zenoh_paces_and_splits_the_loop() {
     let dir = scratch("zenoh-realtime");
-    let sc = write(&dir, "rt", "name = \"rt\"\nt_end_s = 1.0\n");
+    let sc = write_scenario(&dir, "rt", "name = \"rt\"\nt_end_s = 1.0\n");
     let out = dir.join("r");
     let o = run_ok(
         cosim()

@@ -3,14 +3,10 @@
 //! keeps results marked incomplete (exit 130), hostile arguments get a
 //! clean error (never a panic), and a killed orchestrator strands nothing.
 
-use crate::common::{cosim, run_err, run_ok, scratch};
+use crate::common::{cosim, run_err, run_ok, scratch, summary};
 use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
-
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
 
 fn hidden_partials(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
