@@ -135,6 +135,7 @@ fn link_without_physical_path_is_refused() {
         branch: vec![br(1, 2), br(3, 4)],
         generator: vec![g("G1", 1), g("G2", 2), g("G3", 3), g("G4", 4)],
         dyr_controls: Default::default(),
+        dyr_file: None,
     };
     let pc = PhysicalCoupling::of_case(&case).unwrap();
     let em = EmParams::paper(60.0);

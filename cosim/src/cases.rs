@@ -23,6 +23,12 @@ impl CaseArgs {
     pub fn load(&self) -> Result<LoadedCase, String> {
         load_case(&self.case, self.raw.as_ref(), self.dyr.as_ref())
     }
+
+    /// As [`CaseArgs::load`]; with `strict`, a RAW or DYR record of a kind
+    /// the plant does not model is refused instead of listed in a warning.
+    pub fn load_with(&self, strict: bool) -> Result<LoadedCase, String> {
+        load_case_with(&self.case, self.raw.as_ref(), self.dyr.as_ref(), strict)
+    }
 }
 
 /// A loaded case, with where it came from and any warnings of the reader.
@@ -33,13 +39,24 @@ pub struct LoadedCase {
 }
 
 pub fn load_case(name: &str, raw: Option<&PathBuf>, dyr: Option<&PathBuf>) -> Result<LoadedCase, String> {
+    load_case_with(name, raw, dyr, false)
+}
+
+pub fn load_case_with(
+    name: &str,
+    raw: Option<&PathBuf>,
+    dyr: Option<&PathBuf>,
+    strict: bool,
+) -> Result<LoadedCase, String> {
+    let unmodelled = if strict { plant_sim::psse::Unmodelled::Refuse } else { plant_sim::psse::Unmodelled::Warn };
     let read = |p: &PathBuf| std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()));
     if let (Some(raw), Some(dyr)) = (raw, dyr) {
-        let (case, warnings) = plant_sim::psse::read_case(
+        let (case, warnings) = plant_sim::psse::read_case_with(
             &read(raw)?,
             &raw.display().to_string(),
             &read(dyr)?,
             &dyr.display().to_string(),
+            unmodelled,
         )
         .map_err(|e| e.to_string())?;
         return Ok(LoadedCase { case, source: format!("{} + {}", raw.display(), dyr.display()), warnings });
@@ -60,4 +77,28 @@ pub fn load_case(name: &str, raw: Option<&PathBuf>, dyr: Option<&PathBuf>) -> Re
     }
     let case = Case::from_toml_str(&read(&p)?, &p.display().to_string()).map_err(|e| e.to_string())?;
     Ok(LoadedCase { case, source: p.display().to_string(), warnings: vec![] })
+}
+
+/// Notes for a DYR case run otherwise than its file says: the machines'
+/// subtransient data or the file's controls left unused by the chosen
+/// `--model` / `--controls` (both follow the file by default).
+pub fn unused_file_data(case: &Case, model: plant_sim::MachineModel, controls: &str) -> Vec<String> {
+    let mut notes = Vec::new();
+    let sub = case.generator.iter().filter(|g| g.x_dpp_pu_m.is_some()).count();
+    if sub > 0 && model != plant_sim::MachineModel::Dyr {
+        notes.push(format!(
+            "the {sub} GENROU/GENSAL machine(s) of the DYR file run as the {} model, without their subtransient circuits and saturation (--model dyr, the default with --dyr, runs them as the file says)",
+            model.name()
+        ));
+    }
+    let c = &case.dyr_controls;
+    if !c.is_empty() && controls != "dyr" {
+        notes.push(format!(
+            "the DYR file's {} exciter(s), {} governor(s) and {} stabilizer(s) do not act with controls '{controls}' (--controls dyr, the default with --dyr, runs them)",
+            c.exciters.len(),
+            c.governors.len(),
+            c.stabilizers.len()
+        ));
+    }
+    notes
 }

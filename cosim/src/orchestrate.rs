@@ -128,7 +128,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     if s.fault.case == 0 && s.fault.bus == 0 {
         cosim::note!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
     }
-    let case = case_of(&s)?;
+    let case = crate::run::case_announced(&s)?;
     let setup = Setup::new(&s, &case)?;
     if setup.n_generators() > shared_types::MAX_GENERATORS {
         return Err(format!(

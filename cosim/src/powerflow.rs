@@ -27,6 +27,10 @@ pub struct PowerflowArgs {
     /// summed QT or QB is held there as a PQ bus).
     #[arg(long)]
     pub no_q_limits: bool,
+    /// Refuse a RAW record of a kind this plant does not model (dc lines,
+    /// FACTS, ...), naming its line, instead of one warning listing them.
+    #[arg(long)]
+    pub strict: bool,
     /// Results directory.
     #[arg(long, default_value = "out/powerflow")]
     pub out: PathBuf,
@@ -37,11 +41,13 @@ pub struct PowerflowArgs {
 }
 
 pub fn run(args: PowerflowArgs) -> Result<(), String> {
+    let unmodelled = if args.strict { plant_sim::psse::Unmodelled::Refuse } else { plant_sim::psse::Unmodelled::Warn };
     let (case, source, warnings) = match &args.raw {
         Some(raw) => {
             let text = std::fs::read_to_string(raw).map_err(|e| format!("{}: {e}", raw.display()))?;
             let (case, w) =
-                plant_sim::psse::read_network(&text, &raw.display().to_string()).map_err(|e| e.to_string())?;
+                plant_sim::psse::read_network_with(&text, &raw.display().to_string(), unmodelled)
+                .map_err(|e| e.to_string())?;
             (case, raw.display().to_string(), w)
         }
         None => {

@@ -146,6 +146,11 @@ pub fn scenario_with_sets(path: Option<&PathBuf>, sets: &[String]) -> Result<Sce
         None => (Scenario::default().to_toml()?, "the default scenario".to_string()),
     };
     let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("{file}: {}", e.message()))?;
+    if path.is_none() {
+        // The default scenario's model is a default, not a choice: with
+        // --set case=raw:... the file's model applies (as in a file without it).
+        table.remove("model");
+    }
     for kv in sets {
         let (key, value) = kv.split_once('=').ok_or_else(|| format!("--set '{kv}': use KEY=VALUE"))?;
         if key.trim().is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
@@ -183,13 +188,33 @@ pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario, String> {
 }
 
 pub fn case_of(s: &Scenario) -> Result<plant_sim::Case, String> {
+    loaded_of(s).map(|l| l.case)
+}
+
+fn loaded_of(s: &Scenario) -> Result<crate::cases::LoadedCase, String> {
     if let Some(rest) = s.case.strip_prefix("raw:") {
         let (raw, dyr) =
             rest.split_once(',').ok_or_else(|| format!("case = '{}': use raw:FILE.raw,FILE.dyr", s.case))?;
         let (raw, dyr) = (PathBuf::from(raw.trim()), PathBuf::from(dyr.trim()));
-        return load_case("", Some(&raw), Some(&dyr)).map(|l| l.case);
+        return crate::cases::load_case_with("", Some(&raw), Some(&dyr), s.strict);
     }
-    load_case(&s.case, None, None).map(|l| l.case).map_err(|e| format!("case: {e}"))
+    load_case(&s.case, None, None).map_err(|e| format!("case: {e}"))
+}
+
+/// The scenario's case with its reader's warnings printed, and what of a
+/// DYR file the scenario's model and controls leave unused (the commands
+/// that start a run; participants load the case quietly).
+pub fn case_announced(s: &Scenario) -> Result<plant_sim::Case, String> {
+    let l = loaded_of(s)?;
+    let mut notes = l.warnings;
+    if s.case.starts_with("raw:") {
+        let model = cosim::runner::model_of(s);
+        notes.extend(crate::cases::unused_file_data(&l.case, model, &s.controls));
+    }
+    for w in &notes {
+        eprintln!("warning: {w}");
+    }
+    Ok(l.case)
 }
 
 pub fn summary(s: &Scenario, r: &RunResult, wall_s: f64) -> serde_json::Value {
@@ -301,7 +326,7 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     if s.fault.case == 0 && s.fault.bus == 0 {
         cosim::note!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
     }
-    let case = case_of(&s)?;
+    let case = case_announced(&s)?;
     let dir = ResultsDir::create(&args.out, args.force)?;
     let r = run_in_process(&s, &case)?;
     let wall = started.elapsed().as_secs_f64();

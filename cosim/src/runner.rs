@@ -59,7 +59,7 @@ pub struct RunResult {
     pub ess_capacity_pu: Vec<f64>,
 }
 
-fn model_of(s: &Scenario) -> MachineModel {
+pub fn model_of(s: &Scenario) -> MachineModel {
     match s.model.as_str() {
         "classical" => MachineModel::Classical,
         "dyr" => MachineModel::Dyr,

@@ -21,6 +21,10 @@ pub struct Scenario {
     /// stabilizer records of the case's DYR file) (docs/models.md, "Controls").
     #[serde(skip_serializing_if = "is_none_str")]
     pub controls: String,
+    /// Refuse a RAW or DYR record of a kind the plant does not model
+    /// (instead of one warning listing them with what stands in).
+    #[serde(skip_serializing_if = "is_false")]
+    pub strict: bool,
     pub t_end_s: f64,
     pub tick_ms: f64,
     pub substeps: u32,
@@ -235,6 +239,7 @@ impl Default for Scenario {
             case: "ne39".into(),
             model: "two-axis".into(),
             controls: "none".into(),
+            strict: false,
             t_end_s: 10.0,
             tick_ms: 1.0,
             substeps: 1,
@@ -308,6 +313,18 @@ impl Scenario {
             let line = e.span().map(|sp| text[..sp.start].matches('\n').count() + 1).unwrap_or(0);
             format!("{file}:{line}: {}", e.message())
         })?;
+        // Defaults follow the file: a PSS/E case without `model` or
+        // `controls` runs its machines and controls as its DYR file says.
+        let mut s = s;
+        if s.case.starts_with("raw:") {
+            let table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("{file}: {}", e.message()))?;
+            if !table.contains_key("model") {
+                s.model = "dyr".into();
+            }
+            if !table.contains_key("controls") {
+                s.controls = "dyr".into();
+            }
+        }
         s.validate().map_err(|e| format!("{file}: {e}"))?;
         Ok(s)
     }
@@ -455,7 +472,14 @@ impl Scenario {
     /// The scenario as a TOML file that reads back to the same scenario
     /// (every key resolved: written into results folders for provenance).
     pub fn to_toml(&self) -> Result<String, String> {
-        toml::to_string(self).map_err(|e| format!("cannot write the scenario as TOML: {e}"))
+        let text = toml::to_string(self).map_err(|e| format!("cannot write the scenario as TOML: {e}"))?;
+        if self.case.starts_with("raw:") && is_none_str(&self.controls) {
+            // Left out, "none" would read back as the PSS/E case's default
+            // ("dyr"): say it.
+            let model = format!("model = \"{}\"\n", self.model);
+            return Ok(text.replacen(&model, &format!("{model}controls = \"none\"\n"), 1));
+        }
+        Ok(text)
     }
 
     /// A short digest of the scenario's content (FNV-1a of its canonical
@@ -466,7 +490,9 @@ impl Scenario {
         // were recorded with. (Debug escapes quotes inside strings, so no
         // value can contain these patterns.)
         let mut text = format!("{self:?}");
-        for default in [", dipfl_law: \"eq28\"", ", b_actuators: \"all\"", ", c_head_pa: \"local\"", ", events: []"] {
+        for default in
+            [", strict: false", ", dipfl_law: \"eq28\"", ", b_actuators: \"all\"", ", c_head_pa: \"local\"", ", events: []"]
+        {
             text = text.replacen(default, "", 1);
         }
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -476,6 +502,10 @@ impl Scenario {
         }
         format!("{h:016x}")
     }
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 fn is_none_str(s: &str) -> bool {

@@ -29,15 +29,22 @@ pub struct SimulateArgs {
     #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with_all = PLANT_OPTIONS)]
     pub set: Vec<String>,
     /// Machine model: classical, two-axis, or dyr (each machine as its DYR
-    /// record says: GENROU and GENSAL with subtransient circuits and saturation).
-    #[arg(long, default_value = "two-axis", value_parser = parse_model)]
-    pub model: MachineModel,
+    /// record says: GENROU and GENSAL with subtransient circuits and
+    /// saturation). Default: dyr with --dyr (as the file says), else two-axis.
+    #[arg(long, value_parser = parse_model)]
+    pub model: Option<MachineModel>,
     /// Machine controls: none (constant Efd and Pm), ne39 (the NE-39 data
     /// set's IEEE DC1 exciters + TGOV1 governors), ne39-exciters,
     /// ne39-governors, dyr (the exciter, governor and stabilizer records of --dyr: IEEET1, IEEEX1, ESDC1A, ESDC2A, EXDC2, SEXS, SCRX, EXST1, ESST1A, ESST3A, TGOV1, GAST, IEEEG1, HYGOV, IEEEST, ST2CUT). With controls, trajectory.csv gains efd_pu_G* and
-    /// pm_pu_G* and the plots efd.png and pm.png.
-    #[arg(long, default_value = "none", value_parser = ["none", "ne39", "ne39-exciters", "ne39-governors", "dyr"])]
-    pub controls: String,
+    /// pm_pu_G* and the plots efd.png and pm.png. Default: dyr with --dyr
+    /// (the file's records act), else none.
+    #[arg(long, value_parser = ["none", "ne39", "ne39-exciters", "ne39-governors", "dyr"])]
+    pub controls: Option<String>,
+    /// Refuse a RAW or DYR record of a kind this plant does not model
+    /// (naming its file and line), instead of one warning listing them with
+    /// what stands in (constant Efd or Pm, no stabilizing signal).
+    #[arg(long)]
+    pub strict: bool,
     /// The paper's Table II fault case (1..4): fault at 0.5 s, cleared at 0.6 s by a line trip.
     /// Used when no --fault-bus is given.
     #[arg(long, default_value_t = 1, conflicts_with = "fault_bus")]
@@ -151,8 +158,8 @@ fn plant_from_scenario(args: &mut SimulateArgs) -> Result<Option<cosim::scenario
         }
         None => args.input.case = s.case.clone(),
     }
-    args.model = parse_model(&s.model)?;
-    args.controls = s.controls.clone();
+    args.model = Some(parse_model(&s.model)?);
+    args.controls = Some(s.controls.clone());
     args.t_end = s.t_end_s;
     args.dt_ms = s.tick_ms;
     args.substeps = s.substeps;
@@ -194,11 +201,23 @@ fn parse_trip(s: &str) -> Result<(u32, u32, Option<String>), String> {
 pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     let started = Instant::now();
     let scenario = plant_from_scenario(&mut args)?;
-    let loaded = args.input.load()?;
+    // Defaults follow the file: with --dyr, the machines and controls its
+    // records describe; the built-in cases keep the paper's plant.
+    let from_dyr = args.input.dyr.is_some();
+    let model = args.model.unwrap_or(if from_dyr { MachineModel::Dyr } else { MachineModel::TwoAxis });
+    let controls_name = args.controls.clone().unwrap_or_else(|| if from_dyr { "dyr" } else { "none" }.to_string());
+    let loaded = args.input.load_with(args.strict)?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
     let case = &loaded.case;
+    let mut warnings = loaded.warnings.clone();
+    if from_dyr {
+        for n in crate::cases::unused_file_data(case, model, &controls_name) {
+            eprintln!("warning: {n}");
+            warnings.push(n);
+        }
+    }
     cosim::limits::check_run_size(
         args.t_end,
         args.dt_ms,
@@ -250,15 +269,15 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         .iter()
         .map(|e| serde_json::json!({"t_s": e.tick as f64 * tick_s, "event": e.kind.to_string()}))
         .collect();
-    let preset = plant_sim::controls::Preset::parse(&args.controls).unwrap_or_default();
-    if preset != plant_sim::controls::Preset::None && args.model == MachineModel::Classical {
+    let preset = plant_sim::controls::Preset::parse(&controls_name).unwrap_or_default();
+    if preset != plant_sim::controls::Preset::None && model == MachineModel::Classical {
         return Err(format!(
             "--controls {}: needs --model two-axis or dyr (an exciter drives a field winding)",
-            args.controls
+            controls_name
         ));
     }
     let controls = preset.controls_checked(case)?;
-    let config = PlantConfig { model: args.model, tick_s, substeps: args.substeps, controls, ..Default::default() };
+    let config = PlantConfig { model, tick_s, substeps: args.substeps, controls, ..Default::default() };
     let mut plant = Plant::new(case, config, events).map_err(|e| e.to_string())?;
     let pf = plant.power_flow().clone();
     for (b, q, w) in &pf.at_q_limit {
@@ -404,7 +423,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     drop(csv);
     let sim_wall_s = sim_started.elapsed().as_secs_f64();
     let series: Vec<(String, Vec<f64>)> = names.iter().map(|n| n.to_string()).zip(w_plot).collect();
-    let title = format!("Rotor speeds, {} ({})", case.name, args.model.name());
+    let title = format!("Rotor speeds, {} ({})", case.name, model.name());
     let mut opts = plot::PlotOptions::default();
     if let Some(f) = &fault {
         opts.markers = vec![(f.fault_at_s, "fault".into()), (f.clear_at_s, "cleared".into())];
@@ -413,9 +432,9 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     if want_c {
         let named =
             |v: Vec<Vec<f64>>| -> Vec<(String, Vec<f64>)> { names.iter().map(|n| n.to_string()).zip(v).collect() };
-        let t = format!("Field voltage, {} ({})", case.name, args.controls);
+        let t = format!("Field voltage, {} ({})", case.name, controls_name);
         plot::lines_png_with(&dir.path("efd.png"), &t, "t (s)", "Efd (pu)", &t_plot, &named(efd_plot), &opts)?;
-        let t = format!("Mechanical power, {} ({})", case.name, args.controls);
+        let t = format!("Mechanical power, {} ({})", case.name, controls_name);
         plot::lines_png_with(
             &dir.path("pm.png"),
             &t,
@@ -447,8 +466,8 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         "case": case.name,
         "case_source": loaded.source,
         "frequency_hz": case.frequency_hz,
-        "model": args.model.name(),
-        "controls": args.controls,
+        "model": model.name(),
+        "controls": controls_name,
         "from_scenario": scenario.as_ref().map(|sc| serde_json::json!({
             "file": args.scenario.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "the default scenario".into()),
             "set": args.set,
@@ -485,7 +504,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
             "iterations": pf.iterations, "mismatch_pu": pf.mismatch_pu,
             "at_reactive_limit": pf.at_q_limit.iter().map(|(b, q, w)| serde_json::json!({"bus": b, "q_mvar": q, "limit": w})).collect::<Vec<_>>(),
         },
-        "warnings": loaded.warnings,
+        "warnings": warnings,
         "work": { "rhs_calls": work.rhs_calls, "network_reductions": work.network_reductions, "events_applied": work.events_applied },
         "final_max_speed_deviation_pu": max_dev,
         "wall_time_s": started.elapsed().as_secs_f64(),
@@ -504,7 +523,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         "{} ({}), {}: {} steps of {} ms, power flow {} iterations (mismatch {:.1e} pu), {:.3} s wall ({:.0} simulated s per wall s)",
         case.name,
         loaded.source,
-        args.model.name(),
+        model.name(),
         n_ticks,
         args.dt_ms,
         pf.iterations,

@@ -273,6 +273,9 @@ pub struct Case {
     /// `controls = "dyr"`); none from a TOML case.
     #[serde(skip)]
     pub dyr_controls: crate::controls::Controls,
+    /// The DYR file the dynamic data came from (none for a TOML case).
+    #[serde(skip)]
+    pub dyr_file: Option<String>,
 }
 
 /// The built-in New England 39-bus case, in this project's case format.

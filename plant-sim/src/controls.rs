@@ -1126,12 +1126,20 @@ fn initial_within(
     what: &str,
     limits: &str,
 ) -> Result<(), ControlError> {
-    need((lo..=hi).contains(&x), field, || format!("the initial {what} {x:.4} pu is outside {limits} = {lo}..{hi}"))
+    need(within_round_off(x, lo, hi), field, || format!("the initial {what} {x:.4} pu is outside {limits} = {lo}..{hi}"))
+}
+
+/// `lo <= x <= hi`, allowing the power flow's round-off: an initial value
+/// the data puts exactly at a limit (a unit dispatched at its valve limit)
+/// may come out 1e-16 beyond it.
+fn within_round_off(x: f64, lo: f64, hi: f64) -> bool {
+    const ROUND_OFF: f64 = 1e-9;
+    x >= lo - ROUND_OFF * lo.abs().max(1.0) && x <= hi + ROUND_OFF * hi.abs().max(1.0)
 }
 
 /// A governor's initial output must lie within its valve (gate) limits.
 fn within_valve_limits(pm0_pu_m: f64, vmin: f64, vmax: f64) -> Result<(), ControlError> {
-    need((vmin..=vmax).contains(&pm0_pu_m), "VMAX/VMIN", || {
+    need(within_round_off(pm0_pu_m, vmin, vmax), "VMAX/VMIN", || {
         format!("the initial mechanical power {pm0_pu_m:.4} pu (machine base) is outside VMIN..VMAX = {vmin}..{vmax}")
     })
 }
@@ -1693,9 +1701,12 @@ impl Preset {
     /// 30 to 39) is refused.
     pub fn controls_checked(self, case: &crate::Case) -> Result<Controls, String> {
         if self == Preset::Dyr {
-            if case.dyr_controls.is_empty() {
+            // A DYR file without control records says "constant Efd and
+            // Pm": that is what "dyr" (as the file says) runs. Without a
+            // DYR file there is nothing to follow.
+            if case.dyr_file.is_none() {
                 return Err(format!(
-                    "controls = 'dyr': case {} has no exciter or governor records (IEEET1, TGOV1) in a DYR file",
+                    "controls = 'dyr': case {} has no DYR file whose exciter, governor and stabilizer records could act",
                     case.name
                 ));
             }

@@ -174,14 +174,36 @@ struct Layout {
     gen_stat: usize,
     branch_gi: usize,
     branch_st: usize,
+    /// Switched shunts: status and BINIT (version 34 added an ID after I
+    /// and NREG after SWREG).
+    swsh_stat: usize,
+    swsh_binit: usize,
 }
 
 impl Layout {
     fn of(rev: u32) -> Layout {
         if rev >= 34 {
-            Layout { gen_mbase: 9, gen_zr: 10, gen_zx: 11, gen_stat: 15, branch_gi: 19, branch_st: 23 }
+            Layout {
+                gen_mbase: 9,
+                gen_zr: 10,
+                gen_zx: 11,
+                gen_stat: 15,
+                branch_gi: 19,
+                branch_st: 23,
+                swsh_stat: 4,
+                swsh_binit: 11,
+            }
         } else {
-            Layout { gen_mbase: 8, gen_zr: 9, gen_zx: 10, gen_stat: 14, branch_gi: 9, branch_st: 13 }
+            Layout {
+                gen_mbase: 8,
+                gen_zr: 9,
+                gen_zx: 10,
+                gen_stat: 14,
+                branch_gi: 9,
+                branch_st: 13,
+                swsh_stat: 3,
+                swsh_binit: 9,
+            }
         }
     }
 }
@@ -196,16 +218,67 @@ pub const RAW_VERSIONS: std::ops::RangeInclusive<u32> = 32..=35;
 /// Read a RAW v33 network and its DYR dynamic data into a validated case.
 /// Returns the case and the reader's warnings (one per kind of omission).
 pub fn read_case(raw: &str, raw_file: &str, dyr: &str, dyr_file: &str) -> Result<(Case, Vec<String>)> {
-    read(raw, raw_file, Some((dyr, dyr_file)))
+    read(raw, raw_file, Some((dyr, dyr_file)), Unmodelled::Warn)
+}
+
+/// As [`read_case`], choosing what a record this plant does not model
+/// does: listed in one warning with what stands in for it, or refused
+/// (`--strict`) naming its file and line.
+pub fn read_case_with(
+    raw: &str,
+    raw_file: &str,
+    dyr: &str,
+    dyr_file: &str,
+    unmodelled: Unmodelled,
+) -> Result<(Case, Vec<String>)> {
+    read(raw, raw_file, Some((dyr, dyr_file)), unmodelled)
 }
 
 /// Read a RAW network alone, for a power flow: its machines carry no
 /// dynamic data (the case is checked with [`Case::validate_network`]).
 pub fn read_network(raw: &str, raw_file: &str) -> Result<(Case, Vec<String>)> {
-    read(raw, raw_file, None)
+    read(raw, raw_file, None, Unmodelled::Warn)
 }
 
-fn read(raw: &str, raw_file: &str, dyr: Option<(&str, &str)>) -> Result<(Case, Vec<String>)> {
+/// As [`read_network`], choosing what an unmodelled record does.
+pub fn read_network_with(raw: &str, raw_file: &str, unmodelled: Unmodelled) -> Result<(Case, Vec<String>)> {
+    read(raw, raw_file, None, unmodelled)
+}
+
+/// What a record of a kind this plant does not model does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Unmodelled {
+    /// Ignored, listed in one warning per file with what stands in.
+    #[default]
+    Warn,
+    /// Refused: an error naming the file, the line and the record.
+    Refuse,
+}
+
+/// What stands in for a dynamic model this plant does not run, by the
+/// PSS/E model's family (its name's usual prefixes).
+pub fn stand_in(model: &str) -> &'static str {
+    const EXCITERS: [&str; 14] =
+        ["AC", "BBSEX", "DC", "ESAC", "ESDC", "ESST", "EXAC", "EXBAS", "EXDC", "EXPIC", "EXST", "IEEET", "IEEEX", "REXS"];
+    const GOVERNORS: [&str; 11] =
+        ["DEGOV", "GAST", "GGOV", "HYGOV", "IEEEG", "IEESGO", "PIDGOV", "TGOV", "WEHGOV", "WESGOV", "WSHYG"];
+    const STABILIZERS: [&str; 4] = ["IEEEST", "PSS", "STAB", "ST2CUT"];
+    let m = model.to_ascii_uppercase();
+    if matches!(m.as_str(), "IEEEVC" | "COMP" | "COMPCC" | "REMCMP") {
+        "the exciter senses the uncompensated terminal voltage"
+    } else if STABILIZERS.iter().any(|p| m.starts_with(p)) {
+        "no stabilizing signal"
+    } else if GOVERNORS.iter().any(|p| m.starts_with(p)) {
+        "constant mechanical power Pm"
+    } else if EXCITERS.iter().any(|p| m.starts_with(p)) || matches!(m.as_str(), "SCRX" | "SEXS" | "URST5T" | "CELIN")
+    {
+        "constant field voltage Efd"
+    } else {
+        "not represented"
+    }
+}
+
+fn read(raw: &str, raw_file: &str, dyr: Option<(&str, &str)>, unmodelled: Unmodelled) -> Result<(Case, Vec<String>)> {
     let rd = Reader { file: raw_file };
     // Each line with its 1-based number; "@!" lines (versions 34 and 35
     // name the fields of the next records in them) are comments.
@@ -369,6 +442,26 @@ fn read(raw: &str, raw_file: &str, dyr: Option<(&str, &str)>) -> Result<(Case, V
             continue;
         }
         shunts.push(Shunt { bus, g_mw: rd.num(r, 3, "GL")?, b_mvar: rd.num(r, 4, "BL")? });
+    }
+
+    // Switched shunts: held at their initial susceptance BINIT (Mvar at
+    // 1 pu), as ANDES reads them; PSS/E's power flow switches their blocks
+    // to hold a voltage band, which this reader does not.
+    let mut switched = 0;
+    for r in &sections[at("switched shunt")] {
+        let bus = rd.bus_no(r, 0, "switched shunt bus I")?;
+        known(r, bus, "switched shunt")?;
+        if rd.int(r, layout.swsh_stat, "STAT")? == 0 {
+            *skipped.entry("out-of-service switched shunt").or_default() += 1;
+            continue;
+        }
+        shunts.push(Shunt { bus, g_mw: 0.0, b_mvar: rd.num(r, layout.swsh_binit, "BINIT")? });
+        switched += 1;
+    }
+    if switched > 0 {
+        warnings.push(format!(
+            "{raw_file}: {switched} switched shunt(s) held at their initial susceptance BINIT (not switched to hold a voltage band)"
+        ));
     }
 
     // Generators (G1..Gn in record order of the in-service ones).
@@ -705,23 +798,44 @@ fn read(raw: &str, raw_file: &str, dyr: Option<(&str, &str)>) -> Result<(Case, V
         ));
     }
     buses.extend(star_buses);
+    // The sections after the transformers this reader does not model
+    // (area, zone, owner, substation, inter-area transfer and multi-section
+    // line grouping records carry no physics: the lines of a multi-section
+    // line are branches already).
+    let mut not_modelled: BTreeMap<&str, usize> = BTreeMap::new();
     for (i, name) in names.iter().enumerate().skip(at("transformer") + 1) {
-        if matches!(*name, "area" | "zone" | "owner" | "substation") {
+        if matches!(
+            *name,
+            "area" | "zone" | "owner" | "substation" | "switched shunt" | "inter-area transfer" | "multi-section line"
+        ) {
             continue;
         }
-        if !sections[i].is_empty() {
-            skipped.insert(name, sections[i].len());
+        if let Some(r) = sections[i].first() {
+            if unmodelled == Unmodelled::Refuse {
+                return Err(rd.err(
+                    r.line,
+                    format!("{name} data: not modelled by this plant (refused with --strict; without it the network is solved without them)"),
+                ));
+            }
+            not_modelled.insert(name, sections[i].len());
         }
     }
 
     // Dynamic data.
     let dyr_controls = match dyr {
-        Some((dyr, dyr_file)) => read_dyr(dyr, dyr_file, &mut gens, &mut warnings)?,
+        Some((dyr, dyr_file)) => read_dyr(dyr, dyr_file, &mut gens, &mut warnings, unmodelled)?,
         None => Default::default(),
     };
     if !skipped.is_empty() {
         let list: Vec<String> = skipped.iter().map(|(k, n)| format!("{n} {k} record(s)")).collect();
-        warnings.push(format!("{raw_file}: not modelled, ignored: {}", list.join(", ")));
+        warnings.push(format!("{raw_file}: ignored: {}", list.join(", ")));
+    }
+    if !not_modelled.is_empty() {
+        let list: Vec<String> = not_modelled.iter().map(|(k, n)| format!("{n} {k} record(s)")).collect();
+        warnings.push(format!(
+            "{raw_file}: not modelled, the network is solved without them: {} (--strict refuses them)",
+            list.join(", ")
+        ));
     }
     for (g, line) in gens.iter().filter(|_| dyr.is_some()) {
         let dyr_file = dyr.map(|d| d.1).unwrap_or_default();
@@ -764,6 +878,7 @@ fn read(raw: &str, raw_file: &str, dyr: Option<(&str, &str)>) -> Result<(Case, V
         branch: branches,
         generator: gens.drain(..).map(|(g, _)| g).collect(),
         dyr_controls,
+        dyr_file: dyr.map(|d| d.1.to_string()),
     };
     if dyr.is_some() {
         case.validate()?
@@ -780,6 +895,7 @@ fn read_dyr(
     file: &str,
     gens: &mut [(Generator, usize)],
     warnings: &mut Vec<String>,
+    unmodelled: Unmodelled,
 ) -> Result<crate::controls::Controls> {
     let rd = Reader { file };
     let mut records: Vec<Record> = Vec::new();
@@ -804,8 +920,6 @@ fn read_dyr(
         return Err(rd.err(r.line, "record is not terminated by '/' before the end of the file"));
     }
     let mut unknown: BTreeMap<String, usize> = BTreeMap::new();
-    let mut genrou = 0;
-    let mut gensal = 0;
     let mut seen: HashMap<(u32, String), usize> = HashMap::new();
     let mut controls = crate::controls::Controls::default();
     let mut control_seen: HashMap<(u32, String, &str), usize> = HashMap::new();
@@ -815,6 +929,15 @@ fn read_dyr(
     let mut foreign: Vec<String> = Vec::new();
     for r in &records {
         if r.fields.first().is_some_and(|f| f.parse::<f64>().is_err()) {
+            if unmodelled == Unmodelled::Refuse {
+                return Err(rd.err(
+                    r.line,
+                    format!(
+                        "'{}': not a PSS/E DYR record (its first field is not a bus number); refused with --strict",
+                        r.fields.iter().take(3).cloned().collect::<Vec<_>>().join(" ")
+                    ),
+                ));
+            }
             foreign.push(format!(
                 "line {}: {}",
                 r.line,
@@ -1190,6 +1313,15 @@ fn read_dyr(
             continue;
         }
         if !matches!(model.as_str(), "GENCLS" | "GENROU" | "GENSAL") {
+            if unmodelled == Unmodelled::Refuse {
+                return Err(rd.err(
+                    r.line,
+                    format!(
+                        "{model} at bus {bus} id '{id}': a model this plant does not run (without --strict it is ignored and {} stands in)",
+                        stand_in(&model)
+                    ),
+                ));
+            }
             *unknown.entry(model).or_default() += 1;
             continue;
         }
@@ -1249,7 +1381,6 @@ fn read_dyr(
                 g.s10 = Some(p(15, "S(1.0)")?);
                 g.s12 = Some(p(16, "S(1.2)")?);
                 g.check_subtransient().map_err(|why| rd.err(r.line, format!("GENROU at bus {bus}: {why}")))?;
-                genrou += 1;
             }
             _ => {
                 g.t_d0p_s = Some(p(3, "T'do")?);
@@ -1268,34 +1399,18 @@ fn read_dyr(
                 g.s10 = Some(p(13, "S(1.0)")?);
                 g.s12 = Some(p(14, "S(1.2)")?);
                 g.check_subtransient().map_err(|why| rd.err(r.line, format!("GENSAL at bus {bus}: {why}")))?;
-                gensal += 1;
             }
         }
         if g.h_s == 0.0 {
             return Err(rd.err(r.line, format!("{model} at bus {bus}: H = 0; a machine needs inertia")));
         }
     }
-    if genrou > 0 {
-        warnings.push(format!(
-            "{file}: {genrou} GENROU machine(s) run as PSS/E's GENROU with --model dyr (model = \"dyr\"), as the two-axis model with --model two-axis"
-        ));
-    }
-    if gensal > 0 {
-        warnings.push(format!(
-            "{file}: {gensal} GENSAL machine(s) run as PSS/E's GENSAL with --model dyr (model = \"dyr\"), as the two-axis model (no q-axis transient circuit) with --model two-axis"
-        ));
-    }
-    if !controls.is_empty() {
-        warnings.push(format!(
-            "{file}: {} exciter(s) (IEEET1, IEEEX1, ESDC1A, ESDC2A, EXDC2, SEXS, SCRX, EXST1, ESST1A, ESST3A), {} governor(s) (TGOV1, GAST, IEEEG1, HYGOV) and {} stabilizer(s) (IEEEST, ST2CUT) read; they act with controls = \"dyr\" (cosim simulate --controls dyr)",
-            controls.exciters.len(),
-            controls.governors.len(),
-            controls.stabilizers.len()
-        ));
-    }
     if !unknown.is_empty() {
-        let list: Vec<String> = unknown.iter().map(|(k, n)| format!("{n} {k}")).collect();
-        warnings.push(format!("{file}: dynamic models not modelled, ignored: {}", list.join(", ")));
+        let list: Vec<String> = unknown.iter().map(|(k, n)| format!("{n} {k} ({})", stand_in(k))).collect();
+        warnings.push(format!(
+            "{file}: dynamic models not modelled, ignored (what stands in for each): {} (--strict refuses them)",
+            list.join(", ")
+        ));
     }
     if !foreign.is_empty() {
         warnings.push(format!(

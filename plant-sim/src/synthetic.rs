@@ -37,6 +37,7 @@ pub fn tiled(base: &Case, copies: usize) -> Case {
         branch: Vec::new(),
         generator: Vec::new(),
         dyr_controls: controls,
+        dyr_file: base.dyr_file.clone(),
     };
     for k in 0..copies {
         let off = COPY_BUS_OFFSET * k as u32;

@@ -215,9 +215,11 @@ fn dyr_controls_read_in_psse_field_order() {
     }
     let (with, warnings) = read_case(RAW, "ne39.raw", &dyr, "c.dyr").unwrap();
     assert_eq!(with.dyr_controls, preset);
-    assert!(warnings.iter().any(|w| w.contains("controls = \"dyr\"")), "{warnings:?}");
+    assert!(warnings.is_empty(), "{warnings:?}");
     assert_eq!(Preset::Dyr.controls_checked(&with).unwrap(), preset);
-    assert!(Preset::Dyr.controls_checked(&case).unwrap_err().contains("no exciter or governor records"));
+    // A DYR file without control records: "as the file says" is none.
+    assert!(Preset::Dyr.controls_checked(&case).unwrap().is_empty());
+    assert!(Preset::Dyr.controls_checked(&Case::ne39()).unwrap_err().contains("has no DYR file"));
 
     // Bad records name file, line and field.
     let line = dyr.lines().count() + 1;

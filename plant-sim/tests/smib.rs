@@ -42,6 +42,7 @@ fn two_machine(d_pu_m: f64) -> Case {
         // Same D/H on both machines, so the relative motion decouples.
         generator: vec![gen_("G1", 1, 80.0, 5.0, 0.2, d_pu_m), gen_("G2", 2, 0.0, 50.0, 0.1, 10.0 * d_pu_m)],
         dyr_controls: Default::default(),
+        dyr_file: None,
     }
 }
 

@@ -55,15 +55,20 @@ fn multi_process_equals_in_process_on_every_fault_case() {
         lookahead.push(ahead);
     }
     // A PSS/E case as PSS/E runs it: GENROU machines, exciters, governors
-    // and stabilizers from its DYR file.
+    // and stabilizers from its DYR file (no model or controls key: the
+    // defaults follow the file); and the same with controls = "none" said,
+    // which the participants must read back as said.
     let data = crate::common::repo_root().join("plant-sim/tests/data");
-    let body = format!(
-        "name = \"raw-dyr\"\nt_end_s = 1.5\ncase = \"raw:{},{}\"\nmodel = \"dyr\"\ncontrols = \"dyr\"\n[links]\nloss = 0.05\n",
-        data.join("ne39.raw").display(),
-        data.join("ne39_pss.dyr").display()
-    );
-    scenarios.push(write_scenario(&dir, "raw-dyr", &body));
-    lookahead.push(true);
+    let first_raw = scenarios.len();
+    for (name, controls) in [("raw-dyr", ""), ("raw-none", "controls = \"none\"\n")] {
+        let body = format!(
+            "name = \"{name}\"\nt_end_s = 1.5\ncase = \"raw:{},{}\"\n{controls}[links]\nloss = 0.05\n",
+            data.join("ne39.raw").display(),
+            data.join("ne39_pss.dyr").display()
+        );
+        scenarios.push(write_scenario(&dir, name, &body));
+        lookahead.push(true);
+    }
     // Static exciters (EXST1, ESST1A, ESST3A) and IEEEG1/HYGOV governors;
     // and GENSAL (G10 of ne39_genrou.dyr) in the closed loop.
     for (name, dyr, controls) in [("raw-static", "ne39_static.dyr", "dyr"), ("raw-gensal", "ne39_genrou.dyr", "none")] {
@@ -89,6 +94,17 @@ fn multi_process_equals_in_process_on_every_fault_case() {
         let t: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(a.join("summary.json")).unwrap()).unwrap();
         assert_eq!(s["mode_changes"], t["mode_changes"]);
+        if i == first_raw || i == first_raw + 1 {
+            let resolved = std::fs::read_to_string(b.join("scenario.toml")).unwrap();
+            let header = std::fs::read_to_string(b.join("trajectory.csv")).unwrap();
+            let header = header.lines().next().unwrap();
+            assert!(resolved.contains("model = \"dyr\""), "{resolved}");
+            if i == first_raw {
+                assert!(resolved.contains("controls = \"dyr\"") && header.contains("efd_pu_G1"), "{resolved}");
+            } else {
+                assert!(resolved.contains("controls = \"none\"") && !header.contains("efd_pu_"), "{resolved}");
+            }
+        }
         // Nothing of the run is left in shared memory.
         assert_nothing_left(&s);
     }

@@ -69,20 +69,18 @@ fn raw_case_maps_generators_to_buses() {
             .arg("--out")
             .arg(&out),
     );
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("warning: ")
-            && String::from_utf8_lossy(&o.stderr).contains("GENSAL machine(s) run as PSS/E's GENSAL with --model dyr")
-    );
+    // --model two-axis leaves the file's subtransient data unused: said.
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("warning: the 10 GENROU/GENSAL machine(s) of the DYR file run as the two-axis model"), "{err}");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["generators"][1]["name"], "G2");
     assert_eq!(s["generators"][1]["bus"], 31);
     assert_eq!(s["generators"][1]["machine_id"], "1");
-    // One warning for the GENROU records, one for the GENSAL record (both
-    // run as two-axis here; as PSS/E's models with --model dyr).
+    // One warning: the machines run otherwise than the file says.
     let w = s["warnings"].as_array().unwrap();
-    assert_eq!(w.len(), 2, "{w:?}");
-    assert!(w.iter().all(|w| w.as_str().unwrap().contains("--model dyr")), "{w:?}");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].as_str().unwrap().contains("--model dyr, the default with --dyr"), "{w:?}");
     assert_eq!(s["generators"][1]["model"], "two-axis");
 }
 
@@ -110,10 +108,27 @@ fn dyr_models_and_controls_run_from_the_command_line() {
     assert_eq!(s["controls"], "dyr");
     let header = std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().next().unwrap().to_string();
     assert!(header.contains("efd_pu_G2") && header.contains("pm_pu_G10"), "{header}");
-    // The same records without --controls dyr: read, and a warning says how to use them.
+    // Without --model and --controls, the file's machines and controls
+    // run (defaults follow the file): the same columns, no warning.
     let o = run_ok(
         cosim()
-            .args(["simulate", "--model", "dyr", "--no-fault", "--t-end", "0.1"])
+            .args(["simulate", "--no-fault", "--t-end", "0.1"])
+            .arg("--raw")
+            .arg(data.join("ne39.raw"))
+            .arg("--dyr")
+            .arg(data.join("ne39_controls.dyr"))
+            .arg("--out")
+            .arg(dir.join("d")),
+    );
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"), "{}", String::from_utf8_lossy(&o.stderr));
+    let d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("d/summary.json")).unwrap()).unwrap();
+    assert_eq!((d["model"].as_str(), d["controls"].as_str()), (Some("dyr"), Some("dyr")));
+    assert_eq!(d["generators"][1]["model"], "genrou");
+    // The same records with --controls none: read, and a warning says how to use them.
+    let o = run_ok(
+        cosim()
+            .args(["simulate", "--controls", "none", "--no-fault", "--t-end", "0.1"])
             .arg("--raw")
             .arg(data.join("ne39.raw"))
             .arg("--dyr")
@@ -241,7 +256,7 @@ fn controls_add_columns_plots_and_hold_the_frequency() {
     assert!(e.contains("controls = 'ieee'") && e.contains("'ne39'"), "{e}");
     std::fs::write(&sc, "controls = \"dyr\"\n").unwrap();
     let e = run_err(cosim().arg("run").arg(&sc).args(["--in-process", "--out"]).arg(dir.join("y")));
-    assert!(e.contains("no exciter or governor records"), "{e}");
+    assert!(e.contains("has no DYR file"), "{e}");
     assert!(!dir.join("y").exists());
 }
 
@@ -488,4 +503,39 @@ fn event_lists_on_the_command_line() {
         assert!(e.contains(want), "{args:?}: {e}");
         assert!(!out.exists(), "{args:?} wrote results");
     }
+}
+
+/// A DYR record of a model the plant does not run: by default one warning
+/// names it with what stands in; `--strict` refuses it naming file, line
+/// and record, before any result is written. On public files as ANDES
+/// 2.0.0 ships them (unedited).
+#[test]
+fn strict_refuses_unmodelled_records_by_file_and_line() {
+    let dir = scratch("strict");
+    let data = repo_root().join("plant-sim/tests/data");
+    let args = |out: &str, raw: &str, dyr: &str| {
+        let mut c = cosim();
+        c.args(["simulate", "--no-fault", "--t-end", "0.01", "--out"])
+            .arg(dir.join(out))
+            .arg("--raw")
+            .arg(data.join(raw))
+            .arg("--dyr")
+            .arg(data.join(dyr));
+        c
+    };
+    let err = run_err(args("s", "ieee14.raw", "ieee14_ieeevc.dyr").arg("--strict"));
+    assert!(err.contains("ieee14_ieeevc.dyr:14: IEEEVC at bus 8 id '1'"), "{err}");
+    assert!(err.contains("the exciter senses the uncompensated terminal voltage stands in"), "{err}");
+    assert!(!dir.join("s").exists(), "no results for refused input");
+    // A foreign (ANDES event) record, refused the same way.
+    let err = run_err(args("k", "kundur.raw", "kundur_full.dyr").arg("--strict"));
+    assert!(err.contains("kundur_full.dyr:37: 'Line Toggle Line_8': not a PSS/E DYR record"), "{err}");
+    assert!(!dir.join("k").exists(), "no results for refused input");
+    // Without --strict: runs, one warning naming each model and its stand-in.
+    let o = run_ok(&mut args("w", "ieee14.raw", "ieee14_ieeevc.dyr"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let line: Vec<&str> = err.lines().filter(|l| l.contains("not modelled")).collect();
+    assert_eq!(line.len(), 1, "{err}");
+    assert!(line[0].contains("1 IEEEVC (the exciter senses the uncompensated terminal voltage)"), "{err}");
+    assert!(dir.join("w/trajectory.csv").exists());
 }
