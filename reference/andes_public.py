@@ -20,7 +20,10 @@ Output: plant-sim/tests/data/andes_kundur.csv, t_s, delta_rad_G1..G4,
 omega_pu_G1..G4 (G in RAW generator order) every 10 ms; with `noexc`,
 the same with plant-sim/tests/data/kundur_no_exciters.dyr (kundur_full.dyr
 without its EXDC2 records) into andes_kundur_no_exciters.csv, which
-separates the exciters' difference of definitions from the rest.
+separates the exciters' difference of definitions from the rest; with
+`events`, the no-exciter case with the branch reclosed at 4.0 s and the
+generator at bus 4 tripped at 6.0 s (ANDES Toggle records) into
+andes_kundur_events.csv.
 """
 import pathlib
 
@@ -31,6 +34,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 DATA = ROOT / "plant-sim/tests/data"
 CASES = pathlib.Path(andes.__file__).parent / "cases"
 T_END, SAMPLE, TSTEP = 10.0, 0.01, 2.5e-4
+# kundur_full.dyr's GENROU record at bus 4 (ANDES names devices from the DYR
+# in record order: GENROU_1..GENROU_4 for buses 1..4).
+GEN_AT_BUS_4 = "GENROU_4"
 
 
 def raw_generator_buses(raw):
@@ -49,13 +55,18 @@ def raw_generator_buses(raw):
     return buses
 
 
-def run(raw, dyr, out, fault_bus, t_fault, t_clear):
+def run(raw, dyr, out, fault_bus, t_fault, t_clear, more=False):
     ss = andes.load(
         str(raw), addfile=str(dyr), setup=False, no_output=True, default_config=True,
         config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0", "PQ.q2z=1",
                        "PFlow.tol=1e-10", "TDS.method=trapezoid", f"TDS.tstep={TSTEP}", "TDS.fixt=1",
                        "TDS.shrinkt=0", "TDS.tol=1e-8", "TDS.honest=1", "TDS.criteria=0"])
     ss.add("Fault", {"bus": fault_bus, "tf": t_fault, "tc": t_clear, "rf": 0.0, "xf": 1e-4})
+    if more:
+        # Reclose the file's tripped branch 8-9 at 4.0 s (a Toggle flips
+        # it back), and trip the generator at bus 4 at 6.0 s.
+        ss.add("Toggle", {"model": "Line", "dev": "Line_8", "t": 4.0})
+        ss.add("Toggle", {"model": "GENROU", "dev": GEN_AT_BUS_4, "t": 6.0})
     ss.setup()
     k = list(ss.Line.idx.v).index("Line_8")
     assert (ss.Line.bus1.v[k], ss.Line.bus2.v[k]) == (8, 9), "the file's Toggle is branch 8-9 circuit 1"
@@ -86,7 +97,10 @@ def run(raw, dyr, out, fault_bus, t_fault, t_clear):
 
 if __name__ == "__main__":
     import sys
-    if sys.argv[1:] == ["noexc"]:
+    if sys.argv[1:] == ["events"]:
+        run(CASES / "kundur/kundur.raw", DATA / "kundur_no_exciters.dyr", DATA / "andes_kundur_events.csv", 7, 1.0, 1.1,
+            more=True)
+    elif sys.argv[1:] == ["noexc"]:
         run(CASES / "kundur/kundur.raw", DATA / "kundur_no_exciters.dyr", DATA / "andes_kundur_no_exciters.csv", 7, 1.0, 1.1)
     else:
         run(CASES / "kundur/kundur.raw", CASES / "kundur/kundur_full.dyr", DATA / "andes_kundur.csv", 7, 1.0, 1.1)

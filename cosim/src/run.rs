@@ -42,7 +42,7 @@ pub struct RunArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// A study event, T:KIND:ARGS, added to the scenario's [[event]] list
-    /// (repeatable; kinds as `cosim simulate --event`: fault, clear, trip,
+    /// (repeatable; kinds as `cosim simulate --event`: fault, clear, trip, trip-gen,
     /// close, load, shunt). Kept in the resolved scenario.toml.
     #[arg(long = "event", value_name = "T:KIND:ARGS")]
     pub events: Vec<String>,

@@ -54,6 +54,9 @@ pub struct RunResult {
     pub diverged: Option<(u64, String)>,
     /// The tick at which Ctrl-C stopped the run (it ended there).
     pub interrupted_at: Option<u64>,
+    /// For each generator, the tick of its trip (None: in service to the
+    /// end); a tripped machine leaves the stability verdict from then on.
+    pub tripped_at: Vec<Option<u64>>,
     /// Each generator's storage power limit, pu on the system base (a
     /// command beyond it is applied at the limit).
     pub ess_capacity_pu: Vec<f64>,
@@ -842,6 +845,7 @@ impl RunResult {
             latency: Default::default(),
             diverged: None,
             interrupted_at: None,
+            tripped_at: plant_sim::events::generator_trips(&setup.case, &setup.events),
             ess_capacity_pu: plant.ess_capacity_pu().to_vec(),
         }
     }
@@ -934,10 +938,16 @@ pub fn stability(r: &RunResult, h_s: &[f64], omega_band_pu: f64, max_angle_diffe
     let m = r.gen_names.len();
     let n = r.t_s.len();
     let t0 = r.fault_tick.map(|k| k as f64 * r.tick_s).unwrap_or(0.0);
+    // A generator counts while in service: a tripped one (held states)
+    // leaves the angle spread, the centre of inertia and the settling
+    // verdicts from its trip on (its settle times are None).
+    let on = |g: usize, k: usize| r.tripped_at.get(g).copied().flatten().is_none_or(|t| (k as u64) < t);
+    let row_tick = |k: usize| (r.t_s[k] / r.tick_s).round() as usize;
+    let kept: Vec<usize> = (0..m).filter(|&g| r.tripped_at.get(g).copied().flatten().is_none()).collect();
     let mut lost = None;
     for k in 0..n {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for g in 0..m {
+        for g in (0..m).filter(|&g| on(g, row_tick(k))) {
             lo = lo.min(r.delta_rad[g][k]);
             hi = hi.max(r.delta_rad[g][k]);
         }
@@ -946,16 +956,23 @@ pub fn stability(r: &RunResult, h_s: &[f64], omega_band_pu: f64, max_angle_diffe
             break;
         }
     }
-    let h_total: f64 = h_s.iter().sum();
-    let coi: Vec<f64> = (0..n).map(|k| (0..m).map(|g| h_s[g] * r.omega_pu[g][k]).sum::<f64>() / h_total).collect();
-    let settle_s: Vec<Option<f64>> =
-        (0..m).map(|g| settle_time(&r.t_s, |k| r.omega_pu[g][k] - 1.0, omega_band_pu, t0)).collect();
-    let sync_s: Vec<Option<f64>> =
-        (0..m).map(|g| settle_time(&r.t_s, |k| r.omega_pu[g][k] - coi[k], omega_band_pu, t0)).collect();
-    let mean = |v: &[Option<f64>]| v.iter().map(|s| s.unwrap()).sum::<f64>() / m as f64;
+    let coi: Vec<f64> = (0..n)
+        .map(|k| {
+            let gs = (0..m).filter(|&g| on(g, row_tick(k)));
+            let h: f64 = gs.clone().map(|g| h_s[g]).sum();
+            gs.map(|g| h_s[g] * r.omega_pu[g][k]).sum::<f64>() / h
+        })
+        .collect();
+    let settle_s: Vec<Option<f64>> = (0..m)
+        .map(|g| kept.contains(&g).then(|| settle_time(&r.t_s, |k| r.omega_pu[g][k] - 1.0, omega_band_pu, t0)).flatten())
+        .collect();
+    let sync_s: Vec<Option<f64>> = (0..m)
+        .map(|g| kept.contains(&g).then(|| settle_time(&r.t_s, |k| r.omega_pu[g][k] - coi[k], omega_band_pu, t0)).flatten())
+        .collect();
+    let mean = |v: &[Option<f64>]| kept.iter().map(|&g| v[g].unwrap()).sum::<f64>() / kept.len() as f64;
     let ran_to_end = r.diverged.is_none();
-    let stable = ran_to_end && lost.is_none() && settle_s.iter().all(|s| s.is_some());
-    let synchronized = ran_to_end && lost.is_none() && sync_s.iter().all(|s| s.is_some());
+    let stable = ran_to_end && lost.is_none() && kept.iter().all(|&g| settle_s[g].is_some());
+    let synchronized = ran_to_end && lost.is_none() && kept.iter().all(|&g| sync_s[g].is_some());
     Stability {
         stable,
         synchronized,

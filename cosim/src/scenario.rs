@@ -41,9 +41,10 @@ pub struct Scenario {
     pub events: Vec<StudyEvent>,
 }
 
-/// One `[[event]]`: `at_s` and `kind` (fault, clear, trip, close, load,
-/// shunt) with the fields its kind needs: `bus` (fault, clear, load,
-/// shunt), `branch` = "FROM-TO" or "FROM-TO:CKT" (trip, close), `r_pu` and
+/// One `[[event]]`: `at_s` and `kind` (fault, clear, trip, close,
+/// trip-gen, load, shunt) with the fields its kind needs: `bus` (fault,
+/// clear, load, shunt), `branch` = "FROM-TO" or "FROM-TO:CKT" (trip,
+/// close), `generator` = "G5" (trip-gen), `r_pu` and
 /// `x_pu` (fault; default 0 + j1e-4), `factor` (load: times its power-flow
 /// load), `mvar` (shunt; positive capacitive). The same events as
 /// `--event T:KIND:ARGS`.
@@ -64,6 +65,9 @@ pub struct StudyEvent {
     pub factor: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mvar: Option<f64>,
+    /// The generator of a `trip-gen` event, "G1".."Gn".
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub generator: String,
 }
 
 fn is_zero(b: &u32) -> bool {
@@ -87,6 +91,7 @@ impl StudyEvent {
             "trip" | "close" => self.branch.clone(),
             "load" => format!("{}:{}", self.bus, self.factor.map(|f| f.to_string()).unwrap_or_default()),
             "shunt" => format!("{}:{}", self.bus, self.mvar.map(|f| f.to_string()).unwrap_or_default()),
+            "trip-gen" => self.generator.clone(),
             _ => String::new(),
         };
         format!("{}:{}:{args}", self.at_s, self.kind)
@@ -114,6 +119,7 @@ impl StudyEvent {
             },
             K::LoadStep { bus, factor } => StudyEvent { kind: "load".into(), bus, factor: Some(factor), ..e },
             K::ShuntStep { bus, mvar } => StudyEvent { kind: "shunt".into(), bus, mvar: Some(mvar), ..e },
+            K::TripGenerator { name } => StudyEvent { kind: "trip-gen".into(), generator: name, ..e },
         })
     }
 }
@@ -495,6 +501,8 @@ impl Scenario {
         {
             text = text.replacen(default, "", 1);
         }
+        // Each event's generator field (added with trip-gen), when unused.
+        text = text.replace(", generator: \"\"", "");
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         for b in text.bytes() {
             h ^= b as u64;

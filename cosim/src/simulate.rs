@@ -73,6 +73,7 @@ pub struct SimulateArgs {
     /// A study event, T:KIND:ARGS (repeatable, any number): T:fault:BUS[:R:X]
     /// (three-phase fault, R + jX pu, default 0 + j1e-4), T:clear:BUS,
     /// T:trip:FROM-TO[:CKT], T:close:FROM-TO[:CKT] (reclosing),
+    /// T:trip-gen:Gi (the machine is disconnected, its states held),
     /// T:load:BUS:FACTOR (the load becomes FACTOR x its power-flow load),
     /// T:shunt:BUS:MVAR (positive: capacitive); T in s, on a tick. Added to
     /// the fault options' events (--no-fault for none of them).
@@ -341,8 +342,13 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
             break;
         }
         plant.measure_into(&mut meas);
-        let (lo, hi) =
-            meas.delta_rad.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &d| (a.min(d), b.max(d)));
+        // Generators in service only: a tripped one's angle is held.
+        let (lo, hi) = meas
+            .delta_rad
+            .iter()
+            .zip(plant.generators_in_service())
+            .filter(|(_, on)| **on)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (&d, _)| (a.min(d), b.max(d)));
         max_angle_difference_rad = max_angle_difference_rad.max(hi - lo);
         if lost_synchronism_at_s.is_none() && hi - lo > std::f64::consts::PI {
             lost_synchronism_at_s = Some(meas.t_s);

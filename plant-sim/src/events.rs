@@ -24,6 +24,10 @@ pub enum EventKind {
     /// Switch a shunt of `mvar` at 1 pu (positive: capacitive) onto a bus;
     /// a negative one takes as much off (or adds a reactor).
     ShuntStep { bus: u32, mvar: f64 },
+    /// Disconnect a generator (by name, G1..Gn): it no longer injects or
+    /// loads the network, and its states (and its controls') hold where
+    /// they were, as ANDES does for a machine with u = 0.
+    TripGenerator { name: String },
 }
 
 impl std::fmt::Display for EventKind {
@@ -42,6 +46,7 @@ impl std::fmt::Display for EventKind {
             }
             EventKind::LoadStep { bus, factor } => write!(f, "load at bus {bus} to {factor} x its power-flow load"),
             EventKind::ShuntStep { bus, mvar } => write!(f, "switch {mvar} Mvar of shunt at bus {bus}"),
+            EventKind::TripGenerator { name } => write!(f, "trip generator {name}"),
         }
     }
 }
@@ -143,11 +148,12 @@ impl FaultSpec {
 /// One study event on the command line, `T:KIND:ARGS` (`cosim simulate
 /// --event`): `T:fault:BUS[:R:X]` (a three-phase fault, R + jX pu, by
 /// default 0 + j1e-4), `T:clear:BUS`, `T:trip:FROM-TO[:CKT]`,
-/// `T:close:FROM-TO[:CKT]`; T in seconds.
+/// `T:close:FROM-TO[:CKT]`, `T:trip-gen:Gi`, `T:load:BUS:FACTOR`,
+/// `T:shunt:BUS:MVAR`; T in seconds.
 pub fn parse_event(spec: &str) -> std::result::Result<(f64, EventKind), String> {
     let bad = |why: &str| {
         format!(
-            "--event '{spec}': {why} (use T:fault:BUS[:R:X], T:clear:BUS, T:trip:FROM-TO[:CKT], T:close:FROM-TO[:CKT], T:load:BUS:FACTOR or T:shunt:BUS:MVAR)"
+            "--event '{spec}': {why} (use T:fault:BUS[:R:X], T:clear:BUS, T:trip:FROM-TO[:CKT], T:close:FROM-TO[:CKT], T:trip-gen:Gi, T:load:BUS:FACTOR or T:shunt:BUS:MVAR)"
         )
     };
     let parts: Vec<&str> = spec.split(':').map(str::trim).collect();
@@ -199,6 +205,10 @@ pub fn parse_event(spec: &str) -> std::result::Result<(f64, EventKind), String> 
             EventKind::ShuntStep { bus: bus(b)?, mvar }
         }
         ("shunt", _) => return Err(bad("a shunt switching is BUS:MVAR")),
+        ("trip-gen", [g]) if g.len() > 1 && g.starts_with('G') && g[1..].parse::<u32>().is_ok_and(|n| n > 0) => {
+            EventKind::TripGenerator { name: g.to_string() }
+        }
+        ("trip-gen", _) => return Err(bad("a generator trip is Gi (G1, G2, ..., as in trajectory.csv)")),
         (k, _) => return Err(bad(&format!("'{k}' is not an event kind this plant models"))),
     };
     Ok((t, kind))
@@ -223,6 +233,7 @@ pub fn schedule(case: &Case, given: &[(f64, EventKind)], tick_s: f64, t_end_s: f
     ev.sort_by_key(|e| e.tick);
     let mut faulted: Vec<u32> = Vec::new();
     let mut open: Vec<usize> = Vec::new();
+    let mut tripped: Vec<usize> = Vec::new();
     let known = |b: &u32| case.bus.iter().any(|x| x.id == *b);
     for e in &ev {
         // The tick's time, rounded to the nanosecond for the message.
@@ -266,6 +277,18 @@ pub fn schedule(case: &Case, given: &[(f64, EventKind)], tick_s: f64, t_end_s: f
                     return Err(err(format!("{mvar} Mvar must be finite and at most 1e6 in size")));
                 }
             }
+            EventKind::TripGenerator { name } => {
+                let g = case.generator.iter().position(|g| g.name == *name).ok_or_else(|| {
+                    err(format!("the case has no generator {name} (it has G1..G{})", case.generator.len()))
+                })?;
+                if tripped.contains(&g) {
+                    return Err(err(format!("{name} is tripped already")));
+                }
+                tripped.push(g);
+                if tripped.len() == case.generator.len() {
+                    return Err(err("it would trip the last generator in service".into()));
+                }
+            }
             EventKind::TripBranch { from, to, ckt } | EventKind::CloseBranch { from, to, ckt } => {
                 let k = case.find_branch(*from, *to, ckt.as_deref()).map_err(err)?;
                 let close = matches!(e.kind, EventKind::CloseBranch { .. });
@@ -281,4 +304,18 @@ pub fn schedule(case: &Case, given: &[(f64, EventKind)], tick_s: f64, t_end_s: f
         }
     }
     Ok(ev)
+}
+
+/// For each generator of `case`, the tick from which `events` have it
+/// tripped (None: in service to the end).
+pub fn generator_trips(case: &Case, events: &[Event]) -> Vec<Option<u64>> {
+    let mut out = vec![None; case.generator.len()];
+    for e in events {
+        if let EventKind::TripGenerator { name } = &e.kind
+            && let Some(g) = case.generator.iter().position(|g| g.name == *name)
+        {
+            out[g].get_or_insert(e.tick);
+        }
+    }
+    out
 }

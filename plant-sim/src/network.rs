@@ -34,8 +34,11 @@ pub struct Topology {
 pub struct NetworkModel {
     /// Constant-impedance load admittance per bus (from the power flow).
     pub y_load_pu: Vec<C64>,
-    /// Norton admittance of each machine, 1/(ra + j x'd), system base.
+    /// Norton admittance of each machine, 1/(ra + j x'd), system base; 0
+    /// for a tripped machine (it neither injects nor loads the network).
     pub y_gen_pu: Vec<C64>,
+    /// The same with every machine in service.
+    pub y_gen_in_service_pu: Vec<C64>,
     /// Bus index of each machine's terminal.
     pub gen_bus: Vec<usize>,
     /// Ordering and fill of the bus matrix with every branch in service
@@ -56,7 +59,7 @@ impl NetworkModel {
         let idx = case.bus_index();
         let edges = case.branch.iter().map(|b| (idx[&b.from], idx[&b.to]));
         let symbolic = Symbolic::new(case.bus.len(), edges);
-        NetworkModel { y_load_pu, y_gen_pu, gen_bus, symbolic }
+        NetworkModel { y_load_pu, y_gen_in_service_pu: y_gen_pu.clone(), y_gen_pu, gen_bus, symbolic }
     }
 
     /// Factor the network of `topo`, and Kron-reduce it onto the machine

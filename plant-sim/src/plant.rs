@@ -270,6 +270,8 @@ pub struct Plant {
     /// and switched shunts, both in the topology's `added`.
     load_steps: Vec<(usize, C64)>,
     shunt_steps: Vec<(usize, C64)>,
+    /// Generators in service (false once tripped: states held).
+    gen_in_service: Vec<bool>,
     reduced: Reduced,
     /// Currents from the dense reduced matrix (else by sparse solves).
     use_reduced: bool,
@@ -496,6 +498,7 @@ impl Plant {
             topo,
             load_steps: Vec::new(),
             shunt_steps: Vec::new(),
+            gen_in_service: vec![true; m],
             reduced,
             events,
             next_event: 0,
@@ -650,6 +653,8 @@ impl Plant {
         self.topo = Topology { in_service: vec![true; self.case.branch.len()], faults: Vec::new(), added: Vec::new() };
         self.load_steps.clear();
         self.shunt_steps.clear();
+        self.gen_in_service.iter_mut().for_each(|s| *s = true);
+        self.net.y_gen_pu.clone_from(&self.net.y_gen_in_service_pu);
         for kind in events {
             let ev = Event { tick: self.tick, kind: kind.clone() };
             check_event(&self.case, &ev)?;
@@ -745,7 +750,8 @@ impl Plant {
                 });
             }
             let c = self.capacity_pu[g];
-            self.u_applied_pu[g] = u.clamp(-c, c);
+            // A tripped generator's storage is tripped with it.
+            self.u_applied_pu[g] = if self.gen_in_service[g] { u.clamp(-c, c) } else { 0.0 };
         }
         let h = self.config.tick_s / self.config.substeps as f64;
         let u = std::mem::take(&mut self.u_applied_pu);
@@ -859,7 +865,36 @@ impl Plant {
                 }
             }
         }
+        for g in 0..self.machines.len() {
+            if !self.gen_in_service[g] {
+                self.hold_states(g, dx);
+            }
+        }
         self.alg = alg;
+    }
+
+    /// A tripped machine's states, and its controls', hold where they were.
+    fn hold_states(&self, g: usize, dx: &mut [f64]) {
+        dx[NS * g..NS * g + NS].iter_mut().for_each(|d| *d = 0.0);
+        let mut zero = |at: usize, n: usize| dx[at..at + n].iter_mut().for_each(|d| *d = 0.0);
+        if let Some(k) = &self.machines[g].genrou {
+            zero(k.at, 2);
+        }
+        let c = &self.ctl[g];
+        if let Some((e, at, _, _)) = &c.exciter {
+            zero(*at, e.n_states());
+        }
+        if let Some((gov, at, _)) = &c.governor {
+            zero(*at, gov.n_states());
+        }
+        if let Some((p, at)) = &c.stabilizer {
+            zero(*at, p.n_states());
+        }
+    }
+
+    /// Whether each generator is in service (false from its trip on).
+    pub fn generators_in_service(&self) -> &[bool] {
+        &self.gen_in_service
     }
 
     /// Machine currents for the state `x` on the current reduced network.
@@ -1072,6 +1107,19 @@ impl Plant {
                 self.shunt_steps.push((b, C64::new(0.0, *mvar / self.case.base_mva)));
                 self.topo.added = self.load_steps.iter().chain(&self.shunt_steps).copied().collect();
             }
+            EventKind::TripGenerator { name } => {
+                let g = self
+                    .case
+                    .generator
+                    .iter()
+                    .position(|g| g.name == *name)
+                    .ok_or_else(|| err(format!("the case has no generator {name}")))?;
+                if !self.gen_in_service[g] {
+                    return Err(err(format!("{name} is tripped already")));
+                }
+                self.gen_in_service[g] = false;
+                self.net.y_gen_pu[g] = C64::new(0.0, 0.0);
+            }
         }
         Ok(())
     }
@@ -1110,6 +1158,11 @@ fn check_event(case: &Case, ev: &Event) -> Result<()> {
             }
             if !mvar.is_finite() {
                 return Err(err(format!("{mvar} Mvar is not finite")));
+            }
+        }
+        EventKind::TripGenerator { name } => {
+            if !case.generator.iter().any(|g| g.name == *name) {
+                return Err(err(format!("the case has no generator {name}")));
             }
         }
         EventKind::TripBranch { from, to, ckt } | EventKind::CloseBranch { from, to, ckt } => {

@@ -440,6 +440,15 @@ fn genrou_with_static_exciters_ieeeg1_and_hygov_matches_andes() {
 /// event), 10 s, against ANDES 2.0.0 (reference/andes_public.py,
 /// trapezoid at 0.25 ms): the worst angle-difference and speed errors.
 fn kundur_against_andes(dyr: &str, csv: &str, counts: (usize, usize, usize)) -> (Worst, Worst) {
+    kundur_with_events_against_andes(dyr, csv, counts, vec![])
+}
+
+fn kundur_with_events_against_andes(
+    dyr: &str,
+    csv: &str,
+    counts: (usize, usize, usize),
+    more: Vec<plant_sim::events::Event>,
+) -> (Worst, Worst) {
     use plant_sim::controls::Preset;
     use plant_sim::events::{Event, EventKind};
     let (case, warnings) = read_case(include_str!("data/kundur.raw"), "kundur.raw", dyr, "kundur.dyr").unwrap();
@@ -450,6 +459,7 @@ fn kundur_against_andes(dyr: &str, csv: &str, counts: (usize, usize, usize)) -> 
         Event { tick: 1100, kind: EventKind::ClearFault { bus: 7 } },
         Event { tick: 2000, kind: EventKind::TripBranch { from: 8, to: 9, ckt: Some("1".into()) } },
     ];
+    let events: Vec<Event> = events.into_iter().chain(more).collect();
     let controls = Preset::Dyr.controls_checked(&case).unwrap();
     assert_eq!((controls.exciters.len(), controls.governors.len(), controls.stabilizers.len()), counts);
     let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, substeps: 1, controls, ..Default::default() };
@@ -481,4 +491,31 @@ fn public_kundur_case_matches_andes() {
     assert!(w.0 < 1e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
     let (d, w) = kundur_against_andes(include_str!("data/kundur_full.dyr"), "andes_kundur.csv", (4, 4, 0));
     assert!(d.0 < 5e-2 && w.0 < 1.2e-3, "EXDC2's difference of definitions grew: {d:?}, {w:?}");
+}
+
+/// A reclosing and a generator trip against ANDES 2.0.0 on its Kundur case
+/// (no exciters, as above): the file's branch 8-9 trip at 2.0 s reclosed at
+/// 4.0 s, and the generator at bus 4 (G4) tripped at 6.0 s (ANDES: Toggle
+/// records; its GENROU with u = 0 holds its states and injects nothing, as
+/// here). Measured: 6.7e-5 rad and 1.4e-7 pu. The speeds' bound is the
+/// one above; the angles' is wider because the angle difference to the
+/// held G4 grows with the system's own speed (1.014 pu at 10 s, 5 rad/s),
+/// so the speed's step error integrates into it: 1.4e-7 pu x 377 rad/s x
+/// 4 s ~ 2e-4 rad. Both are far inside the 5e-3 rad / 1e-4 pu asked of
+/// public cases.
+#[test]
+fn reclosing_and_generator_trip_match_andes() {
+    use plant_sim::events::{Event, EventKind};
+    let more = vec![
+        Event { tick: 4000, kind: EventKind::CloseBranch { from: 8, to: 9, ckt: Some("1".into()) } },
+        Event { tick: 6000, kind: EventKind::TripGenerator { name: "G4".into() } },
+    ];
+    let (d, w) = kundur_with_events_against_andes(
+        include_str!("data/kundur_no_exciters.dyr"),
+        "andes_kundur_events.csv",
+        (0, 4, 0),
+        more,
+    );
+    assert!(d.0 < 2e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 1e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }

@@ -764,7 +764,7 @@ fn bad_external_frames_are_refused_by_name() {
 #[test]
 fn study_events_run_alike_in_one_process_and_across_processes() {
     let dir = scratch("mp-events");
-    let body = "t_end_s = 2.0\n\n[[event]]\nat_s = 1.2\nkind = \"close\"\nbranch = \"17-18\"\n\n[[event]]\nat_s = 1.5\nkind = \"load\"\nbus = 16\nfactor = 0.9\n";
+    let body = "t_end_s = 2.0\n\n[[event]]\nat_s = 1.2\nkind = \"close\"\nbranch = \"17-18\"\n\n[[event]]\nat_s = 1.5\nkind = \"load\"\nbus = 16\nfactor = 0.9\n\n[[event]]\nat_s = 1.7\nkind = \"trip-gen\"\ngenerator = \"G7\"\n";
     let sc = write_scenario(&dir, "events", body);
     let (a, b) = (dir.join("in"), dir.join("mp"));
     run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
@@ -774,6 +774,7 @@ fn study_events_run_alike_in_one_process_and_across_processes() {
     run_ok(
         cosim()
             .args(["run", "--in-process", "--t-end", "2", "--event", "1.2:close:17-18", "--event", "1.5:load:16:0.9"])
+            .args(["--event", "1.7:trip-gen:G7"])
             .arg("--out")
             .arg(&c),
     );
@@ -794,6 +795,7 @@ fn study_events_run_alike_in_one_process_and_across_processes() {
         ("[[event]]\nat_s = 0.7\nkind = \"trip\"\nbranch = \"17-18\"\n", "open already"),
         ("[[event]]\nat_s = 1.0\nkind = \"fault\"\nbus = 999\n", "bus 999"),
         ("[[event]]\nat_s = 1.0\nkind = \"trip\"\nbranch = \"1-2\"\nfactr = 2\n", "factr"),
+        ("[[event]]\nat_s = 1.0\nkind = \"trip-gen\"\ngenerator = \"G12\"\n", "no generator G12"),
     ] {
         let p = write_scenario(&dir, "bad", &format!("t_end_s = 2.0\n{bad}"));
         let out = dir.join("bad-out");

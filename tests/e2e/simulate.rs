@@ -489,12 +489,31 @@ fn event_lists_on_the_command_line() {
     }
     assert!(col(&stepped, "omega_pu_G1", 2000) < 1.0 - 1e-4, "the load step did not slow the machines");
     assert!(col(&switched, "v_pu_B16", 1000) > col(&calm, "v_pu_B16", 1000) + 0.01, "the capacitor did not raise V16");
+    // A generator trip: from its tick G5's electrical power is 0 and its
+    // angle and speed hold; the rest of the system slows (508 MW lost, no
+    // governors) and the verdict leaves G5 out (no false loss of synchronism
+    // from its held angle).
+    let tripped = sim("trip-gen", &[&v[..], &["--event", "1.0:trip-gen:G5"]].concat());
+    assert!(calm.lines().take(1000).eq(tripped.lines().take(1000)), "a tick before the trip changed");
+    assert!(col(&calm, "pe_pu_G5", 999) > 5.0);
+    for row in [1000, 1500, 2000] {
+        assert_eq!(col(&tripped, "pe_pu_G5", row), 0.0, "row {row}");
+        assert_eq!(col(&tripped, "delta_rad_G5", row), col(&tripped, "delta_rad_G5", 1000));
+        assert_eq!(col(&tripped, "omega_pu_G5", row), col(&tripped, "omega_pu_G5", 1000));
+        assert_eq!(col(&tripped, "u_pu_G5", row), 0.0);
+    }
+    assert!(col(&tripped, "omega_pu_G1", 2000) < 1.0 - 1e-4, "losing G5 did not slow the others");
+    let s = crate::common::summary(&dir.join("trip-gen"));
+    assert_eq!(s["settings"]["events"][0]["event"], "trip generator G5", "{s}");
+    assert!(s["lost_synchronism_at_s"].is_null(), "{s}");
     for (args, want) in [
         (vec!["--no-fault", "--event", "1:load:2:0.5"], "bus 2 has no load"),
         (vec!["--fault-case", "1", "--event", "0.7:trip:17-18"], "is open already"),
         (vec!["--event", "5:trip:1-2"], "outside the run"),
         (vec!["--no-fault", "--event", "1:fault:999"], "bus 999 is not in the case"),
-        (vec!["--event", "1:trip-gen:G5"], "not an event kind"),
+        (vec!["--event", "1:trip-gen:G11"], "no generator G11"),
+        (vec!["--event", "1:trip-gen:G5", "--event", "1.5:trip-gen:G5"], "G5 is tripped already"),
+        (vec!["--event", "1:trip-gen:5"], "a generator trip is Gi"),
         (vec!["--event", "1:load:16:-1"], "FACTOR"),
         (vec!["--event", "1:clear:16"], "no fault at bus 16"),
     ] {
