@@ -7,6 +7,13 @@
 //! Vt0, Pm0), so a flat run stays flat: its reference (Vref, Pref) is
 //! whatever makes every derivative zero there.
 
+mod ieeet2;
+mod ieesgo;
+mod stab2a;
+pub use ieeet2::Ieeet2;
+pub use ieesgo::Ieesgo;
+pub use stab2a::Stab2a;
+
 /// Which generator (index into `case.generator`) a control belongs to.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Controls {
@@ -38,6 +45,7 @@ pub enum Exciter {
     Exst1(Exst1),
     Esst1a(Esst1a),
     Esst3a(Esst3a),
+    Ieeet2(Ieeet2),
 }
 
 /// What an exciter sees of its machine at one evaluation: the terminal
@@ -542,6 +550,7 @@ impl Esdc1a {
 pub enum Stabilizer {
     Ieeest(Ieeest),
     St2cut(St2cut),
+    Stab2a(Stab2a),
 }
 
 /// PSS/E ST2CUT, dual-input stabilizer: two inputs by MODE (0 none, 1 speed
@@ -602,6 +611,7 @@ pub enum Governor {
     Gast(Gast),
     Ieeeg1(Ieeeg1),
     Hygov(Hygov),
+    Ieesgo(Ieesgo),
 }
 
 /// PSS/E IEEEG1, IEEE type 1 speed-governing model (steam): the speed
@@ -1163,6 +1173,7 @@ impl Exciter {
             Exciter::Exst1(_) => "EXST1",
             Exciter::Esst1a(_) => "ESST1A",
             Exciter::Esst3a(_) => "ESST3A",
+            Exciter::Ieeet2(_) => "IEEET2",
         }
     }
     pub fn n_states(&self) -> usize {
@@ -1174,6 +1185,7 @@ impl Exciter {
             Exciter::Exst1(_) => Exst1::STATES,
             Exciter::Esst1a(_) => Esst1a::STATES,
             Exciter::Esst3a(_) => Esst3a::STATES,
+            Exciter::Ieeet2(_) => Ieeet2::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
@@ -1185,6 +1197,7 @@ impl Exciter {
             Exciter::Exst1(p) => p.validate(),
             Exciter::Esst1a(p) => p.validate(),
             Exciter::Esst3a(p) => p.validate(),
+            Exciter::Ieeet2(p) => p.validate(),
         }
     }
     /// Whether its output depends on the machine's field current.
@@ -1214,6 +1227,7 @@ impl Exciter {
             Exciter::Exst1(p) => p.init(efd0, t).map(|(s, vref)| (s.to_vec(), vref - vs0)),
             Exciter::Esst1a(p) => p.init(efd0, t, vs0).map(|(s, vref)| (s.to_vec(), vref)),
             Exciter::Esst3a(p) => p.init(efd0, t).map(|(s, vref)| (s.to_vec(), vref - vs0)),
+            Exciter::Ieeet2(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
         }
     }
     /// Field voltage from the states (and, for an algebraic output stage,
@@ -1225,7 +1239,9 @@ impl Exciter {
     /// The same at terminal `t`.
     pub fn efd_at(&self, s: &[f64], vref: f64, t: &Terminal, vs: f64) -> f64 {
         match self {
-            Exciter::Ieeet1(_) | Exciter::Esdc1a(_) | Exciter::Exdc2(_) | Exciter::Ieeex1(_) => Ieeet1::efd(s),
+            Exciter::Ieeet1(_) | Exciter::Esdc1a(_) | Exciter::Exdc2(_) | Exciter::Ieeex1(_) | Exciter::Ieeet2(_) => {
+                Ieeet1::efd(s)
+            }
             Exciter::Sexs(p) => p.efd(s, vref, t.vt, vs),
             Exciter::Scrx(p) => p.efd(s, vref, t.vt, vs, t.xad_ifd),
             Exciter::Exst1(p) => p.efd(s, t),
@@ -1238,6 +1254,7 @@ impl Exciter {
         match self {
             Exciter::Ieeet1(p) => p.saturation(),
             Exciter::Esdc1a(p) | Exciter::Exdc2(p) | Exciter::Ieeex1(p) => p.dc.saturation(),
+            Exciter::Ieeet2(p) => p.saturation(),
             _ => Saturation::default(),
         }
     }
@@ -1259,6 +1276,7 @@ impl Exciter {
             Exciter::Exst1(p) => p.derivatives(s, vref, t, vs, d),
             Exciter::Esst1a(p) => p.derivatives(s, vref, t, vs, d),
             Exciter::Esst3a(p) => p.derivatives(s, vref, t, vs, d),
+            Exciter::Ieeet2(p) => p.derivatives_with(sat, s, vref, vt, vs, d),
         }
     }
 }
@@ -1268,6 +1286,7 @@ impl Stabilizer {
         match self {
             Stabilizer::Ieeest(_) => "IEEEST",
             Stabilizer::St2cut(_) => "ST2CUT",
+            Stabilizer::Stab2a(_) => "STAB2A",
         }
     }
     /// Its own states and, after them, the filters of inputs 2 and 6.
@@ -1279,6 +1298,7 @@ impl Stabilizer {
         match self {
             Stabilizer::Ieeest(_) => Ieeest::STATES,
             Stabilizer::St2cut(_) => St2cut::STATES,
+            Stabilizer::Stab2a(_) => Stab2a::STATES,
         }
     }
     /// Its input codes (IEEEST's one, ST2CUT's two).
@@ -1286,12 +1306,14 @@ impl Stabilizer {
         match self {
             Stabilizer::Ieeest(p) => std::slice::from_ref(&p.mode),
             Stabilizer::St2cut(p) => &p.modes,
+            Stabilizer::Stab2a(_) => &[Stab2a::MODE],
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
         match self {
             Stabilizer::Ieeest(p) => p.validate(),
             Stabilizer::St2cut(p) => p.validate(),
+            Stabilizer::Stab2a(p) => p.validate(),
         }
     }
 }
@@ -1572,6 +1594,7 @@ impl Governor {
             Governor::Gast(_) => "GAST",
             Governor::Ieeeg1(_) => "IEEEG1",
             Governor::Hygov(_) => "HYGOV",
+            Governor::Ieesgo(_) => "IEESGO",
         }
     }
     pub fn n_states(&self) -> usize {
@@ -1580,6 +1603,7 @@ impl Governor {
             Governor::Gast(_) => Gast::STATES,
             Governor::Ieeeg1(_) => Ieeeg1::STATES,
             Governor::Hygov(_) => Hygov::STATES,
+            Governor::Ieesgo(_) => Ieesgo::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
@@ -1588,6 +1612,7 @@ impl Governor {
             Governor::Gast(p) => p.validate(),
             Governor::Ieeeg1(p) => p.validate(),
             Governor::Hygov(p) => p.validate(),
+            Governor::Ieesgo(p) => p.validate(),
         }
     }
     /// Its states and Pref (machine base) for Pm0 (machine base).
@@ -1597,15 +1622,17 @@ impl Governor {
             Governor::Gast(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
             Governor::Ieeeg1(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
             Governor::Hygov(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
+            Governor::Ieesgo(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
         }
     }
-    /// Mechanical power, machine base.
-    pub fn pm(&self, s: &[f64], domega_pu: f64) -> f64 {
+    /// Mechanical power, machine base (`pref` as [`Governor::init`] gave it).
+    pub fn pm(&self, s: &[f64], pref: f64, domega_pu: f64) -> f64 {
         match self {
             Governor::Tgov1(p) => p.pm(s, domega_pu),
             Governor::Gast(p) => p.pm(s, domega_pu),
             Governor::Ieeeg1(p) => p.pm(s, domega_pu),
             Governor::Hygov(p) => p.pm(s, domega_pu),
+            Governor::Ieesgo(p) => p.pm(s, pref, domega_pu),
         }
     }
     pub fn derivatives(&self, s: &[f64], pref: f64, domega_pu: f64, d: &mut [f64]) {
@@ -1614,6 +1641,7 @@ impl Governor {
             Governor::Gast(p) => p.derivatives(s, pref, domega_pu, d),
             Governor::Ieeeg1(p) => p.derivatives(s, pref, domega_pu, d),
             Governor::Hygov(p) => p.derivatives(s, pref, domega_pu, d),
+            Governor::Ieesgo(p) => p.derivatives(s, pref, domega_pu, d),
         }
     }
 }

@@ -4,7 +4,7 @@
 //! its measurements are taken (see docs/models.md, "step protocol").
 
 use crate::case::{Case, MachinePu};
-use crate::controls::{self, Controls, Exciter, Governor, Ieeest, Saturation, St2cut, Stabilizer, Terminal};
+use crate::controls::{self, Controls, Exciter, Governor, Ieeest, Saturation, St2cut, Stab2a, Stabilizer, Terminal};
 use crate::error::{PlantError, Result};
 use crate::events::{Event, EventKind};
 use crate::network::{NetworkModel, Reduced, Topology};
@@ -1313,7 +1313,7 @@ fn control_outputs(
             if let Some(d) = &mut dx {
                 gov.derivatives(xs, *pref, dw, &mut d[*at..*at + n]);
             }
-            gov.pm(xs, dw) * c.to_system
+            gov.pm(xs, *pref, dw) * c.to_system
         }
     };
     if c.exciter.is_none() && c.stabilizer.is_none() {
@@ -1351,6 +1351,14 @@ fn control_outputs(
             match dx.as_deref_mut() {
                 Some(d) => p.eval(xs, [s0, s1], vt, Some(&mut d[*at..*at + St2cut::STATES])),
                 None => p.eval(xs, [s0, s1], vt, None),
+            }
+        }
+        Some((Stabilizer::Stab2a(p), at)) => {
+            let sig = stabilizer_input(Stab2a::MODE, dw, alg.pe[g], pm, vt, c.to_system);
+            let xs = &x[*at..*at + Stab2a::STATES];
+            match dx.as_deref_mut() {
+                Some(d) => p.eval(xs, sig, Some(&mut d[*at..*at + Stab2a::STATES])),
+                None => p.eval(xs, sig, None),
             }
         }
     };
@@ -1443,6 +1451,14 @@ fn init_controls(
                 let u0 = p.modes.map(|mode| stabilizer_input(mode, 0.0, mc.pm_pu, mc.pm_pu, vt0, ctl[g].to_system));
                 let s0 = p.init(u0);
                 vs0[g] = p.eval(&s0, u0, vt0, None);
+                x.extend_from_slice(&s0);
+            }
+            Stabilizer::Stab2a(p) => {
+                let mc = &machines[g];
+                let vt0 = pf.v_pu[gen_bus[g]].norm();
+                let u0 = stabilizer_input(Stab2a::MODE, 0.0, mc.pm_pu, mc.pm_pu, vt0, ctl[g].to_system);
+                let s0 = p.init(u0);
+                vs0[g] = p.eval(&s0, u0, None);
                 x.extend_from_slice(&s0);
             }
         }

@@ -951,6 +951,7 @@ fn read_dyr(
         if matches!(
             model.as_str(),
             "IEEET1"
+                | "IEEET2"
                 | "IEEEX1"
                 | "ESDC1A"
                 | "ESDC2A"
@@ -964,13 +965,15 @@ fn read_dyr(
                 | "GAST"
                 | "IEEEG1"
                 | "HYGOV"
+                | "IEESGO"
                 | "IEEEST"
                 | "ST2CUT"
+                | "STAB2A"
         ) {
             let role = match model.as_str() {
-                "IEEET1" | "IEEEX1" | "ESDC1A" | "ESDC2A" | "EXDC2" | "SEXS" | "SCRX" | "EXST1" | "ESST1A"
-                | "ESST3A" => "an exciter",
-                "TGOV1" | "GAST" | "IEEEG1" | "HYGOV" => "a governor",
+                "IEEET1" | "IEEET2" | "IEEEX1" | "ESDC1A" | "ESDC2A" | "EXDC2" | "SEXS" | "SCRX" | "EXST1"
+                | "ESST1A" | "ESST3A" => "an exciter",
+                "TGOV1" | "GAST" | "IEEEG1" | "HYGOV" | "IEESGO" => "a governor",
                 _ => "a stabilizer",
             };
             let g = gens.iter().position(|(g, _)| g.bus == bus && g.machine_id == id).ok_or_else(|| {
@@ -990,6 +993,7 @@ fn read_dyr(
                     "TR", "KA", "TA", "TB", "TC", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF1", "SWITCH", "E1", "SE(E1)",
                     "E2", "SE(E2)",
                 ],
+                "IEEET2" => &crate::controls::Ieeet2::FIELDS,
                 "SEXS" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX"],
                 "SCRX" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX", "CSWITCH", "rc/rfd"],
                 "EXST1" => &["TR", "VIMAX", "VIMIN", "TC", "TB", "KA", "TA", "VRMAX", "VRMIN", "KC", "KF", "TF"],
@@ -1008,6 +1012,8 @@ fn read_dyr(
                     "T6", "K5", "K6", "T7", "K7", "K8",
                 ],
                 "HYGOV" => &["R", "r", "Tr", "Tf", "Tg", "VELM", "GMAX", "GMIN", "TW", "At", "Dturb", "qNL"],
+                "STAB2A" => &crate::controls::Stab2a::FIELDS,
+                "IEESGO" => &crate::controls::Ieesgo::FIELDS,
                 "ST2CUT" => &[
                     "MODE", "BUSR", "MODE2", "BUSR2", "K1", "K2", "T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9",
                     "T10", "LSMAX", "LSMIN", "VCU", "VCL",
@@ -1041,6 +1047,13 @@ fn read_dyr(
                     e.vrmax_pu = vrmax_or_none(e.vrmax_pu);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Ieeet1(e)));
+                    ok
+                }
+                "IEEET2" => {
+                    let mut e = crate::controls::Ieeet2::from_constants(&v);
+                    e.t1.vrmax_pu = vrmax_or_none(e.t1.vrmax_pu);
+                    let ok = e.validate();
+                    controls.exciters.push((g, Exciter::Ieeet2(e)));
                     ok
                 }
                 "ESDC1A" | "ESDC2A" | "EXDC2" | "IEEEX1" => {
@@ -1178,6 +1191,18 @@ fn read_dyr(
                     };
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Tgov1(t)));
+                    ok
+                }
+                "STAB2A" => {
+                    let p = crate::controls::Stab2a::from_constants(&v);
+                    let ok = p.validate();
+                    controls.stabilizers.push((g, Stabilizer::Stab2a(p)));
+                    ok
+                }
+                "IEESGO" => {
+                    let t = crate::controls::Ieesgo::from_constants(&v);
+                    let ok = t.validate();
+                    controls.governors.push((g, Governor::Ieesgo(t)));
                     ok
                 }
                 "GAST" => {

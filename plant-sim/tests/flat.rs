@@ -42,7 +42,7 @@ fn andes_shipped_psse_cases_load_and_stay_flat() {
     use plant_sim::psse::read_case;
     // (RAW name, RAW, DYR name, DYR, (exciters, governors, stabilizers))
     type Shipped = (&'static str, &'static str, &'static str, &'static str, (usize, usize, usize));
-    let cases: [Shipped; 4] = [
+    let cases: [Shipped; 6] = [
         (
             "kundur.raw",
             include_str!("data/kundur.raw"),
@@ -53,10 +53,26 @@ fn andes_shipped_psse_cases_load_and_stay_flat() {
         ("ieee14.raw", include_str!("data/ieee14.raw"), "ieee14.dyr", include_str!("data/ieee14.dyr"), (5, 5, 3)),
         ("wecc.raw", include_str!("data/wecc.raw"), "wecc_full.dyr", include_str!("data/wecc_full.dyr"), (29, 29, 29)),
         ("npcc.raw", include_str!("data/npcc.raw"), "npcc_full.dyr", include_str!("data/npcc_full.dyr"), (24, 29, 0)),
+        // Nordic 44 (PSS/E 33 as exported by PSS/O): IEEET2, SCRX, SEXS;
+        // HYGOV, IEESGO; STAB2A.
+        ("N44_BC.raw", include_str!("data/N44_BC.raw"), "N44_BC.dyr", include_str!("data/N44_BC.dyr"), (80, 80, 53)),
+        // ieee14 with an IEEEVC compensator, which is not modelled (one warning).
+        (
+            "ieee14.raw",
+            include_str!("data/ieee14.raw"),
+            "ieee14_ieeevc.dyr",
+            include_str!("data/ieee14_ieeevc.dyr"),
+            (5, 5, 3),
+        ),
     ];
     for (raw_name, raw, dyr_name, dyr, counts) in cases {
         let (case, warnings) = read_case(raw, raw_name, dyr, dyr_name).unwrap_or_else(|e| panic!("{dyr_name}: {e}"));
-        assert!(!warnings.iter().any(|w| w.contains("dynamic models not modelled")), "{dyr_name}: {warnings:?}");
+        let unmodelled: Vec<&String> = warnings.iter().filter(|w| w.contains("dynamic models not modelled")).collect();
+        if dyr_name == "ieee14_ieeevc.dyr" {
+            assert!(unmodelled.len() == 1 && unmodelled[0].contains("1 IEEEVC"), "{warnings:?}");
+        } else {
+            assert!(unmodelled.is_empty(), "{dyr_name}: {warnings:?}");
+        }
         let controls = Preset::Dyr.controls_checked(&case).unwrap();
         let n = (controls.exciters.len(), controls.governors.len(), controls.stabilizers.len());
         assert_eq!(n, counts, "{dyr_name}: exciters, governors, stabilizers");
