@@ -95,9 +95,94 @@ def run(raw, dyr, out, fault_bus, t_fault, t_clear, more=False):
     print("wrote", out)
 
 
+def static_order(ss):
+    """ANDES's synchronous machines in RAW generator order (in service)."""
+    gens = []
+    for model in (ss.PV, ss.Slack):
+        for i, idx in enumerate(model.idx.v):
+            if model.u.v[i] != 0:
+                gens.append(idx)
+    gens.sort()
+    out = []
+    for g in gens:
+        for syn in (ss.GENROU, ss.GENCLS):
+            if g in list(syn.gen.v):
+                out.append((syn, list(syn.gen.v).index(g)))
+                break
+        else:
+            raise SystemExit(f"no machine for static generator {g}")
+    return out
+
+
+def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=None, exact=True, tstep=2.5e-4):
+    """A shipped case as it ships, with a fault and (optionally) a branch
+    (FROM, TO) opened at t_trip. Writes andes_<name>.csv."""
+    ss = andes.load(
+        str(raw), addfile=str(dyr), setup=False, no_output=True, default_config=True,
+        config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0", "PQ.q2z=1",
+                       "PFlow.tol=1e-10", "TDS.method=trapezoid", f"TDS.tstep={tstep}", "TDS.fixt=1",
+                       "TDS.shrinkt=1", "TDS.tol=1e-8", "TDS.honest=0", "TDS.criteria=0"])
+    ss.add("Fault", {"bus": fault_bus, "tf": t_fault, "tc": t_clear, "rf": 0.0, "xf": 1e-4})
+    if trip is not None:
+        k = [i for i in range(ss.Line.n)
+             if {ss.Line.bus1.v[i], ss.Line.bus2.v[i]} == set(trip)][0]
+        ss.add("Toggle", {"model": "Line", "dev": ss.Line.idx.v[k], "t": t_trip})
+    ss.setup()
+    ss.PFlow.run()
+    assert ss.PFlow.converged
+    # Before the simulation: its start takes the static generators out of
+    # service (the machines replace them).
+    order = static_order(ss)
+    ss.TDS.config.tf = T_END
+    ss.TDS.init()
+    if exact:
+        # Each event on its own time (reference/andes_ne39.py says why).
+        # On ieee14 ANDES's Newton fails on the 1e-7 s steps this makes
+        # (with or without the file's Toggles), so there its default
+        # switch times stand (the event's first step uses pre-event
+        # derivatives, about tstep/2 of delay).
+        ss.switch_dict.clear()
+        ss.store_switch_times(ss.exist.pflow_tds, eps=1e-7)
+    ss.TDS.run()
+    assert abs(ss.dae.t - T_END) < 1e-9, f"{name}: ANDES stopped at {ss.dae.t} s"
+    t = np.array(ss.dae.ts.t)
+    cols_d = [ss.dae.ts.x[:, syn.delta.a[i]] for syn, i in order]
+    cols_w = [ss.dae.ts.x[:, syn.omega.a[i]] for syn, i in order]
+    n = len(cols_d)
+    grid = np.round(np.arange(SAMPLE, T_END + SAMPLE / 2, SAMPLE), 9)
+    out = DATA / f"andes_{name}.csv"
+    with out.open("w") as fh:
+        fh.write("t_s," + ",".join(f"delta_rad_G{k + 1}" for k in range(n)) + ","
+                 + ",".join(f"omega_pu_G{k + 1}" for k in range(n)) + "\n")
+        vals = [np.interp(grid, t, c) for c in cols_d + cols_w]
+        for i, tg in enumerate(grid):
+            fh.write(f"{tg:.3f}," + ",".join(f"{v[i]:.10f}" for v in vals) + "\n")
+    print("wrote", out)
+
+
+# The shipped PSS/E cases with a fault and a trip of a meshed branch next to
+# it (ieee14: its own DYR Toggles open and reclose its first branch at 1.0 s
+# and 1.1 s; the fault is added at 2.0 s). (name, raw, dyr, fault bus,
+# fault on, clearing, branch tripped at clearing or None, exact switch times)
+PUBLIC = [
+    ("ieee14", "ieee14/ieee14.raw", "ieee14/ieee14.dyr", 4, 2.0, 2.1, None, False),
+    ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 4, 1.0, 1.1, (4, 16), True),
+    ("npcc", "npcc/npcc.raw", "npcc/npcc_full.dyr", 4, 1.0, 1.1, (4, 5), True),
+]
+
+
+def public(names):
+    for name, raw, dyr, bus, on, off, trip, exact in PUBLIC:
+        if names and name not in names:
+            continue
+        run_public(name, CASES / raw, CASES / dyr, bus, on, off, trip, off if trip else None, exact)
+
+
 if __name__ == "__main__":
     import sys
-    if sys.argv[1:] == ["events"]:
+    if sys.argv[1:2] == ["public"]:
+        public(sys.argv[2:])
+    elif sys.argv[1:] == ["events"]:
         run(CASES / "kundur/kundur.raw", DATA / "kundur_no_exciters.dyr", DATA / "andes_kundur_events.csv", 7, 1.0, 1.1,
             more=True)
     elif sys.argv[1:] == ["noexc"]:

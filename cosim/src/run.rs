@@ -250,6 +250,8 @@ pub fn summary_with(
         "stable": verdict(st.stable),
         "synchronized": verdict(st.synchronized),
         "lost_synchronism_at_s": st.lost_synchronism_at_s,
+        "events": r.events.iter().map(|(t, e)| serde_json::json!({"t_s": t, "event": e})).collect::<Vec<_>>(),
+        "tripped_generators": names.iter().zip(&r.tripped_at).filter(|(_, t)| t.is_some()).map(|(n, t)| serde_json::json!({"gen": n, "t_s": t.map(|k| k as f64 * r.tick_s)})).collect::<Vec<_>>(),
         "diverged": r.diverged.as_ref().map(|(k, why)| serde_json::json!({"t_s": *k as f64 * r.tick_s, "why": why})),
         "stability_time_s": {
             "definition": format!("time from the fault until |omega - 1| stays below {} pu to the end of the run; unstable if any generator never settles or any angle difference exceeds {} rad", s.stability.omega_band_pu, s.stability.max_angle_difference_rad),
@@ -375,6 +377,11 @@ pub fn markers(s: &Scenario, r: &RunResult) -> Vec<(f64, String)> {
     }
     if s.control.kind != "none" {
         m.push((s.control.activate_at_s, "control on".to_string()));
+    }
+    // Study events beyond the fault's, by kind (trip-gen with its generator).
+    for e in &s.events {
+        let label = if e.kind == "trip-gen" { format!("trip {}", e.generator) } else { e.kind.clone() };
+        m.push((e.at_s, label));
     }
     for o in &s.outage {
         m.push((o.from_s, "outage".to_string()));

@@ -57,6 +57,9 @@ pub struct RunResult {
     /// For each generator, the tick of its trip (None: in service to the
     /// end); a tripped machine leaves the stability verdict from then on.
     pub tripped_at: Vec<Option<u64>>,
+    /// Every network event of the run (the fault's and the study events),
+    /// as (time s, what), in the order applied.
+    pub events: Vec<(f64, String)>,
     /// Each generator's storage power limit, pu on the system base (a
     /// command beyond it is applied at the limit).
     pub ess_capacity_pu: Vec<f64>,
@@ -846,6 +849,7 @@ impl RunResult {
             diverged: None,
             interrupted_at: None,
             tripped_at: plant_sim::events::generator_trips(&setup.case, &setup.events),
+            events: setup.events.iter().map(|e| (e.tick as f64 * setup.tick_s, e.kind.to_string())).collect(),
             ess_capacity_pu: plant.ess_capacity_pu().to_vec(),
         }
     }

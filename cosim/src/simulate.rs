@@ -434,6 +434,14 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     if let Some(f) = &fault {
         opts.markers = vec![(f.fault_at_s, "fault".into()), (f.clear_at_s, "cleared".into())];
     }
+    // The --event list, labelled by kind.
+    for (t, kind) in &args.events {
+        let label = match kind {
+            plant_sim::EventKind::TripGenerator { name } => format!("trip {name}"),
+            k => k.to_string().split_whitespace().next().unwrap_or("event").to_string(),
+        };
+        opts.markers.push((*t, label));
+    }
     plot::lines_png_with(&dir.path("omega.png"), &title, "t (s)", "omega (pu)", &t_plot, &series, &opts)?;
     if want_c {
         let named =

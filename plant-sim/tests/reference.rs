@@ -519,3 +519,49 @@ fn reclosing_and_generator_trip_match_andes() {
     assert!(d.0 < 2e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 1e-6, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }
+
+/// A shipped PSS/E case as it ships (RAW and DYR unedited), its DYR
+/// controls acting, with `events`, against ANDES 2.0.0 on the same data
+/// and events (reference/andes_public.py public).
+fn public_case_against_andes(
+    raw: (&str, &str),
+    dyr: (&str, &str),
+    csv: &str,
+    counts: (usize, usize, usize),
+    events: Vec<plant_sim::events::Event>,
+) -> (Worst, Worst) {
+    use plant_sim::controls::Preset;
+    let (case, _) = read_case(raw.1, raw.0, dyr.1, dyr.0).unwrap();
+    let controls = Preset::Dyr.controls_checked(&case).unwrap();
+    assert_eq!((controls.exciters.len(), controls.governors.len(), controls.stabilizers.len()), counts, "{}", dyr.0);
+    let tick_s = 1e-3;
+    let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, substeps: 1, controls, ..Default::default() };
+    let mut plant = Plant::new(&case, cfg, events).unwrap();
+    let path = format!("{}/tests/data/{csv}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    worst_against(&mut plant, tick_s, &text, csv)
+}
+
+/// ANDES's ieee14 as it ships: its DYR's own Toggle records open branch
+/// 1-2 at 1.0 s and close it at 1.1 s (read here as events, the records
+/// being ANDES's, not PSS/E's), then a fault at bus 4 from 2.0 s to 2.1 s;
+/// GENROU, ESST3A, EXST1, TGOV1, IEEEG1, IEEEST and ST2CUT all acting.
+#[test]
+fn public_ieee14_matches_andes() {
+    use plant_sim::events::{Event, EventKind};
+    let events = vec![
+        Event { tick: 1000, kind: EventKind::TripBranch { from: 1, to: 2, ckt: Some("1".into()) } },
+        Event { tick: 1100, kind: EventKind::CloseBranch { from: 1, to: 2, ckt: Some("1".into()) } },
+        Event { tick: 2000, kind: EventKind::BusFault { bus: 4, r_pu: 0.0, x_pu: 1e-4 } },
+        Event { tick: 2100, kind: EventKind::ClearFault { bus: 4 } },
+    ];
+    let (d, w) = public_case_against_andes(
+        ("ieee14.raw", include_str!("data/ieee14.raw")),
+        ("ieee14.dyr", include_str!("data/ieee14.dyr")),
+        "andes_ieee14.csv",
+        (5, 5, 3),
+        events,
+    );
+    assert!(d.0 < 5e-3, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 1e-4, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+}

@@ -770,6 +770,22 @@ fn study_events_run_alike_in_one_process_and_across_processes() {
     run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
     run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&b));
     same_files(&a, &b);
+    // summary.json lists every event with its time, and the tripped
+    // generator; G7 leaves the verdict from 1.7 s (its settle time null).
+    for d in [&a, &b] {
+        let s = crate::common::summary(d);
+        let ev: Vec<(f64, String)> = s["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| (e["t_s"].as_f64().unwrap(), e["event"].as_str().unwrap().to_string()))
+            .collect();
+        assert_eq!(ev.len(), 6, "{ev:?}");
+        assert_eq!(ev[5], (1.7, "trip generator G7".to_string()), "{ev:?}");
+        assert_eq!(s["tripped_generators"], serde_json::json!([{"gen": "G7", "t_s": 1.7}]));
+        let per = &s["stability_time_s"]["per_generator"];
+        assert!(per[6]["settle_s"].is_null() && per[0]["settle_s"].is_number(), "{per}");
+    }
     let c = dir.join("cli");
     run_ok(
         cosim()
