@@ -254,21 +254,23 @@ struct Central {
     est: Estimator,
     pm: Vec<f64>,
     cmd_link: Vec<Option<usize>>,
+    /// The last commands (reused each tick).
+    u_buf: Vec<f64>,
 }
 
 impl Central {
     /// eq. (25) for every generator from the latest samples through the
     /// controller's own network model; None until every generator has reported.
-    fn commands(&mut self, alpha: &[f64]) -> Option<(Vec<f64>, u64)> {
+    fn commands(&mut self, alpha: &[f64]) -> Option<(&[f64], u64)> {
         let oldest = self.est.electrical_power()?;
         let est = &self.est;
-        let u = (0..est.latest.len())
-            .map(|g| {
-                let s = est.latest[g].as_ref().expect("checked");
-                pfl::centralized_u(self.pm[g] - est.pe[g], s.omega_pu - 1.0, alpha[g])
-            })
-            .collect();
-        Some((u, oldest))
+        // Into a buffer kept between ticks: no allocation per tick.
+        self.u_buf.clear();
+        self.u_buf.extend((0..est.latest.len()).map(|g| {
+            let s = est.latest[g].as_ref().expect("checked");
+            pfl::centralized_u(self.pm[g] - est.pe[g], s.omega_pu - 1.0, alpha[g])
+        }));
+        Some((&self.u_buf, oldest))
     }
 }
 
@@ -317,7 +319,7 @@ impl PaperController {
         let pm = model.pm_pu();
         let cmd_link =
             (0..m).map(|g| setup.routes.iter().position(|r| matches!(r, Route::CentreToEss(x) if *x == g))).collect();
-        let central = setup.hosts_centre.then(|| Central { est: Estimator::new(model, m), pm: pm.clone(), cmd_link });
+        let central = setup.hosts_centre.then(|| Central { est: Estimator::new(model, m), pm: pm.clone(), cmd_link, u_buf: Vec::with_capacity(m) });
         let ref_links = reference_links(setup.routes);
         let relays: Vec<(usize, usize, usize)> =
             relay_links(setup.routes).into_iter().filter(|(_, from, _)| setup.agents.contains(from)).collect();
@@ -428,11 +430,11 @@ impl AreaController for PaperController {
             return;
         }
         if let Some(c) = self.central.as_mut()
-            && let Some((cmds, data_tick)) = c.commands(&self.alpha)
+            && let Some((_, data_tick)) = c.commands(&self.alpha)
         {
             for (g, l) in c.cmd_link.iter().enumerate() {
                 if let Some(l) = *l {
-                    out.push((l, data_tick, Msg::Cmd { u_pu: cmds[g], data_tick }));
+                    out.push((l, data_tick, Msg::Cmd { u_pu: c.u_buf[g], data_tick }));
                 }
             }
         }

@@ -31,11 +31,15 @@ pub struct Recorder {
 
 impl Recorder {
     pub fn record(&mut self, name: &str, unit: &'static str, value: u64) {
-        let s = self.series.entry(name.to_string()).or_insert_with(|| Series {
-            unit,
-            hist: Histogram::new_with_bounds(1, 3_600_000_000_000, 3).expect("valid bounds"),
-        });
-        s.hist.saturating_record(value.max(1));
+        // Looked up by &str: the name is allocated once, at its first record
+        // (a tick's records then allocate nothing).
+        if let Some(s) = self.series.get_mut(name) {
+            s.hist.saturating_record(value.max(1));
+            return;
+        }
+        let mut hist = Histogram::new_with_bounds(1, 3_600_000_000_000, 3).expect("valid bounds");
+        hist.saturating_record(value.max(1));
+        self.series.insert(name.to_string(), Series { unit, hist });
     }
 
     /// Write `<name>.hlog` and `<name>.hgrm` for every series into `dir`.

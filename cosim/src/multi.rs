@@ -82,7 +82,7 @@ impl Wait {
 
 /// 64-bit digest of the scenario (from its hex digest).
 pub fn digest64(setup: &Setup) -> u64 {
-    u64::from_str_radix(&setup.scenario.digest(), 16).unwrap_or(0)
+    setup.digest64
 }
 
 impl Ctx {

@@ -265,6 +265,9 @@ pub fn select_links(sel: &str, names: &[String], key: &str) -> Result<Vec<usize>
 /// multi-process runners both start from it.
 pub struct Setup {
     pub scenario: Scenario,
+    /// The scenario's digest as 64 bits (every frame carries it), computed
+    /// once here: the digest formats the whole scenario.
+    pub digest64: u64,
     pub case: Case,
     pub tick_s: f64,
     pub n_ticks: u64,
@@ -420,6 +423,7 @@ impl Setup {
             })
             .collect();
         Ok(Setup {
+            digest64: u64::from_str_radix(&s.digest(), 16).unwrap_or(0),
             scenario: s.clone(),
             case: case.clone(),
             tick_s,
