@@ -7,6 +7,7 @@
 //! - nothing_lost: failed, killed and concurrent runs keep every result, whole
 //! - robustness: no data loss, bounded sizes, Ctrl-C, hostile arguments, a killed orchestrator
 //! - readings: the paper's ambiguous points as scenario keys, each changing only what it should
+//! - structure: no import cycle between the modules of any crate
 //! - closed_loop: the in-process runner: control laws against their
 //!   linear solution, switching, determinism, outages, scenario errors
 
@@ -32,3 +33,5 @@ mod readme;
 mod robustness;
 #[path = "e2e/simulate.rs"]
 mod simulate;
+#[path = "e2e/structure.rs"]
+mod structure;

@@ -5,11 +5,13 @@ pub mod latency;
 pub mod limits;
 pub mod lockstep;
 pub mod multi;
+pub mod peers;
 pub mod provenance;
 pub mod results;
 pub mod rt;
 pub mod runner;
 pub mod scenario;
+pub mod stop;
 pub mod transport;
 #[cfg(feature = "zenoh")]
 pub mod zlink;

@@ -20,6 +20,7 @@ use crate::multi::{
     Ctx, Wait, apply_injection, centre_area, check_orchestrator, decode, digest64, encode, finite, header, links_file,
     stop_requested,
 };
+pub use crate::peers::sender_name;
 use crate::results::{TrajectoryWriter, modes_csv};
 use crate::runner::{ControlSide, Msg, Outgoing, PlantSide, Setup};
 use crate::transport::{Net, PeerWatch, Rx, Tx};
@@ -29,16 +30,6 @@ use shared_types::services::{self, Ports};
 use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT, kind, phase};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-
-/// A participant's name in messages, from its sender id.
-pub fn sender_name(id: u32) -> String {
-    match id {
-        SENDER_PLANT => "plant-sim".into(),
-        SENDER_EMULATOR => "comm-emulator".into(),
-        c if c >= SENDER_CONTROLLER_BASE => format!("controller --area {}", c - SENDER_CONTROLLER_BASE + 1),
-        other => format!("sender {other}"),
-    }
-}
 
 /// Where a participant that has waited long says whom it waits for (in
 /// the run's shared-memory folder, with the run's prefix, so it goes with

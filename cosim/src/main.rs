@@ -6,12 +6,15 @@ mod bench;
 mod cases;
 mod comtrade;
 mod inject;
+mod loading;
 mod orchestrate;
 mod output;
 mod participant;
 mod plot;
 mod powerflow;
+mod report;
 mod run;
+mod run_args;
 mod simulate;
 mod sweep;
 
@@ -39,7 +42,7 @@ enum Command {
     /// control areas, and algebraic connectivity against delay (Fig. 7).
     Analyze(analyze::AnalyzeArgs),
     /// Run a closed-loop scenario (plant, channel emulator, controllers) and write its results.
-    Run(run::RunArgs),
+    Run(run_args::RunArgs),
     /// Families of runs in parallel: Fig. 5 (centralized/adaptive vs latency) and Table IV (DiPFL A, B, C).
     Sweep(sweep::SweepArgs),
     /// Start or stop an outage or DoS on links of a running multi-process run.

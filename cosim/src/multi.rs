@@ -5,8 +5,6 @@
 //! encoding, injections); `lockstep` holds the per-tick exchange, over
 //! `transport` (iceoryx2 on one host, zenoh across hosts; docs/network.md).
 
-pub use crate::lockstep::{ping_pong, run_controller, run_controller_with, run_emulator, run_plant};
-
 use crate::runner::{Msg, Sample, Setup};
 use comm_emulator::Emulator;
 use iceoryx2::node::NodeView;
@@ -36,7 +34,7 @@ pub struct Ctx {
     /// How waits wait before they block (`cosim run --wait`).
     pub wait: Wait,
     /// Where the peers are and how to reach them (iceoryx2 here, zenoh elsewhere).
-    pub net: crate::transport::NetPlan,
+    pub net: crate::peers::NetPlan,
 }
 
 /// How a participant waits for a frame.
@@ -147,18 +145,7 @@ pub fn clean_dead_nodes<S: Service>(run_id: &str) -> usize {
     n
 }
 
-static STOP_REQUESTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// Ask this process's participant to stop at its next wait (SIGINT/SIGTERM
-/// handler): it then writes its results so far and exits with an error.
-pub fn request_stop() {
-    STOP_REQUESTED.store(true, std::sync::atomic::Ordering::SeqCst);
-}
-
-/// Whether Ctrl-C or SIGTERM asked this process to stop.
-pub fn stop_requested() -> bool {
-    STOP_REQUESTED.load(std::sync::atomic::Ordering::SeqCst)
-}
+pub use crate::stop::{request_stop, stop_requested};
 
 /// The orchestrator's process id, when `cosim run` started this participant.
 static ORCHESTRATOR_PID: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);

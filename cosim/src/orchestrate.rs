@@ -3,7 +3,9 @@
 //! directory, the same as the in-process runner's.
 
 use crate::output::ResultsDir;
-use crate::run::{RunArgs, case_of, load_scenario, summary_with};
+use crate::loading::{case_of, load_scenario};
+use crate::report::summary_with;
+use crate::run_args::RunArgs;
 use cosim::multi::{clean_dead_nodes, remove_run_files};
 use cosim::results::{read_links_csv, read_modes_csv, read_trajectory};
 use cosim::runner::{PlantSide, RunResult, Setup};
@@ -123,12 +125,12 @@ fn run_id() -> String {
 
 pub fn run(args: &RunArgs) -> Result<(), String> {
     let started = Instant::now();
-    let s = crate::run::resolve_scenario(args)?;
+    let s = crate::run_args::resolve_scenario(args)?;
     cosim::note!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
     if s.fault.case == 0 && s.fault.bus == 0 {
         cosim::note!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
     }
-    let case = crate::run::case_announced(&s)?;
+    let case = crate::loading::case_announced(&s)?;
     let setup = Setup::new(&s, &case)?;
     if setup.n_generators() > shared_types::MAX_GENERATORS {
         return Err(format!(
@@ -168,7 +170,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             return Err(format!("area {a} is given to both --remote and --external-controller"));
         }
     }
-    let zenoh_run = args.transport == crate::participant::Transport::Zenoh;
+    let zenoh_run = args.transport == crate::run_args::Transport::Zenoh;
     if zenoh_run && !remote_areas.is_empty() {
         return Err("--remote leaves areas to other hosts over zenoh and keeps the rest on shared memory; \
                     --transport zenoh puts every link on zenoh: give one of them"
@@ -755,14 +757,14 @@ pub fn collect(
         std::fs::rename(dir.path("trajectory.csv.new"), dir.path("trajectory.csv"))
             .map_err(|e| format!("trajectory.csv: {e}"))?;
         let mut sum = summary_with(s, &r, wall, complete, runner);
-        crate::run::note_saturation(&r);
+        crate::report::note_saturation(&r);
         sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
         if dir.path("latency").exists() {
             crate::bench::run_latency_png(&dir.path("latency"), &dir.path("latency.png"))?;
         }
         dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
-        verdict = crate::run::verdict_text(&sum);
-        crate::run::run_plots(dir, s, &r)?;
+        verdict = crate::report::verdict_text(&sum);
+        crate::report::run_plots(dir, s, &r)?;
     } else {
         dir.write(
             "summary.json",

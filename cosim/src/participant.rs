@@ -1,9 +1,11 @@
 //! `cosim participant`: one process of a multi-process run (started by
 //! `cosim run`, or by hand in its own terminal; docs/protocol.md).
 
-use crate::run::{case_of, load_scenario};
+use crate::loading::{case_of, load_scenario};
+use crate::run_args::{Transport, TuningArgs};
 use clap::{Args, ValueEnum};
-use cosim::multi::{Ctx, run_controller, run_emulator, run_plant};
+use cosim::lockstep::{run_controller, run_emulator, run_plant};
+use cosim::multi::Ctx;
 use cosim::runner::Setup;
 use iceoryx2::prelude::ipc::Service as Ipc;
 use shared_types::services::{self, Ports};
@@ -19,56 +21,6 @@ pub enum Role {
     Ping,
     /// Benchmark floor: the pong side.
     Pong,
-}
-
-/// How participants wait and run: shared by `cosim run` (which passes them
-/// on) and `cosim participant`.
-#[derive(Args, Debug, Clone, Default)]
-pub struct TuningArgs {
-    /// How a participant waits for a frame: "block" (the default: no CPU
-    /// spent waiting), "spin:US" (poll busily up to US microseconds, then
-    /// block; for cores to spare) or "yield:US" (poll up to US microseconds
-    /// handing the core to the run's other processes between polls, then
-    /// block: much faster on few cores, which then stay busy).
-    #[arg(long, default_value = "block", value_parser = cosim::multi::Wait::parse)]
-    pub wait: cosim::multi::Wait,
-    /// Run every participant under SCHED_FIFO at this priority (1-99), where
-    /// the user has the rights (reported in summary.json either way).
-    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
-    pub rt_priority: Option<i32>,
-    /// Pin every participant to these CPUs (a list "0,1" or range "0-1").
-    #[arg(long, value_parser = cosim::rt::parse_cpus)]
-    pub cpus: Option<Vec<usize>>,
-    /// Lock every participant's memory (mlockall), where the user has the rights.
-    #[arg(long)]
-    pub mlock: bool,
-}
-
-impl TuningArgs {
-    /// The same settings as command-line arguments, for a participant.
-    pub fn to_args(&self) -> Vec<String> {
-        let mut v = vec!["--wait".to_string(), self.wait.text()];
-        if let Some(p) = self.rt_priority {
-            v.extend(["--rt-priority".into(), p.to_string()]);
-        }
-        if let Some(c) = &self.cpus {
-            v.extend(["--cpus".into(), c.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",")]);
-        }
-        if self.mlock {
-            v.push("--mlock".into());
-        }
-        v
-    }
-}
-
-/// How a participant reaches its peers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum)]
-pub enum Transport {
-    /// iceoryx2 shared memory: every participant on this host (the default).
-    #[default]
-    Ipc,
-    /// zenoh over TCP: participants on any hosts, through the run's router.
-    Zenoh,
 }
 
 /// Where a participant's peers are: shared by `cosim participant` and
@@ -198,7 +150,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
             net: args.net.plan()?,
         };
         let times =
-            cosim::multi::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds);
+            cosim::lockstep::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds);
         clean_own_domain(&ctx, args.orchestrator_pid);
         let times = times?;
         if args.role == Role::Ping {

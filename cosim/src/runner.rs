@@ -777,7 +777,7 @@ fn run_sides(
         Ok(())
     };
     for k in 0..=setup.n_ticks {
-        if crate::multi::stop_requested() {
+        if crate::stop::stop_requested() {
             res.interrupted_at = Some(k);
             break;
         }

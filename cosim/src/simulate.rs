@@ -149,7 +149,7 @@ fn plant_from_scenario(args: &mut SimulateArgs) -> Result<Option<cosim::scenario
             ));
         }
     }
-    let s = crate::run::scenario_with_sets(args.scenario.as_ref(), &args.set)?;
+    let s = crate::loading::scenario_with_sets(args.scenario.as_ref(), &args.set)?;
     match s.case.strip_prefix("raw:") {
         Some(rest) => {
             let (raw, dyr) =

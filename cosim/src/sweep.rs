@@ -9,7 +9,7 @@
 
 use crate::output::ResultsDir;
 use crate::plot;
-use crate::run::{case_of, scenario_with_sets};
+use crate::loading::{case_of, scenario_with_sets};
 use clap::{Args, ValueEnum};
 use cosim::runner::{run_in_process, stability};
 use cosim::scenario::Scenario;

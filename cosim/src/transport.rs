@@ -10,103 +10,12 @@
 //! local iceoryx2 service, so one listener wakes the receiver for both.
 
 use crate::multi::Ctx;
+pub use crate::peers::{NetPlan, OnFrame, Placement, free_loopback_ports, mesh_args};
 use iceoryx2::prelude::*;
 use iceoryx2::service::Service;
 use shared_types::services::{self, Ports};
-use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE};
+use shared_types::{FrameHeader, Record};
 use std::time::Duration;
-
-/// What a receiver does with one frame: its header and its records
-/// (over shared memory, in place).
-pub type OnFrame<'a> = dyn FnMut(&FrameHeader, &[Record]) -> Result<(), String> + 'a;
-
-/// Where the other participants of a run are, seen from one participant.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub enum Placement {
-    /// Every participant on this host, over iceoryx2 (the default).
-    #[default]
-    Local,
-    /// Every link over zenoh (`--transport zenoh`).
-    Zenoh,
-    /// The controllers of these areas (1-based) are on other hosts, over
-    /// zenoh; every other participant is here, over iceoryx2.
-    Remote(Vec<usize>),
-}
-
-impl Placement {
-    fn remote_area(&self, id: u32) -> bool {
-        match self {
-            Placement::Remote(areas) => {
-                id >= SENDER_CONTROLLER_BASE && areas.contains(&((id - SENDER_CONTROLLER_BASE + 1) as usize))
-            }
-            _ => false,
-        }
-    }
-
-    /// Whether the link between `me` and `peer` crosses hosts.
-    pub fn over_zenoh(&self, me: u32, peer: u32) -> bool {
-        match self {
-            Placement::Local => false,
-            Placement::Zenoh => true,
-            Placement::Remote(_) => self.remote_area(me) != self.remote_area(peer),
-        }
-    }
-
-    pub fn uses_zenoh(&self) -> bool {
-        !matches!(self, Placement::Local)
-    }
-
-    /// Whether participant `me` has a link over zenoh: a local controller
-    /// of a run with remote areas talks only to the plant and the
-    /// emulator, here, and needs no zenoh session.
-    pub fn needs_zenoh(&self, me: u32) -> bool {
-        match self {
-            Placement::Local => false,
-            Placement::Zenoh => true,
-            Placement::Remote(_) => me < SENDER_CONTROLLER_BASE || self.remote_area(me),
-        }
-    }
-}
-
-/// `n` distinct free loopback ports: all bound at once, then let go for
-/// their users to take (a zenoh router or peers started next).
-pub fn free_loopback_ports(n: usize) -> Result<Vec<u16>, String> {
-    let held: Vec<std::net::TcpListener> = (0..n)
-        .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("no free loopback ports for zenoh: {e}"))?;
-    held.iter().map(|l| l.local_addr().map(|a| a.port())).collect::<Result<_, _>>().map_err(|e| e.to_string())
-}
-
-/// The arguments that make `n` participants on this host a mesh of zenoh
-/// peers: participant i listens on a loopback port of its own and connects
-/// to those of participants 0..i, so every pair has a direct link.
-pub fn mesh_args(n: usize) -> Result<Vec<Vec<String>>, String> {
-    let eps: Vec<String> = free_loopback_ports(n)?.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
-    Ok((0..n)
-        .map(|i| {
-            let mut a = vec!["--transport".to_string(), "zenoh".into(), "--listen".into(), eps[i].clone()];
-            for ep in &eps[..i] {
-                a.extend(["--connect".into(), ep.clone()]);
-            }
-            a
-        })
-        .collect())
-}
-
-/// How a participant is to reach its peers (`cosim participant
-/// --transport`, `--remote-areas`, `--connect`).
-#[derive(Debug, Clone, Default)]
-pub struct NetPlan {
-    pub placement: Placement,
-    /// Where to reach the zenoh router (or, with `listen`, the other peers): `tcp/HOST:PORT`.
-    pub connect: Vec<String>,
-    /// Where this participant listens as a zenoh peer (none: a client of the router).
-    pub listen: Vec<String>,
-    /// The iceoryx2 domain (prefix) of this participant's shared memory,
-    /// when not the run id's: a host's own domain.
-    pub ipc_domain: Option<String>,
-}
 
 /// What a wait asks when a peer is silent: the dead of this host's
 /// iceoryx2 run, and the peers zenoh lost.
@@ -133,7 +42,7 @@ impl PeerWatch {
                 b.lost
                     .iter()
                     .filter(|&&id| id != self.me)
-                    .map(|&id| format!("{} (lost over zenoh)", crate::lockstep::sender_name(id))),
+                    .map(|&id| format!("{} (lost over zenoh)", crate::peers::sender_name(id))),
             );
         }
         dead
@@ -160,7 +69,7 @@ impl<S: Service> Net<S> {
             if ctx.net.connect.is_empty() && ctx.net.listen.is_empty() {
                 return Err(format!(
                     "{}: a zenoh transport needs the run's router (--connect tcp/HOST:PORT)",
-                    crate::lockstep::sender_name(my_id)
+                    crate::peers::sender_name(my_id)
                 ));
             }
             Some(crate::zlink::Session::open(

@@ -156,7 +156,7 @@ impl Router {
     /// A router at `listen` and at a free loopback port, for the
     /// participants on this host.
     pub fn open(listen: &[String]) -> Result<Router, String> {
-        let port = crate::transport::free_loopback_ports(1)?[0];
+        let port = crate::peers::free_loopback_ports(1)?[0];
         let loopback = format!("tcp/127.0.0.1:{port}");
         let mut all = vec![loopback.clone()];
         all.extend(listen.iter().filter(|l| **l != loopback).cloned());
@@ -194,7 +194,7 @@ impl Session {
         listen: &[String],
         connect_timeout: Duration,
     ) -> Result<Session, String> {
-        let who = crate::lockstep::sender_name(my_id);
+        let who = crate::peers::sender_name(my_id);
         let session = open_session(participant_config(connect, listen, connect_timeout)?)?.map_err(|e| {
             if listen.is_empty() {
                 format!("{who}: cannot reach the run's zenoh router at {}: {}", connect.join(", "), said(e))
@@ -322,7 +322,7 @@ pub struct ZRx {
 
 impl ZRx {
     /// Hand the next frame, if one is there, to `on`; false if none.
-    pub fn take(&self, name: &str, on: &mut crate::transport::OnFrame) -> Result<bool, String> {
+    pub fn take(&self, name: &str, on: &mut crate::peers::OnFrame) -> Result<bool, String> {
         let sample = match self.pending.borrow_mut().take() {
             Some(s) => s,
             None => match self.subscriber.try_recv() {

@@ -535,7 +535,10 @@ fn public_case_against_andes(
     let controls = Preset::Dyr.controls_checked(&case).unwrap();
     assert_eq!((controls.exciters.len(), controls.governors.len(), controls.stabilizers.len()), counts, "{}", dyr.0);
     let tick_s = 1e-3;
-    let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, substeps: 1, controls, ..Default::default() };
+    // ANDES's power flow holds PV buses whatever their reactive power
+    // (its pv2pq is off by default): so does this one here.
+    let power_flow = plant_sim::powerflow::PowerFlowOptions { enforce_q_limits: false, ..Default::default() };
+    let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, substeps: 1, controls, power_flow, ..Default::default() };
     let mut plant = Plant::new(&case, cfg, events).unwrap();
     let path = format!("{}/tests/data/{csv}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -545,7 +548,13 @@ fn public_case_against_andes(
 /// ANDES's ieee14 as it ships: its DYR's own Toggle records open branch
 /// 1-2 at 1.0 s and close it at 1.1 s (read here as events, the records
 /// being ANDES's, not PSS/E's), then a fault at bus 4 from 2.0 s to 2.1 s;
-/// GENROU, ESST3A, EXST1, TGOV1, IEEEG1, IEEEST and ST2CUT all acting.
+/// GENROU, ESST3A, EXST1, TGOV1, IEEEG1, IEEEST and ST2CUT all acting,
+/// switched shunts at BINIT, reactive limits off in both power flows.
+/// Measured: 9.7e-5 rad and 3.6e-6 pu over 10 s. Bounded at 5e-4 rad and
+/// 2e-5 pu: ANDES's own step error (trapezoid, 0.25 ms) and its event
+/// timing here (its default switch times: the first step after an event
+/// uses the derivatives before it, about 0.1 ms of delay), with margin;
+/// the bound for public cases is 5e-3 rad and 1e-4 pu.
 #[test]
 fn public_ieee14_matches_andes() {
     use plant_sim::events::{Event, EventKind};
@@ -562,6 +571,6 @@ fn public_ieee14_matches_andes() {
         (5, 5, 3),
         events,
     );
-    assert!(d.0 < 5e-3, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
-    assert!(w.0 < 1e-4, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+    assert!(d.0 < 5e-4, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 2e-5, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }

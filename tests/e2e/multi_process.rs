@@ -390,7 +390,8 @@ type SyncFactory<'f> = dyn Fn(&controllers::agent::AreaSetup) -> Result<Box<dyn 
 /// `local` service, each area's controller from `factory`; the plant and
 /// the emulator write their parts into `dir`.
 fn run_local_threads(setup: &cosim::runner::Setup, dir: &Path, run_prefix: &str, factory: &SyncFactory<'_>) {
-    use cosim::multi::{Ctx, run_controller_with, run_emulator, run_plant};
+    use cosim::lockstep::{run_controller_with, run_emulator, run_plant};
+    use cosim::multi::Ctx;
     use iceoryx2::prelude::local::Service as Local;
     let ctx = Ctx {
         run_id: format!("{run_prefix}{}", std::process::id()),
