@@ -7,6 +7,7 @@ Kept out of CI; the figure goes into docs/performance.md by hand.
     /tmp/andes-venv/bin/python reference/bench_andes.py            # GENCLS
     /tmp/andes-venv/bin/python reference/bench_andes.py controls   # GENROU + IEEET1 + TGOV1
     /tmp/andes-venv/bin/python reference/bench_andes.py tiled      # the same, NE-39 x 51
+    /tmp/andes-venv/bin/python reference/bench_andes.py npcc       # ANDES's npcc, a fault and a trip
 
 `tiled` writes NE-39 x 51 (1,989 buses, 510 machines) as RAW/DYR to /tmp the
 way plant_sim::synthetic::tiled builds it: copy k's buses are 100 k + 1..39,
@@ -89,6 +90,28 @@ def tiled(copies):
 
 
 CASE = sys.argv[1] if len(sys.argv) > 1 else "gencls"
+if CASE == "npcc":
+    # ANDES's shipped npcc (RAW v32 + npcc_full.dyr, unedited), a fault at
+    # bus 4 from 0.5 s to 0.6 s and branch 4-5 opened at 0.6 s, 5 s at 1 ms:
+    # what `cargo bench -p plant-sim -- events` times for plant-sim.
+    cases = pathlib.Path(andes.__file__).parent / "cases/npcc"
+    t0 = time.perf_counter()
+    ss = andes.load(str(cases / "npcc.raw"), addfile=str(cases / "npcc_full.dyr"), setup=False, no_output=True,
+                    default_config=True,
+                    config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0",
+                                   "PQ.q2z=1", "TDS.tstep=1e-3", "TDS.fixt=1", "TDS.shrinkt=0", "TDS.criteria=0"])
+    ss.add("Fault", {"bus": 4, "tf": 0.5, "tc": 0.6, "rf": 0.0, "xf": 1e-4})
+    line = [i for i, a, b in zip(ss.Line.idx.v, ss.Line.bus1.v, ss.Line.bus2.v) if {a, b} == {4, 5}][0]
+    ss.add("Toggle", {"model": "Line", "dev": line, "t": 0.6})
+    ss.setup()
+    t1 = time.perf_counter()
+    ss.PFlow.run()
+    ss.TDS.config.tf = 5.0
+    ss.TDS.run()
+    t2 = time.perf_counter()
+    print(f"load+setup {t1 - t0:.3f} s, power flow + 5 s simulation {t2 - t1:.3f} s (reached {ss.dae.t:.3f} s)")
+    print(f"ANDES 2.0.0 npcc, 5 s at 1 ms: best {t2 - t1:.3f} s (power flow + simulation)")
+    sys.exit(0)
 if CASE == "tiled":
     RAW, DYR_PATH = tiled(COPIES)
 else:

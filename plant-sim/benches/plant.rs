@@ -236,6 +236,116 @@ fn main() {
             println!("  {label:<36} {states:>7} {ms:>9.2} {:>11.0} {:>13.2}x", 5000.0 / best_s, ms / base);
         }
     }
+    // Study events: NE-39 through ten events (faults with impedance,
+    // clearings, trips and a reclosing, a load step, a capacitor, a
+    // generator trip) against Table II fault 1's three; and the largest
+    // PSS/E case ANDES ships (npcc, 140 buses, 48 machines, every DYR
+    // control acting) through a fault and a trip, next to ANDES when
+    // ANDES_PYTHON is set.
+    if filter.as_deref().is_none_or(|f| "events".contains(f)) {
+        use plant_sim::events::{EventKind as K, schedule};
+        let case = Case::ne39();
+        let tick_s = 1e-3;
+        let three = FaultSpec::table_ii(1).unwrap().events(&case, tick_s).unwrap();
+        let ten: Vec<(f64, K)> = vec![
+            (0.5, K::BusFault { bus: 17, r_pu: 0.0, x_pu: 1e-4 }),
+            (0.6, K::ClearFault { bus: 17 }),
+            (0.6, K::TripBranch { from: 17, to: 18, ckt: None }),
+            (1.2, K::CloseBranch { from: 17, to: 18, ckt: None }),
+            (1.5, K::LoadStep { bus: 16, factor: 1.1 }),
+            (2.0, K::ShuntStep { bus: 16, mvar: 50.0 }),
+            (2.5, K::BusFault { bus: 4, r_pu: 0.01, x_pu: 0.05 }),
+            (2.6, K::ClearFault { bus: 4 }),
+            (3.0, K::TripGenerator { name: "G7".into() }),
+            (3.5, K::TripBranch { from: 26, to: 29, ckt: None }),
+        ];
+        let ten = schedule(&case, &ten, tick_s, 5.0).unwrap();
+        println!("NE-39 two-axis, 5 s at 1 ms: Table II fault 1 (3 events, baseline) and a list of 10 (best of 20):");
+        let mut base_ms = None;
+        for (label, events) in [("3 events (Table II fault 1)", three), ("10 events", ten)] {
+            let mut best_s = f64::INFINITY;
+            let mut refactors = 0;
+            for _ in 0..20 {
+                let cfg = PlantConfig { tick_s, ..Default::default() };
+                let mut plant = Plant::new(&case, cfg, events.clone()).unwrap();
+                let u = vec![0.0; plant.n_generators()];
+                let t = Instant::now();
+                for _ in 0..5000 {
+                    plant.step(&u).unwrap();
+                }
+                best_s = best_s.min(t.elapsed().as_secs_f64());
+                refactors = plant.work().network_reductions;
+            }
+            let ms = best_s * 1e3;
+            let base = *base_ms.get_or_insert(ms);
+            println!("  {label:<28} run {ms:>7.2} ms  {refactors:>2} factorizations  {:>5.2}x", ms / base);
+        }
+        let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/");
+        let read = |f: &str| std::fs::read_to_string(format!("{data}{f}")).unwrap();
+        let (npcc, _) = plant_sim::psse::read_case(&read("npcc.raw"), "npcc.raw", &read("npcc_full.dyr"), "npcc_full.dyr")
+            .unwrap();
+        let events = FaultSpec {
+            bus: 4,
+            trip: Some((4, 5, None)),
+            fault_at_s: 0.5,
+            clear_at_s: 0.6,
+            r_pu: 0.0,
+            x_pu: 1e-4,
+        }
+        .events(&npcc, tick_s)
+        .unwrap();
+        let power_flow = plant_sim::powerflow::PowerFlowOptions { enforce_q_limits: false, ..Default::default() };
+        let cfg = PlantConfig {
+            model: MachineModel::Dyr,
+            tick_s,
+            controls: plant_sim::controls::Preset::Dyr.controls_checked(&npcc).unwrap(),
+            power_flow,
+            ..Default::default()
+        };
+        let t0 = Instant::now();
+        let mut plant = Plant::new(&npcc, cfg, events).unwrap();
+        let u = vec![0.0; plant.n_generators()];
+        for _ in 0..5000 {
+            plant.step(&u).unwrap();
+        }
+        let ours_s = t0.elapsed().as_secs_f64();
+        println!(
+            "npcc (ANDES's shipped PSS/E case: {} buses, {} machines, {} states), fault at bus 4 0.5-0.6 s, trip 4-5, 5 s at 1 ms: {:.3} s (power flow + set-up + run)",
+            npcc.bus.len(),
+            plant.n_generators(),
+            plant.state().len(),
+            ours_s
+        );
+        match std::env::var("ANDES_PYTHON") {
+            Ok(python) => {
+                let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../reference/bench_andes.py");
+                match std::process::Command::new(&python).arg(script).arg("npcc").output() {
+                    Ok(o) if o.status.success() => {
+                        let text = String::from_utf8_lossy(&o.stdout);
+                        match text
+                            .lines()
+                            .filter_map(|l| l.split("best ").nth(1))
+                            .filter_map(|l| l.split(" s").next()?.parse::<f64>().ok())
+                            .next()
+                        {
+                            Some(a) => println!(
+                                "  ANDES 2.0.0, same case and events (trapezoid, fixed 1 ms, power flow + simulation): {a:.2} s: {:.0}x",
+                                a / ours_s
+                            ),
+                            None => println!("  ANDES: no time in its output:\n{text}"),
+                        }
+                    }
+                    Ok(o) => {
+                        println!("  ANDES failed: {}", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""))
+                    }
+                    Err(e) => println!("  ANDES not run: {python}: {e}"),
+                }
+            }
+            Err(_) => println!(
+                "  ANDES not run on this case: set ANDES_PYTHON to a Python with andes==2.0.0 (reference/bench_andes.py npcc)"
+            ),
+        }
+    }
     // Fill-reducing ordering and set-up on large networks (tied NE-39
     // copies), next to the former scan ordering where it finishes in time.
     if filter.as_deref().is_none_or(|f| "ordering".contains(f)) {
