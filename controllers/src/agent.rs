@@ -319,7 +319,12 @@ impl PaperController {
         let pm = model.pm_pu();
         let cmd_link =
             (0..m).map(|g| setup.routes.iter().position(|r| matches!(r, Route::CentreToEss(x) if *x == g))).collect();
-        let central = setup.hosts_centre.then(|| Central { est: Estimator::new(model, m), pm: pm.clone(), cmd_link, u_buf: Vec::with_capacity(m) });
+        let central = setup.hosts_centre.then(|| Central {
+            est: Estimator::new(model, m),
+            pm: pm.clone(),
+            cmd_link,
+            u_buf: Vec::with_capacity(m),
+        });
         let ref_links = reference_links(setup.routes);
         let relays: Vec<(usize, usize, usize)> =
             relay_links(setup.routes).into_iter().filter(|(_, from, _)| setup.agents.contains(from)).collect();

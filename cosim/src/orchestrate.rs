@@ -2,8 +2,8 @@
 //! one controller per area, supervise them, and collect one results
 //! directory, the same as the in-process runner's.
 
-use crate::output::ResultsDir;
 use crate::loading::{case_of, load_scenario};
+use crate::output::ResultsDir;
 use crate::report::summary_with;
 use crate::run_args::RunArgs;
 use cosim::multi::{clean_dead_nodes, remove_run_files};

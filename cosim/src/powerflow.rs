@@ -45,8 +45,7 @@ pub fn run(args: PowerflowArgs) -> Result<(), String> {
     let (case, source, warnings) = match &args.raw {
         Some(raw) => {
             let text = std::fs::read_to_string(raw).map_err(|e| format!("{}: {e}", raw.display()))?;
-            let (case, w) =
-                plant_sim::psse::read_network_with(&text, &raw.display().to_string(), unmodelled)
+            let (case, w) = plant_sim::psse::read_network_with(&text, &raw.display().to_string(), unmodelled)
                 .map_err(|e| e.to_string())?;
             (case, raw.display().to_string(), w)
         }

@@ -972,10 +972,14 @@ pub fn stability(r: &RunResult, h_s: &[f64], omega_band_pu: f64, max_angle_diffe
         })
         .collect();
     let settle_s: Vec<Option<f64>> = (0..m)
-        .map(|g| kept.contains(&g).then(|| settle_time(&r.t_s, |k| r.omega_pu[g][k] - 1.0, omega_band_pu, t0)).flatten())
+        .map(|g| {
+            kept.contains(&g).then(|| settle_time(&r.t_s, |k| r.omega_pu[g][k] - 1.0, omega_band_pu, t0)).flatten()
+        })
         .collect();
     let sync_s: Vec<Option<f64>> = (0..m)
-        .map(|g| kept.contains(&g).then(|| settle_time(&r.t_s, |k| r.omega_pu[g][k] - coi[k], omega_band_pu, t0)).flatten())
+        .map(|g| {
+            kept.contains(&g).then(|| settle_time(&r.t_s, |k| r.omega_pu[g][k] - coi[k], omega_band_pu, t0)).flatten()
+        })
         .collect();
     let mean = |v: &[Option<f64>]| kept.iter().map(|&g| v[g].unwrap()).sum::<f64>() / kept.len() as f64;
     let ran_to_end = r.diverged.is_none();

@@ -496,9 +496,13 @@ impl Scenario {
         // were recorded with. (Debug escapes quotes inside strings, so no
         // value can contain these patterns.)
         let mut text = format!("{self:?}");
-        for default in
-            [", strict: false", ", dipfl_law: \"eq28\"", ", b_actuators: \"all\"", ", c_head_pa: \"local\"", ", events: []"]
-        {
+        for default in [
+            ", strict: false",
+            ", dipfl_law: \"eq28\"",
+            ", b_actuators: \"all\"",
+            ", c_head_pa: \"local\"",
+            ", events: []",
+        ] {
             text = text.replacen(default, "", 1);
         }
         // Each event's generator field (added with trip-gen), when unused.

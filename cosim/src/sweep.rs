@@ -7,9 +7,9 @@
 //! the families once per value (every combination of several), each into
 //! its own folder, with a combined table of the results.
 
+use crate::loading::{case_of, scenario_with_sets};
 use crate::output::ResultsDir;
 use crate::plot;
-use crate::loading::{case_of, scenario_with_sets};
 use clap::{Args, ValueEnum};
 use cosim::runner::{run_in_process, stability};
 use cosim::scenario::Scenario;

@@ -282,18 +282,12 @@ fn main() {
         }
         let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/");
         let read = |f: &str| std::fs::read_to_string(format!("{data}{f}")).unwrap();
-        let (npcc, _) = plant_sim::psse::read_case(&read("npcc.raw"), "npcc.raw", &read("npcc_full.dyr"), "npcc_full.dyr")
-            .unwrap();
-        let events = FaultSpec {
-            bus: 4,
-            trip: Some((4, 5, None)),
-            fault_at_s: 0.5,
-            clear_at_s: 0.6,
-            r_pu: 0.0,
-            x_pu: 1e-4,
-        }
-        .events(&npcc, tick_s)
-        .unwrap();
+        let (npcc, _) =
+            plant_sim::psse::read_case(&read("npcc.raw"), "npcc.raw", &read("npcc_full.dyr"), "npcc_full.dyr").unwrap();
+        let events =
+            FaultSpec { bus: 4, trip: Some((4, 5, None)), fault_at_s: 0.5, clear_at_s: 0.6, r_pu: 0.0, x_pu: 1e-4 }
+                .events(&npcc, tick_s)
+                .unwrap();
         let power_flow = plant_sim::powerflow::PowerFlowOptions { enforce_q_limits: false, ..Default::default() };
         let cfg = PlantConfig {
             model: MachineModel::Dyr,

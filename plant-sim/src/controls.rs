@@ -1136,7 +1136,9 @@ fn initial_within(
     what: &str,
     limits: &str,
 ) -> Result<(), ControlError> {
-    need(within_round_off(x, lo, hi), field, || format!("the initial {what} {x:.4} pu is outside {limits} = {lo}..{hi}"))
+    need(within_round_off(x, lo, hi), field, || {
+        format!("the initial {what} {x:.4} pu is outside {limits} = {lo}..{hi}")
+    })
 }
 
 /// `lo <= x <= hi`, allowing the power flow's round-off: an initial value

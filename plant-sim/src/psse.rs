@@ -258,8 +258,9 @@ pub enum Unmodelled {
 /// What stands in for a dynamic model this plant does not run, by the
 /// PSS/E model's family (its name's usual prefixes).
 pub fn stand_in(model: &str) -> &'static str {
-    const EXCITERS: [&str; 14] =
-        ["AC", "BBSEX", "DC", "ESAC", "ESDC", "ESST", "EXAC", "EXBAS", "EXDC", "EXPIC", "EXST", "IEEET", "IEEEX", "REXS"];
+    const EXCITERS: [&str; 14] = [
+        "AC", "BBSEX", "DC", "ESAC", "ESDC", "ESST", "EXAC", "EXBAS", "EXDC", "EXPIC", "EXST", "IEEET", "IEEEX", "REXS",
+    ];
     const GOVERNORS: [&str; 11] =
         ["DEGOV", "GAST", "GGOV", "HYGOV", "IEEEG", "IEESGO", "PIDGOV", "TGOV", "WEHGOV", "WESGOV", "WSHYG"];
     const STABILIZERS: [&str; 4] = ["IEEEST", "PSS", "STAB", "ST2CUT"];
@@ -270,8 +271,7 @@ pub fn stand_in(model: &str) -> &'static str {
         "no stabilizing signal"
     } else if GOVERNORS.iter().any(|p| m.starts_with(p)) {
         "constant mechanical power Pm"
-    } else if EXCITERS.iter().any(|p| m.starts_with(p)) || matches!(m.as_str(), "SCRX" | "SEXS" | "URST5T" | "CELIN")
-    {
+    } else if EXCITERS.iter().any(|p| m.starts_with(p)) || matches!(m.as_str(), "SCRX" | "SEXS" | "URST5T" | "CELIN") {
         "constant field voltage Efd"
     } else {
         "not represented"

@@ -71,7 +71,10 @@ fn raw_case_maps_generators_to_buses() {
     );
     // --model two-axis leaves the file's subtransient data unused: said.
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("warning: the 10 GENROU/GENSAL machine(s) of the DYR file run as the two-axis model"), "{err}");
+    assert!(
+        err.contains("warning: the 10 GENROU/GENSAL machine(s) of the DYR file run as the two-axis model"),
+        "{err}"
+    );
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["generators"][1]["name"], "G2");

@@ -145,7 +145,8 @@ fn no_import_cycle_between_modules() {
 /// can fail.
 #[test]
 fn the_cycle_scan_sees_every_import_form() {
-    let refs = crate_refs("use crate::a::B;\nlet x = crate::b::f();\nuse crate::{c, d::E, e::{F, G}};\nuse my_crate::z;");
+    let refs =
+        crate_refs("use crate::a::B;\nlet x = crate::b::f();\nuse crate::{c, d::E, e::{F, G}};\nuse my_crate::z;");
     assert_eq!(refs.into_iter().collect::<Vec<_>>(), ["a", "b", "c", "d", "e"]);
     let g: BTreeMap<String, BTreeSet<String>> = [
         ("a".to_string(), ["b".to_string()].into()),
