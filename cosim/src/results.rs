@@ -96,7 +96,8 @@ pub fn write_trajectory_with(
                         let _ = write!(line, ",{}", g[k]);
                     }
                     Some(p) => {
-                        let _ = write!(line, ",{:.*e}", p.saturating_sub(1) as usize, g[k]);
+                        line.push(',');
+                        write_significant(&mut line, g[k], p);
                     }
                 }
             }
@@ -195,4 +196,42 @@ pub fn read_modes_csv(text: &str) -> Result<Vec<(u64, usize, Mode)>, String> {
             Ok((f[0].parse().map_err(|_| "modes: bad tick")?, f[1].parse().map_err(|_| "modes: bad generator")?, mode))
         })
         .collect()
+}
+
+/// `v` with `digits` significant digits in the C/printf exponent form that
+/// spreadsheets and other tools read alike: 1.00000e+00, -3.14159e-02
+/// (Rust's own `{:e}` writes 1.00000e0). Non-finite values as Rust writes
+/// them (NaN, inf). Appends to `out` without allocating.
+pub fn write_significant(out: &mut String, v: f64, digits: u32) {
+    use std::fmt::Write as _;
+    if !v.is_finite() {
+        let _ = write!(out, "{v}");
+        return;
+    }
+    let start = out.len();
+    let _ = write!(out, "{:.*e}", digits.saturating_sub(1) as usize, v);
+    // Split off Rust's exponent ("e-2", "e0") and write it as e-02, e+00.
+    let e_at = out[start..].rfind('e').map(|i| start + i).expect("an exponent");
+    let exp: i32 = out[e_at + 1..].parse().expect("an integer exponent");
+    out.truncate(e_at);
+    let _ = write!(out, "e{}{:02}", if exp < 0 { '-' } else { '+' }, exp.unsigned_abs());
+}
+
+#[cfg(test)]
+mod significant_tests {
+    use super::write_significant;
+
+    #[test]
+    fn printf_exponent_form() {
+        let w = |v: f64, d: u32| {
+            let mut s = String::from("x");
+            write_significant(&mut s, v, d);
+            s
+        };
+        assert_eq!(w(1.0, 6), "x1.00000e+00");
+        assert_eq!(w(-0.0314159265, 6), "x-3.14159e-02");
+        assert_eq!(w(12345.678, 3), "x1.23e+04");
+        assert_eq!(w(1e-120, 2), "x1.0e-120");
+        assert_eq!(w(f64::NAN, 4), "xNaN");
+    }
 }

@@ -49,8 +49,9 @@ pub struct SimulateArgs {
     /// Used when no --fault-bus is given.
     #[arg(long, default_value_t = 1, conflicts_with = "fault_bus")]
     pub fault_case: usize,
-    /// Three-phase fault at this bus (instead of a Table II case).
-    #[arg(long)]
+    /// Three-phase fault at this bus (instead of a Table II case);
+    /// `--fault BUS` says the same.
+    #[arg(long, visible_alias = "fault")]
     pub fault_bus: Option<u32>,
     /// Branch tripped when the fault clears, FROM-TO or FROM-TO:CKT.
     #[arg(long, requires = "fault_bus", value_parser = parse_trip)]
@@ -384,7 +385,8 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
                         let _ = write!(line, ",{v}");
                     }
                     Some(p) => {
-                        let _ = write!(line, ",{v:.*e}", (p - 1) as usize);
+                        line.push(',');
+                        cosim::results::write_significant(&mut line, *v, p);
                     }
                 }
             }
@@ -397,7 +399,8 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
                         let _ = write!(line, ",{x}");
                     }
                     Some(p) => {
-                        let _ = write!(line, ",{x:.*e}", (p - 1) as usize);
+                        line.push(',');
+                        cosim::results::write_significant(&mut line, x, p);
                     }
                 }
             }

@@ -378,9 +378,21 @@ fn completions_and_output_size() {
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     assert_eq!(rows.len(), 11, "ticks 0, 100, ..., 1000");
     assert!(rows[10].starts_with("1.000000,"), "{}", rows[10]);
-    // 6 significant digits: mantissa d.ddddd.
+    // 6 significant digits: mantissa d.ddddd, a signed two-digit exponent
+    // (printf's form, 1.00000e+00, which other tools read alike).
     let v = rows[5].split(',').nth(1).unwrap();
     assert!(v.trim_start_matches('-').split('e').next().unwrap().len() == 7, "{v}");
+    let exp = v.split('e').nth(1).unwrap();
+    assert!(exp.len() >= 3 && (exp.starts_with('+') || exp.starts_with('-')), "{v}");
+    // --fault BUS is --fault-bus BUS.
+    let a = dir.join("a");
+    let b = dir.join("b");
+    run_ok(cosim().args(["simulate", "--t-end", "0.7", "--fault", "16", "--out"]).arg(&a));
+    run_ok(cosim().args(["simulate", "--t-end", "0.7", "--fault-bus", "16", "--out"]).arg(&b));
+    assert_eq!(
+        std::fs::read_to_string(a.join("trajectory.csv")).unwrap(),
+        std::fs::read_to_string(b.join("trajectory.csv")).unwrap()
+    );
     let e = run_err(cosim().args(["simulate", "--record-every", "0"]).arg("--out").arg(dir.join("x")));
     assert!(e.contains("--record-every"), "{e}");
 }
