@@ -578,19 +578,20 @@ fn public_ieee14_matches_andes() {
 /// ANDES's wecc and npcc as they ship (RAW v32 + wecc_full.dyr /
 /// npcc_full.dyr, unedited: GENROU and GENCLS machines, ESDC2A (VRMAX = 0
 /// read as no limit), ESST3A, EXST1, IEEEX1 exciters, IEEEG1 and TGOV1
-/// governors, IEEEST and ST2CUT stabilizers), each through a fault at bus
-/// 4 from 1.0 s to 1.1 s and the trip of a meshed branch at clearing, 10 s,
+/// governors, IEEEST and ST2CUT stabilizers), each through a fault from
+/// 1.0 s to 1.1 s and the trip of a meshed branch at clearing (wecc: bus
+/// 13 and 13-20; npcc: bus 4 and 4-5; both stay in synchronism), 10 s,
 /// against ANDES 2.0.0 (reference/andes_public.py public; reactive limits
 /// off in both power flows, as for ieee14). Bound: the 5e-3 rad
 /// and 1e-4 pu for public cases.
 #[test]
 fn public_wecc_and_npcc_match_andes() {
     use plant_sim::events::{Event, EventKind};
-    let fault_and_trip = |to: u32| {
+    let fault_and_trip = |(bus, to): (u32, u32)| {
         vec![
-            Event { tick: 1000, kind: EventKind::BusFault { bus: 4, r_pu: 0.0, x_pu: 1e-4 } },
-            Event { tick: 1100, kind: EventKind::ClearFault { bus: 4 } },
-            Event { tick: 1100, kind: EventKind::TripBranch { from: 4, to, ckt: None } },
+            Event { tick: 1000, kind: EventKind::BusFault { bus, r_pu: 0.0, x_pu: 1e-4 } },
+            Event { tick: 1100, kind: EventKind::ClearFault { bus } },
+            Event { tick: 1100, kind: EventKind::TripBranch { from: bus, to, ckt: None } },
         ]
     };
     for (raw, dyr, csv, counts, to) in [
@@ -599,14 +600,14 @@ fn public_wecc_and_npcc_match_andes() {
             ("wecc_full.dyr", include_str!("data/wecc_full.dyr")),
             "andes_wecc.csv",
             (29, 29, 29),
-            16,
+            (13, 20),
         ),
         (
             ("npcc.raw", include_str!("data/npcc.raw")),
             ("npcc_full.dyr", include_str!("data/npcc_full.dyr")),
             "andes_npcc.csv",
             (24, 29, 0),
-            5,
+            (4, 5),
         ),
     ] {
         let (d, w) = public_case_against_andes(raw, dyr, csv, counts, fault_and_trip(to));
