@@ -150,7 +150,12 @@ fn parse_range(s: &str) -> Result<Vec<f64>, String> {
     if n + 1.0 > max as f64 {
         return Err(format!("--latencies-ms '{s}': {} latencies; at most {max} points per sweep", n + 1.0));
     }
-    Ok((0..=n as usize).map(|i| p[0] + i as f64 * p[2]).collect())
+    // The points at the decimals the user wrote (0:1:0.007 gives 0.511, not
+    // 0.5109999999999999: the sum's rounding would show in the CSV and could
+    // move a delay across a tick boundary).
+    let decimals = s.split(':').map(|x| x.trim().split_once('.').map_or(0, |(_, f)| f.len())).max().unwrap_or(0);
+    let scale = 10f64.powi(decimals.min(15) as i32);
+    Ok((0..=n as usize).map(|i| ((p[0] + i as f64 * p[2]) * scale).round() / scale).collect())
 }
 
 /// The --vary options as (key, values), checked.
@@ -878,4 +883,19 @@ fn plot_vary_fig5(
         &series,
         &plot::PlotOptions { points: true, ..Default::default() },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_range;
+
+    /// The points print as the user would write them (no 0.5109999999999999).
+    #[test]
+    fn range_points_at_the_given_decimals() {
+        let v = parse_range("0:1:0.007").unwrap();
+        assert_eq!(v.len(), 143);
+        assert_eq!(v[73], 0.511);
+        assert!(v.iter().all(|x| format!("{x}").len() <= 5), "{v:?}");
+        assert_eq!(parse_range("10:50:10").unwrap(), [10.0, 20.0, 30.0, 40.0, 50.0]);
+    }
 }
