@@ -137,9 +137,9 @@ def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=No
     ss.TDS.init()
     if exact:
         # Each event on its own time (reference/andes_ne39.py says why).
-        # On ieee14 ANDES's Newton fails on the 1e-7 s steps this makes
-        # (with or without the file's Toggles), so there its default
-        # switch times stand (the event's first step uses pre-event
+        # On ieee14 and wecc ANDES's Newton fails on the 1e-7 s steps this
+        # makes (on ieee14 with or without the file's Toggles), so there its
+        # default switch times stand (the event's first step uses pre-event
         # derivatives, about tstep/2 of delay).
         ss.switch_dict.clear()
         ss.store_switch_times(ss.exist.pflow_tds, eps=1e-7)
@@ -168,7 +168,7 @@ def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=No
 # in plant-sim alike (no comparison after that), so bus 13 and 13-20.
 PUBLIC = [
     ("ieee14", "ieee14/ieee14.raw", "ieee14/ieee14.dyr", 4, 2.0, 2.1, None, False),
-    ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 13, 1.0, 1.1, (13, 20), True),
+    ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 13, 1.0, 1.1, (13, 20), False),
     ("npcc", "npcc/npcc.raw", "npcc/npcc_full.dyr", 4, 1.0, 1.1, (4, 5), True),
 ]
 

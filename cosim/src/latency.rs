@@ -95,14 +95,19 @@ pub fn percentile_distribution(h: &Histogram<u64>, unit: &str) -> String {
 }
 
 /// The percentiles reported everywhere: p50, p90, p99, p99.9 and max, in us.
+/// Simulated times (whole ticks, exact delays) are reported at the low end
+/// of their histogram bucket, where the recorded value is: 13 ms reads
+/// 13000 us, not the bucket's top 13007 us. Wall-clock times keep
+/// HdrHistogram's usual (highest equivalent) reading.
 pub fn percentiles_us(h: &Histogram<u64>, unit: &str) -> [f64; 5] {
     let k = scale(unit);
+    let at = |v: u64| if unit == "ns" { v } else { h.lowest_equivalent(v) } as f64 / k;
     [
-        h.value_at_quantile(0.5) as f64 / k,
-        h.value_at_quantile(0.9) as f64 / k,
-        h.value_at_quantile(0.99) as f64 / k,
-        h.value_at_quantile(0.999) as f64 / k,
-        h.max() as f64 / k,
+        at(h.value_at_quantile(0.5)),
+        at(h.value_at_quantile(0.9)),
+        at(h.value_at_quantile(0.99)),
+        at(h.value_at_quantile(0.999)),
+        at(h.max()),
     ]
 }
 
@@ -175,4 +180,22 @@ pub fn summary_of_dir(dir: &Path) -> serde_json::Value {
         }
     }
     serde_json::Value::Object(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn simulated_times_read_as_recorded() {
+        let mut r = Recorder::default();
+        for _ in 0..10 {
+            r.record("age", "us_sim", 13_000);
+            r.record("wall", "ns", 13_000_000);
+        }
+        let sim = percentiles_us(&r.series["age"].hist, "us_sim");
+        assert_eq!(sim, [13_000.0; 5]);
+        let wall = percentiles_us(&r.series["wall"].hist, "ns");
+        assert!(wall.iter().all(|v| (13_000.0..13_020.0).contains(v)), "{wall:?}");
+    }
 }

@@ -203,9 +203,12 @@ fn latency_histograms_count_every_event_and_match_their_files() {
         }
         let h = h.expect("an interval histogram");
         let k = if name == "loop_latency" { 1e3 } else { 1.0 };
+        // Simulated times read at the low end of their bucket, where the
+        // recorded value is (12000 us, not the bucket's top 12007).
+        let at = |v: u64| if name == "loop_latency" { v } else { h.lowest_equivalent(v) } as f64 / k;
         assert_eq!(s["latency"][name]["count"], h.len());
-        assert_eq!(s["latency"][name]["p99"].as_f64().unwrap(), h.value_at_quantile(0.99) as f64 / k);
-        assert_eq!(s["latency"][name]["max"].as_f64().unwrap(), h.max() as f64 / k);
+        assert_eq!(s["latency"][name]["p99"].as_f64().unwrap(), at(h.value_at_quantile(0.99)));
+        assert_eq!(s["latency"][name]["max"].as_f64().unwrap(), at(h.max()));
         assert!(out.join("latency").join(format!("{name}.hgrm")).exists());
     }
     assert!(out.join("latency.png").exists());
