@@ -165,10 +165,11 @@ def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=No
 # and 1.1 s; the fault is added at 2.0 s). (name, raw, dyr, fault bus,
 # fault on, clearing, branch tripped at clearing or None, exact switch times).
 # wecc: a fault at bus 4 with 4-16 tripped loses synchronism in ANDES and
-# in plant-sim alike (no comparison after that), so bus 13 and 13-20.
+# in plant-sim alike (no comparison after that); at bus 13 ANDES stops at
+# the fault (its Newton fails); so bus 18 and 18-24.
 PUBLIC = [
     ("ieee14", "ieee14/ieee14.raw", "ieee14/ieee14.dyr", 4, 2.0, 2.1, None, False),
-    ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 13, 1.0, 1.1, (13, 20), False),
+    ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 18, 1.0, 1.1, (18, 24), False),
     ("npcc", "npcc/npcc.raw", "npcc/npcc_full.dyr", 4, 1.0, 1.1, (4, 5), True),
 ]
 

@@ -580,7 +580,7 @@ fn public_ieee14_matches_andes() {
 /// read as no limit), ESST3A, EXST1, IEEEX1 exciters, IEEEG1 and TGOV1
 /// governors, IEEEST and ST2CUT stabilizers), each through a fault from
 /// 1.0 s to 1.1 s and the trip of a meshed branch at clearing (wecc: bus
-/// 13 and 13-20; npcc: bus 4 and 4-5; both stay in synchronism), 10 s,
+/// 18 and 18-24; npcc: bus 4 and 4-5; both stay in synchronism), 10 s,
 /// against ANDES 2.0.0 (reference/andes_public.py public; reactive limits
 /// off in both power flows, as for ieee14). Bound: the 5e-3 rad
 /// and 1e-4 pu for public cases.
@@ -596,18 +596,18 @@ fn public_wecc_and_npcc_match_andes() {
     };
     for (raw, dyr, csv, counts, to) in [
         (
-            ("wecc.raw", include_str!("data/wecc.raw")),
-            ("wecc_full.dyr", include_str!("data/wecc_full.dyr")),
-            "andes_wecc.csv",
-            (29, 29, 29),
-            (13, 20),
-        ),
-        (
             ("npcc.raw", include_str!("data/npcc.raw")),
             ("npcc_full.dyr", include_str!("data/npcc_full.dyr")),
             "andes_npcc.csv",
             (24, 29, 0),
             (4, 5),
+        ),
+        (
+            ("wecc.raw", include_str!("data/wecc.raw")),
+            ("wecc_full.dyr", include_str!("data/wecc_full.dyr")),
+            "andes_wecc.csv",
+            (29, 29, 29),
+            (18, 24),
         ),
     ] {
         let (d, w) = public_case_against_andes(raw, dyr, csv, counts, fault_and_trip(to));
