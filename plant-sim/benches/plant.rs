@@ -55,6 +55,41 @@ fn best(case: &Case, model: MachineModel, t_end_s: f64, baseline: bool, reps: us
         .unwrap()
 }
 
+/// ANDES 2.0.0's time (power flow + simulation, s) on `case` of
+/// reference/bench_andes.py, when ANDES_PYTHON names a Python with it; what
+/// went wrong is printed instead.
+fn andes_seconds(case: &str) -> Option<f64> {
+    let Ok(python) = std::env::var("ANDES_PYTHON") else {
+        println!(
+            "  ANDES not run on this case: set ANDES_PYTHON to a Python with andes==2.0.0 to time it here (reference/bench_andes.py {case})"
+        );
+        return None;
+    };
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../reference/bench_andes.py");
+    match std::process::Command::new(&python).arg(script).arg(case).output() {
+        Ok(o) if o.status.success() => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            let t = text
+                .lines()
+                .filter_map(|l| l.split("best ").nth(1))
+                .filter_map(|l| l.split(" s").next()?.parse::<f64>().ok())
+                .next();
+            if t.is_none() {
+                println!("  ANDES: no time in its output:\n{text}");
+            }
+            t
+        }
+        Ok(o) => {
+            println!("  ANDES failed: {}", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""));
+            None
+        }
+        Err(e) => {
+            println!("  ANDES not run: {python}: {e}");
+            None
+        }
+    }
+}
+
 fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
@@ -177,35 +212,13 @@ fn main() {
         // ANDES on the same case, in this run, when a Python with
         // andes==2.0.0 is named (reference/bench_andes.py tiled builds the
         // case as synthetic::tiled does, from the same RAW/DYR fixtures).
-        match std::env::var("ANDES_PYTHON") {
-            Ok(python) => {
-                let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../reference/bench_andes.py");
-                match std::process::Command::new(&python).arg(script).arg("tiled").output() {
-                    Ok(o) if o.status.success() => {
-                        let text = String::from_utf8_lossy(&o.stdout);
-                        let andes_s = text
-                            .lines()
-                            .filter_map(|l| l.split("best ").nth(1))
-                            .filter_map(|l| l.split(" s").next()?.parse::<f64>().ok())
-                            .next();
-                        match (andes_s, ours_genrou_s) {
-                            (Some(a), Some(o)) => println!(
-                                "  ANDES 2.0.0, same case (trapezoid, fixed 1 ms, power flow + simulation): {a:.1} s, against {:.2} s here (set-up + run): {:.0}x",
-                                o,
-                                a / o
-                            ),
-                            _ => println!("  ANDES: no time in its output:\n{text}"),
-                        }
-                    }
-                    Ok(o) => {
-                        println!("  ANDES failed: {}", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""))
-                    }
-                    Err(e) => println!("  ANDES not run: {python}: {e}"),
-                }
-            }
-            Err(_) => println!(
-                "  ANDES not run on this case: set ANDES_PYTHON to a Python with andes==2.0.0 to time it here (reference/bench_andes.py tiled)"
-            ),
+        if let Some(a) = andes_seconds("tiled")
+            && let Some(o) = ours_genrou_s
+        {
+            println!(
+                "  ANDES 2.0.0, same case (trapezoid, fixed 1 ms, power flow + simulation): {a:.1} s, against {o:.2} s here (set-up + run): {:.0}x",
+                a / o
+            );
         }
         println!("NE-39, 5 s at 1 ms through Table II fault 1, machine models and controls (best of 20):");
         println!("  {:<36} {:>7} {:>9} {:>11} {:>14}", "plant", "states", "run ms", "steps/s", "vs baseline");
@@ -310,34 +323,11 @@ fn main() {
             plant.state().len(),
             ours_s
         );
-        match std::env::var("ANDES_PYTHON") {
-            Ok(python) => {
-                let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../reference/bench_andes.py");
-                match std::process::Command::new(&python).arg(script).arg("npcc").output() {
-                    Ok(o) if o.status.success() => {
-                        let text = String::from_utf8_lossy(&o.stdout);
-                        match text
-                            .lines()
-                            .filter_map(|l| l.split("best ").nth(1))
-                            .filter_map(|l| l.split(" s").next()?.parse::<f64>().ok())
-                            .next()
-                        {
-                            Some(a) => println!(
-                                "  ANDES 2.0.0, same case and events (trapezoid, fixed 1 ms, power flow + simulation): {a:.2} s: {:.0}x",
-                                a / ours_s
-                            ),
-                            None => println!("  ANDES: no time in its output:\n{text}"),
-                        }
-                    }
-                    Ok(o) => {
-                        println!("  ANDES failed: {}", String::from_utf8_lossy(&o.stderr).lines().last().unwrap_or(""))
-                    }
-                    Err(e) => println!("  ANDES not run: {python}: {e}"),
-                }
-            }
-            Err(_) => println!(
-                "  ANDES not run on this case: set ANDES_PYTHON to a Python with andes==2.0.0 (reference/bench_andes.py npcc)"
-            ),
+        if let Some(a) = andes_seconds("npcc") {
+            println!(
+                "  ANDES 2.0.0, same case and events (trapezoid, fixed 1 ms, power flow + simulation): {a:.2} s: {:.0}x",
+                a / ours_s
+            );
         }
     }
     // Fill-reducing ordering and set-up on large networks (tied NE-39

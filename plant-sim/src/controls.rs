@@ -776,6 +776,27 @@ impl Saturation {
 impl Ieeet1 {
     pub const STATES: usize = 4;
 
+    /// From IEEET1's DYR constants (TR KA TA VRMAX VRMIN KE TE KF TF SWITCH
+    /// E1 SE(E1) E2 SE(E2); SWITCH, the 10th, is not used). IEEET2 shares
+    /// the layout with TF2 in SWITCH's place.
+    pub fn from_constants(v: &[f64]) -> Ieeet1 {
+        Ieeet1 {
+            tr_s: v[0],
+            ka_pu: v[1],
+            ta_s: v[2],
+            vrmax_pu: v[3],
+            vrmin_pu: v[4],
+            ke_pu: v[5],
+            te_s: v[6],
+            kf_pu: v[7],
+            tf_s: v[8],
+            e1_pu: v[10],
+            se1: v[11],
+            e2_pu: v[12],
+            se2: v[13],
+        }
+    }
+
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
         finite(&[

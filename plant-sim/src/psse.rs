@@ -1043,7 +1043,7 @@ fn read_dyr(
             };
             let checked = match model.as_str() {
                 "IEEET1" => {
-                    let mut e = ieeet1_of(&v);
+                    let mut e = crate::controls::Ieeet1::from_constants(&v);
                     e.vrmax_pu = vrmax_or_none(e.vrmax_pu);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Ieeet1(e)));
@@ -1058,7 +1058,7 @@ fn read_dyr(
                 }
                 "ESDC1A" | "ESDC2A" | "EXDC2" | "IEEEX1" => {
                     // IEEET1's constants with TB, TC after TA.
-                    let mut dc = ieeet1_of(&[&v[..3], &v[5..]].concat());
+                    let mut dc = crate::controls::Ieeet1::from_constants(&[&v[..3], &v[5..]].concat());
                     if model == "ESDC2A" {
                         dc.vrmax_pu = vrmax_or_none(dc.vrmax_pu);
                     }
@@ -1455,26 +1455,6 @@ fn vrmax_or_none(vrmax_pu: f64) -> f64 {
 
 /// The VRMAX that stands for "no upper limit" (ANDES's value).
 const VRMAX_NONE_PU: f64 = 999.0;
-
-/// IEEET1's constants in its DYR order (TR KA TA VRMAX VRMIN KE TE KF TF
-/// SWITCH E1 SE(E1) E2 SE(E2)); ESDC1A/2A share them.
-fn ieeet1_of(v: &[f64]) -> crate::controls::Ieeet1 {
-    crate::controls::Ieeet1 {
-        tr_s: v[0],
-        ka_pu: v[1],
-        ta_s: v[2],
-        vrmax_pu: v[3],
-        vrmin_pu: v[4],
-        ke_pu: v[5],
-        te_s: v[6],
-        kf_pu: v[7],
-        tf_s: v[8],
-        e1_pu: v[10],
-        se1: v[11],
-        e2_pu: v[12],
-        se2: v[13],
-    }
-}
 
 /// Position of the first '/' outside quotes.
 fn split_outside_quotes(line: &str) -> Option<usize> {

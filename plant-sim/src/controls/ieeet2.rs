@@ -23,24 +23,8 @@ impl Ieeet2 {
 
     /// From the DYR record's constants, in [`Ieeet2::FIELDS`] order.
     pub fn from_constants(v: &[f64]) -> Ieeet2 {
-        Ieeet2 {
-            t1: Ieeet1 {
-                tr_s: v[0],
-                ka_pu: v[1],
-                ta_s: v[2],
-                vrmax_pu: v[3],
-                vrmin_pu: v[4],
-                ke_pu: v[5],
-                te_s: v[6],
-                kf_pu: v[7],
-                tf_s: v[8],
-                e1_pu: v[10],
-                se1: v[11],
-                e2_pu: v[12],
-                se2: v[13],
-            },
-            tf2_s: v[9],
-        }
+        // IEEET1's layout, TF2 where IEEET1 has SWITCH.
+        Ieeet2 { t1: Ieeet1::from_constants(v), tf2_s: v[9] }
     }
 
     pub fn validate(&self) -> Result<(), ControlError> {
