@@ -55,6 +55,19 @@ def raw_generator_buses(raw):
     return buses
 
 
+def write_csv(out, t, cols_d, cols_w):
+    """Angles and speeds (G in RAW order) every SAMPLE s, interpolated."""
+    n = len(cols_d)
+    grid = np.round(np.arange(SAMPLE, T_END + SAMPLE / 2, SAMPLE), 9)
+    with out.open("w") as fh:
+        fh.write("t_s," + ",".join(f"delta_rad_G{k + 1}" for k in range(n)) + ","
+                 + ",".join(f"omega_pu_G{k + 1}" for k in range(n)) + "\n")
+        vals = [np.interp(grid, t, c) for c in cols_d + cols_w]
+        for i, tg in enumerate(grid):
+            fh.write(f"{tg:.3f}," + ",".join(f"{v[i]:.10f}" for v in vals) + "\n")
+    print("wrote", out)
+
+
 def run(raw, dyr, out, fault_bus, t_fault, t_clear, more=False):
     ss = andes.load(
         str(raw), addfile=str(dyr), setup=False, no_output=True, default_config=True,
@@ -84,15 +97,7 @@ def run(raw, dyr, out, fault_bus, t_fault, t_clear, more=False):
         i = buses.index(b)
         cols_d.append(ss.dae.ts.x[:, ss.GENROU.delta.a[i]])
         cols_w.append(ss.dae.ts.x[:, ss.GENROU.omega.a[i]])
-    n = len(cols_d)
-    grid = np.round(np.arange(SAMPLE, T_END + SAMPLE / 2, SAMPLE), 9)
-    with out.open("w") as fh:
-        fh.write("t_s," + ",".join(f"delta_rad_G{k + 1}" for k in range(n)) + ","
-                 + ",".join(f"omega_pu_G{k + 1}" for k in range(n)) + "\n")
-        vals = [np.interp(grid, t, c) for c in cols_d + cols_w]
-        for i, tg in enumerate(grid):
-            fh.write(f"{tg:.3f}," + ",".join(f"{v[i]:.10f}" for v in vals) + "\n")
-    print("wrote", out)
+    write_csv(out, t, cols_d, cols_w)
 
 
 def static_order(ss):
@@ -148,16 +153,7 @@ def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=No
     t = np.array(ss.dae.ts.t)
     cols_d = [ss.dae.ts.x[:, syn.delta.a[i]] for syn, i in order]
     cols_w = [ss.dae.ts.x[:, syn.omega.a[i]] for syn, i in order]
-    n = len(cols_d)
-    grid = np.round(np.arange(SAMPLE, T_END + SAMPLE / 2, SAMPLE), 9)
-    out = DATA / f"andes_{name}.csv"
-    with out.open("w") as fh:
-        fh.write("t_s," + ",".join(f"delta_rad_G{k + 1}" for k in range(n)) + ","
-                 + ",".join(f"omega_pu_G{k + 1}" for k in range(n)) + "\n")
-        vals = [np.interp(grid, t, c) for c in cols_d + cols_w]
-        for i, tg in enumerate(grid):
-            fh.write(f"{tg:.3f}," + ",".join(f"{v[i]:.10f}" for v in vals) + "\n")
-    print("wrote", out)
+    write_csv(DATA / f"andes_{name}.csv", t, cols_d, cols_w)
 
 
 # The shipped PSS/E cases with a fault and a trip of a meshed branch next to

@@ -89,6 +89,9 @@ def tiled(copies):
     return raw_path, dyr_path
 
 
+# Constant-impedance loads, a fixed 1 ms trapezoid step, no stop at 180 degrees.
+OPTIONS = ["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0",
+           "PQ.q2z=1", "TDS.tstep=1e-3", "TDS.fixt=1", "TDS.shrinkt=0", "TDS.criteria=0"]
 CASE = sys.argv[1] if len(sys.argv) > 1 else "gencls"
 if CASE == "npcc":
     # ANDES's shipped npcc (RAW v32 + npcc_full.dyr, unedited), a fault at
@@ -98,8 +101,7 @@ if CASE == "npcc":
     t0 = time.perf_counter()
     ss = andes.load(str(cases / "npcc.raw"), addfile=str(cases / "npcc_full.dyr"), setup=False, no_output=True,
                     default_config=True,
-                    config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0",
-                                   "PQ.q2z=1", "TDS.tstep=1e-3", "TDS.fixt=1", "TDS.shrinkt=0", "TDS.criteria=0"])
+                    config_option=OPTIONS)
     ss.add("Fault", {"bus": 4, "tf": 0.5, "tc": 0.6, "rf": 0.0, "xf": 1e-4})
     line = [i for i, a, b in zip(ss.Line.idx.v, ss.Line.bus1.v, ss.Line.bus2.v) if {a, b} == {4, 5}][0]
     ss.add("Toggle", {"model": "Line", "dev": line, "t": 0.6})
@@ -122,8 +124,7 @@ for rep in range(3 if CASE == "gencls" else 1):
     t0 = time.perf_counter()
     ss = andes.load(str(RAW), addfile=str(DYR_PATH), setup=False, no_output=True,
                     default_config=True,
-                    config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0",
-                                   "PQ.q2z=1", "TDS.tstep=1e-3", "TDS.fixt=1", "TDS.shrinkt=0", "TDS.criteria=0"])
+                    config_option=OPTIONS)
     ss.add("Fault", {"bus": 17, "tf": 0.5, "tc": 0.6, "rf": 0.0, "xf": 1e-4})
     line = [i for i, a, b in zip(ss.Line.idx.v, ss.Line.bus1.v, ss.Line.bus2.v) if {a, b} == {17, 18}][0]
     ss.add("Toggle", {"model": "Line", "dev": line, "t": 0.6})

@@ -414,6 +414,11 @@ fn run_local_threads(setup: &cosim::runner::Setup, dir: &Path, run_prefix: &str,
             h.join().unwrap().unwrap();
         }
     });
+    // What the orchestrator does after a run: the run's files go (the
+    // emulator's links file included), and nothing of it is left.
+    cosim::multi::remove_run_files(&ctx.run_id);
+    let left = crate::common::run_files_left(&ctx.run_id);
+    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 /// The same participant code over iceoryx2's `local` service variant, each
