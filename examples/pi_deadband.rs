@@ -72,7 +72,7 @@ pub fn main() -> Result<(), String> {
     let mine = run_in_process_with(&scenario, &case, &|a: &AreaSetup| Ok(Box::new(PiDeadband::new(a)) as _))?;
     let paper = run_in_process(&scenario, &case)?;
     for (name, r) in [("PI with deadband (this example)", &mine), ("adaptive PFL (the paper's)", &paper)] {
-        let st = stability(r, &r.h_s, scenario.stability.omega_band_pu, scenario.stability.max_angle_difference_rad);
+        let st = stability(r, &r.h_s, scenario.stability.criteria());
         let worst = r.omega_pu.iter().flatten().map(|w| (w - 1.0).abs()).fold(0.0, f64::max);
         println!(
             "{name:<34} stable: {:<5} average stability time: {:>8} largest speed deviation: {worst:.2e} pu",

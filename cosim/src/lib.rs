@@ -11,6 +11,7 @@ pub mod results;
 pub mod rt;
 pub mod runner;
 pub mod scenario;
+pub mod stability;
 pub mod stop;
 pub mod transport;
 #[cfg(feature = "zenoh")]

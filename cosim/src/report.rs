@@ -21,11 +21,10 @@ pub fn summary_with(
     complete: bool,
     runner: serde_json::Value,
 ) -> serde_json::Value {
-    let st = stability(r, &r.h_s, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
+    let st = stability(r, &r.h_s, s.stability.criteria());
     let names = &r.gen_names;
     let decided_unstable = st.lost_synchronism_at_s.is_some() || r.diverged.is_some();
-    let verdict = |v: bool| if complete || decided_unstable { Some(v) } else { None };
-    serde_json::json!({
+    let mut sum = serde_json::json!({
         "provenance": cosim::provenance::provenance(Some(s.seed)),
         "complete": complete,
         "interrupted_at_s": r.interrupted_at.map(|k| k as f64 * r.tick_s),
@@ -33,26 +32,14 @@ pub fn summary_with(
         "scenario_digest": s.digest(),
         "seed": s.seed,
         "case": s.case,
+        "frequency_hz": r.frequency_hz,
         "model": s.model,
         "controls": s.controls,
         "control": s.control.kind,
         "distributed_scenario": (s.control.kind == "distributed").then_some(&s.control.scenario),
-        "stable": verdict(st.stable),
-        "synchronized": verdict(st.synchronized),
-        "lost_synchronism_at_s": st.lost_synchronism_at_s,
         "events": r.events.iter().map(|(t, e)| serde_json::json!({"t_s": t, "event": e})).collect::<Vec<_>>(),
         "tripped_generators": names.iter().zip(&r.tripped_at).filter(|(_, t)| t.is_some()).map(|(n, t)| serde_json::json!({"gen": n, "t_s": t.map(|k| k as f64 * r.tick_s)})).collect::<Vec<_>>(),
         "diverged": r.diverged.as_ref().map(|(k, why)| serde_json::json!({"t_s": *k as f64 * r.tick_s, "why": why})),
-        "stability_time_s": {
-            "definition": format!("time from the fault until |omega - 1| stays below {} pu to the end of the run; unstable if any generator never settles or any angle difference exceeds {} rad", s.stability.omega_band_pu, s.stability.max_angle_difference_rad),
-            "average": st.average_s,
-            "per_generator": names.iter().zip(&st.settle_s).map(|(n, v)| serde_json::json!({"gen": n, "settle_s": v})).collect::<Vec<_>>(),
-        },
-        "synchronization_time_s": {
-            "definition": format!("time from the fault until |omega - omega_COI| stays below {} pu to the end of the run", s.stability.omega_band_pu),
-            "average": st.average_sync_s,
-            "per_generator": names.iter().zip(&st.sync_s).map(|(n, v)| serde_json::json!({"gen": n, "sync_s": v})).collect::<Vec<_>>(),
-        },
         "t_max_star_s": r.t_max_star_s,
         "t_max_star_pair": [names[r.t_max_star_pair.0].clone(), names[r.t_max_star_pair.1].clone()],
         "adaptive_switch_at_age_s": r.t_max_star_s - s.control.safety_margin_s,
@@ -67,39 +54,105 @@ pub fn summary_with(
         "power_flow": { "iterations": r.power_flow_iterations, "mismatch_pu": r.power_flow_mismatch_pu },
         "wall_time_s": wall_s,
         "runner": runner,
-    })
+    });
+    let keys = st.summary_keys(&s.stability.criteria(), names, r.frequency_hz, complete || decided_unstable);
+    merge(&mut sum, keys);
+    sum
 }
 
-/// Each generator's storage: its power limit, the ticks its input sat at
-/// the limit (commands clamped), the energy it delivered and its peak.
+/// Adds `extra`'s keys to the object `into`.
+pub fn merge(into: &mut serde_json::Value, extra: serde_json::Value) {
+    if let (Some(a), serde_json::Value::Object(b)) = (into.as_object_mut(), extra) {
+        a.extend(b);
+    }
+}
+
+/// The storage's share of generation at the end above which a run is
+/// said to end with storage carrying the load (a note, and
+/// storage.carries_load_at_end in summary.json).
+pub const STORAGE_SHARE_WARNING: f64 = 0.1;
+
+/// Each generator's storage: its power and energy limits, the ticks its
+/// input sat at the power limit (commands clamped), the energy it
+/// delivered, its peak and state of charge, and the storage's share of
+/// generation at the end.
 fn storage_summary(s: &Scenario, r: &RunResult) -> serde_json::Value {
     let use_ = r.storage_use();
-    let saturated: u64 = use_.iter().map(|x| x.0).sum();
+    let saturated: u64 = use_.iter().map(|x| x.saturated_ticks).sum();
+    let share = r.storage_share_at_end();
+    let energy_limit = if s.control.ess_energy_s.is_finite() {
+        format!(
+            "an energy capacity of {} s at the power limit (control.ess_energy_s), starting at a state of charge of {} (control.ess_initial_soc); a unit delivers at most what it holds and absorbs at most the room it has left",
+            s.control.ess_energy_s, s.control.ess_initial_soc
+        )
+    } else {
+        "no energy limit (as the paper; control.ess_energy_s = inf)".to_string()
+    };
+    let mwh = |e: f64| e * r.base_mva / 3600.0;
     serde_json::json!({
         "definition": format!(
-            "each generator's energy storage: a power limit of {} x its rating (control.ess_fraction_of_rating), no energy limit (as the paper); commands beyond the limit are applied at it and counted in saturated_ticks; energy_pu_s is the integral of the applied input over the run (pu x s on the system base; negative: absorbed)",
+            "each generator's energy storage: a power limit of {} x its rating (control.ess_fraction_of_rating) and {energy_limit}; commands beyond the limit are applied at it and counted in saturated_ticks; energy_pu_s is the integral of the applied input over the run (pu x s on the system base; negative: absorbed); share_of_generation_at_end is |sum of u| / sum of Pe at the last row",
             s.control.ess_fraction_of_rating
         ),
+        "energy_limited": s.control.ess_energy_s.is_finite(),
         "saturated_ticks_total": saturated,
-        "per_generator": r.gen_names.iter().zip(&use_).enumerate().map(|(g, (n, (sat, e, peak)))| serde_json::json!({
-            "gen": n,
-            "capacity_pu": r.ess_capacity_pu.get(g),
-            "saturated_ticks": sat,
-            "energy_pu_s": e,
-            "peak_pu": peak,
-        })).collect::<Vec<_>>(),
+        "share_of_generation_at_end": share,
+        "carries_load_at_end": share.map(|x| x > STORAGE_SHARE_WARNING),
+        "share_warning_above": STORAGE_SHARE_WARNING,
+        "per_generator": r.gen_names.iter().zip(&use_).enumerate().map(|(g, (n, u))| {
+            let e = r.ess_energy_pu_s.get(g).copied().filter(|e| e.is_finite());
+            serde_json::json!({
+                "gen": n,
+                "capacity_pu": r.ess_capacity_pu.get(g),
+                "saturated_ticks": u.saturated_ticks,
+                "energy_pu_s": u.energy_pu_s,
+                "energy_mwh": mwh(u.energy_pu_s),
+                "peak_pu": u.peak_pu,
+                "energy_capacity_pu_s": e,
+                "energy_capacity_mwh": e.map(mwh),
+                "soc_final": u.soc_final,
+                "soc_min": u.soc_min,
+                "soc_max": u.soc_max,
+                "empty_or_full_ticks": u.empty_or_full_ticks,
+            })
+        }).collect::<Vec<_>>(),
     })
 }
 
-/// A note when a storage unit's commands were clamped at its limit.
+/// Notes on the storage: commands clamped at the power limit, stores run
+/// empty or full, and a run that ends with storage carrying the load.
 pub fn note_saturation(r: &RunResult) {
     let use_ = r.storage_use();
-    let hit: Vec<String> =
-        r.gen_names.iter().zip(&use_).filter(|(_, u)| u.0 > 0).map(|(n, u)| format!("{n} {} tick(s)", u.0)).collect();
+    let hit: Vec<String> = r
+        .gen_names
+        .iter()
+        .zip(&use_)
+        .filter(|(_, u)| u.saturated_ticks > 0)
+        .map(|(n, u)| format!("{n} {} tick(s)", u.saturated_ticks))
+        .collect();
     if !hit.is_empty() {
         cosim::note!(
             "note: storage at its power limit (commands clamped): {}; see summary.json storage",
             hit.join(", ")
+        );
+    }
+    let empty: Vec<String> = r
+        .gen_names
+        .iter()
+        .zip(&use_)
+        .filter(|(_, u)| u.empty_or_full_ticks > 0)
+        .map(|(n, u)| format!("{n} {} tick(s)", u.empty_or_full_ticks))
+        .collect();
+    if !empty.is_empty() {
+        cosim::note!("note: storage empty or full (limited by energy): {}; see summary.json storage", empty.join(", "));
+    }
+    if let Some(share) = r.storage_share_at_end().filter(|x| *x > STORAGE_SHARE_WARNING) {
+        let total: f64 = r.u_pu.iter().map(|u| u.last().copied().unwrap_or(0.0)).sum();
+        cosim::note!(
+            "warning: the run ends with storage carrying {:.0} % of generation ({:+.2} pu, {:+.0} MW in all): the storage holds the load, not the grid; set control.ess_energy_s to give it a finite store",
+            100.0 * share,
+            total,
+            total * r.base_mva
         );
     }
 }
@@ -175,23 +228,4 @@ pub fn run_plots(dir: &ResultsDir, s: &Scenario, r: &RunResult) -> Result<(), St
     Ok(())
 }
 
-/// The stability verdict of a summary.json, in words.
-pub fn verdict_text(sum: &serde_json::Value) -> String {
-    let lost = sum["lost_synchronism_at_s"].as_f64();
-    match (sum["stable"].as_bool(), sum["synchronized"].as_bool()) {
-        (None, _) => "incomplete run: no stability verdict".to_string(),
-        (Some(true), _) => format!(
-            "stable, average stability time {:.3} s",
-            sum["stability_time_s"]["average"].as_f64().unwrap_or(f64::NAN)
-        ),
-        (Some(false), Some(true)) => format!(
-            "unstable (speeds not back to synchronous), synchronized after {:.3} s on average",
-            sum["synchronization_time_s"]["average"].as_f64().unwrap_or(f64::NAN)
-        ),
-        (Some(false), _) => match (lost, sum["diverged"]["t_s"].as_f64()) {
-            (Some(t), _) => format!("unstable: lost synchronism at {t:.3} s"),
-            (None, Some(t)) => format!("unstable: diverged at {t:.3} s"),
-            _ => "unstable: speeds never settled".to_string(),
-        },
-    }
-}
+pub use cosim::stability::verdict_text;

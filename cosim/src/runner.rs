@@ -44,6 +44,9 @@ pub struct RunResult {
     pub areas: Areas,
     pub fault_tick: Option<u64>,
     pub tick_s: f64,
+    /// The case's nominal frequency, Hz, and its power base, MVA.
+    pub frequency_hz: f64,
+    pub base_mva: f64,
     pub power_flow_iterations: usize,
     pub power_flow_mismatch_pu: f64,
     /// Inertia of each generator, system base, s.
@@ -63,6 +66,29 @@ pub struct RunResult {
     /// Each generator's storage power limit, pu on the system base (a
     /// command beyond it is applied at the limit).
     pub ess_capacity_pu: Vec<f64>,
+    /// Each generator's storage energy capacity, pu x s (infinite: no
+    /// energy limit), and its state of charge at t = 0.
+    pub ess_energy_pu_s: Vec<f64>,
+    pub ess_initial_soc: f64,
+}
+
+/// How one generator's storage was used over a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StorageUse {
+    /// Ticks whose applied input sat at the power limit (commands clamped).
+    pub saturated_ticks: u64,
+    /// Energy delivered, pu x s (integral of u; negative: absorbed).
+    pub energy_pu_s: f64,
+    /// Largest |u|, pu.
+    pub peak_pu: f64,
+    /// State of charge at the end, lowest and highest (None: no energy
+    /// limit).
+    pub soc_final: Option<f64>,
+    pub soc_min: Option<f64>,
+    pub soc_max: Option<f64>,
+    /// Ticks that ended with the store empty or full (then the next
+    /// command in that direction is limited by energy, not power).
+    pub empty_or_full_ticks: u64,
 }
 
 pub fn model_of(s: &Scenario) -> MachineModel {
@@ -333,6 +359,12 @@ impl Setup {
             model: model_of(s),
             tick_s,
             substeps: s.substeps,
+            ess_energy_pu_s: s
+                .control
+                .ess_energy_s
+                .is_finite()
+                .then(|| capacity.iter().map(|c| c * s.control.ess_energy_s).collect()),
+            ess_initial_soc: s.control.ess_initial_soc,
             ess_capacity_pu: Some(capacity),
             controls: plant_sim::controls::Preset::parse(&s.controls).unwrap_or_default().controls_checked(case)?,
             ..Default::default()
@@ -846,6 +878,8 @@ impl RunResult {
             areas: setup.areas.clone(),
             fault_tick: setup.fault_tick,
             tick_s: setup.tick_s,
+            frequency_hz: setup.case.frequency_hz,
+            base_mva: setup.case.base_mva,
             power_flow_iterations: plant.power_flow().iterations,
             power_flow_mismatch_pu: plant.power_flow().mismatch_pu,
             h_s: setup.h_s.clone(),
@@ -855,6 +889,8 @@ impl RunResult {
             tripped_at: plant_sim::events::generator_trips(&setup.case, &setup.events),
             events: setup.events.iter().map(|e| (e.tick as f64 * setup.tick_s, e.kind.to_string())).collect(),
             ess_capacity_pu: plant.ess_capacity_pu().to_vec(),
+            ess_energy_pu_s: plant.ess_energy_pu_s().to_vec(),
+            ess_initial_soc: plant.config().ess_initial_soc,
         }
     }
 
@@ -862,19 +898,63 @@ impl RunResult {
     /// limit (the command asked for more, and was clamped), the energy
     /// the storage delivered (pu x s: integral of u over the run; negative
     /// when it absorbed) and its peak |u|, pu.
-    pub fn storage_use(&self) -> Vec<(u64, f64, f64)> {
+    pub fn storage_use(&self) -> Vec<StorageUse> {
         self.u_pu
             .iter()
             .enumerate()
             .map(|(g, u)| {
+                // Row k's input is applied over [t_k, t_k+1): the last row's
+                // is held for the record, never applied.
+                let u = &u[..u.len().saturating_sub(1)];
                 let c = self.ess_capacity_pu.get(g).copied().unwrap_or(f64::INFINITY);
                 // At the limit to rounding: the plant applies exactly +-c.
                 let at_limit = u.iter().filter(|v| c.is_finite() && c > 0.0 && v.abs() >= c * (1.0 - 1e-12)).count();
                 let energy: f64 = u.iter().sum::<f64>() * self.tick_s;
                 let peak = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                (at_limit as u64, energy, peak)
+                let e = self.ess_energy_pu_s.get(g).copied().unwrap_or(f64::INFINITY);
+                let mut used = StorageUse {
+                    saturated_ticks: at_limit as u64,
+                    energy_pu_s: energy,
+                    peak_pu: peak,
+                    soc_final: None,
+                    soc_min: None,
+                    soc_max: None,
+                    empty_or_full_ticks: 0,
+                };
+                if e.is_finite() && e > 0.0 {
+                    // The store as the plant keeps it, tick by tick.
+                    let mut stored = e * self.ess_initial_soc;
+                    let (mut lo, mut hi) = (stored, stored);
+                    for v in u {
+                        stored = (stored - v * self.tick_s).clamp(0.0, e);
+                        lo = lo.min(stored);
+                        hi = hi.max(stored);
+                        if stored <= e * 1e-12 || stored >= e * (1.0 - 1e-12) {
+                            used.empty_or_full_ticks += 1;
+                        }
+                    }
+                    used.soc_final = Some(stored / e);
+                    used.soc_min = Some(lo / e);
+                    used.soc_max = Some(hi / e);
+                }
+                used
             })
             .collect()
+    }
+
+    /// The storage's share of generation at the last row: |sum of u| over
+    /// the sum of the electrical power of the machines in service.
+    pub fn storage_share_at_end(&self) -> Option<f64> {
+        let n = self.t_s.len();
+        if n == 0 {
+            return None;
+        }
+        let last_tick = (self.t_s[n - 1] / self.tick_s).round() as u64;
+        let on = |g: usize| self.tripped_at.get(g).copied().flatten().is_none_or(|t| last_tick < t);
+        let m = self.gen_names.len();
+        let u: f64 = (0..m).filter(|&g| on(g)).map(|g| self.u_pu[g].last().copied().unwrap_or(0.0)).sum();
+        let pe: f64 = (0..m).filter(|&g| on(g)).map(|g| self.pe_pu[g][n - 1]).sum();
+        (pe.abs() > 0.0).then(|| u.abs() / pe.abs())
     }
 
     /// One row's measurements (the inputs follow with `record_inputs`).
@@ -906,92 +986,23 @@ impl RunResult {
     }
 }
 
-/// Stability by the definitions of docs/experiments.md, both measured from
-/// the fault:
-/// - settled: generator i has settled at the first time after which
-///   |omega_i - 1| stays below the band to the end of the run (back to
-///   synchronous speed, the paper's criterion);
-/// - synchronized: the same with omega_i - omega_COI (the inertia-weighted
-///   mean speed), i.e. the machines swing together again even if the whole
-///   system runs off-nominal (no governors: proportional control leaves an
-///   offset).
-///
-/// The run is unstable if any generator has not settled by the end, or if
-/// any two rotor angles ever differ by more than `max_angle_difference_rad`.
-pub struct Stability {
-    pub stable: bool,
-    pub synchronized: bool,
-    pub lost_synchronism_at_s: Option<f64>,
-    /// Per generator, s from the fault (None: not settled).
-    pub settle_s: Vec<Option<f64>>,
-    pub average_s: Option<f64>,
-    pub sync_s: Vec<Option<f64>>,
-    pub average_sync_s: Option<f64>,
-}
+pub use crate::stability::Stability;
 
-/// First time (s from `t0`) after which |dev(k)| stays below `band`; None if
-/// it is outside at the end.
-fn settle_time(t_s: &[f64], dev: impl Fn(usize) -> f64, band: f64, t0: f64) -> Option<f64> {
-    let n = t_s.len();
-    if dev(n - 1).abs() >= band {
-        return None;
-    }
-    Some(match (0..n).rev().find(|&k| dev(k).abs() >= band) {
-        Some(k) => (t_s[(k + 1).min(n - 1)] - t0).max(0.0),
-        None => 0.0,
-    })
-}
-
-pub fn stability(r: &RunResult, h_s: &[f64], omega_band_pu: f64, max_angle_difference_rad: f64) -> Stability {
+/// The run's verdict (crate::stability's definition), from its rows.
+pub fn stability(r: &RunResult, h_s: &[f64], criteria: crate::stability::Criteria) -> Stability {
     let m = r.gen_names.len();
-    let n = r.t_s.len();
     let t0 = r.fault_tick.map(|k| k as f64 * r.tick_s).unwrap_or(0.0);
-    // A generator counts while in service: a tripped one (held states)
-    // leaves the angle spread, the centre of inertia and the settling
-    // verdicts from its trip on (its settle times are None).
-    let on = |g: usize, k: usize| r.tripped_at.get(g).copied().flatten().is_none_or(|t| (k as u64) < t);
-    let row_tick = |k: usize| (r.t_s[k] / r.tick_s).round() as usize;
-    let kept: Vec<usize> = (0..m).filter(|&g| r.tripped_at.get(g).copied().flatten().is_none()).collect();
-    let mut lost = None;
-    for k in 0..n {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for g in (0..m).filter(|&g| on(g, row_tick(k))) {
-            lo = lo.min(r.delta_rad[g][k]);
-            hi = hi.max(r.delta_rad[g][k]);
+    let mut tracker = crate::stability::Tracker::new(m, criteria, t0);
+    let (mut omega, mut delta, mut on) = (vec![0.0; m], vec![0.0; m], vec![true; m]);
+    for k in 0..r.t_s.len() {
+        let tick = (r.t_s[k] / r.tick_s).round() as u64;
+        for g in 0..m {
+            omega[g] = r.omega_pu[g][k];
+            delta[g] = r.delta_rad[g][k];
+            // A tripped generator's states are held from its trip on.
+            on[g] = r.tripped_at.get(g).copied().flatten().is_none_or(|t| tick < t);
         }
-        if hi - lo > max_angle_difference_rad {
-            lost = Some(r.t_s[k]);
-            break;
-        }
+        tracker.observe(r.t_s[k], &omega, &delta, h_s, &on);
     }
-    let coi: Vec<f64> = (0..n)
-        .map(|k| {
-            let gs = (0..m).filter(|&g| on(g, row_tick(k)));
-            let h: f64 = gs.clone().map(|g| h_s[g]).sum();
-            gs.map(|g| h_s[g] * r.omega_pu[g][k]).sum::<f64>() / h
-        })
-        .collect();
-    let settle_s: Vec<Option<f64>> = (0..m)
-        .map(|g| {
-            kept.contains(&g).then(|| settle_time(&r.t_s, |k| r.omega_pu[g][k] - 1.0, omega_band_pu, t0)).flatten()
-        })
-        .collect();
-    let sync_s: Vec<Option<f64>> = (0..m)
-        .map(|g| {
-            kept.contains(&g).then(|| settle_time(&r.t_s, |k| r.omega_pu[g][k] - coi[k], omega_band_pu, t0)).flatten()
-        })
-        .collect();
-    let mean = |v: &[Option<f64>]| kept.iter().map(|&g| v[g].unwrap()).sum::<f64>() / kept.len() as f64;
-    let ran_to_end = r.diverged.is_none();
-    let stable = ran_to_end && lost.is_none() && kept.iter().all(|&g| settle_s[g].is_some());
-    let synchronized = ran_to_end && lost.is_none() && kept.iter().all(|&g| sync_s[g].is_some());
-    Stability {
-        stable,
-        synchronized,
-        lost_synchronism_at_s: lost,
-        average_s: stable.then(|| mean(&settle_s)),
-        settle_s,
-        average_sync_s: synchronized.then(|| mean(&sync_s)),
-        sync_s,
-    }
+    tracker.finish(r.diverged.is_none())
 }

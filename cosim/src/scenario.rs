@@ -157,6 +157,14 @@ pub struct Control {
     pub safety_margin_s: f64,
     /// ESS capacity as a fraction of each machine's rating (eq. 24's C_i).
     pub ess_fraction_of_rating: f64,
+    /// ESS energy capacity of each unit, as seconds at its power limit C_i
+    /// (inf: no energy limit, as the paper).
+    #[serde(skip_serializing_if = "is_inf")]
+    pub ess_energy_s: f64,
+    /// Each unit's state of charge at t = 0, a fraction of its energy
+    /// capacity (used only with a finite ess_energy_s).
+    #[serde(skip_serializing_if = "is_half")]
+    pub ess_initial_soc: f64,
     /// Sensors report every this many ticks.
     pub sensor_period_ticks: u64,
     /// The generator whose bus hosts the central controller.
@@ -236,6 +244,9 @@ pub struct Stability {
     pub omega_band_pu: f64,
     /// Synchronism is lost when any rotor-angle difference exceeds this, rad.
     pub max_angle_difference_rad: f64,
+    /// A stable run whose last generator settled less than this before the
+    /// end says so in its verdict, s.
+    pub settle_margin_s: f64,
 }
 
 impl Default for Scenario {
@@ -278,6 +289,8 @@ impl Default for Control {
             gamma_per_s: 0.5,
             safety_margin_s: 0.02,
             ess_fraction_of_rating: 0.5,
+            ess_energy_s: f64::INFINITY,
+            ess_initial_soc: 0.5,
             sensor_period_ticks: 1,
             centre: "G1".into(),
             dipfl_law: "eq28".into(),
@@ -309,7 +322,18 @@ impl Default for Links {
 
 impl Default for Stability {
     fn default() -> Self {
-        Stability { omega_band_pu: 1e-3, max_angle_difference_rad: std::f64::consts::PI }
+        Stability { omega_band_pu: 1e-3, max_angle_difference_rad: std::f64::consts::PI, settle_margin_s: 2.0 }
+    }
+}
+
+impl Stability {
+    /// The verdict's criteria.
+    pub fn criteria(&self) -> crate::stability::Criteria {
+        crate::stability::Criteria {
+            omega_band_pu: self.omega_band_pu,
+            max_angle_difference_rad: self.max_angle_difference_rad,
+            settle_margin_s: self.settle_margin_s,
+        }
     }
 }
 
@@ -422,6 +446,13 @@ impl Scenario {
         nonneg("control.gamma_per_s", c.gamma_per_s)?;
         nonneg("control.safety_margin_s", c.safety_margin_s)?;
         nonneg("control.ess_fraction_of_rating", c.ess_fraction_of_rating)?;
+        if c.ess_energy_s.is_nan() || c.ess_energy_s <= 0.0 {
+            return Err(format!(
+                "control.ess_energy_s = {} must be positive (seconds at the power limit; inf: no energy limit)",
+                c.ess_energy_s
+            ));
+        }
+        prob("control.ess_initial_soc", c.ess_initial_soc)?;
         if c.sensor_period_ticks == 0 {
             return Err("control.sensor_period_ticks = 0 must be at least 1".into());
         }
@@ -472,6 +503,7 @@ impl Scenario {
         }
         pos("stability.omega_band_pu", self.stability.omega_band_pu)?;
         pos("stability.max_angle_difference_rad", self.stability.max_angle_difference_rad)?;
+        nonneg("stability.settle_margin_s", self.stability.settle_margin_s)?;
         Ok(())
     }
 
@@ -502,6 +534,9 @@ impl Scenario {
             ", b_actuators: \"all\"",
             ", c_head_pa: \"local\"",
             ", events: []",
+            ", settle_margin_s: 2.0",
+            ", ess_energy_s: inf",
+            ", ess_initial_soc: 0.5",
         ] {
             text = text.replacen(default, "", 1);
         }
@@ -514,6 +549,14 @@ impl Scenario {
         }
         format!("{h:016x}")
     }
+}
+
+fn is_inf(v: &f64) -> bool {
+    *v == f64::INFINITY
+}
+
+fn is_half(v: &f64) -> bool {
+    *v == 0.5
 }
 
 fn is_false(b: &bool) -> bool {

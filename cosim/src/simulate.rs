@@ -4,6 +4,7 @@ use crate::cases::CaseArgs;
 use crate::output::ResultsDir;
 use crate::plot;
 use clap::Args;
+use cosim::scenario::Stability;
 use plant_sim::events::{DEFAULT_FAULT_R_PU, DEFAULT_FAULT_X_PU, FaultSpec};
 use plant_sim::{MachineModel, Measurements, Plant, PlantConfig};
 use std::io::Write;
@@ -271,6 +272,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         .iter()
         .map(|e| serde_json::json!({"t_s": e.tick as f64 * tick_s, "event": e.kind.to_string()}))
         .collect();
+    let plant_events_start = events.first().map(|e| e.tick as f64 * tick_s);
     let preset = plant_sim::controls::Preset::parse(&controls_name).unwrap_or_default();
     if preset != plant_sim::controls::Preset::None && model == MachineModel::Classical {
         return Err(format!(
@@ -332,10 +334,13 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     let mut printed_progress = false;
     // Progress only for a person watching, never into a log file.
     let on_terminal = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !cosim::ui::quiet();
-    // Synchronism is lost once two rotor angles differ by more than pi
-    // (the same test as the closed-loop runs' default).
-    let mut lost_synchronism_at_s: Option<f64> = None;
-    let mut max_angle_difference_rad: f64 = 0.0;
+    // The verdict, judged per tick by the closed-loop runs' definition
+    // (cosim::stability), from the first event.
+    let criteria =
+        scenario.as_ref().map(|sc| sc.stability.criteria()).unwrap_or_else(|| Stability::default().criteria());
+    let h_s: Vec<f64> = case.generator.iter().map(|g| g.on_system_base(case.base_mva).h_s).collect();
+    let t0_s = plant_events_start.unwrap_or(0.0);
+    let mut verdict = cosim::stability::Tracker::new(m_gen, criteria, t0_s);
     let mut interrupted_at: Option<u64> = None;
     for k in 0..=n_ticks {
         if cosim::multi::stop_requested() {
@@ -343,17 +348,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
             break;
         }
         plant.measure_into(&mut meas);
-        // Generators in service only: a tripped one's angle is held.
-        let (lo, hi) = meas
-            .delta_rad
-            .iter()
-            .zip(plant.generators_in_service())
-            .filter(|(_, on)| **on)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (&d, _)| (a.min(d), b.max(d)));
-        max_angle_difference_rad = max_angle_difference_rad.max(hi - lo);
-        if lost_synchronism_at_s.is_none() && hi - lo > std::f64::consts::PI {
-            lost_synchronism_at_s = Some(meas.t_s);
-        }
+        verdict.observe(meas.t_s, &meas.omega_pu, &meas.delta_rad, &h_s, plant.generators_in_service());
         if want_v || want_f {
             plant.bus_voltages_into(&mut v_bus, &mut v_work);
             if want_f {
@@ -469,17 +464,13 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     };
     let work = plant.work();
     let complete = interrupted_at.is_none();
-    // No control acts here, so "stable" is the angle test alone: every
-    // rotor-angle difference stays below pi over the whole run.
-    let stable = if lost_synchronism_at_s.is_some() { Some(false) } else { complete.then_some(true) };
-    let summary = serde_json::json!({
+    let st = verdict.finish(true);
+    let names_owned: Vec<String> = names.iter().map(|n| n.to_string()).collect();
+    let decided = complete || st.lost_synchronism_at_s.is_some();
+    let mut summary = serde_json::json!({
         "provenance": cosim::provenance::provenance(None),
         "complete": complete,
         "interrupted_at_s": interrupted_at.map(|k| k as f64 * tick_s),
-        "stable": stable,
-        "stability_definition": "synchronism kept: every rotor-angle difference stays below pi rad over the run",
-        "lost_synchronism_at_s": lost_synchronism_at_s,
-        "max_angle_difference_rad": max_angle_difference_rad,
         "case": case.name,
         "case_source": loaded.source,
         "frequency_hz": case.frequency_hz,
@@ -527,6 +518,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         "wall_time_s": started.elapsed().as_secs_f64(),
         "simulation_wall_time_s": sim_wall_s,
     });
+    crate::report::merge(&mut summary, st.summary_keys(&criteria, &names_owned, case.frequency_hz, decided));
     dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
     let out = dir.commit_as(interrupted_at.is_none())?;
     if let Some(k) = interrupted_at {
@@ -548,10 +540,6 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         sim_wall_s,
         args.t_end / sim_wall_s.max(1e-12)
     );
-    let verdict = match lost_synchronism_at_s {
-        Some(t) => format!("unstable: lost synchronism at {t:.3} s"),
-        None => format!("stable: synchronism kept (largest angle difference {max_angle_difference_rad:.3} rad)"),
-    };
-    cosim::say!("{verdict}; final largest speed deviation {max_dev:.3e} pu; results in {}", out.display());
+    cosim::say!("{}; results in {}", cosim::stability::verdict_text(&summary), out.display());
     Ok(())
 }

@@ -432,7 +432,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
                     let s = &jobs[i].scenario;
                     let case = &cases[case_of_combo[jobs[i].combo]];
                     let out = run_in_process(s, case).map(|r| {
-                        let st = stability(&r, &r.h_s, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
+                        let st = stability(&r, &r.h_s, s.stability.criteria());
                         Outcome {
                             stable: st.stable,
                             average_s: st.average_s,

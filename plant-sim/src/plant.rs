@@ -46,6 +46,11 @@ pub struct PlantConfig {
     /// ESS capacity C_i per generator (eq. 24), system pu. `None`: 50 % of
     /// each machine's rating (see docs/models.md).
     pub ess_capacity_pu: Option<Vec<f64>>,
+    /// ESS energy capacity per generator, pu x s on the system base
+    /// (1 pu for 1 s). `None`: unlimited, as the paper's study assumes.
+    pub ess_energy_pu_s: Option<Vec<f64>>,
+    /// State of charge at t = 0, a fraction of the energy capacity.
+    pub ess_initial_soc: f64,
     pub power_flow: PowerFlowOptions,
     /// Benchmark baseline only: factor the network again at every
     /// right-hand-side evaluation instead of once per topology.
@@ -76,6 +81,8 @@ impl Default for PlantConfig {
             tick_s: 1e-3,
             substeps: 1,
             ess_capacity_pu: None,
+            ess_energy_pu_s: None,
+            ess_initial_soc: 0.5,
             power_flow: PowerFlowOptions::default(),
             refactor_every_evaluation: false,
             network_solve: NetworkSolve::Auto,
@@ -264,6 +271,10 @@ pub struct Plant {
     config: PlantConfig,
     machines: Vec<Machine>,
     capacity_pu: Vec<f64>,
+    /// Energy capacity and energy stored per generator, pu x s (infinite
+    /// capacity: no energy limit).
+    energy_pu_s: Vec<f64>,
+    stored_pu_s: Vec<f64>,
     net: NetworkModel,
     topo: Topology,
     /// Load steps so far, one per bus ((factor - 1) x its load admittance),
@@ -333,6 +344,36 @@ impl Plant {
                 case.generator.iter().map(|g| DEFAULT_ESS_FRACTION_OF_RATING * g.mbase_mva / case.base_mva).collect()
             }
         };
+        let energy_pu_s = match &config.ess_energy_pu_s {
+            Some(e) => {
+                if e.len() != m {
+                    return Err(PlantError::Config {
+                        setting: "ess energy".into(),
+                        reason: format!("{} values given for {m} generators", e.len()),
+                    });
+                }
+                for (g, &v) in case.generator.iter().zip(e) {
+                    if v.is_nan() || v < 0.0 {
+                        return Err(PlantError::Config {
+                            setting: format!("ess energy of {}", g.name),
+                            reason: format!("{v} pu s must not be negative (infinite: no energy limit)"),
+                        });
+                    }
+                }
+                e.clone()
+            }
+            None => vec![f64::INFINITY; m],
+        };
+        if !(0.0..=1.0).contains(&config.ess_initial_soc) {
+            return Err(PlantError::Config {
+                setting: "ess initial state of charge".into(),
+                reason: format!("{} must be in [0, 1]", config.ess_initial_soc),
+            });
+        }
+        let stored_pu_s: Vec<f64> = energy_pu_s
+            .iter()
+            .map(|&e| if e.is_finite() { e * config.ess_initial_soc } else { f64::INFINITY })
+            .collect();
         for ev in &events {
             check_event(case, ev)?;
         }
@@ -494,6 +535,8 @@ impl Plant {
             config,
             machines,
             capacity_pu,
+            energy_pu_s,
+            stored_pu_s,
             net,
             topo,
             load_steps: Vec::new(),
@@ -588,6 +631,14 @@ impl Plant {
     /// ESS capacity C_i of each generator, system pu.
     pub fn ess_capacity_pu(&self) -> &[f64] {
         &self.capacity_pu
+    }
+    /// ESS energy capacity of each generator, pu x s (infinite: no limit).
+    pub fn ess_energy_pu_s(&self) -> &[f64] {
+        &self.energy_pu_s
+    }
+    /// Energy stored in each generator's ESS now, pu x s (infinite: no limit).
+    pub fn ess_stored_pu_s(&self) -> &[f64] {
+        &self.stored_pu_s
     }
     /// The ESS inputs applied over the last step (after the limit of eq. 24).
     pub fn u_applied_pu(&self) -> &[f64] {
@@ -750,8 +801,22 @@ impl Plant {
                 });
             }
             let c = self.capacity_pu[g];
+            // The energy limit: over one tick a unit delivers at most what
+            // it holds and absorbs at most the room it has left (u > 0
+            // delivers power to the machine's shaft, draining the store).
+            let (deliver, absorb) = if self.energy_pu_s[g].is_finite() {
+                let t = self.config.tick_s;
+                (c.min(self.stored_pu_s[g] / t), c.min((self.energy_pu_s[g] - self.stored_pu_s[g]) / t))
+            } else {
+                (c, c)
+            };
             // A tripped generator's storage is tripped with it.
-            self.u_applied_pu[g] = if self.gen_in_service[g] { u.clamp(-c, c) } else { 0.0 };
+            let applied = if self.gen_in_service[g] { u.clamp(-absorb, deliver) } else { 0.0 };
+            self.u_applied_pu[g] = applied;
+            if self.energy_pu_s[g].is_finite() {
+                let e = self.energy_pu_s[g];
+                self.stored_pu_s[g] = (self.stored_pu_s[g] - applied * self.config.tick_s).clamp(0.0, e);
+            }
         }
         let h = self.config.tick_s / self.config.substeps as f64;
         let u = std::mem::take(&mut self.u_applied_pu);

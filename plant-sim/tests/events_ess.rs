@@ -71,3 +71,56 @@ fn default_ess_capacity_is_half_the_rating() {
     // G2 is rated 560 MVA: 0.5 * 5.6 pu.
     assert!((plant.ess_capacity_pu()[1] - 2.8).abs() < 1e-12);
 }
+
+/// A finite store: a unit delivers what it holds and absorbs the room it
+/// has left, then stops; the energy balance holds tick by tick.
+#[test]
+fn ess_energy_limit_empties_and_fills_the_store() {
+    let case = Case::ne39();
+    let tick_s = 1e-3;
+    // 0.5 pu for 10 ms holds 5e-3 pu s; starting half full, 2.5e-3 pu s.
+    let cfg = PlantConfig {
+        model: MachineModel::Classical,
+        tick_s,
+        ess_capacity_pu: Some(vec![0.5; 10]),
+        ess_energy_pu_s: Some(vec![5e-3; 10]),
+        ess_initial_soc: 0.5,
+        ..Default::default()
+    };
+    let mut plant = Plant::new(&case, cfg, vec![]).unwrap();
+    let mut u = vec![0.0; 10];
+    u[0] = 1.0; // delivers at the power limit until empty
+    u[1] = -1.0; // absorbs at the power limit until full
+    let mut delivered = 0.0;
+    let mut absorbed = 0.0;
+    for _ in 0..20 {
+        let before = plant.ess_stored_pu_s().to_vec();
+        plant.step(&u).unwrap();
+        let a = plant.u_applied_pu();
+        assert!(a[0] >= 0.0 && a[0] <= 0.5 && a[1] <= 0.0 && a[1] >= -0.5);
+        for g in [0, 1] {
+            let after = plant.ess_stored_pu_s()[g];
+            assert!((before[g] - a[g] * tick_s - after).abs() < 1e-15, "energy balance of G{}", g + 1);
+            assert!((0.0..=5e-3).contains(&after));
+        }
+        delivered += a[0] * tick_s;
+        absorbed -= a[1] * tick_s;
+    }
+    // 2.5e-3 pu s each way: five ticks at 0.5 pu, then nothing.
+    assert!((delivered - 2.5e-3).abs() < 1e-15, "{delivered}");
+    assert!((absorbed - 2.5e-3).abs() < 1e-15, "{absorbed}");
+    assert_eq!(plant.u_applied_pu()[0], 0.0);
+    assert_eq!(plant.u_applied_pu()[1], 0.0);
+    assert!(plant.ess_stored_pu_s()[0].abs() < 1e-15);
+    assert!((plant.ess_stored_pu_s()[1] - 5e-3).abs() < 1e-15);
+    // A unit without commands keeps its charge; unlimited stores stay so.
+    assert_eq!(plant.ess_stored_pu_s()[2], 2.5e-3);
+    let plain = Plant::new(&case, PlantConfig::default(), vec![]).unwrap();
+    assert!(plain.ess_stored_pu_s().iter().all(|e| e.is_infinite()));
+    // Bad values are refused by name.
+    for (energy, soc) in [(vec![-1.0; 10], 0.5), (vec![1.0; 10], 1.5), (vec![1.0; 3], 0.5)] {
+        let cfg = PlantConfig { ess_energy_pu_s: Some(energy), ess_initial_soc: soc, ..Default::default() };
+        let e = Plant::new(&case, cfg, vec![]).err().expect("refused").to_string();
+        assert!(e.contains("ess"), "{e}");
+    }
+}

@@ -48,7 +48,7 @@ fn decentralized_stabilizes_more_slowly_than_centralized() {
         let mut s = scenario(kind, 0.0);
         s.t_end_s = 15.0;
         let r = run_in_process(&s, &case).unwrap();
-        let st = stability(&r, &r.h_s, s.stability.omega_band_pu, s.stability.max_angle_difference_rad);
+        let st = stability(&r, &r.h_s, s.stability.criteria());
         let end_dev = (0..10).map(|g| (r.omega_pu[g].last().unwrap() - 1.0).abs()).fold(0.0, f64::max);
         (st, end_dev)
     };

@@ -238,3 +238,72 @@ fn clamped_storage_inputs_are_counted_and_reported() {
     assert!(!String::from_utf8_lossy(&o.stderr).contains("power limit"));
     assert_eq!(summary(&dir.join("d"))["storage"]["saturated_ticks_total"], 0);
 }
+
+/// A finite store (control.ess_energy_s): each unit's state of charge in
+/// summary.json follows from its applied inputs in trajectory.csv, stays in
+/// [0, 1], and is the same across processes; without it the summary says
+/// there is no energy limit, and a run that ends with storage carrying the
+/// load says so.
+#[test]
+fn storage_energy_and_state_of_charge_are_reported() {
+    let dir = scratch("energy");
+    let sc = write_scenario(&dir, "finite", "t_end_s = 4\n[control]\ness_energy_s = 2.0\ness_initial_soc = 0.7\n");
+    let mut storage = Vec::new();
+    for (name, extra) in [("in", &["--in-process"][..]), ("mp", &[][..])] {
+        let out = dir.join(name);
+        let o = run_ok(cosim().arg("run").arg(&sc).args(extra).arg("--out").arg(&out));
+        let err = String::from_utf8_lossy(&o.stderr);
+        let st = summary(&out)["storage"].clone();
+        assert_eq!(st["energy_limited"], true);
+        // Recompute each state of charge from the applied inputs.
+        let text = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+        let mut any_limited = false;
+        for (g, unit) in st["per_generator"].as_array().unwrap().iter().enumerate() {
+            let col = header.iter().position(|h| *h == format!("u_pu_G{}", g + 1)).unwrap();
+            let cap = unit["capacity_pu"].as_f64().unwrap();
+            let e = unit["energy_capacity_pu_s"].as_f64().unwrap();
+            assert!((e - 2.0 * cap).abs() < 1e-12 * e, "{unit}");
+            // Row k's u is applied over [t_k, t_k+1); the last row's is held, not applied.
+            let mut stored = 0.7 * e;
+            let (mut lo, mut hi) = (stored, stored);
+            for r in &rows[..rows.len() - 1] {
+                stored = (stored - r[col] * 1e-3).clamp(0.0, e);
+                lo = lo.min(stored);
+                hi = hi.max(stored);
+            }
+            let close = |key: &str, want: f64| {
+                let got = unit[key].as_f64().unwrap();
+                assert!((got - want).abs() < 1e-9, "G{} {key}: {got} vs {want}", g + 1);
+                assert!((0.0..=1.0).contains(&got));
+            };
+            close("soc_final", stored / e);
+            close("soc_min", lo / e);
+            close("soc_max", hi / e);
+            any_limited |= unit["empty_or_full_ticks"].as_u64().unwrap() > 0;
+        }
+        assert!(any_limited, "the test needs a store that runs empty or full: {st}");
+        assert!(err.contains("storage empty or full (limited by energy)"), "{err}");
+        storage.push(st);
+    }
+    assert_eq!(storage[0], storage[1], "the runners keep the store differently");
+    // The paper's unlimited store: said so, and the ten-second default run
+    // ends with storage carrying a large share of generation.
+    let out = dir.join("default");
+    let o = run_ok(cosim().args(["run", "--in-process", "--out"]).arg(&out));
+    let st = summary(&out)["storage"].clone();
+    assert_eq!(st["energy_limited"], false);
+    assert!(st["definition"].as_str().unwrap().contains("no energy limit"));
+    let share = st["share_of_generation_at_end"].as_f64().unwrap();
+    assert!(share > 0.1 && st["carries_load_at_end"] == true, "{st}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&format!("storage carrying {:.0} % of generation", 100.0 * share)), "{err}");
+    // Bounded before any work.
+    for bad in ["control.ess_energy_s=0", "control.ess_energy_s=-3", "control.ess_initial_soc=1.5"] {
+        let e = run_err(cosim().args(["run", "--in-process", "--set", bad, "--out"]).arg(dir.join("bad")));
+        assert!(e.contains(bad.split('=').next().unwrap()), "{e}");
+        assert!(!dir.join("bad").exists());
+    }
+}

@@ -561,3 +561,80 @@ fn strict_refuses_unmodelled_records_by_file_and_line() {
     assert!(line[0].contains("1 IEEEVC (the exciter senses the uncompensated terminal voltage)"), "{err}");
     assert!(dir.join("w/trajectory.csv").exists());
 }
+
+/// One verdict for simulate and run: the same trajectory gets the same
+/// verdict keys and the same words, synchronism and frequency each stated,
+/// and the frequency part agrees with the trajectory's last row.
+#[test]
+fn simulate_and_run_give_one_verdict() {
+    let dir = scratch("verdict");
+    let (sim, run) = (dir.join("sim"), dir.join("run"));
+    let sim_out = run_ok(cosim().args(["simulate", "--fault-case", "1", "--t-end", "6", "--out"]).arg(&sim));
+    let run_out =
+        run_ok(cosim().args(["run", "--in-process", "--set", "control.kind=none", "--t-end", "6", "--out"]).arg(&run));
+    let column = |dir: &std::path::Path, prefix: &str| -> Vec<Vec<f64>> {
+        let text = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let cols: Vec<usize> = (0..header.len()).filter(|&i| header[i].starts_with(prefix)).collect();
+        lines
+            .map(|l| {
+                let v: Vec<&str> = l.split(',').collect();
+                cols.iter().map(|&i| v[i].parse().unwrap()).collect()
+            })
+            .collect()
+    };
+    let w_sim = column(&sim, "omega_pu_");
+    assert_eq!(w_sim, column(&run, "omega_pu_"), "the two commands ran different speed trajectories");
+    let (a, b) = (crate::common::summary(&sim), crate::common::summary(&run));
+    for key in ["stable", "synchronized", "synchronism", "frequency", "stability_time_s", "settle_margin"] {
+        assert_eq!(a[key], b[key], "summary key {key}");
+    }
+    // No control: the machines keep synchronism but end off nominal.
+    assert_eq!(a["stable"], false);
+    assert_eq!(a["synchronism"]["kept"], true);
+    assert_eq!(a["frequency"]["settled"], false);
+    let last = w_sim.last().unwrap();
+    let worst = last.iter().map(|w| (w - 1.0).abs()).fold(0.0, f64::max);
+    assert!(worst > 1e-3, "the test needs a run that ends off nominal ({worst})");
+    assert_eq!(a["frequency"]["final_largest_deviation_pu"].as_f64().unwrap(), worst);
+    let verdict = |o: &std::process::Output| {
+        let s = String::from_utf8_lossy(&o.stdout).to_string();
+        let start = s.find("unstable: ").unwrap_or_else(|| panic!("no verdict in {s}"));
+        s[start..].split("; results in").next().unwrap().split("; ").next().unwrap().to_string()
+    };
+    let (vs, vr) = (verdict(&sim_out), verdict(&run_out));
+    assert_eq!(vs, vr);
+    assert!(vs.contains("synchronism kept") && vs.contains("speeds not back within"), "{vs}");
+}
+
+/// A stable run whose last generator settled less than the margin before
+/// the end says so; with a zero margin it does not.
+#[test]
+fn a_short_stable_run_says_it_settled_near_the_end() {
+    let dir = scratch("margin");
+    let (short, bare) = (dir.join("short"), dir.join("bare"));
+    let out = run_ok(cosim().args(["run", "--in-process", "--t-end", "2", "--out"]).arg(&short));
+    let s = crate::common::summary(&short);
+    assert_eq!(s["stable"], true);
+    let t0 = s["events"][0]["t_s"].as_f64().unwrap();
+    let last = s["stability_time_s"]["per_generator"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["settle_s"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    let left = 2.0 - (t0 + last);
+    assert!(left < 2.0);
+    assert!((s["settle_margin"]["settled_before_end_s"].as_f64().unwrap() - left).abs() < 1e-9);
+    assert_eq!(s["settle_margin"]["within_margin"], true);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("a longer run may still lose synchronism"), "{text}");
+    let out = run_ok(
+        cosim()
+            .args(["run", "--in-process", "--t-end", "2", "--set", "stability.settle_margin_s=0", "--out"])
+            .arg(&bare),
+    );
+    assert_eq!(crate::common::summary(&bare)["settle_margin"]["within_margin"], false);
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("a longer run"));
+}
