@@ -529,6 +529,12 @@ fn python(args: PythonArgs) -> Result<(), String> {
     result
 }
 
+/// A run's loop latency percentiles, us (docs/latency.md).
+fn loop_latency(dir: &std::path::Path) -> Result<[f64; 5], String> {
+    let h = read_hlog(&dir.join("latency").join("loop_latency.hlog"))?;
+    Ok(percentiles_us(&h, "ns"))
+}
+
 fn python_in(
     args: &PythonArgs,
     script: &std::path::Path,
@@ -585,46 +591,71 @@ fn python_in(
         let same = ["trajectory.csv", "links.csv"]
             .iter()
             .all(|f| std::fs::read(rust_dir.join(f)).ok().is_some_and(|x| std::fs::read(dir.join(f)).ok() == Some(x)));
-        rows.push((a, loop_s, compute(&rust_dir, a)?, compute(&dir, a)?, same));
+        rows.push((a, loop_s, compute(&rust_dir, a)?, compute(&dir, a)?, same, loop_latency(&dir)?));
     }
+    let rust_loop = loop_latency(&rust_dir)?;
+    // The shipped script implements the built-in laws, so its trajectory
+    // must equal the Rust run's; another script may differ by design.
+    let shipped = script.ends_with("examples/python/pfl_controller.py");
     if args.json {
         let j = serde_json::json!({
             "scenario": "default (NE-39, adaptive PFL, 4 areas), 6 processes",
             "ticks": ticks,
+            "script": script.display().to_string(),
+            "script_is_the_built_in_law": shipped,
             "rust_steps_per_s": ticks / rust.loop_s,
-            "areas": rows.iter().map(|(a, l, r, p, same)| serde_json::json!({
+            "rust_loop_latency_us": {"p50": rust_loop[0], "p90": rust_loop[1], "p99": rust_loop[2], "p99_9": rust_loop[3], "max": rust_loop[4]},
+            "areas": rows.iter().map(|(a, l, r, p, same, lp)| serde_json::json!({
                 "area": a, "python_steps_per_s": ticks / l,
                 "rust_compute_us": {"p50": r[0], "p90": r[1], "p99": r[2], "p99_9": r[3], "max": r[4]},
                 "python_compute_us": {"p50": p[0], "p90": p[1], "p99": p[2], "p99_9": p[3], "max": p[4]},
+                "python_loop_latency_us": {"p50": lp[0], "p90": lp[1], "p99": lp[2], "p99_9": lp[3], "max": lp[4]},
                 "identical_results": same,
             })).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?);
         return Ok(());
     }
-    println!("Python controller vs Rust, default scenario, {ticks} ticks, 6 processes:");
-    println!("  {:<34} {:>10} {:>9} {:>9} {:>9} {:>9}", "run", "steps/s", "p50 us", "p99 us", "p99.9 us", "identical");
-    for (a, l, r, p, same) in &rows {
+    println!("Python controller ({}) vs Rust, default scenario, {ticks} ticks, 6 processes:", script.display());
+    println!(
+        "  {:<30} {:>9} {:>9} {:>9} {:>10} {:>10} {:>11}",
+        "run", "steps/s", "comp p50", "comp p99", "loop p50", "loop p99", "trajectory"
+    );
+    for (a, l, r, p, same, lp) in &rows {
         println!(
-            "  {:<34} {:>10.0} {:>9.1} {:>9.1} {:>9.1}",
+            "  {:<30} {:>9.0} {:>9.1} {:>9.1} {:>10.1} {:>10.1}",
             format!("all Rust (area {a}'s controller)"),
             ticks / rust.loop_s,
             r[0],
             r[2],
-            r[3]
+            rust_loop[0],
+            rust_loop[2]
         );
+        let verdict = match (same, shipped) {
+            (true, _) => "same",
+            (false, true) => "DIFFERS",
+            (false, false) => "differs",
+        };
         println!(
-            "  {:<34} {:>10.0} {:>9.1} {:>9.1} {:>9.1} {:>9}",
+            "  {:<30} {:>9.0} {:>9.1} {:>9.1} {:>10.1} {:>10.1} {:>11}",
             format!("Python as area {a}"),
             ticks / l,
             p[0],
             p[2],
-            p[3],
-            if *same { "yes" } else { "NO" }
+            lp[0],
+            lp[2],
+            verdict
         );
     }
+    if !shipped && rows.iter().any(|r| !r.4) {
+        println!(
+            "the script is not the shipped pfl_controller.py: its law may differ from the built-in one by design, so a different trajectory is no fault"
+        );
+    } else if rows.iter().any(|r| !r.4) {
+        println!("DIFFERS: the shipped script should reproduce the built-in law byte for byte; this is a defect");
+    }
     println!(
-        "compute = the controller's own work per tick (wall clock); the centre's includes the network model's pipe"
+        "comp = the controller's own work per tick (wall clock; the centre's includes the network model's pipe); loop = per tick, the plant's measurements leaving to its inputs arriving (us)"
     );
     Ok(())
 }

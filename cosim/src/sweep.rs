@@ -25,9 +25,6 @@ pub enum Family {
     Fig5,
     Table4,
     All,
-    /// Join shard folders (`cosim sweep merge DIR...`) into the results
-    /// the unsharded sweep writes.
-    Merge,
 }
 
 impl Family {
@@ -36,7 +33,6 @@ impl Family {
             Family::Fig5 => "fig5",
             Family::Table4 => "table4",
             Family::All => "all",
-            Family::Merge => "merge",
         }
     }
     fn of_name(s: &str) -> Option<Family> {
@@ -52,7 +48,10 @@ const SHARD_FORMAT: &str = "cosim-sweep-shard/1";
 #[command(
     after_help = "Examples:\n  cosim sweep fig5 --latencies-ms 0:300:50 --t-end 10\n  cosim sweep table4 --t-end 10\n  cosim sweep all\n  cosim sweep fig5 --vary control.tau_s=0.1,0.2,0.4\n  cosim sweep table4 --vary control.gamma_per_s=0.5,5 --vary controls=none,ne39\n  cosim sweep table4 --set control.b_actuators=heads"
 )]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct SweepArgs {
+    #[command(subcommand)]
+    pub merge: Option<SweepCommand>,
     /// Which family of scenarios.
     #[arg(value_enum, default_value = "all")]
     pub family: Family,
@@ -90,9 +89,30 @@ pub struct SweepArgs {
     /// their outcomes to shard.json; `cosim sweep merge` joins the N folders.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// With `merge`: the shard folders to join (each holding a shard.json).
-    #[arg(value_name = "SHARD_DIR")]
+}
+
+#[derive(clap::Subcommand, Debug)]
+pub enum SweepCommand {
+    /// Join shard folders (written by `cosim sweep --shard I/N`) into the
+    /// results the unsharded sweep writes.
+    #[command(
+        after_help = "Examples:\n  cosim sweep fig5 --shard 1/2 --out s1\n  cosim sweep fig5 --shard 2/2 --out s2\n  cosim sweep merge s1 s2 --out out/sweep"
+    )]
+    Merge(MergeArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The shard folders to join, each holding a shard.json.
+    #[arg(value_name = "SHARD_DIR", required = true)]
     pub shard_dirs: Vec<PathBuf>,
+    /// Results directory.
+    #[arg(long, default_value = "out/sweep")]
+    pub out: PathBuf,
+    /// Write into an --out directory that holds files this program did not
+    /// write (they are left alone; only this program's own files are replaced).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// What decides a sweep's list of runs besides its base scenarios.
@@ -366,11 +386,8 @@ impl Plan {
 }
 
 pub fn run(args: SweepArgs) -> Result<(), String> {
-    if args.family == Family::Merge {
-        return merge(&args);
-    }
-    if !args.shard_dirs.is_empty() {
-        return Err(format!("{}: shard folders are read by `cosim sweep merge` only", args.shard_dirs[0].display()));
+    if let Some(SweepCommand::Merge(m)) = &args.merge {
+        return merge(m);
     }
     if !(args.t_end.is_finite() && args.t_end > 0.0) {
         return Err(format!("--t-end {}: must be positive", args.t_end));
@@ -515,15 +532,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
 /// `cosim sweep merge DIR...`: the shards' outcomes, checked to come from
 /// one sweep and to cover it exactly once, written as the unsharded sweep
 /// writes them.
-fn merge(args: &SweepArgs) -> Result<(), String> {
-    if args.shard_dirs.is_empty() {
-        return Err("cosim sweep merge: give the shard folders to join (each holding a shard.json)".into());
-    }
-    if args.shard.is_some() || args.base.is_some() || !args.set.is_empty() || !args.vary.is_empty() {
-        return Err(
-            "cosim sweep merge: --shard, --base, --set and --vary belong to the shards' runs, not to the merge".into(),
-        );
-    }
+fn merge(args: &MergeArgs) -> Result<(), String> {
     let mut plan: Option<(Plan, String, usize)> = None;
     let mut seen: Vec<Option<PathBuf>> = Vec::new();
     let mut outcomes: Vec<Option<Outcome>> = Vec::new();

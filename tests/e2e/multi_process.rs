@@ -1,7 +1,7 @@
 //! `cosim run` across processes: the same results as --in-process, bit for
 //! bit, and clean failure when a participant dies or hangs.
 
-use crate::common::{cosim, run_err, run_ok, same_files, scratch, write_scenario};
+use crate::common::{cosim, repo_root, run_err, run_ok, same_files, scratch, write_scenario};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -825,4 +825,40 @@ fn study_events_run_alike_in_one_process_and_across_processes() {
         assert!(e.contains(want), "{bad}: {e}");
         assert!(!out.join("summary.json").exists());
     }
+}
+
+/// `cosim bench python` reports the loop latency of both runs, says
+/// "same" for the shipped script (the built-in laws), and for a script
+/// with another law says its trajectory differs by design, not as a defect.
+#[test]
+#[cfg_attr(no_python_iceoryx2, ignore = "python3 has no iceoryx2 module (pip install iceoryx2==0.10.0)")]
+fn bench_python_reports_loop_latency_and_other_laws() {
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let dir = scratch("benchpy");
+    let shipped = repo_root().join("examples/python/pfl_controller.py");
+    let law = std::fs::read_to_string(&shipped).unwrap();
+    let local = "u[g] = -self.alpha[g] * dw\n";
+    assert!(law.contains(local), "the shipped script changed: update this test");
+    let other = dir.join("half_gain.py");
+    std::fs::write(&other, law.replacen(local, "u[g] = -0.5 * self.alpha[g] * dw\n", 1)).unwrap();
+    let bench = |script: &std::path::Path, json: bool| {
+        let mut c = cosim();
+        c.current_dir(repo_root()).args(["bench", "python", "--areas", "3", "--t-end", "1.5", "--python", &python]);
+        c.arg("--script").arg(script);
+        if json {
+            c.arg("--json");
+        }
+        run_ok(&mut c)
+    };
+    let j: serde_json::Value = serde_json::from_slice(&bench(&shipped, true).stdout).unwrap();
+    assert_eq!(j["script_is_the_built_in_law"], true);
+    assert_eq!(j["areas"][0]["identical_results"], true, "{j}");
+    for key in ["p50", "p99"] {
+        assert!(j["rust_loop_latency_us"][key].as_f64().unwrap() > 0.0, "{j}");
+        assert!(j["areas"][0]["python_loop_latency_us"][key].as_f64().unwrap() > 0.0, "{j}");
+    }
+    let o = bench(&other, false);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("loop p50") && text.contains("differs"), "{text}");
+    assert!(text.contains("may differ from the built-in one by design") && !text.contains("DIFFERS"), "{text}");
 }

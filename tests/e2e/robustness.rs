@@ -406,6 +406,7 @@ fn help_examples_and_verbosity() {
         vec!["analyze"],
         vec!["run"],
         vec!["sweep"],
+        vec!["sweep", "merge"],
         vec!["inject"],
         vec!["bench"],
         vec!["bench", "latency"],
@@ -420,6 +421,11 @@ fn help_examples_and_verbosity() {
         let text = String::from_utf8_lossy(&o.stdout);
         assert!(text.contains("Examples:\n  cosim "), "{cmd:?}: {text}");
     }
+    // `sweep merge` has its own help, not the sweep's.
+    let o = run_ok(cosim().args(["sweep", "merge", "--help"]));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("Usage: cosim sweep merge") && text.contains("SHARD_DIR"), "{text}");
+    assert!(!text.contains("--latencies-ms") && !text.contains("FAMILY"), "{text}");
     // Every option says what it is.
     for cmd in [vec!["participant"], vec!["bench", "latency"]] {
         let o = run_ok(cosim().args(&cmd).arg("--help"));
