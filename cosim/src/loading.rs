@@ -46,7 +46,45 @@ pub fn scenario_with_sets(path: Option<&PathBuf>, sets: &[String]) -> Result<Sce
         at.insert(parts[parts.len() - 1].to_string(), value);
     }
     let text = toml::to_string(&table).map_err(|e| e.to_string())?;
+    // A type error or an unknown key points into the text built here, whose
+    // line numbers mean nothing to the user: name the key, and the --set
+    // that gave it.
+    if let Err(e) = toml::from_str::<Scenario>(&text) {
+        let key = e.span().map(|sp| key_at(&text, sp.start));
+        let given = key
+            .as_ref()
+            .and_then(|k| sets.iter().find(|kv| kv.split_once('=').is_some_and(|(sk, _)| sk.trim() == k.as_str())));
+        return Err(match (given, key) {
+            (Some(kv), _) => format!("--set '{kv}': {}", e.message()),
+            (None, Some(k)) if !k.is_empty() => format!("{file}: {k}: {}", e.message()),
+            _ => format!("{file}: {}", e.message()),
+        });
+    }
     Scenario::from_toml(&text, &format!("{file} with --set/--t-end/--seed"))
+}
+
+/// The dotted key whose line holds byte `at` of a TOML text written by
+/// `toml::to_string` (`[table]` headers and `key = value` lines).
+fn key_at(text: &str, at: usize) -> String {
+    let mut table = String::new();
+    let mut start = 0;
+    for line in text.split_inclusive('\n') {
+        let end = start + line.len();
+        let t = line.trim();
+        if t.starts_with('[') {
+            table = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+        }
+        if at < end {
+            let key = t.split_once('=').map(|(k, _)| k.trim().trim_matches('"').to_string()).unwrap_or_default();
+            return match (table.is_empty(), key.is_empty()) {
+                (_, true) => table,
+                (true, false) => key,
+                (false, false) => format!("{table}.{key}"),
+            };
+        }
+        start = end;
+    }
+    table
 }
 
 pub fn load_scenario(path: Option<&PathBuf>) -> Result<Scenario, String> {

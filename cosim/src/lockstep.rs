@@ -721,7 +721,7 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
                     }
                     Err(e) => {
                         injections
-                            .line(&format!("{k},rejected,\"{}\",0,0,0", e.replace('"', "'")))
+                            .line(&crate::multi::refused_injection_line(&inj, k, &e))
                             .map_err(|e| format!("{me}: {e}"))?;
                         shared_types::InjectionReply::new(from, k, false, 0, &e)
                     }
@@ -807,7 +807,7 @@ struct InjectionLog(std::fs::File);
 impl InjectionLog {
     fn create(path: &std::path::Path) -> Result<InjectionLog, String> {
         let mut f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        std::io::Write::write_all(&mut f, b"tick,kind,selector,links,extra_delay_ms,loss\n")
+        std::io::Write::write_all(&mut f, b"tick,kind,selector,links,extra_delay_ms,loss,status,reason\n")
             .map_err(|e| format!("injections.csv: {e}"))?;
         Ok(InjectionLog(f))
     }

@@ -325,7 +325,7 @@ pub(crate) fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(
 }
 
 /// Apply a live injection at tick `k`; returns its log line
-/// (`tick,kind,selector,links,extra_delay_ms,loss`) and the number of links
+/// (`tick,kind,selector,links,extra_delay_ms,loss,status,reason`) and the number of links
 /// it changed. Starting what is already in progress on every selected link,
 /// or stopping what is in progress on none, is refused.
 pub fn apply_injection(
@@ -392,7 +392,54 @@ pub fn apply_injection(
                 .for_each(|d| d.window.to_tick = k.max(d.window.from_tick + 1)),
         }
     }
-    Ok((format!("{k},{kind},{sel},{},{},{}", changed.len(), inj.extra_delay_ms, inj.loss), changed.len()))
+    let line = format!("{k},{kind},{},{},{},{},applied,", csv_field(sel), changed.len(), inj.extra_delay_ms, inj.loss);
+    Ok((line, changed.len()))
+}
+
+/// The log line of an injection that was refused: what was asked, and why
+/// (`tick,kind,selector,links,extra_delay_ms,loss,status,reason`).
+pub fn refused_injection_line(inj: &shared_types::Injection, k: u64, reason: &str) -> String {
+    use shared_types::injection as ik;
+    let kind = match inj.kind {
+        ik::OUTAGE_START => "outage_start",
+        ik::OUTAGE_STOP => "outage_stop",
+        ik::DOS_START => "dos_start",
+        ik::DOS_STOP => "dos_stop",
+        _ => "unknown",
+    };
+    let sel = inj.selector().unwrap_or("?");
+    format!("{k},{kind},{},0,{},{},rejected,{}", csv_field(sel), inj.extra_delay_ms, inj.loss, csv_field(reason))
+}
+
+/// A CSV field: quoted (quotes doubled) when it holds a comma, a quote or
+/// a line break.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\"").replace(['\n', '\r'], " "))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The fields of one CSV line (quoted fields as `csv_field` writes them).
+pub fn csv_fields(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => out.push(std::mem::take(&mut cur)),
+            (c, _) => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
 }
 
 /// The area (0-based) whose controller hosts the central controller.

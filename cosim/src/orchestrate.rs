@@ -678,9 +678,11 @@ pub fn collect(
             t.lines()
                 .skip(1)
                 .map(|l| {
-                    let f: Vec<&str> = l.splitn(6, ',').collect();
-                    serde_json::json!({"tick": f.first().and_then(|x| x.parse::<u64>().ok()), "kind": f.get(1), "links": f.get(2),
-                        "n_links": f.get(3), "extra_delay_ms": f.get(4), "loss": f.get(5)})
+                    let f = cosim::multi::csv_fields(l);
+                    let num = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok());
+                    serde_json::json!({"tick": f.first().and_then(|x| x.parse::<u64>().ok()), "kind": f.get(1), "selector": f.get(2),
+                        "n_links": f.get(3).and_then(|x| x.parse::<u64>().ok()), "extra_delay_ms": num(4), "loss": num(5),
+                        "status": f.get(6), "reason": f.get(7).filter(|r| !r.is_empty())})
                 })
                 .collect()
         })

@@ -325,10 +325,27 @@ fn concurrent_injections_are_each_applied_once() {
     assert_eq!(o.status.code(), Some(130), "{}", String::from_utf8_lossy(&o.stderr));
     let s = summary(&out);
     let inj = s["runner"]["injections"].as_array().unwrap();
-    let applied = inj.iter().filter(|i| i["kind"] != "rejected").count();
+    let applied = inj.iter().filter(|i| i["status"] == "applied").count();
     assert_eq!(applied, 8 * per, "{inj:?}");
-    // The refused stop of nothing is logged as refused.
+    // The refused stop of nothing is logged as refused: what was asked in
+    // its own columns, the reason in the last.
     assert_eq!(inj.len(), 8 * per + 1);
+    let refused: Vec<_> = inj.iter().filter(|i| i["status"] == "rejected").collect();
+    assert_eq!(refused.len(), 1, "{inj:?}");
+    assert_eq!(
+        (&refused[0]["kind"], &refused[0]["selector"], &refused[0]["n_links"]),
+        (&"outage_stop".into(), &"G2".into(), &0.into())
+    );
+    assert!(refused[0]["reason"].as_str().unwrap().contains("no outage is in progress"), "{:?}", refused[0]);
+    let csv = std::fs::read_to_string(out.join("injections.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("tick,kind,selector,links,extra_delay_ms,loss,status,reason"));
+    for l in lines {
+        let f = cosim::multi::csv_fields(l);
+        assert_eq!(f.len(), 8, "{l}");
+        assert!(f[2] == "G2" || f[2].starts_with('G'), "selector column: {l}");
+        assert!(f[6] == "applied" || f[6] == "rejected", "{l}");
+    }
 }
 
 /// Overrides on the command line: --t-end, --seed, --set KEY=VALUE, kept
@@ -350,7 +367,19 @@ fn command_line_overrides_reach_the_resolved_scenario() {
     assert_eq!((s.t_end_s, s.seed, s.links.delay_ms, s.control.kind.as_str()), (1.0, 5, 20.0, "decentralized"));
     assert_eq!(summary(&out)["provenance"]["seed"], 5);
     let e = run_err(cosim().args(["run", "--in-process", "--set", "links.bogus=1", "--out"]).arg(dir.join("x")));
-    assert!(e.contains("bogus"), "{e}");
+    assert!(e.contains("--set 'links.bogus=1': unknown field `bogus`"), "{e}");
+    // A wrong key or type names the --set that gave it, not a line of a
+    // file the user never saw (with other --set and --seed around it).
+    for (kv, want) in [("control.tua_s=0.3", "unknown field `tua_s`"), ("control.tau_s=abc", "invalid type: string")] {
+        let e = run_err(
+            cosim()
+                .args(["run", "--in-process", "--seed", "3", "--set", "links.delay_ms=5", "--set", kv, "--out"])
+                .arg(dir.join("x")),
+        );
+        assert!(e.starts_with(&format!("error: --set '{kv}': {want}")), "{e}");
+        assert!(!e.contains("--seed:"), "{e}");
+    }
+    assert!(!dir.join("x").exists());
     let e = run_err(cosim().args(["run", "--in-process", "--set", "nokey", "--out"]).arg(dir.join("x")));
     assert!(e.contains("KEY=VALUE"), "{e}");
     // The scenario path after a bare --realtime is the scenario, not a factor.
