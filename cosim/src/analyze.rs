@@ -69,6 +69,9 @@ struct Analysis {
     pc: PhysicalCoupling,
     bounds: Vec<DelayBound>,
     min: DelayBound,
+    /// With Table III's reading of NE-39: t^max* of the network as given
+    /// (what `cosim run` uses), so the two values are never left unexplained.
+    as_given_min: Option<DelayBound>,
     areas: Areas,
     /// (added delay s, lambda_2 physical, A, B, C), normalized Laplacian
     sweep: Vec<(f64, f64, [f64; 3])>,
@@ -202,12 +205,19 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
         }
     }
     let bus_sweep = with_buses.then_some(bus_sweep);
+    let as_given_min = if case.name == "ne39-table-iii" {
+        let pc_given = PhysicalCoupling::of_case(&loaded.case).map_err(|e| e.to_string())?;
+        smallest_bound(&delay_bounds(&pc_given, &em))
+    } else {
+        None
+    };
     Ok(Analysis {
         case_label: format!("{} ({})", case.name, loaded.source),
         interpretation,
         pc,
         bounds,
         min,
+        as_given_min,
         areas,
         sweep,
         fiedler,
@@ -292,6 +302,11 @@ fn summary_json(a: &Analysis, args: &AnalyzeArgs) -> serde_json::Value {
                         "fibre_speed_m_per_s": args.fibre_speed_m_per_s },
         "t_max": a.bounds.iter().map(|b| json!({"gen_i": names[b.i], "gen_j": names[b.j], "tmax_s": b.t_max_s, "z_pu": b.z_pu})).collect::<Vec<_>>(),
         "t_max_min": { "gen_i": names[a.min.i], "gen_j": names[a.min.j], "tmax_s": a.min.t_max_s },
+        "t_max_star_s": a.min.t_max_s,
+        "t_max_star_as_given": a.as_given_min.map(|m| json!({
+            "gen_i": names[m.i], "gen_j": names[m.j], "tmax_s": m.t_max_s,
+            "why": "cosim run uses the case's network as given; this analysis reads NE-39 as Table III does (docs/coupling.md), hence two values",
+        })),
         "areas": a.areas.members.iter().zip(&a.areas.heads).enumerate().map(|(k, (m, &h))| json!({
             "area": k + 1, "head": names[h], "members": m.iter().map(|&g| names[g].clone()).collect::<Vec<_>>()
         })).collect::<Vec<_>>(),
@@ -402,6 +417,12 @@ pub fn run(args: AnalyzeArgs) -> Result<(), String> {
     println!("Maximum communication delay via EM-wave propagation t_ij^max (s):");
     print!("{}", table_iii_text(&a));
     println!("t^max* = {:.4} s between {} and {}", a.min.t_max_s, names[a.min.i], names[a.min.j]);
+    if let Some(m) = &a.as_given_min {
+        println!(
+            "  (with the network as given, which `cosim run` uses: {:.5} s between {} and {}; --as-given analyses that one)",
+            m.t_max_s, names[m.i], names[m.j]
+        );
+    }
     println!("Control areas (spectral clustering, k = {}):", args.k);
     for (k, (m, &h)) in a.areas.members.iter().zip(&a.areas.heads).enumerate() {
         let list: Vec<&str> = m.iter().map(|&g| names[g].as_str()).collect();

@@ -27,7 +27,29 @@ type Channel = (String, &'static str, Vec<f64>);
 
 /// The .cfg and .dat texts. Each channel is stored as integers x in
 /// [-99999, 99999] with value = a x + b (C37.111-1999 ASCII).
-pub fn comtrade_text(station: &str, freq_hz: f64, t_s: &[f64], channels: &[Channel]) -> (String, String) {
+/// When a record starts and where its trigger is: the first sample's
+/// time and the trigger's, as C37.111 writes them (dd/mm/yyyy,hh:mm:ss.ffffff).
+pub struct Stamps {
+    pub first_sample: String,
+    pub trigger: String,
+}
+
+/// A UTC start (seconds since 1970) plus an offset, as C37.111's date and time.
+pub fn comtrade_time(start_unix_s: u64, offset_s: f64) -> String {
+    let us_total = (offset_s.max(0.0) * 1e6).round() as u64;
+    let secs = start_unix_s + us_total / 1_000_000;
+    let us = us_total % 1_000_000;
+    let t = cosim::provenance::utc_text(secs); // YYYY-MM-DDTHH:MM:SSZ
+    format!("{}/{}/{},{}.{us:06}", &t[8..10], &t[5..7], &t[0..4], &t[11..19])
+}
+
+pub fn comtrade_text(
+    station: &str,
+    freq_hz: f64,
+    t_s: &[f64],
+    channels: &[Channel],
+    stamps: &Stamps,
+) -> (String, String) {
     let n = t_s.len();
     let scale: Vec<(f64, f64)> = channels
         .iter()
@@ -54,9 +76,8 @@ pub fn comtrade_text(station: &str, freq_hz: f64, t_s: &[f64], channels: &[Chann
     let dt = if n > 1 { t_s[1] - t_s[0] } else { 1.0 };
     let _ = writeln!(cfg, "1");
     let _ = writeln!(cfg, "{},{}", 1.0 / dt, n);
-    // Simulated time has no date: the record starts at the epoch's first day.
-    let _ = writeln!(cfg, "01/01/2000,00:00:00.000000");
-    let _ = writeln!(cfg, "01/01/2000,00:00:00.000000");
+    let _ = writeln!(cfg, "{}", stamps.first_sample);
+    let _ = writeln!(cfg, "{}", stamps.trigger);
     let _ = writeln!(cfg, "ASCII");
     let _ = writeln!(cfg, "1");
     let mut dat = String::with_capacity(n * (16 + 8 * channels.len()));
@@ -95,11 +116,36 @@ pub fn run(args: ComtradeArgs) -> Result<(), String> {
             );
         }
     }
-    let freq_hz = std::fs::read_to_string(args.dir.join("summary.json"))
+    let summary: Option<serde_json::Value> = std::fs::read_to_string(args.dir.join("summary.json"))
         .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v["frequency_hz"].as_f64())
-        .unwrap_or(60.0);
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let freq_hz = summary.as_ref().and_then(|v| v["frequency_hz"].as_f64()).unwrap_or(60.0);
+    // The record starts when the run started (t = 0 at its start time, as
+    // summary.json records it) and triggers at its first event (the fault).
+    let start = summary
+        .as_ref()
+        .and_then(|v| v["provenance"]["started_utc"].as_str())
+        .and_then(cosim::provenance::unix_of_utc_text);
+    let first_event_s = summary
+        .as_ref()
+        .and_then(|v| v["events"].get(0).or_else(|| v["settings"]["events"].get(0)).and_then(|e| e["t_s"].as_f64()));
+    let t0 = t_first(&cols[0]);
+    let stamps = match start {
+        Some(s) => {
+            Stamps { first_sample: comtrade_time(s, t0), trigger: comtrade_time(s, first_event_s.unwrap_or(t0)) }
+        }
+        None => {
+            cosim::note!(
+                "note: {} has no start time (summary.json provenance.started_utc): the record is dated 01/01/2000",
+                args.dir.display()
+            );
+            let epoch = 946_684_800; // 2000-01-01T00:00:00Z
+            Stamps {
+                first_sample: comtrade_time(epoch, t0),
+                trigger: comtrade_time(epoch, first_event_s.unwrap_or(t0)),
+            }
+        }
+    };
     let unit = |name: &str| -> &'static str {
         if name.starts_with("delta_rad") {
             "rad"
@@ -112,7 +158,7 @@ pub fn run(args: ComtradeArgs) -> Result<(), String> {
     let t = cols.remove(0);
     let channels: Vec<Channel> = header[1..].iter().zip(cols).map(|(n, v)| (n.to_string(), unit(n), v)).collect();
     let name = args.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
-    let (cfg, dat) = comtrade_text(&name, freq_hz, &t, &channels);
+    let (cfg, dat) = comtrade_text(&name, freq_hz, &t, &channels, &stamps);
     let out = args.out.clone().unwrap_or_else(|| args.dir.with_file_name(format!("{name}-comtrade")));
     let dir = ResultsDir::create(&out, args.force)?;
     dir.write(&format!("{name}.cfg"), &cfg)?;
@@ -127,6 +173,10 @@ pub fn run(args: ComtradeArgs) -> Result<(), String> {
     Ok(())
 }
 
+fn t_first(t: &[f64]) -> f64 {
+    t.first().copied().unwrap_or(0.0)
+}
+
 #[cfg(test)]
 mod tests {
     /// Values come back within one quantum (a) of the scaling.
@@ -134,7 +184,10 @@ mod tests {
     fn values_survive_the_scaling() {
         let t = vec![0.0, 0.001, 0.002];
         let v = vec![1.0, 1.0123, 0.9876];
-        let (cfg, dat) = super::comtrade_text("s", 60.0, &t, &[("omega_pu_G1".into(), "pu", v.clone())]);
+        let stamps =
+            super::Stamps { first_sample: super::comtrade_time(0, 0.0), trigger: super::comtrade_time(0, 0.5) };
+        let (cfg, dat) = super::comtrade_text("s", 60.0, &t, &[("omega_pu_G1".into(), "pu", v.clone())], &stamps);
+        assert!(cfg.contains("01/01/1970,00:00:00.000000\n01/01/1970,00:00:00.500000\n"), "{cfg}");
         let ch: Vec<&str> = cfg.lines().nth(2).unwrap().split(',').collect();
         let (a, b): (f64, f64) = (ch[5].parse().unwrap(), ch[6].parse().unwrap());
         for (line, want) in dat.lines().zip(&v) {

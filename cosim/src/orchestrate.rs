@@ -473,8 +473,14 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             rt["slips"]
         );
     }
+    // In real time the plant keeps the wall clock and never waits for a late
+    // input (it applies the last one it has): that is not lockstep.
+    let pacing = match &realtime {
+        Some(rt) => format!("paced at real time x{}", rt["speed_requested"]),
+        None => "in lockstep".to_string(),
+    };
     cosim::say!(
-        "{}: {} processes in lockstep{}{}, {} ticks in {:.3} s ({:.0} steps/s); {verdict}; results in {}",
+        "{}: {} processes {pacing}{}{}, {} ticks in {:.3} s ({:.0} steps/s); {verdict}; results in {}",
         s.name,
         procs.len(),
         if remote_areas.is_empty() { String::new() } else { format!(" (+{} remote)", remote_areas.len()) },

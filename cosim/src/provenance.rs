@@ -35,6 +35,32 @@ pub fn utc_text(secs: u64) -> String {
     format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
+/// `YYYY-MM-DDTHH:MM:SSZ` (as `utc_text` writes it) as seconds since 1970.
+pub fn unix_of_utc_text(text: &str) -> Option<u64> {
+    let t = text.strip_suffix('Z')?;
+    let (date, time) = t.split_once('T')?;
+    let d: Vec<i64> = date.split('-').map(|x| x.parse().ok()).collect::<Option<_>>()?;
+    let h: Vec<i64> = time.split(':').map(|x| x.parse().ok()).collect::<Option<_>>()?;
+    let (&[y, m, day], &[hh, mm, ss]) = (&d[..], &h[..]) else { return None };
+    if !(1..=12).contains(&m)
+        || !(1..=31).contains(&day)
+        || !(0..24).contains(&hh)
+        || !(0..60).contains(&mm)
+        || !(0..61).contains(&ss)
+    {
+        return None;
+    }
+    // Days since 1970-01-01 of a civil date (H. Hinnant's algorithm).
+    let y = y - (m <= 2) as i64;
+    let era = y.div_euclid(400);
+    let yoe = y.rem_euclid(400);
+    let mp = (m + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + day - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    u64::try_from(days * 86_400 + hh * 3600 + mm * 60 + ss).ok()
+}
+
 /// A short digest (FNV-1a, 64 bits, hex) of a text: sweep shards carry
 /// their sweep's, so a merge can tell shards of one sweep from another's.
 pub fn digest_text(text: &str) -> String {
@@ -53,5 +79,9 @@ mod tests {
         assert_eq!(super::utc_text(0), "1970-01-01T00:00:00Z");
         assert_eq!(super::utc_text(951_782_400), "2000-02-29T00:00:00Z");
         assert_eq!(super::utc_text(1_797_334_245), "2026-12-15T11:30:45Z");
+        for secs in [0, 951_782_400, 1_797_334_245, 4_102_444_799] {
+            assert_eq!(super::unix_of_utc_text(&super::utc_text(secs)), Some(secs));
+        }
+        assert_eq!(super::unix_of_utc_text("2026-13-01T00:00:00Z"), None);
     }
 }

@@ -41,6 +41,7 @@ pub fn summary_with(
         "tripped_generators": names.iter().zip(&r.tripped_at).filter(|(_, t)| t.is_some()).map(|(n, t)| serde_json::json!({"gen": n, "t_s": t.map(|k| k as f64 * r.tick_s)})).collect::<Vec<_>>(),
         "diverged": r.diverged.as_ref().map(|(k, why)| serde_json::json!({"t_s": *k as f64 * r.tick_s, "why": why})),
         "t_max_star_s": r.t_max_star_s,
+        "t_max_star_network": t_max_star_network(s),
         "t_max_star_pair": [names[r.t_max_star_pair.0].clone(), names[r.t_max_star_pair.1].clone()],
         "adaptive_switch_at_age_s": r.t_max_star_s - s.control.safety_margin_s,
         "areas": r.areas.members.iter().zip(&r.areas.heads).map(|(m, &h)| serde_json::json!({
@@ -58,6 +59,28 @@ pub fn summary_with(
     let keys = st.summary_keys(&s.stability.criteria(), names, r.frequency_hz, complete || decided_unstable);
     merge(&mut sum, keys);
     sum
+}
+
+/// Which network t^max* is of, and why `cosim analyze` of the built-in
+/// NE-39 gives another value (it reads the network as Table III does).
+fn t_max_star_network(s: &Scenario) -> String {
+    use controllers::coupling::{PhysicalCoupling, delay_bounds, ne39_table_iii_case, smallest_bound};
+    use controllers::em_wave::EmParams;
+    let given = "the case's network as given (as `cosim analyze --as-given`)";
+    if s.case != "ne39" {
+        return given.to_string();
+    }
+    let case = ne39_table_iii_case();
+    let table_iii = PhysicalCoupling::of_case(&case)
+        .ok()
+        .and_then(|pc| smallest_bound(&delay_bounds(&pc, &EmParams::paper(case.frequency_hz))));
+    match table_iii {
+        Some(b) => format!(
+            "{given}; `cosim analyze` reads NE-39 as Table III does (6-31 tap on the bus-6 side, b(25-26) = 0.513; docs/coupling.md) and reports {:.4} s there",
+            b.t_max_s
+        ),
+        None => given.to_string(),
+    }
 }
 
 /// Adds `extra`'s keys to the object `into`.

@@ -91,3 +91,33 @@ fn analyze_bad_input() {
     assert!(e.contains("k = 11"), "{e}");
     assert!(!out.exists());
 }
+
+/// The two t^max* values are one explained difference: `cosim analyze`
+/// reads NE-39 as Table III does and also gives the network-as-given
+/// value, which is what `cosim run` uses and reports (and what
+/// `analyze --as-given` gives).
+#[test]
+fn the_two_t_max_star_values_are_explained() {
+    let dir = scratch("tmax-two");
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let o = run_ok(
+            cosim().arg("analyze").args(extra).arg("--json").arg("--out").arg(dir.join(extra.len().to_string())),
+        );
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let table_iii = json(&[]);
+    let given = json(&["--as-given"]);
+    run_ok(cosim().args(["run", "--in-process", "--t-end", "1", "--out"]).arg(dir.join("run")));
+    let run = crate::common::summary(&dir.join("run"));
+    let run_t = run["t_max_star_s"].as_f64().unwrap();
+    assert_eq!(given["t_max_star_s"].as_f64().unwrap(), run_t);
+    assert_eq!(table_iii["t_max_star_as_given"]["tmax_s"].as_f64().unwrap(), run_t);
+    let t3 = table_iii["t_max_star_s"].as_f64().unwrap();
+    assert!((t3 - run_t).abs() > 1e-4, "the readings no longer differ: {t3} vs {run_t}");
+    assert!(given["t_max_star_as_given"].is_null());
+    let note = run["t_max_star_network"].as_str().unwrap();
+    assert!(note.contains(&format!("{t3:.4} s")) && note.contains("as given"), "{note}");
+    let o = run_ok(cosim().arg("analyze").arg("--out").arg(dir.join("text")));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains(&format!("{run_t:.5} s between")), "{text}");
+}

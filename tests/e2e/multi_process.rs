@@ -256,7 +256,10 @@ fn realtime_run_reports_its_pacing_under_load() {
     for h in hogs {
         let _ = h.join();
     }
-    assert!(String::from_utf8_lossy(&o.stdout).contains("achieved real-time factor"));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("achieved real-time factor"));
+    // Real time is paced by the clock, not lockstep: said so.
+    assert!(said.contains("processes paced at real time x4") && !said.contains("lockstep"), "{said}");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let rt = &s["runner"]["realtime"];

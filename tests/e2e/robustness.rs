@@ -498,6 +498,21 @@ fn comtrade_export_reads_back() {
     assert_eq!(lines[42], "60");
     assert_eq!(lines[44], "1000,1001");
     assert_eq!(lines[lines.len() - 2], "ASCII");
+    // Dated by the run's start; the trigger at its first event (the fault).
+    let sum = summary(&sim);
+    let start = sum["provenance"]["started_utc"].as_str().unwrap(); // YYYY-MM-DDTHH:MM:SSZ
+    let fault_s = sum["settings"]["events"][0]["t_s"].as_f64().unwrap();
+    assert!(fault_s > 0.0 && fault_s < 1.0);
+    let date = format!("{}/{}/{}", &start[8..10], &start[5..7], &start[0..4]);
+    assert_eq!(lines[45], format!("{date},{}.000000", &start[11..19]));
+    let (h, m, sec): (u64, u64, u64) =
+        (start[11..13].parse().unwrap(), start[14..16].parse().unwrap(), start[17..19].parse().unwrap());
+    let us = ((h * 3600 + m * 60 + sec) as f64 * 1e6 + fault_s * 1e6).round() as u64;
+    if us < 86_400_000_000 {
+        let (s_of_day, frac) = (us / 1_000_000, us % 1_000_000);
+        let want = format!("{date},{:02}:{:02}:{:02}.{frac:06}", s_of_day / 3600, s_of_day % 3600 / 60, s_of_day % 60);
+        assert_eq!(lines[46], want);
+    }
     // Channel 11 is omega_pu_G1: compare sample 500 with the CSV.
     let ch: Vec<&str> = lines[2 + 10].split(',').collect();
     assert_eq!(ch[1], "omega_pu_G1");
