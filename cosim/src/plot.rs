@@ -24,6 +24,60 @@ pub struct PlotOptions {
     /// A dot on every point, and a cross at the axis' foot for every
     /// missing (NaN) one: sweeps, where NaN means an unstable run.
     pub points: bool,
+    /// What a missing value means, in the legend (default "unstable run").
+    pub missing_means: Option<String>,
+}
+
+/// Line colours: ten strong, clearly different hues first (one per machine
+/// of NE-39), then their lighter companions; beyond twenty they repeat.
+const PALETTE: [(u8, u8, u8); 20] = [
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (64, 64, 64),
+    (188, 189, 34),
+    (23, 190, 207),
+    (174, 199, 232),
+    (255, 187, 120),
+    (152, 223, 138),
+    (255, 152, 150),
+    (197, 176, 213),
+    (196, 156, 148),
+    (247, 182, 210),
+    (160, 160, 160),
+    (219, 219, 141),
+    (158, 218, 229),
+];
+
+fn colour(k: usize) -> RGBAColor {
+    let (r, g, b) = PALETTE[k % PALETTE.len()];
+    RGBColor(r, g, b).to_rgba()
+}
+
+/// Rows for marker labels: each label goes on the first row where it does
+/// not run into the one before it (widths in pixels, estimated from the
+/// font size), so labels of close events never print over each other.
+fn label_rows(markers: &[(f64, String)], t0: f64, t1: f64, width_px: f64) -> Vec<usize> {
+    let px_per_s = width_px / (t1 - t0);
+    let mut order: Vec<usize> = (0..markers.len()).collect();
+    order.sort_by(|&a, &b| markers[a].0.total_cmp(&markers[b].0));
+    let mut row_end: Vec<f64> = Vec::new();
+    let mut rows = vec![0; markers.len()];
+    for i in order {
+        let x = (markers[i].0 - t0) * px_per_s;
+        let w = 7.0 * (markers[i].1.chars().count() + 2) as f64;
+        let row = row_end.iter().position(|&end| end <= x).unwrap_or(row_end.len());
+        if row == row_end.len() {
+            row_end.push(0.0);
+        }
+        row_end[row] = x + w;
+        rows[i] = row;
+    }
+    rows
 }
 
 /// Tick labels with as many decimals as the range needs (not a fixed four).
@@ -91,7 +145,7 @@ pub fn lines_png_with(
         (lo, hi) = (lo - d, hi + d);
     }
     let font = FontFamily::Name("sans-serif");
-    let colors: Vec<RGBAColor> = (0..series.len()).map(|k| Palette99::pick(k).to_rgba()).collect();
+    let colors: Vec<RGBAColor> = (0..series.len()).map(colour).collect();
     let draw_segments = |v: &[f64]| -> Vec<Vec<(f64, f64)>> {
         // Non-finite values (e.g. unstable runs) break the line.
         let mut segments: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
@@ -134,7 +188,16 @@ pub fn lines_png_with(
         }
     } else {
         let pad = (hi - lo) * 0.05;
-        let (ylo, yhi) = (lo - pad, hi + pad);
+        // Missing values (unstable runs in a sweep) are marked in a band of
+        // their own below the data, never among the values.
+        let any_missing = opts.points && series.iter().any(|(_, v)| v.iter().any(|y| !y.is_finite()));
+        let band = if any_missing { (hi - lo + 2.0 * pad) * (0.06 + 0.03 * series.len() as f64) } else { 0.0 };
+        let (ylo, yhi) = (lo - pad - band, hi + pad);
+        let visible: Vec<(f64, String)> = opts.markers.iter().filter(|(x, _)| (t0..=t1).contains(x)).cloned().collect();
+        let rows = label_rows(&visible, t0, t1, 880.0);
+        let n_rows = rows.iter().max().map(|r| r + 1).unwrap_or(0);
+        // Room above the data for the label rows.
+        let yhi = yhi + (yhi - ylo) * 0.04 * n_rows as f64;
         let mut chart = ChartBuilder::on(&plot_area)
             .caption(title, (font, 22))
             .margin(12)
@@ -151,10 +214,10 @@ pub fn lines_png_with(
             .y_label_formatter(&|v| label(*v, yhi - ylo))
             .draw()
             .map_err(|e| err(&e))?;
-        for (i, (x, text)) in opts.markers.iter().filter(|(x, _)| (t0..=t1).contains(x)).enumerate() {
+        for (i, (x, text)) in visible.iter().enumerate() {
             let grey = RGBColor(120, 120, 120);
             // Labels of close markers on rows of their own, not on top of each other.
-            let label_y = yhi - (yhi - ylo) * 0.035 * (i % 5) as f64;
+            let label_y = yhi - (yhi - ylo) * 0.04 * rows[i] as f64;
             chart
                 .draw_series(LineSeries::new(vec![(*x, ylo), (*x, yhi)], grey.stroke_width(1)))
                 .map_err(|e| err(&e))?;
@@ -177,13 +240,26 @@ pub fn lines_png_with(
                     chart.draw_series(LineSeries::new(seg, colors[k].stroke_width(2))).map_err(|e| err(&e))?;
                 }
             }
-            if opts.points {
-                // Missing values (unstable runs in a sweep): a cross at the foot.
-                let foot = ylo + (yhi - ylo) * (0.02 + 0.025 * k as f64);
+            if any_missing && k == 0 {
+                // The band's top edge: below it, no values, only marks.
+                let edge = lo - pad;
+                chart
+                    .draw_series(LineSeries::new(vec![(t0, edge), (t1, edge)], RGBColor(150, 150, 150).stroke_width(1)))
+                    .map_err(|e| err(&e))?;
+            }
+            if any_missing {
+                // Missing values (unstable runs in a sweep): a cross in the band below the data.
+                let foot = ylo + band * (0.15 + 0.7 * (k as f64 + 0.5) / series.len() as f64);
                 let missing = t_s.iter().zip(v).filter(|(_, y)| !y.is_finite()).map(|(&x, _)| (x, foot));
                 chart.draw_series(missing.map(|p| Cross::new(p, 5, colors[k].stroke_width(2)))).map_err(|e| err(&e))?;
             }
         }
+    }
+    if opts.points && series.iter().any(|(_, v)| v.iter().any(|y| !y.is_finite())) {
+        legend_area.draw(&Text::new("x in the bottom band:", (8, 600 - 76), (font, 12))).map_err(|e| err(&e))?;
+        legend_area.draw(&Text::new("no value", (8, 600 - 60), (font, 12))).map_err(|e| err(&e))?;
+        let means = opts.missing_means.as_deref().unwrap_or("unstable run");
+        legend_area.draw(&Text::new(format!("({means})"), (8, 600 - 44), (font, 12))).map_err(|e| err(&e))?;
     }
     // The legend panel: a colour swatch and the name, column by column.
     for (k, (name, _)) in series.iter().enumerate() {
@@ -196,4 +272,33 @@ pub fn lines_png_with(
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// Close markers go on rows of their own; far ones share the first.
+    #[test]
+    fn close_labels_get_their_own_rows() {
+        let m: Vec<(f64, String)> =
+            [(0.5, "fault"), (0.6, "cleared"), (0.7, "control on"), (0.72, "mode switch"), (8.0, "DoS")]
+                .iter()
+                .map(|(t, s)| (*t, s.to_string()))
+                .collect();
+        let rows = super::label_rows(&m, 0.0, 10.0, 880.0);
+        // 88 px per s: "fault" (49 px) at 44 px ends at 93 px, past "cleared" at 53 px.
+        assert_eq!(rows[..4].iter().collect::<std::collections::HashSet<_>>().len(), 4, "{rows:?}");
+        assert_eq!(rows[4], 0);
+    }
+
+    #[test]
+    fn the_first_ten_colours_differ_clearly() {
+        for a in 0..10 {
+            for b in 0..a {
+                let (x, y) = (super::PALETTE[a], super::PALETTE[b]);
+                let d =
+                    (x.0 as i32 - y.0 as i32).abs() + (x.1 as i32 - y.1 as i32).abs() + (x.2 as i32 - y.2 as i32).abs();
+                assert!(d > 90, "colours {a} and {b} are close: {x:?} {y:?}");
+            }
+        }
+    }
 }

@@ -83,6 +83,16 @@ fn t_max_star_network(s: &Scenario) -> String {
     }
 }
 
+/// The plant's controls in a plot title: "no exciters or governors", or
+/// which set ran.
+pub fn plant_controls(controls: &str) -> String {
+    match controls {
+        "none" => "no exciters or governors".to_string(),
+        "dyr" => "the DYR file's exciters, governors and stabilizers".to_string(),
+        other => format!("{other} exciters and governors"),
+    }
+}
+
 /// Adds `extra`'s keys to the object `into`.
 pub fn merge(into: &mut serde_json::Value, extra: serde_json::Value) {
     if let (Some(a), serde_json::Value::Object(b)) = (into.as_object_mut(), extra) {
@@ -210,6 +220,9 @@ pub fn markers(s: &Scenario, r: &RunResult) -> Vec<(f64, String)> {
     for k in switches.into_iter().take(3) {
         m.push((k as f64 * r.tick_s, "mode switch".to_string()));
     }
+    if let Some(t) = cosim::runner::stability(r, &r.h_s, s.stability.criteria()).lost_synchronism_at_s {
+        m.push((t, "lost synchronism".to_string()));
+    }
     m
 }
 
@@ -228,7 +241,7 @@ pub fn run_plots(dir: &ResultsDir, s: &Scenario, r: &RunResult) -> Result<(), St
         .map(|k| r.h_s.iter().zip(&r.delta_rad).map(|(h, d)| h * d[k]).sum::<f64>() / h_total)
         .collect();
     let rel: Vec<Vec<f64>> = r.delta_rad.iter().map(|d| d.iter().zip(&coi).map(|(a, c)| a - c).collect()).collect();
-    let what = format!("{} ({})", s.name, s.control.kind);
+    let what = format!("{} ({} control; plant {}, {})", s.name, s.control.kind, s.model, plant_controls(&s.controls));
     for (file, title, y, cols) in [
         ("omega.png", format!("Rotor speeds, {what}"), "omega (pu)", &r.omega_pu),
         (
@@ -244,7 +257,14 @@ pub fn run_plots(dir: &ResultsDir, s: &Scenario, r: &RunResult) -> Result<(), St
     }
     if r.with_controls() {
         let t_efd = format!("Field voltage, {what}");
-        plot::lines_png_with(&dir.path("efd.png"), &t_efd, "t (s)", "Efd (pu)", &t, &named(&r.efd_pu), &opts)?;
+        // A classical machine (GENCLS) has no field winding: left out, not drawn at 0.
+        let efd: Vec<(String, Vec<f64>)> = named(&r.efd_pu)
+            .into_iter()
+            .zip(&r.gen_models)
+            .filter(|(_, m)| **m != "classical")
+            .map(|(s, _)| s)
+            .collect();
+        plot::lines_png_with(&dir.path("efd.png"), &t_efd, "t (s)", "Efd (pu)", &t, &efd, &opts)?;
         let t_pm = format!("Mechanical power, {what}");
         plot::lines_png_with(&dir.path("pm.png"), &t_pm, "t (s)", "Pm (pu, system base)", &t, &named(&r.pm_pu), &opts)?;
     }

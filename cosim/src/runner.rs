@@ -70,6 +70,9 @@ pub struct RunResult {
     /// energy limit), and its state of charge at t = 0.
     pub ess_energy_pu_s: Vec<f64>,
     pub ess_initial_soc: f64,
+    /// The model each generator runs ("classical", "two-axis", "genrou",
+    /// "gensal"): a classical machine has no field winding to plot.
+    pub gen_models: Vec<&'static str>,
 }
 
 /// How one generator's storage was used over a run.
@@ -891,6 +894,7 @@ impl RunResult {
             ess_capacity_pu: plant.ess_capacity_pu().to_vec(),
             ess_energy_pu_s: plant.ess_energy_pu_s().to_vec(),
             ess_initial_soc: plant.config().ess_initial_soc,
+            gen_models: (0..m).map(|g| plant.model_of(g)).collect(),
         }
     }
 

@@ -324,6 +324,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     let plot_every = (n_ticks / 2000).max(1);
     let mut t_plot = Vec::new();
     let mut w_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
+    let mut d_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
     let mut efd_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
     let mut pm_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
     let u = vec![0.0; m_gen];
@@ -405,6 +406,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
             t_plot.push(meas.t_s);
             for g in 0..m_gen {
                 w_plot[g].push(meas.omega_pu[g]);
+                d_plot[g].push(meas.delta_rad[g]);
                 efd_plot[g].push(meas.efd_pu[g]);
                 pm_plot[g].push(meas.pm_pu[g]);
             }
@@ -426,8 +428,10 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     csv.flush().map_err(|e| e.to_string())?;
     drop(csv);
     let sim_wall_s = sim_started.elapsed().as_secs_f64();
+    let st = verdict.finish(true);
     let series: Vec<(String, Vec<f64>)> = names.iter().map(|n| n.to_string()).zip(w_plot).collect();
-    let title = format!("Rotor speeds, {} ({})", case.name, model.name());
+    let what = format!("{} ({}, {})", case.name, model.name(), crate::report::plant_controls(&controls_name));
+    let title = format!("Rotor speeds, {what}");
     let mut opts = plot::PlotOptions::default();
     if let Some(f) = &fault {
         opts.markers = vec![(f.fault_at_s, "fault".into()), (f.clear_at_s, "cleared".into())];
@@ -440,13 +444,41 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         };
         opts.markers.push((*t, label));
     }
+    if let Some(t) = st.lost_synchronism_at_s {
+        opts.markers.push((t, "lost synchronism".into()));
+    }
     plot::lines_png_with(&dir.path("omega.png"), &title, "t (s)", "omega (pu)", &t_plot, &series, &opts)?;
+    // Rotor angles relative to the inertia-weighted centre (machines in
+    // service at each row), as `cosim run` plots them.
+    let rel: Vec<(String, Vec<f64>)> = {
+        let n = t_plot.len();
+        let coi: Vec<f64> = (0..n)
+            .map(|k| {
+                let h: f64 = h_s.iter().sum();
+                (0..m_gen).map(|g| h_s[g] * d_plot[g][k]).sum::<f64>() / h
+            })
+            .collect();
+        names
+            .iter()
+            .zip(&d_plot)
+            .map(|(n, d)| (n.to_string(), d.iter().zip(&coi).map(|(a, c)| a - c).collect()))
+            .collect()
+    };
+    let t_rel = format!("Rotor angles relative to the centre of inertia, {what}");
+    plot::lines_png_with(&dir.path("delta_coi.png"), &t_rel, "t (s)", "delta - delta_COI (rad)", &t_plot, &rel, &opts)?;
     if want_c {
         let named =
             |v: Vec<Vec<f64>>| -> Vec<(String, Vec<f64>)> { names.iter().map(|n| n.to_string()).zip(v).collect() };
-        let t = format!("Field voltage, {} ({})", case.name, controls_name);
-        plot::lines_png_with(&dir.path("efd.png"), &t, "t (s)", "Efd (pu)", &t_plot, &named(efd_plot), &opts)?;
-        let t = format!("Mechanical power, {} ({})", case.name, controls_name);
+        let t = format!("Field voltage, {what}");
+        // A classical machine (GENCLS) has no field winding: left out, not drawn at 0.
+        let efd: Vec<(String, Vec<f64>)> = named(efd_plot)
+            .into_iter()
+            .enumerate()
+            .filter(|(g, _)| plant.model_of(*g) != "classical")
+            .map(|(_, s)| s)
+            .collect();
+        plot::lines_png_with(&dir.path("efd.png"), &t, "t (s)", "Efd (pu)", &t_plot, &efd, &opts)?;
+        let t = format!("Mechanical power, {what}");
         plot::lines_png_with(
             &dir.path("pm.png"),
             &t,
@@ -464,7 +496,6 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     };
     let work = plant.work();
     let complete = interrupted_at.is_none();
-    let st = verdict.finish(true);
     let names_owned: Vec<String> = names.iter().map(|n| n.to_string()).collect();
     let decided = complete || st.lost_synchronism_at_s.is_some();
     let mut summary = serde_json::json!({

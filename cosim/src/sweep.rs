@@ -805,7 +805,7 @@ fn write_tables(dir: &ResultsDir, sub: &str, picked: &[(&Job, &Outcome)]) -> Res
             }
             plot::lines_png_with(
                 &dir.path(&at(&format!("fig5_{kind}.png"))),
-                &format!("{kind} PFL: average stability time (x at the foot: unstable)"),
+                &format!("{kind} PFL: average stability time (x in the bottom band: unstable)"),
                 "measurement latency (ms)",
                 "stability time (s)",
                 &xs,
@@ -885,12 +885,12 @@ fn plot_vary_fig5(
     }
     plot::lines_png_with(
         &dir.path(&format!("fig5_vs_{}.png", key.replace(['/', '\\'], "_"))),
-        &format!("Fig. 5: first unstable latency against {key} (x at the foot: none in the sweep)"),
+        &format!("Fig. 5: first unstable latency against {key} (x in the bottom band: none in the sweep)"),
         key,
         "first unstable latency (ms)",
         &xs,
         &series,
-        &plot::PlotOptions { points: true, ..Default::default() },
+        &plot::PlotOptions { points: true, missing_means: Some("none in the sweep".into()), ..Default::default() },
     )
 }
 

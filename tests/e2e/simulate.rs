@@ -29,8 +29,10 @@ fn simulate_writes_trajectory_summary_and_plot() {
     assert_eq!(s["generators"][0]["bus"], 39);
     assert_eq!(s["generators"][9]["bus"], 30);
     assert!(s["power_flow"]["mismatch_pu"].as_f64().unwrap() < 1e-8);
-    let png = std::fs::read(out.join("omega.png")).unwrap();
-    assert_eq!(&png[1..4], b"PNG");
+    for plot in ["omega.png", "delta_coi.png"] {
+        let png = std::fs::read(out.join(plot)).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{plot}");
+    }
     // No staging folder is left beside the results.
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
