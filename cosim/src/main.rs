@@ -4,6 +4,7 @@
 mod analyze;
 mod bench;
 mod cases;
+mod clean;
 mod comtrade;
 mod inject;
 mod loading;
@@ -47,6 +48,9 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Start or stop an outage or DoS on links of a running multi-process run.
     Inject(inject::InjectArgs),
+    /// Remove the shared-memory files of runs whose processes are all gone
+    /// (left by a process killed with SIGKILL that was alone in its domain).
+    Clean(clean::CleanArgs),
     /// Fixed benchmarks, each next to a baseline run in the same process:
     /// latency (controller and loop latency vs a bare IPC ping-pong),
     /// lockstep (steps per second, one process vs across processes) and
@@ -128,6 +132,7 @@ fn main() -> ExitCode {
         Command::Participant(args) => participant::run(args),
         Command::Bench(cmd) => bench::run(cmd),
         Command::Inject(args) => inject::run(args),
+        Command::Clean(args) => clean::run(args),
         Command::ExternalInfo(args) => participant::external_info(args),
         Command::NetworkModel(args) => participant::network_model(args),
         Command::Recover(args) => orchestrate::recover(&args),

@@ -556,7 +556,28 @@ fn start_router(
 /// run's other files), released by the kernel if this process dies. A
 /// claim file removed and made anew by another run between our open and
 /// our lock is caught by comparing it with what the path names now.
-fn claim_run_id(run: &str) -> Result<std::fs::File, String> {
+/// A claimed run id: the locked claim file, removed when the claim ends
+/// (also when the run is refused after claiming, so a refused command
+/// leaves nothing behind), while the lock is still held and only if the
+/// path still names this claim's file.
+struct RunClaim {
+    file: std::fs::File,
+    path: std::path::PathBuf,
+}
+
+impl Drop for RunClaim {
+    fn drop(&mut self) {
+        use std::os::unix::fs::MetadataExt as _;
+        if let (Ok(mine), Ok(now)) = (self.file.metadata(), std::fs::metadata(&self.path))
+            && mine.ino() == now.ino()
+            && mine.dev() == now.dev()
+        {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+fn claim_run_id(run: &str) -> Result<RunClaim, String> {
     use std::os::unix::fs::MetadataExt as _;
     let path = std::path::PathBuf::from(format!("/dev/shm/cosim_{run}_claim"));
     for _ in 0..100 {
@@ -578,7 +599,7 @@ fn claim_run_id(run: &str) -> Result<std::fs::File, String> {
         }
         let mine = f.metadata().map_err(|e| e.to_string())?;
         match std::fs::metadata(&path) {
-            Ok(now) if now.ino() == mine.ino() && now.dev() == mine.dev() => return Ok(f),
+            Ok(now) if now.ino() == mine.ino() && now.dev() == mine.dev() => return Ok(RunClaim { file: f, path }),
             _ => continue,
         }
     }

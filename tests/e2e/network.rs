@@ -156,6 +156,14 @@ fn a_killed_remote_participant_is_named_within_a_second() {
     let s = summary(&b);
     assert_eq!(s["runner"]["complete"], false);
     assert!(std::fs::read_to_string(b.join("trajectory.csv")).unwrap().lines().count() > 100);
+    // The host's run cleaned its own domain. The killed remote was alone in
+    // its domain, so nobody was left to clean it: `cosim clean` does, and
+    // then nothing of either domain is left anywhere.
+    let remote_domain = format!("{run}b");
+    let o = run_ok(cosim().args(["clean", "--run", &remote_domain]));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("removed"));
+    let left = crate::common::run_files_left(&run);
+    assert!(left.is_empty(), "files of {run} left: {left:?}");
 }
 
 /// A remote participant that runs another scenario is refused by the

@@ -73,11 +73,15 @@ fn one_results_folder_has_one_writer() {
         .spawn()
         .unwrap();
     wait_until("the first run's participants start", LIMIT, || pids_of_run(&run).len() == 6);
-    for cmd in [&["run"][..], &["simulate", "--scenario"]] {
+    let refused = format!("twinrefused{}", std::process::id());
+    for cmd in [&["run", "--run-id", refused.as_str()][..], &["simulate", "--scenario"]] {
         let e = run_err(cosim().args(cmd).arg(&short).arg("--out").arg(&out));
         assert!(e.contains("another cosim command is writing its results into this folder"), "{cmd:?}: {e}");
         assert!(e.contains(&first.id().to_string()), "{cmd:?}: the holder is not named: {e}");
     }
+    // The refused run leaves no file of its own (its run-id claim included).
+    let left = run_files_left(&refused);
+    assert!(left.is_empty(), "the refused run left {left:?}");
     assert!(!out.join("summary.json").exists(), "the refused command wrote into the folder");
     first.kill().unwrap();
     let _ = first.wait();

@@ -437,6 +437,7 @@ fn help_examples_and_verbosity() {
         vec!["sweep"],
         vec!["sweep", "merge"],
         vec!["inject"],
+        vec!["clean"],
         vec!["bench"],
         vec!["bench", "latency"],
         vec!["bench", "lockstep"],
@@ -538,4 +539,32 @@ fn run_record_every() {
     assert_eq!(ta.lines().count(), 1 + 101);
     assert_eq!(ta, std::fs::read_to_string(b.join("trajectory.csv")).unwrap());
     assert_eq!(summary(&a)["stable"], summary(&b)["stable"]);
+}
+
+/// `cosim clean` leaves a live run alone (its files and its processes),
+/// and after the run has ended there is nothing of it to clean.
+#[test]
+fn clean_leaves_live_runs_alone() {
+    let dir = scratch("clean-live");
+    let (child, out, run, _) = start_live_run(&dir, "cleanlive", 120.0);
+    let before = crate::common::run_files_left(&run);
+    assert!(!before.is_empty());
+    let o = run_ok(cosim().args(["clean"]));
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains(&format!("run {run}: running")), "{said}");
+    let o = run_ok(cosim().args(["clean", "--run", &run]));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("left alone"));
+    // Still running and listing its links.
+    assert!(run_ok(cosim().args(["inject", "--run", &run, "--list"])).status.success());
+    for f in &before {
+        assert!(f.exists(), "clean removed {} of a live run", f.display());
+    }
+    let _ = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130));
+    assert!(out.join("summary.json").is_file());
+    let left = crate::common::run_files_left(&run);
+    assert!(left.is_empty(), "the run left {left:?}");
+    let e = run_err(cosim().args(["clean", "--run", "bad-id"]));
+    assert!(e.contains("letters and digits"), "{e}");
 }
