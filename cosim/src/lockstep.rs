@@ -50,7 +50,7 @@ pub fn stop_file(run: &str) -> PathBuf {
 /// at tick `my_tick` (None: still connecting). A stop with no tick of its
 /// own (the orchestrator's) is named at this participant's tick, so the
 /// tick a failure report names is always one a participant really saw.
-fn stop_file_message(me: &str, text: &str, my_tick: Option<u64>) -> String {
+pub(crate) fn stop_file_message(me: &str, text: &str, my_tick: Option<u64>) -> String {
     let text = text.trim();
     let (who, at) = match text.rsplit_once(' ') {
         Some((who, at)) if at.parse::<u64>().is_ok() => (who, Some(at)),

@@ -61,6 +61,42 @@ pub struct Net<S: Service> {
     zenoh_peers: std::cell::RefCell<Vec<u32>>,
 }
 
+/// Open this participant's zenoh session while watching the run: opening
+/// blocks until every endpoint answers (up to the join window), and a peer
+/// killed before it listens would keep it there; meanwhile the run's stop
+/// file, a stop request and the orchestrator's death end the wait at once,
+/// as they end every other wait before tick 0.
+#[cfg(feature = "zenoh")]
+fn open_zenoh_watching_the_run(ctx: &Ctx, my_id: u32) -> Result<crate::zlink::Session, String> {
+    let me = crate::peers::sender_name(my_id);
+    let (run, connect, listen) = (ctx.run_id.clone(), ctx.net.connect.clone(), ctx.net.listen.clone());
+    let limit = ctx.timeout.max(ctx.join);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::Builder::new()
+        .name("zenoh-open".into())
+        .spawn(move || {
+            let _ = tx.send(crate::zlink::Session::open(&run, my_id, &connect, &listen, limit));
+        })
+        .map_err(|e| format!("{me}: cannot start the zenoh session: {e}"))?;
+    loop {
+        match rx.recv_timeout(std::time::Duration::from_millis(10)) {
+            Ok(session) => return session,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(format!("{me}: the zenoh session could not be opened"));
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                if crate::multi::stop_requested() {
+                    return Err(format!("{me}: stopped on request while waiting for peers to connect"));
+                }
+                crate::multi::check_orchestrator(&me, 0)?;
+                if let Ok(t) = std::fs::read_to_string(crate::lockstep::stop_file(&ctx.run_id)) {
+                    return Err(crate::lockstep::stop_file_message(&me, &t, None));
+                }
+            }
+        }
+    }
+}
+
 impl<S: Service> Net<S> {
     pub fn open(ctx: &Ctx, node_name: &str, my_id: u32) -> Result<Net<S>, String> {
         let node = crate::multi::node::<S>(ctx, node_name)?;
@@ -72,13 +108,7 @@ impl<S: Service> Net<S> {
                     crate::peers::sender_name(my_id)
                 ));
             }
-            Some(crate::zlink::Session::open(
-                &ctx.run_id,
-                my_id,
-                &ctx.net.connect,
-                &ctx.net.listen,
-                ctx.timeout.max(ctx.join),
-            )?)
+            Some(open_zenoh_watching_the_run(ctx, my_id)?)
         } else {
             None
         };

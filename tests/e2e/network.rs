@@ -317,3 +317,42 @@ fn realtime_over_zenoh_paces_and_splits_the_loop() {
     assert!(l["loop_compute"]["p50"].as_f64().unwrap() <= l["loop_latency"]["p50"].as_f64().unwrap());
     assert_eq!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count(), 1002);
 }
+
+/// Over zenoh, a plant killed before tick 0 (stopped as soon as it starts,
+/// so its peers are still opening their sessions to it) is noticed as on
+/// shared memory: every other participant stops by itself (none has to be
+/// killed after the grace period), the plant is named, nothing is left.
+#[test]
+fn a_participant_killed_before_tick_0_is_noticed_over_zenoh() {
+    let dir = scratch("zenoh-early-kill");
+    let run = format!("zek{}", std::process::id());
+    let out = dir.join("r");
+    let child = cosim()
+        .args(["run", "--transport", "zenoh", "--t-end", "2", "--run-id", &run, "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let plant = |pid: &u32| {
+        std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|c| c.split(|b| *b == 0).any(|a| a == b"plant"))
+    };
+    let mut pid = None;
+    crate::common::wait_until("the plant starts", Duration::from_secs(60), || {
+        pid = crate::common::pids_of_run(&run).into_iter().find(plant);
+        pid.is_some()
+    });
+    let pid = pid.unwrap().to_string();
+    let _ = std::process::Command::new("kill").args(["-STOP", &pid]).status();
+    let _ = std::process::Command::new("kill").args(["-KILL", &pid]).status();
+    let o = child.wait_with_output().unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("plant-sim was killed by a signal"), "{err}");
+    // All five others stopped by themselves (one killed after the grace
+    // period would not be counted here).
+    assert!(err.contains("5 other participant(s) stopped after it"), "{err}");
+    assert_eq!(summary(&out)["complete"], false);
+    let left = crate::common::run_files_left(&run);
+    assert!(left.is_empty(), "files of {run} left: {left:?}");
+}
