@@ -39,30 +39,8 @@ fn waiting_file(run: &str, id: u32) -> PathBuf {
     PathBuf::from(format!("/dev/shm/cosim_{run}_waiting_{id}"))
 }
 
-/// Written by the first participant that stops the run ("NAME TICK"), or
-/// by the orchestrator ("cosim-run": it has no tick of its own); every
-/// wait looks for it, so a stop reaches participants no STOP frame reaches.
-pub fn stop_file(run: &str) -> PathBuf {
-    PathBuf::from(format!("/dev/shm/cosim_{run}_stopped"))
-}
-
-/// What the stop file says, as an error of the participant `me` that was
-/// at tick `my_tick` (None: still connecting). A stop with no tick of its
-/// own (the orchestrator's) is named at this participant's tick, so the
-/// tick a failure report names is always one a participant really saw.
-pub(crate) fn stop_file_message(me: &str, text: &str, my_tick: Option<u64>) -> String {
-    let text = text.trim();
-    let (who, at) = match text.rsplit_once(' ') {
-        Some((who, at)) if at.parse::<u64>().is_ok() => (who, Some(at)),
-        _ => (text, None),
-    };
-    match (at, my_tick) {
-        (Some(at), Some(mine)) => format!("{me}: {who} stopped the run at tick {at} (I was at tick {mine})"),
-        (Some(at), None) => format!("{me}: {who} stopped the run at tick {at} while I was connecting"),
-        (None, Some(mine)) => format!("{me}: at tick {mine}: {who} stopped the run"),
-        (None, None) => format!("{me}: {who} stopped the run while I was connecting"),
-    }
-}
+pub use crate::stop::stop_file;
+use crate::stop::stop_file_message;
 
 /// After this long without the expected frame a wait records whom it waits for.
 const WAIT_NOTE_AFTER: Duration = Duration::from_millis(100);

@@ -89,8 +89,8 @@ fn open_zenoh_watching_the_run(ctx: &Ctx, my_id: u32) -> Result<crate::zlink::Se
                     return Err(format!("{me}: stopped on request while waiting for peers to connect"));
                 }
                 crate::multi::check_orchestrator(&me, 0)?;
-                if let Ok(t) = std::fs::read_to_string(crate::lockstep::stop_file(&ctx.run_id)) {
-                    return Err(crate::lockstep::stop_file_message(&me, &t, None));
+                if let Ok(t) = std::fs::read_to_string(crate::stop::stop_file(&ctx.run_id)) {
+                    return Err(crate::stop::stop_file_message(&me, &t, None));
                 }
             }
         }
