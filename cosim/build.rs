@@ -42,5 +42,17 @@ fn main() {
             "cargo:warning={python} lacks eclipse-zenoh or cosim_sdk: the Python-over-zenoh test is ignored (pip install ./python[zenoh])"
         );
     }
+    // The user-participant example is its own crate (examples/rust-participant,
+    // not a workspace member): its test runs the program `.ci/run` builds,
+    // and is marked ignored, saying how to build it, where it is not built.
+    println!("cargo::rustc-check-cfg=cfg(no_rust_participant)");
+    let exe = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/release/rust-participant");
+    println!("cargo:rerun-if-changed={}", exe.display());
+    if !exe.is_file() {
+        println!("cargo:rustc-cfg=no_rust_participant");
+        println!(
+            "cargo:warning=examples/rust-participant is not built: its test is ignored (cargo build --release --manifest-path examples/rust-participant/Cargo.toml --target-dir target)"
+        );
+    }
     println!("cargo:rerun-if-changed=../.git/index");
 }

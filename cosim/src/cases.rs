@@ -31,53 +31,7 @@ impl CaseArgs {
     }
 }
 
-/// A loaded case, with where it came from and any warnings of the reader.
-pub struct LoadedCase {
-    pub case: Case,
-    pub source: String,
-    pub warnings: Vec<String>,
-}
-
-pub fn load_case(name: &str, raw: Option<&PathBuf>, dyr: Option<&PathBuf>) -> Result<LoadedCase, String> {
-    load_case_with(name, raw, dyr, false)
-}
-
-pub fn load_case_with(
-    name: &str,
-    raw: Option<&PathBuf>,
-    dyr: Option<&PathBuf>,
-    strict: bool,
-) -> Result<LoadedCase, String> {
-    let unmodelled = if strict { plant_sim::psse::Unmodelled::Refuse } else { plant_sim::psse::Unmodelled::Warn };
-    let read = |p: &PathBuf| std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()));
-    if let (Some(raw), Some(dyr)) = (raw, dyr) {
-        let (case, warnings) = plant_sim::psse::read_case_with(
-            &read(raw)?,
-            &raw.display().to_string(),
-            &read(dyr)?,
-            &dyr.display().to_string(),
-            unmodelled,
-        )
-        .map_err(|e| e.to_string())?;
-        return Ok(LoadedCase { case, source: format!("{} + {}", raw.display(), dyr.display()), warnings });
-    }
-    if name == "ne39" {
-        return Ok(LoadedCase { case: Case::ne39(), source: "built-in ne39".into(), warnings: vec![] });
-    }
-    if let Some(n) = name.strip_prefix("ne39x").and_then(|n| n.parse::<usize>().ok()) {
-        if n == 0 || n > 500 {
-            return Err(format!("--case {name}: the number of NE-39 copies must be 1..500"));
-        }
-        let case = plant_sim::synthetic::ne39_tiled(n);
-        return Ok(LoadedCase { case, source: format!("built-in {name} (NE-39 tiled {n} times)"), warnings: vec![] });
-    }
-    let p = PathBuf::from(name);
-    if !p.exists() {
-        return Err(format!("--case {name}: not a built-in case (ne39) and no such file"));
-    }
-    let case = Case::from_toml_str(&read(&p)?, &p.display().to_string()).map_err(|e| e.to_string())?;
-    Ok(LoadedCase { case, source: p.display().to_string(), warnings: vec![] })
-}
+pub use cosim::load::{LoadedCase, load_case, load_case_with};
 
 /// Notes for a DYR case run otherwise than its file says: the machines'
 /// subtransient data or the file's controls left unused by the chosen

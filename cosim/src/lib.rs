@@ -1,8 +1,10 @@
 //! The co-simulation layer: scenarios and runners that drive the plant,
 //! the channel emulator and the controllers together.
 
+pub mod external;
 pub mod latency;
 pub mod limits;
+pub mod load;
 pub mod lockstep;
 pub mod multi;
 pub mod peers;

@@ -764,7 +764,7 @@ pub fn collect(
         "realtime": realtime,
         "injections": injections,
         "loop_steps_per_s": loop_s.map(|l| setup.n_ticks as f64 / l),
-        "protocol": 2,
+        "protocol": shared_types::PROTOCOL_VERSION,
         "participant_settings": rt_setup,
         "emulator_lookahead": setup.plant_links_have_lookahead(),
         "blocking_waits_per_tick": blocked as f64 / ticks_run,

@@ -331,7 +331,7 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
         .collect();
     let info = serde_json::json!({
         "area": args.area,
-        "protocol": 2,
+        "protocol": shared_types::PROTOCOL_VERSION,
         "services": {
             "prefix": "cosim_<run>_",
             "subscriber_buffer": shared_types::services::SUBSCRIBER_BUFFER,

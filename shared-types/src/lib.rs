@@ -60,6 +60,10 @@ impl Record {
     pub const EMPTY: Record = Record { link: u32::MAX, kind: 0, sample_tick: 0, generator: 0, version: 0, f: [0.0; 4] };
 }
 
+/// The wire protocol's version (docs/protocol.md): set-ups and summaries
+/// carry it, and a participant of another version is refused.
+pub const PROTOCOL_VERSION: u32 = 2;
+
 /// Which step of the tick a frame belongs to (protocol v2, docs/protocol.md).
 pub mod phase {
     /// plant -> everyone: status, sensor samples and local measurements.

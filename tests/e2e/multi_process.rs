@@ -865,3 +865,71 @@ fn bench_python_reports_loop_latency_and_other_laws() {
     assert!(text.contains("loop p50") && text.contains("differs"), "{text}");
     assert!(text.contains("may differ from the built-in one by design") && !text.contains("DIFFERS"), "{text}");
 }
+
+/// examples/rust-participant, a program of its own (its own crate, built
+/// against the cosim library as a user's would be), joins a run as area
+/// 3's controller: with the paper's laws the results are the all-Rust
+/// run's byte for byte; with its own law each of its generators' inputs
+/// follow that law from the trajectory; bad arguments are named.
+#[test]
+#[cfg_attr(
+    no_rust_participant,
+    ignore = "examples/rust-participant is not built (cargo build --release --manifest-path examples/rust-participant/Cargo.toml --target-dir target)"
+)]
+fn a_rust_participant_of_ones_own_joins_a_run() {
+    let exe = repo_root().join("target/release/rust-participant");
+    let dir = scratch("mp-rust-participant");
+    let sc = write_scenario(&dir, "s", "name = \"s\"\nt_end_s = 1.5\n");
+    let (rust, paper, own) = (dir.join("rust"), dir.join("paper"), dir.join("own"));
+    run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&rust));
+    let with = |mode: &str, out: &Path| {
+        let cmd = format!("{} {mode} --run {{run}} --scenario {{scenario}} --area {{area}}", exe.display());
+        run_ok(
+            cosim()
+                .arg("run")
+                .arg(&sc)
+                .args(["--external-controller", "3", "--external-command", &cmd, "--out"])
+                .arg(out),
+        )
+    };
+    with("--paper", &paper);
+    same_files(&rust, &paper);
+    with("", &own);
+    let info: serde_json::Value =
+        serde_json::from_slice(&run_ok(cosim().args(["external-info", "--area", "3"]).arg(&sc)).stdout).unwrap();
+    let text = std::fs::read_to_string(own.join("trajectory.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    let activate = info["activate_tick"].as_u64().unwrap() as usize;
+    let gens = info["generators"].as_array().unwrap();
+    assert!(!gens.is_empty());
+    let mut acted = false;
+    for g in gens {
+        let name = g["name"].as_str().unwrap();
+        let (alpha, cap) = (g["alpha_pu"].as_f64().unwrap(), g["ess_capacity_pu"].as_f64().unwrap());
+        let col = |p: &str| header.iter().position(|h| *h == format!("{p}_{name}")).unwrap();
+        let (w, u) = (col("omega_pu"), col("u_pu"));
+        for (k, r) in rows[..rows.len() - 1].iter().enumerate() {
+            let dev = r[w] - 1.0;
+            let e = if dev.abs() <= 1e-4 { 0.0 } else { dev - 1e-4 * dev.signum() };
+            let want = if k < activate { 0.0 } else { (-alpha * e).clamp(-cap, cap) };
+            assert!(
+                (r[u] - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "{name} row {k}: u {} vs the law's {want}",
+                r[u]
+            );
+            acted |= want != 0.0;
+        }
+    }
+    assert!(acted, "the law never acted: the test proves nothing");
+    assert_eq!(crate::common::summary(&own)["complete"], true);
+    // Bad arguments: named, non-zero exit.
+    for (args, says) in
+        [(&["--run", "x", "--area", "3"][..], "--scenario FILE"), (&["--bogus"][..], "--bogus: unknown option")]
+    {
+        let o = std::process::Command::new(&exe).args(args).output().unwrap();
+        assert!(!o.status.success());
+        assert!(String::from_utf8_lossy(&o.stderr).contains(says), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+}

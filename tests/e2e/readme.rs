@@ -58,3 +58,14 @@ fn readme_examples_run() {
         run_ok(&mut cmd);
     }
 }
+
+/// docs/controllers.md shows examples/rust-participant/src/main.rs whole:
+/// the page's copy is the program.
+#[test]
+fn the_rust_participant_on_the_page_is_the_program() {
+    let page = std::fs::read_to_string(repo_root().join("docs/controllers.md")).unwrap();
+    let program = std::fs::read_to_string(repo_root().join("examples/rust-participant/src/main.rs")).unwrap();
+    let start = page.find("```rust\n").expect("docs/controllers.md shows the program in a ```rust block") + 8;
+    let end = start + page[start..].find("```").unwrap();
+    assert_eq!(&page[start..end], program, "docs/controllers.md's copy differs from the program");
+}
