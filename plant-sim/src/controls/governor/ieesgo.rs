@@ -8,7 +8,7 @@
 //! Machine base. Each time constant may be 0 (its block bypassed; T3 = 0
 //! bypasses the lead-lag, which then needs T2 = 0 too).
 
-use super::{ControlError, finite, lag, need, within_valve_limits};
+use crate::controls::{ControlError, finite, lag, need, within_valve_limits};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ieesgo {

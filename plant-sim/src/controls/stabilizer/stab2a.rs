@@ -5,7 +5,7 @@
 //! the output limited to +-HLIM. T3 = 0 or T5 = 0 bypass their lags (a
 //! zero washout time would block the signal: refused).
 
-use super::{ControlError, finite, lag, need};
+use crate::controls::{ControlError, finite, lag, need};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stab2a {

@@ -3,7 +3,7 @@
 //! saturation, and a rate feedback through two lags,
 //! s KF / ((1 + s TF1)(1 + s TF2)) of Efd, in place of IEEET1's one.
 
-use super::{ControlError, Ieeet1, Saturation, finite, need};
+use crate::controls::{ControlError, Ieeet1, Saturation, finite, need};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ieeet2 {

@@ -1,0 +1,143 @@
+//! ESST3A, the PSS/E excitation system model: its data and equations (documented on the type).
+
+use crate::controls::*;
+
+/// PSS/E ESST3A, IEEE 421.5 type ST3A (compound source): Vc from
+/// 1/(1 + s TR); Vref - Vc + Vs within VIMIN..VIMAX; lead-lag
+/// (1 + s TC)/(1 + s TB); regulator KA/(1 + s TA) with non-windup limits
+/// VRMIN..VRMAX (VR); inner loop KM/(1 + s TM) on VR - VG with non-windup
+/// limits VMMIN..VMMAX (VM), VG = min(KG Efd, VGMAX); the power source
+/// VE = |KP e^{j THETAP} V + j (KI + KP e^{j THETAP} XL) I|, IN = KC Ifd/VE,
+/// VB = min(VE FEX(IN), VBMAX) with the rectifier regulation FEX of IEEE
+/// 421.5; Efd = VB VM. No under-excitation limiter is modelled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Esst3a {
+    pub tr_s: f64,
+    pub vimax_pu: f64,
+    pub vimin_pu: f64,
+    pub km_pu: f64,
+    pub tc_s: f64,
+    pub tb_s: f64,
+    pub ka_pu: f64,
+    pub ta_s: f64,
+    pub vrmax_pu: f64,
+    pub vrmin_pu: f64,
+    pub kg_pu: f64,
+    pub kp_pu: f64,
+    pub ki_pu: f64,
+    pub vbmax_pu: f64,
+    pub kc_pu: f64,
+    pub xl_pu: f64,
+    pub vgmax_pu: f64,
+    pub thetap_deg: f64,
+    pub tm_s: f64,
+    pub vmmax_pu: f64,
+    pub vmmin_pu: f64,
+}
+
+impl Esst3a {
+    pub const STATES: usize = 4;
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let p = self;
+        finite(&[
+            ("TR", p.tr_s),
+            ("VIMAX", p.vimax_pu),
+            ("VIMIN", p.vimin_pu),
+            ("KM", p.km_pu),
+            ("TC", p.tc_s),
+            ("TB", p.tb_s),
+            ("KA", p.ka_pu),
+            ("TA", p.ta_s),
+            ("VRMAX", p.vrmax_pu),
+            ("VRMIN", p.vrmin_pu),
+            ("KG", p.kg_pu),
+            ("KP", p.kp_pu),
+            ("KI", p.ki_pu),
+            ("VBMAX", p.vbmax_pu),
+            ("KC", p.kc_pu),
+            ("XL", p.xl_pu),
+            ("VGMAX", p.vgmax_pu),
+            ("THETAP", p.thetap_deg),
+            ("TM", p.tm_s),
+            ("VMMAX", p.vmmax_pu),
+            ("VMMIN", p.vmmin_pu),
+        ])?;
+        for (f, t) in [("TR", p.tr_s), ("TC", p.tc_s), ("TB", p.tb_s)] {
+            need(t >= 0.0, f, || format!("{t} s must not be negative"))?;
+        }
+        need(p.tb_s > 0.0 || p.tc_s == 0.0, "TC", || "TC > 0 needs TB > 0 (the lead-lag would be improper)".into())?;
+        need(p.ka_pu > 0.0, "KA", || format!("{} must be positive", p.ka_pu))?;
+        // TA = 0: the regulator's lag is bypassed (VR = KA y, limited).
+        need(p.ta_s >= 0.0, "TA", || format!("{} s must not be negative (0 bypasses the lag)", p.ta_s))?;
+        need(p.km_pu > 0.0, "KM", || format!("{} must be positive", p.km_pu))?;
+        need(p.tm_s > 0.0, "TM", || format!("{} s must be positive", p.tm_s))?;
+        need(p.kp_pu > 0.0, "KP", || format!("{} must be positive", p.kp_pu))?;
+        for (f, k) in [("KG", p.kg_pu), ("KI", p.ki_pu), ("KC", p.kc_pu), ("XL", p.xl_pu)] {
+            need(k >= 0.0, f, || format!("{k} must not be negative"))?;
+        }
+        need(p.vbmax_pu > 0.0, "VBMAX", || format!("{} must be positive", p.vbmax_pu))?;
+        need(p.vimax_pu > p.vimin_pu, "VIMAX", || format!("VIMAX {} must exceed VIMIN {}", p.vimax_pu, p.vimin_pu))?;
+        need(p.vrmax_pu > p.vrmin_pu, "VRMAX", || format!("VRMAX {} must exceed VRMIN {}", p.vrmax_pu, p.vrmin_pu))?;
+        need(p.vmmax_pu > p.vmmin_pu, "VMMAX", || format!("VMMAX {} must exceed VMMIN {}", p.vmmax_pu, p.vmmin_pu))
+    }
+
+    /// The power source's voltage VB at terminal `t`.
+    pub fn vb(&self, t: &Terminal) -> f64 {
+        let (c, s) = (self.thetap_deg.to_radians().cos(), self.thetap_deg.to_radians().sin());
+        let kp = (self.kp_pu * c, self.kp_pu * s);
+        let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+        let kv = mul(kp, t.v);
+        // j (KI + KP XL) I
+        let z = (self.ki_pu + kp.0 * self.xl_pu, kp.1 * self.xl_pu);
+        let zi = mul((-z.1, z.0), t.i);
+        let ve = (kv.0 + zi.0).hypot(kv.1 + zi.1);
+        let i_n = if ve > 0.0 { self.kc_pu * t.xad_ifd / ve } else { f64::INFINITY };
+        (ve * fex(i_n)).min(self.vbmax_pu)
+    }
+
+    pub(in crate::controls) fn vg(&self, efd: f64) -> f64 {
+        (self.kg_pu * efd).min(self.vgmax_pu)
+    }
+
+    /// States [Vc, lead-lag, VR, VM] and Vref (without a stabilizer signal).
+    pub fn init(&self, efd0: f64, t: &Terminal) -> Result<([f64; 4], f64), ControlError> {
+        let vb0 = self.vb(t);
+        need(vb0 > 0.0, "KP/KI/KC", || {
+            format!(
+                "the power source's initial voltage VB = {vb0:.4} pu is not positive: no field voltage can be supplied"
+            )
+        })?;
+        let vm0 = efd0 / vb0;
+        initial_within(vm0, (self.vmmin_pu, self.vmmax_pu), "VMMAX/VMMIN", "inner-loop output VM", "VMMIN..VMMAX")?;
+        let vr0 = vm0 / self.km_pu + self.vg(efd0);
+        initial_within(vr0, (self.vrmin_pu, self.vrmax_pu), "VRMAX/VRMIN", "regulator output VR", "VRMIN..VRMAX")?;
+        let y0 = vr0 / self.ka_pu;
+        initial_within(y0, (self.vimin_pu, self.vimax_pu), "VIMAX/VIMIN", "voltage error", "VIMIN..VIMAX")?;
+        Ok(([t.vt, y0, vr0, vm0], t.vt + y0))
+    }
+
+    pub fn efd(&self, s: &[f64], t: &Terminal) -> f64 {
+        self.vb(t) * s[3].clamp(self.vmmin_pu, self.vmmax_pu)
+    }
+
+    pub fn derivatives(&self, s: &[f64], vref: f64, t: &Terminal, vs: f64, d: &mut [f64]) {
+        let (vc, dvc) = sensed(s[0], t.vt, self.tr_s);
+        d[0] = dvc;
+        let e = (vref - vc + vs).clamp(self.vimin_pu, self.vimax_pu);
+        let y = lead_lag(s[1], e, self.tc_s, self.tb_s, &mut d[1]);
+        if self.tb_s <= 0.0 {
+            d[1] = 0.0;
+        }
+        let vr = if self.ta_s > 0.0 {
+            d[2] = non_windup(s[2], (self.ka_pu * y - s[2]) / self.ta_s, self.vrmin_pu, self.vrmax_pu);
+            s[2].clamp(self.vrmin_pu, self.vrmax_pu)
+        } else {
+            // Bypassed lag: VR is algebraic (its state is left as it was).
+            d[2] = 0.0;
+            (self.ka_pu * y).clamp(self.vrmin_pu, self.vrmax_pu)
+        };
+        let efd = self.efd(s, t);
+        d[3] = non_windup(s[3], (self.km_pu * (vr - self.vg(efd)) - s[3]) / self.tm_s, self.vmmin_pu, self.vmmax_pu);
+    }
+}

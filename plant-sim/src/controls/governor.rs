@@ -1,0 +1,13 @@
+//! Turbine-governors, one file per model.
+
+mod gast;
+mod hygov;
+mod ieeeg1;
+mod ieesgo;
+mod tgov1;
+
+pub use gast::Gast;
+pub use hygov::Hygov;
+pub use ieeeg1::Ieeeg1;
+pub use ieesgo::Ieesgo;
+pub use tgov1::Tgov1;
