@@ -9,6 +9,7 @@
 
 pub mod case;
 pub mod controls;
+mod dense;
 pub mod error;
 pub mod events;
 pub mod network;
