@@ -2,6 +2,7 @@
 //! the channel emulator and the controllers together.
 
 pub mod external;
+pub mod failure;
 pub mod latency;
 pub mod limits;
 pub mod load;

@@ -16,6 +16,7 @@
 //! for whom to the one that is hung), and notices dead peers, a stopped
 //! run and a dead orchestrator.
 
+use crate::failure::{Failure, FailureKind};
 use crate::multi::{
     Ctx, Wait, apply_injection, centre_area, check_orchestrator, decode, digest64, encode, finite, header, links_file,
     stop_requested,
@@ -115,8 +116,8 @@ fn recv_frames<S: Service>(
     digest: u64,
     waits: &mut Waits,
     mut on: impl FnMut(usize, &FrameHeader, &[Record]) -> Result<(), String>,
-) -> Result<(), String> {
-    check_orchestrator(me, exp.tick)?;
+) -> Result<(), Failure> {
+    check_orchestrator(me, exp.tick).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(exp.tick), m))?;
     let n = exp.senders.len();
     let (tick, ph) = (exp.tick, exp.phase);
     let mut have: u128 = 0;
@@ -124,12 +125,15 @@ fn recv_frames<S: Service>(
     let start = Instant::now();
     let mut last_check = start;
     let mut noted = false;
+    // A peer's STOP frame: this participant follows it.
+    let mut followed = false;
     let result = loop {
         // Take everything that is ready before sleeping again.
         while count < n {
             let took = rx
                 .take(&mut |h: &FrameHeader, recs: &[Record]| {
                     if h.phase == phase::STOP {
+                        followed = true;
                         return Err(format!(
                             "{me}: {} stopped the run at tick {} (I was at tick {tick})",
                             sender_name(h.sender),
@@ -173,7 +177,11 @@ fn recv_frames<S: Service>(
                     count += 1;
                     Ok(())
                 })
-                .map_err(|e| if e.starts_with(me) { e } else { format!("{me}: {e}") })?;
+                .map_err(|e| {
+                    let m = if e.starts_with(me) { e } else { format!("{me}: {e}") };
+                    let kind = if followed { FailureKind::FollowedStop } else { FailureKind::Other };
+                    Failure::new(kind, Some(tick), m)
+                })?;
             if !took {
                 break;
             }
@@ -193,7 +201,11 @@ fn recv_frames<S: Service>(
             _ => {}
         }
         if stop_requested() {
-            break Err(format!("{me}: stopped at tick {tick} on request"));
+            break Err(Failure::new(
+                FailureKind::Interrupted,
+                Some(tick),
+                format!("{me}: stopped at tick {tick} on request"),
+            ));
         }
         let missing = exp.senders[(0..n).find(|&i| have & (1 << i) == 0).unwrap_or(0)];
         let waited = start.elapsed();
@@ -202,7 +214,11 @@ fn recv_frames<S: Service>(
         // wait gives it one timeout more, to follow that stop.
         let limit = if waits.joined { ctx.timeout } else { ctx.join.max(ctx.timeout) + ctx.timeout };
         if waited >= limit {
-            break Err(silent_message(ctx, &rx.watch, me, missing, tick, limit));
+            break Err(Failure::new(
+                FailureKind::Silent,
+                Some(tick),
+                silent_message(ctx, &rx.watch, me, missing, tick, limit),
+            ));
         }
         if waited >= WAIT_NOTE_AFTER {
             if !noted {
@@ -210,25 +226,25 @@ fn recv_frames<S: Service>(
                 let _ = std::fs::write(waiting_file(&ctx.run_id, my_id), format!("{missing} {tick}\n"));
             }
             if let Ok(t) = std::fs::read_to_string(stop_file(&ctx.run_id)) {
-                break Err(stop_file_message(me, &t, Some(tick)));
+                break Err(Failure::new(FailureKind::FollowedStop, Some(tick), stop_file_message(me, &t, Some(tick))));
             }
         }
         if last_check.elapsed() > Duration::from_millis(250) {
             last_check = Instant::now();
-            check_orchestrator(me, tick)?;
+            check_orchestrator(me, tick).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(tick), m))?;
             let dead = rx.watch.dead();
             if !dead.is_empty() {
-                break Err(format!(
-                    "{me}: waiting for {} at tick {tick}: {} died",
-                    sender_name(missing),
-                    dead.join(", ")
+                break Err(Failure::new(
+                    FailureKind::PeerDied,
+                    Some(tick),
+                    format!("{me}: waiting for {} at tick {tick}: {} died", sender_name(missing), dead.join(", ")),
                 ));
             }
         }
         // A wake-up may be spurious: loop and look again, deadline by elapsed time.
         let left = (limit - waited).min(Duration::from_millis(100));
         waits.blocked += 1;
-        rx.wait(left).map_err(|e| format!("{me}: {e}"))?;
+        rx.wait(left).map_err(|e| Failure::new(FailureKind::Other, Some(tick), format!("{me}: {e}")))?;
     };
     // A wait that failed keeps its note: others that time out later follow it.
     if noted && result.is_ok() {
@@ -241,7 +257,7 @@ fn recv_frames<S: Service>(
 /// Wait until every sender's receivers are connected (samples sent before
 /// that would vanish), within the timeout; peers that die meanwhile are
 /// named within 100 ms.
-fn barrier<S: Service>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx<S>]) -> Result<(), String> {
+fn barrier<S: Service>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx<S>]) -> Result<(), Failure> {
     net.ready().map_err(|e| format!("{me}: {e}"))?;
     let start = Instant::now();
     // Participants may be started by hand, one terminal at a time: the
@@ -250,22 +266,24 @@ fn barrier<S: Service>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx<S>]) -> Res
     let mut last_check = Instant::now();
     while !txs.iter().all(|t| t.connected()) {
         if stop_requested() {
-            return Err(format!("{me}: stopped on request while waiting for peers to connect"));
+            let m = format!("{me}: stopped on request while waiting for peers to connect");
+            return Err(Failure::new(FailureKind::Interrupted, Some(0), m));
         }
         if last_check.elapsed() > Duration::from_millis(100) {
             last_check = Instant::now();
-            check_orchestrator(me, 0)?;
+            check_orchestrator(me, 0).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(0), m))?;
             let dead = net.watch().dead();
             if !dead.is_empty() {
-                return Err(format!("{me}: while connecting (before tick 0): {} died", dead.join(", ")));
+                let m = format!("{me}: while connecting (before tick 0): {} died", dead.join(", "));
+                return Err(Failure::new(FailureKind::PeerDied, Some(0), m));
             }
             if let Ok(t) = std::fs::read_to_string(stop_file(&ctx.run_id)) {
-                return Err(stop_file_message(me, &t, None));
+                return Err(Failure::new(FailureKind::FollowedStop, Some(0), stop_file_message(me, &t, None)));
             }
         }
         if start.elapsed() > limit {
             let missing: Vec<&str> = txs.iter().filter(|t| !t.connected()).map(|t| t.name.as_str()).collect();
-            return Err(format!("{me}: nobody connected to {} within {limit:?}", missing.join(", ")));
+            return Err(format!("{me}: nobody connected to {} within {limit:?}", missing.join(", ")).into());
         }
         std::thread::sleep(Duration::from_micros(200));
     }
@@ -299,7 +317,7 @@ fn controller_ids(setup: &Setup) -> Vec<u32> {
 }
 
 /// The plant process.
-pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
+pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
     let me = "plant-sim";
     let digest = digest64(setup);
     let n_areas = setup.areas.members.len();
@@ -337,7 +355,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
         t0_ns: crate::rt::now_ns() + REALTIME_START_MARGIN.as_nanos() as u64,
         ..Default::default()
     };
-    let result = (|| -> Result<(), String> {
+    let result = (|| -> Result<(), Failure> {
         for k in 0..=setup.n_ticks {
             plant.outgoing(setup, k, &mut out);
             recs.clear();
@@ -515,14 +533,14 @@ fn realtime_tick<S: Service>(
     u: &mut [f64],
     latency: &mut crate::latency::Recorder,
     (traj, row, row_u, row_pending): (&mut TrajectoryWriter, &plant_sim::Measurements, &[f64], &mut bool),
-) -> Result<(), String> {
+) -> Result<(), Failure> {
     use crate::rt::{now_ns, sleep_until_ns};
     let digest = digest64(setup);
     let start_k = rt.t0_ns + k * rt.tick_ns;
     sleep_until_ns(start_k, REALTIME_SPIN);
-    check_orchestrator(me, k)?;
+    check_orchestrator(me, k).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(k), m))?;
     if stop_requested() {
-        return Err(format!("{me}: stopped at tick {k} on request"));
+        return Err(Failure::new(FailureKind::Interrupted, Some(k), format!("{me}: stopped at tick {k} on request")));
     }
     let late_ns = now_ns().saturating_sub(start_k);
     rt.start_lateness_ns.push(late_ns);
@@ -542,8 +560,10 @@ fn realtime_tick<S: Service>(
     let deadline = start_k + rt.tick_ns;
     while rt.next_input.iter().any(|&j| j <= k) {
         let mut got: Option<(usize, FrameHeader)> = None;
+        let mut followed = false;
         rx.take(&mut |h: &FrameHeader, recs: &[Record]| {
             if h.phase == phase::STOP {
+                followed = true;
                 return Err(format!(
                     "{me}: {} stopped the run at tick {} (I was at tick {k})",
                     sender_name(h.sender),
@@ -568,7 +588,10 @@ fn realtime_tick<S: Service>(
             got = Some((a, *h));
             Ok(())
         })
-        .map_err(|e| if e.starts_with(me) { e } else { format!("{me}: {e}") })?;
+        .map_err(|e| {
+            let m = if e.starts_with(me) { e } else { format!("{me}: {e}") };
+            Failure::new(if followed { FailureKind::FollowedStop } else { FailureKind::Other }, Some(k), m)
+        })?;
         if let Some((a, h)) = got {
             let arrived = now_ns();
             let tick_start = rt.t0_ns + h.tick * rt.tick_ns;
@@ -589,10 +612,14 @@ fn realtime_tick<S: Service>(
         if now >= deadline {
             if now - deadline > ctx.timeout.as_nanos() as u64 {
                 let a = rt.next_input.iter().position(|&j| j == oldest).unwrap_or(0);
-                return Err(format!(
-                    "{me}: no inputs from controller --area {} for tick {oldest} within {:?} of their deadline",
-                    a + 1,
-                    ctx.timeout
+                return Err(Failure::new(
+                    FailureKind::Silent,
+                    Some(k),
+                    format!(
+                        "{me}: no inputs from controller --area {} for tick {oldest} within {:?} of their deadline",
+                        a + 1,
+                        ctx.timeout
+                    ),
                 ));
             }
             // Go on with the held inputs; a small wait keeps the lag
@@ -610,7 +637,7 @@ fn realtime_tick<S: Service>(
 /// The channel-emulator process: it owns the links, so every message on a
 /// link passes it; it works one tick ahead of the plant where the links
 /// allow it (see the module's comment).
-pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> {
+pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
     let me = "comm-emulator";
     let digest = digest64(setup);
     let net = Net::<S>::open(ctx, me, SENDER_EMULATOR)?;
@@ -661,9 +688,9 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), String> 
     let mut latency = crate::latency::Recorder::default();
     let residence_us =
         |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
-    let result = (|| -> Result<(), String> {
+    let result = (|| -> Result<(), Failure> {
         // The plant's frame of tick k: its sensor samples and status enter the links.
-        let take_plant = |k: u64, emu: &mut Emulator<Msg>, waits: &mut Waits| -> Result<(), String> {
+        let take_plant = |k: u64, emu: &mut Emulator<Msg>, waits: &mut Waits| -> Result<(), Failure> {
             let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &plant_id };
             recv_frames(ctx, me, SENDER_EMULATOR, &from_plant, exp, digest, waits, |_, _, recs| {
                 for r in recs {
@@ -813,7 +840,7 @@ fn write_counters<M>(
 }
 
 /// One area's controller process (area 0-based), with the paper's laws.
-pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), String> {
+pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Failure> {
     run_controller_with::<S>(setup, ctx, area, &|a| crate::runner::paper_controller(setup, a))
 }
 
@@ -824,10 +851,10 @@ pub fn run_controller_with<S: Service>(
     ctx: &Ctx,
     area: usize,
     factory: &crate::runner::ControllerFactory,
-) -> Result<(), String> {
+) -> Result<(), Failure> {
     let n_areas = setup.areas.members.len();
     if area >= n_areas {
-        return Err(format!("controller --area {}: the scenario has {n_areas} areas", area + 1));
+        return Err(format!("controller --area {}: the scenario has {n_areas} areas", area + 1).into());
     }
     let me = format!("controller --area {}", area + 1);
     let my_id = SENDER_CONTROLLER_BASE + area as u32;
@@ -870,7 +897,7 @@ pub fn run_controller_with<S: Service>(
     // The tick this controller was at when it stopped: its STOP frame
     // names it, so peers and the failure report name the real tick.
     let mut stopped_at = 0;
-    let result = (|| -> Result<(), String> {
+    let result = (|| -> Result<(), Failure> {
         for k in 0..=setup.n_ticks {
             stopped_at = k;
             if hosts_centre && k >= setup.activate_tick {
@@ -1010,16 +1037,17 @@ mod tests {
             Ok(())
         })
         .unwrap_err();
-        assert!(e.contains("sent tick 4 phase 1 when tick 5 phase 1 was due; frame rejected"), "{e}");
+        assert!(e.message.contains("sent tick 4 phase 1 when tick 5 phase 1 was due; frame rejected"), "{e}");
+        assert_eq!((e.kind, e.tick), (crate::failure::FailureKind::Other, Some(5)));
         assert!(!used);
         // The right tick from the wrong sender, and another scenario, are refused too.
         tx.send(header(5, phase::PLANT_OUT, SENDER_EMULATOR, 9), &[]).unwrap();
         let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
         let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _, _| Ok(())).unwrap_err();
-        assert!(e.contains("was not expected"), "{e}");
+        assert!(e.message.contains("was not expected"), "{e}");
         tx.send(header(5, phase::PLANT_OUT, SENDER_PLANT, 8), &[]).unwrap();
         let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
         let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _, _| Ok(())).unwrap_err();
-        assert!(e.contains("another scenario"), "{e}");
+        assert!(e.message.contains("another scenario"), "{e}");
     }
 }

@@ -291,7 +291,10 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     }
     // Supervise: the first failure stops everything.
     let mut failure: Option<String> = None;
-    let mut failures: Vec<(bool, String, String)> = Vec::new();
+    // (followed another's stop, who, what it said, the tick it was at).
+    let mut failures: Vec<(bool, String, String, Option<u64>)> = Vec::new();
+    // Each failed participant's stop as its record says (summary.json).
+    let mut stops: Vec<serde_json::Value> = Vec::new();
     let mut failed_at: Option<Instant> = None;
     // After a failure the others get this long to notice (a dead peer is
     // seen within 250 ms, a silent one after the timeout), write their
@@ -339,10 +342,27 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
                                     if msg.is_empty() { String::new() } else { format!(": {msg}") }
                                 ),
                             };
-                            // A participant that only followed a peer's stop is not the cause.
-                            let secondary =
-                                msg.contains("stopped the run") || msg.contains("on request") || msg.contains(" died");
-                            failures.push((secondary, p.name.clone(), text));
+                            // A participant that only followed a peer's stop is not the
+                            // cause: its failure record says so. A program not of this
+                            // project writes none; for it, only its words can tell.
+                            let record = failure_record(&dir.path(""), &p.name);
+                            let secondary = match &record {
+                                Some(f) => f.followed(),
+                                None => {
+                                    msg.contains("stopped the run")
+                                        || msg.contains("on request")
+                                        || msg.contains(" died")
+                                }
+                            };
+                            let own_tick = record.as_ref().and_then(|f| f.tick).or_else(|| own_tick_in(msg));
+                            stops.push(serde_json::json!({
+                                "participant": p.name,
+                                "kind": record.as_ref().map(|f| f.kind),
+                                "tick": own_tick,
+                                "followed_another": secondary,
+                                "from": if record.is_some() { "its failure record" } else { "its error output" },
+                            }));
+                            failures.push((secondary, p.name.clone(), text, own_tick));
                             if failure.is_none() {
                                 failure = Some(String::new());
                             }
@@ -419,7 +439,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         // tick the killed one did not take part in).
         if first.ends_with("was killed by a signal") {
             let seen: Vec<(&str, u64)> =
-                failures.iter().filter(|x| x.0).filter_map(|x| Some((x.1.as_str(), own_tick_in(&x.2)?))).collect();
+                failures.iter().filter(|x| x.0).filter_map(|x| Some((x.1.as_str(), x.3?))).collect();
             if let Some(t) = seen.iter().map(|x| x.1).min() {
                 let each: Vec<String> = seen.iter().map(|(who, k)| format!("{who} at tick {k}")).collect();
                 first = format!("{first} at tick {t} (its peers last saw: {})", each.join(", "));
@@ -455,6 +475,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         &run,
         names,
         &failure,
+        serde_json::Value::Array(stops),
         wall,
         (cleaned, removed),
         (args.record_every, args.precision),
@@ -614,6 +635,23 @@ fn stopped(pid: u32) -> bool {
         .unwrap_or(false)
 }
 
+/// The failure record participant `name` left in the staging folder (and
+/// removed from it: the summary carries what it says).
+fn failure_record(staging: &std::path::Path, name: &str) -> Option<cosim::failure::Failure> {
+    let tag = match name {
+        "plant-sim" => "plant".to_string(),
+        "comm-emulator" => "emulator".to_string(),
+        other => {
+            let area = other.strip_prefix("controller --area ")?.split(' ').next()?;
+            format!("controller{area}")
+        }
+    };
+    let path = staging.join(cosim::failure::Failure::file_name(&tag));
+    let text = std::fs::read_to_string(&path).ok()?;
+    let _ = std::fs::remove_file(&path);
+    serde_json::from_str(&text).ok()
+}
+
 /// The tick a participant was at when it stopped, from its message: "(I
 /// was at tick N)" where it names another's stop, else its first "tick N".
 fn own_tick_in(msg: &str) -> Option<u64> {
@@ -650,6 +688,7 @@ pub fn collect(
     run: &str,
     participants: Vec<String>,
     failure: &Option<String>,
+    stops: serde_json::Value,
     wall: f64,
     (cleaned, removed): (usize, usize),
     output: (u64, Option<u32>),
@@ -760,6 +799,7 @@ pub fn collect(
         "participants": participants,
         "complete": complete,
         "error": failure,
+        "participant_stops": stops,
         "loop_wall_time_s": loop_s,
         "realtime": realtime,
         "injections": injections,
@@ -903,7 +943,18 @@ fn publish(
         }
     }
     let failure = Some(format!("the orchestrator (cosim run) stopped before it could finish the results; {how}"));
-    let c = collect(&dir, &s, &setup, &run, vec![], &failure, f64::NAN, (cleaned, removed), (1, None))?;
+    let c = collect(
+        &dir,
+        &s,
+        &setup,
+        &run,
+        vec![],
+        &failure,
+        serde_json::json!([]),
+        f64::NAN,
+        (cleaned, removed),
+        (1, None),
+    )?;
     let out = dir.commit_incomplete()?;
     drop(writers);
     Ok((out, c.verdict, run))

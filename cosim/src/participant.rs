@@ -239,7 +239,13 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
         };
         crate::orchestrate::publish_orphaned(&ctx.out, &me);
     }
-    result
+    result.map_err(|f| {
+        // Why this participant stopped, as data, for the orchestrator.
+        if let Ok(text) = serde_json::to_string(&f) {
+            let _ = std::fs::write(ctx.out.join(cosim::failure::Failure::file_name(&tag)), text + "\n");
+        }
+        f.message
+    })
 }
 
 /// A participant over zenoh started by hand (on a host of its own, or in

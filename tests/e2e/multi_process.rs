@@ -203,6 +203,25 @@ fn fails_cleanly_role(sig: &str, marker: &str, role: &[&str], expect: &[&str]) {
             "named tick {named}, the trajectory's last row is tick {last_row}: {err}"
         );
     }
+    // Each participant that stopped says why as data (its failure record),
+    // not only in words: the followers of a kill say they followed, at the
+    // tick they were at, and no record is left in the results.
+    if sig == "-KILL" {
+        let stops = s["runner"]["participant_stops"].as_array().unwrap();
+        let followers: Vec<_> = stops.iter().filter(|x| x["followed_another"] == true).collect();
+        assert!(!followers.is_empty(), "{stops:?}");
+        for f in &followers {
+            assert_eq!(f["from"], "its failure record", "{f}");
+            assert!(["followed_stop", "peer_died"].contains(&f["kind"].as_str().unwrap()), "{f}");
+            assert!(f["tick"].as_u64().is_some(), "{f}");
+        }
+        let killed: Vec<_> = stops.iter().filter(|x| x["followed_another"] == false).collect();
+        assert_eq!(killed.len(), 1, "{stops:?}");
+        assert_eq!(killed[0]["from"], "its error output", "a killed process writes no record: {}", killed[0]);
+        assert!(
+            std::fs::read_dir(out).unwrap().flatten().all(|e| !e.file_name().to_string_lossy().starts_with("failure_"))
+        );
+    }
     assert_nothing_left(&s);
     assert!(participant_pid(&["participant"], marker).is_none(), "a participant outlived the run");
 }

@@ -1,0 +1,79 @@
+//! Why a participant stopped, as data: who, what kind of stop, and at
+//! which tick (the tick the participant itself was at). A participant that
+//! fails writes its record into the run's folder (`failure_<role>.json`),
+//! and the orchestrator reads it to tell the cause of a failed run from
+//! the participants that only followed it, and to name the tick, without
+//! reading the message's words.
+
+use serde::{Deserialize, Serialize};
+
+/// What kind of stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// Another participant stopped the run first (its STOP frame or the
+    /// run's stop file): this one followed.
+    FollowedStop,
+    /// A peer this one waited for died.
+    PeerDied,
+    /// The orchestrator that started this participant died.
+    OrchestratorGone,
+    /// Ctrl-C or SIGTERM asked it to stop.
+    Interrupted,
+    /// A peer was alive but sent nothing within the timeout.
+    Silent,
+    /// Anything else: a bad frame, a refused input, a controller's error,
+    /// an I/O error (the message says which).
+    Other,
+}
+
+/// One participant's stop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Failure {
+    pub kind: FailureKind,
+    /// The tick this participant was at (None: before it knew of one).
+    pub tick: Option<u64>,
+    /// The message, in the user's terms, naming the participant.
+    pub message: String,
+}
+
+impl Failure {
+    pub fn new(kind: FailureKind, tick: Option<u64>, message: impl Into<String>) -> Failure {
+        Failure { kind, tick, message: message.into() }
+    }
+
+    /// Whether this stop only followed another's (not a cause).
+    pub fn followed(&self) -> bool {
+        matches!(
+            self.kind,
+            FailureKind::FollowedStop
+                | FailureKind::PeerDied
+                | FailureKind::OrchestratorGone
+                | FailureKind::Interrupted
+        )
+    }
+
+    /// Where a participant's record goes in the run's folder.
+    pub fn file_name(role_tag: &str) -> String {
+        format!("failure_{role_tag}.json")
+    }
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+/// Any other error (a message) is a failure of kind `Other`.
+impl From<String> for Failure {
+    fn from(message: String) -> Failure {
+        Failure { kind: FailureKind::Other, tick: None, message }
+    }
+}
+
+impl From<Failure> for String {
+    fn from(f: Failure) -> String {
+        f.message
+    }
+}
