@@ -12,6 +12,7 @@
 //! prints the stability verdict next to the paper's adaptive law on the
 //! same scenario.
 
+use controllers::ControllerError;
 use controllers::agent::{AreaController, AreaSetup, Msg};
 use cosim::runner::{run_in_process, run_in_process_with, stability};
 use cosim::scenario::Scenario;
@@ -46,7 +47,7 @@ impl PiDeadband {
 }
 
 impl AreaController for PiDeadband {
-    fn receive(&mut self, _link: usize, _msg: Msg) -> Result<(), String> {
+    fn receive(&mut self, _link: usize, _msg: Msg) -> Result<(), ControllerError> {
         // Nothing arrives for a local law: the scenario's links still run.
         Ok(())
     }

@@ -5,6 +5,7 @@
 //! a user's law is another (examples/pi_deadband.rs).
 
 use crate::areas::Areas;
+use crate::error::ControllerError;
 use crate::pfl;
 use plant_sim::{EventKind, Measurements, Plant, STATE_SLOTS};
 
@@ -144,7 +145,7 @@ pub struct AreaSetup<'a> {
 /// [`references`](AreaController::references).
 pub trait AreaController {
     /// Take in one delivered message (link index, its payload).
-    fn receive(&mut self, link: usize, msg: Msg) -> Result<(), String>;
+    fn receive(&mut self, link: usize, msg: Msg) -> Result<(), ControllerError>;
 
     /// The central controller's commands at tick k (only on the centre's host).
     fn central_commands(&mut self, _tick: u64, _out: &mut Vec<Outgoing>) {}
@@ -388,15 +389,24 @@ impl PaperController {
 }
 
 impl AreaController for PaperController {
-    fn receive(&mut self, link: usize, msg: Msg) -> Result<(), String> {
+    fn receive(&mut self, link: usize, msg: Msg) -> Result<(), ControllerError> {
+        let misrouted = |what: &str| ControllerError::Misrouted { link, what: what.to_string() };
         match (&self.routes[link], msg) {
             (Route::SensorToCentre(_), Msg::Meas(smp)) => {
-                let c = self.central.as_mut().ok_or("a measurement for the centre reached a side without it")?;
+                let c = self
+                    .central
+                    .as_mut()
+                    .ok_or_else(|| misrouted("a measurement for the centre reached a side without it"))?;
                 c.est.take(smp);
             }
             (Route::StatusToCentre, Msg::Status { version, events }) => {
-                let c = self.central.as_mut().ok_or("a status message reached a side without the centre")?;
-                c.est.status(version, &events).map_err(|e| format!("central controller model: {e}"))?;
+                let c = self
+                    .central
+                    .as_mut()
+                    .ok_or_else(|| misrouted("a status message reached a side without the centre"))?;
+                c.est
+                    .status(version, &events)
+                    .map_err(|reason| ControllerError::Model { whose: "the central controller's".into(), reason })?;
             }
             (Route::SensorToAgent { to, .. }, Msg::Meas(smp)) => {
                 let slot = &mut self.heard[*to][smp.generator];
@@ -408,14 +418,17 @@ impl AreaController for PaperController {
                 }
             }
             (Route::HeadToHead { to, .. }, Msg::Meas(smp)) => {
-                let e =
-                    self.head_est[*to].as_mut().ok_or("relayed samples reached a generator that is not a C head")?;
+                let e = self.head_est[*to]
+                    .as_mut()
+                    .ok_or_else(|| misrouted("relayed samples reached a generator that is not a C head"))?;
                 e.take(smp);
             }
             (Route::StatusToAgent { to }, Msg::Status { version, events }) => {
-                let e =
-                    self.head_est[*to].as_mut().ok_or("a status message reached a generator that is not a C head")?;
-                e.status(version, &events).map_err(|e| format!("head's network model: {e}"))?;
+                let e = self.head_est[*to]
+                    .as_mut()
+                    .ok_or_else(|| misrouted("a status message reached a generator that is not a C head"))?;
+                e.status(version, &events)
+                    .map_err(|reason| ControllerError::Model { whose: "the head's".into(), reason })?;
             }
             (Route::HeadToMember { member }, Msg::Reference { omega_hat_pu }) => {
                 self.ref_heard[*member] = Some(omega_hat_pu);
@@ -425,7 +438,7 @@ impl AreaController for PaperController {
                     self.last_cmd[*g] = Some((u_pu, data_tick));
                 }
             }
-            (r, p) => return Err(format!("message {p:?} does not belong on {r:?}")),
+            (r, p) => return Err(misrouted(&format!("message {p:?} does not belong on {r:?}"))),
         }
         Ok(())
     }

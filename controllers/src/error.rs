@@ -32,3 +32,46 @@ impl From<plant_sim::PlantError> for AnalysisError {
 }
 
 pub type Result<T> = std::result::Result<T, AnalysisError>;
+
+/// Why an area controller refused a message it was given (the error of
+/// `AreaController::receive` in the agent module): the run stops and names it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerError {
+    /// A message reached a controller that has no use for it (a routing
+    /// that does not fit the controller's part of the architecture).
+    Misrouted { link: usize, what: String },
+    /// The controller's own network model refused a status message.
+    Model { whose: String, reason: String },
+    /// Anything else, in the controller's own words.
+    Other(String),
+}
+
+impl fmt::Display for ControllerError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ControllerError::Misrouted { link, what } => write!(f, "link {link}: {what}"),
+            ControllerError::Model { whose, reason } => write!(f, "{whose} network model: {reason}"),
+            ControllerError::Other(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for ControllerError {}
+
+impl From<String> for ControllerError {
+    fn from(m: String) -> Self {
+        ControllerError::Other(m)
+    }
+}
+
+impl From<&str> for ControllerError {
+    fn from(m: &str) -> Self {
+        ControllerError::Other(m.to_string())
+    }
+}
+
+impl From<ControllerError> for String {
+    fn from(e: ControllerError) -> String {
+        e.to_string()
+    }
+}

@@ -15,4 +15,4 @@ pub mod error;
 pub mod graph;
 pub mod pfl;
 
-pub use error::{AnalysisError, Result};
+pub use error::{AnalysisError, ControllerError, Result};

@@ -677,7 +677,7 @@ impl ControlSide {
 
     /// Steps 3-4: take in a delivered message.
     pub fn receive(&mut self, _setup: &Setup, env: Envelope<Msg>) -> Result<(), String> {
-        self.ctrl.receive(env.link, env.payload)
+        self.ctrl.receive(env.link, env.payload).map_err(String::from)
     }
 
     /// Step 4: the central controller's commands at tick k (if this side

@@ -14,6 +14,7 @@
 //! same factory the built-in controllers use: the run's results are then
 //! byte for byte those of the all-Rust run.
 
+use controllers::ControllerError;
 use controllers::agent::{AreaController, AreaSetup, Msg};
 use cosim::external::Join;
 use plant_sim::Measurements;
@@ -40,7 +41,7 @@ impl Proportional {
 }
 
 impl AreaController for Proportional {
-    fn receive(&mut self, _link: usize, _msg: Msg) -> Result<(), String> {
+    fn receive(&mut self, _link: usize, _msg: Msg) -> Result<(), ControllerError> {
         // A local law: what the scenario's links deliver is not used.
         Ok(())
     }
