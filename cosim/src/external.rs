@@ -131,10 +131,7 @@ impl Join {
         crate::lockstep::run_controller_with::<iceoryx2::prelude::ipc::Service>(&setup, &ctx, self.area - 1, factory)
             .map_err(|f| {
                 // Why it stopped, as data, for `cosim run` (as its own participants do).
-                if let Ok(text) = serde_json::to_string(&f) {
-                    let name = crate::failure::Failure::file_name(&format!("controller{}", self.area));
-                    let _ = std::fs::write(self.out.join(name), text + "\n");
-                }
+                f.write_to(&self.out, &format!("controller{}", self.area));
                 f.message
             })
     }

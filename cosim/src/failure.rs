@@ -57,6 +57,14 @@ impl Failure {
     pub fn file_name(role_tag: &str) -> String {
         format!("failure_{role_tag}.json")
     }
+
+    /// Leave this record in the run's folder `dir` for the orchestrator
+    /// (best effort: a folder already gone means nobody will read it).
+    pub fn write_to(&self, dir: &std::path::Path, role_tag: &str) {
+        if let Ok(text) = serde_json::to_string(self) {
+            let _ = std::fs::write(dir.join(Self::file_name(role_tag)), text + "\n");
+        }
+    }
 }
 
 impl std::fmt::Display for Failure {
@@ -69,6 +77,12 @@ impl std::fmt::Display for Failure {
 impl From<String> for Failure {
     fn from(message: String) -> Failure {
         Failure { kind: FailureKind::Other, tick: None, message }
+    }
+}
+
+impl From<&str> for Failure {
+    fn from(message: &str) -> Failure {
+        Failure::from(message.to_string())
     }
 }
 

@@ -241,9 +241,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     }
     result.map_err(|f| {
         // Why this participant stopped, as data, for the orchestrator.
-        if let Ok(text) = serde_json::to_string(&f) {
-            let _ = std::fs::write(ctx.out.join(cosim::failure::Failure::file_name(&tag)), text + "\n");
-        }
+        f.write_to(&ctx.out, &tag);
         f.message
     })
 }

@@ -9,6 +9,7 @@
 //! receiving queue: a bridge thread moves the remote frames into the
 //! local iceoryx2 service, so one listener wakes the receiver for both.
 
+use crate::failure::{Failure, FailureKind};
 use crate::multi::Ctx;
 pub use crate::peers::{NetPlan, OnFrame, Placement, free_loopback_ports, mesh_args};
 use iceoryx2::prelude::*;
@@ -67,7 +68,7 @@ pub struct Net<S: Service> {
 /// file, a stop request and the orchestrator's death end the wait at once,
 /// as they end every other wait before tick 0.
 #[cfg(feature = "zenoh")]
-fn open_zenoh_watching_the_run(ctx: &Ctx, my_id: u32) -> Result<crate::zlink::Session, String> {
+fn open_zenoh_watching_the_run(ctx: &Ctx, my_id: u32) -> Result<crate::zlink::Session, Failure> {
     let me = crate::peers::sender_name(my_id);
     let (run, connect, listen) = (ctx.run_id.clone(), ctx.net.connect.clone(), ctx.net.listen.clone());
     let limit = ctx.timeout.max(ctx.join);
@@ -80,17 +81,21 @@ fn open_zenoh_watching_the_run(ctx: &Ctx, my_id: u32) -> Result<crate::zlink::Se
         .map_err(|e| format!("{me}: cannot start the zenoh session: {e}"))?;
     loop {
         match rx.recv_timeout(std::time::Duration::from_millis(10)) {
-            Ok(session) => return session,
+            Ok(session) => return session.map_err(Failure::from),
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                return Err(format!("{me}: the zenoh session could not be opened"));
+                return Err(format!("{me}: the zenoh session could not be opened").into());
             }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                // Still connecting: tick 0 is the one this participant is at.
                 if crate::multi::stop_requested() {
-                    return Err(format!("{me}: stopped on request while waiting for peers to connect"));
+                    let m = format!("{me}: stopped on request while waiting for peers to connect");
+                    return Err(Failure::new(FailureKind::Interrupted, Some(0), m));
                 }
-                crate::multi::check_orchestrator(&me, 0)?;
+                crate::multi::check_orchestrator(&me, 0)
+                    .map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(0), m))?;
                 if let Ok(t) = std::fs::read_to_string(crate::stop::stop_file(&ctx.run_id)) {
-                    return Err(crate::stop::stop_file_message(&me, &t, None));
+                    let m = crate::stop::stop_file_message(&me, &t, None);
+                    return Err(Failure::new(FailureKind::FollowedStop, Some(0), m));
                 }
             }
         }
@@ -98,7 +103,7 @@ fn open_zenoh_watching_the_run(ctx: &Ctx, my_id: u32) -> Result<crate::zlink::Se
 }
 
 impl<S: Service> Net<S> {
-    pub fn open(ctx: &Ctx, node_name: &str, my_id: u32) -> Result<Net<S>, String> {
+    pub fn open(ctx: &Ctx, node_name: &str, my_id: u32) -> Result<Net<S>, Failure> {
         let node = crate::multi::node::<S>(ctx, node_name)?;
         #[cfg(feature = "zenoh")]
         let zenoh = if ctx.net.placement.needs_zenoh(my_id) {
@@ -106,7 +111,8 @@ impl<S: Service> Net<S> {
                 return Err(format!(
                     "{}: a zenoh transport needs the run's router (--connect tcp/HOST:PORT)",
                     crate::peers::sender_name(my_id)
-                ));
+                )
+                .into());
             }
             Some(open_zenoh_watching_the_run(ctx, my_id)?)
         } else {

@@ -353,6 +353,21 @@ fn a_participant_killed_before_tick_0_is_noticed_over_zenoh() {
     // period would not be counted here).
     assert!(err.contains("5 other participant(s) stopped after it"), "{err}");
     assert_eq!(summary(&out)["complete"], false);
+    // The tick named is one the run reached: at most the trajectory's last
+    // row plus one (lockstep), and 0 when the plant never stepped.
+    let named: u64 = err
+        .split("killed by a signal at tick ")
+        .nth(1)
+        .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no tick named: {err}"));
+    let rows =
+        std::fs::read_to_string(out.join("trajectory.csv")).map(|t| t.lines().count().saturating_sub(1)).unwrap_or(0);
+    assert!(named as usize <= rows + 1, "named tick {named}, the trajectory has {rows} rows: {err}");
+    // The five followed the plant's stop, as their failure records say.
+    let stops = summary(&out)["runner"]["participant_stops"].as_array().unwrap().clone();
+    let followers = stops.iter().filter(|x| x["followed_another"] == true && x["from"] == "its failure record").count();
+    assert_eq!(followers, 5, "{stops:?}");
     let left = crate::common::run_files_left(&run);
     assert!(left.is_empty(), "files of {run} left: {left:?}");
 }
