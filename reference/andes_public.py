@@ -162,7 +162,9 @@ def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=No
 # fault on, clearing, branch tripped at clearing or None, exact switch times).
 # wecc: a fault at bus 4 with 4-16 tripped loses synchronism in ANDES and
 # in plant-sim alike (no comparison after that); at bus 13 ANDES stops at
-# the fault (its Newton fails); so bus 18 and 18-24.
+# the fault (its Newton fails); so bus 18 and 18-24. ieee14_ieeevc.dyr is not
+# here: ANDES 2.0.0 fails to initialise it ("v ESST3A 5 | 0.005 | vbus - v":
+# its IEEEVC adds the compensation after the exciter has initialised).
 PUBLIC = [
     ("ieee14", "ieee14/ieee14.raw", "ieee14/ieee14.dyr", 4, 2.0, 2.1, None, False),
     ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 18, 1.0, 1.1, (18, 24), False),

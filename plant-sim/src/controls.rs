@@ -7,9 +7,12 @@
 //! Vt0, Pm0), so a flat run stays flat: its reference (Vref, Pref) is
 //! whatever makes every derivative zero there.
 
+mod compensator;
 mod exciter;
 mod governor;
+pub mod params;
 mod stabilizer;
+pub use compensator::Ieeevc;
 pub use exciter::*;
 pub use governor::*;
 pub use stabilizer::*;
@@ -20,11 +23,16 @@ pub struct Controls {
     pub exciters: Vec<(usize, Exciter)>,
     pub governors: Vec<(usize, Governor)>,
     pub stabilizers: Vec<(usize, Stabilizer)>,
+    /// Load compensators (IEEEVC): what the machine's exciter senses.
+    pub compensators: Vec<(usize, Ieeevc)>,
 }
 
 impl Controls {
     pub fn is_empty(&self) -> bool {
-        self.exciters.is_empty() && self.governors.is_empty() && self.stabilizers.is_empty()
+        self.exciters.is_empty()
+            && self.governors.is_empty()
+            && self.stabilizers.is_empty()
+            && self.compensators.is_empty()
     }
 }
 

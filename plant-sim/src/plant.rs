@@ -186,6 +186,8 @@ struct MachineControls {
     exciter: Option<(Exciter, usize, f64, Saturation)>,
     governor: Option<(Governor, usize, f64)>,
     stabilizer: Option<(Stabilizer, usize)>,
+    /// The load compensator whose VC the exciter senses instead of Vt.
+    compensator: Option<controls::Ieeevc>,
     /// MBASE / SBASE: a governor's machine-base Pm to system base.
     to_system: f64,
 }
@@ -1352,7 +1354,9 @@ fn control_outputs(
             // The terminal current on the machine's base (PSS/E's exciter
             // models take it there: ESST3A's KI I and KP XL I).
             let i = alg.i_net[g] / c.to_system;
-            let t = Terminal { vt, v: (v_term.re, v_term.im), i: (i.re, i.im), xad_ifd };
+            let (v, i) = ((v_term.re, v_term.im), (i.re, i.im));
+            let sensed_vt = c.compensator.map_or(vt, |vc| vc.compensated(v, i));
+            let t = Terminal { vt: sensed_vt, v, i, xad_ifd };
             if let Some(d) = dx {
                 e.derivatives_at(*sat, xs, *vref, &t, vs, &mut d[*at..*at + n]);
             }
@@ -1451,6 +1455,23 @@ fn init_controls(
         }
         ctl[g].stabilizer = Some((pss.clone(), at));
     }
+    for (g, vc) in &controls.compensators {
+        let g = *g;
+        if g >= m {
+            return Err(PlantError::Config {
+                setting: "compensator".into(),
+                reason: format!("generator index {g} of {m}"),
+            });
+        }
+        if ctl[g].compensator.is_some() {
+            return Err(bad(g, "IEEEVC", "record", "a second load compensator for the same machine".into()));
+        }
+        if !controls.exciters.iter().any(|(e, _)| *e == g) {
+            return Err(bad(g, "IEEEVC", "machine", "a load compensator needs an exciter on the same machine".into()));
+        }
+        vc.validate().map_err(|e| bad(g, "IEEEVC", e.field, e.reason))?;
+        ctl[g].compensator = Some(*vc);
+    }
     for (g, exc) in &controls.exciters {
         let g = *g;
         if g >= m {
@@ -1475,7 +1496,9 @@ fn init_controls(
         let i0 = (pf.s_gen_pu[g] / v0).conj() / ctl[g].to_system;
         // At the initial point the field current Xad Ifd equals Efd.
         let efd0 = machines[g].efd_pu;
-        let t0 = Terminal { vt: v0.norm(), v: (v0.re, v0.im), i: (i0.re, i0.im), xad_ifd: efd0 };
+        let (v, i) = ((v0.re, v0.im), (i0.re, i0.im));
+        let vt0 = ctl[g].compensator.map_or(v0.norm(), |vc| vc.compensated(v, i));
+        let t0 = Terminal { vt: vt0, v, i, xad_ifd: efd0 };
         let at = x.len();
         let (s, vref) = exc.init_at(efd0, &t0, vs0[g]).map_err(|er| bad(g, exc.name(), er.field, er.reason))?;
         x.extend_from_slice(&s);

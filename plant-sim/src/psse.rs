@@ -265,7 +265,7 @@ pub fn stand_in(model: &str) -> &'static str {
         ["DEGOV", "GAST", "GGOV", "HYGOV", "IEEEG", "IEESGO", "PIDGOV", "TGOV", "WEHGOV", "WESGOV", "WSHYG"];
     const STABILIZERS: [&str; 4] = ["IEEEST", "PSS", "STAB", "ST2CUT"];
     let m = model.to_ascii_uppercase();
-    if matches!(m.as_str(), "IEEEVC" | "COMP" | "COMPCC" | "REMCMP") {
+    if matches!(m.as_str(), "COMP" | "COMPCC" | "REMCMP") {
         "the exciter senses the uncompensated terminal voltage"
     } else if STABILIZERS.iter().any(|p| m.starts_with(p)) {
         "no stabilizing signal"
@@ -969,11 +969,13 @@ fn read_dyr(
                 | "IEEEST"
                 | "ST2CUT"
                 | "STAB2A"
+                | "IEEEVC"
         ) {
             let role = match model.as_str() {
                 "IEEET1" | "IEEET2" | "IEEEX1" | "ESDC1A" | "ESDC2A" | "EXDC2" | "SEXS" | "SCRX" | "EXST1"
                 | "ESST1A" | "ESST3A" => "an exciter",
                 "TGOV1" | "GAST" | "IEEEG1" | "HYGOV" | "IEESGO" => "a governor",
+                "IEEEVC" => "a load compensator",
                 _ => "a stabilizer",
             };
             let g = gens.iter().position(|(g, _)| g.bus == bus && g.machine_id == id).ok_or_else(|| {
@@ -1013,6 +1015,7 @@ fn read_dyr(
                 ],
                 "HYGOV" => &["R", "r", "Tr", "Tf", "Tg", "VELM", "GMAX", "GMIN", "TW", "At", "Dturb", "qNL"],
                 "STAB2A" => &crate::controls::Stab2a::FIELDS,
+                "IEEEVC" => &crate::controls::Ieeevc::FIELDS,
                 "IEESGO" => &crate::controls::Ieesgo::FIELDS,
                 "ST2CUT" => &[
                     "MODE", "BUSR", "MODE2", "BUSR2", "K1", "K2", "T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9",
@@ -1191,6 +1194,12 @@ fn read_dyr(
                     };
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Tgov1(t)));
+                    ok
+                }
+                "IEEEVC" => {
+                    let c = crate::controls::Ieeevc::from_constants(&v);
+                    let ok = c.validate();
+                    controls.compensators.push((g, c));
                     ok
                 }
                 "STAB2A" => {

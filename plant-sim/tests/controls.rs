@@ -386,3 +386,49 @@ fn stabilizer_inputs_2_and_6_flat_start_and_act() {
     let gap = efd1.iter().zip(&efd2).fold(0.0_f64, |a, (x, y)| (1..7).fold(a, |a, g| a.max((x[g] - y[g]).abs())));
     assert!(gap > 1e-3, "the inputs changed the field voltages by {gap} pu at most");
 }
+
+/// ieee14 with and without ANDES's IEEEVC record (RC = 0, XC = 0.06 on the
+/// unit at bus 8) through a fault at bus 4: with XC = 0 the compensator is
+/// the plain terminal voltage, so the run equals ieee14.dyr's bit for bit;
+/// with the file's XC the unit's exciter regulates |Vt + j XC It| and the
+/// unit at bus 8 answers the fault with a different field voltage. (ANDES 2.0.0 cannot be
+/// the reference here: it fails to initialise its own ieee14_ieeevc case,
+/// "v ESST3A 5, mismatch 0.005", its exciter starting from the
+/// uncompensated voltage; docs/psse.md.)
+#[test]
+fn ieeevc_compensates_the_sensed_voltage() {
+    use plant_sim::events::{Event, EventKind};
+    use plant_sim::psse::read_case;
+    let raw = include_str!("data/ieee14.raw");
+    let run = |dyr: &str| {
+        let (case, _) = read_case(raw, "ieee14.raw", dyr, "ieee14.dyr").unwrap();
+        let controls = Preset::Dyr.controls_checked(&case).unwrap();
+        let n_comp = controls.compensators.len();
+        let cfg = PlantConfig { model: MachineModel::Dyr, controls, ..Default::default() };
+        let events = vec![
+            Event { tick: 500, kind: EventKind::BusFault { bus: 4, r_pu: 0.0, x_pu: 1e-4 } },
+            Event { tick: 600, kind: EventKind::ClearFault { bus: 4 } },
+        ];
+        let mut plant = Plant::new(&case, cfg, events).unwrap();
+        let g8 = case.generator.iter().position(|g| g.bus == 8).unwrap();
+        let u = vec![0.0; plant.n_generators()];
+        let mut rows = Vec::new();
+        for _ in 0..3000 {
+            plant.step(&u).unwrap();
+            let m = plant.measurements();
+            rows.push((m.delta_rad.clone(), m.omega_pu.clone(), plant.efd_pm(g8).0));
+        }
+        (n_comp, rows)
+    };
+    let plain = run(include_str!("data/ieee14.dyr"));
+    let vc_file = include_str!("data/ieee14_ieeevc.dyr");
+    let neutral = run(&vc_file.replace("'IEEEVC' 1     0.0000      0.60000E-01", "'IEEEVC' 1     0.0000      0.0"));
+    let compensated = run(vc_file);
+    assert_eq!((plain.0, neutral.0, compensated.0), (0, 1, 1));
+    assert!(plain.1 == neutral.1, "RC = XC = 0 must be the terminal voltage itself");
+    // Both start from the power flow's Efd (only Vref absorbs the
+    // compensation), then respond differently to the fault.
+    assert_eq!(compensated.1[0].2.to_bits(), plain.1[0].2.to_bits());
+    let moved = compensated.1.iter().zip(&plain.1).fold(0.0_f64, |a, (c, p)| a.max((c.2 - p.2).abs()));
+    assert!(moved > 1e-3, "the compensator changed the bus-8 unit's field voltage by only {moved:.2e} pu");
+}

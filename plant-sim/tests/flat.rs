@@ -56,7 +56,7 @@ fn andes_shipped_psse_cases_load_and_stay_flat() {
         // Nordic 44 (PSS/E 33 as exported by PSS/O): IEEET2, SCRX, SEXS;
         // HYGOV, IEESGO; STAB2A.
         ("N44_BC.raw", include_str!("data/N44_BC.raw"), "N44_BC.dyr", include_str!("data/N44_BC.dyr"), (80, 80, 53)),
-        // ieee14 with an IEEEVC compensator, which is not modelled (one warning).
+        // ieee14 with an IEEEVC load compensator on the unit at bus 8.
         (
             "ieee14.raw",
             include_str!("data/ieee14.raw"),
@@ -68,12 +68,9 @@ fn andes_shipped_psse_cases_load_and_stay_flat() {
     for (raw_name, raw, dyr_name, dyr, counts) in cases {
         let (case, warnings) = read_case(raw, raw_name, dyr, dyr_name).unwrap_or_else(|e| panic!("{dyr_name}: {e}"));
         let unmodelled: Vec<&String> = warnings.iter().filter(|w| w.contains("dynamic models not modelled")).collect();
-        if dyr_name == "ieee14_ieeevc.dyr" {
-            assert!(unmodelled.len() == 1 && unmodelled[0].contains("1 IEEEVC"), "{warnings:?}");
-        } else {
-            assert!(unmodelled.is_empty(), "{dyr_name}: {warnings:?}");
-        }
+        assert!(unmodelled.is_empty(), "{dyr_name}: {warnings:?}");
         let controls = Preset::Dyr.controls_checked(&case).unwrap();
+        assert_eq!(controls.compensators.len(), usize::from(dyr_name == "ieee14_ieeevc.dyr"), "{dyr_name}");
         let n = (controls.exciters.len(), controls.governors.len(), controls.stabilizers.len());
         assert_eq!(n, counts, "{dyr_name}: exciters, governors, stabilizers");
         let cfg = PlantConfig { model: MachineModel::Dyr, controls, ..Default::default() };

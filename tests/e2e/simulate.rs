@@ -532,36 +532,45 @@ fn event_lists_on_the_command_line() {
 /// A DYR record of a model the plant does not run: by default one warning
 /// names it with what stands in; `--strict` refuses it naming file, line
 /// and record, before any result is written. On public files as ANDES
-/// 2.0.0 ships them (unedited).
+/// 2.0.0 ships them (unedited) and on one with a record appended.
 #[test]
 fn strict_refuses_unmodelled_records_by_file_and_line() {
     let dir = scratch("strict");
     let data = repo_root().join("plant-sim/tests/data");
-    let args = |out: &str, raw: &str, dyr: &str| {
+    let args = |out: &str, raw: &str, dyr: &std::path::Path| {
         let mut c = cosim();
         c.args(["simulate", "--no-fault", "--t-end", "0.01", "--out"])
             .arg(dir.join(out))
             .arg("--raw")
             .arg(data.join(raw))
             .arg("--dyr")
-            .arg(data.join(dyr));
+            .arg(dyr);
         c
     };
-    let err = run_err(args("s", "ieee14.raw", "ieee14_ieeevc.dyr").arg("--strict"));
-    assert!(err.contains("ieee14_ieeevc.dyr:14: IEEEVC at bus 8 id '1'"), "{err}");
-    assert!(err.contains("the exciter senses the uncompensated terminal voltage stands in"), "{err}");
+    // ANDES's ieee14.dyr with one record of a model this plant does not
+    // run (REXS, a general rotating exciter) appended: its line is named.
+    let shipped = std::fs::read_to_string(data.join("ieee14.dyr")).unwrap();
+    let line_no = shipped.lines().count() + 1;
+    let rexs = "      8 'REXS' 1 0.02 1.0 0.0 1.0 0.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 /";
+    let with_rexs = dir.join("ieee14_rexs.dyr");
+    std::fs::write(&with_rexs, format!("{shipped}{rexs}\n")).unwrap();
+    let err = run_err(args("s", "ieee14.raw", &with_rexs).arg("--strict"));
+    assert!(err.contains(&format!("ieee14_rexs.dyr:{line_no}: REXS at bus 8 id '1'")), "{err}");
+    assert!(err.contains("constant field voltage Efd stands in"), "{err}");
     assert!(!dir.join("s").exists(), "no results for refused input");
-    // A foreign (ANDES event) record, refused the same way.
-    let err = run_err(args("k", "kundur.raw", "kundur_full.dyr").arg("--strict"));
+    // A foreign (ANDES event) record in a file as ANDES ships it, refused the same way.
+    let err = run_err(args("k", "kundur.raw", &data.join("kundur_full.dyr")).arg("--strict"));
     assert!(err.contains("kundur_full.dyr:37: 'Line Toggle Line_8': not a PSS/E DYR record"), "{err}");
     assert!(!dir.join("k").exists(), "no results for refused input");
     // Without --strict: runs, one warning naming each model and its stand-in.
-    let o = run_ok(&mut args("w", "ieee14.raw", "ieee14_ieeevc.dyr"));
+    let o = run_ok(&mut args("w", "ieee14.raw", &with_rexs));
     let err = String::from_utf8_lossy(&o.stderr);
     let line: Vec<&str> = err.lines().filter(|l| l.contains("not modelled")).collect();
     assert_eq!(line.len(), 1, "{err}");
-    assert!(line[0].contains("1 IEEEVC (the exciter senses the uncompensated terminal voltage)"), "{err}");
+    assert!(line[0].contains("1 REXS (constant field voltage Efd)"), "{err}");
     assert!(dir.join("w/trajectory.csv").exists());
+    // Every record of ANDES's ieee14_ieeevc.dyr is modelled now: --strict runs it.
+    run_ok(args("vc", "ieee14.raw", &data.join("ieee14_ieeevc.dyr")).arg("--strict"));
 }
 
 /// One verdict for simulate and run: the same trajectory gets the same
