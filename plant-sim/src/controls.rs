@@ -54,6 +54,10 @@ pub enum Exciter {
     Esst1a(Esst1a),
     Esst3a(Esst3a),
     Ieeet2(Ieeet2),
+    Esst4b(Esst4b),
+    Esac1a(Esac1a),
+    /// PSS/E EXAC1 (IEEE 1981 type AC1): ESAC1A with VA's limits equal to VR's.
+    Exac1(Esac1a),
 }
 
 /// What an exciter sees of its machine at one evaluation: the terminal
@@ -89,6 +93,38 @@ pub fn fex(i_n: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// The exciter voltage VE behind a rectifier that delivers field voltage
+/// `efd` at loading `kc_ifd` = KC Ifd: the inverse of Efd = VE FEX(KC Ifd/VE)
+/// (AC exciters' initialisation), region by region of FEX; `None` where no
+/// VE gives `efd` (the rectifier cannot supply it).
+pub fn inverse_fex(efd: f64, kc_ifd: f64) -> Option<f64> {
+    if kc_ifd <= 0.0 {
+        return Some(efd);
+    }
+    let i = kc_ifd;
+    // (VE for the region, the region's IN range)
+    let candidates = [
+        (efd + 0.577 * i, 0.0, 0.433),
+        (((efd * efd + i * i) / 0.75).sqrt(), 0.433, 0.75),
+        (efd / 1.732 + i, 0.75, 1.0),
+    ];
+    candidates.into_iter().find(|&(ve, lo, hi)| ve > 0.0 && i / ve > lo - 1e-12 && i / ve <= hi + 1e-12).map(|c| c.0)
+}
+
+/// A compound (potential and current) source's voltage, IEEE 421.5's
+/// VE = |KP e^{j THETAP} V + j (KI + KP e^{j THETAP} XL) I| at terminal `t`
+/// (ESST3A, ESST4B).
+pub fn compound_source_voltage(kp: f64, thetap_deg: f64, ki: f64, xl: f64, t: &Terminal) -> f64 {
+    let (c, s) = (thetap_deg.to_radians().cos(), thetap_deg.to_radians().sin());
+    let kp = (kp * c, kp * s);
+    let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+    let kv = mul(kp, t.v);
+    // j (KI + KP XL) I
+    let z = (ki + kp.0 * xl, kp.1 * xl);
+    let zi = mul((-z.1, z.0), t.i);
+    (kv.0 + zi.0).hypot(kv.1 + zi.1)
 }
 
 /// The sensing lag's output (Vt itself when TR = 0) and derivative.
@@ -141,9 +177,12 @@ pub fn quadratic_saturation(e1: f64, se1: f64, e2: f64, se2: f64) -> Result<(f64
     if (se1 == 0.0 && se2 == 0.0) || e1 == 0.0 || e2 == 0.0 {
         return Ok((0.0, 0.0));
     }
-    need(e1 > 0.0 && e2 > e1, "E1, E2", || format!("need 0 < E1 < E2 (E1 = {e1}, E2 = {e2})"))?;
+    // Points given high one first (IEEE 421.5's sample AC1A data lists
+    // E1 = 4.18 before E2 = 3.14) define the same curve.
+    let (e1, se1, e2, se2) = if e1 > e2 { (e2, se2, e1, se1) } else { (e1, se1, e2, se2) };
+    need(e1 > 0.0 && e2 > e1, "E1, E2", || format!("need two different positive points (E1 = {e1}, E2 = {e2})"))?;
     need(se1 >= 0.0 && se2 > se1, "SE(E1), SE(E2)", || {
-        format!("need 0 <= SE(E1) < SE(E2) (SE(E1) = {se1}, SE(E2) = {se2})")
+        format!("the saturation factor must grow with the voltage (SE = {se1} at {e1} pu, {se2} at {e2} pu)")
     })?;
     let r = (se1 * e1 / (se2 * e2)).sqrt();
     let a = (e1 - r * e2) / (1.0 - r);
@@ -227,6 +266,9 @@ impl Exciter {
             Exciter::Esst1a(_) => "ESST1A",
             Exciter::Esst3a(_) => "ESST3A",
             Exciter::Ieeet2(_) => "IEEET2",
+            Exciter::Esst4b(_) => "ESST4B",
+            Exciter::Esac1a(_) => "ESAC1A",
+            Exciter::Exac1(_) => "EXAC1",
         }
     }
     pub fn n_states(&self) -> usize {
@@ -239,6 +281,8 @@ impl Exciter {
             Exciter::Esst1a(_) => Esst1a::STATES,
             Exciter::Esst3a(_) => Esst3a::STATES,
             Exciter::Ieeet2(_) => Ieeet2::STATES,
+            Exciter::Esst4b(_) => Esst4b::STATES,
+            Exciter::Esac1a(_) | Exciter::Exac1(_) => Esac1a::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
@@ -251,15 +295,26 @@ impl Exciter {
             Exciter::Esst1a(p) => p.validate(),
             Exciter::Esst3a(p) => p.validate(),
             Exciter::Ieeet2(p) => p.validate(),
+            Exciter::Esst4b(p) => p.validate(),
+            Exciter::Esac1a(p) | Exciter::Exac1(p) => p.validate(),
         }
     }
     /// Whether its output depends on the machine's field current.
     pub fn needs_field_current(&self) -> bool {
-        matches!(self, Exciter::Scrx(_) | Exciter::Exst1(_) | Exciter::Esst1a(_) | Exciter::Esst3a(_))
+        matches!(
+            self,
+            Exciter::Scrx(_)
+                | Exciter::Exst1(_)
+                | Exciter::Esst1a(_)
+                | Exciter::Esst3a(_)
+                | Exciter::Esst4b(_)
+                | Exciter::Esac1a(_)
+                | Exciter::Exac1(_)
+        )
     }
     /// Whether it uses the terminal voltage and current phasors (not only |Vt|).
     pub fn needs_phasors(&self) -> bool {
-        matches!(self, Exciter::Esst3a(_))
+        matches!(self, Exciter::Esst3a(_) | Exciter::Esst4b(_))
     }
     /// Its states and Vref for field voltage `efd0`, terminal voltage `vt0`
     /// and stabilizer signal `vs0` at the initial point (the field current
@@ -281,6 +336,8 @@ impl Exciter {
             Exciter::Esst1a(p) => p.init(efd0, t, vs0).map(|(s, vref)| (s.to_vec(), vref)),
             Exciter::Esst3a(p) => p.init(efd0, t).map(|(s, vref)| (s.to_vec(), vref - vs0)),
             Exciter::Ieeet2(p) => p.init(efd0, vt0).map(|(s, vref)| (s.to_vec(), vref - vs0)),
+            Exciter::Esst4b(p) => p.init(efd0, t).map(|(s, vref)| (s.to_vec(), vref - vs0)),
+            Exciter::Esac1a(p) | Exciter::Exac1(p) => p.init(efd0, t).map(|(s, vref)| (s.to_vec(), vref - vs0)),
         }
     }
     /// Field voltage from the states (and, for an algebraic output stage,
@@ -300,6 +357,8 @@ impl Exciter {
             Exciter::Exst1(p) => p.efd(s, t),
             Exciter::Esst1a(p) => p.efd(s, t, vs),
             Exciter::Esst3a(p) => p.efd(s, t),
+            Exciter::Esst4b(p) => p.efd(s, vref, t, vs),
+            Exciter::Esac1a(p) | Exciter::Exac1(p) => p.efd(s, t),
         }
     }
     /// Its saturation curve (none for SEXS), for [`derivatives_with`](Self::derivatives_with).
@@ -308,6 +367,7 @@ impl Exciter {
             Exciter::Ieeet1(p) => p.saturation(),
             Exciter::Esdc1a(p) | Exciter::Exdc2(p) | Exciter::Ieeex1(p) => p.dc.saturation(),
             Exciter::Ieeet2(p) => p.saturation(),
+            Exciter::Esac1a(p) | Exciter::Exac1(p) => p.saturation(),
             _ => Saturation::default(),
         }
     }
@@ -330,6 +390,8 @@ impl Exciter {
             Exciter::Esst1a(p) => p.derivatives(s, vref, t, vs, d),
             Exciter::Esst3a(p) => p.derivatives(s, vref, t, vs, d),
             Exciter::Ieeet2(p) => p.derivatives_with(sat, s, vref, vt, vs, d),
+            Exciter::Esst4b(p) => p.derivatives(s, vref, t, vs, d),
+            Exciter::Esac1a(p) | Exciter::Exac1(p) => p.derivatives(sat, s, vref, t, vs, d),
         }
     }
 }

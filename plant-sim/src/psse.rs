@@ -961,6 +961,9 @@ fn read_dyr(
                 | "EXST1"
                 | "ESST1A"
                 | "ESST3A"
+                | "ESST4B"
+                | "ESAC1A"
+                | "EXAC1"
                 | "TGOV1"
                 | "GAST"
                 | "IEEEG1"
@@ -973,7 +976,7 @@ fn read_dyr(
         ) {
             let role = match model.as_str() {
                 "IEEET1" | "IEEET2" | "IEEEX1" | "ESDC1A" | "ESDC2A" | "EXDC2" | "SEXS" | "SCRX" | "EXST1"
-                | "ESST1A" | "ESST3A" => "an exciter",
+                | "ESST1A" | "ESST3A" | "ESST4B" | "ESAC1A" | "EXAC1" => "an exciter",
                 "TGOV1" | "GAST" | "IEEEG1" | "HYGOV" | "IEESGO" => "a governor",
                 "IEEEVC" => "a load compensator",
                 _ => "a stabilizer",
@@ -1015,6 +1018,9 @@ fn read_dyr(
                 ],
                 "HYGOV" => &["R", "r", "Tr", "Tf", "Tg", "VELM", "GMAX", "GMIN", "TW", "At", "Dturb", "qNL"],
                 "STAB2A" => &crate::controls::Stab2a::FIELDS,
+                "ESST4B" => &crate::controls::Esst4b::FIELDS,
+                "ESAC1A" => &crate::controls::Esac1a::FIELDS,
+                "EXAC1" => &crate::controls::Esac1a::EXAC1_FIELDS,
                 "IEEEVC" => &crate::controls::Ieeevc::FIELDS,
                 "IEESGO" => &crate::controls::Ieesgo::FIELDS,
                 "ST2CUT" => &[
@@ -1194,6 +1200,22 @@ fn read_dyr(
                     };
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Tgov1(t)));
+                    ok
+                }
+                "ESST4B" => {
+                    let e = crate::controls::Esst4b::from_constants(&v);
+                    let ok = e.validate();
+                    controls.exciters.push((g, Exciter::Esst4b(e)));
+                    ok
+                }
+                "ESAC1A" | "EXAC1" => {
+                    let e = if model == "EXAC1" {
+                        crate::controls::Esac1a::from_exac1_constants(&v)
+                    } else {
+                        crate::controls::Esac1a::from_constants(&v)
+                    };
+                    let ok = e.validate();
+                    controls.exciters.push((g, if model == "EXAC1" { Exciter::Exac1(e) } else { Exciter::Esac1a(e) }));
                     ok
                 }
                 "IEEEVC" => {

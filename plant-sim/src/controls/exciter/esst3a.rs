@@ -84,14 +84,7 @@ impl Esst3a {
 
     /// The power source's voltage VB at terminal `t`.
     pub fn vb(&self, t: &Terminal) -> f64 {
-        let (c, s) = (self.thetap_deg.to_radians().cos(), self.thetap_deg.to_radians().sin());
-        let kp = (self.kp_pu * c, self.kp_pu * s);
-        let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
-        let kv = mul(kp, t.v);
-        // j (KI + KP XL) I
-        let z = (self.ki_pu + kp.0 * self.xl_pu, kp.1 * self.xl_pu);
-        let zi = mul((-z.1, z.0), t.i);
-        let ve = (kv.0 + zi.0).hypot(kv.1 + zi.1);
+        let ve = compound_source_voltage(self.kp_pu, self.thetap_deg, self.ki_pu, self.xl_pu, t);
         let i_n = if ve > 0.0 { self.kc_pu * t.xad_ifd / ve } else { f64::INFINITY };
         (ve * fex(i_n)).min(self.vbmax_pu)
     }
