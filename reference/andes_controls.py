@@ -9,10 +9,11 @@ this writes (reference/README.md).
     python3 -m venv /tmp/andes-venv && /tmp/andes-venv/bin/pip install andes==2.0.0
     /tmp/andes-venv/bin/python reference/andes_controls.py
 
-Writes plant-sim/tests/data/ne39_{controls,pss,esdc2a,gast,st2cut,static}.dyr (the cases,
+Writes plant-sim/tests/data/ne39_{controls,pss,esdc2a,gast,st2cut,static,ac}.dyr (the cases,
 also read by the Rust tests) and plant-sim/tests/data/andes_ne39_*.csv
 (`andes_controls.py controls`, `pss`, `esdc1a`, `esdc2a`, `gast` or
-`st2cut` or `static` for one of them; `static` has EXST1, ESST1A,
+`st2cut`, `static` or `ac` for one of them; `ac` has EXAC1, ESAC1A and
+ESST4B; `static` has EXST1, ESST1A,
 ESST3A, IEEEG1 and HYGOV (see below); `gast` puts GAST governors on four machines,
 `st2cut` an ST2CUT stabilizer with two speed inputs on G2..G9; esdc1a and esdc2a replace the IEEET1 by ESDC1A / ESDC2A with a lag-lead
 TC = 1 s, TB = 10 s).
@@ -102,6 +103,30 @@ IEEEG1 = "0 0 20.0 0.2 0.05 0.1 0.5 -0.5 1.5 0.0 0.3 0.3 0.0 7.0 0.4 0.0 0.6 0.3
 HYGOV = "0.05 0.5 2.0 0.05 0.5 10.0 1.5 0.0 1.0 1.2 0.5 0.08"  # R r Tr Tf Tg VELM GMAX GMIN TW At Dturb qNL
 
 
+# Sixth case ("ac"): AC rotating and PI-regulated static exciters. EXAC1 on
+# G2, G3; ESAC1A on G4, G5; ESST4B on G6, G7; IEEET1 stays on G8, G9.
+# Chosen where the two programs' definitions coincide (reference/README.md):
+# TR = 0 for EXAC1 (ANDES's EXAC1 takes the bus voltage, not its TR lag);
+# ESAC1A without rate feedback (KF = 0: ANDES's ESAC1A computes VF but does
+# not feed it back) and with VR limits that do not bind (ANDES has none),
+# its transient gain reduced by a lead-lag instead; ESST4B with KIM > 0 and
+# KG > 0 (with KIM = 0 ANDES keeps the initial VM in the zero-gain
+# integrator, where PSS/E's reading carries it through VR). ESAC1A's DYR
+# fields are written for ANDES in the order its reader expects.
+EXAC1 = "0.0 0.0 0.0 400.0 0.02 8.0 -5.0 0.8 0.03 1.0 0.2 0.38 1.0 3.14 0.03 4.18 0.1"  # TR TB TC KA TA VRMAX VRMIN TE KF TF KC KD KE E1 SE1 E2 SE2
+ESAC1A = dict(TR=0.02, TB=10.0, TC=1.0, KA=200.0, TA=0.02, VAMAX=8.0, VAMIN=-5.0, TE=0.8, KF=0.0, TF=1.0, KC=0.2,
+              KD=0.38, KE=1.0, E1=3.14, SE1=0.03, E2=4.18, SE2=0.1, VRMAX=50.0, VRMIN=-50.0)
+ESAC1A_PSSE = ["TR", "TB", "TC", "KA", "TA", "VAMAX", "VAMIN", "TE", "KF", "TF", "KC", "KD", "KE", "E1", "SE1", "E2",
+               "SE2", "VRMAX", "VRMIN"]
+ESAC1A_ANDES = ["TR", "TB", "TC", "VAMAX", "VAMIN", "KA", "TA", "VRMAX", "VRMIN", "TE", "E1", "SE1", "E2", "SE2", "KC",
+                "KD", "KE", "KF", "TF"]
+# TR KPR KIR VRMAX VRMIN TA KPM KIM VMMAX VMMIN KG KP KI VBMAX KC XL THETAP
+# VBMAX = 20 is above VB here: where it binds at the start, ANDES 2.0.0
+# initialises its inner PI with the limited VB but its VB output unlimited
+# ("vout ESST4B 5 | 0.457 | ue * VB_y * PI2_y - vout": initialisation fails).
+ESST4B = "0.02 10.75 10.75 6.0 -4.0 0.02 1.0 5.0 99.0 -99.0 1.0 9.3 0.0 20.0 0.113 0.124 0.0"
+
+
 def write_dyr(case="controls", order=None):
     src = (DATA / "ne39_genrou.dyr").read_text()
     records = re.findall(r"[^/]*/", src)
@@ -129,6 +154,13 @@ def write_dyr(case="controls", order=None):
             out.append(f"{bus} 'ESST1A' 1 " + " ".join(str(ESST1A[n]) for n in names) + " /")
         elif case == "static" and bus in (35, 36):
             out.append(f"{bus} 'ESST3A' 1 {ESST3A} /")
+        elif case == "ac" and bus in (31, 32):
+            out.append(f"{bus} 'EXAC1' 1 {EXAC1} /")
+        elif case == "ac" and bus in (33, 34):
+            names = order or ESAC1A_PSSE
+            out.append(f"{bus} 'ESAC1A' 1 " + " ".join(str(ESAC1A[n]) for n in names) + " /")
+        elif case == "ac" and bus in (35, 36):
+            out.append(f"{bus} 'ESST4B' 1 {ESST4B} /")
         elif case == "pss" and bus >= 35:
             out.append(f"{bus} 'SEXS' 1 " + " ".join(str(v) for v in SEXS) + " /")
         else:
@@ -180,6 +212,8 @@ def run(dyr, case="controls"):
     elif case == "static":
         assert (ss.GENROU.n, ss.EXST1.n, ss.ESST1A.n, ss.ESST3A.n, ss.IEEET1.n) == (9, 2, 2, 2, 2)
         assert (ss.IEEEG1.n, ss.HYGOV.n, ss.TGOV1.n) == (5, 2, 3)
+    elif case == "ac":
+        assert (ss.GENROU.n, ss.EXAC1.n, ss.ESAC1A.n, ss.ESST4B.n, ss.IEEET1.n, ss.TGOV1.n) == (9, 2, 2, 2, 2, 10)
     elif case == "gast":
         assert ss.GENROU.n == 9 and ss.IEEET1.n == 8 and ss.TGOV1.n == 6 and ss.GAST.n == 4
     elif case == "pss":
@@ -219,4 +253,6 @@ if __name__ == "__main__":
         path = write_dyr(case)
         if case == "static":
             path = write_dyr(case, order=ESST1A_ANDES)
+        if case == "ac":
+            path = write_dyr(case, order=ESAC1A_ANDES)
         run(path, case)

@@ -138,6 +138,8 @@ pub enum Stabilizer {
     Ieeest(Ieeest),
     St2cut(St2cut),
     Stab2a(Stab2a),
+    /// PSS2A, or PSS2B (its `pss2b` flag).
+    Pss2a(Pss2a),
 }
 
 /// A turbine-governor.
@@ -402,6 +404,7 @@ impl Stabilizer {
             Stabilizer::Ieeest(_) => "IEEEST",
             Stabilizer::St2cut(_) => "ST2CUT",
             Stabilizer::Stab2a(_) => "STAB2A",
+            Stabilizer::Pss2a(p) => p.name(),
         }
     }
     /// Its own states and, after them, the filters of inputs 2 and 6.
@@ -414,6 +417,7 @@ impl Stabilizer {
             Stabilizer::Ieeest(_) => Ieeest::STATES,
             Stabilizer::St2cut(_) => St2cut::STATES,
             Stabilizer::Stab2a(_) => Stab2a::STATES,
+            Stabilizer::Pss2a(p) => p.n_states(),
         }
     }
     /// Its input codes (IEEEST's one, ST2CUT's two).
@@ -422,6 +426,13 @@ impl Stabilizer {
             Stabilizer::Ieeest(p) => std::slice::from_ref(&p.mode),
             Stabilizer::St2cut(p) => &p.modes,
             Stabilizer::Stab2a(_) => &[Stab2a::MODE],
+            Stabilizer::Pss2a(p) => {
+                if p.modes[1] == 0 {
+                    &p.modes[..1]
+                } else {
+                    &p.modes
+                }
+            }
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
@@ -429,6 +440,7 @@ impl Stabilizer {
             Stabilizer::Ieeest(p) => p.validate(),
             Stabilizer::St2cut(p) => p.validate(),
             Stabilizer::Stab2a(p) => p.validate(),
+            Stabilizer::Pss2a(p) => p.validate(),
         }
     }
 }

@@ -1336,6 +1336,17 @@ fn control_outputs(
                 None => p.eval(xs, [s0, s1], vt, None),
             }
         }
+        Some((Stabilizer::Pss2a(p), at)) => {
+            let n = p.n_states();
+            let mut filter_at = at + n;
+            let s0 = input(p.modes[0], &mut filter_at, dx.as_deref_mut());
+            let s1 = if p.modes[1] == 0 { 0.0 } else { input(p.modes[1], &mut filter_at, dx.as_deref_mut()) };
+            let xs = &x[*at..*at + n];
+            match dx.as_deref_mut() {
+                Some(d) => p.eval(xs, [s0, s1], Some(&mut d[*at..*at + n])),
+                None => p.eval(xs, [s0, s1], None),
+            }
+        }
         Some((Stabilizer::Stab2a(p), at)) => {
             let sig = stabilizer_input(Stab2a::MODE, dw, alg.pe[g], pm, vt, c.to_system);
             let xs = &x[*at..*at + Stab2a::STATES];
@@ -1436,6 +1447,14 @@ fn init_controls(
                 let u0 = p.modes.map(|mode| stabilizer_input(mode, 0.0, mc.pm_pu, mc.pm_pu, vt0, ctl[g].to_system));
                 let s0 = p.init(u0);
                 vs0[g] = p.eval(&s0, u0, vt0, None);
+                x.extend_from_slice(&s0);
+            }
+            Stabilizer::Pss2a(p) => {
+                let mc = &machines[g];
+                let vt0 = pf.v_pu[gen_bus[g]].norm();
+                let u0 = p.modes.map(|mode| stabilizer_input(mode, 0.0, mc.pm_pu, mc.pm_pu, vt0, ctl[g].to_system));
+                let s0 = p.init(u0);
+                vs0[g] = p.eval(&s0, u0, None);
                 x.extend_from_slice(&s0);
             }
             Stabilizer::Stab2a(p) => {

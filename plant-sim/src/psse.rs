@@ -972,6 +972,8 @@ fn read_dyr(
                 | "IEEEST"
                 | "ST2CUT"
                 | "STAB2A"
+                | "PSS2A"
+                | "PSS2B"
                 | "IEEEVC"
         ) {
             let role = match model.as_str() {
@@ -1019,6 +1021,8 @@ fn read_dyr(
                 "HYGOV" => &["R", "r", "Tr", "Tf", "Tg", "VELM", "GMAX", "GMIN", "TW", "At", "Dturb", "qNL"],
                 "STAB2A" => &crate::controls::Stab2a::FIELDS,
                 "ESST4B" => &crate::controls::Esst4b::FIELDS,
+                "PSS2A" => &crate::controls::Pss2a::RECORD,
+                "PSS2B" => &crate::controls::Pss2a::PSS2B_RECORD,
                 "ESAC1A" => &crate::controls::Esac1a::FIELDS,
                 "EXAC1" => &crate::controls::Esac1a::EXAC1_FIELDS,
                 "IEEEVC" => &crate::controls::Ieeevc::FIELDS,
@@ -1216,6 +1220,42 @@ fn read_dyr(
                     };
                     let ok = e.validate();
                     controls.exciters.push((g, if model == "EXAC1" { Exciter::Exac1(e) } else { Exciter::Esac1a(e) }));
+                    ok
+                }
+                "PSS2A" | "PSS2B" => {
+                    for (code, busr, names) in [(v[0], v[1], ("ICS1", "REMBUS1")), (v[2], v[3], ("ICS2", "REMBUS2"))] {
+                        if busr != 0.0 && busr != bus as f64 {
+                            return Err(rd.err(
+                                r.line,
+                                format!(
+                                    "{model} at bus {bus}: {} = {busr} (a remote bus's signal) is not modelled: use 0",
+                                    names.1
+                                ),
+                            ));
+                        }
+                        if code.fract() != 0.0 || !(0.0..=6.0).contains(&code) {
+                            return Err(rd.err(
+                                r.line,
+                                format!("{model} at bus {bus}: {} = {code} is not an input code (0 to 6)", names.0),
+                            ));
+                        }
+                    }
+                    for (x, name) in [(v[4], "M"), (v[5], "N")] {
+                        if x.fract() != 0.0 || !(0.0..=8.0).contains(&x) {
+                            return Err(rd.err(
+                                r.line,
+                                format!("{model} at bus {bus}: {name} = {x} must be a whole number from 0 to 8"),
+                            ));
+                        }
+                    }
+                    let (modes, m, n) = ([v[0] as u8, v[2] as u8], v[4] as u8, v[5] as u8);
+                    let p = if model == "PSS2B" {
+                        crate::controls::Pss2a::from_pss2b_constants(modes, m, n, &v[6..])
+                    } else {
+                        crate::controls::Pss2a::from_constants(modes, m, n, &v[6..])
+                    };
+                    let ok = p.validate();
+                    controls.stabilizers.push((g, Stabilizer::Pss2a(p)));
                     ok
                 }
                 "IEEEVC" => {

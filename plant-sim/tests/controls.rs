@@ -432,3 +432,66 @@ fn ieeevc_compensates_the_sensed_voltage() {
     let moved = compensated.1.iter().zip(&plain.1).fold(0.0_f64, |a, (c, p)| a.max((c.2 - p.2).abs()));
     assert!(moved > 1e-3, "the compensator changed the bus-8 unit's field voltage by only {moved:.2e} pu");
 }
+
+/// NE-39 with EXAC1 on G2, G3, ESAC1A on G4, G5, ESST4B on G6, G7 (IEEET1
+/// on G8, G9; reference/andes_controls.py ac) starts flat; with a PSS2A on
+/// G2..G9 (IEEE 421.5-2005's sample PSS2A data: speed and electrical
+/// power, M = 5, N = 1, KS1 = 20) it starts flat too, and through Table
+/// II's fault 1 the stabilizers damp the rotor swings: the speed
+/// deviations' energy (from the centre of inertia, 3 s to 10 s) falls as
+/// the gain KS1 rises from 0 (no stabilizer) through 5 to the sample's 20.
+#[test]
+fn ac_exciters_and_pss2a_start_flat_and_damp() {
+    use plant_sim::psse::read_case;
+    let raw = include_str!("data/ne39.raw");
+    let ac = include_str!("data/ne39_ac.dyr");
+    let pss = |ks1: f64| -> String {
+        [31, 32, 33, 34, 35, 36, 37, 38]
+            .iter()
+            .map(|b| {
+                format!(
+                    "{b} 'PSS2A' 1 1 0 3 0 5 1 10.0 10.0 0.0 10.0 0.0 10.0 1.13 1.0 0.3 0.15 {ks1} 0.16 0.02 0.16 0.02 0.2 -0.066 /\n"
+                )
+            })
+            .collect()
+    };
+    let run = |dyr: &str, label: &str, fault: bool| {
+        let (case, warnings) = read_case(raw, "ne39.raw", dyr, label).unwrap();
+        assert!(!warnings.iter().any(|w| w.contains("not modelled")), "{warnings:?}");
+        let controls = Preset::Dyr.controls_checked(&case).unwrap();
+        let names: Vec<&str> = controls.exciters.iter().map(|(_, e)| e.name()).collect();
+        assert_eq!(names, ["EXAC1", "EXAC1", "ESAC1A", "ESAC1A", "ESST4B", "ESST4B", "IEEET1", "IEEET1"]);
+        let n_pss = controls.stabilizers.len();
+        let cfg = PlantConfig { model: MachineModel::Dyr, controls, ..Default::default() };
+        let events = if fault { FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap() } else { vec![] };
+        (n_pss, Plant::new(&case, cfg, events).unwrap())
+    };
+    let sample = format!("{ac}{}", pss(20.0));
+    for (dyr, label) in [(ac, "ne39_ac.dyr"), (sample.as_str(), "ne39_ac + PSS2A")] {
+        let (_, mut plant) = run(dyr, label, false);
+        assert_stays_flat(&mut plant, label);
+    }
+    let energy = |dyr: &str| {
+        let (n_pss, mut plant) = run(dyr, "fault", true);
+        let u = vec![0.0; plant.n_generators()];
+        let mut e = 0.0;
+        for k in 0..10_000 {
+            plant.step(&u).unwrap();
+            if k >= 3000 {
+                let m = plant.measurements();
+                let coi = m.omega_pu.iter().sum::<f64>() / m.omega_pu.len() as f64;
+                e += m.omega_pu.iter().map(|w| (w - coi).powi(2)).sum::<f64>();
+            }
+        }
+        (n_pss, e)
+    };
+    let (bare, low, full) = (energy(ac), energy(&format!("{ac}{}", pss(5.0))), energy(&sample));
+    assert_eq!((bare.0, low.0, full.0), (0, 8, 8));
+    assert!(
+        bare.1 > low.1 && low.1 > full.1,
+        "swing energy without, KS1 = 5, 20: {:.3e}, {:.3e}, {:.3e}",
+        bare.1,
+        low.1,
+        full.1
+    );
+}
