@@ -1,6 +1,7 @@
 //! The co-simulation layer: scenarios and runners that drive the plant,
 //! the channel emulator and the controllers together.
 
+pub mod columns;
 pub mod external;
 pub mod failure;
 pub mod latency;

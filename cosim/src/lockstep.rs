@@ -334,13 +334,22 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
     let switches = context_switches();
     let m = setup.n_generators();
     // The trajectory goes to disk row by row: what was done survives a kill.
-    let mut traj = TrajectoryWriter::create(&ctx.out.join("trajectory.csv"), &setup.names, plant.plant.has_controls())
-        .map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    let bus_ids: Vec<u32> = setup.case.bus.iter().map(|b| b.id).collect();
+    let machines = crate::columns::MachineName::of_case(&setup.case);
+    let mut traj = TrajectoryWriter::create(
+        &ctx.out.join("trajectory.csv"),
+        &machines,
+        plant.plant.has_controls(),
+        setup.columns(),
+        &bus_ids,
+    )
+    .map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
     let mut latency = crate::latency::Recorder::default();
     // Row k (the measurements at k and the inputs applied over [k, k+1))
     // is written after tick k + 1's frame is out, while the controllers
     // compute, not on the plant's critical path.
     let mut row = plant_sim::Measurements::default();
+    let mut row_buses = crate::columns::BusMeter::default();
     let mut row_u = vec![0.0; m];
     let mut row_pending = false;
     let mut rows: u64 = 0;
@@ -375,7 +384,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
                     let sent = Instant::now();
                     tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
                     if row_pending {
-                        traj.row(&row, &row_u).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+                        traj.row(&row, &row_u, &row_buses).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
                         row_pending = false;
                     }
                     let exp = Expect { tick: k, phase: phase::INPUTS, senders: &ctrls };
@@ -402,7 +411,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
                     &mut rt,
                     &mut u,
                     &mut latency,
-                    (&mut traj, &row, &row_u, &mut row_pending),
+                    (&mut traj, (&row, &row_buses), &row_u, &mut row_pending),
                 )?,
             }
             if k % 1000 == 0 {
@@ -410,6 +419,8 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
                 let _ = std::fs::write(ctx.out.join("progress.txt"), format!("{k}\n"));
             }
             copy_measurements(&plant.meas, &mut row);
+            row_buses.v_pu.clone_from(&plant.buses.v_pu);
+            row_buses.f_hz.clone_from(&plant.buses.f_hz);
             if k < setup.n_ticks {
                 plant.step(&u)?;
             }
@@ -420,7 +431,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
         Ok(())
     })();
     if row_pending {
-        traj.row(&row, &row_u).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+        traj.row(&row, &row_u, &row_buses).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
     }
     traj.finish().map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
     let loop_s = loop_started.elapsed().as_secs_f64();
@@ -532,7 +543,12 @@ fn realtime_tick<S: Service>(
     rt: &mut Pacing,
     u: &mut [f64],
     latency: &mut crate::latency::Recorder,
-    (traj, row, row_u, row_pending): (&mut TrajectoryWriter, &plant_sim::Measurements, &[f64], &mut bool),
+    (traj, (row, row_buses), row_u, row_pending): (
+        &mut TrajectoryWriter,
+        (&plant_sim::Measurements, &crate::columns::BusMeter),
+        &[f64],
+        &mut bool,
+    ),
 ) -> Result<(), Failure> {
     use crate::rt::{now_ns, sleep_until_ns};
     let digest = digest64(setup);
@@ -554,7 +570,7 @@ fn realtime_tick<S: Service>(
     };
     tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), recs)?;
     if *row_pending {
-        traj.row(row, row_u).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+        traj.row(row, row_u, row_buses).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
         *row_pending = false;
     }
     let deadline = start_k + rt.tick_ns;

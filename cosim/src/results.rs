@@ -2,48 +2,46 @@
 //! (shortest round-trip decimal form, so reading it back is exact) and
 //! links.csv.
 
+use crate::columns::{BusMeter, Columns, MachineName};
 use crate::runner::{Mode, RunResult};
 use comm_emulator::Counters;
 use std::fmt::Write as _;
 use std::io::Write as _;
 
-/// The columns: t_s, then delta, omega, Pe, u of every generator, then Efd
-/// and Pm when the plant has controls.
-fn trajectory_header(names: &[String], with_controls: bool) -> String {
-    let mut header = String::from("t_s");
-    let extra: &[&str] = if with_controls { &["efd_pu", "pm_pu"] } else { &[] };
-    for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"].iter().chain(extra) {
-        for n in names {
-            let _ = write!(header, ",{prefix}_{n}");
-        }
-    }
-    header
-}
-
 /// trajectory.csv written row by row as a run goes (the plant's process:
 /// what it has done is on disk, at most `FLUSH_EVERY` rows behind, if it is
-/// killed; its memory does not grow with the run).
+/// killed; its memory does not grow with the run). It is written in the
+/// canonical form ([`crate::columns`]): the orchestrator writes the final one.
 pub struct TrajectoryWriter {
     w: std::io::BufWriter<std::fs::File>,
     line: String,
     rows: u64,
     with_controls: bool,
+    columns: Columns,
 }
 
 impl TrajectoryWriter {
     /// Rows between flushes to the file.
     pub const FLUSH_EVERY: u64 = 100;
 
-    pub fn create(path: &std::path::Path, names: &[String], with_controls: bool) -> std::io::Result<TrajectoryWriter> {
+    pub fn create(
+        path: &std::path::Path,
+        machines: &[MachineName],
+        with_controls: bool,
+        columns: Columns,
+        bus_ids: &[u32],
+    ) -> std::io::Result<TrajectoryWriter> {
+        let columns = columns.canonical();
         let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-        writeln!(w, "{}", trajectory_header(names, with_controls))?;
+        writeln!(w, "{}", columns.header(machines, with_controls, bus_ids))?;
         w.flush()?;
-        Ok(TrajectoryWriter { w, line: String::with_capacity(64 * 6 * names.len()), rows: 0, with_controls })
+        let line = String::with_capacity(64 * 6 * machines.len() + 48 * columns.bus_values(bus_ids.len()));
+        Ok(TrajectoryWriter { w, line, rows: 0, with_controls, columns })
     }
 
-    /// One row: the measurements at t and the inputs applied from t on
-    /// (the same text as [`write_trajectory`]).
-    pub fn row(&mut self, m: &plant_sim::Measurements, u: &[f64]) -> std::io::Result<()> {
+    /// One row: the measurements at t, the inputs applied from t on, and
+    /// the buses at t (the same text as [`write_trajectory`]).
+    pub fn row(&mut self, m: &plant_sim::Measurements, u: &[f64], buses: &BusMeter) -> std::io::Result<()> {
         self.line.clear();
         let _ = write!(self.line, "{}", m.t_s);
         for v in m.delta_rad.iter().chain(&m.omega_pu).chain(&m.pe_pu).chain(u) {
@@ -52,6 +50,16 @@ impl TrajectoryWriter {
         if self.with_controls {
             for v in m.efd_pu.iter().chain(&m.pm_pu) {
                 let _ = write!(self.line, ",{v}");
+            }
+        }
+        if self.columns.voltage {
+            for v in &buses.v_pu {
+                let _ = write!(self.line, ",{v}");
+            }
+        }
+        if self.columns.frequency {
+            for f in &buses.f_hz {
+                let _ = write!(self.line, ",{f}");
             }
         }
         self.line.push('\n');
@@ -80,34 +88,47 @@ pub fn write_trajectory_with(
     every: u64,
     precision: Option<u32>,
 ) -> std::io::Result<()> {
-    writeln!(w, "{}", trajectory_header(&r.gen_names, r.with_controls()))?;
+    let c = r.columns;
+    writeln!(w, "{}", c.header(&r.machines, r.with_controls(), &r.bus_ids))?;
     let mut line = String::new();
     let n = r.t_s.len();
+    let f0 = r.frequency_hz;
+    let put = |line: &mut String, x: f64| match precision {
+        None => {
+            let _ = write!(line, ",{x}");
+        }
+        Some(p) => {
+            line.push(',');
+            write_significant(line, x, p);
+        }
+    };
     for k in 0..n {
         if !(k as u64).is_multiple_of(every.max(1)) && k + 1 != n {
             continue;
         }
         line.clear();
         let _ = write!(line, "{}", r.t_s[k]);
-        for col in [&r.delta_rad, &r.omega_pu, &r.pe_pu, &r.u_pu, &r.efd_pu, &r.pm_pu] {
+        for g in &r.delta_rad {
+            put(&mut line, g[k]);
+        }
+        for g in &r.omega_pu {
+            put(&mut line, c.speed(g[k], f0));
+        }
+        for col in [&r.pe_pu, &r.u_pu, &r.efd_pu, &r.pm_pu, &r.bus_v_pu] {
             for g in col {
-                match precision {
-                    None => {
-                        let _ = write!(line, ",{}", g[k]);
-                    }
-                    Some(p) => {
-                        line.push(',');
-                        write_significant(&mut line, g[k], p);
-                    }
-                }
+                put(&mut line, g[k]);
             }
+        }
+        for b in &r.bus_f_hz {
+            put(&mut line, c.bus_frequency(b[k], f0));
         }
         writeln!(w, "{line}")?;
     }
     Ok(())
 }
 
-/// Fill `r`'s time series from a trajectory.csv written by [`write_trajectory`].
+/// Fill `r`'s time series from a trajectory.csv in the canonical form a
+/// participant writes ([`TrajectoryWriter`]).
 pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
     let m = r.gen_names.len();
     // A process killed while writing leaves a last line without its end:
@@ -121,7 +142,8 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
             .split(',')
             .map(|x| x.parse::<f64>().map_err(|_| format!("trajectory.csv:{}: '{x}' is not a number", i + 1)))
             .collect::<Result<_, _>>()?;
-        let cols = if r.with_controls() { 1 + 6 * m } else { 1 + 4 * m };
+        let machine_cols = if r.with_controls() { 1 + 6 * m } else { 1 + 4 * m };
+        let cols = machine_cols + r.bus_v_pu.len() + r.bus_f_hz.len();
         if v.len() != cols {
             return Err(format!("trajectory.csv:{}: {} columns, {cols} expected", i + 1, v.len()));
         }
@@ -137,6 +159,11 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
                 r.efd_pu[g].push(v[1 + 4 * m + g]);
                 r.pm_pu[g].push(v[1 + 5 * m + g]);
             }
+        }
+        let mut at = machine_cols;
+        for series in r.bus_v_pu.iter_mut().chain(r.bus_f_hz.iter_mut()) {
+            series.push(v[at]);
+            at += 1;
         }
     }
     Ok(())

@@ -83,6 +83,21 @@ pub struct RunArgs {
     /// Significant digits in trajectory.csv (default: exact shortest text).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=17))]
     pub precision: Option<u32>,
+    /// Extra trajectory.csv columns: voltage (every bus's |V|, pu:
+    /// `v_pu_B<bus>`) and/or frequency (every bus's frequency from the rate
+    /// of change of its voltage angle: `f_hz_B<bus>`); the scenario's
+    /// `[output] columns`.
+    #[arg(long, value_delimiter = ',', value_parser = ["voltage", "frequency"])]
+    pub columns: Vec<String>,
+    /// Every frequency column in pu or hz: machine speeds as `omega_pu_G1`
+    /// or `f_hz_G1`, bus frequencies as `f_pu_B30` or `f_hz_B30` (default:
+    /// speeds in pu, bus frequencies in Hz); `[output] frequency_unit`.
+    #[arg(long, value_parser = ["pu", "hz"])]
+    pub frequency_unit: Option<String>,
+    /// Name the machines' columns by generator (G1..Gn, the default) or by
+    /// bus number and machine id (`B30_1`); `[output] column_names`.
+    #[arg(long, value_parser = ["generator", "bus"])]
+    pub column_names: Option<String>,
     /// Print the built-in default scenario as TOML and exit.
     #[arg(long)]
     pub print_default: bool,
@@ -126,6 +141,16 @@ pub fn resolve_scenario(args: &RunArgs) -> Result<Scenario, String> {
     for e in &args.events {
         s.events.push(cosim::scenario::StudyEvent::from_spec(e)?);
     }
+    if !args.columns.is_empty() {
+        s.output.columns = args.columns.clone();
+    }
+    if let Some(u) = &args.frequency_unit {
+        s.output.frequency_unit = u.clone();
+    }
+    if let Some(n) = &args.column_names {
+        s.output.column_names = n.clone();
+    }
+    s.validate()?;
     Ok(s)
 }
 

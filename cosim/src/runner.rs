@@ -26,6 +26,15 @@ pub use controllers::agent::{AreaController, AreaSetup, Law, Mode, Msg, Outgoing
 /// One run's records.
 pub struct RunResult {
     pub gen_names: Vec<String>,
+    /// The machines' names, buses and ids (trajectory.csv can name columns by either).
+    pub machines: Vec<crate::columns::MachineName>,
+    /// trajectory.csv's extras, units and names (the scenario's `[output]`).
+    pub columns: crate::columns::Columns,
+    /// Every bus's number, and per bus its |V| (pu) and frequency (Hz) at
+    /// each row, when `columns` asks for them (else empty).
+    pub bus_ids: Vec<u32>,
+    pub bus_v_pu: Vec<Vec<f64>>,
+    pub bus_f_hz: Vec<Vec<f64>>,
     pub t_s: Vec<f64>,
     pub delta_rad: Vec<Vec<f64>>,
     pub omega_pu: Vec<Vec<f64>>,
@@ -484,6 +493,11 @@ impl Setup {
         })
     }
 
+    /// trajectory.csv's columns (the scenario's `[output]`, validated with it).
+    pub fn columns(&self) -> crate::columns::Columns {
+        self.scenario.output.columns().unwrap_or_default()
+    }
+
     pub fn n_generators(&self) -> usize {
         self.names.len()
     }
@@ -579,13 +593,24 @@ pub struct PlantSide {
     pub plant: Plant,
     applied: Vec<EventKind>,
     pub meas: Measurements,
+    /// The buses' |V| and frequency at the tick measured, when the
+    /// scenario's `[output]` asks for them.
+    pub buses: crate::columns::BusMeter,
+    measure_buses: bool,
 }
 
 impl PlantSide {
     pub fn new(setup: &Setup) -> Result<PlantSide, String> {
         let plant =
             Plant::new(&setup.case, setup.plant_config.clone(), setup.events.clone()).map_err(|e| e.to_string())?;
-        Ok(PlantSide { plant, applied: Vec::new(), meas: Measurements::default() })
+        let c = setup.columns();
+        Ok(PlantSide {
+            plant,
+            applied: Vec::new(),
+            meas: Measurements::default(),
+            buses: Default::default(),
+            measure_buses: c.voltage || c.frequency,
+        })
     }
 
     /// Steps 1-2 at tick k: the status of the events applied at k, then
@@ -598,6 +623,9 @@ impl PlantSide {
             }
         }
         self.plant.measure_into(&mut self.meas);
+        if self.measure_buses {
+            self.buses.observe(&self.plant, setup.case.frequency_hz, setup.tick_s);
+        }
         if k.is_multiple_of(setup.scenario.control.sensor_period_ticks) {
             for g in 0..setup.n_generators() {
                 let sample = Sample {
@@ -838,6 +866,7 @@ fn run_sides(
         }
         res.latency.record("loop_latency", "ns", loop_started.elapsed().as_nanos() as u64);
         res.record(&plant.meas);
+        res.record_buses(&plant.buses);
         if k < setup.n_ticks
             && let Some(why) = plant.step_or_diverge(&u)?
         {
@@ -864,8 +893,15 @@ impl RunResult {
     /// An empty record for `setup`'s run.
     pub fn new(setup: &Setup, plant: &Plant) -> RunResult {
         let m = setup.n_generators();
+        let columns = setup.columns();
+        let n_bus = setup.case.bus.len();
         RunResult {
             gen_names: setup.names.clone(),
+            machines: crate::columns::MachineName::of_case(&setup.case),
+            columns,
+            bus_ids: setup.case.bus.iter().map(|b| b.id).collect(),
+            bus_v_pu: if columns.voltage { vec![Vec::new(); n_bus] } else { Vec::new() },
+            bus_f_hz: if columns.frequency { vec![Vec::new(); n_bus] } else { Vec::new() },
             t_s: Vec::with_capacity(setup.n_ticks as usize + 1),
             delta_rad: vec![Vec::new(); m],
             omega_pu: vec![Vec::new(); m],
@@ -974,6 +1010,16 @@ impl RunResult {
         }
         for (g, v) in self.pm_pu.iter_mut().enumerate() {
             v.push(meas.pm_pu[g]);
+        }
+    }
+
+    /// One row's bus values (nothing unless `columns` asks for them).
+    pub fn record_buses(&mut self, buses: &crate::columns::BusMeter) {
+        for (b, v) in self.bus_v_pu.iter_mut().enumerate() {
+            v.push(buses.v_pu[b]);
+        }
+        for (b, f) in self.bus_f_hz.iter_mut().enumerate() {
+            f.push(buses.f_hz[b]);
         }
     }
 

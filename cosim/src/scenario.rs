@@ -39,6 +39,38 @@ pub struct Scenario {
     /// Study events beside the fault (`[[event]]`, any number; docs/models.md).
     #[serde(rename = "event", skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<StudyEvent>,
+    /// trajectory.csv's extra columns, units and names (`[output]`).
+    #[serde(skip_serializing_if = "Output::is_default")]
+    pub output: Output,
+}
+
+/// `[output]`: what trajectory.csv holds beyond the machines' own columns.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Output {
+    /// Extra columns: "voltage" (every bus's |V|, pu: `v_pu_B<bus>`) and/or
+    /// "frequency" (every bus's frequency from the rate of change of its
+    /// voltage angle: `f_hz_B<bus>`, or `f_pu_B<bus>` in pu).
+    pub columns: Vec<String>,
+    /// "" (machine speeds in pu, bus frequencies in Hz, as by default),
+    /// "pu" or "hz": every frequency column in that unit (machine speeds
+    /// `omega_pu_<G>` or `f_hz_<G>` = omega x the nominal frequency).
+    pub frequency_unit: String,
+    /// "generator" (G1..Gn, the default) or "bus" (`B<bus>_<id>`: the
+    /// machine's bus number and machine id, as the case files name it).
+    pub column_names: String,
+}
+
+impl Output {
+    pub fn is_default(&self) -> bool {
+        *self == Output::default()
+    }
+
+    /// The columns these keys ask for (errors name the key and value).
+    pub fn columns(&self) -> Result<crate::columns::Columns, String> {
+        crate::columns::Columns::parse(&self.columns, &self.frequency_unit, &self.column_names)
+            .map_err(|e| format!("output.{e}"))
+    }
 }
 
 /// One `[[event]]`: `at_s` and `kind` (fault, clear, trip, close,
@@ -268,6 +300,7 @@ impl Default for Scenario {
             dos: vec![],
             stability: Stability::default(),
             events: vec![],
+            output: Output::default(),
         }
     }
 }
@@ -504,6 +537,7 @@ impl Scenario {
         pos("stability.omega_band_pu", self.stability.omega_band_pu)?;
         pos("stability.max_angle_difference_rad", self.stability.max_angle_difference_rad)?;
         nonneg("stability.settle_margin_s", self.stability.settle_margin_s)?;
+        self.output.columns()?;
         Ok(())
     }
 
@@ -537,6 +571,7 @@ impl Scenario {
             ", settle_margin_s: 2.0",
             ", ess_energy_s: inf",
             ", ess_initial_soc: 0.5",
+            ", output: Output { columns: [], frequency_unit: \"\", column_names: \"\" }",
         ] {
             text = text.replacen(default, "", 1);
         }

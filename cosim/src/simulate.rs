@@ -102,6 +102,15 @@ pub struct SimulateArgs {
     /// of change of its voltage angle, Hz: `f_hz_B<bus>`).
     #[arg(long, value_delimiter = ',', value_parser = ["voltage", "frequency"])]
     pub columns: Vec<String>,
+    /// Every frequency column in pu or hz: machine speeds as `omega_pu_G1`
+    /// or `f_hz_G1`, bus frequencies as `f_pu_B30` or `f_hz_B30` (default:
+    /// speeds in pu, bus frequencies in Hz).
+    #[arg(long, value_parser = ["pu", "hz"])]
+    pub frequency_unit: Option<String>,
+    /// Name the machines' columns by generator (G1..Gn, the default) or by
+    /// bus number and machine id (`B30_1`).
+    #[arg(long, value_parser = ["generator", "bus"])]
+    pub column_names: Option<String>,
     /// Write every Nth tick to trajectory.csv (the last tick always).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub record_every: u64,
@@ -288,39 +297,30 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         cosim::note!("note: bus {b} is held at its generators' reactive limit {w} = {q:.1} Mvar (solved as PQ)");
     }
 
+    // trajectory.csv's columns: the scenario's [output], then the options.
+    let mut output = scenario.as_ref().map(|sc| sc.output.clone()).unwrap_or_default();
+    if !args.columns.is_empty() {
+        output.columns = args.columns.clone();
+    }
+    if let Some(u) = &args.frequency_unit {
+        output.frequency_unit = u.clone();
+    }
+    if let Some(n) = &args.column_names {
+        output.column_names = n.clone();
+    }
+    let columns = output.columns()?;
     // Everything is valid: now results may be written.
     let dir = ResultsDir::create(&args.out, args.force)?;
     let m_gen = plant.n_generators();
     let names: Vec<&str> = case.generator.iter().map(|g| g.name.as_str()).collect();
     let mut csv = dir.file("trajectory.csv")?;
-    let mut header = String::from("t_s");
-    for prefix in ["delta_rad", "omega_pu", "pe_pu", "u_pu"] {
-        for n in &names {
-            header.push_str(&format!(",{prefix}_{n}"));
-        }
-    }
-    let want_v = args.columns.iter().any(|c| c == "voltage");
-    let want_f = args.columns.iter().any(|c| c == "frequency");
     let want_c = plant.has_controls();
-    for (on, prefix) in [(want_c, "efd_pu_"), (want_c, "pm_pu_")] {
-        if on {
-            for n in &names {
-                header.push_str(&format!(",{prefix}{n}"));
-            }
-        }
-    }
-    for (on, prefix) in [(want_v, "v_pu_B"), (want_f, "f_hz_B")] {
-        if on {
-            for b in &case.bus {
-                header.push_str(&format!(",{prefix}{}", b.id));
-            }
-        }
-    }
+    let bus_ids: Vec<u32> = case.bus.iter().map(|b| b.id).collect();
+    let header = columns.header(&cosim::columns::MachineName::of_case(&case), want_c, &bus_ids);
+    let (want_v, want_f) = (columns.voltage, columns.frequency);
     writeln!(csv, "{header}").map_err(|e| e.to_string())?;
-    // Bus voltages: reused buffers; angles of the previous tick for the frequency.
-    let (mut v_bus, mut v_work) = (Vec::new(), Vec::new());
-    let mut prev_angle: Vec<f64> = Vec::new();
-    let mut f_bus: Vec<f64> = vec![case.frequency_hz; case.bus.len()];
+    // Bus voltages and frequencies: the runners' one definition.
+    let mut buses = cosim::columns::BusMeter::default();
     let plot_every = (n_ticks / 2000).max(1);
     let mut t_plot = Vec::new();
     let mut w_plot: Vec<Vec<f64>> = vec![Vec::new(); m_gen];
@@ -351,19 +351,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         plant.measure_into(&mut meas);
         verdict.observe(meas.t_s, &meas.omega_pu, &meas.delta_rad, &h_s, plant.generators_in_service());
         if want_v || want_f {
-            plant.bus_voltages_into(&mut v_bus, &mut v_work);
-            if want_f {
-                // f = f0 + (d theta / dt) / 2 pi, the angle step unwrapped to (-pi, pi].
-                if prev_angle.len() == v_bus.len() {
-                    for (i, v) in v_bus.iter().enumerate() {
-                        let mut d = v.arg() - prev_angle[i];
-                        d -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
-                        f_bus[i] = case.frequency_hz + d / (std::f64::consts::TAU * tick_s);
-                    }
-                }
-                prev_angle.clear();
-                prev_angle.extend(v_bus.iter().map(|v| v.arg()));
-            }
+            buses.observe(&plant, case.frequency_hz, tick_s);
         }
         let stepping = k < n_ticks;
         if stepping {
@@ -374,7 +362,10 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
             use std::fmt::Write as _;
             line.clear();
             let _ = write!(line, "{:.6}", meas.t_s);
-            for v in meas.delta_rad.iter().chain(&meas.omega_pu).chain(&meas.pe_pu).chain(plant.u_applied_pu()) {
+            let f0 = case.frequency_hz;
+            let speeds = meas.omega_pu.iter().map(|w| columns.speed(*w, f0));
+            let machine = meas.delta_rad.iter().copied().chain(speeds).chain(meas.pe_pu.iter().copied());
+            for v in machine.chain(plant.u_applied_pu().iter().copied()) {
                 match args.precision {
                     // Shortest representation that reads back to the same f64.
                     None => {
@@ -382,13 +373,14 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
                     }
                     Some(p) => {
                         line.push(',');
-                        cosim::results::write_significant(&mut line, *v, p);
+                        cosim::results::write_significant(&mut line, v, p);
                     }
                 }
             }
             let extra_c = want_c.then_some(&meas).into_iter().flat_map(|m| m.efd_pu.iter().chain(&m.pm_pu).copied());
-            let extra_v = want_v.then_some(&v_bus).into_iter().flat_map(|v| v.iter().map(|x| x.norm()));
-            let extra_f = want_f.then_some(&f_bus).into_iter().flat_map(|f| f.iter().copied());
+            let extra_v = want_v.then_some(&buses.v_pu).into_iter().flat_map(|v| v.iter().copied());
+            let extra_f =
+                want_f.then_some(&buses.f_hz).into_iter().flat_map(|f| f.iter().map(|x| columns.bus_frequency(*x, f0)));
             for x in extra_c.chain(extra_v).chain(extra_f) {
                 match args.precision {
                     None => {

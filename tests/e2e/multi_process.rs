@@ -952,3 +952,67 @@ fn a_rust_participant_of_ones_own_joins_a_run() {
         assert!(String::from_utf8_lossy(&o.stderr).contains(says), "{}", String::from_utf8_lossy(&o.stderr));
     }
 }
+
+/// Bus voltage and frequency columns in `run`, in one process and across
+/// processes byte for byte, named and in the units asked: `--columns
+/// voltage,frequency --frequency-unit hz --column-names bus` (or the
+/// scenario's `[output]`) gives `f_hz_B39_1` = omega x 60, `v_pu_B<bus>`
+/// and `f_hz_B<bus>` (60 Hz at tick 0); the bus voltages equal `simulate`'s
+/// for the same plant; a bad `[output]` value is refused by key.
+#[test]
+fn run_writes_bus_voltage_and_frequency_columns_in_the_units_asked() {
+    let dir = scratch("mp-columns");
+    let opts = ["--columns", "voltage,frequency", "--frequency-unit", "hz", "--column-names", "bus"];
+    let base = ["run", "--t-end", "1", "--set", "control.kind=none"];
+    let (a, b) = (dir.join("in"), dir.join("mp"));
+    run_ok(cosim().args(base).arg("--in-process").args(opts).arg("--out").arg(&a));
+    run_ok(cosim().args(base).args(opts).arg("--out").arg(&b));
+    same_files(&a, &b);
+    let text = std::fs::read_to_string(a.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no {name} in {header:?}"));
+    // NE-39's G1 is the unit at bus 39, machine id 1.
+    let (f_g1, v30, f30) = (col("f_hz_B39_1"), col("v_pu_B30"), col("f_hz_B30"));
+    assert!(!header.iter().any(|h| h.starts_with("omega_pu")), "{header:?}");
+    assert_eq!(header.iter().filter(|h| h.starts_with("v_pu_B")).count(), 39);
+    let rows: Vec<Vec<f64>> =
+        text.lines().skip(1).map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    assert_eq!(rows[0][f30], 60.0, "a bus's frequency at tick 0 is nominal");
+    // The fault at 0.5 s moves bus 30's frequency away from 60 Hz.
+    assert!(rows.iter().any(|r| (r[f30] - 60.0).abs() > 0.05));
+    // The same run in pu: f_hz_B39_1 is its speed times 60.
+    let pu = dir.join("pu");
+    run_ok(cosim().args(base).arg("--in-process").args(["--columns", "voltage"]).arg("--out").arg(&pu));
+    let text_pu = std::fs::read_to_string(pu.join("trajectory.csv")).unwrap();
+    let h_pu: Vec<&str> = text_pu.lines().next().unwrap().split(',').collect();
+    let w_g1 = h_pu.iter().position(|h| *h == "omega_pu_G1").unwrap();
+    let v30_pu = h_pu.iter().position(|h| *h == "v_pu_B30").unwrap();
+    for (r, l) in rows.iter().zip(text_pu.lines().skip(1)) {
+        let q: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(r[f_g1], q[w_g1] * 60.0);
+        assert_eq!(r[v30], q[v30_pu]);
+    }
+    // simulate's bus voltages for the same plant, the same numbers.
+    let sim = dir.join("sim");
+    run_ok(cosim().args(["simulate", "--t-end", "1", "--columns", "voltage", "--out"]).arg(&sim));
+    let text_sim = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
+    let h_sim: Vec<&str> = text_sim.lines().next().unwrap().split(',').collect();
+    let v30_sim = h_sim.iter().position(|h| *h == "v_pu_B30").unwrap();
+    for (r, l) in rows.iter().zip(text_sim.lines().skip(1)) {
+        let q: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(r[v30], q[v30_sim]);
+    }
+    // The scenario's [output] gives the same file; a bad value names its key.
+    let sc = write_scenario(
+        &dir,
+        "out",
+        "t_end_s = 1.0\n[control]\nkind = \"none\"\n[output]\ncolumns = [\"voltage\", \"frequency\"]\nfrequency_unit = \"hz\"\ncolumn_names = \"bus\"\n",
+    );
+    let c = dir.join("scenario");
+    run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&c));
+    assert_eq!(std::fs::read_to_string(c.join("trajectory.csv")).unwrap(), text);
+    let bad = write_scenario(&dir, "bad", "[output]\nfrequency_unit = \"rad/s\"\n");
+    let err = run_err(cosim().arg("run").arg("--in-process").arg(&bad).arg("--out").arg(dir.join("bad")));
+    assert!(err.contains("output.frequency_unit = 'rad/s'"), "{err}");
+    assert!(!dir.join("bad").exists());
+}
