@@ -17,6 +17,20 @@ pub use exciter::*;
 pub use governor::*;
 pub use stabilizer::*;
 
+/// The models whose DYR constants are declared in one table each
+/// ([`params::Param`]): the reader's field order, the validation messages
+/// and docs/psse.md's tables come from these (a test keeps the page equal).
+pub fn declared_models() -> Vec<(&'static str, &'static [params::Param])> {
+    vec![
+        ("ESAC1A", &Esac1a::PARAMS),
+        ("EXAC1", &Esac1a::EXAC1_PARAMS),
+        ("ESST4B", &Esst4b::PARAMS),
+        ("PSS2A", &Pss2a::PARAMS),
+        ("PSS2B", &Pss2a::PSS2B_PARAMS),
+        ("IEEEVC", &Ieeevc::PARAMS),
+    ]
+}
+
 /// Which generator (index into `case.generator`) a control belongs to.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Controls {

@@ -495,3 +495,23 @@ fn ac_exciters_and_pss2a_start_flat_and_damp() {
         full.1
     );
 }
+
+/// docs/psse.md holds each declared model's constants table as the
+/// declaration writes it (between `<!-- params:MODEL -->` and
+/// `<!-- /params -->`): the page cannot drift from the reader.
+#[test]
+fn docs_tables_are_the_declarations() {
+    let page = include_str!("../../docs/psse.md");
+    for (model, params) in plant_sim::controls::declared_models() {
+        let open = format!("<!-- params:{model} -->\n");
+        let at = page.find(&open).unwrap_or_else(|| panic!("docs/psse.md has no table for {model}"));
+        let rest = &page[at + open.len()..];
+        let end = rest.find("<!-- /params -->").unwrap_or_else(|| panic!("{model}'s table is not closed"));
+        let want = plant_sim::controls::params::table(params);
+        assert_eq!(
+            &rest[..end],
+            want,
+            "docs/psse.md's {model} table differs from its declaration; it should read:\n{want}"
+        );
+    }
+}
