@@ -24,6 +24,8 @@ pub struct ComtradeArgs {
 
 /// Analog channels: name, unit, samples.
 type Channel = (String, &'static str, Vec<f64>);
+/// Status (digital) channels: name, one 0/1 per sample.
+type Status = (String, Vec<u8>);
 
 /// The .cfg and .dat texts. Each channel is stored as integers x in
 /// [-99999, 99999] with value = a x + b (C37.111-1999 ASCII).
@@ -47,7 +49,7 @@ pub fn comtrade_text(
     station: &str,
     freq_hz: f64,
     t_s: &[f64],
-    channels: &[Channel],
+    (channels, status): (&[Channel], &[Status]),
     stamps: &Stamps,
 ) -> (String, String) {
     let n = t_s.len();
@@ -68,9 +70,13 @@ pub fn comtrade_text(
         .collect();
     let mut cfg = String::new();
     let _ = writeln!(cfg, "{station},cosim,1999");
-    let _ = writeln!(cfg, "{},{}A,0D", channels.len(), channels.len());
+    let _ = writeln!(cfg, "{},{}A,{}D", channels.len() + status.len(), channels.len(), status.len());
     for (i, ((name, unit, _), (a, b))) in channels.iter().zip(&scale).enumerate() {
         let _ = writeln!(cfg, "{},{name},,,{unit},{a:e},{b:e},0,-99999,99999,1,1,P", i + 1);
+    }
+    // Status channels (C37.111-1999: Dn,ch_id,ph,ccbm,y; normal state 0).
+    for (i, (name, _)) in status.iter().enumerate() {
+        let _ = writeln!(cfg, "{},{name},,,0", i + 1);
     }
     let _ = writeln!(cfg, "{freq_hz}");
     let dt = if n > 1 { t_s[1] - t_s[0] } else { 1.0 };
@@ -86,6 +92,9 @@ pub fn comtrade_text(
         for ((_, _, v), (a, b)) in channels.iter().zip(&scale) {
             let x = if v[k].is_finite() { ((v[k] - b) / a).round().clamp(-99_999.0, 99_999.0) as i64 } else { 99_999 };
             let _ = write!(dat, ",{x}");
+        }
+        for (_, v) in status {
+            let _ = write!(dat, ",{}", v[k]);
         }
         dat.push('\n');
     }
@@ -149,7 +158,9 @@ pub fn run(args: ComtradeArgs) -> Result<(), String> {
     let unit = |name: &str| -> &'static str {
         if name.starts_with("delta_rad") {
             "rad"
-        } else if name.starts_with("omega_pu") || name.starts_with("pe_pu") || name.starts_with("u_pu") {
+        } else if name.starts_with("f_hz_") {
+            "Hz"
+        } else if name.contains("_pu_") {
             "pu"
         } else {
             ""
@@ -157,16 +168,31 @@ pub fn run(args: ComtradeArgs) -> Result<(), String> {
     };
     let t = cols.remove(0);
     let channels: Vec<Channel> = header[1..].iter().zip(cols).map(|(n, v)| (n.to_string(), unit(n), v)).collect();
+    // One status channel per event of the run (summary.json's list): 0
+    // before it, 1 from the sample at its time on.
+    let events = summary
+        .as_ref()
+        .and_then(|v| v["events"].as_array().or_else(|| v["settings"]["events"].as_array()).cloned())
+        .unwrap_or_default();
+    let status: Vec<Status> = events
+        .iter()
+        .filter_map(|e| Some((e["event"].as_str()?.to_string(), e["t_s"].as_f64()?)))
+        .map(|(what, at_s)| {
+            let name = what.replace(',', ";");
+            (name, t.iter().map(|&ts| u8::from(ts >= at_s - 1e-9)).collect())
+        })
+        .collect();
     let name = args.dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
-    let (cfg, dat) = comtrade_text(&name, freq_hz, &t, &channels, &stamps);
+    let (cfg, dat) = comtrade_text(&name, freq_hz, &t, (&channels, &status), &stamps);
     let out = args.out.clone().unwrap_or_else(|| args.dir.with_file_name(format!("{name}-comtrade")));
     let dir = ResultsDir::create(&out, args.force)?;
     dir.write(&format!("{name}.cfg"), &cfg)?;
     dir.write(&format!("{name}.dat"), &dat)?;
     let out = dir.commit()?;
     cosim::say!(
-        "{} channels x {} samples as COMTRADE (C37.111-1999, ASCII) in {}",
+        "{} analog and {} status channels x {} samples as COMTRADE (C37.111-1999, ASCII) in {}",
         channels.len(),
+        status.len(),
         t.len(),
         out.display()
     );
@@ -186,7 +212,8 @@ mod tests {
         let v = vec![1.0, 1.0123, 0.9876];
         let stamps =
             super::Stamps { first_sample: super::comtrade_time(0, 0.0), trigger: super::comtrade_time(0, 0.5) };
-        let (cfg, dat) = super::comtrade_text("s", 60.0, &t, &[("omega_pu_G1".into(), "pu", v.clone())], &stamps);
+        let (cfg, dat) =
+            super::comtrade_text("s", 60.0, &t, (&[("omega_pu_G1".into(), "pu", v.clone())], &[]), &stamps);
         assert!(cfg.contains("01/01/1970,00:00:00.000000\n01/01/1970,00:00:00.500000\n"), "{cfg}");
         let ch: Vec<&str> = cfg.lines().nth(2).unwrap().split(',').collect();
         let (a, b): (f64, f64) = (ch[5].parse().unwrap(), ch[6].parse().unwrap());

@@ -992,17 +992,11 @@ fn read_dyr(
                 );
             }
             let names: &[&str] = match model.as_str() {
-                "IEEET1" => &[
-                    "TR", "KA", "TA", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF", "SWITCH", "E1", "SE(E1)", "E2",
-                    "SE(E2)",
-                ],
-                "ESDC1A" | "ESDC2A" | "EXDC2" | "IEEEX1" => &[
-                    "TR", "KA", "TA", "TB", "TC", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF1", "SWITCH", "E1", "SE(E1)",
-                    "E2", "SE(E2)",
-                ],
+                "IEEET1" => &crate::controls::Ieeet1::FIELDS,
+                "ESDC1A" | "ESDC2A" | "EXDC2" | "IEEEX1" => &crate::controls::Esdc1a::FIELDS,
                 "IEEET2" => &crate::controls::Ieeet2::FIELDS,
-                "SEXS" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX"],
-                "SCRX" => &["TA/TB", "TB", "K", "TE", "EMIN", "EMAX", "CSWITCH", "rc/rfd"],
+                "SEXS" => &crate::controls::Sexs::FIELDS,
+                "SCRX" => &crate::controls::Scrx::FIELDS,
                 "EXST1" => &["TR", "VIMAX", "VIMIN", "TC", "TB", "KA", "TA", "VRMAX", "VRMIN", "KC", "KF", "TF"],
                 "ESST1A" => &[
                     "UEL", "VOS", "TR", "VIMAX", "VIMIN", "TC", "TB", "TC1", "TB1", "KA", "TA", "VAMAX", "VAMIN",
@@ -1012,13 +1006,13 @@ fn read_dyr(
                     "TR", "VIMAX", "VIMIN", "KM", "TC", "TB", "KA", "TA", "VRMAX", "VRMIN", "KG", "KP", "KI", "VBMAX",
                     "KC", "XL", "VGMAX", "THETAP", "TM", "VMMAX", "VMMIN",
                 ],
-                "TGOV1" => &["R", "T1", "VMAX", "VMIN", "T2", "T3", "Dt"],
-                "GAST" => &["R", "T1", "T2", "T3", "AT", "KT", "VMAX", "VMIN", "DTURB"],
+                "TGOV1" => &crate::controls::Tgov1::FIELDS,
+                "GAST" => &crate::controls::Gast::FIELDS,
                 "IEEEG1" => &[
                     "JBUS", "M", "K", "T1", "T2", "T3", "Uo", "Uc", "PMAX", "PMIN", "T4", "K1", "K2", "T5", "K3", "K4",
                     "T6", "K5", "K6", "T7", "K7", "K8",
                 ],
-                "HYGOV" => &["R", "r", "Tr", "Tf", "Tg", "VELM", "GMAX", "GMIN", "TW", "At", "Dturb", "qNL"],
+                "HYGOV" => &crate::controls::Hygov::FIELDS,
                 "STAB2A" => &crate::controls::Stab2a::FIELDS,
                 "ESST4B" => &crate::controls::Esst4b::FIELDS,
                 "PSS2A" => &crate::controls::Pss2a::RECORD,
@@ -1070,13 +1064,10 @@ fn read_dyr(
                     ok
                 }
                 "ESDC1A" | "ESDC2A" | "EXDC2" | "IEEEX1" => {
-                    // IEEET1's constants with TB, TC after TA.
-                    let mut dc = crate::controls::Ieeet1::from_constants(&[&v[..3], &v[5..]].concat());
+                    let mut e = Esdc1a::from_constants(&v, model == "ESDC2A" || model == "EXDC2");
                     if model == "ESDC2A" {
-                        dc.vrmax_pu = vrmax_or_none(dc.vrmax_pu);
+                        e.dc.vrmax_pu = vrmax_or_none(e.dc.vrmax_pu);
                     }
-                    let e =
-                        Esdc1a { dc, tb_s: v[3], tc_s: v[4], limits_times_vt: model == "ESDC2A" || model == "EXDC2" };
                     let ok = e.validate();
                     controls.exciters.push((
                         g,
@@ -1174,7 +1165,7 @@ fn read_dyr(
                     ok
                 }
                 "SEXS" => {
-                    let e = Sexs { ta_tb: v[0], tb_s: v[1], k_pu: v[2], te_s: v[3], emin_pu: v[4], emax_pu: v[5] };
+                    let e = Sexs::from_constants(&v);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Sexs(e)));
                     ok
@@ -1186,22 +1177,13 @@ fn read_dyr(
                             format!("SCRX at bus {bus}: CSWITCH = {} must be 0 (bus fed) or 1 (solid fed)", v[6]),
                         ));
                     }
-                    let sexs = Sexs { ta_tb: v[0], tb_s: v[1], k_pu: v[2], te_s: v[3], emin_pu: v[4], emax_pu: v[5] };
-                    let e = Scrx { sexs, bus_fed: v[6] == 0.0, rc_rfd: v[7] };
+                    let e = Scrx::from_constants(&v);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Scrx(e)));
                     ok
                 }
                 "TGOV1" => {
-                    let t = Tgov1 {
-                        r_pu: v[0],
-                        t1_s: v[1],
-                        vmax_pu: v[2],
-                        vmin_pu: v[3],
-                        t2_s: v[4],
-                        t3_s: v[5],
-                        dt_pu: v[6],
-                    };
+                    let t = Tgov1::from_constants(&v);
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Tgov1(t)));
                     ok
@@ -1277,17 +1259,7 @@ fn read_dyr(
                     ok
                 }
                 "GAST" => {
-                    let t = Gast {
-                        r_pu: v[0],
-                        t1_s: v[1],
-                        t2_s: v[2],
-                        t3_s: v[3],
-                        at_pu: v[4],
-                        kt_pu: v[5],
-                        vmax_pu: v[6],
-                        vmin_pu: v[7],
-                        dturb_pu: v[8],
-                    };
+                    let t = Gast::from_constants(&v);
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Gast(t)));
                     ok
@@ -1324,20 +1296,7 @@ fn read_dyr(
                     ok
                 }
                 "HYGOV" => {
-                    let t = Hygov {
-                        r_pu: v[0],
-                        r_temp_pu: v[1],
-                        tr_s: v[2],
-                        tf_s: v[3],
-                        tg_s: v[4],
-                        velm_pu_s: v[5],
-                        gmax_pu: v[6],
-                        gmin_pu: v[7],
-                        tw_s: v[8],
-                        at_pu: v[9],
-                        dturb_pu: v[10],
-                        qnl_pu: v[11],
-                    };
+                    let t = Hygov::from_constants(&v);
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Hygov(t)));
                     ok

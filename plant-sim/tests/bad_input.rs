@@ -90,11 +90,11 @@ fn dyr_errors() {
 #[test]
 fn unmodelled_dyr_records_are_listed_in_one_warning() {
     let dyr = format!(
-        "{DYR}30 'EXAC1' 1 0 0 0 0 0 0 0 0 0 0 0 0 /\n31 'PSS2A' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n32 'PSS2A' 1 /\n"
+        "{DYR}30 'EXAC4' 1 0 0 0 0 0 0 0 0 0 0 0 0 /\n31 'PSS4B' 1 0.05 0.5 1.0 0.0 0.5 1.0 0.0 /\n32 'PSS4B' 1 /\n"
     );
     let (_, warnings) = read_case(RAW, "r.raw", &dyr, "d.dyr").unwrap();
     assert_eq!(warnings.len(), 1, "{warnings:?}");
-    assert!(warnings[0].contains("1 EXAC1") && warnings[0].contains("2 PSS2A"), "{warnings:?}");
+    assert!(warnings[0].contains("1 EXAC4") && warnings[0].contains("2 PSS4B"), "{warnings:?}");
 }
 
 #[test]

@@ -380,35 +380,50 @@ fn reactive_limits_match_andes() {
 /// difference with the case as given is these base conversions, nothing
 /// else (the test below).
 fn static_case_as_andes_runs_it() -> String {
-    let (case, _) =
-        read_case(include_str!("data/ne39.raw"), "ne39.raw", include_str!("data/ne39_static.dyr"), "s.dyr").unwrap();
+    as_andes_runs_it(
+        (include_str!("data/ne39.raw"), "ne39.raw"),
+        (include_str!("data/ne39_static.dyr"), "ne39_static.dyr"),
+    )
+}
+
+/// A DYR file with each HYGOV, ESST3A and IEEEG1 record's data changed
+/// into what ANDES 2.0.0 computes from it on the RAW file's bases (see
+/// [`static_case_as_andes_runs_it`]); records may span lines (each is
+/// written back on one line); other records are kept as they are.
+fn as_andes_runs_it((raw, raw_name): (&str, &str), (dyr, dyr_name): (&str, &str)) -> String {
+    let (case, _) = read_case(raw, raw_name, dyr, dyr_name).unwrap();
     let k_of = |bus: u32| case.generator.iter().find(|g| g.bus == bus).unwrap().mbase_mva / case.base_mva;
     let mut out = String::new();
-    for line in include_str!("data/ne39_static.dyr").lines() {
-        let f: Vec<&str> = line.split_whitespace().collect();
+    for record in dyr.split_inclusive('/') {
+        let f: Vec<&str> = record.trim_end_matches('/').split_whitespace().collect();
+        if f.len() < 3 {
+            out.push_str(record);
+            continue;
+        }
         let mut v: Vec<String> = f.iter().map(|x| x.to_string()).collect();
         let num = |i: usize| f[3 + i].parse::<f64>().unwrap();
-        match f.get(1) {
-            Some(&"'HYGOV'") => {
-                let k = k_of(f[0].parse().unwrap());
-                v[3 + 2] = format!("{}", k / num(1)); // Tr' = k / r
-                v[3 + 8] = format!("{}", k * num(8)); // TW' = k TW
-                v[3 + 10] = format!("{}", k * num(10)); // Dturb' = k Dturb
+        let k = || k_of(f[0].parse().unwrap());
+        match f[1] {
+            "'HYGOV'" => {
+                v[3 + 2] = format!("{}", k() / num(1)); // Tr' = k / r
+                v[3 + 8] = format!("{}", k() * num(8)); // TW' = k TW
+                v[3 + 10] = format!("{}", k() * num(10)); // Dturb' = k Dturb
             }
-            Some(&"'ESST3A'") => {
-                let k = k_of(f[0].parse().unwrap());
-                v[3 + 12] = format!("{}", k * num(12)); // KI' = k KI
-                v[3 + 15] = format!("{}", k * num(15)); // XL' = k XL
+            "'ESST3A'" => {
+                v[3 + 12] = format!("{}", k() * num(12)); // KI' = k KI
+                v[3 + 15] = format!("{}", k() * num(15)); // XL' = k XL
             }
-            Some(&"'IEEEG1'") => {
-                let k = k_of(f[0].parse().unwrap());
-                v[3 + 6] = format!("{}", num(6) / k); // UO' = UO / k
-                v[3 + 7] = format!("{}", num(7) / k); // UC' = UC / k
+            "'IEEEG1'" => {
+                v[3 + 6] = format!("{}", num(6) / k()); // UO' = UO / k
+                v[3 + 7] = format!("{}", num(7) / k()); // UC' = UC / k
             }
             _ => {}
         }
+        // The text before the record's first field (a newline, blanks) is kept.
+        let lead = &record[..record.len() - record.trim_start().len()];
+        out.push_str(lead);
         out.push_str(&v.join(" "));
-        out.push('\n');
+        out.push_str(" /");
     }
     out
 }
@@ -606,4 +621,56 @@ fn public_npcc_matches_andes() {
     );
     assert!(d.0 < 5e-3, "{csv}: angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 1e-4, "{csv}: speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+}
+
+/// TRACE (temporary).
+#[test]
+fn zz_wecc_trace() {
+    use plant_sim::controls::Preset;
+    use plant_sim::events::{Event, EventKind};
+    let events = vec![
+        Event { tick: 1000, kind: EventKind::BusFault { bus: 18, r_pu: 0.0, x_pu: 1e-4 } },
+        Event { tick: 1100, kind: EventKind::ClearFault { bus: 18 } },
+        Event { tick: 1100, kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } },
+    ];
+    let raw = include_str!("data/wecc.raw");
+    let dyr = std::env::var("WECC_DYR")
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .unwrap_or(include_str!("data/wecc_full.dyr").to_string());
+    let (case, _) = read_case(raw, "wecc.raw", &dyr, "w.dyr").unwrap();
+    let controls = Preset::Dyr.controls_checked(&case).unwrap();
+    let power_flow = plant_sim::powerflow::PowerFlowOptions { enforce_q_limits: false, ..Default::default() };
+    let cfg =
+        PlantConfig { model: MachineModel::Dyr, tick_s: 1e-3, substeps: 1, controls, power_flow, ..Default::default() };
+    let mut plant = Plant::new(&case, cfg, events).unwrap();
+    let text = std::fs::read_to_string(
+        std::env::var("ANDES_CSV").unwrap_or(format!("{}/tests/data/andes_wecc.csv", env!("CARGO_MANIFEST_DIR"))),
+    )
+    .unwrap();
+    let u = vec![0.0; plant.n_generators()];
+    let g = 5;
+    for line in text.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let k = (v[0] / 1e-3).round() as u64;
+        while plant.tick() < k {
+            plant.step(&u).unwrap();
+        }
+        let m = plant.measurements();
+        let n = m.omega_pu.len();
+        if k % 50 == 0 && k <= 3000 {
+            let worst =
+                (1..n).map(|i| ((m.delta_rad[i] - m.delta_rad[0]) - (v[1 + i] - v[1])).abs()).fold(0.0, f64::max);
+            eprintln!(
+                "t {:.2} G6 w andes {:.5} ours {:.5} | d6-d1 andes {:.4} ours {:.4} | worst dd {:.2e} | efd6 {:.3} pm6 {:.3}",
+                v[0],
+                v[1 + n + g],
+                m.omega_pu[g],
+                v[1 + g] - v[1],
+                m.delta_rad[g] - m.delta_rad[0],
+                worst,
+                plant.efd_pm(g).0,
+                plant.efd_pm(g).1
+            );
+        }
+    }
 }

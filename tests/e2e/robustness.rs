@@ -495,12 +495,20 @@ fn comtrade_export_reads_back() {
     let dat = std::fs::read_to_string(out.join("sim.dat")).unwrap();
     let lines: Vec<&str> = cfg.lines().collect();
     assert_eq!(lines[0], "sim,cosim,1999");
-    assert_eq!(lines[1], "40,40A,0D");
+    // 40 analog channels and one status channel per event (fault case 1:
+    // the fault, its clearing, the trip of 17-18).
+    let sum = summary(&sim);
+    let events = sum["settings"]["events"].as_array().unwrap().clone();
+    assert_eq!(events.len(), 3);
+    assert_eq!(lines[1], "43,40A,3D");
+    for (i, e) in events.iter().enumerate() {
+        assert_eq!(lines[42 + i], format!("{},{},,,0", i + 1, e["event"].as_str().unwrap()));
+    }
+    let lines: Vec<&str> = lines[..42].iter().chain(&lines[45..]).copied().collect();
     assert_eq!(lines[42], "60");
     assert_eq!(lines[44], "1000,1001");
     assert_eq!(lines[lines.len() - 2], "ASCII");
     // Dated by the run's start; the trigger at its first event (the fault).
-    let sum = summary(&sim);
     let start = sum["provenance"]["started_utc"].as_str().unwrap(); // YYYY-MM-DDTHH:MM:SSZ
     let fault_s = sum["settings"]["events"][0]["t_s"].as_f64().unwrap();
     assert!(fault_s > 0.0 && fault_s < 1.0);
@@ -523,6 +531,12 @@ fn comtrade_export_reads_back() {
     let csv = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
     let want: f64 = csv.lines().nth(501).unwrap().split(',').nth(11).unwrap().parse().unwrap();
     assert!((a * x + b - want).abs() <= a, "{} vs {want}", a * x + b);
+    // Each status channel turns 1 at its event's sample and stays there.
+    for (i, e) in events.iter().enumerate() {
+        let at = (e["t_s"].as_f64().unwrap() * 1000.0).round() as usize;
+        let bits: Vec<&str> = dat.lines().map(|l| l.split(',').nth(2 + 40 + i).unwrap()).collect();
+        assert!(bits[..at].iter().all(|b| *b == "0") && bits[at..].iter().all(|b| *b == "1"), "{}", e["event"]);
+    }
     let e = run_err(cosim().arg("comtrade").arg(dir.join("nothing")));
     assert!(e.contains("trajectory.csv"), "{e}");
 }

@@ -547,15 +547,15 @@ fn strict_refuses_unmodelled_records_by_file_and_line() {
             .arg(dyr);
         c
     };
-    // ANDES's ieee14.dyr with one record of a model this plant does not
+    // ANDES's wecc_full.dyr with one record of a model this plant does not
     // run (REXS, a general rotating exciter) appended: its line is named.
-    let shipped = std::fs::read_to_string(data.join("ieee14.dyr")).unwrap();
+    let shipped = std::fs::read_to_string(data.join("wecc_full.dyr")).unwrap();
     let line_no = shipped.lines().count() + 1;
-    let rexs = "      8 'REXS' 1 0.02 1.0 0.0 1.0 0.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 /";
-    let with_rexs = dir.join("ieee14_rexs.dyr");
+    let rexs = "      14 'REXS' 1 0.02 1.0 0.0 1.0 0.0 0.0 0.0 0.0 0.0 1.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 /";
+    let with_rexs = dir.join("wecc_rexs.dyr");
     std::fs::write(&with_rexs, format!("{shipped}{rexs}\n")).unwrap();
-    let err = run_err(args("s", "ieee14.raw", &with_rexs).arg("--strict"));
-    assert!(err.contains(&format!("ieee14_rexs.dyr:{line_no}: REXS at bus 8 id '1'")), "{err}");
+    let err = run_err(args("s", "wecc.raw", &with_rexs).arg("--strict"));
+    assert!(err.contains(&format!("wecc_rexs.dyr:{line_no}: REXS at bus 14 id '1'")), "{err}");
     assert!(err.contains("constant field voltage Efd stands in"), "{err}");
     assert!(!dir.join("s").exists(), "no results for refused input");
     // A foreign (ANDES event) record in a file as ANDES ships it, refused the same way.
@@ -563,14 +563,16 @@ fn strict_refuses_unmodelled_records_by_file_and_line() {
     assert!(err.contains("kundur_full.dyr:37: 'Line Toggle Line_8': not a PSS/E DYR record"), "{err}");
     assert!(!dir.join("k").exists(), "no results for refused input");
     // Without --strict: runs, one warning naming each model and its stand-in.
-    let o = run_ok(&mut args("w", "ieee14.raw", &with_rexs));
+    let o = run_ok(&mut args("w", "wecc.raw", &with_rexs));
     let err = String::from_utf8_lossy(&o.stderr);
     let line: Vec<&str> = err.lines().filter(|l| l.contains("not modelled")).collect();
     assert_eq!(line.len(), 1, "{err}");
     assert!(line[0].contains("1 REXS (constant field voltage Efd)"), "{err}");
     assert!(dir.join("w/trajectory.csv").exists());
-    // Every record of ANDES's ieee14_ieeevc.dyr is modelled now: --strict runs it.
-    run_ok(args("vc", "ieee14.raw", &data.join("ieee14_ieeevc.dyr")).arg("--strict"));
+    // ANDES's ieee14_ieeevc.dyr: its IEEEVC (line 14) is modelled, so
+    // --strict stops only at the first of its ANDES event records (line 70).
+    let err = run_err(args("vc", "ieee14.raw", &data.join("ieee14_ieeevc.dyr")).arg("--strict"));
+    assert!(err.contains("ieee14_ieeevc.dyr:70: 'Line Toggle Line_1'") && !err.contains("IEEEVC"), "{err}");
 }
 
 /// One verdict for simulate and run: the same trajectory gets the same

@@ -8,7 +8,11 @@ fn quadratic_saturation_passes_through_its_points() {
         assert!((b * (e - a) * (e - a) / e - se).abs() < 1e-12, "{e}: {}", b * (e - a) * (e - a) / e);
     }
     assert_eq!(quadratic_saturation(1.0, 0.0, 2.0, 0.0).unwrap(), (0.0, 0.0));
-    assert!(quadratic_saturation(2.0, 0.5, 1.0, 0.1).is_err());
+    // The points in either order give one curve; a factor that falls as
+    // the voltage rises is refused.
+    assert_eq!(quadratic_saturation(2.0, 0.5, 1.0, 0.1), quadratic_saturation(1.0, 0.1, 2.0, 0.5));
+    assert!(quadratic_saturation(2.0, 0.1, 1.0, 0.5).is_err());
+    assert!(quadratic_saturation(2.0, 0.1, 2.0, 0.5).is_err());
     // A point at E = 0 disables saturation (kundur_full.dyr's EXDC2: E1 = 0, E2 = 1, SE(E2) = 1).
     assert_eq!(quadratic_saturation(0.0, 0.0, 1.0, 1.0).unwrap(), (0.0, 0.0));
 }

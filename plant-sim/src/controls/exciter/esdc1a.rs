@@ -1,5 +1,7 @@
 //! ESDC1A, the PSS/E excitation system model: its data and equations (documented on the type).
 
+use super::ieeet1::dc;
+use crate::controls::params::{Param, Rule, check, names, p};
 use crate::controls::*;
 
 /// PSS/E ESDC1A, IEEE 421.5-2005 type DC1A: IEEET1 with a lead-lag
@@ -17,12 +19,46 @@ pub struct Esdc1a {
 
 impl Esdc1a {
     pub const STATES: usize = 5;
+    /// ESDC1A's, ESDC2A's, EXDC2's and IEEEX1's constants.
+    pub const PARAMS: [Param; 16] = [
+        dc::TR,
+        dc::KA,
+        dc::TA,
+        p("TB", "s", Rule::Bypass("the lead-lag (with TC = 0)"), "lead-lag denominator time constant"),
+        p("TC", "s", Rule::NonNegative, "lead-lag numerator time constant"),
+        dc::VRMAX,
+        dc::VRMIN,
+        dc::KE,
+        dc::TE,
+        dc::KF,
+        dc::tf("TF1"),
+        dc::SWITCH,
+        dc::E1,
+        dc::SE1,
+        dc::E2,
+        dc::SE2,
+    ];
+    pub const FIELDS: [&'static str; 16] = names(&Self::PARAMS);
+
+    /// From the DYR constants: IEEET1's with TB, TC after TA.
+    pub fn from_constants(v: &[f64], limits_times_vt: bool) -> Esdc1a {
+        let dc = Ieeet1::from_constants(&[&v[..3], &v[5..]].concat());
+        Esdc1a { dc, tb_s: v[3], tc_s: v[4], limits_times_vt }
+    }
+
+    pub fn constants(&self) -> [f64; 16] {
+        let t = self.dc.constants();
+        let mut v = [0.0; 16];
+        v[..3].copy_from_slice(&t[..3]);
+        v[3] = self.tb_s;
+        v[4] = self.tc_s;
+        v[5..].copy_from_slice(&t[3..]);
+        v
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
-        self.dc.validate()?;
-        finite(&[("TB", self.tb_s), ("TC", self.tc_s)])?;
-        need(self.tb_s >= 0.0, "TB", || format!("{} s must not be negative", self.tb_s))?;
-        need(self.tc_s >= 0.0, "TC", || format!("{} s must not be negative", self.tc_s))?;
+        check(&Self::PARAMS, &self.constants())?;
+        self.dc.validate_between().map_err(|e| if e.field == "TF" { ControlError { field: "TF1", ..e } } else { e })?;
         need(self.tb_s > 0.0 || self.tc_s == 0.0, "TC", || {
             "TC > 0 needs TB > 0 (the lead-lag would be improper)".into()
         })?;
@@ -50,7 +86,7 @@ impl Esdc1a {
     pub fn derivatives_with(&self, sat: Saturation, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
         let p = &self.dc;
         let vc = if p.tr_s > 0.0 { s[0] } else { vt };
-        let e = vref - vc + vs - p.kf_pu / p.tf_s * (s[2] - s[3]);
+        let e = vref - vc + vs - p.rate_feedback(s);
         let y = if self.tb_s > 0.0 {
             d[4] = (e - s[4]) / self.tb_s;
             s[4] + self.tc_s * d[4]

@@ -1,5 +1,6 @@
 //! IEEET1, the PSS/E excitation system model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, check, names};
 use crate::controls::*;
 
 /// PSS/E IEEET1, IEEE (1968) type 1 / DC1 excitation system: voltage
@@ -24,8 +25,48 @@ pub struct Ieeet1 {
     pub se2: f64,
 }
 
+/// The DC exciters' shared constants (IEEET1, IEEET2, ESDC1A, ESDC2A,
+/// EXDC2, IEEEX1 read them with their own additions).
+pub(in crate::controls) mod dc {
+    use crate::controls::params::{Param, Rule, p};
+    pub const TR: Param = p("TR", "s", Rule::Bypass("the voltage transducer"), "voltage transducer time constant");
+    pub const KA: Param = p("KA", "pu", Rule::Positive, "regulator gain");
+    pub const TA: Param = p("TA", "s", Rule::Bypass("the regulator's lag"), "regulator time constant");
+    pub const VRMAX: Param =
+        p("VRMAX", "pu", Rule::Any, "regulator maximum (0 with ESDC2A, IEEET1, IEEET2: no upper limit)");
+    pub const VRMIN: Param = p("VRMIN", "pu", Rule::Any, "regulator minimum");
+    pub const KE: Param = p("KE", "pu", Rule::Any, "exciter field constant");
+    pub const TE: Param = p("TE", "s", Rule::Positive, "exciter time constant");
+    pub const KF: Param = p("KF", "pu", Rule::NonNegative, "rate feedback gain");
+    pub const SWITCH: Param = p("SWITCH", "", Rule::Any, "not used");
+    pub const E1: Param = p("E1", "pu", Rule::NonNegative, "first saturation point's voltage (0: no saturation)");
+    pub const SE1: Param = p("SE(E1)", "", Rule::NonNegative, "saturation factor at E1");
+    pub const E2: Param = p("E2", "pu", Rule::NonNegative, "second saturation point's voltage (0: no saturation)");
+    pub const SE2: Param = p("SE(E2)", "", Rule::NonNegative, "saturation factor at E2");
+    pub const fn tf(name: &'static str) -> Param {
+        p(name, "s", Rule::Bypass("the rate feedback (with KF = 0)"), "rate feedback time constant")
+    }
+}
+
 impl Ieeet1 {
     pub const STATES: usize = 4;
+    pub const PARAMS: [Param; 14] = [
+        dc::TR,
+        dc::KA,
+        dc::TA,
+        dc::VRMAX,
+        dc::VRMIN,
+        dc::KE,
+        dc::TE,
+        dc::KF,
+        dc::tf("TF"),
+        dc::SWITCH,
+        dc::E1,
+        dc::SE1,
+        dc::E2,
+        dc::SE2,
+    ];
+    pub const FIELDS: [&'static str; 14] = names(&Self::PARAMS);
 
     /// From IEEET1's DYR constants (TR KA TA VRMAX VRMIN KE TE KF TF SWITCH
     /// E1 SE(E1) E2 SE(E2); SWITCH, the 10th, is not used). IEEET2 shares
@@ -48,30 +89,27 @@ impl Ieeet1 {
         }
     }
 
+    /// Its constants in [`Ieeet1::PARAMS`] order (SWITCH as 0).
+    pub fn constants(&self) -> [f64; 14] {
+        let p = self;
+        [
+            p.tr_s, p.ka_pu, p.ta_s, p.vrmax_pu, p.vrmin_pu, p.ke_pu, p.te_s, p.kf_pu, p.tf_s, 0.0, p.e1_pu, p.se1,
+            p.e2_pu, p.se2,
+        ]
+    }
+
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("TR", p.tr_s),
-            ("KA", p.ka_pu),
-            ("TA", p.ta_s),
-            ("VRMAX", p.vrmax_pu),
-            ("VRMIN", p.vrmin_pu),
-            ("KE", p.ke_pu),
-            ("TE", p.te_s),
-            ("KF", p.kf_pu),
-            ("TF", p.tf_s),
-            ("E1", p.e1_pu),
-            ("SE(E1)", p.se1),
-            ("E2", p.e2_pu),
-            ("SE(E2)", p.se2),
-        ])?;
-        need(p.tr_s >= 0.0, "TR", || format!("{} s must not be negative", p.tr_s))?;
-        need(p.ka_pu > 0.0, "KA", || format!("{} must be positive", p.ka_pu))?;
-        // TA = 0: the regulator's lag is bypassed (VR = KA e, limited).
-        need(p.ta_s >= 0.0, "TA", || format!("{} s must not be negative (0 bypasses the lag)", p.ta_s))?;
-        need(p.te_s > 0.0, "TE", || format!("{} s must be positive", p.te_s))?;
-        need(p.tf_s > 0.0, "TF", || format!("{} s must be positive", p.tf_s))?;
-        need(p.kf_pu >= 0.0, "KF", || format!("{} must not be negative", p.kf_pu))?;
+        check(&Self::PARAMS, &p.constants())?;
+        self.validate_between()
+    }
+
+    /// The checks between constants (the DC family shares them).
+    pub(in crate::controls) fn validate_between(&self) -> Result<(), ControlError> {
+        let p = self;
+        need(p.tf_s > 0.0 || p.kf_pu == 0.0, "TF", || {
+            format!("0 s with KF = {}: the rate feedback needs TF > 0 (or KF = 0 to bypass it)", p.kf_pu)
+        })?;
         need(p.vrmax_pu > p.vrmin_pu, "VRMAX", || format!("VRMAX {} must exceed VRMIN {}", p.vrmax_pu, p.vrmin_pu))?;
         quadratic_saturation(p.e1_pu, p.se1, p.e2_pu, p.se2)?;
         Ok(())
@@ -108,7 +146,7 @@ impl Ieeet1 {
     pub fn derivatives_with(&self, sat: Saturation, s: &[f64], vref: f64, vt: f64, vs: f64, d: &mut [f64]) {
         // With TR = 0 the transducer is algebraic: Vc follows Vt (its state is kept equal).
         let vc_now = if self.tr_s > 0.0 { s[0] } else { vt };
-        let vf = self.kf_pu / self.tf_s * (s[2] - s[3]);
+        let vf = self.rate_feedback(s);
         self.derivatives_from(s, vt, vref - vc_now + vs - vf, (self.vrmin_pu, self.vrmax_pu), sat, d);
     }
 
@@ -135,6 +173,12 @@ impl Ieeet1 {
             self.ka_pu * e
         };
         d[2] = (vr.clamp(lo, hi) - self.ke_pu * efd - sat.voltage(efd)) / self.te_s;
-        d[3] = (efd - xf) / self.tf_s;
+        d[3] = if self.tf_s > 0.0 { (efd - xf) / self.tf_s } else { 0.0 };
+    }
+
+    /// The rate feedback KF s/(1 + s TF) of Efd from the states (0 when
+    /// bypassed, KF = 0).
+    pub(in crate::controls) fn rate_feedback(&self, s: &[f64]) -> f64 {
+        if self.kf_pu > 0.0 { self.kf_pu / self.tf_s * (s[2] - s[3]) } else { 0.0 }
     }
 }

@@ -3,7 +3,9 @@
 //! saturation, and a rate feedback through two lags,
 //! s KF / ((1 + s TF1)(1 + s TF2)) of Efd, in place of IEEET1's one.
 
-use crate::controls::{ControlError, Ieeet1, Saturation, finite, need};
+use super::ieeet1::dc;
+use crate::controls::params::{Param, Rule, check, names, p};
+use crate::controls::{ControlError, Ieeet1, Saturation, need};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ieeet2 {
@@ -17,9 +19,23 @@ pub struct Ieeet2 {
 impl Ieeet2 {
     /// Vc, VR, Efd, the first feedback lag, the second.
     pub const STATES: usize = 5;
-    /// Its constants in DYR order.
-    pub const FIELDS: [&'static str; 14] =
-        ["TR", "KA", "TA", "VRMAX", "VRMIN", "KE", "TE", "KF", "TF1", "TF2", "E1", "SE(E1)", "E2", "SE(E2)"];
+    pub const PARAMS: [Param; 14] = [
+        dc::TR,
+        dc::KA,
+        dc::TA,
+        dc::VRMAX,
+        dc::VRMIN,
+        dc::KE,
+        dc::TE,
+        dc::KF,
+        dc::tf("TF1"),
+        p("TF2", "s", Rule::Bypass("the rate feedback (with KF = 0)"), "rate feedback second time constant"),
+        dc::E1,
+        dc::SE1,
+        dc::E2,
+        dc::SE2,
+    ];
+    pub const FIELDS: [&'static str; 14] = names(&Self::PARAMS);
 
     /// From the DYR record's constants, in [`Ieeet2::FIELDS`] order.
     pub fn from_constants(v: &[f64]) -> Ieeet2 {
@@ -27,10 +43,18 @@ impl Ieeet2 {
         Ieeet2 { t1: Ieeet1::from_constants(v), tf2_s: v[9] }
     }
 
+    pub fn constants(&self) -> [f64; 14] {
+        let mut v = self.t1.constants();
+        v[9] = self.tf2_s;
+        v
+    }
+
     pub fn validate(&self) -> Result<(), ControlError> {
-        self.t1.validate().map_err(|e| if e.field == "TF" { ControlError { field: "TF1", ..e } } else { e })?;
-        finite(&[("TF2", self.tf2_s)])?;
-        need(self.tf2_s > 0.0, "TF2", || format!("{} s must be positive", self.tf2_s))
+        check(&Self::PARAMS, &self.constants())?;
+        self.t1.validate_between().map_err(|e| if e.field == "TF" { ControlError { field: "TF1", ..e } } else { e })?;
+        need(self.tf2_s > 0.0 || self.t1.kf_pu == 0.0, "TF2", || {
+            format!("0 s with KF = {}: the rate feedback needs TF2 > 0 (or KF = 0 to bypass it)", self.t1.kf_pu)
+        })
     }
 
     pub fn saturation(&self) -> Saturation {
@@ -48,10 +72,10 @@ impl Ieeet2 {
         let vc_now = if p.tr_s > 0.0 { s[0] } else { vt };
         // First lag: s KF/(1 + s TF1) Efd = KF/TF1 (Efd - xf1); the second
         // lags it: its state is the feedback.
-        let vf1 = p.kf_pu / p.tf_s * (s[2] - s[3]);
+        let vf1 = p.rate_feedback(s);
         let vf = s[4];
         p.derivatives_from(s, vt, vref - vc_now + vs - vf, (p.vrmin_pu, p.vrmax_pu), sat, d);
-        d[4] = (vf1 - vf) / self.tf2_s;
+        d[4] = if self.tf2_s > 0.0 { (vf1 - vf) / self.tf2_s } else { 0.0 };
     }
 }
 

@@ -1,5 +1,6 @@
 //! SCRX, the PSS/E excitation system model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, names, p};
 use crate::controls::*;
 
 /// PSS/E SCRX, bus- or solid-fed SCR excitation system: SEXS's lead-lag
@@ -18,11 +19,31 @@ pub struct Scrx {
 
 impl Scrx {
     pub const STATES: usize = Sexs::STATES;
+    /// SEXS's constants, then CSWITCH and rc/rfd.
+    pub const PARAMS: [Param; 8] = [
+        Sexs::PARAMS[0],
+        Sexs::PARAMS[1],
+        Sexs::PARAMS[2],
+        Sexs::PARAMS[3],
+        Sexs::PARAMS[4],
+        Sexs::PARAMS[5],
+        p("CSWITCH", "", Rule::NonNegative, "0: bus fed, 1: solid fed"),
+        p("rc/rfd", "", Rule::NonNegative, "crowbar over field resistance (0: none)"),
+    ];
+    pub const FIELDS: [&'static str; 8] = names(&Self::PARAMS);
+
+    /// From the DYR constants; CSWITCH is checked by the reader (0 or 1).
+    pub fn from_constants(v: &[f64]) -> Scrx {
+        Scrx { sexs: Sexs::from_constants(&v[..6]), bus_fed: v[6] == 0.0, rc_rfd: v[7] }
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
-        self.sexs.validate()?;
-        finite(&[("rc/rfd", self.rc_rfd)])?;
-        need(self.rc_rfd >= 0.0, "rc/rfd", || format!("{} must not be negative", self.rc_rfd))
+        let mut v = [0.0; 8];
+        v[..6].copy_from_slice(&self.sexs.constants());
+        v[6] = if self.bus_fed { 0.0 } else { 1.0 };
+        v[7] = self.rc_rfd;
+        check(&Self::PARAMS, &v)?;
+        self.sexs.validate()
     }
 
     /// States and Vref for Efd0, Vt0 (the field current at the initial

@@ -1,5 +1,6 @@
 //! SEXS, the PSS/E excitation system model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, names, p};
 use crate::controls::*;
 
 /// PSS/E SEXS, simplified excitation system: lead-lag (1 + s TA)/(1 + s TB)
@@ -17,21 +18,27 @@ pub struct Sexs {
 
 impl Sexs {
     pub const STATES: usize = 2;
+    pub const PARAMS: [Param; 6] = [
+        p("TA/TB", "", Rule::NonNegative, "lead over lag time constant"),
+        p("TB", "s", Rule::Positive, "lead-lag denominator time constant"),
+        p("K", "pu", Rule::Positive, "gain"),
+        p("TE", "s", Rule::Bypass("the exciter's lag"), "exciter time constant"),
+        p("EMIN", "pu", Rule::Any, "field voltage minimum"),
+        p("EMAX", "pu", Rule::Any, "field voltage maximum"),
+    ];
+    pub const FIELDS: [&'static str; 6] = names(&Self::PARAMS);
+
+    pub fn from_constants(v: &[f64]) -> Sexs {
+        Sexs { ta_tb: v[0], tb_s: v[1], k_pu: v[2], te_s: v[3], emin_pu: v[4], emax_pu: v[5] }
+    }
+
+    pub fn constants(&self) -> [f64; 6] {
+        [self.ta_tb, self.tb_s, self.k_pu, self.te_s, self.emin_pu, self.emax_pu]
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("TA/TB", p.ta_tb),
-            ("TB", p.tb_s),
-            ("K", p.k_pu),
-            ("TE", p.te_s),
-            ("EMIN", p.emin_pu),
-            ("EMAX", p.emax_pu),
-        ])?;
-        need(p.ta_tb >= 0.0, "TA/TB", || format!("{} must not be negative", p.ta_tb))?;
-        need(p.tb_s > 0.0, "TB", || format!("{} s must be positive", p.tb_s))?;
-        need(p.k_pu > 0.0, "K", || format!("{} must be positive", p.k_pu))?;
-        need(p.te_s >= 0.0, "TE", || format!("{} s must not be negative", p.te_s))?;
+        check(&Self::PARAMS, &p.constants())?;
         need(p.emax_pu > p.emin_pu, "EMAX", || format!("EMAX {} must exceed EMIN {}", p.emax_pu, p.emin_pu))?;
         Ok(())
     }

@@ -1,5 +1,6 @@
 //! GAST, the PSS/E turbine-governor model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, names, p};
 use crate::controls::*;
 
 /// PSS/E GAST gas turbine-governor: the load reference minus the speed
@@ -26,25 +27,41 @@ pub struct Gast {
 
 impl Gast {
     pub const STATES: usize = 3;
+    pub const PARAMS: [Param; 9] = [
+        p("R", "pu", Rule::Positive, "permanent droop"),
+        p("T1", "s", Rule::Positive, "fuel valve time constant"),
+        p("T2", "s", Rule::Positive, "fuel flow time constant"),
+        p("T3", "s", Rule::Positive, "exhaust temperature measurement time constant"),
+        p("AT", "pu", Rule::Any, "ambient temperature load limit"),
+        p("KT", "pu", Rule::NonNegative, "temperature limiter gain"),
+        p("VMAX", "pu", Rule::Any, "valve maximum"),
+        p("VMIN", "pu", Rule::Any, "valve minimum"),
+        p("DTURB", "pu", Rule::Any, "turbine damping"),
+    ];
+    pub const FIELDS: [&'static str; 9] = names(&Self::PARAMS);
+
+    pub fn from_constants(v: &[f64]) -> Gast {
+        Gast {
+            r_pu: v[0],
+            t1_s: v[1],
+            t2_s: v[2],
+            t3_s: v[3],
+            at_pu: v[4],
+            kt_pu: v[5],
+            vmax_pu: v[6],
+            vmin_pu: v[7],
+            dturb_pu: v[8],
+        }
+    }
+
+    pub fn constants(&self) -> [f64; 9] {
+        let p = self;
+        [p.r_pu, p.t1_s, p.t2_s, p.t3_s, p.at_pu, p.kt_pu, p.vmax_pu, p.vmin_pu, p.dturb_pu]
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("R", p.r_pu),
-            ("T1", p.t1_s),
-            ("T2", p.t2_s),
-            ("T3", p.t3_s),
-            ("AT", p.at_pu),
-            ("KT", p.kt_pu),
-            ("VMAX", p.vmax_pu),
-            ("VMIN", p.vmin_pu),
-            ("DTURB", p.dturb_pu),
-        ])?;
-        need(p.r_pu > 0.0, "R", || format!("{} must be positive", p.r_pu))?;
-        for (f, t) in [("T1", p.t1_s), ("T2", p.t2_s), ("T3", p.t3_s)] {
-            need(t > 0.0, f, || format!("{t} s must be positive"))?;
-        }
-        need(p.kt_pu >= 0.0, "KT", || format!("{} must not be negative", p.kt_pu))?;
+        check(&Self::PARAMS, &p.constants())?;
         need(p.vmax_pu > p.vmin_pu, "VMAX", || format!("VMAX {} must exceed VMIN {}", p.vmax_pu, p.vmin_pu))?;
         Ok(())
     }

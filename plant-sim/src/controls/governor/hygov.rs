@@ -1,5 +1,6 @@
 //! HYGOV, the PSS/E turbine-governor model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, names, p};
 use crate::controls::*;
 
 /// PSS/E HYGOV hydro turbine-governor: nref - speed deviation - R c
@@ -32,31 +33,61 @@ impl Hygov {
     /// The smallest gate opening the head h = (q/g)^2 divides by.
     pub(in crate::controls) const G_FLOOR: f64 = 1e-4;
 
+    pub const PARAMS: [Param; 12] = [
+        p("R", "pu", Rule::NonNegative, "permanent droop"),
+        p("r", "pu", Rule::Positive, "temporary droop"),
+        p("Tr", "s", Rule::Positive, "governor time constant"),
+        p("Tf", "s", Rule::Positive, "filter time constant"),
+        p("Tg", "s", Rule::Positive, "gate servo time constant"),
+        p("VELM", "pu/s", Rule::Positive, "gate velocity limit"),
+        p("GMAX", "pu", Rule::Any, "gate maximum"),
+        p("GMIN", "pu", Rule::Any, "gate minimum"),
+        p("TW", "s", Rule::Positive, "water inertia time constant"),
+        p("At", "pu", Rule::Positive, "turbine gain"),
+        p("Dturb", "pu", Rule::NonNegative, "turbine damping"),
+        p("qNL", "pu", Rule::NonNegative, "no-load flow (below 1)"),
+    ];
+    pub const FIELDS: [&'static str; 12] = names(&Self::PARAMS);
+
+    pub fn from_constants(v: &[f64]) -> Hygov {
+        Hygov {
+            r_pu: v[0],
+            r_temp_pu: v[1],
+            tr_s: v[2],
+            tf_s: v[3],
+            tg_s: v[4],
+            velm_pu_s: v[5],
+            gmax_pu: v[6],
+            gmin_pu: v[7],
+            tw_s: v[8],
+            at_pu: v[9],
+            dturb_pu: v[10],
+            qnl_pu: v[11],
+        }
+    }
+
+    pub fn constants(&self) -> [f64; 12] {
+        let p = self;
+        [
+            p.r_pu,
+            p.r_temp_pu,
+            p.tr_s,
+            p.tf_s,
+            p.tg_s,
+            p.velm_pu_s,
+            p.gmax_pu,
+            p.gmin_pu,
+            p.tw_s,
+            p.at_pu,
+            p.dturb_pu,
+            p.qnl_pu,
+        ]
+    }
+
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("R", p.r_pu),
-            ("r", p.r_temp_pu),
-            ("Tr", p.tr_s),
-            ("Tf", p.tf_s),
-            ("Tg", p.tg_s),
-            ("VELM", p.velm_pu_s),
-            ("GMAX", p.gmax_pu),
-            ("GMIN", p.gmin_pu),
-            ("TW", p.tw_s),
-            ("At", p.at_pu),
-            ("Dturb", p.dturb_pu),
-            ("qNL", p.qnl_pu),
-        ])?;
-        need(p.r_pu >= 0.0, "R", || format!("{} must not be negative", p.r_pu))?;
-        need(p.r_temp_pu > 0.0, "r", || format!("{} must be positive (the temporary droop)", p.r_temp_pu))?;
-        for (f, t) in [("Tr", p.tr_s), ("Tf", p.tf_s), ("Tg", p.tg_s), ("TW", p.tw_s)] {
-            need(t > 0.0, f, || format!("{t} s must be positive"))?;
-        }
-        need(p.velm_pu_s > 0.0, "VELM", || format!("{} pu/s must be positive", p.velm_pu_s))?;
+        check(&Self::PARAMS, &p.constants())?;
         need(p.gmax_pu > p.gmin_pu, "GMAX", || format!("GMAX {} must exceed GMIN {}", p.gmax_pu, p.gmin_pu))?;
-        need(p.at_pu > 0.0, "At", || format!("{} must be positive", p.at_pu))?;
-        need(p.dturb_pu >= 0.0, "Dturb", || format!("{} must not be negative", p.dturb_pu))?;
         need((0.0..1.0).contains(&p.qnl_pu), "qNL", || format!("{} must be at least 0 and below 1", p.qnl_pu))
     }
 

@@ -1,5 +1,6 @@
 //! TGOV1, the PSS/E turbine-governor model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, names, p};
 use crate::controls::*;
 
 /// PSS/E TGOV1 steam turbine-governor: droop 1/R into a gate lag
@@ -18,22 +19,28 @@ pub struct Tgov1 {
 
 impl Tgov1 {
     pub const STATES: usize = 2;
+    pub const PARAMS: [Param; 7] = [
+        p("R", "pu", Rule::Positive, "permanent droop"),
+        p("T1", "s", Rule::Positive, "governor (valve) time constant"),
+        p("VMAX", "pu", Rule::Any, "valve position maximum"),
+        p("VMIN", "pu", Rule::Any, "valve position minimum"),
+        p("T2", "s", Rule::NonNegative, "reheater lead time constant"),
+        p("T3", "s", Rule::Positive, "reheater lag time constant"),
+        p("Dt", "pu", Rule::Any, "turbine damping"),
+    ];
+    pub const FIELDS: [&'static str; 7] = names(&Self::PARAMS);
+
+    pub fn from_constants(v: &[f64]) -> Tgov1 {
+        Tgov1 { r_pu: v[0], t1_s: v[1], vmax_pu: v[2], vmin_pu: v[3], t2_s: v[4], t3_s: v[5], dt_pu: v[6] }
+    }
+
+    pub fn constants(&self) -> [f64; 7] {
+        [self.r_pu, self.t1_s, self.vmax_pu, self.vmin_pu, self.t2_s, self.t3_s, self.dt_pu]
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("R", p.r_pu),
-            ("T1", p.t1_s),
-            ("VMAX", p.vmax_pu),
-            ("VMIN", p.vmin_pu),
-            ("T2", p.t2_s),
-            ("T3", p.t3_s),
-            ("Dt", p.dt_pu),
-        ])?;
-        need(p.r_pu > 0.0, "R", || format!("{} must be positive", p.r_pu))?;
-        need(p.t1_s > 0.0, "T1", || format!("{} s must be positive", p.t1_s))?;
-        need(p.t3_s > 0.0, "T3", || format!("{} s must be positive", p.t3_s))?;
-        need(p.t2_s >= 0.0, "T2", || format!("{} s must not be negative", p.t2_s))?;
+        check(&Self::PARAMS, &p.constants())?;
         need(p.vmax_pu > p.vmin_pu, "VMAX", || format!("VMAX {} must exceed VMIN {}", p.vmax_pu, p.vmin_pu))?;
         Ok(())
     }
