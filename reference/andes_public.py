@@ -119,7 +119,8 @@ def static_order(ss):
     return out
 
 
-def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=None, exact=True, tstep=2.5e-4):
+def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=None, exact=True, tstep=2.5e-4,
+               xf=1e-4):
     """A shipped case as it ships, with a fault and (optionally) a branch
     (FROM, TO) opened at t_trip. Writes andes_<name>.csv."""
     ss = andes.load(
@@ -127,7 +128,7 @@ def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=No
         config_option=["PQ.pq2z=0", "PQ.p2p=0", "PQ.p2i=0", "PQ.p2z=1", "PQ.q2q=0", "PQ.q2i=0", "PQ.q2z=1",
                        "PFlow.tol=1e-10", "TDS.method=trapezoid", f"TDS.tstep={tstep}", "TDS.fixt=1",
                        "TDS.shrinkt=1", "TDS.tol=1e-8", "TDS.honest=0", "TDS.criteria=0"])
-    ss.add("Fault", {"bus": fault_bus, "tf": t_fault, "tc": t_clear, "rf": 0.0, "xf": 1e-4})
+    ss.add("Fault", {"bus": fault_bus, "tf": t_fault, "tc": t_clear, "rf": 0.0, "xf": xf})
     if trip is not None:
         k = [i for i in range(ss.Line.n)
              if {ss.Line.bus1.v[i], ss.Line.bus2.v[i]} == set(trip)][0]
@@ -159,24 +160,28 @@ def run_public(name, raw, dyr, fault_bus, t_fault, t_clear, trip=None, t_trip=No
 # The shipped PSS/E cases with a fault and a trip of a meshed branch next to
 # it (ieee14: its own DYR Toggles open and reclose its first branch at 1.0 s
 # and 1.1 s; the fault is added at 2.0 s). (name, raw, dyr, fault bus,
-# fault on, clearing, branch tripped at clearing or None, exact switch times).
+# fault on, clearing, branch tripped at clearing or None, exact switch
+# times, fault reactance pu).
 # wecc: a fault at bus 4 with 4-16 tripped loses synchronism in ANDES and
 # in plant-sim alike (no comparison after that); at bus 13 ANDES stops at
-# the fault (its Newton fails); so bus 18 and 18-24. ieee14_ieeevc.dyr is not
-# here: ANDES 2.0.0 fails to initialise it ("v ESST3A 5 | 0.005 | vbus - v":
-# its IEEEVC adds the compensation after the exciter has initialised).
+# the fault (its Newton fails). At bus 18 a bolted fault (xf = 1e-4) is never
+# cleared for ANDES 2.0.0's G6 (bus 14, behind 15-18): cleared at 1.03 s
+# or at 1.1 s, with or without 18-24 opened, its speed follows the same
+# curve to five digits (1.00239 pu at 1.05 s, 1.0048 at 1.1 s, 1.0536 at
+# 2 s) and it slips poles, while with xf = 0.05 it recovers; so bus 18
+# through xf = 0.05 pu, 18-24 opened at clearing (docs/psse.md).
 PUBLIC = [
-    ("ieee14", "ieee14/ieee14.raw", "ieee14/ieee14.dyr", 4, 2.0, 2.1, None, False),
-    ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 18, 1.0, 1.1, (18, 24), False),
-    ("npcc", "npcc/npcc.raw", "npcc/npcc_full.dyr", 4, 1.0, 1.1, (4, 5), True),
+    ("ieee14", "ieee14/ieee14.raw", "ieee14/ieee14.dyr", 4, 2.0, 2.1, None, False, 1e-4),
+    ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 18, 1.0, 1.1, (18, 24), False, 0.05),
+    ("npcc", "npcc/npcc.raw", "npcc/npcc_full.dyr", 4, 1.0, 1.1, (4, 5), True, 1e-4),
 ]
 
 
 def public(names):
-    for name, raw, dyr, bus, on, off, trip, exact in PUBLIC:
+    for name, raw, dyr, bus, on, off, trip, exact, xf in PUBLIC:
         if names and name not in names:
             continue
-        run_public(name, CASES / raw, CASES / dyr, bus, on, off, trip, off if trip else None, exact)
+        run_public(name, CASES / raw, CASES / dyr, bus, on, off, trip, off if trip else None, exact, xf=xf)
 
 
 if __name__ == "__main__":

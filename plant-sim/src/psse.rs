@@ -997,21 +997,12 @@ fn read_dyr(
                 "IEEET2" => &crate::controls::Ieeet2::FIELDS,
                 "SEXS" => &crate::controls::Sexs::FIELDS,
                 "SCRX" => &crate::controls::Scrx::FIELDS,
-                "EXST1" => &["TR", "VIMAX", "VIMIN", "TC", "TB", "KA", "TA", "VRMAX", "VRMIN", "KC", "KF", "TF"],
-                "ESST1A" => &[
-                    "UEL", "VOS", "TR", "VIMAX", "VIMIN", "TC", "TB", "TC1", "TB1", "KA", "TA", "VAMAX", "VAMIN",
-                    "VRMAX", "VRMIN", "KC", "KF", "TF", "KLR", "ILR",
-                ],
-                "ESST3A" => &[
-                    "TR", "VIMAX", "VIMIN", "KM", "TC", "TB", "KA", "TA", "VRMAX", "VRMIN", "KG", "KP", "KI", "VBMAX",
-                    "KC", "XL", "VGMAX", "THETAP", "TM", "VMMAX", "VMMIN",
-                ],
+                "EXST1" => &crate::controls::Exst1::FIELDS,
+                "ESST1A" => &crate::controls::Esst1a::RECORD,
+                "ESST3A" => &crate::controls::Esst3a::FIELDS,
                 "TGOV1" => &crate::controls::Tgov1::FIELDS,
                 "GAST" => &crate::controls::Gast::FIELDS,
-                "IEEEG1" => &[
-                    "JBUS", "M", "K", "T1", "T2", "T3", "Uo", "Uc", "PMAX", "PMIN", "T4", "K1", "K2", "T5", "K3", "K4",
-                    "T6", "K5", "K6", "T7", "K7", "K8",
-                ],
+                "IEEEG1" => &crate::controls::Ieeeg1::RECORD,
                 "HYGOV" => &crate::controls::Hygov::FIELDS,
                 "STAB2A" => &crate::controls::Stab2a::FIELDS,
                 "ESST4B" => &crate::controls::Esst4b::FIELDS,
@@ -1080,20 +1071,7 @@ fn read_dyr(
                     ok
                 }
                 "EXST1" => {
-                    let e = Exst1 {
-                        tr_s: v[0],
-                        vimax_pu: v[1],
-                        vimin_pu: v[2],
-                        tc_s: v[3],
-                        tb_s: v[4],
-                        ka_pu: v[5],
-                        ta_s: v[6],
-                        vrmax_pu: v[7],
-                        vrmin_pu: v[8],
-                        kc_pu: v[9],
-                        kf_pu: v[10],
-                        tf_s: v[11],
-                    };
+                    let e = Exst1::from_constants(&v);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Exst1(e)));
                     ok
@@ -1111,55 +1089,13 @@ fn read_dyr(
                             ),
                         ));
                     }
-                    let e = Esst1a {
-                        vs_after_regulator: v[1] == 2.0,
-                        tr_s: v[2],
-                        vimax_pu: v[3],
-                        vimin_pu: v[4],
-                        tc_s: v[5],
-                        tb_s: v[6],
-                        tc1_s: v[7],
-                        tb1_s: v[8],
-                        ka_pu: v[9],
-                        ta_s: v[10],
-                        vamax_pu: v[11],
-                        vamin_pu: v[12],
-                        vrmax_pu: v[13],
-                        vrmin_pu: v[14],
-                        kc_pu: v[15],
-                        kf_pu: v[16],
-                        tf_s: v[17],
-                        klr_pu: v[18],
-                        ilr_pu: v[19],
-                    };
+                    let e = Esst1a::from_constants(v[1], &v[2..]);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Esst1a(e)));
                     ok
                 }
                 "ESST3A" => {
-                    let e = Esst3a {
-                        tr_s: v[0],
-                        vimax_pu: v[1],
-                        vimin_pu: v[2],
-                        km_pu: v[3],
-                        tc_s: v[4],
-                        tb_s: v[5],
-                        ka_pu: v[6],
-                        ta_s: v[7],
-                        vrmax_pu: v[8],
-                        vrmin_pu: v[9],
-                        kg_pu: v[10],
-                        kp_pu: v[11],
-                        ki_pu: v[12],
-                        vbmax_pu: v[13],
-                        kc_pu: v[14],
-                        xl_pu: v[15],
-                        vgmax_pu: v[16],
-                        thetap_deg: v[17],
-                        tm_s: v[18],
-                        vmmax_pu: v[19],
-                        vmmin_pu: v[20],
-                    };
+                    let e = Esst3a::from_constants(&v);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Esst3a(e)));
                     ok
@@ -1274,23 +1210,7 @@ fn read_dyr(
                             ),
                         ));
                     }
-                    let mut k = [0.0; 8];
-                    for (j, kj) in k.iter_mut().enumerate() {
-                        // K1 K2 after T4, K3 K4 after T5, ...: fields 11, 12, 14, 15, 17, 18, 20, 21.
-                        *kj = v[11 + 3 * (j / 2) + j % 2];
-                    }
-                    let t = Ieeeg1 {
-                        k_pu: v[2],
-                        t1_s: v[3],
-                        t2_s: v[4],
-                        t3_s: v[5],
-                        uo_pu_s: v[6],
-                        uc_pu_s: v[7],
-                        pmax_pu: v[8],
-                        pmin_pu: v[9],
-                        t_s: [v[10], v[13], v[16], v[19]],
-                        k,
-                    };
+                    let t = Ieeeg1::from_constants(&v[2..]);
                     let ok = t.validate();
                     controls.governors.push((g, Governor::Ieeeg1(t)));
                     ok

@@ -628,11 +628,18 @@ fn public_npcc_matches_andes() {
 fn zz_wecc_trace() {
     use plant_sim::controls::Preset;
     use plant_sim::events::{Event, EventKind};
-    let events = vec![
+    let mut events = vec![
         Event { tick: 1000, kind: EventKind::BusFault { bus: 18, r_pu: 0.0, x_pu: 1e-4 } },
         Event { tick: 1100, kind: EventKind::ClearFault { bus: 18 } },
-        Event { tick: 1100, kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } },
     ];
+    match std::env::var("WECC_TRIP").ok().as_deref() {
+        Some("none") => {}
+        Some(t) => {
+            events.push(Event { tick: t.parse().unwrap(), kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } })
+        }
+        None => events.push(Event { tick: 1100, kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } }),
+    }
+    events.sort_by_key(|e| e.tick);
     let raw = include_str!("data/wecc.raw");
     let dyr = std::env::var("WECC_DYR")
         .map(|p| std::fs::read_to_string(p).unwrap())

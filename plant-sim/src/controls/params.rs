@@ -88,6 +88,22 @@ pub const fn names<const N: usize>(params: &[Param; N]) -> [&'static str; N] {
     out
 }
 
+/// `a` then `b` (a record's codes, then its constants; N = A + B, checked
+/// when the constant is evaluated).
+pub const fn join<const A: usize, const B: usize, const N: usize>(
+    a: &[&'static str; A],
+    b: &[&'static str; B],
+) -> [&'static str; N] {
+    assert!(A + B == N);
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = if i < A { a[i] } else { b[i - A] };
+        i += 1;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

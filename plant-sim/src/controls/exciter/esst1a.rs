@@ -1,5 +1,6 @@
 //! ESST1A, the PSS/E excitation system model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, join, names, p};
 use crate::controls::*;
 
 /// PSS/E ESST1A, IEEE 421.5 type ST1A: Vc from 1/(1 + s TR); Vref - Vc
@@ -37,42 +38,76 @@ pub struct Esst1a {
 
 impl Esst1a {
     pub const STATES: usize = 5;
+    /// The codes ahead of the constants (UEL 1..3, VOS 1 or 2: checked by the reader).
+    pub const ICONS: [&'static str; 2] = ["UEL", "VOS"];
+    pub const PARAMS: [Param; 18] = [
+        p("TR", "s", Rule::Bypass("the voltage transducer"), "voltage transducer time constant"),
+        p("VIMAX", "pu", Rule::Any, "voltage error maximum"),
+        p("VIMIN", "pu", Rule::Any, "voltage error minimum"),
+        p("TC", "s", Rule::NonNegative, "first lead-lag numerator time constant"),
+        p("TB", "s", Rule::Bypass("the first lead-lag (with TC = 0)"), "first lead-lag denominator time constant"),
+        p("TC1", "s", Rule::NonNegative, "second lead-lag numerator time constant"),
+        p("TB1", "s", Rule::Bypass("the second lead-lag (with TC1 = 0)"), "second lead-lag denominator time constant"),
+        p("KA", "pu", Rule::Positive, "regulator gain"),
+        p("TA", "s", Rule::Positive, "regulator time constant"),
+        p("VAMAX", "pu", Rule::Any, "regulator output maximum"),
+        p("VAMIN", "pu", Rule::Any, "regulator output minimum"),
+        p("VRMAX", "pu", Rule::Any, "output maximum (times Vt, less KC Ifd)"),
+        p("VRMIN", "pu", Rule::Any, "output minimum (times Vt)"),
+        p("KC", "pu", Rule::NonNegative, "rectifier loading factor"),
+        p("KF", "pu", Rule::NonNegative, "rate feedback gain"),
+        p("TF", "s", Rule::Bypass("the rate feedback (with KF = 0)"), "rate feedback time constant"),
+        p("KLR", "pu", Rule::NonNegative, "field current limiter gain"),
+        p("ILR", "pu", Rule::Any, "field current limiter reference"),
+    ];
+    pub const FIELDS: [&'static str; 18] = names(&Self::PARAMS);
+    /// The record's fields after BUS 'ESST1A' ID.
+    pub const RECORD: [&'static str; 20] = join(&Self::ICONS, &Self::FIELDS);
+
+    /// From the record's VOS code (1 or 2: checked by the reader) and its
+    /// constants in [`Esst1a::PARAMS`] order.
+    pub fn from_constants(vos: f64, v: &[f64]) -> Esst1a {
+        Esst1a {
+            vs_after_regulator: vos == 2.0,
+            tr_s: v[0],
+            vimax_pu: v[1],
+            vimin_pu: v[2],
+            tc_s: v[3],
+            tb_s: v[4],
+            tc1_s: v[5],
+            tb1_s: v[6],
+            ka_pu: v[7],
+            ta_s: v[8],
+            vamax_pu: v[9],
+            vamin_pu: v[10],
+            vrmax_pu: v[11],
+            vrmin_pu: v[12],
+            kc_pu: v[13],
+            kf_pu: v[14],
+            tf_s: v[15],
+            klr_pu: v[16],
+            ilr_pu: v[17],
+        }
+    }
+
+    pub fn constants(&self) -> [f64; 18] {
+        let p = self;
+        [
+            p.tr_s, p.vimax_pu, p.vimin_pu, p.tc_s, p.tb_s, p.tc1_s, p.tb1_s, p.ka_pu, p.ta_s, p.vamax_pu, p.vamin_pu,
+            p.vrmax_pu, p.vrmin_pu, p.kc_pu, p.kf_pu, p.tf_s, p.klr_pu, p.ilr_pu,
+        ]
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("TR", p.tr_s),
-            ("VIMAX", p.vimax_pu),
-            ("VIMIN", p.vimin_pu),
-            ("TC", p.tc_s),
-            ("TB", p.tb_s),
-            ("TC1", p.tc1_s),
-            ("TB1", p.tb1_s),
-            ("KA", p.ka_pu),
-            ("TA", p.ta_s),
-            ("VAMAX", p.vamax_pu),
-            ("VAMIN", p.vamin_pu),
-            ("VRMAX", p.vrmax_pu),
-            ("VRMIN", p.vrmin_pu),
-            ("KC", p.kc_pu),
-            ("KF", p.kf_pu),
-            ("TF", p.tf_s),
-            ("KLR", p.klr_pu),
-            ("ILR", p.ilr_pu),
-        ])?;
-        for (f, t) in [("TR", p.tr_s), ("TC", p.tc_s), ("TB", p.tb_s), ("TC1", p.tc1_s), ("TB1", p.tb1_s)] {
-            need(t >= 0.0, f, || format!("{t} s must not be negative"))?;
-        }
+        check(&Self::PARAMS, &p.constants())?;
+        need(p.tf_s > 0.0 || p.kf_pu == 0.0, "TF", || {
+            format!("0 s with KF = {}: the rate feedback needs TF > 0 (or KF = 0 to bypass it)", p.kf_pu)
+        })?;
         need(p.tb_s > 0.0 || p.tc_s == 0.0, "TC", || "TC > 0 needs TB > 0 (the lead-lag would be improper)".into())?;
         need(p.tb1_s > 0.0 || p.tc1_s == 0.0, "TC1", || {
             "TC1 > 0 needs TB1 > 0 (the lead-lag would be improper)".into()
         })?;
-        need(p.ka_pu > 0.0, "KA", || format!("{} must be positive", p.ka_pu))?;
-        need(p.ta_s > 0.0, "TA", || format!("{} s must be positive", p.ta_s))?;
-        need(p.tf_s > 0.0, "TF", || format!("{} s must be positive", p.tf_s))?;
-        for (f, k) in [("KF", p.kf_pu), ("KC", p.kc_pu), ("KLR", p.klr_pu)] {
-            need(k >= 0.0, f, || format!("{k} must not be negative"))?;
-        }
         need(p.vimax_pu > p.vimin_pu, "VIMAX", || format!("VIMAX {} must exceed VIMIN {}", p.vimax_pu, p.vimin_pu))?;
         need(p.vamax_pu > p.vamin_pu, "VAMAX", || format!("VAMAX {} must exceed VAMIN {}", p.vamax_pu, p.vamin_pu))?;
         need(p.vrmax_pu > p.vrmin_pu, "VRMAX", || format!("VRMAX {} must exceed VRMIN {}", p.vrmax_pu, p.vrmin_pu))
@@ -113,7 +148,7 @@ impl Esst1a {
         let (vc, dvc) = sensed(s[0], t.vt, self.tr_s);
         d[0] = dvc;
         let u = self.before_limit(s, t, vs);
-        let vf = self.kf_pu / self.tf_s * (u - s[4]);
+        let vf = if self.kf_pu > 0.0 { self.kf_pu / self.tf_s * (u - s[4]) } else { 0.0 };
         let vs_in = if self.vs_after_regulator { 0.0 } else { vs };
         let e = (vref - vc + vs_in - vf).clamp(self.vimin_pu, self.vimax_pu);
         let y = lead_lag(s[1], e, self.tc_s, self.tb_s, &mut d[1]);
@@ -125,6 +160,6 @@ impl Esst1a {
             d[2] = 0.0;
         }
         d[3] = non_windup(s[3], (self.ka_pu * y - s[3]) / self.ta_s, self.vamin_pu, self.vamax_pu);
-        d[4] = (u - s[4]) / self.tf_s;
+        d[4] = if self.tf_s > 0.0 { (u - s[4]) / self.tf_s } else { 0.0 };
     }
 }

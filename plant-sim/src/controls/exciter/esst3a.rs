@@ -1,5 +1,6 @@
 //! ESST3A, the PSS/E excitation system model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, names, p};
 use crate::controls::*;
 
 /// PSS/E ESST3A, IEEE 421.5 type ST3A (compound source): Vc from
@@ -37,46 +38,88 @@ pub struct Esst3a {
 
 impl Esst3a {
     pub const STATES: usize = 4;
+    pub const PARAMS: [Param; 21] = [
+        p("TR", "s", Rule::Bypass("the voltage transducer"), "voltage transducer time constant"),
+        p("VIMAX", "pu", Rule::Any, "voltage error maximum"),
+        p("VIMIN", "pu", Rule::Any, "voltage error minimum"),
+        p("KM", "pu", Rule::Positive, "inner loop gain"),
+        p("TC", "s", Rule::NonNegative, "lead-lag numerator time constant"),
+        p("TB", "s", Rule::Bypass("the lead-lag (with TC = 0)"), "lead-lag denominator time constant"),
+        p("KA", "pu", Rule::Positive, "regulator gain"),
+        p("TA", "s", Rule::Bypass("the regulator's lag"), "regulator time constant"),
+        p("VRMAX", "pu", Rule::Any, "regulator maximum"),
+        p("VRMIN", "pu", Rule::Any, "regulator minimum"),
+        p("KG", "pu", Rule::NonNegative, "inner loop feedback gain"),
+        p("KP", "pu", Rule::Positive, "potential circuit gain"),
+        p("KI", "pu", Rule::NonNegative, "compound (current) circuit gain"),
+        p("VBMAX", "pu", Rule::Positive, "power source voltage maximum"),
+        p("KC", "pu", Rule::NonNegative, "rectifier loading factor"),
+        p("XL", "pu", Rule::NonNegative, "reactance of the potential source's feed"),
+        p("VGMAX", "pu", Rule::Any, "inner loop feedback maximum"),
+        p("THETAP", "deg", Rule::Any, "potential circuit phase angle"),
+        p("TM", "s", Rule::Positive, "inner loop time constant"),
+        p("VMMAX", "pu", Rule::Any, "inner loop maximum"),
+        p("VMMIN", "pu", Rule::Any, "inner loop minimum"),
+    ];
+    pub const FIELDS: [&'static str; 21] = names(&Self::PARAMS);
+
+    pub fn from_constants(v: &[f64]) -> Esst3a {
+        Esst3a {
+            tr_s: v[0],
+            vimax_pu: v[1],
+            vimin_pu: v[2],
+            km_pu: v[3],
+            tc_s: v[4],
+            tb_s: v[5],
+            ka_pu: v[6],
+            ta_s: v[7],
+            vrmax_pu: v[8],
+            vrmin_pu: v[9],
+            kg_pu: v[10],
+            kp_pu: v[11],
+            ki_pu: v[12],
+            vbmax_pu: v[13],
+            kc_pu: v[14],
+            xl_pu: v[15],
+            vgmax_pu: v[16],
+            thetap_deg: v[17],
+            tm_s: v[18],
+            vmmax_pu: v[19],
+            vmmin_pu: v[20],
+        }
+    }
+
+    pub fn constants(&self) -> [f64; 21] {
+        let p = self;
+        [
+            p.tr_s,
+            p.vimax_pu,
+            p.vimin_pu,
+            p.km_pu,
+            p.tc_s,
+            p.tb_s,
+            p.ka_pu,
+            p.ta_s,
+            p.vrmax_pu,
+            p.vrmin_pu,
+            p.kg_pu,
+            p.kp_pu,
+            p.ki_pu,
+            p.vbmax_pu,
+            p.kc_pu,
+            p.xl_pu,
+            p.vgmax_pu,
+            p.thetap_deg,
+            p.tm_s,
+            p.vmmax_pu,
+            p.vmmin_pu,
+        ]
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("TR", p.tr_s),
-            ("VIMAX", p.vimax_pu),
-            ("VIMIN", p.vimin_pu),
-            ("KM", p.km_pu),
-            ("TC", p.tc_s),
-            ("TB", p.tb_s),
-            ("KA", p.ka_pu),
-            ("TA", p.ta_s),
-            ("VRMAX", p.vrmax_pu),
-            ("VRMIN", p.vrmin_pu),
-            ("KG", p.kg_pu),
-            ("KP", p.kp_pu),
-            ("KI", p.ki_pu),
-            ("VBMAX", p.vbmax_pu),
-            ("KC", p.kc_pu),
-            ("XL", p.xl_pu),
-            ("VGMAX", p.vgmax_pu),
-            ("THETAP", p.thetap_deg),
-            ("TM", p.tm_s),
-            ("VMMAX", p.vmmax_pu),
-            ("VMMIN", p.vmmin_pu),
-        ])?;
-        for (f, t) in [("TR", p.tr_s), ("TC", p.tc_s), ("TB", p.tb_s)] {
-            need(t >= 0.0, f, || format!("{t} s must not be negative"))?;
-        }
+        check(&Self::PARAMS, &p.constants())?;
         need(p.tb_s > 0.0 || p.tc_s == 0.0, "TC", || "TC > 0 needs TB > 0 (the lead-lag would be improper)".into())?;
-        need(p.ka_pu > 0.0, "KA", || format!("{} must be positive", p.ka_pu))?;
-        // TA = 0: the regulator's lag is bypassed (VR = KA y, limited).
-        need(p.ta_s >= 0.0, "TA", || format!("{} s must not be negative (0 bypasses the lag)", p.ta_s))?;
-        need(p.km_pu > 0.0, "KM", || format!("{} must be positive", p.km_pu))?;
-        need(p.tm_s > 0.0, "TM", || format!("{} s must be positive", p.tm_s))?;
-        need(p.kp_pu > 0.0, "KP", || format!("{} must be positive", p.kp_pu))?;
-        for (f, k) in [("KG", p.kg_pu), ("KI", p.ki_pu), ("KC", p.kc_pu), ("XL", p.xl_pu)] {
-            need(k >= 0.0, f, || format!("{k} must not be negative"))?;
-        }
-        need(p.vbmax_pu > 0.0, "VBMAX", || format!("{} must be positive", p.vbmax_pu))?;
         need(p.vimax_pu > p.vimin_pu, "VIMAX", || format!("VIMAX {} must exceed VIMIN {}", p.vimax_pu, p.vimin_pu))?;
         need(p.vrmax_pu > p.vrmin_pu, "VRMAX", || format!("VRMAX {} must exceed VRMIN {}", p.vrmax_pu, p.vrmin_pu))?;
         need(p.vmmax_pu > p.vmmin_pu, "VMMAX", || format!("VMMAX {} must exceed VMMIN {}", p.vmmax_pu, p.vmmin_pu))

@@ -1,5 +1,6 @@
 //! IEEEG1, the PSS/E turbine-governor model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, join, names, p};
 use crate::controls::*;
 
 /// PSS/E IEEEG1, IEEE type 1 speed-governing model (steam): the speed
@@ -29,34 +30,73 @@ pub struct Ieeeg1 {
 impl Ieeeg1 {
     pub const STATES: usize = 6;
 
+    /// The codes ahead of the constants (JBUS, M: 0, 0, checked by the reader).
+    pub const ICONS: [&'static str; 2] = ["JBUS", "M"];
+    pub const PARAMS: [Param; 20] = [
+        p("K", "pu", Rule::NonNegative, "governor gain (1/droop)"),
+        p("T1", "s", Rule::Bypass("the governor lead-lag (with T2 = 0)"), "governor lag time constant"),
+        p("T2", "s", Rule::NonNegative, "governor lead time constant"),
+        p("T3", "s", Rule::Positive, "valve positioner time constant"),
+        p("Uo", "pu/s", Rule::Positive, "valve opening rate limit"),
+        p("Uc", "pu/s", Rule::Any, "valve closing rate limit (< 0)"),
+        p("PMAX", "pu", Rule::Any, "valve maximum"),
+        p("PMIN", "pu", Rule::Any, "valve minimum"),
+        p("T4", "s", Rule::Bypass("the first turbine lag"), "steam chest time constant"),
+        p("K1", "", Rule::NonNegative, "high-pressure fraction after T4"),
+        p("K2", "", Rule::NonNegative, "low-pressure fraction after T4"),
+        p("T5", "s", Rule::Bypass("the second turbine lag"), "second stage time constant"),
+        p("K3", "", Rule::NonNegative, "high-pressure fraction after T5"),
+        p("K4", "", Rule::NonNegative, "low-pressure fraction after T5"),
+        p("T6", "s", Rule::Bypass("the third turbine lag"), "third stage time constant"),
+        p("K5", "", Rule::NonNegative, "high-pressure fraction after T6"),
+        p("K6", "", Rule::NonNegative, "low-pressure fraction after T6"),
+        p("T7", "s", Rule::Bypass("the fourth turbine lag"), "fourth stage time constant"),
+        p("K7", "", Rule::NonNegative, "high-pressure fraction after T7"),
+        p("K8", "", Rule::NonNegative, "low-pressure fraction after T7"),
+    ];
+    pub const FIELDS: [&'static str; 20] = names(&Self::PARAMS);
+    /// The record's fields after BUS 'IEEEG1' ID.
+    pub const RECORD: [&'static str; 22] = join(&Self::ICONS, &Self::FIELDS);
+
+    /// From the constants in [`Ieeeg1::PARAMS`] order (after JBUS and M).
+    pub fn from_constants(v: &[f64]) -> Ieeeg1 {
+        let mut k = [0.0; 8];
+        for (j, kj) in k.iter_mut().enumerate() {
+            // K1 K2 after T4, K3 K4 after T5, ...: fields 9, 10, 12, 13, 15, 16, 18, 19.
+            *kj = v[9 + 3 * (j / 2) + j % 2];
+        }
+        Ieeeg1 {
+            k_pu: v[0],
+            t1_s: v[1],
+            t2_s: v[2],
+            t3_s: v[3],
+            uo_pu_s: v[4],
+            uc_pu_s: v[5],
+            pmax_pu: v[6],
+            pmin_pu: v[7],
+            t_s: [v[8], v[11], v[14], v[17]],
+            k,
+        }
+    }
+
+    pub fn constants(&self) -> [f64; 20] {
+        let p = self;
+        let mut v = [
+            p.k_pu, p.t1_s, p.t2_s, p.t3_s, p.uo_pu_s, p.uc_pu_s, p.pmax_pu, p.pmin_pu, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        ];
+        for (i, t) in p.t_s.iter().enumerate() {
+            v[8 + 3 * i] = *t;
+            v[9 + 3 * i] = p.k[2 * i];
+            v[10 + 3 * i] = p.k[2 * i + 1];
+        }
+        v
+    }
+
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("K", p.k_pu),
-            ("T1", p.t1_s),
-            ("T2", p.t2_s),
-            ("T3", p.t3_s),
-            ("Uo", p.uo_pu_s),
-            ("Uc", p.uc_pu_s),
-            ("PMAX", p.pmax_pu),
-            ("PMIN", p.pmin_pu),
-        ])?;
-        const T: [&str; 4] = ["T4", "T5", "T6", "T7"];
-        const K: [&str; 8] = ["K1", "K2", "K3", "K4", "K5", "K6", "K7", "K8"];
-        for (i, &t) in p.t_s.iter().enumerate() {
-            finite(&[(T[i], t)])?;
-            need(t >= 0.0, T[i], || format!("{t} s must not be negative"))?;
-        }
-        for (i, &k) in p.k.iter().enumerate() {
-            finite(&[(K[i], k)])?;
-            need(k >= 0.0, K[i], || format!("{k} must not be negative"))?;
-        }
-        need(p.k_pu >= 0.0, "K", || format!("{} must not be negative", p.k_pu))?;
-        need(p.t1_s >= 0.0, "T1", || format!("{} s must not be negative", p.t1_s))?;
-        need(p.t2_s >= 0.0, "T2", || format!("{} s must not be negative", p.t2_s))?;
+        check(&Self::PARAMS, &p.constants())?;
         need(p.t1_s > 0.0 || p.t2_s == 0.0, "T2", || "T2 > 0 needs T1 > 0 (the lead-lag would be improper)".into())?;
-        need(p.t3_s > 0.0, "T3", || format!("{} s must be positive", p.t3_s))?;
-        need(p.uo_pu_s > 0.0, "Uo", || format!("{} pu/s must be positive (the opening rate)", p.uo_pu_s))?;
         need(p.uc_pu_s < 0.0, "Uc", || format!("{} pu/s must be negative (the closing rate)", p.uc_pu_s))?;
         need(p.pmax_pu > p.pmin_pu, "PMAX", || format!("PMAX {} must exceed PMIN {}", p.pmax_pu, p.pmin_pu))?;
         need(self.k_sum() > 0.0, "K1..K8", || "the power fractions sum to 0: the turbine gives no power".into())

@@ -8,7 +8,8 @@
 //! Machine base. Each time constant may be 0 (its block bypassed; T3 = 0
 //! bypasses the lead-lag, which then needs T2 = 0 too).
 
-use crate::controls::{ControlError, finite, lag, need, within_valve_limits};
+use crate::controls::params::{Param, Rule, check, names, p};
+use crate::controls::{ControlError, lag, need, within_valve_limits};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ieesgo {
@@ -30,7 +31,20 @@ pub struct Ieesgo {
 impl Ieesgo {
     pub const STATES: usize = 5;
     /// Its constants in DYR order.
-    pub const FIELDS: [&'static str; 11] = ["T1", "T2", "T3", "T4", "T5", "T6", "K1", "K2", "K3", "PMAX", "PMIN"];
+    pub const PARAMS: [Param; 11] = [
+        p("T1", "s", Rule::Bypass("the governor lag"), "governor lag time constant"),
+        p("T2", "s", Rule::NonNegative, "governor lead time constant"),
+        p("T3", "s", Rule::Bypass("the lead-lag (with T2 = 0)"), "governor lead-lag lag time constant"),
+        p("T4", "s", Rule::Bypass("the steam chest lag"), "steam chest time constant"),
+        p("T5", "s", Rule::Bypass("the reheater lag"), "reheater time constant"),
+        p("T6", "s", Rule::Bypass("the crossover lag"), "crossover time constant"),
+        p("K1", "pu", Rule::NonNegative, "governor gain (1/droop)"),
+        p("K2", "", Rule::Any, "fraction after the reheater"),
+        p("K3", "", Rule::Any, "fraction after the crossover"),
+        p("PMAX", "pu", Rule::Any, "power maximum"),
+        p("PMIN", "pu", Rule::Any, "power minimum"),
+    ];
+    pub const FIELDS: [&'static str; 11] = names(&Self::PARAMS);
 
     /// From the DYR record's constants, in [`Ieesgo::FIELDS`] order.
     pub fn from_constants(v: &[f64]) -> Ieesgo {
@@ -51,26 +65,11 @@ impl Ieesgo {
 
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
-        finite(&[
-            ("T1", p.t1_s),
-            ("T2", p.t2_s),
-            ("T3", p.t3_s),
-            ("T4", p.t4_s),
-            ("T5", p.t5_s),
-            ("T6", p.t6_s),
-            ("K1", p.k1_pu),
-            ("K2", p.k2),
-            ("K3", p.k3),
-            ("PMAX", p.pmax_pu),
-            ("PMIN", p.pmin_pu),
-        ])?;
-        for (f, t) in [("T1", p.t1_s), ("T2", p.t2_s), ("T3", p.t3_s), ("T4", p.t4_s), ("T5", p.t5_s), ("T6", p.t6_s)] {
-            need(t >= 0.0, f, || format!("{t} s must not be negative (0 bypasses the block)"))?;
-        }
+        let v = [p.t1_s, p.t2_s, p.t3_s, p.t4_s, p.t5_s, p.t6_s, p.k1_pu, p.k2, p.k3, p.pmax_pu, p.pmin_pu];
+        check(&Self::PARAMS, &v)?;
         need(p.t3_s > 0.0 || p.t2_s == 0.0, "T3", || {
             format!("0 bypasses the lead-lag, which then needs T2 = 0 (T2 = {} s)", p.t2_s)
         })?;
-        need(p.k1_pu >= 0.0, "K1", || format!("{} must not be negative", p.k1_pu))?;
         need(p.pmax_pu > p.pmin_pu, "PMAX", || format!("PMAX {} must exceed PMIN {}", p.pmax_pu, p.pmin_pu))?;
         Ok(())
     }

@@ -1,7 +1,7 @@
 //! PSS2A and PSS2B, the PSS/E dual-input (integral of accelerating power)
 //! stabilizers: their data and equations (documented on the type).
 
-use crate::controls::params::{Param, Rule, check, names, p};
+use crate::controls::params::{Param, Rule, check, join, names, p};
 use crate::controls::*;
 
 /// PSS/E PSS2A (IEEE 421.5-2005 type PSS2A) and PSS2B: input 1 (ICS1, the
@@ -62,21 +62,6 @@ const HEAD: [Param; 11] = [
     p("T9", "s", Rule::Bypass("the ramp-tracking filter (with T8 = 0)"), "ramp-tracking filter lag time constant"),
     p("KS1", "pu", Rule::Any, "stabilizer gain"),
 ];
-/// `a` then `b` (N = A + B, checked at compile time by the copy's bounds).
-const fn join<const A: usize, const B: usize, const N: usize>(
-    a: &[&'static str; A],
-    b: &[&'static str; B],
-) -> [&'static str; N] {
-    assert!(A + B == N);
-    let mut out = [""; N];
-    let mut i = 0;
-    while i < N {
-        out[i] = if i < A { a[i] } else { b[i - A] };
-        i += 1;
-    }
-    out
-}
-
 const LEAD: Rule = Rule::NonNegative;
 const LAG: Rule = Rule::Bypass("its lead-lag (with the lead 0)");
 

@@ -5,7 +5,8 @@
 //! the output limited to +-HLIM. T3 = 0 or T5 = 0 bypass their lags (a
 //! zero washout time would block the signal: refused).
 
-use crate::controls::{ControlError, finite, lag, need};
+use crate::controls::params::{Param, Rule, check, names, p};
+use crate::controls::{ControlError, lag};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stab2a {
@@ -22,8 +23,17 @@ pub struct Stab2a {
 impl Stab2a {
     /// Three washouts, the K3 lag, the two K5 lags.
     pub const STATES: usize = 6;
-    /// Its constants in DYR order.
-    pub const FIELDS: [&'static str; 8] = ["K2", "T2", "K3", "T3", "K4", "K5", "T5", "HLIM"];
+    pub const PARAMS: [Param; 8] = [
+        p("K2", "pu", Rule::Any, "washout gain"),
+        p("T2", "s", Rule::Positive, "the three washouts' time constant"),
+        p("K3", "pu", Rule::Any, "lag gain"),
+        p("T3", "s", Rule::Bypass("the K3 lag"), "lag time constant"),
+        p("K4", "pu", Rule::Any, "direct gain"),
+        p("K5", "pu", Rule::Any, "output lags' gain"),
+        p("T5", "s", Rule::Bypass("the output lags"), "output lags' time constant"),
+        p("HLIM", "pu", Rule::Positive, "output limit (+-)"),
+    ];
+    pub const FIELDS: [&'static str; 8] = names(&Self::PARAMS);
     /// Its one input, as IEEEST's MODE codes it: electrical power on MBASE.
     pub const MODE: u8 = 3;
 
@@ -32,23 +42,13 @@ impl Stab2a {
         Stab2a { k2: v[0], t2_s: v[1], k3: v[2], t3_s: v[3], k4: v[4], k5: v[5], t5_s: v[6], hlim_pu: v[7] }
     }
 
-    pub fn validate(&self) -> Result<(), ControlError> {
+    pub fn constants(&self) -> [f64; 8] {
         let p = self;
-        finite(&[
-            ("K2", p.k2),
-            ("T2", p.t2_s),
-            ("K3", p.k3),
-            ("T3", p.t3_s),
-            ("K4", p.k4),
-            ("K5", p.k5),
-            ("T5", p.t5_s),
-            ("HLIM", p.hlim_pu),
-        ])?;
-        need(p.t2_s > 0.0, "T2", || format!("{} s must be positive (the washouts' time)", p.t2_s))?;
-        need(p.t3_s >= 0.0, "T3", || format!("{} s must not be negative (0 bypasses the lag)", p.t3_s))?;
-        need(p.t5_s >= 0.0, "T5", || format!("{} s must not be negative (0 bypasses the lags)", p.t5_s))?;
-        need(p.hlim_pu > 0.0, "HLIM", || format!("{} must be positive", p.hlim_pu))?;
-        Ok(())
+        [p.k2, p.t2_s, p.k3, p.t3_s, p.k4, p.k5, p.t5_s, p.hlim_pu]
+    }
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        check(&Self::PARAMS, &self.constants())
     }
 
     /// States at steady state for input `u0`: the washouts pass nothing.
