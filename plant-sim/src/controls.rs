@@ -22,6 +22,22 @@ pub use stabilizer::*;
 /// and docs/psse.md's tables come from these (a test keeps the page equal).
 pub fn declared_models() -> Vec<(&'static str, &'static [params::Param])> {
     vec![
+        ("IEEET1", &Ieeet1::PARAMS),
+        ("IEEET2", &Ieeet2::PARAMS),
+        ("ESDC1A", &Esdc1a::PARAMS),
+        ("SEXS", &Sexs::PARAMS),
+        ("SCRX", &Scrx::PARAMS),
+        ("EXST1", &Exst1::PARAMS),
+        ("ESST1A", &Esst1a::PARAMS),
+        ("ESST3A", &Esst3a::PARAMS),
+        ("TGOV1", &Tgov1::PARAMS),
+        ("GAST", &Gast::PARAMS),
+        ("IEEEG1", &Ieeeg1::PARAMS),
+        ("HYGOV", &Hygov::PARAMS),
+        ("IEESGO", &Ieesgo::PARAMS),
+        ("IEEEST", &Ieeest::PARAMS),
+        ("ST2CUT", &St2cut::PARAMS),
+        ("STAB2A", &Stab2a::PARAMS),
         ("ESAC1A", &Esac1a::PARAMS),
         ("EXAC1", &Esac1a::EXAC1_PARAMS),
         ("ESST4B", &Esst4b::PARAMS),
@@ -177,12 +193,6 @@ fn need(ok: bool, field: &'static str, reason: impl FnOnce() -> String) -> Resul
     if ok { Ok(()) } else { Err(ControlError { field, reason: reason() }) }
 }
 
-fn finite(v: &[(&'static str, f64)]) -> Result<(), ControlError> {
-    for &(f, x) in v {
-        need(x.is_finite(), f, || format!("{x} is not a number"))?;
-    }
-    Ok(())
-}
 
 /// The quadratic saturation through two points, SE(E) E = B (E - A)^2 for
 /// E > A (PSS/E's convention): (A, B), or (0, 0) for none.

@@ -1012,14 +1012,8 @@ fn read_dyr(
                 "EXAC1" => &crate::controls::Esac1a::EXAC1_FIELDS,
                 "IEEEVC" => &crate::controls::Ieeevc::FIELDS,
                 "IEESGO" => &crate::controls::Ieesgo::FIELDS,
-                "ST2CUT" => &[
-                    "MODE", "BUSR", "MODE2", "BUSR2", "K1", "K2", "T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9",
-                    "T10", "LSMAX", "LSMIN", "VCU", "VCL",
-                ],
-                _ => &[
-                    "MODE", "BUSR", "A1", "A2", "A3", "A4", "A5", "A6", "T1", "T2", "T3", "T4", "T5", "T6", "KS",
-                    "LSMAX", "LSMIN", "VCU", "VCL",
-                ],
+                "ST2CUT" => &crate::controls::St2cut::RECORD,
+                _ => &crate::controls::Ieeest::RECORD,
             };
             if r.fields.len() < 3 + names.len() {
                 return Err(rd.err(
@@ -1239,17 +1233,7 @@ fn read_dyr(
                             ));
                         }
                     }
-                    let mut t_s = [0.0; 10];
-                    t_s.copy_from_slice(&v[6..16]);
-                    let p = St2cut {
-                        modes: [v[0] as u8, v[2] as u8],
-                        k: [v[4], v[5]],
-                        t_s,
-                        lsmax: v[16],
-                        lsmin: v[17],
-                        vcu: v[18],
-                        vcl: v[19],
-                    };
+                    let p = St2cut::from_constants([v[0] as u8, v[2] as u8], &v[4..]);
                     let ok = p.validate();
                     controls.stabilizers.push((g, Stabilizer::St2cut(p)));
                     ok
@@ -1269,16 +1253,7 @@ fn read_dyr(
                             rd.err(r.line, format!("IEEEST at bus {bus}: MODE = {} is not an input code", v[0]))
                         );
                     }
-                    let p = Ieeest {
-                        mode: v[0] as u8,
-                        a: [v[2], v[3], v[4], v[5], v[6], v[7]],
-                        t_s: [v[8], v[9], v[10], v[11], v[12], v[13]],
-                        ks: v[14],
-                        lsmax: v[15],
-                        lsmin: v[16],
-                        vcu: v[17],
-                        vcl: v[18],
-                    };
+                    let p = Ieeest::from_constants(v[0] as u8, &v[2..]);
                     let ok = p.validate();
                     controls.stabilizers.push((g, Stabilizer::Ieeest(p)));
                     ok

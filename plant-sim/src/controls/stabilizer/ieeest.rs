@@ -1,5 +1,6 @@
 //! IEEEST, the PSS/E power-system stabilizer model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, join, names, p};
 use crate::controls::*;
 
 /// PSS/E IEEEST stabilizer: input by MODE (1 speed deviation, 2 bus
@@ -23,21 +24,53 @@ pub struct Ieeest {
 
 impl Ieeest {
     pub const STATES: usize = 7;
+    /// The codes ahead of the constants (MODE 1..6; BUSR 0 or the machine's bus: checked by the reader).
+    pub const ICONS: [&'static str; 2] = ["MODE", "BUSR"];
+    pub const PARAMS: [Param; 17] = [
+        p("A1", "s", Rule::NonNegative, "filter denominator, first factor, s coefficient"),
+        p("A2", "s^2", Rule::NonNegative, "filter denominator, first factor, s^2 coefficient"),
+        p("A3", "s", Rule::NonNegative, "filter denominator, second factor, s coefficient"),
+        p("A4", "s^2", Rule::NonNegative, "filter denominator, second factor, s^2 coefficient"),
+        p("A5", "s", Rule::NonNegative, "filter numerator, s coefficient"),
+        p("A6", "s^2", Rule::NonNegative, "filter numerator, s^2 coefficient"),
+        p("T1", "s", Rule::NonNegative, "first lead-lag lead"),
+        p("T2", "s", Rule::Bypass("the first lead-lag (with T1 = 0)"), "first lead-lag lag"),
+        p("T3", "s", Rule::NonNegative, "second lead-lag lead"),
+        p("T4", "s", Rule::Bypass("the second lead-lag (with T3 = 0)"), "second lead-lag lag"),
+        p("T5", "s", Rule::NonNegative, "washout numerator (0: a lag 1/(1 + s T6) instead)"),
+        p("T6", "s", Rule::Bypass("the washout (with T5 = 0)"), "washout denominator"),
+        p("KS", "pu", Rule::Any, "stabilizer gain"),
+        p("LSMAX", "pu", Rule::Any, "output maximum"),
+        p("LSMIN", "pu", Rule::Any, "output minimum"),
+        p("VCU", "pu", Rule::Any, "terminal voltage above which the output is cut (0: not used)"),
+        p("VCL", "pu", Rule::Any, "terminal voltage below which the output is cut (0: not used)"),
+    ];
+    pub const FIELDS: [&'static str; 17] = names(&Self::PARAMS);
+    /// The record's fields after BUS 'IEEEST' ID.
+    pub const RECORD: [&'static str; 19] = join(&Self::ICONS, &Self::FIELDS);
+
+    /// From the MODE code (checked by the reader) and the constants in
+    /// [`Ieeest::PARAMS`] order.
+    pub fn from_constants(mode: u8, v: &[f64]) -> Ieeest {
+        let mut a = [0.0; 6];
+        a.copy_from_slice(&v[..6]);
+        let mut t_s = [0.0; 6];
+        t_s.copy_from_slice(&v[6..12]);
+        Ieeest { mode, a, t_s, ks: v[12], lsmax: v[13], lsmin: v[14], vcu: v[15], vcl: v[16] }
+    }
+
+    pub fn constants(&self) -> [f64; 17] {
+        let mut v = [0.0; 17];
+        v[..6].copy_from_slice(&self.a);
+        v[6..12].copy_from_slice(&self.t_s);
+        v[12..].copy_from_slice(&[self.ks, self.lsmax, self.lsmin, self.vcu, self.vcl]);
+        v
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
         need((1..=6).contains(&p.mode), "MODE", || format!("{} is not an IEEEST input (1 to 6)", p.mode))?;
-        const A: [&str; 6] = ["A1", "A2", "A3", "A4", "A5", "A6"];
-        const T: [&str; 6] = ["T1", "T2", "T3", "T4", "T5", "T6"];
-        for (i, &v) in p.a.iter().enumerate() {
-            finite(&[(A[i], v)])?;
-            need(v >= 0.0, A[i], || format!("{v} must not be negative"))?;
-        }
-        for (i, &v) in p.t_s.iter().enumerate() {
-            finite(&[(T[i], v)])?;
-            need(v >= 0.0, T[i], || format!("{v} s must not be negative"))?;
-        }
-        finite(&[("KS", p.ks), ("LSMAX", p.lsmax), ("LSMIN", p.lsmin), ("VCU", p.vcu), ("VCL", p.vcl)])?;
+        check(&Self::PARAMS, &p.constants())?;
         let [a1, a2, a3, a4, a5, a6] = p.a;
         let [t1, t2, t3, t4, t5, t6] = p.t_s;
         need(a2 > 0.0 || a1 >= 0.0, "A1", String::new)?;

@@ -1,5 +1,6 @@
 //! ST2CUT, the PSS/E power-system stabilizer model: its data and equations (documented on the type).
 
+use crate::controls::params::{Param, Rule, check, join, names, p};
 use crate::controls::*;
 
 /// PSS/E ST2CUT, dual-input stabilizer: two inputs by MODE (0 none, 1 speed
@@ -23,25 +24,59 @@ pub struct St2cut {
 
 impl St2cut {
     pub const STATES: usize = 6;
+    /// The codes ahead of the constants (MODE, MODE2 0..6; BUSR, BUSR2 0 or
+    /// the machine's bus: checked by the reader).
+    pub const ICONS: [&'static str; 4] = ["MODE", "BUSR", "MODE2", "BUSR2"];
+    pub const PARAMS: [Param; 16] = [
+        p("K1", "pu", Rule::Any, "input 1 gain"),
+        p("K2", "pu", Rule::Any, "input 2 gain"),
+        p("T1", "s", Rule::Bypass("input 1's transducer lag"), "input 1 transducer time constant"),
+        p("T2", "s", Rule::Bypass("input 2's transducer lag"), "input 2 transducer time constant"),
+        p("T3", "s", Rule::NonNegative, "washout numerator"),
+        p("T4", "s", Rule::Positive, "washout denominator"),
+        p("T5", "s", Rule::NonNegative, "first lead-lag lead"),
+        p("T6", "s", Rule::Bypass("the first lead-lag (with T5 = 0)"), "first lead-lag lag"),
+        p("T7", "s", Rule::NonNegative, "second lead-lag lead"),
+        p("T8", "s", Rule::Bypass("the second lead-lag (with T7 = 0)"), "second lead-lag lag"),
+        p("T9", "s", Rule::NonNegative, "third lead-lag lead"),
+        p("T10", "s", Rule::Bypass("the third lead-lag (with T9 = 0)"), "third lead-lag lag"),
+        p("LSMAX", "pu", Rule::Any, "output maximum"),
+        p("LSMIN", "pu", Rule::Any, "output minimum"),
+        p("VCU", "pu", Rule::Any, "terminal voltage above which the output is cut (0: not used)"),
+        p("VCL", "pu", Rule::Any, "terminal voltage below which the output is cut (0: not used)"),
+    ];
+    pub const FIELDS: [&'static str; 16] = names(&Self::PARAMS);
+    /// The record's fields after BUS 'ST2CUT' ID.
+    pub const RECORD: [&'static str; 20] = join(&Self::ICONS, &Self::FIELDS);
+
+    /// From the two input codes (checked by the reader) and the constants
+    /// in [`St2cut::PARAMS`] order.
+    pub fn from_constants(modes: [u8; 2], v: &[f64]) -> St2cut {
+        let mut t_s = [0.0; 10];
+        t_s.copy_from_slice(&v[2..12]);
+        St2cut { modes, k: [v[0], v[1]], t_s, lsmax: v[12], lsmin: v[13], vcu: v[14], vcl: v[15] }
+    }
+
+    pub fn constants(&self) -> [f64; 16] {
+        let mut v = [0.0; 16];
+        v[..2].copy_from_slice(&self.k);
+        v[2..12].copy_from_slice(&self.t_s);
+        v[12..].copy_from_slice(&[self.lsmax, self.lsmin, self.vcu, self.vcl]);
+        v
+    }
 
     pub fn validate(&self) -> Result<(), ControlError> {
         let p = self;
         for (field, mode) in [("MODE", p.modes[0]), ("MODE2", p.modes[1])] {
             need(mode <= 6, field, || format!("{mode} is not an ST2CUT input (0 to 6)"))?;
         }
-        finite(&[("K1", p.k[0]), ("K2", p.k[1])])?;
+        check(&Self::PARAMS, &p.constants())?;
         const T: [&str; 10] = ["T1", "T2", "T3", "T4", "T5", "T6", "T7", "T8", "T9", "T10"];
-        for (i, &v) in p.t_s.iter().enumerate() {
-            finite(&[(T[i], v)])?;
-            need(v >= 0.0, T[i], || format!("{v} s must not be negative"))?;
-        }
-        need(p.t_s[3] > 0.0, "T4", || format!("{} s must be positive (the washout s T3/(1 + s T4))", p.t_s[3]))?;
         for (n, d) in [(4, 5), (6, 7), (8, 9)] {
             need(p.t_s[d] > 0.0 || p.t_s[n] == 0.0, T[n], || {
                 format!("{} > 0 needs {} > 0 (the lead-lag would be improper)", T[n], T[d])
             })?;
         }
-        finite(&[("LSMAX", p.lsmax), ("LSMIN", p.lsmin), ("VCU", p.vcu), ("VCL", p.vcl)])?;
         need(p.lsmax > p.lsmin, "LSMAX", || format!("LSMAX {} must exceed LSMIN {}", p.lsmax, p.lsmin))?;
         Ok(())
     }
