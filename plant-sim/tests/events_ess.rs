@@ -124,3 +124,35 @@ fn ess_energy_limit_empties_and_fills_the_store() {
         assert!(e.contains("ess"), "{e}");
     }
 }
+
+/// The model a central controller keeps of the network (a `Plant` told of
+/// the events by status messages, `set_topology`) sees every study event
+/// kind as the plant does: after a generator trip, a load step and a shunt
+/// switched, its electrical powers at the plant's own state equal the
+/// plant's, the tripped machine's 0.
+#[test]
+fn a_controllers_model_follows_every_event_kind() {
+    use plant_sim::events::{Event, EventKind};
+    let case = Case::ne39();
+    let kinds = vec![
+        EventKind::TripGenerator { name: "G5".into() },
+        EventKind::LoadStep { bus: 16, factor: 0.9 },
+        EventKind::ShuntStep { bus: 4, mvar: 50.0 },
+    ];
+    let events: Vec<Event> = kinds.iter().enumerate().map(|(i, k)| Event { tick: 100 + 10 * i as u64, kind: k.clone() }).collect();
+    let mut plant = Plant::new(&case, PlantConfig::default(), events).unwrap();
+    let mut model = Plant::new(&case, PlantConfig::default(), vec![]).unwrap();
+    let u = vec![0.0; 10];
+    for _ in 0..200 {
+        plant.step(&u).unwrap();
+    }
+    model.set_topology(&kinds).unwrap();
+    let x = plant.state().to_vec();
+    let mut pe = vec![0.0; 10];
+    model.electrical_power_pu(&x, &mut pe);
+    let want = plant.measurements().pe_pu;
+    for g in 0..10 {
+        assert!((pe[g] - want[g]).abs() < 1e-12, "G{}: model {} plant {}", g + 1, pe[g], want[g]);
+    }
+    assert_eq!(pe[4], 0.0, "the tripped G5 delivers nothing in the model");
+}

@@ -386,7 +386,7 @@ fn static_case_as_andes_runs_it() -> String {
     )
 }
 
-/// A DYR file with each HYGOV, ESST3A and IEEEG1 record's data changed
+/// A DYR file with each HYGOV, ESST3A, ESST4B and IEEEG1 record's data changed
 /// into what ANDES 2.0.0 computes from it on the RAW file's bases (see
 /// [`static_case_as_andes_runs_it`]); records may span lines (each is
 /// written back on one line); other records are kept as they are.
@@ -409,7 +409,8 @@ fn as_andes_runs_it((raw, raw_name): (&str, &str), (dyr, dyr_name): (&str, &str)
                 v[3 + 8] = format!("{}", k() * num(8)); // TW' = k TW
                 v[3 + 10] = format!("{}", k() * num(10)); // Dturb' = k Dturb
             }
-            "'ESST3A'" => {
+            // ESST3A and ESST4B have KI and XL at the same places.
+            "'ESST3A'" | "'ESST4B'" => {
                 v[3 + 12] = format!("{}", k() * num(12)); // KI' = k KI
                 v[3 + 15] = format!("{}", k() * num(15)); // XL' = k XL
             }
@@ -596,11 +597,6 @@ fn public_ieee14_matches_andes() {
 /// against ANDES 2.0.0 (reference/andes_public.py public; reactive limits
 /// off in both power flows, as for ieee14). Measured: 5.4e-4 rad and
 /// 7.5e-6 pu. Bound: the 5e-3 rad and 1e-4 pu asked of public cases.
-///
-/// wecc (andes_wecc.csv, a fault at bus 18 and 18-24 opened) is not in
-/// this test: there ANDES's G6 (bus 14: GENROU, ESST3A, ST2CUT, IEEEG1)
-/// slips poles from about 1.5 s while it holds here; the cause is not
-/// traced yet (docs/psse.md names the candidates).
 #[test]
 fn public_npcc_matches_andes() {
     use plant_sim::events::{Event, EventKind};
@@ -621,6 +617,57 @@ fn public_npcc_matches_andes() {
     );
     assert!(d.0 < 5e-3, "{csv}: angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 1e-4, "{csv}: speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+}
+
+/// ANDES's wecc as it ships (RAW v32 + wecc_full.dyr, unedited: 29 GENROU
+/// machines, ESDC2A with VRMAX = 0, ESST3A with TA = 0, EXST1, IEEEG1,
+/// IEEEST, ST2CUT) through a fault at bus 18 of 0.05 pu reactance from
+/// 1.0 s to 1.1 s with the series capacitor 18-24 opened at clearing, 10 s,
+/// against ANDES 2.0.0 (reference/andes_public.py public wecc; reactive
+/// limits off in both). A bolted fault there is no comparison: ANDES never
+/// clears it for G6 (its speed follows the same curve whether the fault
+/// clears at 1.03 s or 1.1 s, and it slips poles; docs/psse.md). Bound:
+/// the 5e-3 rad and 1e-4 pu asked of public cases.
+#[test]
+fn public_wecc_matches_andes() {
+    use plant_sim::events::{Event, EventKind};
+    let events = vec![
+        Event { tick: 1000, kind: EventKind::BusFault { bus: 18, r_pu: 0.0, x_pu: 0.05 } },
+        Event { tick: 1100, kind: EventKind::ClearFault { bus: 18 } },
+        Event { tick: 1100, kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } },
+    ];
+    let csv = "andes_wecc.csv";
+    let (d, w) = public_case_against_andes(
+        ("wecc.raw", include_str!("data/wecc.raw")),
+        ("wecc_full.dyr", include_str!("data/wecc_full.dyr")),
+        csv,
+        (29, 29, 29),
+        events,
+    );
+    assert!(d.0 < 5e-3, "{csv}: angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 1e-4, "{csv}: speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+}
+
+/// NE-39 with EXAC1 on G2, G3, ESAC1A on G4, G5, ESST4B on G6, G7 and
+/// IEEET1 on G8, G9 (ne39_ac.dyr, reference/andes_controls.py ac: data
+/// chosen where the two programs' definitions coincide, ESAC1A written for
+/// ANDES in its own field order) through Table II's fault 1, against ANDES
+/// 2.0.0 at 0.1 ms. They do NOT agree to ANDES's step error: 2.8e-2 rad and
+/// 1.4e-4 pu over 10 s. Run one model at a time (the others IEEET1, ANDES
+/// at 1 ms, 5 s) the differences are 8.9e-3 rad with EXAC1, 3.8e-3 rad with
+/// ESAC1A and 2.9e-2 rad with ESST4B. Not traced: ESST4B's outer regulator
+/// reaches VRMAX here, where ANDES's PI tracks its limit back (gain 2)
+/// while PSS/E's (and ours) stops integrating, which is the likely part
+/// of ESST4B's; the field voltages stay above 1.1 pu, so the rectifier's VE
+/// >= 0 limit ANDES lacks does not act; the base conversions that explain
+/// ESST3A's difference change nothing here. The bound is the measured size
+/// with a quarter's margin, so that a change on either side is seen
+/// (docs/psse.md).
+#[test]
+fn ac_exciters_and_esst4b_against_andes() {
+    let (d, w) = against_andes(include_str!("data/ne39_ac.dyr"), "andes_ne39_ac.csv", (8, 10, 0), 1);
+    assert!(d.0 < 3.5e-2, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 1.7e-4, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }
 
 /// TRACE (temporary).
@@ -681,3 +728,4 @@ fn zz_wecc_trace() {
         }
     }
 }
+
