@@ -193,7 +193,6 @@ fn need(ok: bool, field: &'static str, reason: impl FnOnce() -> String) -> Resul
     if ok { Ok(()) } else { Err(ControlError { field, reason: reason() }) }
 }
 
-
 /// The quadratic saturation through two points, SE(E) E = B (E - A)^2 for
 /// E > A (PSS/E's convention): (A, B), or (0, 0) for none.
 pub fn quadratic_saturation(e1: f64, se1: f64, e2: f64, se2: f64) -> Result<(f64, f64), ControlError> {

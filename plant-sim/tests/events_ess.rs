@@ -139,7 +139,8 @@ fn a_controllers_model_follows_every_event_kind() {
         EventKind::LoadStep { bus: 16, factor: 0.9 },
         EventKind::ShuntStep { bus: 4, mvar: 50.0 },
     ];
-    let events: Vec<Event> = kinds.iter().enumerate().map(|(i, k)| Event { tick: 100 + 10 * i as u64, kind: k.clone() }).collect();
+    let events: Vec<Event> =
+        kinds.iter().enumerate().map(|(i, k)| Event { tick: 100 + 10 * i as u64, kind: k.clone() }).collect();
     let mut plant = Plant::new(&case, PlantConfig::default(), events).unwrap();
     let mut model = Plant::new(&case, PlantConfig::default(), vec![]).unwrap();
     let u = vec![0.0; 10];

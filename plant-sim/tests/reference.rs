@@ -728,4 +728,3 @@ fn zz_wecc_trace() {
         }
     }
 }
-

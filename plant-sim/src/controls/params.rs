@@ -88,14 +88,11 @@ pub const fn names<const N: usize>(params: &[Param; N]) -> [&'static str; N] {
     out
 }
 
-/// `a` then `b` (a record's codes, then its constants; N = A + B, checked
-/// when the constant is evaluated).
-pub const fn join<const A: usize, const B: usize, const N: usize>(
-    a: &[&'static str; A],
-    b: &[&'static str; B],
-) -> [&'static str; N] {
-    assert!(A + B == N);
-    let mut out = [""; N];
+/// `a` then `b` (a record's codes then its constants, or shared constants
+/// then a model's own; N = A + B, checked when the constant is evaluated).
+pub const fn join<T: Copy, const A: usize, const B: usize, const N: usize>(a: &[T; A], b: &[T; B]) -> [T; N] {
+    assert!(A + B == N && N > 0);
+    let mut out = [if A > 0 { a[0] } else { b[0] }; N];
     let mut i = 0;
     while i < N {
         out[i] = if i < A { a[i] } else { b[i - A] };

@@ -64,55 +64,36 @@ const HEAD: [Param; 11] = [
 ];
 const LEAD: Rule = Rule::NonNegative;
 const LAG: Rule = Rule::Bypass("its lead-lag (with the lead 0)");
+const LEAD_LAGS: [Param; 4] = [
+    p("T1", "s", LEAD, "first lead-lag lead"),
+    p("T2", "s", LAG, "first lead-lag lag"),
+    p("T3", "s", LEAD, "second lead-lag lead"),
+    p("T4", "s", LAG, "second lead-lag lag"),
+];
+const OUTPUT: [Param; 2] =
+    [p("VSTMAX", "pu", Rule::Any, "output maximum"), p("VSTMIN", "pu", Rule::Any, "output minimum")];
+const TAIL_2A: [Param; 6] = join(&LEAD_LAGS, &OUTPUT);
+const TAIL_2B: [Param; 12] = join(
+    &join::<Param, 4, 6, 10>(
+        &LEAD_LAGS,
+        &[
+            p("T10", "s", LEAD, "third lead-lag lead"),
+            p("T11", "s", LAG, "third lead-lag lag"),
+            p("VS1MAX", "pu", Rule::Any, "input 1 maximum"),
+            p("VS1MIN", "pu", Rule::Any, "input 1 minimum"),
+            p("VS2MAX", "pu", Rule::Any, "input 2 maximum"),
+            p("VS2MIN", "pu", Rule::Any, "input 2 minimum"),
+        ],
+    ),
+    &OUTPUT,
+);
 
 impl Pss2a {
     /// The integer codes ahead of the constants: ICS1 REMBUS1 ICS2 REMBUS2 M N.
     pub const ICONS: [&'static str; 6] = ["ICS1", "REMBUS1", "ICS2", "REMBUS2", "M", "N"];
-    pub const PARAMS: [Param; 17] = [
-        HEAD[0],
-        HEAD[1],
-        HEAD[2],
-        HEAD[3],
-        HEAD[4],
-        HEAD[5],
-        HEAD[6],
-        HEAD[7],
-        HEAD[8],
-        HEAD[9],
-        HEAD[10],
-        p("T1", "s", LEAD, "first lead-lag lead"),
-        p("T2", "s", LAG, "first lead-lag lag"),
-        p("T3", "s", LEAD, "second lead-lag lead"),
-        p("T4", "s", LAG, "second lead-lag lag"),
-        p("VSTMAX", "pu", Rule::Any, "output maximum"),
-        p("VSTMIN", "pu", Rule::Any, "output minimum"),
-    ];
+    pub const PARAMS: [Param; 17] = join(&HEAD, &TAIL_2A);
     pub const FIELDS: [&'static str; 17] = names(&Self::PARAMS);
-    pub const PSS2B_PARAMS: [Param; 23] = [
-        HEAD[0],
-        HEAD[1],
-        HEAD[2],
-        HEAD[3],
-        HEAD[4],
-        HEAD[5],
-        HEAD[6],
-        HEAD[7],
-        HEAD[8],
-        HEAD[9],
-        HEAD[10],
-        p("T1", "s", LEAD, "first lead-lag lead"),
-        p("T2", "s", LAG, "first lead-lag lag"),
-        p("T3", "s", LEAD, "second lead-lag lead"),
-        p("T4", "s", LAG, "second lead-lag lag"),
-        p("T10", "s", LEAD, "third lead-lag lead"),
-        p("T11", "s", LAG, "third lead-lag lag"),
-        p("VS1MAX", "pu", Rule::Any, "input 1 maximum"),
-        p("VS1MIN", "pu", Rule::Any, "input 1 minimum"),
-        p("VS2MAX", "pu", Rule::Any, "input 2 maximum"),
-        p("VS2MIN", "pu", Rule::Any, "input 2 minimum"),
-        p("VSTMAX", "pu", Rule::Any, "output maximum"),
-        p("VSTMIN", "pu", Rule::Any, "output minimum"),
-    ];
+    pub const PSS2B_PARAMS: [Param; 23] = join(&HEAD, &TAIL_2B);
     pub const PSS2B_FIELDS: [&'static str; 23] = names(&Self::PSS2B_PARAMS);
     /// A PSS2A record's fields after BUS 'PSS2A' ID: the codes, then the constants.
     pub const RECORD: [&'static str; 23] = join(&Self::ICONS, &Self::FIELDS);
