@@ -36,7 +36,7 @@ pub fn summary_with(
         "model": s.model,
         "controls": s.controls,
         "control": s.control.kind,
-        "distributed_scenario": (s.control.kind == "distributed").then_some(&s.control.scenario),
+        "distributed_scenario": (s.control.kind() == cosim::scenario::ControlKind::Distributed).then_some(&s.control.scenario),
         "events": r.events.iter().map(|(t, e)| serde_json::json!({"t_s": t, "event": e})).collect::<Vec<_>>(),
         "tripped_generators": names.iter().zip(&r.tripped_at).filter(|(_, t)| t.is_some()).map(|(n, t)| serde_json::json!({"gen": n, "t_s": t.map(|k| k as f64 * r.tick_s)})).collect::<Vec<_>>(),
         "diverged": r.diverged.as_ref().map(|(k, why)| serde_json::json!({"t_s": *k as f64 * r.tick_s, "why": why})),
@@ -198,7 +198,7 @@ pub fn markers(s: &Scenario, r: &RunResult) -> Vec<(f64, String)> {
         m.push((f.fault_at_s, "fault".to_string()));
         m.push((f.clear_at_s, "cleared".to_string()));
     }
-    if s.control.kind != "none" {
+    if s.control.kind() != cosim::scenario::ControlKind::None {
         m.push((s.control.activate_at_s, "control on".to_string()));
     }
     // Study events beyond the fault's, by kind (trip-gen with its generator).

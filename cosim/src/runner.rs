@@ -13,6 +13,7 @@
 //!    its age); the plant holds it over [k, k+1) and integrates.
 
 use crate::scenario::Scenario;
+use crate::scenario::{BActuators, ControlKind, HeadPa};
 use comm_emulator::{DelayModel, Dos, Emulator, Envelope, Jitter, LinkSpec, Loss, Window};
 use controllers::areas::{Areas, Scenario as CommScenario, spectral_areas};
 use controllers::coupling::{PhysicalCoupling, coupling_weights, delay_bounds, smallest_bound};
@@ -199,8 +200,8 @@ fn build_links(
     let mut specs = Vec::new();
     let mut routes = Vec::new();
     let d = s.links.delay_ms * 1e-3;
-    match s.control.kind.as_str() {
-        "centralized" | "adaptive" => {
+    match s.control.kind() {
+        ControlKind::Centralized | ControlKind::Adaptive => {
             for g in 0..pc.len() {
                 specs.push(spec(format!("meas:{}->centre", names[g]), fibre_s(g, centre) + d));
                 routes.push(Route::SensorToCentre(g));
@@ -215,12 +216,8 @@ fn build_links(
             specs.push(spec("status:plant->centre".into(), d));
             routes.push(Route::StatusToCentre);
         }
-        "distributed" => {
-            let sc = match s.control.scenario.as_str() {
-                "B" => CommScenario::B,
-                "C" => CommScenario::C,
-                _ => CommScenario::A,
-            };
+        ControlKind::Distributed => {
+            let sc = s.control.architecture();
             for (a, b) in sc.links(areas) {
                 if sc == CommScenario::B {
                     // Members report to their head; the head sends back the
@@ -229,7 +226,7 @@ fn build_links(
                     let (head, member) = if areas.heads.contains(&a) { (a, b) } else { (b, a) };
                     specs.push(spec(format!("meas:{}->{}", names[member], names[head]), fibre_s(member, head) + d));
                     routes.push(Route::SensorToAgent { from: member, to: head });
-                    if s.control.b_actuators == "all" {
+                    if s.control.b_actuators() == BActuators::All {
                         specs.push(spec(
                             format!("ref:{}->{}", names[head], names[member]),
                             fibre_s(member, head) + s.links.actuation_delay_ms * 1e-3,
@@ -237,7 +234,7 @@ fn build_links(
                         routes.push(Route::HeadToMember { member });
                     }
                 } else if sc == CommScenario::C
-                    && s.control.c_head_pa == "communicated"
+                    && s.control.c_head_pa() == HeadPa::Communicated
                     && areas.heads.contains(&a)
                     && areas.heads.contains(&b)
                 {
@@ -259,7 +256,7 @@ fn build_links(
                     }
                 }
             }
-            if sc == CommScenario::C && s.control.c_head_pa == "communicated" {
+            if sc == CommScenario::C && s.control.c_head_pa() == HeadPa::Communicated {
                 // A head's own state reaches its estimator through its
                 // sensor's fixed delay (as G1's reaches the centre), and the
                 // switching status reaches its network model.
@@ -448,22 +445,24 @@ impl Setup {
             .collect();
         let ref_links = controllers::agent::reference_links(&routes);
         let laws = (0..m)
-            .map(|g| match s.control.kind.as_str() {
-                "centralized" => Law::Central,
-                "decentralized" => Law::Local,
-                "adaptive" => Law::Adaptive,
-                "distributed" => {
+            .map(|g| match s.control.kind() {
+                ControlKind::Centralized => Law::Central,
+                ControlKind::Decentralized => Law::Local,
+                ControlKind::Adaptive => Law::Adaptive,
+                ControlKind::Distributed => {
                     let head = areas.heads.contains(&g);
-                    match s.control.scenario.as_str() {
-                        "B" if head => Law::DiPfl,
-                        "B" if s.control.b_actuators == "heads" => Law::Off,
-                        "B" => Law::DiPflFollower,
-                        "C" if head && s.control.c_head_pa == "communicated" => Law::HeadPflCommunicated,
-                        "C" if head => Law::HeadPfl,
+                    match s.control.architecture() {
+                        CommScenario::B if head => Law::DiPfl,
+                        CommScenario::B if s.control.b_actuators() == BActuators::Heads => Law::Off,
+                        CommScenario::B => Law::DiPflFollower,
+                        CommScenario::C if head && s.control.c_head_pa() == HeadPa::Communicated => {
+                            Law::HeadPflCommunicated
+                        }
+                        CommScenario::C if head => Law::HeadPfl,
                         _ => Law::DiPfl,
                     }
                 }
-                _ => Law::Off,
+                ControlKind::None => Law::Off,
             })
             .collect();
         Ok(Setup {
@@ -539,7 +538,7 @@ impl Setup {
     }
 
     pub fn has_central(&self) -> bool {
-        matches!(self.scenario.control.kind.as_str(), "centralized" | "adaptive")
+        self.scenario.control.kind().has_centre()
     }
 
     /// Whether every link that leaves the plant (sensor samples, switching
@@ -762,10 +761,7 @@ pub type ControllerFactory<'f> = dyn Fn(&AreaSetup) -> Result<Box<dyn AreaContro
 pub fn paper_controller(setup: &Setup, a: &AreaSetup) -> Result<Box<dyn AreaController + Send>, String> {
     let model = || Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string());
     let c = &setup.scenario.control;
-    let dipfl_law = match c.dipfl_law.as_str() {
-        "feedback-linearized" => controllers::agent::DipflLaw::FeedbackLinearized,
-        _ => controllers::agent::DipflLaw::Eq28,
-    };
+    let dipfl_law = c.dipfl_law();
     let ctrl =
         controllers::agent::PaperController::new(a, setup.laws.clone(), model()?, c.safety_margin_s, c.gamma_per_s)
             .with_dipfl_law(dipfl_law)

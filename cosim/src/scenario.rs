@@ -438,24 +438,11 @@ impl Scenario {
         nonneg("fault.r_pu", f.r_pu)?;
         nonneg("fault.x_pu", f.x_pu)?;
         let c = &self.control;
-        if !matches!(c.kind.as_str(), "none" | "centralized" | "decentralized" | "adaptive" | "distributed") {
-            return Err(format!(
-                "control.kind = '{}' must be none, centralized, decentralized, adaptive or distributed",
-                c.kind
-            ));
-        }
-        if !matches!(c.scenario.as_str(), "A" | "B" | "C") {
-            return Err(format!("control.scenario = '{}' must be A, B or C", c.scenario));
-        }
-        if !matches!(c.dipfl_law.as_str(), "eq28" | "feedback-linearized") {
-            return Err(format!("control.dipfl_law = '{}' must be 'eq28' or 'feedback-linearized'", c.dipfl_law));
-        }
-        if !matches!(c.b_actuators.as_str(), "all" | "heads") {
-            return Err(format!("control.b_actuators = '{}' must be 'all' or 'heads'", c.b_actuators));
-        }
-        if !matches!(c.c_head_pa.as_str(), "local" | "communicated") {
-            return Err(format!("control.c_head_pa = '{}' must be 'local' or 'communicated'", c.c_head_pa));
-        }
+        c.parse_kind()?;
+        c.parse_architecture()?;
+        c.parse_dipfl_law()?;
+        c.parse_b_actuators()?;
+        c.parse_c_head_pa()?;
         if c.areas == 0 {
             return Err("control.areas = 0 must be at least 1".into());
         }
@@ -612,6 +599,127 @@ fn is_all(s: &str) -> bool {
 
 fn is_local(s: &str) -> bool {
     s == "local"
+}
+
+/// The control architecture (`control.kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControlKind {
+    /// No storage control (the plant alone).
+    None,
+    Centralized,
+    Decentralized,
+    Adaptive,
+    Distributed,
+}
+
+impl ControlKind {
+    /// Whether the architecture has a central controller (its links and status).
+    pub fn has_centre(self) -> bool {
+        matches!(self, ControlKind::Centralized | ControlKind::Adaptive)
+    }
+}
+
+/// Scenario B's actuators (`control.b_actuators`): every machine, or the heads only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BActuators {
+    All,
+    Heads,
+}
+
+/// Where a scenario C head takes P_A from (`control.c_head_pa`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeadPa {
+    Local,
+    Communicated,
+}
+
+/// `value` of scenario key `key` as one of `choices`: the error names the
+/// key, the value and every word allowed (`quoted`: in quotes).
+fn choose<T: Copy>(key: &str, value: &str, choices: &[(&str, T)], quoted: bool) -> Result<T, String> {
+    if let Some(&(_, v)) = choices.iter().find(|(w, _)| *w == value) {
+        return Ok(v);
+    }
+    let words: Vec<String> =
+        choices.iter().map(|(w, _)| if quoted { format!("'{w}'") } else { w.to_string() }).collect();
+    let list = match words.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => words.join(""),
+    };
+    Err(format!("{key} = '{value}' must be {list}"))
+}
+
+impl Control {
+    pub fn parse_kind(&self) -> Result<ControlKind, String> {
+        use ControlKind::*;
+        let choices = [
+            ("none", None),
+            ("centralized", Centralized),
+            ("decentralized", Decentralized),
+            ("adaptive", Adaptive),
+            ("distributed", Distributed),
+        ];
+        choose("control.kind", &self.kind, &choices, false)
+    }
+
+    /// The distributed communication scenario (`control.scenario`, Fig. 7's A, B, C).
+    pub fn parse_architecture(&self) -> Result<controllers::areas::Scenario, String> {
+        use controllers::areas::Scenario::*;
+        choose("control.scenario", &self.scenario, &[("A", A), ("B", B), ("C", C)], false)
+    }
+
+    pub fn parse_dipfl_law(&self) -> Result<controllers::agent::DipflLaw, String> {
+        use controllers::agent::DipflLaw::*;
+        choose(
+            "control.dipfl_law",
+            &self.dipfl_law,
+            &[("eq28", Eq28), ("feedback-linearized", FeedbackLinearized)],
+            true,
+        )
+    }
+
+    pub fn parse_b_actuators(&self) -> Result<BActuators, String> {
+        choose(
+            "control.b_actuators",
+            &self.b_actuators,
+            &[("all", BActuators::All), ("heads", BActuators::Heads)],
+            true,
+        )
+    }
+
+    pub fn parse_c_head_pa(&self) -> Result<HeadPa, String> {
+        choose(
+            "control.c_head_pa",
+            &self.c_head_pa,
+            &[("local", HeadPa::Local), ("communicated", HeadPa::Communicated)],
+            true,
+        )
+    }
+
+    /// `control.kind` of a validated scenario ([`Scenario::validate`]
+    /// refuses any other word; an unvalidated one reads as none).
+    pub fn kind(&self) -> ControlKind {
+        self.parse_kind().unwrap_or(ControlKind::None)
+    }
+
+    /// `control.scenario` of a validated scenario (else A).
+    pub fn architecture(&self) -> controllers::areas::Scenario {
+        self.parse_architecture().unwrap_or(controllers::areas::Scenario::A)
+    }
+
+    /// `control.dipfl_law` of a validated scenario (else eq. 28).
+    pub fn dipfl_law(&self) -> controllers::agent::DipflLaw {
+        self.parse_dipfl_law().unwrap_or_default()
+    }
+
+    /// `control.b_actuators` of a validated scenario (else all).
+    pub fn b_actuators(&self) -> BActuators {
+        self.parse_b_actuators().unwrap_or(BActuators::All)
+    }
+
+    /// `control.c_head_pa` of a validated scenario (else local).
+    pub fn c_head_pa(&self) -> HeadPa {
+        self.parse_c_head_pa().unwrap_or(HeadPa::Local)
+    }
 }
 
 #[cfg(test)]

@@ -624,10 +624,15 @@ fn public_npcc_matches_andes() {
 /// IEEEST, ST2CUT) through a fault at bus 18 of 0.05 pu reactance from
 /// 1.0 s to 1.1 s with the series capacitor 18-24 opened at clearing, 10 s,
 /// against ANDES 2.0.0 (reference/andes_public.py public wecc; reactive
-/// limits off in both). A bolted fault there is no comparison: ANDES never
-/// clears it for G6 (its speed follows the same curve whether the fault
-/// clears at 1.03 s or 1.1 s, and it slips poles; docs/psse.md). Bound:
-/// the 5e-3 rad and 1e-4 pu asked of public cases.
+/// limits off in both). As given the two differ by 1.3e-2 rad and 1.7e-4
+/// pu; with the data changed into what ANDES computes from it
+/// ([`as_andes_runs_it`]: its ESST3A takes KI and XL, its IEEEG1 UO and UC,
+/// on the system base, and wecc's machine bases are 2.2 to 200 times it)
+/// they agree to 6.0e-4 rad and 7.2e-6 pu, inside the 5e-3 rad and 1e-4 pu
+/// asked of public cases: the difference as given is those definitions.
+/// A bolted fault there is no comparison: ANDES never clears it for G6 (its
+/// speed follows the same curve whether the fault clears at 1.03 s or
+/// 1.1 s, and it slips poles; docs/psse.md).
 #[test]
 fn public_wecc_matches_andes() {
     use plant_sim::events::{Event, EventKind};
@@ -637,15 +642,15 @@ fn public_wecc_matches_andes() {
         Event { tick: 1100, kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } },
     ];
     let csv = "andes_wecc.csv";
-    let (d, w) = public_case_against_andes(
-        ("wecc.raw", include_str!("data/wecc.raw")),
-        ("wecc_full.dyr", include_str!("data/wecc_full.dyr")),
-        csv,
-        (29, 29, 29),
-        events,
-    );
+    let raw = ("wecc.raw", include_str!("data/wecc.raw"));
+    let shipped = include_str!("data/wecc_full.dyr");
+    let as_andes = as_andes_runs_it((raw.1, raw.0), (shipped, "wecc_full.dyr"));
+    let (d, w) = public_case_against_andes(raw, ("wecc_full.dyr", &as_andes), csv, (29, 29, 29), events.clone());
     assert!(d.0 < 5e-3, "{csv}: angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 1e-4, "{csv}: speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+    // As given, the base conversions are the difference.
+    let (d0, _) = public_case_against_andes(raw, ("wecc_full.dyr", shipped), csv, (29, 29, 29), events);
+    assert!(d0.0 > 10.0 * d.0, "as given: {:.3e} rad, as ANDES runs it: {:.3e} rad", d0.0, d.0);
 }
 
 /// NE-39 with EXAC1 on G2, G3, ESAC1A on G4, G5, ESST4B on G6, G7 and
@@ -668,63 +673,4 @@ fn ac_exciters_and_esst4b_against_andes() {
     let (d, w) = against_andes(include_str!("data/ne39_ac.dyr"), "andes_ne39_ac.csv", (8, 10, 0), 1);
     assert!(d.0 < 3.5e-2, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 1.7e-4, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
-}
-
-/// TRACE (temporary).
-#[test]
-fn zz_wecc_trace() {
-    use plant_sim::controls::Preset;
-    use plant_sim::events::{Event, EventKind};
-    let mut events = vec![
-        Event { tick: 1000, kind: EventKind::BusFault { bus: 18, r_pu: 0.0, x_pu: 1e-4 } },
-        Event { tick: 1100, kind: EventKind::ClearFault { bus: 18 } },
-    ];
-    match std::env::var("WECC_TRIP").ok().as_deref() {
-        Some("none") => {}
-        Some(t) => {
-            events.push(Event { tick: t.parse().unwrap(), kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } })
-        }
-        None => events.push(Event { tick: 1100, kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } }),
-    }
-    events.sort_by_key(|e| e.tick);
-    let raw = include_str!("data/wecc.raw");
-    let dyr = std::env::var("WECC_DYR")
-        .map(|p| std::fs::read_to_string(p).unwrap())
-        .unwrap_or(include_str!("data/wecc_full.dyr").to_string());
-    let (case, _) = read_case(raw, "wecc.raw", &dyr, "w.dyr").unwrap();
-    let controls = Preset::Dyr.controls_checked(&case).unwrap();
-    let power_flow = plant_sim::powerflow::PowerFlowOptions { enforce_q_limits: false, ..Default::default() };
-    let cfg =
-        PlantConfig { model: MachineModel::Dyr, tick_s: 1e-3, substeps: 1, controls, power_flow, ..Default::default() };
-    let mut plant = Plant::new(&case, cfg, events).unwrap();
-    let text = std::fs::read_to_string(
-        std::env::var("ANDES_CSV").unwrap_or(format!("{}/tests/data/andes_wecc.csv", env!("CARGO_MANIFEST_DIR"))),
-    )
-    .unwrap();
-    let u = vec![0.0; plant.n_generators()];
-    let g = 5;
-    for line in text.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-        let k = (v[0] / 1e-3).round() as u64;
-        while plant.tick() < k {
-            plant.step(&u).unwrap();
-        }
-        let m = plant.measurements();
-        let n = m.omega_pu.len();
-        if k % 50 == 0 && k <= 3000 {
-            let worst =
-                (1..n).map(|i| ((m.delta_rad[i] - m.delta_rad[0]) - (v[1 + i] - v[1])).abs()).fold(0.0, f64::max);
-            eprintln!(
-                "t {:.2} G6 w andes {:.5} ours {:.5} | d6-d1 andes {:.4} ours {:.4} | worst dd {:.2e} | efd6 {:.3} pm6 {:.3}",
-                v[0],
-                v[1 + n + g],
-                m.omega_pu[g],
-                v[1 + g] - v[1],
-                m.delta_rad[g] - m.delta_rad[0],
-                worst,
-                plant.efd_pm(g).0,
-                plant.efd_pm(g).1
-            );
-        }
-    }
 }
