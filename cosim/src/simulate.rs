@@ -36,7 +36,7 @@ pub struct SimulateArgs {
     pub model: Option<MachineModel>,
     /// Machine controls: none (constant Efd and Pm), ne39 (the NE-39 data
     /// set's IEEE DC1 exciters + TGOV1 governors), ne39-exciters,
-    /// ne39-governors, dyr (the exciter, governor and stabilizer records of --dyr: IEEET1, IEEET2, IEEEX1, ESDC1A, ESDC2A, EXDC2, SEXS, SCRX, EXST1, ESST1A, ESST3A, ESST4B, ESAC1A, EXAC1, TGOV1, GAST, IEEEG1, HYGOV, IEESGO, IEEEST, ST2CUT, STAB2A, PSS2A, PSS2B, and the IEEEVC compensator). With controls, trajectory.csv gains efd_pu_G* and
+    /// ne39-governors, dyr (the exciter, governor and stabilizer records of --dyr: IEEET1, IEEET2, IEEEX1, ESDC1A, ESDC2A, EXDC2, SEXS, SCRX, EXST1, ESST1A, ESST3A, ESST4B, ESAC1A, EXAC1, TGOV1, GAST, IEEEG1, HYGOV, IEESGO, GGOV1, IEEEST, ST2CUT, STAB2A, PSS2A, PSS2B, and the IEEEVC compensator). With controls, trajectory.csv gains efd_pu_G* and
     /// pm_pu_G* and the plots efd.png and pm.png. Default: dyr with --dyr
     /// (the file's records act), else none.
     #[arg(long, value_parser = ["none", "ne39", "ne39-exciters", "ne39-governors", "dyr"])]

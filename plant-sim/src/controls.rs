@@ -35,6 +35,7 @@ pub fn declared_models() -> Vec<(&'static str, &'static [params::Param])> {
         ("IEEEG1", &Ieeeg1::PARAMS),
         ("HYGOV", &Hygov::PARAMS),
         ("IEESGO", &Ieesgo::PARAMS),
+        ("GGOV1", &Ggov1::PARAMS),
         ("IEEEST", &Ieeest::PARAMS),
         ("ST2CUT", &St2cut::PARAMS),
         ("STAB2A", &Stab2a::PARAMS),
@@ -180,6 +181,7 @@ pub enum Governor {
     Ieeeg1(Ieeeg1),
     Hygov(Hygov),
     Ieesgo(Ieesgo),
+    Ggov1(Ggov1),
 }
 
 /// Why a control's data or its initial point is refused.
@@ -549,6 +551,7 @@ impl Governor {
             Governor::Ieeeg1(_) => "IEEEG1",
             Governor::Hygov(_) => "HYGOV",
             Governor::Ieesgo(_) => "IEESGO",
+            Governor::Ggov1(_) => "GGOV1",
         }
     }
     pub fn n_states(&self) -> usize {
@@ -558,6 +561,7 @@ impl Governor {
             Governor::Ieeeg1(_) => Ieeeg1::STATES,
             Governor::Hygov(_) => Hygov::STATES,
             Governor::Ieesgo(_) => Ieesgo::STATES,
+            Governor::Ggov1(_) => Ggov1::STATES,
         }
     }
     pub fn validate(&self) -> Result<(), ControlError> {
@@ -567,6 +571,7 @@ impl Governor {
             Governor::Ieeeg1(p) => p.validate(),
             Governor::Hygov(p) => p.validate(),
             Governor::Ieesgo(p) => p.validate(),
+            Governor::Ggov1(p) => p.validate(),
         }
     }
     /// Its states and Pref (machine base) for Pm0 (machine base).
@@ -577,6 +582,7 @@ impl Governor {
             Governor::Ieeeg1(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
             Governor::Hygov(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
             Governor::Ieesgo(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
+            Governor::Ggov1(p) => p.init(pm0_pu_m).map(|(s, pref)| (s.to_vec(), pref)),
         }
     }
     /// Mechanical power, machine base (`pref` as [`Governor::init`] gave it).
@@ -587,15 +593,19 @@ impl Governor {
             Governor::Ieeeg1(p) => p.pm(s, domega_pu),
             Governor::Hygov(p) => p.pm(s, domega_pu),
             Governor::Ieesgo(p) => p.pm(s, pref, domega_pu),
+            Governor::Ggov1(p) => p.pm(s, domega_pu),
         }
     }
-    pub fn derivatives(&self, s: &[f64], pref: f64, domega_pu: f64, d: &mut [f64]) {
+    /// `pe_pu_m`: the machine's electrical power, machine base (GGOV1's
+    /// droop and load controller use it).
+    pub fn derivatives(&self, s: &[f64], pref: f64, domega_pu: f64, pe_pu_m: f64, d: &mut [f64]) {
         match self {
             Governor::Tgov1(p) => p.derivatives(s, pref, domega_pu, d),
             Governor::Gast(p) => p.derivatives(s, pref, domega_pu, d),
             Governor::Ieeeg1(p) => p.derivatives(s, pref, domega_pu, d),
             Governor::Hygov(p) => p.derivatives(s, pref, domega_pu, d),
             Governor::Ieesgo(p) => p.derivatives(s, pref, domega_pu, d),
+            Governor::Ggov1(p) => p.derivatives(s, pref, domega_pu, pe_pu_m, d),
         }
     }
 }

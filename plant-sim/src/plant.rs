@@ -1294,7 +1294,7 @@ fn control_outputs(
             let n = gov.n_states();
             let xs = &x[*at..*at + n];
             if let Some(d) = &mut dx {
-                gov.derivatives(xs, *pref, dw, &mut d[*at..*at + n]);
+                gov.derivatives(xs, *pref, dw, alg.pe[g] / c.to_system, &mut d[*at..*at + n]);
             }
             gov.pm(xs, *pref, dw) * c.to_system
         }

@@ -969,6 +969,7 @@ fn read_dyr(
                 | "IEEEG1"
                 | "HYGOV"
                 | "IEESGO"
+                | "GGOV1"
                 | "IEEEST"
                 | "ST2CUT"
                 | "STAB2A"
@@ -979,7 +980,7 @@ fn read_dyr(
             let role = match model.as_str() {
                 "IEEET1" | "IEEET2" | "IEEEX1" | "ESDC1A" | "ESDC2A" | "EXDC2" | "SEXS" | "SCRX" | "EXST1"
                 | "ESST1A" | "ESST3A" | "ESST4B" | "ESAC1A" | "EXAC1" => "an exciter",
-                "TGOV1" | "GAST" | "IEEEG1" | "HYGOV" | "IEESGO" => "a governor",
+                "TGOV1" | "GAST" | "IEEEG1" | "HYGOV" | "IEESGO" | "GGOV1" => "a governor",
                 "IEEEVC" => "a load compensator",
                 _ => "a stabilizer",
             };
@@ -1012,6 +1013,7 @@ fn read_dyr(
                 "EXAC1" => &crate::controls::Esac1a::EXAC1_FIELDS,
                 "IEEEVC" => &crate::controls::Ieeevc::FIELDS,
                 "IEESGO" => &crate::controls::Ieesgo::FIELDS,
+                "GGOV1" => &crate::controls::Ggov1::RECORD,
                 "ST2CUT" => &crate::controls::St2cut::RECORD,
                 _ => &crate::controls::Ieeest::RECORD,
             };
@@ -1180,6 +1182,21 @@ fn read_dyr(
                     let p = crate::controls::Stab2a::from_constants(&v);
                     let ok = p.validate();
                     controls.stabilizers.push((g, Stabilizer::Stab2a(p)));
+                    ok
+                }
+                "GGOV1" => {
+                    if !matches!(v[0], -2.0 | -1.0 | 0.0 | 1.0) {
+                        return Err(
+                            rd.err(r.line, format!("GGOV1 at bus {bus}: RSELECT = {} must be 1, 0, -1 or -2", v[0]))
+                        );
+                    }
+                    if v[1] != 0.0 && v[1] != 1.0 {
+                        return Err(rd.err(r.line, format!("GGOV1 at bus {bus}: FLAG = {} must be 0 or 1", v[1])));
+                    }
+                    let mbase = gens[g].0.mbase_mva;
+                    let t = crate::controls::Ggov1::from_constants(v[0] as i8, v[1] == 1.0, &v[2..], mbase);
+                    let ok = t.validate();
+                    controls.governors.push((g, Governor::Ggov1(t)));
                     ok
                 }
                 "IEESGO" => {

@@ -515,3 +515,50 @@ fn docs_tables_are_the_declarations() {
         );
     }
 }
+
+/// NE-39 with GGOV1 (PSS/E's sample data, droop on the electrical power)
+/// in place of TGOV1 on G3, G4 and G7 starts flat; through Table II's
+/// fault 1 the units answer the speed swing with their mechanical power and
+/// the run stays in synchronism.
+#[test]
+fn ggov1_starts_flat_and_answers_the_swing() {
+    use plant_sim::psse::read_case;
+    let ggov1 = "1 0 0.04 1.0 0.05 -0.05 10.0 2.0 0.0 1.0 1.0 0.15 0.5 1.5 0.2 0.1 0.0 0.0 3.0 2.0 0.67 1.0 0.0 0.1 -0.1 0.0 0.1 10.0 0.1 0.0 0.0 4.0 5.0 99.0 -99.0";
+    let dyr: String = include_str!("data/ne39_controls.dyr")
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            if f.len() > 2 && f[1] == "'TGOV1'" && ["32", "33", "36"].contains(&f[0]) {
+                format!("{} 'GGOV1' 1 {ggov1} /\n", f[0])
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    let (case, warnings) = read_case(include_str!("data/ne39.raw"), "ne39.raw", &dyr, "ggov1.dyr").unwrap();
+    assert!(!warnings.iter().any(|w| w.contains("not modelled")), "{warnings:?}");
+    let controls = Preset::Dyr.controls_checked(&case).unwrap();
+    let ggov: Vec<usize> = controls.governors.iter().filter(|(_, g)| g.name() == "GGOV1").map(|(g, _)| *g).collect();
+    assert_eq!(ggov.len(), 3);
+    let cfg = PlantConfig { model: MachineModel::Dyr, controls: controls.clone(), ..Default::default() };
+    let mut plant = Plant::new(&case, cfg, vec![]).unwrap();
+    assert_stays_flat(&mut plant, "GGOV1");
+    let cfg = PlantConfig { model: MachineModel::Dyr, controls, ..Default::default() };
+    let events = FaultSpec::table_ii(1).unwrap().events(&case, 1e-3).unwrap();
+    let mut plant = Plant::new(&case, cfg, events).unwrap();
+    let pm0: Vec<f64> = ggov.iter().map(|&g| plant.efd_pm(g).1).collect();
+    let u = vec![0.0; plant.n_generators()];
+    let mut moved = 0.0_f64;
+    let mut spread = 0.0_f64;
+    for _ in 0..10_000 {
+        plant.step(&u).unwrap();
+        for (i, &g) in ggov.iter().enumerate() {
+            moved = moved.max((plant.efd_pm(g).1 - pm0[i]).abs());
+        }
+        let m = plant.measurements();
+        let (lo, hi) = m.delta_rad.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        spread = spread.max(hi - lo);
+    }
+    assert!(moved > 1e-3, "GGOV1's mechanical power moved by only {moved:.2e} pu");
+    assert!(spread < std::f64::consts::PI, "lost synchronism: angle spread {spread:.2} rad");
+}
