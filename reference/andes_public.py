@@ -175,6 +175,12 @@ PUBLIC = [
     ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 18, 1.0, 1.1, (18, 24), False, 0.05),
     ("npcc", "npcc/npcc.raw", "npcc/npcc_full.dyr", 4, 1.0, 1.1, (4, 5), True, 1e-4),
 ]
+# Nordic 44 (nordic44/N44_BC.raw + N44_BC.dyr) is not here: ANDES 2.0.0's
+# power flow of it does not converge ("Power flow failed after 102
+# iterations", with PFlow.tol 1e-6 or 1e-8 and 100 iterations; six slack
+# generators on bus 3300), besides ANDES having no IEEET2 or STAB2A ("Models
+# not yet supported") and reading GENSAL records as GENROU with x'q = x'd,
+# T'qo = T'do (its psse-dyr.yaml).
 
 
 def public(names):
