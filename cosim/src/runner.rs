@@ -376,6 +376,7 @@ impl Setup {
             ess_initial_soc: s.control.ess_initial_soc,
             ess_capacity_pu: Some(capacity),
             controls: plant_sim::controls::Preset::parse(&s.controls).unwrap_or_default().controls_checked(case)?,
+            dc_zeros: s.dc_zeros()?,
             ..Default::default()
         };
         let m = case.generator.len();

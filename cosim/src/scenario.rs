@@ -25,6 +25,11 @@ pub struct Scenario {
     /// (instead of one warning listing them with what stands in).
     #[serde(skip_serializing_if = "is_false")]
     pub strict: bool,
+    /// How a DC exciter's VRMAX = 0 and KE = 0 are read: "psse" (computed
+    /// at the start, as PSS/E does) or "andes" (KE = 0 a zero gain, VRMAX =
+    /// 0 no upper limit, as ANDES 2.0.0 reads them; docs/psse.md).
+    #[serde(skip_serializing_if = "is_psse")]
+    pub dyr_zeros: String,
     pub t_end_s: f64,
     pub tick_ms: f64,
     pub substeps: u32,
@@ -289,6 +294,7 @@ impl Default for Scenario {
             model: "two-axis".into(),
             controls: "none".into(),
             strict: false,
+            dyr_zeros: "psse".into(),
             t_end_s: 10.0,
             tick_ms: 1.0,
             substeps: 1,
@@ -437,6 +443,7 @@ impl Scenario {
         nonneg("fault.clear_s", f.clear_s)?;
         nonneg("fault.r_pu", f.r_pu)?;
         nonneg("fault.x_pu", f.x_pu)?;
+        self.dc_zeros()?;
         let c = &self.control;
         c.parse_kind()?;
         c.parse_architecture()?;
@@ -551,6 +558,7 @@ impl Scenario {
         let mut text = format!("{self:?}");
         for default in [
             ", strict: false",
+            ", dyr_zeros: \"psse\"",
             ", dipfl_law: \"eq28\"",
             ", b_actuators: \"all\"",
             ", c_head_pa: \"local\"",
@@ -585,6 +593,10 @@ fn is_false(b: &bool) -> bool {
     !*b
 }
 
+fn is_psse(s: &str) -> bool {
+    s == "psse"
+}
+
 fn is_none_str(s: &str) -> bool {
     s == "none"
 }
@@ -599,6 +611,14 @@ fn is_all(s: &str) -> bool {
 
 fn is_local(s: &str) -> bool {
     s == "local"
+}
+
+impl Scenario {
+    /// The reading of DC exciters' VRMAX = 0 and KE = 0 (`dyr_zeros`).
+    pub fn dc_zeros(&self) -> Result<plant_sim::controls::DcZeros, String> {
+        use plant_sim::controls::DcZeros::*;
+        choose("dyr_zeros", &self.dyr_zeros, &[("psse", Psse), ("andes", Andes)], true)
+    }
 }
 
 /// The control architecture (`control.kind`).

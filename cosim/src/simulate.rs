@@ -46,6 +46,11 @@ pub struct SimulateArgs {
     /// what stands in (constant Efd or Pm, no stabilizing signal).
     #[arg(long)]
     pub strict: bool,
+    /// How a DC exciter's VRMAX = 0 and KE = 0 are read: psse (computed at
+    /// the start, as PSS/E does; the default) or andes (KE = 0 a zero gain,
+    /// VRMAX = 0 no upper limit, as ANDES 2.0.0 reads them).
+    #[arg(long, value_parser = ["psse", "andes"])]
+    pub dyr_zeros: Option<String>,
     /// The paper's Table II fault case (1..4): fault at 0.5 s, cleared at 0.6 s by a line trip.
     /// Used when no --fault-bus is given.
     #[arg(long, default_value_t = 1, conflicts_with = "fault_bus")]
@@ -290,7 +295,13 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         ));
     }
     let controls = preset.controls_checked(case)?;
-    let config = PlantConfig { model, tick_s, substeps: args.substeps, controls, ..Default::default() };
+    let dyr_zeros = match args.dyr_zeros.as_deref() {
+        Some("andes") => plant_sim::controls::DcZeros::Andes,
+        Some(_) => plant_sim::controls::DcZeros::Psse,
+        None => scenario.as_ref().map(|sc| sc.dc_zeros()).transpose()?.unwrap_or_default(),
+    };
+    let config =
+        PlantConfig { model, tick_s, substeps: args.substeps, controls, dc_zeros: dyr_zeros, ..Default::default() };
     let mut plant = Plant::new(case, config, events).map_err(|e| e.to_string())?;
     let pf = plant.power_flow().clone();
     for (b, q, w) in &pf.at_q_limit {

@@ -48,6 +48,54 @@ pub fn declared_models() -> Vec<(&'static str, &'static [params::Param])> {
     ]
 }
 
+/// How a DC exciter's VRMAX = 0 and KE = 0 (IEEET1, IEEET2, ESDC1A,
+/// ESDC2A, EXDC2, IEEEX1) are read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DcZeros {
+    /// Computed at the start, as PSS/E does (its PAGV2 section 15.2.4, as
+    /// OpenIPSL's PSS/E-verified `calculate_dc_exciter_params` writes it):
+    /// VRMAX = 0 becomes SE(E2) E2 when KE <= 0, SE(E2) + KE when KE > 0,
+    /// with VRMIN = -VRMAX; then KE = 0 becomes VRMAX/(10 Efd0) - SE(Efd0),
+    /// which starts the regulator at a tenth of its ceiling.
+    #[default]
+    Psse,
+    /// As ANDES 2.0.0 reads them: KE = 0 is a zero gain, and VRMAX = 0
+    /// means no upper limit (999 pu) for IEEET1, IEEET2 and ESDC2A (for
+    /// ESDC1A, EXDC2 and IEEEX1 a limit of 0).
+    Andes,
+}
+
+/// The VRMAX that stands for "no upper limit" (ANDES's value).
+pub const VRMAX_NONE_PU: f64 = 999.0;
+
+impl DcZeros {
+    /// Apply the rule to a DC exciter's data at initial field voltage
+    /// `efd0`; `andes_unlimited`: whether ANDES reads this model's VRMAX = 0
+    /// as no limit.
+    fn apply(self, dc: &mut Ieeet1, efd0: f64, andes_unlimited: bool) {
+        match self {
+            DcZeros::Psse => {
+                let sat = dc.saturation();
+                // SE(E) as a factor (SE(E) E is the saturation voltage).
+                let se = |e: f64| if e > 0.0 { sat.voltage(e) / e } else { 0.0 };
+                if dc.vrmax_pu == 0.0 {
+                    let (e2, se2) = (dc.e2_pu, dc.se2);
+                    dc.vrmax_pu = if dc.ke_pu <= 0.0 { se2 * e2 } else { se2 + dc.ke_pu };
+                    dc.vrmin_pu = -dc.vrmax_pu;
+                }
+                if dc.ke_pu == 0.0 && efd0 > 0.0 {
+                    dc.ke_pu = dc.vrmax_pu / (10.0 * efd0) - se(efd0);
+                }
+            }
+            DcZeros::Andes => {
+                if dc.vrmax_pu == 0.0 && andes_unlimited {
+                    dc.vrmax_pu = VRMAX_NONE_PU;
+                }
+            }
+        }
+    }
+}
+
 /// Which generator (index into `case.generator`) a control belongs to.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Controls {
@@ -280,6 +328,21 @@ fn non_windup(x: f64, dx: f64, lo: f64, hi: f64) -> f64 {
 }
 
 impl Exciter {
+    /// A DC exciter's VRMAX = 0 and KE = 0 resolved by `rule` at initial
+    /// field voltage `efd0` (other models are left as they are).
+    pub fn resolve_zeros(&mut self, rule: DcZeros, efd0: f64) {
+        match self {
+            Exciter::Ieeet1(p) => rule.apply(p, efd0, true),
+            Exciter::Ieeet2(p) => rule.apply(&mut p.t1, efd0, true),
+            Exciter::Esdc1a(p) => {
+                let unlimited = p.limits_times_vt;
+                rule.apply(&mut p.dc, efd0, unlimited)
+            }
+            Exciter::Exdc2(p) | Exciter::Ieeex1(p) => rule.apply(&mut p.dc, efd0, false),
+            _ => {}
+        }
+    }
+
     pub fn name(&self) -> &'static str {
         match self {
             Exciter::Ieeet1(_) => "IEEET1",

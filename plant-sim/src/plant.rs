@@ -61,6 +61,9 @@ pub struct PlantConfig {
     /// Exciters and governors by generator (none: constant Efd and Pm,
     /// as the paper's study assumes).
     pub controls: Controls,
+    /// How a DC exciter's VRMAX = 0 and KE = 0 are read (PSS/E's
+    /// computation at the start by default).
+    pub dc_zeros: controls::DcZeros,
 }
 
 /// The two ways to get machine currents (docs/models.md).
@@ -88,6 +91,7 @@ impl Default for PlantConfig {
             refactor_every_evaluation: false,
             network_solve: NetworkSolve::Auto,
             controls: Controls::default(),
+            dc_zeros: controls::DcZeros::default(),
         }
     }
 }
@@ -514,7 +518,7 @@ impl Plant {
             x[NS * g..NS * g + NS].copy_from_slice(&state);
         }
         x.extend_from_slice(&extra);
-        let ctl = init_controls(case, &config.controls, &machines, &pf, &gen_bus, &mut x)?;
+        let ctl = init_controls(case, (&config.controls, config.dc_zeros), &machines, &pf, &gen_bus, &mut x)?;
         let y_gen_pu = machines.iter().map(|mc| C64::new(1.0, 0.0) / C64::new(mc.p.ra_pu, mc.x_src_pu)).collect();
         let net = NetworkModel::new(case, y_load_pu, y_gen_pu, gen_bus);
         let topo = Topology { in_service: vec![true; case.branch.len()], faults: Vec::new(), added: Vec::new() };
@@ -1382,7 +1386,7 @@ fn control_outputs(
 /// their states to `x`.
 fn init_controls(
     case: &Case,
-    controls: &Controls,
+    (controls, dc_zeros): (&Controls, controls::DcZeros),
     machines: &[Machine],
     pf: &PowerFlowSolution,
     gen_bus: &[usize],
@@ -1502,6 +1506,10 @@ fn init_controls(
         if ctl[g].exciter.is_some() {
             return Err(bad(g, exc.name(), "record", "a second exciter for the same machine".into()));
         }
+        // VRMAX = 0 and KE = 0 of a DC exciter, as the configured reading says.
+        let mut exc = exc.clone();
+        exc.resolve_zeros(dc_zeros, machines[g].efd_pu);
+        let exc = &exc;
         exc.validate().map_err(|e| bad(g, exc.name(), e.field, e.reason))?;
         if !machines[g].two_axis && machines[g].genrou.is_none() {
             return Err(bad(

@@ -1037,24 +1037,19 @@ fn read_dyr(
             };
             let checked = match model.as_str() {
                 "IEEET1" => {
-                    let mut e = crate::controls::Ieeet1::from_constants(&v);
-                    e.vrmax_pu = vrmax_or_none(e.vrmax_pu);
+                    let e = crate::controls::Ieeet1::from_constants(&v);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Ieeet1(e)));
                     ok
                 }
                 "IEEET2" => {
-                    let mut e = crate::controls::Ieeet2::from_constants(&v);
-                    e.t1.vrmax_pu = vrmax_or_none(e.t1.vrmax_pu);
+                    let e = crate::controls::Ieeet2::from_constants(&v);
                     let ok = e.validate();
                     controls.exciters.push((g, Exciter::Ieeet2(e)));
                     ok
                 }
                 "ESDC1A" | "ESDC2A" | "EXDC2" | "IEEEX1" => {
-                    let mut e = Esdc1a::from_constants(&v, model == "ESDC2A" || model == "EXDC2");
-                    if model == "ESDC2A" {
-                        e.dc.vrmax_pu = vrmax_or_none(e.dc.vrmax_pu);
-                    }
+                    let e = Esdc1a::from_constants(&v, model == "ESDC2A" || model == "EXDC2");
                     let ok = e.validate();
                     controls.exciters.push((
                         g,
@@ -1391,12 +1386,6 @@ fn read_dyr(
 
 /// The upper regulator limit VRMAX of IEEET1 and ESDC2A: 0 in a DYR file
 /// means no upper limit (as ANDES reads it, VRMAX = 999 pu; docs/psse.md).
-fn vrmax_or_none(vrmax_pu: f64) -> f64 {
-    if vrmax_pu == 0.0 { VRMAX_NONE_PU } else { vrmax_pu }
-}
-
-/// The VRMAX that stands for "no upper limit" (ANDES's value).
-const VRMAX_NONE_PU: f64 = 999.0;
 
 /// Position of the first '/' outside quotes.
 fn split_outside_quotes(line: &str) -> Option<usize> {

@@ -554,7 +554,17 @@ fn public_case_against_andes(
     // ANDES's power flow holds PV buses whatever their reactive power
     // (its pv2pq is off by default): so does this one here.
     let power_flow = plant_sim::powerflow::PowerFlowOptions { enforce_q_limits: false, ..Default::default() };
-    let cfg = PlantConfig { model: MachineModel::Dyr, tick_s, substeps: 1, controls, power_flow, ..Default::default() };
+    // VRMAX = 0 and KE = 0 (wecc's ESDC2A) as ANDES reads them.
+    let dc_zeros = plant_sim::controls::DcZeros::Andes;
+    let cfg = PlantConfig {
+        model: MachineModel::Dyr,
+        tick_s,
+        substeps: 1,
+        controls,
+        power_flow,
+        dc_zeros,
+        ..Default::default()
+    };
     let mut plant = Plant::new(&case, cfg, events).unwrap();
     let path = format!("{}/tests/data/{csv}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));

@@ -651,3 +651,39 @@ fn a_short_stable_run_says_it_settled_near_the_end() {
     assert_eq!(crate::common::summary(&bare)["settle_margin"]["within_margin"], false);
     assert!(!String::from_utf8_lossy(&out.stdout).contains("a longer run"));
 }
+
+/// `--dyr-zeros`: wecc's ESDC2A records (VRMAX = 0, KE = 0) computed at the
+/// start as PSS/E does (the default) or read as ANDES does; the two readings
+/// answer a fault with different field voltages, and a word that is neither
+/// is refused by key before any work (`run --set dyr_zeros=...`).
+#[test]
+fn dc_exciter_zeros_read_either_way() {
+    let dir = scratch("dyr-zeros");
+    let data = repo_root().join("plant-sim/tests/data");
+    let sim = |out: &str, extra: &[&str]| {
+        let mut c = cosim();
+        c.args(["simulate", "--t-end", "1.5", "--no-fault", "--event", "1.0:fault:18", "--event", "1.1:clear:18"])
+            .arg("--raw")
+            .arg(data.join("wecc.raw"))
+            .arg("--dyr")
+            .arg(data.join("wecc_full.dyr"))
+            .args(extra)
+            .arg("--out")
+            .arg(dir.join(out));
+        run_ok(&mut c);
+        std::fs::read_to_string(dir.join(out).join("trajectory.csv")).unwrap()
+    };
+    let (psse, andes, default) =
+        (sim("psse", &["--dyr-zeros", "psse"]), sim("andes", &["--dyr-zeros", "andes"]), sim("default", &[]));
+    assert_eq!(psse, default, "the PSS/E reading is the default");
+    let header: Vec<&str> = psse.lines().next().unwrap().split(',').collect();
+    // G7 is the unit at bus 17, one of the eight ESDC2A.
+    let col = header.iter().position(|h| *h == "efd_pu_G7").unwrap();
+    let efd =
+        |t: &str| -> Vec<f64> { t.lines().skip(1).map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect() };
+    let (a, b) = (efd(&psse), efd(&andes));
+    assert_eq!(a[0], b[0], "both start from the power flow's field voltage");
+    assert!(a.iter().zip(&b).any(|(x, y)| (x - y).abs() > 1e-3), "the readings should answer the fault differently");
+    let err = run_err(cosim().args(["run", "--in-process", "--set", "dyr_zeros=maybe", "--out"]).arg(dir.join("bad")));
+    assert!(err.contains("dyr_zeros = 'maybe' must be 'psse' or 'andes'"), "{err}");
+}

@@ -869,3 +869,27 @@ fn ieeet1_step_settles_at_the_final_value() {
     let want = 1.5 + e.ka_pu * dv / e.ke_pu;
     assert!((Ieeet1::efd(&s) - want).abs() < 1e-6, "{} vs {want}", Ieeet1::efd(&s));
 }
+
+/// VRMAX = 0 and KE = 0 as PSS/E computes them at the start (wecc's
+/// ESDC2A data: E2 = 5.31, SE(E2) = 1.049, VRMIN = -3): VRMAX = SE(E2) E2,
+/// VRMIN = -VRMAX, KE = VRMAX/(10 Efd0) - SE(Efd0), so the regulator starts
+/// at VRMAX/10; read as ANDES does, KE stays 0 and VRMAX means no limit.
+#[test]
+fn dc_zeros_are_computed_as_psse_does_or_read_as_andes_does() {
+    let v = [0.02, 50.0, 0.05, 0.02, 0.0, 0.0, -3.0, 0.0, 0.512, 0.07, 1.3, 0.0, 3.9825, 0.5, 5.31, 1.049];
+    let efd0 = 2.4;
+    let mut e = Exciter::Esdc1a(Esdc1a::from_constants(&v, true));
+    e.resolve_zeros(DcZeros::Psse, efd0);
+    let Exciter::Esdc1a(p) = &e else { unreachable!() };
+    let vrmax = 1.049 * 5.31;
+    assert!((p.dc.vrmax_pu - vrmax).abs() < 1e-12 && p.dc.vrmin_pu == -p.dc.vrmax_pu);
+    let se0 = p.dc.saturation().voltage(efd0) / efd0;
+    assert!((p.dc.ke_pu - (vrmax / (10.0 * efd0) - se0)).abs() < 1e-12);
+    e.validate().unwrap();
+    let (s, _) = e.init(efd0, 1.0, 0.0).unwrap();
+    assert!((s[1] - vrmax / 10.0).abs() < 1e-12, "VR0 = {}", s[1]);
+    let mut a = Exciter::Esdc1a(Esdc1a::from_constants(&v, true));
+    a.resolve_zeros(DcZeros::Andes, efd0);
+    let Exciter::Esdc1a(q) = &a else { unreachable!() };
+    assert_eq!((q.dc.vrmax_pu, q.dc.vrmin_pu, q.dc.ke_pu), (VRMAX_NONE_PU, -3.0, 0.0));
+}

@@ -110,7 +110,10 @@ impl Ieeet1 {
         need(p.tf_s > 0.0 || p.kf_pu == 0.0, "TF", || {
             format!("0 s with KF = {}: the rate feedback needs TF > 0 (or KF = 0 to bypass it)", p.kf_pu)
         })?;
-        need(p.vrmax_pu > p.vrmin_pu, "VRMAX", || format!("VRMAX {} must exceed VRMIN {}", p.vrmax_pu, p.vrmin_pu))?;
+        // VRMAX = 0 is resolved at the start ([`DcZeros`]); any other must exceed VRMIN.
+        need(p.vrmax_pu == 0.0 || p.vrmax_pu > p.vrmin_pu, "VRMAX", || {
+            format!("VRMAX {} must exceed VRMIN {}", p.vrmax_pu, p.vrmin_pu)
+        })?;
         quadratic_saturation(p.e1_pu, p.se1, p.e2_pu, p.se2)?;
         Ok(())
     }
