@@ -174,6 +174,10 @@ PUBLIC = [
     ("ieee14", "ieee14/ieee14.raw", "ieee14/ieee14.dyr", 4, 2.0, 2.1, None, False, 1e-4),
     ("wecc", "wecc/wecc.raw", "wecc/wecc_full.dyr", 18, 1.0, 1.1, (18, 24), False, 0.05),
     ("npcc", "npcc/npcc.raw", "npcc/npcc_full.dyr", 4, 1.0, 1.1, (4, 5), True, 1e-4),
+    # The classical (GENCLS) variants ANDES ships: kundur's with its own
+    # Toggle of line 8 (8-9) at 2.0 s, wecc's as wecc's full case.
+    ("kundur_gencls", "kundur/kundur.raw", "kundur/kundur_gencls.dyr", 7, 1.0, 1.1, None, True, 1e-4),
+    ("wecc_gencls", "wecc/wecc.raw", "wecc/wecc_gencls.dyr", 18, 1.0, 1.1, (18, 24), False, 0.05),
 ]
 # Nordic 44 (nordic44/N44_BC.raw + N44_BC.dyr) is not here: ANDES 2.0.0's
 # power flow of it does not converge ("Power flow failed after 102

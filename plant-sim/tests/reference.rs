@@ -663,6 +663,46 @@ fn public_wecc_matches_andes() {
     assert!(d0.0 > 10.0 * d.0, "as given: {:.3e} rad, as ANDES runs it: {:.3e} rad", d0.0, d.0);
 }
 
+/// The classical variants ANDES 2.0.0 ships for its PSS/E cases, as they
+/// ship: kundur_gencls.dyr (its own Toggle trips branch 8-9 at 2.0 s, given
+/// here as an event, after a fault at bus 7 from 1.0 s to 1.1 s) and
+/// wecc_gencls.dyr (wecc's fault: bus 18 through 0.05 pu, 18-24 opened at
+/// clearing), 10 s (reference/andes_public.py public kundur_gencls
+/// wecc_gencls). Measured 4.4e-6 rad, 3.5e-8 pu (kundur) and 1.7e-5 rad,
+/// 4.8e-7 pu (wecc). Bound: the 5e-3 rad and 1e-4 pu asked of public cases.
+#[test]
+fn public_classical_variants_match_andes() {
+    use plant_sim::events::{Event, EventKind};
+    let kundur = vec![
+        Event { tick: 1000, kind: EventKind::BusFault { bus: 7, r_pu: 0.0, x_pu: 1e-4 } },
+        Event { tick: 1100, kind: EventKind::ClearFault { bus: 7 } },
+        Event { tick: 2000, kind: EventKind::TripBranch { from: 8, to: 9, ckt: Some("1".into()) } },
+    ];
+    let wecc = vec![
+        Event { tick: 1000, kind: EventKind::BusFault { bus: 18, r_pu: 0.0, x_pu: 0.05 } },
+        Event { tick: 1100, kind: EventKind::ClearFault { bus: 18 } },
+        Event { tick: 1100, kind: EventKind::TripBranch { from: 18, to: 24, ckt: None } },
+    ];
+    for (raw, dyr, csv, events) in [
+        (
+            ("kundur.raw", include_str!("data/kundur.raw")),
+            ("kundur_gencls.dyr", include_str!("data/kundur_gencls.dyr")),
+            "andes_kundur_gencls.csv",
+            kundur,
+        ),
+        (
+            ("wecc.raw", include_str!("data/wecc.raw")),
+            ("wecc_gencls.dyr", include_str!("data/wecc_gencls.dyr")),
+            "andes_wecc_gencls.csv",
+            wecc,
+        ),
+    ] {
+        let (d, w) = public_case_against_andes(raw, dyr, csv, (0, 0, 0), events);
+        assert!(d.0 < 5e-3, "{csv}: angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+        assert!(w.0 < 1e-4, "{csv}: speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+    }
+}
+
 /// NE-39 with EXAC1 on G2, G3, ESAC1A on G4, G5, ESST4B on G6, G7 and
 /// IEEET1 on G8, G9 (ne39_ac.dyr, reference/andes_controls.py ac: data
 /// chosen where the two programs' definitions coincide, ESAC1A written for
