@@ -127,6 +127,12 @@ ESAC1A_ANDES = ["TR", "TB", "TC", "VAMAX", "VAMIN", "KA", "TA", "VRMAX", "VRMIN"
 ESST4B = "0.02 10.75 10.75 6.0 -4.0 0.02 1.0 5.0 99.0 -99.0 1.0 9.3 0.0 20.0 0.113 0.124 0.0"
 
 
+# Seventh case ("acwide"): "ac" with limits that do not bind (EXAC1's VR,
+# ESAC1A's VA and ESST4B's VR at +-50, +-40, +-50 pu), at 1 ms for 5 s: the
+# AC exciters and ESST4B where the two programs' limit handling cannot differ.
+WIDE = {"EXAC1": ("8.0 -5.0", "50.0 -50.0"), "ESAC1A": ("8.0 -5.0", "40.0 -40.0"), "ESST4B": ("6.0 -4.0", "50.0 -50.0")}
+
+
 def write_dyr(case="controls", order=None):
     src = (DATA / "ne39_genrou.dyr").read_text()
     records = re.findall(r"[^/]*/", src)
@@ -154,13 +160,16 @@ def write_dyr(case="controls", order=None):
             out.append(f"{bus} 'ESST1A' 1 " + " ".join(str(ESST1A[n]) for n in names) + " /")
         elif case == "static" and bus in (35, 36):
             out.append(f"{bus} 'ESST3A' 1 {ESST3A} /")
-        elif case == "ac" and bus in (31, 32):
-            out.append(f"{bus} 'EXAC1' 1 {EXAC1} /")
-        elif case == "ac" and bus in (33, 34):
+        elif case in ("ac", "acwide") and bus in (31, 32):
+            data = EXAC1.replace(*WIDE["EXAC1"], 1) if case == "acwide" else EXAC1
+            out.append(f"{bus} 'EXAC1' 1 {data} /")
+        elif case in ("ac", "acwide") and bus in (33, 34):
             names = order or ESAC1A_PSSE
-            out.append(f"{bus} 'ESAC1A' 1 " + " ".join(str(ESAC1A[n]) for n in names) + " /")
-        elif case == "ac" and bus in (35, 36):
-            out.append(f"{bus} 'ESST4B' 1 {ESST4B} /")
+            data = dict(ESAC1A, VAMAX=40.0, VAMIN=-40.0) if case == "acwide" else ESAC1A
+            out.append(f"{bus} 'ESAC1A' 1 " + " ".join(str(data[n]) for n in names) + " /")
+        elif case in ("ac", "acwide") and bus in (35, 36):
+            data = ESST4B.replace(*WIDE["ESST4B"], 1) if case == "acwide" else ESST4B
+            out.append(f"{bus} 'ESST4B' 1 {data} /")
         elif case == "pss" and bus >= 35:
             out.append(f"{bus} 'SEXS' 1 " + " ".join(str(v) for v in SEXS) + " /")
         else:
@@ -212,7 +221,7 @@ def run(dyr, case="controls"):
     elif case == "static":
         assert (ss.GENROU.n, ss.EXST1.n, ss.ESST1A.n, ss.ESST3A.n, ss.IEEET1.n) == (9, 2, 2, 2, 2)
         assert (ss.IEEEG1.n, ss.HYGOV.n, ss.TGOV1.n) == (5, 2, 3)
-    elif case == "ac":
+    elif case in ("ac", "acwide"):
         assert (ss.GENROU.n, ss.EXAC1.n, ss.ESAC1A.n, ss.ESST4B.n, ss.IEEET1.n, ss.TGOV1.n) == (9, 2, 2, 2, 2, 10)
     elif case == "gast":
         assert ss.GENROU.n == 9 and ss.IEEET1.n == 8 and ss.TGOV1.n == 6 and ss.GAST.n == 4
@@ -253,6 +262,8 @@ if __name__ == "__main__":
         path = write_dyr(case)
         if case == "static":
             path = write_dyr(case, order=ESST1A_ANDES)
-        if case == "ac":
+        if case in ("ac", "acwide"):
             path = write_dyr(case, order=ESAC1A_ANDES)
+        if case == "acwide":
+            TSTEP, T_END = 1e-3, 5.0
         run(path, case)

@@ -724,3 +724,29 @@ fn ac_exciters_and_esst4b_against_andes() {
     assert!(d.0 < 3.5e-2, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
     assert!(w.0 < 1.7e-4, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
 }
+
+/// The same three models where their limits do not bind (ne39_acwide.dyr,
+/// reference/andes_controls.py acwide: EXAC1's VR within +-50 pu, ESAC1A's
+/// VA within +-40, ESST4B's VR within +-50), ANDES 2.0.0 at 1 ms for 5 s,
+/// with the data changed into what ANDES computes from it
+/// ([`as_andes_runs_it`]: its ESST4B, like its ESST3A, multiplies the
+/// system-base current by KI and XL, and NE-39's machine bases are 5.4 to 50
+/// times the system's): measured 2.4e-4 rad and 2.0e-6 pu, ANDES's step
+/// error at 1 ms (one model at a time, the others IEEET1: 1.0e-3 rad with
+/// ESAC1A, 3.2e-4 with EXAC1, 6.3e-5 with ESST4B), bounded at 2e-3 rad and
+/// 2e-5 pu. So the difference with binding limits (the test above) is in
+/// how the limits act: ESST4B's is ANDES's PI tracking its limit back,
+/// where PSS/E's stops integrating; EXAC1's and ESAC1A's regulator limits
+/// are non-windup in both and their remaining part is not traced.
+#[test]
+fn ac_exciters_and_esst4b_match_andes_where_their_limits_do_not_bind() {
+    let raw = (include_str!("data/ne39.raw"), "ne39.raw");
+    let wide = include_str!("data/ne39_acwide.dyr");
+    let (d, w) =
+        against_andes(&as_andes_runs_it(raw, (wide, "ne39_acwide.dyr")), "andes_ne39_acwide.csv", (8, 10, 0), 1);
+    assert!(d.0 < 2e-3, "angle difference off by {:.3e} rad (G{} at {} s)", d.0, d.2 + 1, d.1);
+    assert!(w.0 < 2e-5, "speed off by {:.3e} pu (G{} at {} s)", w.0, w.2 + 1, w.1);
+    // As given, ESST4B's base conversion is part of the difference.
+    let (d0, _) = against_andes(wide, "andes_ne39_acwide.csv", (8, 10, 0), 1);
+    assert!(d0.0 > 5.0 * d.0, "as given: {:.3e} rad, as ANDES runs it: {:.3e} rad", d0.0, d.0);
+}
