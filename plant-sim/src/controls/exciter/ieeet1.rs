@@ -32,10 +32,9 @@ pub(in crate::controls) mod dc {
     pub const TR: Param = p("TR", "s", Rule::Bypass("the voltage transducer"), "voltage transducer time constant");
     pub const KA: Param = p("KA", "pu", Rule::Positive, "regulator gain");
     pub const TA: Param = p("TA", "s", Rule::Bypass("the regulator's lag"), "regulator time constant");
-    pub const VRMAX: Param =
-        p("VRMAX", "pu", Rule::Any, "regulator maximum (0 with ESDC2A, IEEET1, IEEET2: no upper limit)");
+    pub const VRMAX: Param = p("VRMAX", "pu", Rule::Any, "regulator maximum (0: computed at the start, `dyr_zeros`)");
     pub const VRMIN: Param = p("VRMIN", "pu", Rule::Any, "regulator minimum");
-    pub const KE: Param = p("KE", "pu", Rule::Any, "exciter field constant");
+    pub const KE: Param = p("KE", "pu", Rule::Any, "exciter field constant (0: computed at the start, `dyr_zeros`)");
     pub const TE: Param = p("TE", "s", Rule::Positive, "exciter time constant");
     pub const KF: Param = p("KF", "pu", Rule::NonNegative, "rate feedback gain");
     pub const SWITCH: Param = p("SWITCH", "", Rule::Any, "not used");
