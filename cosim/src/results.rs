@@ -160,10 +160,8 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
                 r.pm_pu[g].push(v[1 + 5 * m + g]);
             }
         }
-        let mut at = machine_cols;
-        for series in r.bus_v_pu.iter_mut().chain(r.bus_f_hz.iter_mut()) {
+        for (at, series) in (machine_cols..).zip(r.bus_v_pu.iter_mut().chain(r.bus_f_hz.iter_mut())) {
             series.push(v[at]);
-            at += 1;
         }
     }
     Ok(())

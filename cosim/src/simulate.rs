@@ -327,7 +327,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     let mut csv = dir.file("trajectory.csv")?;
     let want_c = plant.has_controls();
     let bus_ids: Vec<u32> = case.bus.iter().map(|b| b.id).collect();
-    let header = columns.header(&cosim::columns::MachineName::of_case(&case), want_c, &bus_ids);
+    let header = columns.header(&cosim::columns::MachineName::of_case(case), want_c, &bus_ids);
     let (want_v, want_f) = (columns.voltage, columns.frequency);
     writeln!(csv, "{header}").map_err(|e| e.to_string())?;
     // Bus voltages and frequencies: the runners' one definition.

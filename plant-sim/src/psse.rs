@@ -1384,9 +1384,6 @@ fn read_dyr(
     Ok(controls)
 }
 
-/// The upper regulator limit VRMAX of IEEET1 and ESDC2A: 0 in a DYR file
-/// means no upper limit (as ANDES reads it, VRMAX = 999 pu; docs/psse.md).
-
 /// Position of the first '/' outside quotes.
 fn split_outside_quotes(line: &str) -> Option<usize> {
     let mut q = false;

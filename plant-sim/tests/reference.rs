@@ -710,14 +710,14 @@ fn public_classical_variants_match_andes() {
 /// 2.0.0 at 0.1 ms. They do NOT agree to ANDES's step error: 2.8e-2 rad and
 /// 1.4e-4 pu over 10 s. Run one model at a time (the others IEEET1, ANDES
 /// at 1 ms, 5 s) the differences are 8.9e-3 rad with EXAC1, 3.8e-3 rad with
-/// ESAC1A and 2.9e-2 rad with ESST4B. Not traced: ESST4B's outer regulator
-/// reaches VRMAX here, where ANDES's PI tracks its limit back (gain 2)
-/// while PSS/E's (and ours) stops integrating, which is the likely part
-/// of ESST4B's; the field voltages stay above 1.1 pu, so the rectifier's VE
-/// >= 0 limit ANDES lacks does not act; the base conversions that explain
-/// ESST3A's difference change nothing here. The bound is the measured size
-/// with a quarter's margin, so that a change on either side is seen
-/// (docs/psse.md).
+/// ESAC1A and 2.9e-2 rad with ESST4B. Traced in part (the test below): with
+/// the limits out of reach and ESST4B's KI and XL as ANDES takes them the
+/// three agree; ESST4B's outer regulator reaches VRMAX here, where ANDES's
+/// PI tracks its limit back (gain 2) while PSS/E's (and ours) stops
+/// integrating; the field voltages stay above 1.1 pu, so the rectifier's
+/// limit VE at or above 0, which ANDES lacks, does not act. The bound is
+/// the measured size with a quarter's margin, so that a change on either
+/// side is seen (docs/psse.md).
 #[test]
 fn ac_exciters_and_esst4b_against_andes() {
     let (d, w) = against_andes(include_str!("data/ne39_ac.dyr"), "andes_ne39_ac.csv", (8, 10, 0), 1);

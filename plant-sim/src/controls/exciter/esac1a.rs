@@ -230,7 +230,9 @@ impl Esac1a {
 mod tests {
     use super::*;
 
-    /// IEEE 421.5-2005's sample AC1A data.
+    /// IEEE 421.5-2005's sample AC1A data (its lower saturation point is
+    /// at 3.14 pu, a voltage, not pi).
+    const AC1A_E2: f64 = 314.0 / 100.0;
     const AC1A: Esac1a = Esac1a {
         tr_s: 0.0,
         tb_s: 0.0,
@@ -247,7 +249,7 @@ mod tests {
         ke_pu: 1.0,
         e1_pu: 4.18,
         se1: 0.1,
-        e2_pu: 3.14,
+        e2_pu: AC1A_E2,
         se2: 0.03,
         vrmax_pu: 6.03,
         vrmin_pu: -5.43,
@@ -269,7 +271,7 @@ mod tests {
     fn starts_at_rest() {
         // The sample's saturation points are given high point first; put
         // them in order for the quadratic curve.
-        let e = Esac1a { e1_pu: 3.14, se1: 0.03, e2_pu: 4.18, se2: 0.1, tr_s: 0.02, tb_s: 1.0, tc_s: 0.5, ..AC1A };
+        let e = Esac1a { e1_pu: AC1A_E2, se1: 0.03, e2_pu: 4.18, se2: 0.1, tr_s: 0.02, tb_s: 1.0, tc_s: 0.5, ..AC1A };
         e.validate().unwrap();
         let t = terminal();
         let (s, vref) = e.init(1.8, &t).unwrap();
