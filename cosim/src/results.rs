@@ -137,6 +137,17 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
         Some(i) => &text[..=i],
         None => "",
     };
+    // Only the canonical form reads back exactly: a file already written in
+    // another unit or naming (the final one) is not read as if it were.
+    if let Some(header) = complete.lines().next() {
+        let want = r.columns.canonical().header(&r.machines, r.with_controls(), &r.bus_ids);
+        if header != want {
+            return Err(format!(
+                "trajectory.csv: its columns are not a participant's (the canonical form: speeds in pu, bus frequencies in Hz, G1..Gn): starts '{}'",
+                header.chars().take(60).collect::<String>()
+            ));
+        }
+    }
     for (i, line) in complete.lines().enumerate().skip(1) {
         let v: Vec<f64> = line
             .split(',')
