@@ -271,3 +271,41 @@ mod significant_tests {
         assert_eq!(w(f64::NAN, 4), "xNaN");
     }
 }
+
+#[cfg(test)]
+mod read_back_tests {
+    use super::*;
+
+    /// A run's trajectory, written in its final form with other units and
+    /// names, is refused by the read-back (which only the canonical form
+    /// survives exactly); the canonical form reads back to the same text.
+    #[test]
+    fn only_the_canonical_form_reads_back() {
+        let mut s = crate::scenario::Scenario { t_end_s: 0.6, ..Default::default() };
+        s.control.kind = "none".into();
+        s.output.columns = vec!["voltage".into(), "frequency".into()];
+        s.output.frequency_unit = "hz".into();
+        s.output.column_names = "bus".into();
+        let case = plant_sim::Case::ne39();
+        let setup = crate::runner::Setup::new(&s, &case).unwrap();
+        let mut r = crate::runner::run_in_process(&s, &case).unwrap();
+        let mut final_form = Vec::new();
+        write_trajectory(&r, &mut final_form).unwrap();
+        let final_form = String::from_utf8(final_form).unwrap();
+        let plant = crate::runner::PlantSide::new(&setup).unwrap();
+        let mut back = crate::runner::RunResult::new(&setup, &plant.plant);
+        let err = read_trajectory(&mut back, &final_form).unwrap_err();
+        assert!(err.contains("not a participant's"), "{err}");
+        // The canonical form (as the plant writes it) reads back exactly.
+        let asked = r.columns;
+        r.columns = asked.canonical();
+        let mut text = Vec::new();
+        write_trajectory(&r, &mut text).unwrap();
+        r.columns = asked;
+        let text = String::from_utf8(text).unwrap();
+        let mut back = crate::runner::RunResult::new(&setup, &plant.plant);
+        read_trajectory(&mut back, &text).unwrap();
+        assert_eq!(back.bus_f_hz, r.bus_f_hz);
+        assert_eq!(back.omega_pu, r.omega_pu);
+    }
+}
