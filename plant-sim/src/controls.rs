@@ -192,18 +192,42 @@ pub fn inverse_fex(efd: f64, kc_ifd: f64) -> Option<f64> {
     candidates.into_iter().find(|&(ve, lo, hi)| ve > 0.0 && i / ve > lo - 1e-12 && i / ve <= hi + 1e-12).map(|c| c.0)
 }
 
-/// A compound (potential and current) source's voltage, IEEE 421.5's
-/// VE = |KP e^{j THETAP} V + j (KI + KP e^{j THETAP} XL) I| at terminal `t`
-/// (ESST3A, ESST4B).
-pub fn compound_source_voltage(kp: f64, thetap_deg: f64, ki: f64, xl: f64, t: &Terminal) -> f64 {
-    let (c, s) = (thetap_deg.to_radians().cos(), thetap_deg.to_radians().sin());
-    let kp = (kp * c, kp * s);
-    let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
-    let kv = mul(kp, t.v);
-    // j (KI + KP XL) I
-    let z = (ki + kp.0 * xl, kp.1 * xl);
-    let zi = mul((-z.1, z.0), t.i);
-    (kv.0 + zi.0).hypot(kv.1 + zi.1)
+/// A compound (potential and current) rectifier source (ESST3A, ESST4B):
+/// VE = |KP e^{j THETAP} V + j (KI + KP e^{j THETAP} XL) I| at terminal `t`,
+/// IN = KC Ifd/VE, VB = min(VE FEX(IN), VBMAX).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompoundSource {
+    pub kp_pu: f64,
+    pub thetap_deg: f64,
+    pub ki_pu: f64,
+    pub xl_pu: f64,
+    pub kc_pu: f64,
+    pub vbmax_pu: f64,
+}
+
+impl CompoundSource {
+    /// Its declared constants, shared by the two models' tables.
+    pub const KI: params::Param = params::p("KI", "pu", params::Rule::NonNegative, "compound (current) circuit gain");
+    pub const VBMAX: params::Param = params::p("VBMAX", "pu", params::Rule::Positive, "power source voltage maximum");
+    pub const KC: params::Param =
+        params::p("KC", "pu", params::Rule::NonNegative, "rectifier loading factor (commutating reactance)");
+    pub const XL: params::Param =
+        params::p("XL", "pu", params::Rule::NonNegative, "reactance of the potential source's feed");
+    pub const THETAP: params::Param = params::p("THETAP", "deg", params::Rule::Any, "potential circuit phase angle");
+
+    /// VB at terminal `t`.
+    pub fn vb(&self, t: &Terminal) -> f64 {
+        let (c, s) = (self.thetap_deg.to_radians().cos(), self.thetap_deg.to_radians().sin());
+        let kp = (self.kp_pu * c, self.kp_pu * s);
+        let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+        let kv = mul(kp, t.v);
+        // j (KI + KP XL) I
+        let z = (self.ki_pu + kp.0 * self.xl_pu, kp.1 * self.xl_pu);
+        let zi = mul((-z.1, z.0), t.i);
+        let ve = (kv.0 + zi.0).hypot(kv.1 + zi.1);
+        let i_n = if ve > 0.0 { self.kc_pu * t.xad_ifd / ve } else { f64::INFINITY };
+        (ve * fex(i_n)).min(self.vbmax_pu)
+    }
 }
 
 /// The sensing lag's output (Vt itself when TR = 0) and derivative.

@@ -1,7 +1,7 @@
 //! ESAC1A and EXAC1, the PSS/E AC rotating exciters with non-controlled
 //! rectifiers: their data and equations (documented on the type).
 
-use crate::controls::params::{Param, Rule, check, names, p};
+use crate::controls::params::{Param, Rule, check, join, names, p};
 use crate::controls::*;
 
 /// PSS/E ESAC1A, IEEE 421.5-2005 type AC1A, and EXAC1 (IEEE 1981 type
@@ -57,52 +57,42 @@ const E1: Param = p("E1", "pu", Rule::NonNegative, "first saturation point's vol
 const SE1: Param = p("SE(E1)", "", Rule::NonNegative, "saturation factor at E1");
 const E2: Param = p("E2", "pu", Rule::NonNegative, "second saturation point's voltage (0: no saturation)");
 const SE2: Param = p("SE(E2)", "", Rule::NonNegative, "saturation factor at E2");
+/// The two records' shared runs: the transducer and regulator, then the
+/// exciter, its rate feedback, rectifier and saturation.
+const REGULATOR: [Param; 5] = [TR, TB, TC, KA, TA];
+const EXCITER: [Param; 10] = [TE, KF, TF, KC, KD, KE, E1, SE1, E2, SE2];
 
 impl Esac1a {
     /// [Vc, lead-lag, VA, VE, rate feedback].
     pub const STATES: usize = 5;
-    pub const PARAMS: [Param; 19] = [
-        TR,
-        TB,
-        TC,
-        KA,
-        TA,
-        p("VAMAX", "pu", Rule::Any, "regulator output maximum"),
-        p("VAMIN", "pu", Rule::Any, "regulator output minimum"),
-        TE,
-        KF,
-        TF,
-        KC,
-        KD,
-        KE,
-        E1,
-        SE1,
-        E2,
-        SE2,
-        p("VRMAX", "pu", Rule::Any, "exciter field input maximum"),
-        p("VRMIN", "pu", Rule::Any, "exciter field input minimum"),
-    ];
+    pub const PARAMS: [Param; 19] = join(
+        &join::<Param, 5, 2, 7>(
+            &REGULATOR,
+            &[
+                p("VAMAX", "pu", Rule::Any, "regulator output maximum"),
+                p("VAMIN", "pu", Rule::Any, "regulator output minimum"),
+            ],
+        ),
+        &join::<Param, 10, 2, 12>(
+            &EXCITER,
+            &[
+                p("VRMAX", "pu", Rule::Any, "exciter field input maximum"),
+                p("VRMIN", "pu", Rule::Any, "exciter field input minimum"),
+            ],
+        ),
+    );
     pub const FIELDS: [&'static str; 19] = names(&Self::PARAMS);
     /// EXAC1's constants: no VAMAX/VAMIN, its VRMAX/VRMIN after TA.
-    pub const EXAC1_PARAMS: [Param; 17] = [
-        TR,
-        TB,
-        TC,
-        KA,
-        TA,
-        p("VRMAX", "pu", Rule::Any, "regulator output maximum"),
-        p("VRMIN", "pu", Rule::Any, "regulator output minimum"),
-        TE,
-        KF,
-        TF,
-        KC,
-        KD,
-        KE,
-        E1,
-        SE1,
-        E2,
-        SE2,
-    ];
+    pub const EXAC1_PARAMS: [Param; 17] = join(
+        &join::<Param, 5, 2, 7>(
+            &REGULATOR,
+            &[
+                p("VRMAX", "pu", Rule::Any, "regulator output maximum"),
+                p("VRMIN", "pu", Rule::Any, "regulator output minimum"),
+            ],
+        ),
+        &EXCITER,
+    );
     pub const EXAC1_FIELDS: [&'static str; 17] = names(&Self::EXAC1_PARAMS);
 
     /// From ESAC1A's DYR constants, in [`Esac1a::PARAMS`] order.

@@ -51,12 +51,12 @@ impl Esst3a {
         p("VRMIN", "pu", Rule::Any, "regulator minimum"),
         p("KG", "pu", Rule::NonNegative, "inner loop feedback gain"),
         p("KP", "pu", Rule::Positive, "potential circuit gain"),
-        p("KI", "pu", Rule::NonNegative, "compound (current) circuit gain"),
-        p("VBMAX", "pu", Rule::Positive, "power source voltage maximum"),
-        p("KC", "pu", Rule::NonNegative, "rectifier loading factor"),
-        p("XL", "pu", Rule::NonNegative, "reactance of the potential source's feed"),
+        CompoundSource::KI,
+        CompoundSource::VBMAX,
+        CompoundSource::KC,
+        CompoundSource::XL,
         p("VGMAX", "pu", Rule::Any, "inner loop feedback maximum"),
-        p("THETAP", "deg", Rule::Any, "potential circuit phase angle"),
+        CompoundSource::THETAP,
         p("TM", "s", Rule::Positive, "inner loop time constant"),
         p("VMMAX", "pu", Rule::Any, "inner loop maximum"),
         p("VMMIN", "pu", Rule::Any, "inner loop minimum"),
@@ -127,9 +127,16 @@ impl Esst3a {
 
     /// The power source's voltage VB at terminal `t`.
     pub fn vb(&self, t: &Terminal) -> f64 {
-        let ve = compound_source_voltage(self.kp_pu, self.thetap_deg, self.ki_pu, self.xl_pu, t);
-        let i_n = if ve > 0.0 { self.kc_pu * t.xad_ifd / ve } else { f64::INFINITY };
-        (ve * fex(i_n)).min(self.vbmax_pu)
+        let p = self;
+        CompoundSource {
+            kp_pu: p.kp_pu,
+            thetap_deg: p.thetap_deg,
+            ki_pu: p.ki_pu,
+            xl_pu: p.xl_pu,
+            kc_pu: p.kc_pu,
+            vbmax_pu: p.vbmax_pu,
+        }
+        .vb(t)
     }
 
     pub(in crate::controls) fn vg(&self, efd: f64) -> f64 {

@@ -55,11 +55,11 @@ impl Esst4b {
         p("VMMIN", "pu", Rule::Any, "inner regulator output minimum"),
         p("KG", "pu", Rule::NonNegative, "field voltage feedback gain"),
         p("KP", "pu", Rule::NonNegative, "potential circuit gain"),
-        p("KI", "pu", Rule::NonNegative, "compound (current) circuit gain"),
-        p("VBMAX", "pu", Rule::Positive, "power source voltage maximum"),
-        p("KC", "pu", Rule::NonNegative, "rectifier loading factor (commutating reactance)"),
-        p("XL", "pu", Rule::NonNegative, "reactance of the potential source's feed"),
-        p("THETAP", "deg", Rule::Any, "potential circuit phase angle"),
+        CompoundSource::KI,
+        CompoundSource::VBMAX,
+        CompoundSource::KC,
+        CompoundSource::XL,
+        CompoundSource::THETAP,
     ];
     pub const FIELDS: [&'static str; 17] = names(&Self::PARAMS);
 
@@ -124,9 +124,16 @@ impl Esst4b {
 
     /// The power source's voltage VB at terminal `t`.
     pub fn vb(&self, t: &Terminal) -> f64 {
-        let ve = compound_source_voltage(self.kp_pu, self.thetap_deg, self.ki_pu, self.xl_pu, t);
-        let i_n = if ve > 0.0 { self.kc_pu * t.xad_ifd / ve } else { f64::INFINITY };
-        (ve * fex(i_n)).min(self.vbmax_pu)
+        let p = self;
+        CompoundSource {
+            kp_pu: p.kp_pu,
+            thetap_deg: p.thetap_deg,
+            ki_pu: p.ki_pu,
+            xl_pu: p.xl_pu,
+            kc_pu: p.kc_pu,
+            vbmax_pu: p.vbmax_pu,
+        }
+        .vb(t)
     }
 
     /// States and Vref (without a stabilizer signal) for field voltage `efd0`

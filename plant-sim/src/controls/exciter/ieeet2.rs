@@ -19,22 +19,13 @@ pub struct Ieeet2 {
 impl Ieeet2 {
     /// Vc, VR, Efd, the first feedback lag, the second.
     pub const STATES: usize = 5;
-    pub const PARAMS: [Param; 14] = [
-        dc::TR,
-        dc::KA,
-        dc::TA,
-        dc::VRMAX,
-        dc::VRMIN,
-        dc::KE,
-        dc::TE,
-        dc::KF,
-        dc::tf("TF1"),
-        p("TF2", "s", Rule::Bypass("the rate feedback (with KF = 0)"), "rate feedback second time constant"),
-        dc::E1,
-        dc::SE1,
-        dc::E2,
-        dc::SE2,
-    ];
+    /// IEEET1's, with TF1 for TF and TF2 in SWITCH's place.
+    pub const PARAMS: [Param; 14] = {
+        let mut q = Ieeet1::PARAMS;
+        q[8] = dc::tf("TF1");
+        q[9] = p("TF2", "s", Rule::Bypass("the rate feedback (with KF = 0)"), "rate feedback second time constant");
+        q
+    };
     pub const FIELDS: [&'static str; 14] = names(&Self::PARAMS);
 
     /// From the DYR record's constants, in [`Ieeet2::FIELDS`] order.

@@ -179,9 +179,9 @@ impl Ggov1 {
         Ok(())
     }
 
-    fn signal(&self, s: &[f64], gov_out: f64, stroke: f64) -> f64 {
+    fn signal(&self, pmeas: f64, gov_out: f64, stroke: f64) -> f64 {
         match self.rselect {
-            1 => s[st::PMEAS],
+            1 => pmeas,
             -1 => gov_out,
             -2 => stroke,
             _ => 0.0,
@@ -210,13 +210,10 @@ impl Ggov1 {
     fn demands(&self, s: &[f64], pref: f64, dw: f64, pe_t: f64) -> ([f64; 3], f64, f64, f64) {
         let c = &self.c;
         let pmeas = if c[k::TPELEC] > 0.0 { s[st::PMEAS] } else { pe_t };
-        let mut sv = [0.0; Ggov1::STATES];
-        sv.copy_from_slice(&s[..Ggov1::STATES]);
-        sv[st::PMEAS] = pmeas;
         // The signal uses the previous gate output (the FSR state): the
         // droop on the requested stroke would otherwise close a loop at an instant.
         let fsr_prev = s[st::FSR].clamp(c[k::VMIN], c[k::VMAX]);
-        let sig = self.signal(&sv, fsr_prev, self.stroke(s));
+        let sig = self.signal(pmeas, fsr_prev, self.stroke(s));
         let raw = pref + s[st::SUP] - dw - c[k::R] * sig;
         let db = c[k::DB];
         let after_db = if raw > db {
