@@ -8,7 +8,7 @@
 //! else (the case, the links, the areas, every generator's law and gains)
 //! follows from the scenario exactly as the built-in controllers derive it,
 //! so a factory that builds the paper's laws
-//! ([`crate::runner::paper_controller`]) gives the all-Rust run bit for
+//! ([`crate::sides::paper_controller`]) gives the all-Rust run bit for
 //! bit. `examples/rust-participant/` is a whole program built on this.
 //!
 //! The API: [`Join::from_args`] (or a [`Join`] built by hand), then
@@ -16,7 +16,8 @@
 //! name the participant and, where there is one, the tick.
 
 use crate::multi::{Ctx, Wait};
-use crate::runner::{ControllerFactory, Setup};
+use crate::setup::Setup;
+use crate::sides::ControllerFactory;
 use std::path::PathBuf;
 use std::time::Duration;
 

@@ -2,6 +2,7 @@
 //! the channel emulator and the controllers together.
 
 pub mod columns;
+pub mod drive;
 pub mod external;
 pub mod failure;
 pub mod latency;
@@ -11,10 +12,15 @@ pub mod lockstep;
 pub mod multi;
 pub mod peers;
 pub mod provenance;
+pub mod record;
 pub mod results;
+pub mod roles;
 pub mod rt;
 pub mod runner;
 pub mod scenario;
+pub mod schedule;
+pub mod setup;
+pub mod sides;
 pub mod stability;
 pub mod stop;
 pub mod transport;

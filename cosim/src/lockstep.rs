@@ -16,19 +16,26 @@
 //! for whom to the one that is hung), and notices dead peers, a stopped
 //! run and a dead orchestrator.
 
+mod clock;
+mod controller;
+mod emulator;
+mod plant;
+
+pub use clock::Clock;
+pub use controller::{run_controller, run_controller_with};
+pub use emulator::run_emulator;
+pub use plant::run_plant;
+
 use crate::failure::{Failure, FailureKind};
-use crate::multi::{
-    Ctx, Wait, apply_injection, centre_area, check_orchestrator, decode, digest64, encode, finite, header, links_file,
-    stop_requested,
-};
+use crate::multi::{Ctx, Wait, check_orchestrator, header, stop_requested};
 pub use crate::peers::sender_name;
-use crate::results::{TrajectoryWriter, modes_csv};
-use crate::runner::{ControlSide, Msg, Outgoing, PlantSide, Setup};
+use crate::roles::{Flow, Frame, Role};
+use crate::schedule::{Action, Party, Phase, Plan};
+use crate::setup::Setup;
 use crate::transport::{Net, PeerWatch, Rx, Tx};
-use comm_emulator::{Emulator, Envelope};
 use iceoryx2::service::Service;
-use shared_types::services::{self, Ports};
-use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT, kind, phase};
+use shared_types::services::Ports;
+use shared_types::{FrameHeader, Record, SENDER_EMULATOR, SENDER_PLANT, phase};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -103,6 +110,36 @@ fn announce_stop<S: Service>(ctx: &Ctx, me: &str, tick: u64, sender: u32, digest
     }
 }
 
+/// The checks every received frame passes, whatever is due: a STOP frame
+/// ends the wait (this participant follows it), a frame of another
+/// scenario or whose record count disagrees with its payload is refused.
+pub(crate) fn check_frame(me: &str, tick: u64, h: &FrameHeader, recs: &[Record], digest: u64) -> Result<(), String> {
+    if h.phase == phase::STOP {
+        return Err(format!(
+            "{me}: {} stopped the run at tick {} (I was at tick {tick})",
+            sender_name(h.sender),
+            h.tick
+        ));
+    }
+    if h.digest != digest {
+        return Err(format!(
+            "{me}: {} runs another scenario (digest {:016x}, mine {digest:016x})",
+            sender_name(h.sender),
+            h.digest
+        ));
+    }
+    if h.n_records as usize != recs.len() {
+        return Err(format!(
+            "{me}: {}'s frame of tick {} says {} records and holds {}",
+            sender_name(h.sender),
+            h.tick,
+            h.n_records,
+            recs.len()
+        ));
+    }
+    Ok(())
+}
+
 /// Receive the frames `exp` names, handing each frame's records to `on`
 /// (in place, in shared memory: nothing is copied), in whatever order
 /// they come.
@@ -132,15 +169,12 @@ fn recv_frames<S: Service>(
         while count < n {
             let took = rx
                 .take(&mut |h: &FrameHeader, recs: &[Record]| {
-                    if h.phase == phase::STOP {
-                        followed = true;
-                        return Err(format!(
-                            "{me}: {} stopped the run at tick {} (I was at tick {tick})",
-                            sender_name(h.sender),
-                            h.tick
-                        ));
+                    followed = h.phase == phase::STOP;
+                    let i = exp.senders.iter().position(|&s| s == h.sender);
+                    if i.is_some() || followed {
+                        check_frame(me, tick, h, recs, digest)?;
                     }
-                    let i = exp.senders.iter().position(|&s| s == h.sender).ok_or_else(|| {
+                    let i = i.ok_or_else(|| {
                         format!(
                             "{me}: a frame from {} (tick {} phase {}) on {} was not expected; rejected",
                             sender_name(h.sender),
@@ -155,21 +189,6 @@ fn recv_frames<S: Service>(
                             sender_name(h.sender),
                             h.tick,
                             h.phase
-                        ));
-                    }
-                    if h.digest != digest {
-                        return Err(format!(
-                            "{me}: {} runs another scenario (digest {:016x}, mine {digest:016x})",
-                            sender_name(h.sender),
-                            h.digest
-                        ));
-                    }
-                    if h.n_records as usize != recs.len() {
-                        return Err(format!(
-                            "{me}: {}'s frame of tick {tick} says {} records and holds {}",
-                            sender_name(h.sender),
-                            h.n_records,
-                            recs.len()
                         ));
                     }
                     on(i, h, recs)?;
@@ -312,673 +331,155 @@ fn write_waits(ctx: &Ctx, id: u32, waits: &Waits, switches_at_start: (u64, u64))
     let _ = std::fs::write(ctx.out.join(format!("waits_{id}.txt")), text);
 }
 
-fn controller_ids(setup: &Setup) -> Vec<u32> {
-    (0..setup.areas.members.len()).map(|a| SENDER_CONTROLLER_BASE + a as u32).collect()
+/// Where each of a participant's frames goes and comes from: its phases'
+/// publishers (to one receiver, or to all) and subscribers.
+pub(crate) struct Wiring<S: Service> {
+    tx: Vec<(Phase, Option<Party>, usize)>,
+    txs: Vec<Tx<S>>,
+    rx: Vec<(Phase, usize)>,
+    rxs: Vec<Rx<S>>,
 }
 
-/// The plant process.
-pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
-    let me = "plant-sim";
-    let digest = digest64(setup);
-    let n_areas = setup.areas.members.len();
-    let net = Net::<S>::open(ctx, me, SENDER_PLANT)?;
-    let ctrls = controller_ids(setup);
-    let mut everyone = vec![SENDER_EMULATOR];
-    everyone.extend(&ctrls);
-    let tx = net.tx(&services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas), &everyone)?;
-    let rx = net.rx(&services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas), &ctrls)?;
-    // Everything slow (the power flow, the first factorization) before the
-    // barrier, so tick 0 starts with every participant ready.
-    let mut plant = PlantSide::new(setup)?;
-    barrier(ctx, &net, me, &[&tx])?;
-    let switches = context_switches();
-    let m = setup.n_generators();
-    // The trajectory goes to disk row by row: what was done survives a kill.
-    let bus_ids: Vec<u32> = setup.case.bus.iter().map(|b| b.id).collect();
-    let machines = crate::columns::MachineName::of_case(&setup.case);
-    let mut traj = TrajectoryWriter::create(
-        &ctx.out.join("trajectory.csv"),
-        &machines,
-        plant.plant.has_controls(),
-        setup.columns(),
-        &bus_ids,
-    )
-    .map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
-    let mut latency = crate::latency::Recorder::default();
-    // Row k (the measurements at k and the inputs applied over [k, k+1))
-    // is written after tick k + 1's frame is out, while the controllers
-    // compute, not on the plant's critical path.
-    let mut row = plant_sim::Measurements::default();
-    let mut row_buses = crate::columns::BusMeter::default();
-    let mut row_u = vec![0.0; m];
-    let mut row_pending = false;
-    let mut rows: u64 = 0;
-    let mut out: Vec<Outgoing> = Vec::new();
-    let mut recs: Vec<Record> = Vec::new();
-    let mut u = vec![0.0; m];
-    let mut waits = Waits::default();
-    let loop_started = Instant::now();
-    let mut rt = Pacing {
-        next_input: vec![0; n_areas],
-        tick_ns: (setup.tick_s / ctx.realtime.unwrap_or(1.0) * 1e9).round() as u64,
-        t0_ns: crate::rt::now_ns() + REALTIME_START_MARGIN.as_nanos() as u64,
-        ..Default::default()
-    };
-    let result = (|| -> Result<(), Failure> {
-        for k in 0..=setup.n_ticks {
-            plant.outgoing(setup, k, &mut out);
-            recs.clear();
-            recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
-            for g in 0..m {
-                recs.push(Record {
-                    link: u32::MAX,
-                    kind: kind::LOCAL,
-                    sample_tick: k,
-                    generator: g as u32,
-                    version: 0,
-                    f: [plant.meas.omega_pu[g], plant.meas.pe_pu[g], 0.0, 0.0],
-                });
-            }
-            match ctx.realtime {
-                None => {
-                    let sent = Instant::now();
-                    tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), &recs)?;
-                    if row_pending {
-                        traj.row(&row, &row_u, &row_buses).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
-                        row_pending = false;
-                    }
-                    let exp = Expect { tick: k, phase: phase::INPUTS, senders: &ctrls };
-                    let mut last_compute_ns = 0;
-                    recv_frames(ctx, me, SENDER_PLANT, &rx, exp, digest, &mut waits, |a, h, r| {
-                        last_compute_ns = h.compute_ns as u64;
-                        apply_inputs(setup, me, a, k, r, &mut u)
-                    })?;
-                    let loop_ns = sent.elapsed().as_nanos() as u64;
-                    latency.record("loop_latency", "ns", loop_ns);
-                    // The last controller to answer closed the loop: its
-                    // compute time is the loop's; the rest is the transport
-                    // and the waits (docs/network.md).
-                    latency.record("loop_compute", "ns", last_compute_ns.min(loop_ns));
-                    latency.record("loop_network", "ns", loop_ns.saturating_sub(last_compute_ns));
-                }
-                Some(_) => realtime_tick(
-                    setup,
-                    ctx,
-                    me,
-                    k,
-                    (&tx, &rx),
-                    &recs,
-                    &mut rt,
-                    &mut u,
-                    &mut latency,
-                    (&mut traj, (&row, &row_buses), &row_u, &mut row_pending),
-                )?,
-            }
-            if k % 1000 == 0 {
-                // For the orchestrator's progress line (a person watching).
-                let _ = std::fs::write(ctx.out.join("progress.txt"), format!("{k}\n"));
-            }
-            copy_measurements(&plant.meas, &mut row);
-            row_buses.v_pu.clone_from(&plant.buses.v_pu);
-            row_buses.f_hz.clone_from(&plant.buses.f_hz);
-            if k < setup.n_ticks {
-                plant.step(&u)?;
-            }
-            row_u.copy_from_slice(plant.plant.u_applied_pu());
-            row_pending = true;
-            rows = k + 1;
-        }
+impl<S: Service> Wiring<S> {
+    pub(crate) fn new() -> Wiring<S> {
+        Wiring { tx: Vec::new(), txs: Vec::new(), rx: Vec::new(), rxs: Vec::new() }
+    }
+
+    /// `phases`' frames to `to` (None: to everyone) leave through `tx`.
+    pub(crate) fn add_tx(&mut self, phases: &[Phase], to: Option<Party>, tx: Tx<S>) {
+        self.txs.push(tx);
+        self.tx.extend(phases.iter().map(|&p| (p, to, self.txs.len() - 1)));
+    }
+
+    /// `phases`' frames come in through `rx`.
+    pub(crate) fn add_rx(&mut self, phases: &[Phase], rx: Rx<S>) {
+        self.rxs.push(rx);
+        self.rx.extend(phases.iter().map(|&p| (p, self.rxs.len() - 1)));
+    }
+
+    fn tx(&self, phase: Phase, to: Party) -> Result<&Tx<S>, String> {
+        self.tx
+            .iter()
+            .find(|(p, t, _)| *p == phase && t.is_none_or(|t| t == to))
+            .map(|&(_, _, i)| &self.txs[i])
+            .ok_or_else(|| format!("no publisher for {phase:?} frames to {to:?}"))
+    }
+
+    fn rx(&self, phase: Phase) -> Result<&Rx<S>, String> {
+        self.rx
+            .iter()
+            .find(|(p, _)| *p == phase)
+            .map(|&(_, i)| &self.rxs[i])
+            .ok_or_else(|| format!("no subscriber for {phase:?} frames"))
+    }
+
+    /// Every publisher (the barrier waits for their receivers; a stop is
+    /// announced on each).
+    pub(crate) fn publishers(&self) -> Vec<&Tx<S>> {
+        self.txs.iter().collect()
+    }
+}
+
+/// A participant of the lockstep: its role, and what its process does
+/// around the role's steps (files, live injections).
+pub(crate) trait Participant {
+    fn role(&mut self) -> &mut dyn Role;
+    /// Before tick k's first step.
+    fn begin_tick(&mut self, _k: u64) -> Result<(), Failure> {
         Ok(())
-    })();
-    if row_pending {
-        traj.row(&row, &row_u, &row_buses).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
     }
-    traj.finish().map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
-    let loop_s = loop_started.elapsed().as_secs_f64();
-    if let Some(factor) = ctx.realtime {
-        let ticks = rows.saturating_sub(1) as f64;
-        // Paced time runs from tick 0's start (after the start margin).
-        let paced_s = loop_s - REALTIME_START_MARGIN.as_secs_f64();
-        let achieved = ticks * setup.tick_s / paced_s.max(1e-9);
-        for (name, v) in [("tick_start_lateness", &rt.start_lateness_ns), ("input_lateness", &rt.input_lateness_ns)] {
-            for &x in v {
-                latency.record(name, "ns", x);
-            }
+    /// Right after this participant's frame of `phase` at k is out.
+    fn sent(&mut self, _k: u64, _phase: Phase) -> Result<(), Failure> {
+        Ok(())
+    }
+    /// After tick k's last step (the role's end of tick included).
+    fn end_tick(&mut self, k: u64) -> Result<(), Failure> {
+        match self.role().end_tick(k).map_err(|m| Failure::new(FailureKind::Other, Some(k), m))? {
+            Flow::Continue => Ok(()),
+            Flow::Diverged(why) => Err(Failure::new(FailureKind::Other, Some(k), why)),
         }
-        let report = serde_json::json!({
-            "speed_requested": factor,
-            "real_time_factor_achieved": achieved,
-            "ticks": ticks,
-            "input_frames": rt.input_lateness_ns.len(),
-            "inputs_late": rt.late,
-            "slips": rt.slips,
-            "slipped_s": rt.slipped_ns as f64 * 1e-9,
-            "start_margin_s": REALTIME_START_MARGIN.as_secs_f64(),
-            "late_inputs": rt.late_list.iter().take(1000).map(|(j, k)| serde_json::json!({"tick": j, "applied_at_tick": k})).collect::<Vec<_>>(),
-        });
-        std::fs::write(ctx.out.join("realtime.json"), report.to_string()).map_err(|e| format!("{me}: {e}"))?;
-    }
-    latency.write(&ctx.out.join("latency"))?;
-    std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n")).map_err(|e| format!("{me}: {e}"))?;
-    write_waits(ctx, SENDER_PLANT, &waits, switches);
-    if result.is_err() {
-        announce_stop(ctx, me, plant.plant.tick(), SENDER_PLANT, digest, &[&tx]);
-    } else {
-        net.finish();
-    }
-    result
-}
-
-/// Copy `from` into `to` (no allocation once `to` has its size).
-fn copy_measurements(from: &plant_sim::Measurements, to: &mut plant_sim::Measurements) {
-    to.t_s = from.t_s;
-    for (a, b) in [
-        (&from.delta_rad, &mut to.delta_rad),
-        (&from.omega_pu, &mut to.omega_pu),
-        (&from.pe_pu, &mut to.pe_pu),
-        (&from.efd_pu, &mut to.efd_pu),
-        (&from.pm_pu, &mut to.pm_pu),
-    ] {
-        b.clear();
-        b.extend_from_slice(a);
     }
 }
 
-/// The ESS inputs of area `area`'s frame into `u` (every value checked: the
-/// memory is another process's).
-fn apply_inputs(setup: &Setup, me: &str, area: usize, k: u64, inbox: &[Record], u: &mut [f64]) -> Result<(), String> {
-    let m = setup.n_generators();
-    for r in inbox {
-        let g = r.generator as usize;
-        if r.kind != kind::INPUT || g >= m || setup.areas.area_of[g] != area || !r.f[0].is_finite() {
-            return Err(format!(
-                "{me}: input record {r:?} from controller --area {} at tick {k} rejected (kind, generator of another area, or value)",
-                area + 1
-            ));
-        }
-        u[g] = r.f[0];
-    }
-    Ok(())
-}
-
-/// Real-time bookkeeping of the plant.
+/// What a lockstep participant keeps of its run: its waits and latency
+/// series, and the tick it was at.
 #[derive(Default)]
-struct Pacing {
-    /// Tick 0's start on the monotonic clock, ns (moved by slips).
-    t0_ns: u64,
-    /// One tick of wall-clock time, ns.
-    tick_ns: u64,
-    /// Per area: the next tick whose inputs are awaited.
-    next_input: Vec<u64>,
-    start_lateness_ns: Vec<u64>,
-    input_lateness_ns: Vec<u64>,
-    late: u64,
-    /// (tick of the inputs, tick they were applied from) for late input frames.
-    late_list: Vec<(u64, u64)>,
-    /// Ticks that started more than a tick late, and the schedule moved by them.
-    slips: u64,
-    slipped_ns: u64,
+pub(crate) struct Drive {
+    pub waits: Waits,
+    pub latency: crate::latency::Recorder,
+    /// The tick this participant was at (when it stopped: its STOP frame
+    /// names it, so peers and the failure report name the real tick).
+    pub at: u64,
 }
 
-/// Real time starts this long after every participant is connected and
-/// set up, so tick 0 does not meet participants still waking.
-const REALTIME_START_MARGIN: Duration = Duration::from_millis(20);
-/// The last part of a real-time wait before a tick's start is spun, not slept.
-const REALTIME_SPIN: Duration = Duration::from_micros(80);
-
-/// One real-time tick of the plant: tick k starts at t0 + k * tick / factor
-/// (an absolute deadline on the monotonic clock); its inputs are due one
-/// tick later. Late inputs are applied when they arrive (the held ones
-/// meanwhile), as a real actuator would. A tick that starts more than one
-/// tick late moves the schedule (a slip, counted) rather than running the
-/// next ticks back to back to catch up.
+/// Run `p` through every tick of its `plan`: send its frames, take the
+/// frames sent to it (every frame checked), pace the plant's ticks when
+/// `clock` is paced.
 #[allow(clippy::too_many_arguments)]
-fn realtime_tick<S: Service>(
+pub(crate) fn drive<S: Service>(
     setup: &Setup,
     ctx: &Ctx,
     me: &str,
-    k: u64,
-    (tx, rx): (&Tx<S>, &Rx<S>),
-    recs: &[Record],
-    rt: &mut Pacing,
-    u: &mut [f64],
-    latency: &mut crate::latency::Recorder,
-    (traj, (row, row_buses), row_u, row_pending): (
-        &mut TrajectoryWriter,
-        (&plant_sim::Measurements, &crate::columns::BusMeter),
-        &[f64],
-        &mut bool,
-    ),
+    my_id: u32,
+    plan: &Plan,
+    wiring: &Wiring<S>,
+    p: &mut dyn Participant,
+    clock: &mut Clock,
+    d: &mut Drive,
 ) -> Result<(), Failure> {
-    use crate::rt::{now_ns, sleep_until_ns};
-    let digest = digest64(setup);
-    let start_k = rt.t0_ns + k * rt.tick_ns;
-    sleep_until_ns(start_k, REALTIME_SPIN);
-    check_orchestrator(me, k).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(k), m))?;
-    if stop_requested() {
-        return Err(Failure::new(FailureKind::Interrupted, Some(k), format!("{me}: stopped at tick {k} on request")));
-    }
-    let late_ns = now_ns().saturating_sub(start_k);
-    rt.start_lateness_ns.push(late_ns);
-    let start_k = if late_ns > rt.tick_ns {
-        rt.slips += 1;
-        rt.slipped_ns += late_ns;
-        rt.t0_ns += late_ns;
-        start_k + late_ns
-    } else {
-        start_k
-    };
-    tx.send(header(k, phase::PLANT_OUT, SENDER_PLANT, digest), recs)?;
-    if *row_pending {
-        traj.row(row, row_u, row_buses).map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
-        *row_pending = false;
-    }
-    let deadline = start_k + rt.tick_ns;
-    while rt.next_input.iter().any(|&j| j <= k) {
-        let mut got: Option<(usize, FrameHeader)> = None;
-        let mut followed = false;
-        rx.take(&mut |h: &FrameHeader, recs: &[Record]| {
-            if h.phase == phase::STOP {
-                followed = true;
-                return Err(format!(
-                    "{me}: {} stopped the run at tick {} (I was at tick {k})",
-                    sender_name(h.sender),
-                    h.tick
-                ));
-            }
-            let a = h.sender.wrapping_sub(SENDER_CONTROLLER_BASE) as usize;
-            if a >= rt.next_input.len()
-                || h.phase != phase::INPUTS
-                || h.tick != rt.next_input[a]
-                || h.digest != digest
-                || h.n_records as usize != recs.len()
-            {
-                return Err(format!(
-                    "{me}: unexpected frame from {} tick {} phase {}; rejected",
-                    sender_name(h.sender),
-                    h.tick,
-                    h.phase
-                ));
-            }
-            apply_inputs(setup, me, a, k, recs, u)?;
-            got = Some((a, *h));
-            Ok(())
-        })
-        .map_err(|e| {
-            let m = if e.starts_with(me) { e } else { format!("{me}: {e}") };
-            Failure::new(if followed { FailureKind::FollowedStop } else { FailureKind::Other }, Some(k), m)
-        })?;
-        if let Some((a, h)) = got {
-            let arrived = now_ns();
-            let tick_start = rt.t0_ns + h.tick * rt.tick_ns;
-            rt.input_lateness_ns.push(arrived.saturating_sub(tick_start + rt.tick_ns));
-            if h.tick < k {
-                rt.late += 1;
-                rt.late_list.push((h.tick, k));
-            }
-            let loop_ns = arrived.saturating_sub(tick_start);
-            latency.record("loop_latency", "ns", loop_ns);
-            latency.record("loop_compute", "ns", (h.compute_ns as u64).min(loop_ns));
-            latency.record("loop_network", "ns", loop_ns.saturating_sub(h.compute_ns as u64));
-            rt.next_input[a] += 1;
-            continue;
-        }
-        let now = now_ns();
-        let oldest = rt.next_input.iter().copied().min().unwrap_or(k);
-        if now >= deadline {
-            if now - deadline > ctx.timeout.as_nanos() as u64 {
-                let a = rt.next_input.iter().position(|&j| j == oldest).unwrap_or(0);
-                return Err(Failure::new(
-                    FailureKind::Silent,
-                    Some(k),
-                    format!(
-                        "{me}: no inputs from controller --area {} for tick {oldest} within {:?} of their deadline",
-                        a + 1,
-                        ctx.timeout
-                    ),
-                ));
-            }
-            // Go on with the held inputs; a small wait keeps the lag
-            // bounded by the controllers' pace.
-            if k - oldest < 2 {
-                break;
+    let digest = setup.digest64;
+    let mut frame = Frame::default();
+    for k in 0..=setup.n_ticks {
+        d.at = k;
+        p.begin_tick(k)?;
+        let mut sent_at = Instant::now();
+        for action in plan.tick(k) {
+            match action {
+                Action::Send(step) => {
+                    frame.clear();
+                    p.role().send(k, *step, &mut frame).map_err(|m| Failure::new(FailureKind::Other, Some(k), m))?;
+                    if let Clock::Paced(rt) = clock {
+                        rt.start_tick(ctx, me, k)?;
+                    }
+                    let h = FrameHeader { compute_ns: frame.compute_ns, ..header(k, step.phase.wire(), my_id, digest) };
+                    sent_at = Instant::now();
+                    wiring.tx(step.phase, step.to)?.send(h, &frame.records)?;
+                    p.sent(k, step.phase)?;
+                }
+                Action::Take { phase, senders } => {
+                    let rx = wiring.rx(*phase)?;
+                    match clock {
+                        Clock::Paced(rt) if *phase == Phase::Inputs => {
+                            rt.take_inputs(ctx, me, k, rx, digest, p.role(), &mut d.latency)?;
+                        }
+                        _ => {
+                            let exp = Expect { tick: k, phase: phase.wire(), senders };
+                            let role = p.role();
+                            let mut last_compute_ns = 0;
+                            recv_frames(ctx, me, my_id, rx, exp, digest, &mut d.waits, |_, h, recs| {
+                                let from =
+                                    Party::of_sender(h.sender).ok_or_else(|| format!("no such sender {}", h.sender))?;
+                                last_compute_ns = h.compute_ns as u64;
+                                role.take(k, *phase, from, recs, h.compute_ns)
+                            })?;
+                            if *phase == Phase::Inputs {
+                                let loop_ns = sent_at.elapsed().as_nanos() as u64;
+                                // The last controller to answer closed the loop: its
+                                // compute time is the loop's; the rest is the transport
+                                // and the waits (docs/network.md).
+                                d.latency.record("loop_latency", "ns", loop_ns);
+                                d.latency.record("loop_compute", "ns", last_compute_ns.min(loop_ns));
+                                d.latency.record("loop_network", "ns", loop_ns.saturating_sub(last_compute_ns));
+                            }
+                        }
+                    }
+                    p.role().phase_done(k, *phase).map_err(|m| Failure::new(FailureKind::Other, Some(k), m))?;
+                }
             }
         }
-        let left = Duration::from_nanos(if now < deadline { deadline - now } else { 1_000_000 });
-        rx.wait(left.min(Duration::from_millis(100))).map_err(|e| format!("{me}: {e}"))?;
+        p.end_tick(k)?;
     }
     Ok(())
-}
-
-/// The channel-emulator process: it owns the links, so every message on a
-/// link passes it; it works one tick ahead of the plant where the links
-/// allow it (see the module's comment).
-pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
-    let me = "comm-emulator";
-    let digest = digest64(setup);
-    let net = Net::<S>::open(ctx, me, SENDER_EMULATOR)?;
-    let n_areas = setup.areas.members.len();
-    let from_plant = net.rx(&services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas), &[SENDER_PLANT])?;
-    let link_senders: Vec<u32> = (0..n_areas)
-        .filter(|&a| setup.area_sends_references(a) || (setup.has_central() && a == centre_area(setup)))
-        .map(|a| SENDER_CONTROLLER_BASE + a as u32)
-        .collect();
-    let from_ctrl = net.rx(&services::ctrl_to_emu(&ctx.run_id), Ports::ctrls_to_one(n_areas), &link_senders)?;
-    let to_ctrl: Vec<Tx<S>> = (0..n_areas)
-        .map(|a| {
-            net.tx(&services::emu_to_ctrl(&ctx.run_id, a + 1), Ports::ONE_TO_ONE, &[SENDER_CONTROLLER_BASE + a as u32])
-        })
-        .collect::<Result<_, _>>()?;
-    let control = services::control_rx(net.node(), &ctx.run_id)?;
-    let txs: Vec<&Tx<S>> = to_ctrl.iter().collect();
-    let mut emu: Emulator<Msg> = Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?;
-    barrier(ctx, &net, me, &txs)?;
-    let switches = context_switches();
-    let link_names = setup.link_names();
-    // The run's link names, for `cosim inject` to check selectors against
-    // before it sends anything (removed with the run's other files).
-    let listing: String = link_names.iter().map(|n| format!("{n}\n")).collect();
-    let _ = std::fs::write(links_file(&ctx.run_id), listing);
-    // injections.csv and links.csv are on disk as the run goes (like the
-    // plant's trajectory), so an emulator that dies or hangs leaves them:
-    // each injection is written when applied, the counters every
-    // `LINKS_EVERY` ticks.
-    let mut injections = InjectionLog::create(&ctx.out.join("injections.csv")).map_err(|e| format!("{me}: {e}"))?;
-    let mut counters_text = String::new();
-    let m = setup.n_generators();
-    let centre = centre_area(setup);
-    let area_of_dest = |link: usize| match setup.destination(link) {
-        Some(g) => setup.areas.area_of[g],
-        None => centre,
-    };
-    let lookahead = setup.plant_links_have_lookahead();
-    let centre_id = [SENDER_CONTROLLER_BASE + centre as u32];
-    let plant_id = [SENDER_PLANT];
-    let ref_ids: Vec<u32> =
-        (0..n_areas).filter(|&a| setup.area_sends_references(a)).map(|a| SENDER_CONTROLLER_BASE + a as u32).collect();
-    let mut delivered: Vec<Envelope<Msg>> = Vec::new();
-    let mut per_area: Vec<Vec<Record>> = vec![Vec::new(); n_areas];
-    let mut refs: Vec<(usize, u64, Msg)> = Vec::new();
-    let mut waits = Waits::default();
-    let mut stopped_at = 0;
-    let mut latency = crate::latency::Recorder::default();
-    let residence_us =
-        |env: &Envelope<Msg>| ((env.deliver_tick - env.sent_tick) as f64 * setup.tick_s * 1e6).round() as u64;
-    let result = (|| -> Result<(), Failure> {
-        // The plant's frame of tick k: its sensor samples and status enter the links.
-        let take_plant = |k: u64, emu: &mut Emulator<Msg>, waits: &mut Waits| -> Result<(), Failure> {
-            let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &plant_id };
-            recv_frames(ctx, me, SENDER_EMULATOR, &from_plant, exp, digest, waits, |_, _, recs| {
-                for r in recs {
-                    if r.kind == kind::LOCAL {
-                        if r.generator as usize >= m || !r.f.iter().all(|x| x.is_finite()) {
-                            return Err(format!("{me}: local measurement {r:?} at tick {k} rejected"));
-                        }
-                    } else {
-                        let (l, st, msg) = decode(setup, me, k, r)?;
-                        let _ = emu.send(l, k, st, msg);
-                    }
-                }
-                Ok(())
-            })
-        };
-        for k in 0..=setup.n_ticks {
-            stopped_at = k;
-            // From tick 0 on, so an emulator stopped early leaves its file.
-            if k % LINKS_EVERY == 0 {
-                write_counters(&ctx.out, &link_names, &emu, &mut counters_text).map_err(|e| format!("{me}: {e}"))?;
-            }
-            // Live injections take effect at the start of the tick, before
-            // anything is sent at it.
-            while let Some(sample) = control.injections.receive().map_err(|e| format!("{me}: control: {e:?}"))? {
-                let inj = *sample.payload();
-                let from = sample.header().publisher_id().value();
-                drop(sample);
-                // Each injection is answered, by the id of its sender.
-                let reply = match apply_injection(&mut emu, &link_names, &inj, k) {
-                    Ok((line, n)) => {
-                        injections.line(&line).map_err(|e| format!("{me}: {e}"))?;
-                        shared_types::InjectionReply::new(from, k, true, n as u32, "applied")
-                    }
-                    Err(e) => {
-                        injections
-                            .line(&crate::multi::refused_injection_line(&inj, k, &e))
-                            .map_err(|e| format!("{me}: {e}"))?;
-                        shared_types::InjectionReply::new(from, k, false, 0, &e)
-                    }
-                };
-                let _ = control.replies.send_copy(reply);
-                let _ = control.ack.notify();
-            }
-            if !lookahead {
-                // A plant link can deliver within the tick: its frame first (a same-tick round).
-                take_plant(k, &mut emu, &mut waits)?;
-            }
-            // Deliveries before the central commands (A); the centre's
-            // area gets its part, sends its commands, and the emulator
-            // releases what they made due (B). The emulator sees the same
-            // sends per link, in the same order, as in one process.
-            for recs in per_area.iter_mut() {
-                recs.clear();
-            }
-            emu.deliver_due(k, &mut delivered);
-            for env in delivered.drain(..) {
-                latency.record("emulator_residence", "us_sim", residence_us(&env));
-                per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
-            }
-            if setup.has_central() && k >= setup.activate_tick {
-                to_ctrl[centre].send(header(k, phase::DELIVER_A, SENDER_EMULATOR, digest), &per_area[centre])?;
-                per_area[centre].clear();
-                let exp = Expect { tick: k, phase: phase::COMMANDS, senders: &centre_id };
-                recv_frames(ctx, me, SENDER_EMULATOR, &from_ctrl, exp, digest, &mut waits, |_, _, recs| {
-                    for r in recs {
-                        let (l, st, msg) = decode(setup, me, k, r)?;
-                        let _ = emu.send(l, k, st, msg);
-                    }
-                    Ok(())
-                })?;
-                emu.deliver_due(k, &mut delivered);
-                for env in delivered.drain(..) {
-                    latency.record("emulator_residence", "us_sim", residence_us(&env));
-                    per_area[area_of_dest(env.link)].push(encode(env.link, env.sample_tick, &env.payload));
-                }
-            }
-            for (a, tx) in to_ctrl.iter().enumerate() {
-                tx.send(header(k, phase::DELIVER_B, SENDER_EMULATOR, digest), &per_area[a])?;
-            }
-            if lookahead {
-                take_plant(k, &mut emu, &mut waits)?;
-            }
-            // Scenario B heads' references enter their links in link order,
-            // as in the in-process runner.
-            if k >= setup.activate_tick && !ref_ids.is_empty() {
-                refs.clear();
-                let exp = Expect { tick: k, phase: phase::REFERENCES, senders: &ref_ids };
-                recv_frames(ctx, me, SENDER_EMULATOR, &from_ctrl, exp, digest, &mut waits, |_, _, recs| {
-                    for r in recs {
-                        refs.push(decode(setup, me, k, r)?);
-                    }
-                    Ok(())
-                })?;
-                refs.sort_by_key(|r| r.0);
-                for (l, st, msg) in refs.drain(..) {
-                    let _ = emu.send(l, k, st, msg);
-                }
-            }
-        }
-        Ok(())
-    })();
-    latency.write(&ctx.out.join("latency"))?;
-    write_waits(ctx, SENDER_EMULATOR, &waits, switches);
-    write_counters(&ctx.out, &link_names, &emu, &mut counters_text).map_err(|e| format!("{me}: {e}"))?;
-    if result.is_err() {
-        announce_stop(ctx, me, stopped_at, SENDER_EMULATOR, digest, &txs);
-    } else {
-        net.finish();
-    }
-    result
-}
-
-/// Ticks between the emulator's writes of links.csv during a run.
-const LINKS_EVERY: u64 = 100;
-
-/// injections.csv, one line per injection, on disk as soon as it is applied.
-struct InjectionLog(std::fs::File);
-
-impl InjectionLog {
-    fn create(path: &std::path::Path) -> Result<InjectionLog, String> {
-        let mut f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        std::io::Write::write_all(&mut f, b"tick,kind,selector,links,extra_delay_ms,loss,status,reason\n")
-            .map_err(|e| format!("injections.csv: {e}"))?;
-        Ok(InjectionLog(f))
-    }
-
-    /// One unbuffered write per line: a reader sees whole lines only.
-    fn line(&mut self, line: &str) -> Result<(), String> {
-        std::io::Write::write_all(&mut self.0, format!("{line}\n").as_bytes())
-            .map_err(|e| format!("injections.csv: {e}"))
-    }
-}
-
-/// links.csv with the counters so far, written beside and moved in, so a
-/// reader (or a kill) never meets half a file.
-fn write_counters<M>(
-    out: &std::path::Path,
-    names: &[String],
-    emu: &Emulator<M>,
-    text: &mut String,
-) -> Result<(), String> {
-    crate::results::links_csv_into(text, names, (0..emu.n_links()).map(|l| emu.counters(l)));
-    let tmp = out.join("links.csv.new");
-    std::fs::write(&tmp, text.as_bytes())
-        .and_then(|_| std::fs::rename(&tmp, out.join("links.csv")))
-        .map_err(|e| format!("links.csv: {e}"))
-}
-
-/// One area's controller process (area 0-based), with the paper's laws.
-pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Failure> {
-    run_controller_with::<S>(setup, ctx, area, &|a| crate::runner::paper_controller(setup, a))
-}
-
-/// One area's controller process running a controller of the user's
-/// (`factory` is called once, with what the area's controller is given).
-pub fn run_controller_with<S: Service>(
-    setup: &Setup,
-    ctx: &Ctx,
-    area: usize,
-    factory: &crate::runner::ControllerFactory,
-) -> Result<(), Failure> {
-    let n_areas = setup.areas.members.len();
-    if area >= n_areas {
-        return Err(format!("controller --area {}: the scenario has {n_areas} areas", area + 1).into());
-    }
-    let me = format!("controller --area {}", area + 1);
-    let my_id = SENDER_CONTROLLER_BASE + area as u32;
-    let digest = digest64(setup);
-    let net = Net::<S>::open(ctx, &format!("controller-{}", area + 1), my_id)?;
-    let hosts_centre = setup.has_central() && area == centre_area(setup);
-    let sends_refs = setup.area_sends_references(area);
-    let (emu, plant) = ([SENDER_EMULATOR], [SENDER_PLANT]);
-    let deliveries = net.rx(&services::emu_to_ctrl(&ctx.run_id, area + 1), Ports::ONE_TO_ONE, &emu)?;
-    let measurements = net.rx(&services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas), &plant)?;
-    let to_plant = net.tx(&services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas), &plant)?;
-    let to_emu = if hosts_centre || sends_refs {
-        Some(net.tx(&services::ctrl_to_emu(&ctx.run_id), Ports::ctrls_to_one(n_areas), &emu)?)
-    } else {
-        None
-    };
-    let m = setup.n_generators();
-    let agents = setup.areas.members[area].clone();
-    let info = setup.area_setup(area, &agents, hosts_centre);
-    let mut ctrl = ControlSide::with_controller(factory(&info)?);
-    let mut txs: Vec<&Tx<S>> = vec![&to_plant];
-    txs.extend(to_emu.iter());
-    barrier(ctx, &net, &me, &txs)?;
-    let switches = context_switches();
-    ctrl.set_series_suffix(&format!("_area{}", area + 1));
-    let mut local = plant_sim::Measurements { omega_pu: vec![1.0; m], pe_pu: vec![0.0; m], ..Default::default() };
-    let mut out: Vec<Outgoing> = Vec::new();
-    let mut recs: Vec<Record> = Vec::new();
-    let mut u = vec![0.0; m];
-    let mut waits = Waits::default();
-    let emu_id = [SENDER_EMULATOR];
-    let plant_id = [SENDER_PLANT];
-    let take = |ctrl: &mut ControlSide, inbox: &[Record], k: u64| -> Result<(), String> {
-        for r in inbox {
-            let (link, st, payload) = decode(setup, &me, k, r)?;
-            ctrl.receive(setup, Envelope { link, seq: 0, sample_tick: st, sent_tick: k, deliver_tick: k, payload })?;
-        }
-        Ok(())
-    };
-    // The tick this controller was at when it stopped: its STOP frame
-    // names it, so peers and the failure report name the real tick.
-    let mut stopped_at = 0;
-    let result = (|| -> Result<(), Failure> {
-        for k in 0..=setup.n_ticks {
-            stopped_at = k;
-            if hosts_centre && k >= setup.activate_tick {
-                let exp = Expect { tick: k, phase: phase::DELIVER_A, senders: &emu_id };
-                recv_frames(ctx, &me, my_id, &deliveries, exp, digest, &mut waits, |_, _, r| take(&mut ctrl, r, k))?;
-                ctrl.central_commands(setup, k, &mut out);
-                recs.clear();
-                recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
-                if let Some(tx) = &to_emu {
-                    tx.send(header(k, phase::COMMANDS, my_id, digest), &recs)?;
-                }
-            }
-            let exp = Expect { tick: k, phase: phase::DELIVER_B, senders: &emu_id };
-            recv_frames(ctx, &me, my_id, &deliveries, exp, digest, &mut waits, |_, _, r| take(&mut ctrl, r, k))?;
-            // The plant's frame: this area's local measurements (no delay).
-            let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &plant_id };
-            recv_frames(ctx, &me, my_id, &measurements, exp, digest, &mut waits, |_, _, inbox| {
-                for r in inbox.iter().filter(|r| r.kind == kind::LOCAL) {
-                    let g = r.generator as usize;
-                    if g >= m {
-                        return Err(format!("{me}: local measurement of generator {g} at tick {k} rejected"));
-                    }
-                    if agents.contains(&g) {
-                        finite(&me, "a local measurement", &r.f, k)?;
-                        local.omega_pu[g] = r.f[0];
-                        local.pe_pu[g] = r.f[1];
-                    }
-                }
-                Ok(())
-            })?;
-            ctrl.agent_inputs(setup, k, &local, &mut u);
-            recs.clear();
-            for &g in &agents {
-                recs.push(Record {
-                    link: u32::MAX,
-                    kind: kind::INPUT,
-                    sample_tick: k,
-                    generator: g as u32,
-                    version: 0,
-                    f: [u[g], 0.0, 0.0, 0.0],
-                });
-            }
-            let compute = ctrl.last_compute_ns().min(u32::MAX as u64) as u32;
-            to_plant.send(FrameHeader { compute_ns: compute, ..header(k, phase::INPUTS, my_id, digest) }, &recs)?;
-            if sends_refs && k >= setup.activate_tick {
-                ctrl.references(setup, k, &mut out);
-                recs.clear();
-                recs.extend(out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
-                if let Some(tx) = &to_emu {
-                    tx.send(header(k, phase::REFERENCES, my_id, digest), &recs)?;
-                }
-            }
-        }
-        Ok(())
-    })();
-    ctrl.latency.write(&ctx.out.join("latency"))?;
-    write_waits(ctx, my_id, &waits, switches);
-    std::fs::write(ctx.out.join(format!("modes_area{}.csv", area + 1)), modes_csv(&ctrl.take_mode_changes()))
-        .map_err(|e| format!("{me}: modes: {e}"))?;
-    if result.is_err() {
-        announce_stop(ctx, &me, stopped_at, my_id, digest, &txs);
-    } else {
-        net.finish();
-    }
-    result
 }
 
 /// The bare-IPC floor for benchmarks: `rounds` ping-pong round trips

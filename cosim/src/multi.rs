@@ -5,8 +5,9 @@
 //! encoding, injections); `lockstep` holds the per-tick exchange, over
 //! `transport` (iceoryx2 on one host, zenoh across hosts; docs/network.md).
 
-use crate::runner::{Msg, Sample, Setup};
+use crate::setup::Setup;
 use comm_emulator::Emulator;
+use controllers::agent::{Msg, Sample};
 use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use iceoryx2::service::Service;
@@ -280,9 +281,9 @@ pub(crate) fn encode(link: usize, sample_tick: u64, msg: &Msg) -> Record {
     r
 }
 
-/// Decode and check a record from the wire (the memory is another
-/// process's: every index and value is checked).
-pub(crate) fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64, Msg), String> {
+/// Check a record from the wire (the memory is another process's: every
+/// index and value is checked); its link and sample tick.
+pub(crate) fn check_record(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64), String> {
     let bad = |why: String| format!("{me}: record on link {} at tick {tick} rejected: {why}", r.link);
     let link = r.link as usize;
     if link >= setup.link_specs.len() {
@@ -291,45 +292,56 @@ pub(crate) fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(
     if !r.f.iter().all(|x| x.is_finite()) {
         return Err(bad("a value is not finite".into()));
     }
-    let m = setup.n_generators();
-    let msg = match r.kind {
+    match r.kind {
         kind::MEASUREMENT => {
             let g = r.generator as usize;
-            if g >= m {
+            if g >= setup.n_generators() {
                 return Err(bad(format!("unknown generator index {g}")));
             }
             if r.sample_tick > tick {
                 return Err(bad(format!("sample tick {} is in the future", r.sample_tick)));
             }
-            Msg::Meas(Sample {
-                generator: g,
-                sample_tick: r.sample_tick,
-                delta_rad: r.f[0],
-                omega_pu: r.f[1],
-                eqp_pu: r.f[2],
-                edp_pu: r.f[3],
-            })
         }
-        kind::COMMAND => Msg::Cmd { u_pu: r.f[0], data_tick: r.sample_tick },
+        kind::COMMAND | kind::REFERENCE => {}
         kind::STATUS => {
             let v = r.version as usize;
             if v > setup.events.len() {
                 return Err(bad(format!("status version {v} exceeds the {} scheduled events", setup.events.len())));
             }
-            Msg::Status { version: v, events: setup.events[..v].iter().map(|e| e.kind.clone()).collect() }
         }
-        kind::REFERENCE => Msg::Reference { omega_hat_pu: r.f[0] },
         k => return Err(bad(format!("unknown kind {k}"))),
+    }
+    Ok((link, r.sample_tick))
+}
+
+/// Decode and check a record from the wire ([`check_record`]'s checks).
+pub(crate) fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64, Msg), String> {
+    let (link, sample_tick) = check_record(setup, me, tick, r)?;
+    let msg = match r.kind {
+        kind::MEASUREMENT => Msg::Meas(Sample {
+            generator: r.generator as usize,
+            sample_tick: r.sample_tick,
+            delta_rad: r.f[0],
+            omega_pu: r.f[1],
+            eqp_pu: r.f[2],
+            edp_pu: r.f[3],
+        }),
+        kind::COMMAND => Msg::Cmd { u_pu: r.f[0], data_tick: r.sample_tick },
+        kind::STATUS => Msg::Status {
+            version: r.version as usize,
+            events: setup.events[..r.version as usize].iter().map(|e| e.kind.clone()).collect(),
+        },
+        _ => Msg::Reference { omega_hat_pu: r.f[0] },
     };
-    Ok((link, r.sample_tick, msg))
+    Ok((link, sample_tick, msg))
 }
 
 /// Apply a live injection at tick `k`; returns its log line
 /// (`tick,kind,selector,links,extra_delay_ms,loss,status,reason`) and the number of links
 /// it changed. Starting what is already in progress on every selected link,
 /// or stopping what is in progress on none, is refused.
-pub fn apply_injection(
-    emu: &mut Emulator<Msg>,
+pub fn apply_injection<P>(
+    emu: &mut Emulator<P>,
     names: &[String],
     inj: &shared_types::Injection,
     k: u64,
@@ -337,7 +349,7 @@ pub fn apply_injection(
     use comm_emulator::{Dos, Window};
     use shared_types::injection as ik;
     let sel = inj.selector()?;
-    let links = crate::runner::select_links(sel, names, "injection")?;
+    let links = crate::setup::select_links(sel, names, "injection")?;
     if !(inj.extra_delay_ms.is_finite() && inj.extra_delay_ms >= 0.0) {
         return Err(format!("injection on '{sel}': extra delay {} ms must not be negative", inj.extra_delay_ms));
     }
@@ -351,8 +363,8 @@ pub fn apply_injection(
         ik::DOS_STOP => "dos_stop",
         other => return Err(format!("injection on '{sel}': unknown kind {other}")),
     };
-    let open_outage = |emu: &Emulator<Msg>, l: usize| emu.spec(l).outages.iter().any(|w| w.to_tick == u64::MAX);
-    let open_dos = |emu: &Emulator<Msg>, l: usize| emu.spec(l).dos.iter().any(|d| d.window.to_tick == u64::MAX);
+    let open_outage = |emu: &Emulator<P>, l: usize| emu.spec(l).outages.iter().any(|w| w.to_tick == u64::MAX);
+    let open_dos = |emu: &Emulator<P>, l: usize| emu.spec(l).dos.iter().any(|d| d.window.to_tick == u64::MAX);
     let changed: Vec<usize> = links
         .iter()
         .copied()

@@ -3,8 +3,9 @@
 //! links.csv.
 
 use crate::columns::{BusMeter, Columns, MachineName};
-use crate::runner::{Mode, RunResult};
+use crate::record::RunResult;
 use comm_emulator::Counters;
+use controllers::agent::Mode;
 use std::fmt::Write as _;
 use std::io::Write as _;
 
@@ -287,13 +288,13 @@ mod read_back_tests {
         s.output.frequency_unit = "hz".into();
         s.output.column_names = "bus".into();
         let case = plant_sim::Case::ne39();
-        let setup = crate::runner::Setup::new(&s, &case).unwrap();
+        let setup = crate::setup::Setup::new(&s, &case).unwrap();
         let mut r = crate::runner::run_in_process(&s, &case).unwrap();
         let mut final_form = Vec::new();
         write_trajectory(&r, &mut final_form).unwrap();
         let final_form = String::from_utf8(final_form).unwrap();
-        let plant = crate::runner::PlantSide::new(&setup).unwrap();
-        let mut back = crate::runner::RunResult::new(&setup, &plant.plant);
+        let plant = crate::sides::PlantSide::new(&setup).unwrap();
+        let mut back = crate::record::RunResult::new(&setup, &plant.plant);
         let err = read_trajectory(&mut back, &final_form).unwrap_err();
         assert!(err.contains("not a participant's"), "{err}");
         // The canonical form (as the plant writes it) reads back exactly.
@@ -303,7 +304,7 @@ mod read_back_tests {
         write_trajectory(&r, &mut text).unwrap();
         r.columns = asked;
         let text = String::from_utf8(text).unwrap();
-        let mut back = crate::runner::RunResult::new(&setup, &plant.plant);
+        let mut back = crate::record::RunResult::new(&setup, &plant.plant);
         read_trajectory(&mut back, &text).unwrap();
         assert_eq!(back.bus_f_hz, r.bus_f_hz);
         assert_eq!(back.omega_pu, r.omega_pu);

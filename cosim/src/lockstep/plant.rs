@@ -1,0 +1,161 @@
+//! The plant's process: its role, the trajectory written row by row, and
+//! its clock (as fast as the controllers answer, or paced to the wall
+//! clock).
+
+use super::clock::{Clock, Pacing, REALTIME_START_MARGIN};
+use super::{Drive, Participant, Wiring, announce_stop, barrier, context_switches, drive, write_waits};
+use crate::failure::{Failure, FailureKind};
+use crate::multi::Ctx;
+use crate::results::TrajectoryWriter;
+use crate::roles::{PlantRole, Role};
+use crate::schedule::{Party, Phase, Schedule};
+use crate::setup::Setup;
+use crate::transport::Net;
+use iceoryx2::service::Service;
+use shared_types::services::{self, Ports};
+use shared_types::{SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT};
+use std::time::Instant;
+
+struct PlantProcess<'s> {
+    role: PlantRole<'s>,
+    out: std::path::PathBuf,
+    traj: TrajectoryWriter,
+    // Row k (the measurements at k and the inputs applied over [k, k+1))
+    // is written after tick k + 1's frame is out, while the controllers
+    // compute, not on the plant's critical path.
+    row: plant_sim::Measurements,
+    row_buses: crate::columns::BusMeter,
+    row_u: Vec<f64>,
+    row_pending: bool,
+    rows: u64,
+}
+
+impl PlantProcess<'_> {
+    fn write_row(&mut self) -> Result<(), Failure> {
+        if self.row_pending {
+            self.traj
+                .row(&self.row, &self.row_u, &self.row_buses)
+                .map_err(|e| format!("plant-sim: trajectory.csv: {e}"))?;
+            self.row_pending = false;
+        }
+        Ok(())
+    }
+}
+
+impl Participant for PlantProcess<'_> {
+    fn role(&mut self) -> &mut dyn Role {
+        &mut self.role
+    }
+
+    fn sent(&mut self, _k: u64, _phase: Phase) -> Result<(), Failure> {
+        self.write_row()
+    }
+
+    fn end_tick(&mut self, k: u64) -> Result<(), Failure> {
+        if k.is_multiple_of(1000) {
+            // For the orchestrator's progress line (a person watching).
+            let _ = std::fs::write(self.out.join("progress.txt"), format!("{k}\n"));
+        }
+        let side = &self.role.side;
+        copy_measurements(&side.meas, &mut self.row);
+        self.row_buses.v_pu.clone_from(&side.buses.v_pu);
+        self.row_buses.f_hz.clone_from(&side.buses.f_hz);
+        match self.role.end_tick(k).map_err(|m| Failure::new(FailureKind::Other, Some(k), m))? {
+            crate::roles::Flow::Continue => {}
+            crate::roles::Flow::Diverged(why) => return Err(Failure::new(FailureKind::Other, Some(k), why)),
+        }
+        self.row_u.copy_from_slice(self.role.side.plant.u_applied_pu());
+        self.row_pending = true;
+        self.rows = k + 1;
+        Ok(())
+    }
+}
+
+/// Copy `from` into `to` (no allocation once `to` has its size).
+fn copy_measurements(from: &plant_sim::Measurements, to: &mut plant_sim::Measurements) {
+    to.t_s = from.t_s;
+    for (a, b) in [
+        (&from.delta_rad, &mut to.delta_rad),
+        (&from.omega_pu, &mut to.omega_pu),
+        (&from.pe_pu, &mut to.pe_pu),
+        (&from.efd_pu, &mut to.efd_pu),
+        (&from.pm_pu, &mut to.pm_pu),
+    ] {
+        b.clear();
+        b.extend_from_slice(a);
+    }
+}
+
+/// The plant process.
+pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
+    let me = "plant-sim";
+    let n_areas = setup.areas.members.len();
+    let schedule = Schedule::per_area(setup, setup.plant_links_have_lookahead());
+    let net = Net::<S>::open(ctx, me, SENDER_PLANT)?;
+    let ctrls: Vec<u32> = (0..n_areas).map(|a| SENDER_CONTROLLER_BASE + a as u32).collect();
+    let mut everyone = vec![SENDER_EMULATOR];
+    everyone.extend(&ctrls);
+    let mut wiring = Wiring::new();
+    wiring.add_tx(
+        &[Phase::PlantOut],
+        None,
+        net.tx(&services::plant_to_all(&ctx.run_id), Ports::plant_to_all(n_areas), &everyone)?,
+    );
+    wiring
+        .add_rx(&[Phase::Inputs], net.rx(&services::ctrl_to_plant(&ctx.run_id), Ports::ctrls_to_one(n_areas), &ctrls)?);
+    // Everything slow (the power flow, the first factorization) before the
+    // barrier, so tick 0 starts with every participant ready.
+    let role = PlantRole::new(setup, &schedule)?;
+    barrier(ctx, &net, me, &wiring.publishers())?;
+    let switches = context_switches();
+    // The trajectory goes to disk row by row: what was done survives a kill.
+    let bus_ids: Vec<u32> = setup.case.bus.iter().map(|b| b.id).collect();
+    let machines = crate::columns::MachineName::of_case(&setup.case);
+    let traj = TrajectoryWriter::create(
+        &ctx.out.join("trajectory.csv"),
+        &machines,
+        role.side.plant.has_controls(),
+        setup.columns(),
+        &bus_ids,
+    )
+    .map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    let mut p = PlantProcess {
+        role,
+        out: ctx.out.clone(),
+        traj,
+        row: Default::default(),
+        row_buses: Default::default(),
+        row_u: vec![0.0; setup.n_generators()],
+        row_pending: false,
+        rows: 0,
+    };
+    let mut clock = match ctx.realtime {
+        Some(factor) => Clock::Paced(Pacing::new(n_areas, setup.tick_s, factor)),
+        None => Clock::AsFastAsPossible,
+    };
+    let mut d = Drive::default();
+    let loop_started = Instant::now();
+    let plan = schedule.plan(Party::Plant);
+    let result = drive(setup, ctx, me, SENDER_PLANT, &plan, &wiring, &mut p, &mut clock, &mut d);
+    p.write_row()?;
+    p.traj.finish().map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    let loop_s = loop_started.elapsed().as_secs_f64();
+    if let (Some(factor), Clock::Paced(rt)) = (ctx.realtime, &clock) {
+        let ticks = p.rows.saturating_sub(1) as f64;
+        // Paced time runs from tick 0's start (after the start margin).
+        let paced_s = loop_s - REALTIME_START_MARGIN.as_secs_f64();
+        let achieved = ticks * setup.tick_s / paced_s.max(1e-9);
+        rt.record_into(&mut d.latency);
+        let report = rt.report(factor, achieved, ticks);
+        std::fs::write(ctx.out.join("realtime.json"), report.to_string()).map_err(|e| format!("{me}: {e}"))?;
+    }
+    d.latency.write(&ctx.out.join("latency"))?;
+    std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n")).map_err(|e| format!("{me}: {e}"))?;
+    write_waits(ctx, SENDER_PLANT, &d.waits, switches);
+    if result.is_err() {
+        announce_stop(ctx, me, p.role.side.plant.tick(), SENDER_PLANT, setup.digest64, &wiring.publishers());
+    } else {
+        net.finish();
+    }
+    result
+}

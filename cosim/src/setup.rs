@@ -1,0 +1,507 @@
+//! What every participant derives, identically, from the scenario and
+//! the case: timing, events, the analysis (bounds, areas, gains), the
+//! links and their routes, and each generator's law.
+
+use crate::scenario::Scenario;
+use crate::scenario::{BActuators, ControlKind, HeadPa};
+use comm_emulator::{DelayModel, Dos, Jitter, LinkSpec, Loss, Window};
+use controllers::agent::{AreaSetup, Law, Route};
+use controllers::areas::{Areas, Scenario as CommScenario, spectral_areas};
+use controllers::coupling::{PhysicalCoupling, coupling_weights, delay_bounds, smallest_bound};
+use controllers::em_wave::{EmParams, METRES_PER_MILE};
+use controllers::pfl;
+use plant_sim::events::FaultSpec;
+use plant_sim::{Case, MachineModel, PlantConfig};
+
+pub fn model_of(s: &Scenario) -> MachineModel {
+    match s.model.as_str() {
+        "classical" => MachineModel::Classical,
+        "dyr" => MachineModel::Dyr,
+        _ => MachineModel::TwoAxis,
+    }
+}
+
+fn parse_trip(t: &str) -> Result<Option<(u32, u32, Option<String>)>, String> {
+    if t.trim().is_empty() {
+        return Ok(None);
+    }
+    let (buses, ckt) = match t.split_once(':') {
+        Some((b, c)) => (b, Some(c.trim().to_string())),
+        None => (t, None),
+    };
+    let (a, b) = buses.split_once('-').ok_or_else(|| format!("fault.trip = '{t}' is not FROM-TO or FROM-TO:CKT"))?;
+    let n = |x: &str| x.trim().parse::<u32>().map_err(|_| format!("fault.trip = '{t}': '{x}' is not a bus number"));
+    Ok(Some((n(a)?, n(b)?, ckt)))
+}
+
+/// The fault of a scenario, if any.
+pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, String> {
+    let f = &s.fault;
+    if f.case > 0 {
+        let mut spec = FaultSpec::table_ii(f.case as usize).map_err(|e| format!("fault.case: {e}"))?;
+        spec.r_pu = f.r_pu;
+        spec.x_pu = f.x_pu;
+        return Ok(Some(spec));
+    }
+    if f.bus == 0 {
+        return Ok(None);
+    }
+    Ok(Some(FaultSpec {
+        bus: f.bus,
+        trip: parse_trip(&f.trip)?,
+        fault_at_s: f.at_s,
+        clear_at_s: f.clear_s,
+        r_pu: f.r_pu,
+        x_pu: f.x_pu,
+    }))
+}
+
+fn jitter_of(s: &Scenario) -> Jitter {
+    let j = s.links.jitter_ms * 1e-3;
+    match s.links.jitter.as_str() {
+        "uniform" => Jitter::Uniform { jitter_s: j },
+        "normal" => Jitter::Normal { jitter_s: j },
+        "pareto" => Jitter::Pareto { jitter_s: j },
+        "paretonormal" => Jitter::ParetoNormal { jitter_s: j },
+        _ => Jitter::None,
+    }
+}
+
+fn loss_of(s: &Scenario) -> Loss {
+    let l = &s.links;
+    if l.ge_p > 0.0 || l.ge_r > 0.0 || l.ge_loss_good > 0.0 || l.ge_loss_bad > 0.0 {
+        Loss::GilbertElliott { p: l.ge_p, r: l.ge_r, loss_good: l.ge_loss_good, loss_bad: l.ge_loss_bad }
+    } else if l.loss > 0.0 {
+        Loss::Bernoulli { p: l.loss }
+    } else {
+        Loss::None
+    }
+}
+
+/// Links, their routes and names for the scenario's control architecture.
+fn build_links(
+    s: &Scenario,
+    pc: &PhysicalCoupling,
+    em: &EmParams,
+    areas: &Areas,
+    centre: usize,
+) -> (Vec<LinkSpec>, Vec<Route>) {
+    let names = &pc.names;
+    let fibre_s = |i: usize, j: usize| {
+        if i == j || s.links.kind == "constant" {
+            0.0
+        } else {
+            em.equivalent_distance_miles(pc.z_pu(i, j)) * METRES_PER_MILE / s.links.fibre_speed_m_per_s
+        }
+    };
+    let spec = |name: String, base_s: f64| LinkSpec {
+        name,
+        delay: DelayModel {
+            base_s,
+            jitter: jitter_of(s),
+            correlation: s.links.jitter_correlation,
+            no_reorder: s.links.no_reorder,
+        },
+        loss: loss_of(s),
+        outages: vec![],
+        dos: vec![],
+    };
+    let mut specs = Vec::new();
+    let mut routes = Vec::new();
+    let d = s.links.delay_ms * 1e-3;
+    match s.control.kind() {
+        ControlKind::Centralized | ControlKind::Adaptive => {
+            for g in 0..pc.len() {
+                specs.push(spec(format!("meas:{}->centre", names[g]), fibre_s(g, centre) + d));
+                routes.push(Route::SensorToCentre(g));
+            }
+            for g in 0..pc.len() {
+                specs.push(spec(
+                    format!("cmd:centre->{}", names[g]),
+                    fibre_s(g, centre) + s.links.actuation_delay_ms * 1e-3,
+                ));
+                routes.push(Route::CentreToEss(g));
+            }
+            specs.push(spec("status:plant->centre".into(), d));
+            routes.push(Route::StatusToCentre);
+        }
+        ControlKind::Distributed => {
+            let sc = s.control.architecture();
+            for (a, b) in sc.links(areas) {
+                if sc == CommScenario::B {
+                    // Members report to their head; the head sends back the
+                    // area reference (eq. 29 computed once, at the head),
+                    // unless only the heads actuate.
+                    let (head, member) = if areas.heads.contains(&a) { (a, b) } else { (b, a) };
+                    specs.push(spec(format!("meas:{}->{}", names[member], names[head]), fibre_s(member, head) + d));
+                    routes.push(Route::SensorToAgent { from: member, to: head });
+                    if s.control.b_actuators() == BActuators::All {
+                        specs.push(spec(
+                            format!("ref:{}->{}", names[head], names[member]),
+                            fibre_s(member, head) + s.links.actuation_delay_ms * 1e-3,
+                        ));
+                        routes.push(Route::HeadToMember { member });
+                    }
+                } else if sc == CommScenario::C
+                    && s.control.c_head_pa() == HeadPa::Communicated
+                    && areas.heads.contains(&a)
+                    && areas.heads.contains(&b)
+                {
+                    // Between heads: each head's own samples (sensor), and
+                    // the samples it holds of its members (relayed).
+                    for (from, to) in [(a, b), (b, a)] {
+                        specs.push(spec(format!("meas:{}->{}", names[from], names[to]), fibre_s(from, to) + d));
+                        routes.push(Route::SensorToAgent { from, to });
+                        specs.push(spec(
+                            format!("relay:{}->{}", names[from], names[to]),
+                            fibre_s(from, to) + s.links.actuation_delay_ms * 1e-3,
+                        ));
+                        routes.push(Route::HeadToHead { from, to });
+                    }
+                } else {
+                    for (from, to) in [(a, b), (b, a)] {
+                        specs.push(spec(format!("meas:{}->{}", names[from], names[to]), fibre_s(from, to) + d));
+                        routes.push(Route::SensorToAgent { from, to });
+                    }
+                }
+            }
+            if sc == CommScenario::C && s.control.c_head_pa() == HeadPa::Communicated {
+                // A head's own state reaches its estimator through its
+                // sensor's fixed delay (as G1's reaches the centre), and the
+                // switching status reaches its network model.
+                for &h in &areas.heads {
+                    specs.push(spec(format!("meas:{}->{}", names[h], names[h]), d));
+                    routes.push(Route::SensorToAgent { from: h, to: h });
+                    specs.push(spec(format!("status:plant->{}", names[h]), d));
+                    routes.push(Route::StatusToAgent { to: h });
+                }
+            }
+        }
+        _ => {}
+    }
+    (specs, routes)
+}
+
+/// Resolve a link selector of an outage/DoS: a link name, a generator name
+/// (every link that starts or ends there), or "all".
+pub fn select_links(sel: &str, names: &[String], key: &str) -> Result<Vec<usize>, String> {
+    if sel == "all" {
+        return Ok((0..names.len()).collect());
+    }
+    if let Some(i) = names.iter().position(|n| n == sel) {
+        return Ok(vec![i]);
+    }
+    let hits: Vec<usize> = names
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.split([':', '-', '>']).any(|part| part == sel))
+        .map(|(i, _)| i)
+        .collect();
+    if hits.is_empty() {
+        return Err(format!("{key}: '{sel}' names no link of this scenario (links: {})", names.join(", ")));
+    }
+    Ok(hits)
+}
+
+/// What every participant derives, identically, from the scenario and the
+/// case: timing, events, the analysis (bounds, areas, gains), the links and
+/// their routes, and each generator's law. The in-process and the
+/// multi-process runners both start from it.
+pub struct Setup {
+    pub scenario: Scenario,
+    /// The scenario's digest as 64 bits (every frame carries it), computed
+    /// once here: the digest formats the whole scenario.
+    pub digest64: u64,
+    pub case: Case,
+    pub tick_s: f64,
+    pub n_ticks: u64,
+    pub activate_tick: u64,
+    pub events: Vec<plant_sim::Event>,
+    pub fault_tick: Option<u64>,
+    pub plant_config: PlantConfig,
+    pub names: Vec<String>,
+    pub h_s: Vec<f64>,
+    pub t_max_star_s: f64,
+    pub t_max_star_pair: (usize, usize),
+    /// t_ij^max (Table III), s; infinite for generators not coupled.
+    pub t_max_s: Vec<Vec<f64>>,
+    pub link_names: Vec<String>,
+    pub areas: Areas,
+    pub alpha: Vec<f64>,
+    pub link_specs: Vec<LinkSpec>,
+    routes: Vec<Route>,
+    sensor_links: Vec<Vec<usize>>,
+    status_links: Vec<usize>,
+    ref_links: Vec<(usize, usize)>,
+    pub(crate) laws: Vec<Law>,
+}
+
+impl Setup {
+    pub fn new(s: &Scenario, case: &Case) -> Result<Setup, String> {
+        s.validate()?;
+        crate::limits::check_run_size(
+            s.t_end_s,
+            s.tick_ms,
+            s.substeps,
+            case.generator.len(),
+            ("t_end_s", "tick_ms", "substeps"),
+        )?;
+        if s.control.areas > case.generator.len() {
+            return Err(format!(
+                "control.areas = {} but the case has {} generators (at most one area per generator)",
+                s.control.areas,
+                case.generator.len()
+            ));
+        }
+        let tick_s = s.tick_ms * 1e-3;
+        let tick = |t: f64, key: &str| plant_sim::events::tick_of(t, tick_s, key).map_err(|e| e.to_string());
+        let n_ticks = tick(s.t_end_s, "t_end_s")?;
+        let activate_tick = tick(s.control.activate_at_s, "control.activate_at_s")?;
+        let fault_events = match fault_of(s)? {
+            Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
+            None => vec![],
+        };
+        // The fault's events, then the scenario's [[event]] list, checked
+        // as one sequence (docs/models.md, "Study events").
+        let mut given: Vec<(f64, plant_sim::EventKind)> =
+            fault_events.into_iter().map(|e| (e.tick as f64 * tick_s, e.kind)).collect();
+        for (n, e) in s.events.iter().enumerate() {
+            given.push(e.parse(n + 1)?);
+        }
+        let events = plant_sim::events::schedule(case, &given, tick_s, s.t_end_s).map_err(|e| e.to_string())?;
+        // Stability is measured from the first disturbance.
+        let fault_tick = events.first().map(|e| e.tick);
+        let capacity: Vec<f64> =
+            case.generator.iter().map(|g| s.control.ess_fraction_of_rating * g.mbase_mva / case.base_mva).collect();
+        let plant_config = PlantConfig {
+            model: model_of(s),
+            tick_s,
+            substeps: s.substeps,
+            ess_energy_pu_s: s
+                .control
+                .ess_energy_s
+                .is_finite()
+                .then(|| capacity.iter().map(|c| c * s.control.ess_energy_s).collect()),
+            ess_initial_soc: s.control.ess_initial_soc,
+            ess_capacity_pu: Some(capacity),
+            controls: plant_sim::controls::Preset::parse(&s.controls).unwrap_or_default().controls_checked(case)?,
+            dc_zeros: s.dc_zeros()?,
+            ..Default::default()
+        };
+        let m = case.generator.len();
+        // Analysis: coupling, bounds, areas (the case's own network).
+        let em = EmParams::paper(case.frequency_hz);
+        let pc = PhysicalCoupling::of_case(case).map_err(|e| e.to_string())?;
+        let bounds = delay_bounds(&pc, &em);
+        let min = smallest_bound(&bounds).ok_or("no two generators are connected")?;
+        let mut t_max_s = vec![vec![f64::INFINITY; m]; m];
+        for b in &bounds {
+            t_max_s[b.i][b.j] = b.t_max_s;
+            t_max_s[b.j][b.i] = b.t_max_s;
+        }
+        let phys = coupling_weights(&pc, &em, &[]).map_err(|e| e.to_string())?;
+        let areas =
+            spectral_areas(&phys, &pc.h_s, s.control.areas.min(m)).map_err(|e| format!("control.areas: {e}"))?;
+        let centre = pc.find(&s.control.centre).map_err(|e| format!("control.centre: {e}"))?;
+        let alpha = pfl::alpha_for_time_constant(&pc.h_s, s.control.tau_s);
+
+        let (mut link_specs, routes) = build_links(s, &pc, &em, &areas, centre);
+        let link_names: Vec<String> = link_specs.iter().map(|l| l.name.clone()).collect();
+        // Scripted outages and DoS windows, on the links their selectors name.
+        let window = |kind: &str, i: usize, from_s: f64, to_s: f64| -> Result<Window, String> {
+            Ok(Window {
+                from_tick: tick(from_s, &format!("{kind}[{i}].from_s"))?,
+                to_tick: tick(to_s, &format!("{kind}[{i}].to_s"))?,
+            })
+        };
+        for (i, o) in s.outage.iter().enumerate() {
+            let w = window("outage", i, o.from_s, o.to_s)?;
+            for sel in &o.links {
+                for l in select_links(sel, &link_names, &format!("outage[{i}].links"))? {
+                    link_specs[l].outages.push(w);
+                }
+            }
+        }
+        for (i, d) in s.dos.iter().enumerate() {
+            let w = window("dos", i, d.from_s, d.to_s)?;
+            for sel in &d.links {
+                for l in select_links(sel, &link_names, &format!("dos[{i}].links"))? {
+                    link_specs[l].dos.push(Dos {
+                        window: w,
+                        extra_delay_s: d.extra_delay_ms * 1e-3,
+                        extra_loss_p: d.loss,
+                    });
+                }
+            }
+        }
+        let sensor_links: Vec<Vec<usize>> = (0..m)
+            .map(|g| {
+                routes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, r)| {
+                        matches!(r, Route::SensorToCentre(x) if *x == g)
+                            || matches!(r, Route::SensorToAgent { from, .. } if *from == g)
+                    })
+                    .map(|(i, _)| i)
+                    .collect()
+            })
+            .collect();
+        let status_links: Vec<usize> = routes
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| matches!(r, Route::StatusToCentre | Route::StatusToAgent { .. }))
+            .map(|(l, _)| l)
+            .collect();
+        let ref_links = controllers::agent::reference_links(&routes);
+        let laws = (0..m)
+            .map(|g| match s.control.kind() {
+                ControlKind::Centralized => Law::Central,
+                ControlKind::Decentralized => Law::Local,
+                ControlKind::Adaptive => Law::Adaptive,
+                ControlKind::Distributed => {
+                    let head = areas.heads.contains(&g);
+                    match s.control.architecture() {
+                        CommScenario::B if head => Law::DiPfl,
+                        CommScenario::B if s.control.b_actuators() == BActuators::Heads => Law::Off,
+                        CommScenario::B => Law::DiPflFollower,
+                        CommScenario::C if head && s.control.c_head_pa() == HeadPa::Communicated => {
+                            Law::HeadPflCommunicated
+                        }
+                        CommScenario::C if head => Law::HeadPfl,
+                        _ => Law::DiPfl,
+                    }
+                }
+                ControlKind::None => Law::Off,
+            })
+            .collect();
+        Ok(Setup {
+            digest64: u64::from_str_radix(&s.digest(), 16).unwrap_or(0),
+            scenario: s.clone(),
+            case: case.clone(),
+            tick_s,
+            n_ticks,
+            activate_tick,
+            events,
+            fault_tick,
+            plant_config,
+            names: pc.names.clone(),
+            h_s: pc.h_s.clone(),
+            t_max_star_s: min.t_max_s,
+            t_max_star_pair: (min.i, min.j),
+            t_max_s,
+            link_names: link_names.clone(),
+            areas,
+            alpha,
+            link_specs,
+            routes,
+            sensor_links,
+            status_links,
+            ref_links,
+            laws,
+        })
+    }
+
+    /// trajectory.csv's columns (the scenario's `[output]`, validated with it).
+    pub fn columns(&self) -> crate::columns::Columns {
+        self.scenario.output.columns().unwrap_or_default()
+    }
+
+    pub fn n_generators(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Each generator's law (the paper's, as the scenario chooses them).
+    pub fn laws_of(&self) -> &[Law] {
+        &self.laws
+    }
+
+    /// Every link's route, by link index.
+    pub fn routes_of(&self) -> &[Route] {
+        &self.routes
+    }
+
+    /// The area (0-based) whose controller hosts the central controller.
+    pub fn centre_area(&self) -> usize {
+        let centre = self.names.iter().position(|n| *n == self.scenario.control.centre).unwrap_or(0);
+        self.areas.area_of[centre]
+    }
+
+    /// What an area controller is given at set-up.
+    pub fn area_setup<'a>(&'a self, area: usize, agents: &'a [usize], hosts_centre: bool) -> AreaSetup<'a> {
+        AreaSetup {
+            area,
+            agents,
+            hosts_centre,
+            names: &self.names,
+            h_s: &self.h_s,
+            alpha: &self.alpha,
+            ess_capacity_pu: self.plant_config.ess_capacity_pu.as_deref().unwrap_or(&[]),
+            tick_s: self.tick_s,
+            activate_tick: self.activate_tick,
+            t_max_s: &self.t_max_s,
+            t_max_star_s: self.t_max_star_s,
+            link_names: &self.link_names,
+            routes: &self.routes,
+            areas: &self.areas,
+        }
+    }
+
+    pub fn has_central(&self) -> bool {
+        self.scenario.control.kind().has_centre()
+    }
+
+    /// Whether every link that leaves the plant (sensor samples, switching
+    /// status) delivers at least one tick after sending: then what the
+    /// links deliver at tick k is known before the plant's tick-k frame,
+    /// and the emulator works one tick ahead (docs/protocol.md).
+    pub fn plant_links_have_lookahead(&self) -> bool {
+        self.routes.iter().zip(&self.link_specs).all(|(r, l)| {
+            matches!(r, Route::CentreToEss(_) | Route::HeadToMember { .. } | Route::HeadToHead { .. })
+                || l.delay.min_delay_ticks(self.tick_s) >= 1
+        })
+    }
+
+    /// The smallest delay, in ticks, of any link between processes (for
+    /// the docs and the benchmark's report).
+    pub fn min_link_delay_ticks(&self) -> Option<u64> {
+        self.link_specs.iter().map(|l| l.delay.min_delay_ticks(self.tick_s)).min()
+    }
+
+    /// Whether area `area`'s controller sends messages after its inputs:
+    /// DiPFL references (scenario B heads) or relayed samples (scenario C
+    /// heads with `c_head_pa = "communicated"`).
+    pub fn area_sends_references(&self, area: usize) -> bool {
+        self.ref_links.iter().any(|&(_, member)| self.areas.area_of[member] == area)
+            || self
+                .routes
+                .iter()
+                .any(|r| matches!(r, Route::HeadToHead { from, .. } if self.areas.area_of[*from] == area))
+    }
+
+    /// The links that carry the plant's switching status.
+    pub fn status_links(&self) -> &[usize] {
+        &self.status_links
+    }
+
+    /// The links that carry generator g's sensor samples.
+    pub fn sensor_links_of(&self, g: usize) -> &[usize] {
+        &self.sensor_links[g]
+    }
+
+    pub fn link_names(&self) -> Vec<String> {
+        self.link_specs.iter().map(|l| l.name.clone()).collect()
+    }
+
+    /// The generator whose controller receives what travels on `link`
+    /// (None: the central controller).
+    pub fn destination(&self, link: usize) -> Option<usize> {
+        match self.routes[link] {
+            Route::SensorToCentre(_) | Route::StatusToCentre => None,
+            Route::CentreToEss(g) => Some(g),
+            Route::SensorToAgent { to, .. } => Some(to),
+            Route::HeadToMember { member } => Some(member),
+            Route::HeadToHead { to, .. } | Route::StatusToAgent { to } => Some(to),
+        }
+    }
+}
