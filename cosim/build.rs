@@ -1,20 +1,7 @@
-//! Records the git commit the program is built from (provenance in every
-//! results folder); "unknown" outside a git checkout.
+//! The test binaries' conditions: the Python controller tests and the
+//! user-participant example's test are marked ignored, saying why, where
+//! what they need is missing. (The engine records the git commit.)
 fn main() {
-    let commit = std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into());
-    let dirty = std::process::Command::new("git")
-        .args(["status", "--porcelain", "--untracked-files=no"])
-        .output()
-        .ok()
-        .is_some_and(|o| o.status.success() && !o.stdout.is_empty());
-    println!("cargo:rustc-env=COSIM_GIT_COMMIT={commit}{}", if dirty { "-modified" } else { "" });
-    println!("cargo:rerun-if-changed=../.git/HEAD");
     // The Python external-controller test needs Python with iceoryx2; where
     // it is missing the test is marked ignored, so `cargo test` lists it as
     // "ignored" with the reason instead of passing silently.
@@ -54,5 +41,4 @@ fn main() {
             "cargo:warning=examples/rust-participant is not built: its test is ignored (cargo build --release --manifest-path examples/rust-participant/Cargo.toml --target-dir target)"
         );
     }
-    println!("cargo:rerun-if-changed=../.git/index");
 }

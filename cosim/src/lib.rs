@@ -1,31 +1,9 @@
-//! The co-simulation layer: scenarios and runners that drive the plant,
-//! the channel emulator and the controllers together.
+//! The `cosim` program's library side: the engine (`cosim_engine`, re-exported
+//! whole, so `cosim::runner`, `cosim::lockstep` and the rest name its
+//! modules), the thin participant programs' entry, and the command line's
+//! verbosity.
 
-pub mod columns;
-pub mod drive;
-pub mod external;
-pub mod failure;
-pub mod latency;
-pub mod limits;
-pub mod load;
-pub mod lockstep;
-pub mod multi;
-pub mod peers;
-pub mod provenance;
-pub mod record;
-pub mod results;
-pub mod roles;
-pub mod rt;
-pub mod runner;
-pub mod scenario;
-pub mod schedule;
-pub mod setup;
-pub mod sides;
-pub mod stability;
-pub mod stop;
-pub mod transport;
-#[cfg(feature = "zenoh")]
-pub mod zlink;
+pub use cosim_engine::*;
 
 /// The body of the thin `plant-sim`, `comm-emulator` and `controller`
 /// programs: run `cosim participant --role ROLE` (the `cosim` next to this

@@ -16,7 +16,7 @@
 
 use controllers::ControllerError;
 use controllers::agent::{AreaController, AreaSetup, Msg};
-use cosim::external::Join;
+use cosim_engine::external::Join;
 use plant_sim::Measurements;
 
 /// Proportional storage control with a deadband, on local measurements.
@@ -63,9 +63,9 @@ fn main() -> std::process::ExitCode {
     let result = Join::from_args(args).and_then(|join| {
         if paper {
             // The paper's laws need the run's whole set-up (links, t^max*, areas).
-            let s = cosim::load::load_scenario(Some(&join.scenario))?;
-            let setup = cosim::runner::Setup::new(&s, &cosim::load::case_of(&s)?)?;
-            join.run_controller(&|a: &AreaSetup| cosim::runner::paper_controller(&setup, a))
+            let s = cosim_engine::load::load_scenario(Some(&join.scenario))?;
+            let setup = cosim_engine::runner::Setup::new(&s, &cosim_engine::load::case_of(&s)?)?;
+            join.run_controller(&|a: &AreaSetup| cosim_engine::runner::paper_controller(&setup, a))
         } else {
             join.run_controller(&|a: &AreaSetup| Ok(Box::new(Proportional::new(a)) as _))
         }

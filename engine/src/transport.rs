@@ -9,7 +9,9 @@
 //! receiving queue: a bridge thread moves the remote frames into the
 //! local iceoryx2 service, so one listener wakes the receiver for both.
 
-use crate::failure::{Failure, FailureKind};
+use crate::failure::Failure;
+#[cfg(feature = "zenoh")]
+use crate::failure::FailureKind;
 use crate::multi::Ctx;
 pub use crate::peers::{NetPlan, OnFrame, Placement, free_loopback_ports, mesh_args};
 use iceoryx2::prelude::*;
