@@ -67,7 +67,7 @@ impl AreaController for PiDeadband {
     }
 }
 
-pub fn main() -> Result<(), String> {
+pub fn main() -> Result<(), cosim::error::Error> {
     let scenario = Scenario::default();
     let case = plant_sim::Case::ne39();
     let mine = run_in_process_with(&scenario, &case, &|a: &AreaSetup| Ok(Box::new(PiDeadband::new(a)) as _))?;

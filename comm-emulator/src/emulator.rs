@@ -2,7 +2,7 @@
 //! messages due at the same tick come out in the order they were sent.
 
 use crate::link::{Counters, DropCause, Link};
-use crate::model::LinkSpec;
+use crate::model::{LinkError, LinkSpec};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -38,9 +38,9 @@ pub struct Emulator<P> {
 
 impl<P> Emulator<P> {
     /// Links get streams 0, 1, 2, ... of the scenario `seed`, in the order given.
-    pub fn new(specs: Vec<LinkSpec>, seed: u64, tick_s: f64) -> Result<Emulator<P>, String> {
+    pub fn new(specs: Vec<LinkSpec>, seed: u64, tick_s: f64) -> Result<Emulator<P>, LinkError> {
         if !(tick_s.is_finite() && tick_s > 0.0) {
-            return Err(format!("tick {tick_s} s must be positive"));
+            return Err(LinkError::Tick(tick_s));
         }
         for s in &specs {
             s.validate()?;

@@ -13,4 +13,4 @@ pub mod rng;
 
 pub use emulator::{Emulator, Envelope, LogEntry};
 pub use link::{Counters, DropCause};
-pub use model::{DelayModel, Dos, Jitter, LinkSpec, Loss, Window};
+pub use model::{DelayModel, Dos, Jitter, LinkError, LinkSpec, Loss, Window};

@@ -134,8 +134,10 @@ impl LinkSpec {
     }
 
     /// Check every parameter; the error names the link and the value.
-    pub fn validate(&self) -> Result<(), String> {
-        let bad = |what: &str, v: f64| Err(format!("link {}: {what} = {v} is out of range", self.name));
+    pub fn validate(&self) -> Result<(), LinkError> {
+        let bad = |what: &str, v: f64| {
+            Err(LinkError::OutOfRange { link: self.name.clone(), what: what.to_string(), value: v })
+        };
         let d = &self.delay;
         if !(d.base_s.is_finite() && d.base_s >= 0.0) {
             return bad("delay (s, must be >= 0)", d.base_s);
@@ -168,10 +170,7 @@ impl LinkSpec {
         }
         for w in self.outages.iter().chain(self.dos.iter().map(|d| &d.window)) {
             if w.to_tick <= w.from_tick {
-                return Err(format!(
-                    "link {}: window [{}, {}) is empty or reversed",
-                    self.name, w.from_tick, w.to_tick
-                ));
+                return Err(LinkError::Window { link: self.name.clone(), from_tick: w.from_tick, to_tick: w.to_tick });
             }
         }
         for dos in &self.dos {
@@ -184,4 +183,16 @@ impl LinkSpec {
         }
         Ok(())
     }
+}
+
+/// Why a link model or the emulator is refused; each names the link and
+/// the value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinkError {
+    #[error("link {link}: {what} = {value} is out of range")]
+    OutOfRange { link: String, what: String, value: f64 },
+    #[error("link {link}: window [{from_tick}, {to_tick}) is empty or reversed")]
+    Window { link: String, from_tick: u64, to_tick: u64 },
+    #[error("tick {0} s must be positive")]
+    Tick(f64),
 }

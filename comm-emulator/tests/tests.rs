@@ -278,13 +278,13 @@ fn same_seed_same_log_and_streams_are_independent() {
 #[test]
 fn bad_parameters_name_the_link() {
     let mut spec = LinkSpec::ideal("G3->ctrl", -0.01);
-    assert!(Emulator::<()>::new(vec![spec.clone()], 1, 1e-3).err().unwrap().contains("G3->ctrl"));
+    assert!(Emulator::<()>::new(vec![spec.clone()], 1, 1e-3).err().unwrap().to_string().contains("G3->ctrl"));
     spec.delay.base_s = 0.01;
     spec.loss = Loss::Bernoulli { p: 1.5 };
-    assert!(Emulator::<()>::new(vec![spec.clone()], 1, 1e-3).err().unwrap().contains("loss probability"));
+    assert!(Emulator::<()>::new(vec![spec.clone()], 1, 1e-3).err().unwrap().to_string().contains("loss probability"));
     spec.loss = Loss::None;
     spec.outages = vec![Window { from_tick: 5, to_tick: 5 }];
-    assert!(Emulator::<()>::new(vec![spec], 1, 1e-3).err().unwrap().contains("empty"));
+    assert!(Emulator::<()>::new(vec![spec], 1, 1e-3).err().unwrap().to_string().contains("empty"));
 }
 
 /// The lookahead bound: no draw is ever delivered earlier than

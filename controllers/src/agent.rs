@@ -222,9 +222,9 @@ impl Estimator {
         }
     }
 
-    fn status(&mut self, version: usize, events: &[EventKind]) -> Result<(), String> {
+    fn status(&mut self, version: usize, events: &[EventKind]) -> Result<(), plant_sim::PlantError> {
         if version > self.topology_version {
-            self.model.set_topology(events).map_err(|e| e.to_string())?;
+            self.model.set_topology(events)?;
             self.topology_version = version;
         }
         Ok(())
@@ -366,8 +366,8 @@ impl PaperController {
     /// [`Law::HeadPflCommunicated`] its own network model; `model` builds one.
     pub fn with_head_models(
         mut self,
-        mut model: impl FnMut() -> Result<Plant, String>,
-    ) -> Result<PaperController, String> {
+        mut model: impl FnMut() -> Result<Plant, plant_sim::PlantError>,
+    ) -> Result<PaperController, plant_sim::PlantError> {
         let m = self.laws.len();
         for &g in &self.agents {
             if self.laws[g] == Law::HeadPflCommunicated {
@@ -404,9 +404,10 @@ impl AreaController for PaperController {
                     .central
                     .as_mut()
                     .ok_or_else(|| misrouted("a status message reached a side without the centre"))?;
-                c.est
-                    .status(version, &events)
-                    .map_err(|reason| ControllerError::Model { whose: "the central controller's".into(), reason })?;
+                c.est.status(version, &events).map_err(|e| ControllerError::Model {
+                    whose: "the central controller's".into(),
+                    reason: e.to_string(),
+                })?;
             }
             (Route::SensorToAgent { to, .. }, Msg::Meas(smp)) => {
                 let slot = &mut self.heard[*to][smp.generator];
@@ -428,7 +429,7 @@ impl AreaController for PaperController {
                     .as_mut()
                     .ok_or_else(|| misrouted("a status message reached a generator that is not a C head"))?;
                 e.status(version, &events)
-                    .map_err(|reason| ControllerError::Model { whose: "the head's".into(), reason })?;
+                    .map_err(|e| ControllerError::Model { whose: "the head's".into(), reason: e.to_string() })?;
             }
             (Route::HeadToMember { member }, Msg::Reference { omega_hat_pu }) => {
                 self.ref_heard[*member] = Some(omega_hat_pu);

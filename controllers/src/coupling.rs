@@ -70,7 +70,7 @@ impl PhysicalCoupling {
     }
 
     /// The generator named `name` ("G3"), or the one at bus `name` ("32").
-    pub fn find(&self, name: &str) -> std::result::Result<usize, String> {
+    pub fn find(&self, name: &str) -> std::result::Result<usize, crate::error::GeneratorLookupError> {
         if let Some(i) = self.names.iter().position(|n| n == name) {
             return Ok(i);
         }
@@ -78,15 +78,15 @@ impl PhysicalCoupling {
             let at: Vec<usize> = (0..self.len()).filter(|&i| self.buses[i] == bus).collect();
             return match at.len() {
                 1 => Ok(at[0]),
-                0 => Err(format!("bus {bus} has no generator (agents are generators)")),
-                _ => Err(format!("bus {bus} has {} generators: name one (G..)", at.len())),
+                0 => Err(crate::error::GeneratorLookupError::NoGenerator { bus }),
+                n => Err(crate::error::GeneratorLookupError::Several { bus, n }),
             };
         }
-        Err(format!(
-            "'{name}' is neither a generator name ({}..{}) nor a generator bus",
-            self.names[0],
-            self.names[self.len() - 1]
-        ))
+        Err(crate::error::GeneratorLookupError::Unknown {
+            name: name.to_string(),
+            first: self.names[0].clone(),
+            last: self.names[self.len() - 1].clone(),
+        })
     }
 }
 

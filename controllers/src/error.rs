@@ -75,3 +75,14 @@ impl From<ControllerError> for String {
         e.to_string()
     }
 }
+
+/// Why a name does not pick one generator ("G3" or a bus number).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GeneratorLookupError {
+    #[error("bus {bus} has no generator (agents are generators)")]
+    NoGenerator { bus: u32 },
+    #[error("bus {bus} has {n} generators: name one (G..)")]
+    Several { bus: u32, n: usize },
+    #[error("'{name}' is neither a generator name ({first}..{last}) nor a generator bus")]
+    Unknown { name: String, first: String, last: String },
+}

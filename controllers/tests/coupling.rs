@@ -93,8 +93,8 @@ fn bad_links_are_refused() {
     assert!(coupling_weights(&pc, &em, &[CommLink { a: 0, b: 12, delay_s: 0.1 }]).is_err());
     assert_eq!(pc.find("G7"), Ok(6));
     assert_eq!(pc.find("36"), Ok(6));
-    assert!(pc.find("G11").unwrap_err().contains("neither"));
-    assert!(pc.find("17").unwrap_err().contains("bus 17 has no generator"));
+    assert!(pc.find("G11").unwrap_err().to_string().contains("neither"));
+    assert!(pc.find("17").unwrap_err().to_string().contains("bus 17 has no generator"));
 }
 
 /// Two islands: generators in different islands have no physical path.

@@ -4,6 +4,7 @@
 //! generators (Kron-reduced weights) and on the paper's node set, the buses.
 
 use crate::cases::CaseArgs;
+use crate::error::CliError;
 use crate::output::ResultsDir;
 use crate::plot;
 use clap::Args;
@@ -84,33 +85,36 @@ struct Analysis {
     user: Option<(Vec<CommLink>, DMatrix<f64>, f64)>,
 }
 
-fn read_links(path: &PathBuf, pc: &PhysicalCoupling) -> Result<Vec<CommLink>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+fn read_links(path: &PathBuf, pc: &PhysicalCoupling) -> Result<Vec<CommLink>, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::Usage(format!("{}: {e}", path.display())))?;
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-    let (_, header) = lines.next().ok_or_else(|| format!("{}: empty file", path.display()))?;
+    let (_, header) = lines.next().ok_or_else(|| CliError::Usage(format!("{}: empty file", path.display())))?;
     let cols: Vec<&str> = header.split(',').map(str::trim).collect();
     if cols != ["a", "b", "delay_s"] {
-        return Err(format!("{}:1: header must be a,b,delay_s, found '{header}'", path.display()));
+        return Err(CliError::Usage(format!("{}:1: header must be a,b,delay_s, found '{header}'", path.display())));
     }
     let mut out = Vec::new();
     for (i, line) in lines {
         let at = format!("{}:{}", path.display(), i + 1);
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         if f.len() != 3 {
-            return Err(format!("{at}: expected 3 fields a,b,delay_s, found {}", f.len()));
+            return Err(CliError::Usage(format!("{at}: expected 3 fields a,b,delay_s, found {}", f.len())));
         }
-        let a = pc.find(f[0]).map_err(|e| format!("{at}: {e}"))?;
-        let b = pc.find(f[1]).map_err(|e| format!("{at}: {e}"))?;
-        let delay_s: f64 = f[2].parse().map_err(|_| format!("{at}: delay_s '{}' is not a number", f[2]))?;
+        let a = pc.find(f[0]).map_err(|e| CliError::Usage(format!("{at}: {e}")))?;
+        let b = pc.find(f[1]).map_err(|e| CliError::Usage(format!("{at}: {e}")))?;
+        let delay_s: f64 =
+            f[2].parse().map_err(|_| CliError::Usage(format!("{at}: delay_s '{}' is not a number", f[2])))?;
         if !(delay_s.is_finite() && delay_s > 0.0) {
-            return Err(format!("{at}: delay_s = {delay_s} must be a positive, finite number of seconds"));
+            return Err(CliError::Usage(format!(
+                "{at}: delay_s = {delay_s} must be a positive, finite number of seconds"
+            )));
         }
         out.push(CommLink { a, b, delay_s });
     }
     Ok(out)
 }
 
-fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
+fn analyse(args: &AnalyzeArgs) -> Result<Analysis, CliError> {
     let loaded = args.input.load()?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
@@ -126,37 +130,38 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
     };
     for (name, v) in [("--z-pu-per-mile", args.z_pu_per_mile), ("--fibre-speed-m-per-s", args.fibre_speed_m_per_s)] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(format!("{name} {v}: must be a positive number"));
+            return Err(CliError::Usage(format!("{name} {v}: must be a positive number")));
         }
     }
     if !(args.max_delay_ms.is_finite() && args.max_delay_ms >= 0.0) {
-        return Err(format!("--max-delay-ms {}: must not be negative", args.max_delay_ms));
+        return Err(CliError::Usage(format!("--max-delay-ms {}: must not be negative", args.max_delay_ms)));
     }
     if !(args.delay_step_ms.is_finite() && args.delay_step_ms > 0.0) {
-        return Err(format!("--delay-step-ms {}: must be positive", args.delay_step_ms));
+        return Err(CliError::Usage(format!("--delay-step-ms {}: must be positive", args.delay_step_ms)));
     }
     // The delay sweep's length is bounded before it starts (each point is
     // an eigenvalue problem; 100,000 take about a minute on NE-39).
     let points = args.max_delay_ms / args.delay_step_ms;
     if points > MAX_DELAY_POINTS as f64 {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "--max-delay-ms {} with --delay-step-ms {} is {points:.3e} delay points; at most {MAX_DELAY_POINTS} (docs/limits.md)",
             args.max_delay_ms, args.delay_step_ms
-        ));
+        )));
     }
     let em = EmParams { z_pu_per_mile: args.z_pu_per_mile, ..EmParams::paper(case.frequency_hz) };
-    let pc = PhysicalCoupling::of_case(&case).map_err(|e| e.to_string())?;
+    let pc = PhysicalCoupling::of_case(&case)?;
     if pc.len() < 2 {
-        return Err("the case needs at least two generators for a coupling analysis".into());
+        return Err(CliError::Usage("the case needs at least two generators for a coupling analysis".into()));
     }
     let bounds = delay_bounds(&pc, &em);
-    let min = smallest_bound(&bounds).ok_or("no two generators are connected by the network")?;
-    let phys = coupling_weights(&pc, &em, &[]).map_err(|e| e.to_string())?;
-    let areas = spectral_areas(&phys, &pc.h_s, args.k).map_err(|e| e.to_string())?;
+    let min =
+        smallest_bound(&bounds).ok_or(CliError::Usage("no two generators are connected by the network".into()))?;
+    let phys = coupling_weights(&pc, &em, &[])?;
+    let areas = spectral_areas(&phys, &pc.h_s, args.k)?;
     let user = match &args.links {
         Some(p) => {
             let links = read_links(p, &pc)?;
-            let w = coupling_weights(&pc, &em, &links).map_err(|e| format!("{}: {e}", p.display()))?;
+            let w = coupling_weights(&pc, &em, &links).map_err(|e| CliError::Usage(format!("{}: {e}", p.display())))?;
             let l2 = algebraic_connectivity_normalized(&w);
             Some((links, w, l2))
         }
@@ -174,7 +179,7 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
     // The bus graph is dense here: eigenvalues of an n-bus matrix per step.
     let with_buses = case.bus.len() <= MAX_BUS_GRAPH;
     let bus_phys = if with_buses {
-        let w = bus_coupling_weights(&case, &pc, &em, &[]).map_err(|e| e.to_string())?;
+        let w = bus_coupling_weights(&case, &pc, &em, &[])?;
         Some((algebraic_connectivity_normalized(&w), algebraic_connectivity(&w)))
     } else {
         None
@@ -182,18 +187,18 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
     let mut bus_sweep: Vec<BusStep> = Vec::with_capacity(if with_buses { steps + 1 } else { 0 });
     for s in 0..=steps {
         if cosim::multi::stop_requested() {
-            return Err(format!("stopped on request at delay point {s} of {steps}; nothing written"));
+            return Err(CliError::Usage(format!("stopped on request at delay point {s} of {steps}; nothing written")));
         }
         let extra_s = s as f64 * args.delay_step_ms * 1e-3;
         let (mut l2, mut f2, mut bl2, mut bf2) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
         for (k, links) in scenario_links.iter().enumerate() {
             let links: Vec<CommLink> =
                 links.iter().map(|&(a, b)| CommLink { a, b, delay_s: fibre(a, b, extra_s) }).collect();
-            let w = coupling_weights(&pc, &em, &links).map_err(|e| e.to_string())?;
+            let w = coupling_weights(&pc, &em, &links)?;
             l2[k] = algebraic_connectivity_normalized(&w);
             f2[k] = algebraic_connectivity(&w);
             if with_buses {
-                let w = bus_coupling_weights(&case, &pc, &em, &links).map_err(|e| e.to_string())?;
+                let w = bus_coupling_weights(&case, &pc, &em, &links)?;
                 bl2[k] = algebraic_connectivity_normalized(&w);
                 bf2[k] = algebraic_connectivity(&w);
             }
@@ -206,7 +211,7 @@ fn analyse(args: &AnalyzeArgs) -> Result<Analysis, String> {
     }
     let bus_sweep = with_buses.then_some(bus_sweep);
     let as_given_min = if case.name == "ne39-table-iii" {
-        let pc_given = PhysicalCoupling::of_case(&loaded.case).map_err(|e| e.to_string())?;
+        let pc_given = PhysicalCoupling::of_case(&loaded.case)?;
         smallest_bound(&delay_bounds(&pc_given, &em))
     } else {
         None
@@ -334,7 +339,7 @@ fn summary_json(a: &Analysis, args: &AnalyzeArgs) -> serde_json::Value {
 /// Most points of `analyze`'s delay sweep (--max-delay-ms / --delay-step-ms).
 const MAX_DELAY_POINTS: usize = 100_000;
 
-pub fn run(args: AnalyzeArgs) -> Result<(), String> {
+pub fn run(args: AnalyzeArgs) -> Result<(), CliError> {
     let a = analyse(&args)?;
     let names = &a.pc.names;
     let dir = ResultsDir::create(&args.out, args.force)?;
@@ -406,11 +411,11 @@ pub fn run(args: AnalyzeArgs) -> Result<(), String> {
         )?;
     }
     let summary = summary_json(&a, &args);
-    dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
+    dir.write("summary.json", &(serde_json::to_string_pretty(&summary)? + "\n"))?;
     let out = dir.commit()?;
 
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string_pretty(&summary)?);
         return Ok(());
     }
     println!("{}: {}", a.case_label, a.interpretation);

@@ -86,26 +86,32 @@ pub struct LatencyArgs {
     pub force: bool,
 }
 
-pub fn run(cmd: BenchCommand) -> Result<(), String> {
+pub fn run(cmd: BenchCommand) -> Result<(), crate::error::CliError> {
     let args = match cmd {
         BenchCommand::Latency(a) => a,
         BenchCommand::Lockstep(a) => return lockstep(a),
         BenchCommand::Python(a) => return python(a),
     };
     if !(1..=cosim::limits::MAX_PING_PONG_ROUNDS).contains(&args.rounds) {
-        return Err(format!("--rounds {}: use 1 to {} round trips", args.rounds, cosim::limits::MAX_PING_PONG_ROUNDS));
+        return Err(crate::error::CliError::Bench(format!(
+            "--rounds {}: use 1 to {} round trips",
+            args.rounds,
+            cosim::limits::MAX_PING_PONG_ROUNDS
+        )));
     }
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe()?;
     // Everything goes into a staging directory and is moved into --out at
     // the end, replacing only this program's own files there.
     let dir = ResultsDir::create(&args.out, args.force)?;
     let scenario = dir.path("scenario.toml");
-    std::fs::write(&scenario, "name = \"bench-latency\"\nt_end_s = 5.0\n").map_err(|e| e.to_string())?;
+    std::fs::write(&scenario, "name = \"bench-latency\"\nt_end_s = 5.0\n")?;
     let run_dir = dir.path("run");
-    let st =
-        Command::new(&exe).arg("run").arg(&scenario).arg("--out").arg(&run_dir).output().map_err(|e| e.to_string())?;
+    let st = Command::new(&exe).arg("run").arg(&scenario).arg("--out").arg(&run_dir).output()?;
     if !st.status.success() {
-        return Err(format!("the benchmark run failed: {}", String::from_utf8_lossy(&st.stderr)));
+        return Err(crate::error::CliError::Bench(format!(
+            "the benchmark run failed: {}",
+            String::from_utf8_lossy(&st.stderr)
+        )));
     }
     // The floor, in the same run.
     let run = format!("bl{}", std::process::id());
@@ -116,17 +122,18 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
     let mut pong = Command::new(&exe)
         .args(["participant", "--role", "pong", "--run", &run, "--rounds", &rounds, "--orchestrator-pid", &me, "--out"])
         .arg(&pp_dir)
-        .spawn()
-        .map_err(|e| e.to_string())?;
+        .spawn()?;
     let ping = Command::new(&exe)
         .args(["participant", "--role", "ping", "--run", &run, "--rounds", &rounds, "--orchestrator-pid", &me, "--out"])
         .arg(&pp_dir)
-        .output()
-        .map_err(|e| e.to_string())?;
+        .output()?;
     let _ = pong.wait();
     let _ = cosim::multi::remove_run_files(&run);
     if !ping.status.success() {
-        return Err(format!("ping-pong failed: {}", String::from_utf8_lossy(&ping.stderr)));
+        return Err(crate::error::CliError::Bench(format!(
+            "ping-pong failed: {}",
+            String::from_utf8_lossy(&ping.stderr)
+        )));
     }
     let lat = run_dir.join("latency");
     println!("latency, default scenario across 6 processes, 5 s at 1 ms (us; wall clock unless marked simulated):");
@@ -170,7 +177,10 @@ pub fn run(cmd: BenchCommand) -> Result<(), String> {
 
 /// Draw wall-clock latency distributions: value against "nines"
 /// (log10 of 1/(1 - percentile)), as HdrHistogram's plots do.
-pub fn latency_png(series: &[(String, hdrhistogram::Histogram<u64>)], path: &std::path::Path) -> Result<(), String> {
+pub fn latency_png(
+    series: &[(String, hdrhistogram::Histogram<u64>)],
+    path: &std::path::Path,
+) -> Result<(), crate::error::CliError> {
     // Out to the nines of the largest count, so the maximum is on the plot.
     let top = series.iter().map(|(_, h)| (h.len().max(10) as f64).log10()).fold(3.0, f64::max);
     let n = (top / 0.05).ceil() as usize;
@@ -204,10 +214,9 @@ pub fn latency_png(series: &[(String, hdrhistogram::Histogram<u64>)], path: &std
 }
 
 /// The PNG every run writes: its wall-clock series from `latency/*.hlog`.
-pub fn run_latency_png(latency_dir: &std::path::Path, path: &std::path::Path) -> Result<(), String> {
+pub fn run_latency_png(latency_dir: &std::path::Path, path: &std::path::Path) -> Result<(), crate::error::CliError> {
     let mut shown = Vec::new();
-    let mut files: Vec<_> =
-        std::fs::read_dir(latency_dir).map_err(|e| e.to_string())?.flatten().map(|e| e.path()).collect();
+    let mut files: Vec<_> = std::fs::read_dir(latency_dir)?.flatten().map(|e| e.path()).collect();
     files.sort();
     for f in files {
         let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
@@ -231,21 +240,16 @@ fn multi_process_run(
     scenario: &std::path::Path,
     out: &std::path::Path,
     extra: &[&str],
-) -> Result<MpRun, String> {
-    let st = Command::new(exe)
-        .arg("run")
-        .arg(scenario)
-        .arg("--out")
-        .arg(out)
-        .arg("--force")
-        .args(extra)
-        .output()
-        .map_err(|e| e.to_string())?;
+) -> Result<MpRun, crate::error::CliError> {
+    let st = Command::new(exe).arg("run").arg(scenario).arg("--out").arg(out).arg("--force").args(extra).output()?;
     if !st.status.success() {
-        return Err(format!("the benchmark run failed: {}", String::from_utf8_lossy(&st.stderr)));
+        return Err(crate::error::CliError::Bench(format!(
+            "the benchmark run failed: {}",
+            String::from_utf8_lossy(&st.stderr)
+        )));
     }
-    let text = std::fs::read_to_string(out.join("summary.json")).map_err(|e| e.to_string())?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(out.join("summary.json"))?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
     let f = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
     let ll = &v["latency"]["loop_latency"];
     Ok(MpRun {
@@ -258,35 +262,43 @@ fn multi_process_run(
 
 /// `cosim bench lockstep`: the loop's own cost, side by side with the
 /// transport's floor measured in the same run. Nothing passes or fails.
-fn lockstep(args: LockstepArgs) -> Result<(), String> {
+fn lockstep(args: LockstepArgs) -> Result<(), crate::error::CliError> {
     if !(args.t_end.is_finite() && args.t_end > 0.0 && args.t_end <= 600.0) {
-        return Err(format!("--t-end {}: use 0 to 600 s", args.t_end));
+        return Err(crate::error::CliError::Bench(format!("--t-end {}: use 0 to 600 s", args.t_end)));
     }
     if !(1..=20).contains(&args.repeat) {
-        return Err(format!("--repeat {}: use 1 to 20", args.repeat));
+        return Err(crate::error::CliError::Bench(format!("--repeat {}: use 1 to 20", args.repeat)));
     }
     if !(1..=cosim::limits::MAX_PING_PONG_ROUNDS).contains(&args.rounds) {
-        return Err(format!("--rounds {}: use 1 to {}", args.rounds, cosim::limits::MAX_PING_PONG_ROUNDS));
+        return Err(crate::error::CliError::Bench(format!(
+            "--rounds {}: use 1 to {}",
+            args.rounds,
+            cosim::limits::MAX_PING_PONG_ROUNDS
+        )));
     }
     if let Some(us) = args.spin_us
         && !(1..=10_000).contains(&us)
     {
-        return Err(format!("--spin-us {us}: use 1 to 10000"));
+        return Err(crate::error::CliError::Bench(format!("--spin-us {us}: use 1 to 10000")));
     }
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe()?;
     // A scratch folder of this program's own, removed at the end.
     let tmp = std::env::temp_dir().join(format!("cosim-bench-lockstep-{}", std::process::id()));
     // Created here (never an existing folder), so removing it removes only what this run made.
-    std::fs::create_dir(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::create_dir(&tmp).map_err(|e| crate::error::CliError::Bench(format!("{}: {e}", tmp.display())))?;
     let result = lockstep_in(&args, &exe, &tmp);
     let _ = std::fs::remove_dir_all(&tmp);
     result
 }
 
-fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path) -> Result<(), String> {
+fn lockstep_in(
+    args: &LockstepArgs,
+    exe: &std::path::Path,
+    tmp: &std::path::Path,
+) -> Result<(), crate::error::CliError> {
     let sc = tmp.join("default.toml");
-    std::fs::write(&sc, format!("name = \"bench\"\nt_end_s = {}\n", args.t_end)).map_err(|e| e.to_string())?;
-    let s = cosim::scenario::Scenario::from_toml(&std::fs::read_to_string(&sc).map_err(|e| e.to_string())?, "bench")?;
+    std::fs::write(&sc, format!("name = \"bench\"\nt_end_s = {}\n", args.t_end))?;
+    let s = cosim::scenario::Scenario::from_toml(&std::fs::read_to_string(&sc)?, "bench")?;
     let case = plant_sim::Case::ne39();
     let ticks = s.t_end_s / (s.tick_ms * 1e-3);
     let mut in_proc = f64::INFINITY;
@@ -300,18 +312,17 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
     for i in 0..args.repeat {
         mp.push(multi_process_run(exe, &sc, &tmp.join(format!("mp{i}")), &[])?);
     }
-    let mp = best(mp).ok_or("no multi-process run")?;
+    let mp = best(mp).ok_or(crate::error::CliError::Bench("no multi-process run".into()))?;
     // The same with waits that hand the cores over instead of sleeping.
     let mut yielded = Vec::new();
     for i in 0..args.repeat {
         yielded.push(multi_process_run(exe, &sc, &tmp.join(format!("y{i}")), &["--wait", "yield:100"])?);
     }
-    let yielded = best(yielded).ok_or("no multi-process run")?;
+    let yielded = best(yielded).ok_or(crate::error::CliError::Bench("no multi-process run".into()))?;
     // The smallest multi-process run (one area: plant, emulator, one
     // controller), the shape of the 3-party loops in docs/performance.md.
     let small = tmp.join("one-area.toml");
-    std::fs::write(&small, format!("name = \"bench\"\nt_end_s = {}\n[control]\nareas = 1\n", args.t_end))
-        .map_err(|e| e.to_string())?;
+    std::fs::write(&small, format!("name = \"bench\"\nt_end_s = {}\n[control]\nareas = 1\n", args.t_end))?;
     let spin = match args.spin_us {
         Some(us) => {
             let w = format!("spin:{us}");
@@ -321,7 +332,11 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
                 block.push(multi_process_run(exe, &small, &tmp.join(format!("b{i}")), &[])?);
                 spun.push(multi_process_run(exe, &small, &tmp.join(format!("s{i}")), &["--wait", &w])?);
             }
-            Some((us, best(block).ok_or("no run")?, best(spun).ok_or("no run")?))
+            Some((
+                us,
+                best(block).ok_or(crate::error::CliError::Bench("no run".into()))?,
+                best(spun).ok_or(crate::error::CliError::Bench("no run".into()))?,
+            ))
         }
         None => None,
     };
@@ -336,12 +351,12 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         for i in 0..args.repeat {
             runs.push(multi_process_run(exe, &sc, &tmp.join(format!("z{i}")), &["--transport", "zenoh"])?);
         }
-        let run = best(runs).ok_or("no zenoh run")?;
+        let run = best(runs).ok_or(crate::error::CliError::Bench("no zenoh run".into()))?;
         let mut three = Vec::new();
         for i in 0..args.repeat {
             three.push(multi_process_run(exe, &small, &tmp.join(format!("z3-{i}")), &["--transport", "zenoh"])?);
         }
-        let three = best(three).ok_or("no zenoh run")?;
+        let three = best(three).ok_or(crate::error::CliError::Bench("no zenoh run".into()))?;
         let (p50, mean, _) = ping_pong_over(exe, &tmp.join("pingpong-zenoh"), args.rounds, "block", true)?;
         Some((run, three, p50, mean))
     } else {
@@ -395,7 +410,7 @@ fn lockstep_in(args: &LockstepArgs, exe: &std::path::Path, tmp: &std::path::Path
         })),
     });
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string_pretty(&j)?);
         return Ok(());
     }
     println!("lockstep, default scenario, {ticks} ticks (best of {}):", args.repeat);
@@ -463,7 +478,7 @@ fn ping_pong_floor(
     dir: &std::path::Path,
     rounds: u64,
     wait: &str,
-) -> Result<(f64, f64, u64), String> {
+) -> Result<(f64, f64, u64), crate::error::CliError> {
     ping_pong_over(exe, dir, rounds, wait, false)
 }
 
@@ -475,7 +490,7 @@ fn ping_pong_over(
     rounds: u64,
     wait: &str,
     zenoh: bool,
-) -> Result<(f64, f64, u64), String> {
+) -> Result<(f64, f64, u64), crate::error::CliError> {
     let run = format!("bls{}{}{}", std::process::id(), wait.len(), zenoh as u8);
     let rounds = rounds.to_string();
     // Over zenoh a mesh of two peers: pong listens, ping connects to it.
@@ -491,12 +506,15 @@ fn ping_pong_over(
         v.push("--out".into());
         v
     };
-    let mut pong = Command::new(exe).args(args("pong")).arg(dir).spawn().map_err(|e| e.to_string())?;
-    let ping = Command::new(exe).args(args("ping")).arg(dir).output().map_err(|e| e.to_string())?;
+    let mut pong = Command::new(exe).args(args("pong")).arg(dir).spawn()?;
+    let ping = Command::new(exe).args(args("ping")).arg(dir).output()?;
     let _ = pong.wait();
     let _ = cosim::multi::remove_run_files(&run);
     if !ping.status.success() {
-        return Err(format!("ping-pong failed: {}", String::from_utf8_lossy(&ping.stderr)));
+        return Err(crate::error::CliError::Bench(format!(
+            "ping-pong failed: {}",
+            String::from_utf8_lossy(&ping.stderr)
+        )));
     }
     let pp = read_hlog(&dir.join("latency").join("ping_pong_round_trip.hlog"))?;
     Ok((pp.value_at_quantile(0.5) as f64 / 1e3, pp.mean() / 1e3, pp.len()))
@@ -506,31 +524,35 @@ fn ping_pong_over(
 /// next to the all-Rust run of the same scenario measured in the same
 /// invocation. Nothing passes or fails; the trajectories are compared and
 /// reported (they are equal when the script implements the same laws).
-fn python(args: PythonArgs) -> Result<(), String> {
+fn python(args: PythonArgs) -> Result<(), crate::error::CliError> {
     if !(args.t_end.is_finite() && args.t_end > 0.0 && args.t_end <= 600.0) {
-        return Err(format!("--t-end {}: use 0 to 600 s", args.t_end));
+        return Err(crate::error::CliError::Bench(format!("--t-end {}: use 0 to 600 s", args.t_end)));
     }
     if args.areas.is_empty() || args.areas.iter().any(|&a| !(1..=4).contains(&a)) {
-        return Err(format!("--areas {:?}: the default scenario has areas 1 to 4", args.areas));
+        return Err(crate::error::CliError::Bench(format!(
+            "--areas {:?}: the default scenario has areas 1 to 4",
+            args.areas
+        )));
     }
     if !args.script.is_file() {
-        return Err(format!(
+        return Err(crate::error::CliError::Bench(format!(
             "--script {}: no such file (run from the checkout, or give its path)",
             args.script.display()
-        ));
+        )));
     }
-    let script = std::fs::canonicalize(&args.script).map_err(|e| format!("{}: {e}", args.script.display()))?;
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let script = std::fs::canonicalize(&args.script)
+        .map_err(|e| crate::error::CliError::Bench(format!("{}: {e}", args.script.display())))?;
+    let exe = std::env::current_exe()?;
     let tmp = std::env::temp_dir().join(format!("cosim-bench-python-{}", std::process::id()));
     // Created here (never an existing folder), so removing it removes only what this run made.
-    std::fs::create_dir(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::create_dir(&tmp).map_err(|e| crate::error::CliError::Bench(format!("{}: {e}", tmp.display())))?;
     let result = python_in(&args, &script, &exe, &tmp);
     let _ = std::fs::remove_dir_all(&tmp);
     result
 }
 
 /// A run's loop latency percentiles, us (docs/latency.md).
-fn loop_latency(dir: &std::path::Path) -> Result<[f64; 5], String> {
+fn loop_latency(dir: &std::path::Path) -> Result<[f64; 5], crate::error::CliError> {
     let h = read_hlog(&dir.join("latency").join("loop_latency.hlog"))?;
     Ok(percentiles_us(&h, "ns"))
 }
@@ -540,11 +562,11 @@ fn python_in(
     script: &std::path::Path,
     exe: &std::path::Path,
     tmp: &std::path::Path,
-) -> Result<(), String> {
+) -> Result<(), crate::error::CliError> {
     let sc = tmp.join("default.toml");
-    std::fs::write(&sc, format!("name = \"bench\"\nt_end_s = {}\n", args.t_end)).map_err(|e| e.to_string())?;
+    std::fs::write(&sc, format!("name = \"bench\"\nt_end_s = {}\n", args.t_end))?;
     let ticks = (args.t_end * 1000.0).round();
-    let compute = |dir: &std::path::Path, a: usize| -> Result<[f64; 5], String> {
+    let compute = |dir: &std::path::Path, a: usize| -> Result<[f64; 5], crate::error::CliError> {
         let h = read_hlog(&dir.join("latency").join(format!("controller_compute_area{a}.hlog")))?;
         Ok(percentiles_us(&h, "ns"))
     };
@@ -555,15 +577,14 @@ fn python_in(
     let mut rows = Vec::new();
     for &a in &args.areas {
         let info = tmp.join(format!("info{a}.json"));
-        let o = Command::new(exe)
-            .args(["external-info", "--area", &a.to_string()])
-            .arg(&sc)
-            .output()
-            .map_err(|e| e.to_string())?;
+        let o = Command::new(exe).args(["external-info", "--area", &a.to_string()]).arg(&sc).output()?;
         if !o.status.success() {
-            return Err(format!("external-info: {}", String::from_utf8_lossy(&o.stderr)));
+            return Err(crate::error::CliError::Bench(format!(
+                "external-info: {}",
+                String::from_utf8_lossy(&o.stderr)
+            )));
         }
-        std::fs::write(&info, &o.stdout).map_err(|e| e.to_string())?;
+        std::fs::write(&info, &o.stdout)?;
         let cmd = format!(
             "{} {} --run {{run}} --info {} --scenario {{scenario}}",
             args.python.display(),
@@ -581,12 +602,15 @@ fn python_in(
         if let Some(p) = sdk.as_ref().filter(|p| p.join("cosim_sdk").is_dir()) {
             c.env("PYTHONPATH", p);
         }
-        let st = c.output().map_err(|e| e.to_string())?;
+        let st = c.output()?;
         if !st.status.success() {
-            return Err(format!("the run with Python as area {a} failed: {}", String::from_utf8_lossy(&st.stderr)));
+            return Err(crate::error::CliError::Bench(format!(
+                "the run with Python as area {a} failed: {}",
+                String::from_utf8_lossy(&st.stderr)
+            )));
         }
-        let text = std::fs::read_to_string(dir.join("summary.json")).map_err(|e| e.to_string())?;
-        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+        let text = std::fs::read_to_string(dir.join("summary.json"))?;
+        let v: serde_json::Value = serde_json::from_str(&text)?;
         let loop_s = v["runner"]["loop_wall_time_s"].as_f64().unwrap_or(f64::NAN);
         let same = ["trajectory.csv", "links.csv"]
             .iter()
@@ -613,7 +637,7 @@ fn python_in(
                 "identical_results": same,
             })).collect::<Vec<_>>(),
         });
-        println!("{}", serde_json::to_string_pretty(&j).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string_pretty(&j)?);
         return Ok(());
     }
     println!("Python controller ({}) vs Rust, default scenario, {ticks} ticks, 6 processes:", script.display());

@@ -20,14 +20,14 @@ pub struct CaseArgs {
 }
 
 impl CaseArgs {
-    pub fn load(&self) -> Result<LoadedCase, String> {
-        load_case(&self.case, self.raw.as_ref(), self.dyr.as_ref())
+    pub fn load(&self) -> Result<LoadedCase, crate::error::CliError> {
+        Ok(load_case(&self.case, self.raw.as_ref(), self.dyr.as_ref())?)
     }
 
     /// As [`CaseArgs::load`]; with `strict`, a RAW or DYR record of a kind
     /// the plant does not model is refused instead of listed in a warning.
-    pub fn load_with(&self, strict: bool) -> Result<LoadedCase, String> {
-        load_case_with(&self.case, self.raw.as_ref(), self.dyr.as_ref(), strict)
+    pub fn load_with(&self, strict: bool) -> Result<LoadedCase, crate::error::CliError> {
+        Ok(load_case_with(&self.case, self.raw.as_ref(), self.dyr.as_ref(), strict)?)
     }
 }
 

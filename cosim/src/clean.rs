@@ -6,6 +6,7 @@
 //! with the run's prefix) stay until a later run with the same id, or this
 //! command, removes them.
 
+use crate::error::CliError;
 use clap::Args;
 use iceoryx2::prelude::ipc::Service as Ipc;
 use std::collections::BTreeSet;
@@ -58,11 +59,11 @@ fn claimed(id: &str) -> bool {
     }
 }
 
-pub fn run(args: CleanArgs) -> Result<(), String> {
+pub fn run(args: CleanArgs) -> Result<(), CliError> {
     if let Some(r) = &args.run
         && (r.is_empty() || r.len() > 33 || !r.chars().all(|c| c.is_ascii_alphanumeric()))
     {
-        return Err(format!("--run '{r}': a run id is 1 to 32 letters and digits"));
+        return Err(CliError::Usage(format!("--run '{r}': a run id is 1 to 32 letters and digits")));
     }
     let ids: Vec<String> = match &args.run {
         Some(r) => vec![r.clone()],

@@ -2,6 +2,7 @@
 //! simulate` or `cosim run`) as an IEEE C37.111-1999 COMTRADE record in
 //! ASCII (.cfg + .dat), the format fault-record tools read.
 
+use crate::error::CliError;
 use crate::output::ResultsDir;
 use clap::Args;
 use std::fmt::Write as _;
@@ -101,28 +102,37 @@ pub fn comtrade_text(
     (cfg, dat)
 }
 
-pub fn run(args: ComtradeArgs) -> Result<(), String> {
+pub fn run(args: ComtradeArgs) -> Result<(), CliError> {
     let csv_path = args.dir.join("trajectory.csv");
-    let text = std::fs::read_to_string(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    let text =
+        std::fs::read_to_string(&csv_path).map_err(|e| CliError::Usage(format!("{}: {e}", csv_path.display())))?;
     let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().ok_or_else(|| format!("{}: empty", csv_path.display()))?.split(',').collect();
+    let header: Vec<&str> =
+        lines.next().ok_or_else(|| CliError::Usage(format!("{}: empty", csv_path.display())))?.split(',').collect();
     if header.first() != Some(&"t_s") || header.len() < 2 {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "{}: not a trajectory.csv of this program (header {:?})",
             csv_path.display(),
             header.first()
-        ));
+        )));
     }
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
     for (i, line) in lines.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
         if f.len() != header.len() {
-            return Err(format!("{}:{}: {} fields, {} expected", csv_path.display(), i + 2, f.len(), header.len()));
+            return Err(CliError::Usage(format!(
+                "{}:{}: {} fields, {} expected",
+                csv_path.display(),
+                i + 2,
+                f.len(),
+                header.len()
+            )));
         }
         for (c, x) in f.iter().enumerate() {
-            cols[c].push(
-                x.parse::<f64>().map_err(|_| format!("{}:{}: '{x}' is not a number", csv_path.display(), i + 2))?,
-            );
+            cols[c]
+                .push(x.parse::<f64>().map_err(|_| {
+                    CliError::Usage(format!("{}:{}: '{x}' is not a number", csv_path.display(), i + 2))
+                })?);
         }
     }
     let summary: Option<serde_json::Value> = std::fs::read_to_string(args.dir.join("summary.json"))

@@ -5,6 +5,7 @@
 //! publishing a `cosim.Injection.v1` on `cosim/<run>/control`
 //! (docs/protocol.md).
 
+use crate::error::CliError;
 use clap::{Args, ValueEnum};
 use shared_types::{Injection, injection};
 
@@ -48,9 +49,9 @@ pub struct InjectArgs {
 /// an outage, `--outage`).
 const MAX_EXTRA_DELAY_MS: f64 = 3_600_000.0;
 
-pub fn run(args: InjectArgs) -> Result<(), String> {
+pub fn run(args: InjectArgs) -> Result<(), CliError> {
     if !(!args.run.is_empty() && args.run.len() <= 32 && args.run.chars().all(|c| c.is_ascii_alphanumeric())) {
-        return Err(format!("--run '{}': a run id is 1 to 32 letters and digits", args.run));
+        return Err(CliError::Usage(format!("--run '{}': a run id is 1 to 32 letters and digits", args.run)));
     }
     let kind = match (args.outage, args.dos) {
         (Some(Action::Start), None) => injection::OUTAGE_START,
@@ -58,19 +59,26 @@ pub fn run(args: InjectArgs) -> Result<(), String> {
         (None, Some(Action::Start)) => injection::DOS_START,
         (None, Some(Action::Stop)) => injection::DOS_STOP,
         _ if args.list => 0,
-        _ => return Err("say what to inject: --outage start|stop or --dos start|stop".into()),
+        _ => {
+            return Err(CliError::Usage("say what to inject: --outage start|stop or --dos start|stop".into()));
+        }
     };
     if !(args.extra_delay_ms.is_finite() && (0.0..=MAX_EXTRA_DELAY_MS).contains(&args.extra_delay_ms)) {
-        return Err(format!("--extra-delay-ms {}: use 0 to {MAX_EXTRA_DELAY_MS} ms (an hour)", args.extra_delay_ms));
+        return Err(CliError::Usage(format!(
+            "--extra-delay-ms {}: use 0 to {MAX_EXTRA_DELAY_MS} ms (an hour)",
+            args.extra_delay_ms
+        )));
     }
     if !(args.loss.is_finite() && (0.0..=1.0).contains(&args.loss)) {
-        return Err(format!("--loss {}: must be a probability in [0, 1]", args.loss));
+        return Err(CliError::Usage(format!("--loss {}: must be a probability in [0, 1]", args.loss)));
     }
     // The run's link list: its absence means no such run is running, and
     // nothing is created for it (no shared-memory file is left behind).
     let names: Vec<String> = match std::fs::read_to_string(cosim::multi::links_file(&args.run)) {
         Ok(t) => t.lines().map(String::from).collect(),
-        Err(_) => return Err(format!("no run '{}' is running on this machine", args.run)),
+        Err(_) => {
+            return Err(CliError::Usage(format!("no run '{}' is running on this machine", args.run)));
+        }
     };
     if args.list {
         for n in &names {
@@ -85,7 +93,7 @@ pub fn run(args: InjectArgs) -> Result<(), String> {
     let node = iceoryx2::prelude::NodeBuilder::new()
         .config(&cfg)
         .create::<iceoryx2::prelude::ipc::Service>()
-        .map_err(|e| format!("cannot reach run '{}': {e:?}", args.run))?;
+        .map_err(|e| CliError::Usage(format!("cannot reach run '{}': {e:?}", args.run)))?;
     let reply = shared_types::services::send_injection(&node, &args.run, inj, std::time::Duration::from_secs(5))?;
     let what = match kind {
         injection::OUTAGE_START => "outage started",

@@ -6,6 +6,7 @@ mod bench;
 mod cases;
 mod clean;
 mod comtrade;
+mod error;
 mod inject;
 mod loading;
 mod orchestrate;

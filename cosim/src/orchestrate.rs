@@ -2,6 +2,7 @@
 //! one controller per area, supervise them, and collect one results
 //! directory, the same as the in-process runner's.
 
+use crate::error::CliError;
 use crate::loading::{case_of, load_scenario};
 use crate::output::ResultsDir;
 use crate::report::summary_with;
@@ -123,7 +124,7 @@ fn run_id() -> String {
     format!("r{:x}{:x}", std::process::id(), nanos)
 }
 
-pub fn run(args: &RunArgs) -> Result<(), String> {
+pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let s = crate::run_args::resolve_scenario(args)?;
     cosim::note!("scenario {} (digest {}), seed {}", s.name, s.digest(), s.seed);
@@ -133,24 +134,24 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     let case = crate::loading::case_announced(&s)?;
     let setup = Setup::new(&s, &case)?;
     if setup.n_generators() > shared_types::MAX_GENERATORS {
-        return Err(format!(
+        return Err(CliError::Run(format!(
             "{} generators: a multi-process run carries at most {}",
             setup.n_generators(),
             shared_types::MAX_GENERATORS
-        ));
+        )));
     }
     let run = match &args.run_id {
         Some(r) if !r.is_empty() && r.len() <= 32 && r.chars().all(|c| c.is_ascii_alphanumeric()) => r.clone(),
-        Some(r) => return Err(format!("--run-id '{r}': use 1 to 32 letters and digits")),
+        Some(r) => return Err(CliError::Run(format!("--run-id '{r}': use 1 to 32 letters and digits"))),
         None => run_id(),
     };
     let n_areas = setup.areas.members.len();
     for (i, &a) in args.external_controllers.iter().enumerate() {
         if a == 0 || a > n_areas {
-            return Err(format!("--external-controller {a}: the scenario has areas 1..{n_areas}"));
+            return Err(CliError::Run(format!("--external-controller {a}: the scenario has areas 1..{n_areas}")));
         }
         if args.external_controllers[..i].contains(&a) {
-            return Err(format!("--external-controller {a} is given twice"));
+            return Err(CliError::Run(format!("--external-controller {a} is given twice")));
         }
         if i >= args.external_commands.len() {
             eprintln!(
@@ -161,38 +162,46 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     let remote_areas: Vec<usize> = args.remote.iter().map(|r| r.0).collect();
     for (i, &a) in remote_areas.iter().enumerate() {
         if a == 0 || a > n_areas {
-            return Err(format!("--remote {a}=...: the scenario has areas 1..{n_areas}"));
+            return Err(CliError::Run(format!("--remote {a}=...: the scenario has areas 1..{n_areas}")));
         }
         if remote_areas[..i].contains(&a) {
-            return Err(format!("--remote {a}=... is given twice"));
+            return Err(CliError::Run(format!("--remote {a}=... is given twice")));
         }
         if args.external_controllers.contains(&a) {
-            return Err(format!("area {a} is given to both --remote and --external-controller"));
+            return Err(CliError::Run(format!("area {a} is given to both --remote and --external-controller")));
         }
     }
     let zenoh_run = args.transport == crate::run_args::Transport::Zenoh;
     if zenoh_run && !remote_areas.is_empty() {
-        return Err("--remote leaves areas to other hosts over zenoh and keeps the rest on shared memory; \
+        return Err(CliError::Run(
+            "--remote leaves areas to other hosts over zenoh and keeps the rest on shared memory; \
                     --transport zenoh puts every link on zenoh: give one of them"
-            .into());
+                .into(),
+        ));
     }
     if zenoh_run && !args.external_controllers.is_empty() {
-        return Err("--external-controller joins over shared memory: it does not go with --transport zenoh".into());
+        return Err(CliError::Run(
+            "--external-controller joins over shared memory: it does not go with --transport zenoh".into(),
+        ));
     }
     if args.external_commands.len() > args.external_controllers.len() {
-        return Err(format!(
+        return Err(CliError::Run(format!(
             "{} --external-command but {} --external-controller: each command runs the area given at the same position",
             args.external_commands.len(),
             args.external_controllers.len()
-        ));
+        )));
     }
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0 && f <= 1000.0)
     {
-        return Err(format!("--realtime {f}: the speed factor must be above 0 and at most 1000"));
+        return Err(CliError::Run(format!("--realtime {f}: the speed factor must be above 0 and at most 1000")));
     }
     if !(1..=cosim::limits::MAX_TIMEOUT_MS).contains(&args.timeout_ms) {
-        return Err(format!("--timeout-ms {}: use 1 to {} ms", args.timeout_ms, cosim::limits::MAX_TIMEOUT_MS));
+        return Err(CliError::Run(format!(
+            "--timeout-ms {}: use 1 to {} ms",
+            args.timeout_ms,
+            cosim::limits::MAX_TIMEOUT_MS
+        )));
     }
     cosim::multi::join_window(args.join_timeout_s)?;
     // A run id in use is refused: the running one is never disturbed. The
@@ -201,10 +210,10 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     let _claim = claim_run_id(&run)?;
     let live = cosim::multi::live_nodes::<iceoryx2::prelude::ipc::Service>(&run);
     if !live.is_empty() {
-        return Err(format!(
+        return Err(CliError::Run(format!(
             "--run-id {run}: a run with this id is running ({}); choose another id or let it finish",
             live.join(", ")
-        ));
+        )));
     }
     cosim::note!("run {run} (inject with: cosim inject --run {run} --links ... --outage start)");
     // Ctrl-C (or SIGTERM) reaches only this process (the participants run
@@ -222,7 +231,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         .unwrap_or_default()
             + "\n"),
     )?;
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find the cosim executable: {e}"))?;
+    let exe = std::env::current_exe().map_err(|e| CliError::Run(format!("cannot find the cosim executable: {e}")))?;
     let mut roles: Vec<(String, Vec<String>)> = vec![
         ("plant-sim".into(), vec!["--role".into(), "plant".into()]),
         ("comm-emulator".into(), vec!["--role".into(), "emulator".into()]),
@@ -254,7 +263,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         }
         cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
         cosim::detail!("starting {name}: {cmd:?}");
-        let mut child = cmd.spawn().map_err(|e| format!("cannot start {name}: {e}"))?;
+        let mut child = cmd.spawn().map_err(|e| CliError::Run(format!("cannot start {name}: {e}")))?;
         let stderr = StderrTail::start(&mut child, None);
         procs.push(Proc { name, child, status: None, stderr });
     }
@@ -279,10 +288,10 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         cmd.env("COSIM_TIMEOUT_MS", args.timeout_ms.to_string());
         cmd.env("COSIM_JOIN_TIMEOUT_S", args.join_timeout_s.to_string());
         cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
-        let mut child = cmd.spawn().map_err(|e| format!("cannot start {name} ({text}): {e}"))?;
+        let mut child = cmd.spawn().map_err(|e| CliError::Run(format!("cannot start {name} ({text}): {e}")))?;
         // Its output, kept in the results (logs/controller_areaN.stdout, .stderr).
         let logs = dir.path("logs");
-        std::fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
+        std::fs::create_dir_all(&logs).map_err(|e| CliError::Run(format!("{}: {e}", logs.display())))?;
         if let Some(out) = child.stdout.take() {
             keep_log(out, logs.join(format!("controller_area{a}.stdout")));
         }
@@ -292,7 +301,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     // Supervise: the first failure stops everything.
     let mut failure: Option<String> = None;
     // (followed another's stop, who, what it said, the tick it was at).
-    let mut failures: Vec<(bool, String, String, Option<u64>)> = Vec::new();
+    let mut failures: Vec<Stopped> = Vec::new();
     // Each failed participant's stop as its record says (summary.json).
     let mut stops: Vec<serde_json::Value> = Vec::new();
     let mut failed_at: Option<Instant> = None;
@@ -362,7 +371,13 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
                                 "followed_another": secondary,
                                 "from": if record.is_some() { "its failure record" } else { "its error output" },
                             }));
-                            failures.push((secondary, p.name.clone(), text, own_tick));
+                            failures.push(Stopped {
+                                followed: secondary,
+                                who: p.name.clone(),
+                                text,
+                                tick: own_tick,
+                                record,
+                            });
                             if failure.is_none() {
                                 failure = Some(String::new());
                             }
@@ -412,18 +427,36 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     if let Some(f) = failure.as_mut()
         && f.is_empty()
     {
-        let mut first = failures.iter().find(|x| !x.0).or(failures.first()).map(|x| x.2.clone()).unwrap_or_default();
+        let mut first =
+            failures.iter().find(|x| !x.followed).or(failures.first()).map(|x| x.text.clone()).unwrap_or_default();
         // A remote participant's own error stays on its host: name it as the cause.
-        if failures.iter().all(|x| x.0)
-            && let Some(a) = remote_areas.iter().find(|a| {
-                let who = format!("controller --area {a}");
-                failures.iter().any(|x| {
-                    x.2.contains(&format!("{who} stopped the run")) || x.2.contains(&format!("{who} (lost over zenoh)"))
-                })
-            })
+        // Its peers' failure records name it (by id) as the one whose STOP
+        // they followed, or as the one zenoh lost; a program that writes no
+        // record is read by its words.
+        use cosim::failure::FailureKind;
+        let about = |a: usize, lost: bool| {
+            let id = shared_types::SENDER_CONTROLLER_BASE + (a - 1) as u32;
+            let who = format!("controller --area {a}");
+            move |x: &Stopped| match &x.record {
+                Some(f) if lost => f.kind == FailureKind::PeerLost && f.peer == Some(id),
+                Some(f) => matches!(f.kind, FailureKind::FollowedStop | FailureKind::PeerLost) && f.peer == Some(id),
+                None if lost => x.text.contains(&format!("{who} (lost over zenoh)")),
+                None => {
+                    x.text.contains(&format!("{who} stopped the run"))
+                        || x.text.contains(&format!("{who} (lost over zenoh)"))
+                }
+            }
+        };
+        if failures.iter().all(|x| x.followed)
+            && let Some(&a) = remote_areas.iter().find(|&&a| failures.iter().any(about(a, false)))
         {
-            let lost = failures.iter().any(|x| x.2.contains(&format!("controller --area {a} (lost over zenoh)")));
-            let tick = failures.iter().find_map(|x| tick_in(&x.2)).map(|t| format!(" at tick {t}")).unwrap_or_default();
+            let lost = failures.iter().any(about(a, true));
+            let tick = failures
+                .iter()
+                .filter(|x| about(a, false)(x))
+                .find_map(|x| x.record.as_ref().and_then(|f| f.peer_tick).or_else(|| tick_in(&x.text)))
+                .map(|t| format!(" at tick {t}"))
+                .unwrap_or_default();
             first = if lost {
                 format!(
                     "controller --area {a} (remote) was lost over zenoh{tick}: it died, or its host or the network went away"
@@ -439,7 +472,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
         // tick the killed one did not take part in).
         if first.ends_with("was killed by a signal") {
             let seen: Vec<(&str, u64)> =
-                failures.iter().filter(|x| x.0).filter_map(|x| Some((x.1.as_str(), x.3?))).collect();
+                failures.iter().filter(|x| x.followed).filter_map(|x| Some((x.who.as_str(), x.tick?))).collect();
             if let Some(t) = seen.iter().map(|x| x.1).min() {
                 let each: Vec<String> = seen.iter().map(|(who, k)| format!("{who} at tick {k}")).collect();
                 first = format!("{first} at tick {t} (its peers last saw: {})", each.join(", "));
@@ -452,12 +485,23 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
             .collect();
         let remote: Vec<String> = remote_areas.iter().map(|a| format!("controller --area {a} (remote)")).collect();
         let window = format!("within the join window ({} s, --join-timeout-s)", args.join_timeout_s);
-        if first.contains("nobody connected") && !waited.is_empty() {
+        // Nobody connected: the cause's record says so (its words, for a
+        // program that writes none).
+        let never_joined = failures
+            .iter()
+            .find(|x| !x.followed)
+            .or(failures.first())
+            .map(|x| match &x.record {
+                Some(f) => f.kind == FailureKind::NeverJoined,
+                None => x.text.contains("nobody connected"),
+            })
+            .unwrap_or(false);
+        if never_joined && !waited.is_empty() {
             first = format!(
                 "{} never joined run {run} {window}: start it with --run {run} (cosim external-info describes its job); {first}",
                 waited.join(" and ")
             );
-        } else if first.contains("nobody connected") && !remote.is_empty() {
+        } else if never_joined && !remote.is_empty() {
             first = format!("{} never joined run {run} {window}: {first}", remote.join(" and "));
         }
         let others = failures.len().saturating_sub(1);
@@ -482,7 +526,7 @@ pub fn run(args: &RunArgs) -> Result<(), String> {
     )?;
     let out = dir.commit_as(complete)?;
     if let Some(f) = failure {
-        return Err(format!("{f}; results so far (marked incomplete) in {}", out.display()));
+        return Err(CliError::Run(format!("{f}; results so far (marked incomplete) in {}", out.display())));
     }
     if let Some(rt) = &realtime {
         cosim::say!(
@@ -533,14 +577,14 @@ fn start_router(
     zenoh_run: bool,
     scenario: std::path::PathBuf,
     n: usize,
-) -> Result<(Option<Router>, Vec<Vec<String>>), String> {
+) -> Result<(Option<Router>, Vec<Vec<String>>), CliError> {
     if !zenoh_run && remote_areas.is_empty() {
         return Ok((None, vec![vec![]; n]));
     }
     #[cfg(not(feature = "zenoh"))]
     {
         let _ = (args, run, scenario);
-        Err("this cosim was built without zenoh (cargo build --features zenoh)".into())
+        Err(CliError::Run("this cosim was built without zenoh (cargo build --features zenoh)".into()))
     }
     #[cfg(feature = "zenoh")]
     {
@@ -598,7 +642,7 @@ impl Drop for RunClaim {
     }
 }
 
-fn claim_run_id(run: &str) -> Result<RunClaim, String> {
+fn claim_run_id(run: &str) -> Result<RunClaim, CliError> {
     use std::os::unix::fs::MetadataExt as _;
     let path = std::path::PathBuf::from(format!("/dev/shm/cosim_{run}_claim"));
     for _ in 0..100 {
@@ -607,24 +651,26 @@ fn claim_run_id(run: &str) -> Result<RunClaim, String> {
             .truncate(false)
             .write(true)
             .open(&path)
-            .map_err(|e| format!("--run-id {run}: cannot claim it ({}: {e})", path.display()))?;
+            .map_err(|e| CliError::Run(format!("--run-id {run}: cannot claim it ({}: {e})", path.display())))?;
         match f.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(format!(
+                return Err(CliError::Run(format!(
                     "--run-id {run}: a run with this id is running (it holds {}); choose another id or let it finish",
                     path.display()
-                ));
+                )));
             }
-            Err(std::fs::TryLockError::Error(e)) => return Err(format!("--run-id {run}: cannot claim it: {e}")),
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(CliError::Run(format!("--run-id {run}: cannot claim it: {e}")));
+            }
         }
-        let mine = f.metadata().map_err(|e| e.to_string())?;
+        let mine = f.metadata()?;
         match std::fs::metadata(&path) {
             Ok(now) if now.ino() == mine.ino() && now.dev() == mine.dev() => return Ok(RunClaim { file: f, path }),
             _ => continue,
         }
     }
-    Err(format!("--run-id {run}: cannot claim it: {} keeps changing", path.display()))
+    Err(CliError::Run(format!("--run-id {run}: cannot claim it: {} keeps changing", path.display())))
 }
 
 /// Whether process `pid` is stopped (state T or t in /proc/PID/stat).
@@ -637,6 +683,17 @@ fn stopped(pid: u32) -> bool {
 
 /// The failure record participant `name` left in the staging folder (and
 /// removed from it: the summary carries what it says).
+/// A participant that stopped with a failure: whether it only followed
+/// another's stop, who, what it said, the tick it was at, and its failure
+/// record (None: a program that writes none, or was killed).
+struct Stopped {
+    followed: bool,
+    who: String,
+    text: String,
+    tick: Option<u64>,
+    record: Option<cosim::failure::Failure>,
+}
+
 fn failure_record(staging: &std::path::Path, name: &str) -> Option<cosim::failure::Failure> {
     let tag = match name {
         "plant-sim" => "plant".to_string(),
@@ -692,7 +749,7 @@ pub fn collect(
     wall: f64,
     (cleaned, removed): (usize, usize),
     output: (u64, Option<u32>),
-) -> Result<Collected, String> {
+) -> Result<Collected, CliError> {
     // Collect what the participants wrote.
     let plant = PlantSide::new(setup)?;
     let mut r = RunResult::new(setup, &plant.plant);
@@ -821,17 +878,17 @@ pub fn collect(
         let mut f = dir.file("trajectory.csv.new")?;
         cosim::results::write_trajectory_with(&r, &mut f, output.0, output.1)
             .and_then(|_| std::io::Write::flush(&mut f))
-            .map_err(|e| format!("trajectory.csv: {e}"))?;
+            .map_err(|e| CliError::Run(format!("trajectory.csv: {e}")))?;
         drop(f);
         std::fs::rename(dir.path("trajectory.csv.new"), dir.path("trajectory.csv"))
-            .map_err(|e| format!("trajectory.csv: {e}"))?;
+            .map_err(|e| CliError::Run(format!("trajectory.csv: {e}")))?;
         let mut sum = summary_with(s, &r, wall, complete, runner);
         crate::report::note_saturation(&r);
         sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
         if dir.path("latency").exists() {
             crate::bench::run_latency_png(&dir.path("latency"), &dir.path("latency.png"))?;
         }
-        dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
+        dir.write("summary.json", &(serde_json::to_string_pretty(&sum)? + "\n"))?;
         verdict = crate::report::verdict_text(&sum);
         crate::report::run_plots(dir, s, &r)?;
     } else {
@@ -856,11 +913,11 @@ const RECOVER_WAIT: Duration = Duration::from_secs(30);
 /// of a run, marked incomplete, moved into DIR (or beside it, when DIR
 /// holds a complete run's results). It waits for every participant still
 /// writing, and refuses if one still writes after 30 s.
-pub fn recover(args: &crate::RecoverArgs) -> Result<(), String> {
+pub fn recover(args: &crate::RecoverArgs) -> Result<(), CliError> {
     let stranded: Vec<_> =
         crate::output::stranded_staging(&args.dir).into_iter().filter(|s| crate::output::recoverable(s)).collect();
     let Some(staging) = stranded.last() else {
-        return Err(format!("{}: no stopped run's results to recover next to it", args.dir.display()));
+        return Err(CliError::Run(format!("{}: no stopped run's results to recover next to it", args.dir.display())));
     };
     for other in &stranded[..stranded.len() - 1] {
         eprintln!("note: {} is older; run `cosim recover` again for it", other.display());
@@ -868,11 +925,11 @@ pub fn recover(args: &crate::RecoverArgs) -> Result<(), String> {
     // The last participant may publish the results while we wait: then
     // the folder is gone (or emptied) when our turn comes.
     let published = || {
-        format!(
+        CliError::Output(format!(
             "{}: the run's participants published its results meanwhile (marked incomplete); see {}",
             staging.display(),
             args.dir.display()
-        )
+        ))
     };
     let Some(writers) = crate::output::wait_for_writers(staging, RECOVER_WAIT)? else {
         return Err(published());
@@ -922,9 +979,9 @@ fn publish(
     force: bool,
     how: &str,
     writers: std::fs::File,
-) -> Result<(std::path::PathBuf, String, String), String> {
+) -> Result<(std::path::PathBuf, String, String), CliError> {
     let scen = staging.join("scenario.toml");
-    let s = load_scenario(Some(&scen)).map_err(|e| format!("{}: {e}", staging.display()))?;
+    let s = load_scenario(Some(&scen)).map_err(|e| CliError::Run(format!("{}: {e}", staging.display())))?;
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
     let run: String = std::fs::read_to_string(staging.join("run.json"))

@@ -19,6 +19,7 @@
 //! (say an `injections.csv` of a multi-process run beside a later
 //! in-process run) are removed at commit, so a directory never mixes runs.
 
+use crate::error::CliError;
 use std::collections::BTreeSet;
 use std::fs;
 use std::io::Write;
@@ -49,19 +50,22 @@ pub struct Claim {
 
 impl Claim {
     /// Claim `dir` for this process, or say who holds it.
-    pub fn take(dir: &Path) -> Result<Claim, String> {
+    pub fn take(dir: &Path) -> Result<Claim, CliError> {
         if let Some(parent) = dir.parent()
             && !parent.as_os_str().is_empty()
         {
-            fs::create_dir_all(parent)
-                .map_err(|e| format!("--out {}: cannot create {}: {e}", dir.display(), parent.display()))?;
+            fs::create_dir_all(parent).map_err(|e| {
+                CliError::Output(format!("--out {}: cannot create {}: {e}", dir.display(), parent.display()))
+            })?;
         }
         let created = match fs::create_dir(dir) {
             Ok(()) => true,
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => false,
-            Err(e) => return Err(format!("--out {}: cannot create it: {e}", dir.display())),
+            Err(e) => {
+                return Err(CliError::Output(format!("--out {}: cannot create it: {e}", dir.display())));
+            }
         };
-        let f = fs::File::open(dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
+        let f = fs::File::open(dir).map_err(|e| CliError::Output(format!("--out {}: {e}", dir.display())))?;
         match f.try_lock() {
             Ok(()) => Ok(Claim { lock: Some(f), dir: dir.to_path_buf(), created }),
             Err(fs::TryLockError::WouldBlock) => {
@@ -71,12 +75,14 @@ impl Claim {
                 } else {
                     format!(" (pid {})", who.iter().map(u32::to_string).collect::<Vec<_>>().join(", "))
                 };
-                Err(format!(
+                Err(CliError::Output(format!(
                     "--out {}: another cosim command is writing its results into this folder{who}; wait for it to finish or choose another folder",
                     dir.display()
-                ))
+                )))
             }
-            Err(fs::TryLockError::Error(e)) => Err(format!("--out {}: cannot lock it: {e}", dir.display())),
+            Err(fs::TryLockError::Error(e)) => {
+                Err(CliError::Output(format!("--out {}: cannot lock it: {e}", dir.display())))
+            }
         }
     }
 }
@@ -130,17 +136,17 @@ pub fn holds_complete_results(dir: &Path) -> bool {
 
 /// A new folder beside `target`, `NAME.TAG-N` with the first N free,
 /// claimed by creating it (two processes never get the same one).
-fn new_sibling(target: &Path, tag: &str) -> Result<PathBuf, String> {
+fn new_sibling(target: &Path, tag: &str) -> Result<PathBuf, CliError> {
     let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     for n in 1..=10_000u32 {
         let p = target.with_file_name(format!("{name}.{tag}-{n}"));
         match fs::create_dir(&p) {
             Ok(()) => return Ok(p),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(format!("cannot create {}: {e}", p.display())),
+            Err(e) => return Err(CliError::Output(format!("cannot create {}: {e}", p.display()))),
         }
     }
-    Err(format!("{}: 10,000 folders {name}.{tag}-N exist beside it already", target.display()))
+    Err(CliError::Output(format!("{}: 10,000 folders {name}.{tag}-N exist beside it already", target.display())))
 }
 
 /// The entries of `dir` listed in its manifest (none without one).
@@ -151,10 +157,10 @@ fn manifest_of(dir: &Path) -> BTreeSet<String> {
 }
 
 /// The entries of `dir` this program did not write.
-fn foreign_entries(dir: &Path) -> Result<Vec<String>, String> {
+fn foreign_entries(dir: &Path) -> Result<Vec<String>, CliError> {
     let ours = manifest_of(dir);
     let mut foreign: Vec<String> = fs::read_dir(dir)
-        .map_err(|e| format!("--out {}: {e}", dir.display()))?
+        .map_err(|e| CliError::Output(format!("--out {}: {e}", dir.display())))?
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .filter(|n| n != MANIFEST && !ours.contains(n))
@@ -200,20 +206,20 @@ pub fn recoverable(staging: &Path) -> bool {
 
 /// `target` must be a directory or not exist, and hold nothing this
 /// program did not write unless `force`.
-fn check_target(target: &Path, force: bool) -> Result<(), String> {
+fn check_target(target: &Path, force: bool) -> Result<(), CliError> {
     if target.exists() && !target.is_dir() {
-        return Err(format!("--out {}: exists and is not a directory", target.display()));
+        return Err(CliError::Output(format!("--out {}: exists and is not a directory", target.display())));
     }
     if target.is_dir() && !force {
         let foreign = foreign_entries(target)?;
         if !foreign.is_empty() {
             let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
             let more = if foreign.len() > 5 { format!(" and {} more", foreign.len() - 5) } else { String::new() };
-            return Err(format!(
+            return Err(CliError::Output(format!(
                 "--out {}: holds files this program did not write ({}{more}); choose a new or empty directory, or pass --force to write beside them (only this program's own files are ever replaced)",
                 target.display(),
                 shown.join(", ")
-            ));
+            )));
         }
     }
     Ok(())
@@ -223,7 +229,7 @@ impl ResultsDir {
     /// Check `target` before any work starts: it must be a directory (or
     /// not exist) and hold nothing this program did not write, unless
     /// `force`. Nothing is written into `target` before [`commit`].
-    pub fn create(target: &Path, force: bool) -> Result<ResultsDir, String> {
+    pub fn create(target: &Path, force: bool) -> Result<ResultsDir, CliError> {
         check_target(target, force)?;
         let claim = Claim::take(target)?;
         for s in stranded_staging(target) {
@@ -242,14 +248,16 @@ impl ResultsDir {
         }
         let staging = target.with_file_name(format!("{}{}", staging_prefix(target), std::process::id()));
         if staging.exists() {
-            fs::remove_dir_all(&staging).map_err(|e| format!("cannot clear {}: {e}", staging.display()))?;
+            fs::remove_dir_all(&staging)
+                .map_err(|e| CliError::Output(format!("cannot clear {}: {e}", staging.display())))?;
         }
-        fs::create_dir_all(&staging).map_err(|e| format!("cannot create {}: {e}", staging.display()))?;
+        fs::create_dir_all(&staging)
+            .map_err(|e| CliError::Output(format!("cannot create {}: {e}", staging.display())))?;
         Ok(ResultsDir { target: target.to_path_buf(), staging, committed: false, adopted: false, claim })
     }
 
     /// Take over a stranded staging directory of `target` (`cosim recover`).
-    pub fn adopt(staging: &Path, target: &Path, force: bool) -> Result<ResultsDir, String> {
+    pub fn adopt(staging: &Path, target: &Path, force: bool) -> Result<ResultsDir, CliError> {
         check_target(target, force)?;
         let claim = Claim::take(target)?;
         Ok(ResultsDir {
@@ -262,9 +270,9 @@ impl ResultsDir {
     }
 
     /// A writer for `name` inside the staging directory.
-    pub fn file(&self, name: &str) -> Result<std::io::BufWriter<fs::File>, String> {
+    pub fn file(&self, name: &str) -> Result<std::io::BufWriter<fs::File>, CliError> {
         let p = self.staging.join(name);
-        let f = fs::File::create(&p).map_err(|e| format!("cannot create {}: {e}", p.display()))?;
+        let f = fs::File::create(&p).map_err(|e| CliError::Output(format!("cannot create {}: {e}", p.display())))?;
         Ok(std::io::BufWriter::new(f))
     }
 
@@ -272,13 +280,15 @@ impl ResultsDir {
         self.staging.join(name)
     }
 
-    pub fn write(&self, name: &str, text: &str) -> Result<(), String> {
+    pub fn write(&self, name: &str, text: &str) -> Result<(), CliError> {
         let mut f = self.file(name)?;
-        f.write_all(text.as_bytes()).and_then(|_| f.flush()).map_err(|e| format!("writing {name}: {e}"))
+        f.write_all(text.as_bytes())
+            .and_then(|_| f.flush())
+            .map_err(|e| CliError::Output(format!("writing {name}: {e}")))
     }
 
     /// Move every staged entry into the target directory.
-    pub fn commit(mut self) -> Result<PathBuf, String> {
+    pub fn commit(mut self) -> Result<PathBuf, CliError> {
         // On an error the staged results are kept (the message names them).
         self.committed = true;
         let out = commit_staging(&self.staging, &self.target);
@@ -292,7 +302,7 @@ impl ResultsDir {
     /// target, unless it holds a complete run's results, which they must
     /// never replace; then into a new folder beside it
     /// (`NAME.incomplete-N`), whose path is returned.
-    pub fn commit_incomplete(mut self) -> Result<PathBuf, String> {
+    pub fn commit_incomplete(mut self) -> Result<PathBuf, CliError> {
         self.committed = true;
         let target = if holds_complete_results(&self.target) {
             let beside = new_sibling(&self.target, "incomplete")?;
@@ -313,7 +323,7 @@ impl ResultsDir {
     }
 
     /// Commit complete results (`complete`) or incomplete ones.
-    pub fn commit_as(self, complete: bool) -> Result<PathBuf, String> {
+    pub fn commit_as(self, complete: bool) -> Result<PathBuf, CliError> {
         if complete { self.commit() } else { self.commit_incomplete() }
     }
 }
@@ -323,11 +333,11 @@ impl ResultsDir {
 /// the staged run does not have; then write the manifest and remove
 /// `staging`. A foreign entry of the same name as a staged one is never
 /// replaced: the commit stops with an error and the staged results stay.
-pub fn commit_staging(staging: &Path, target: &Path) -> Result<PathBuf, String> {
-    fs::create_dir_all(target).map_err(|e| format!("cannot create {}: {e}", target.display()))?;
+pub fn commit_staging(staging: &Path, target: &Path) -> Result<PathBuf, CliError> {
+    fs::create_dir_all(target).map_err(|e| CliError::Output(format!("cannot create {}: {e}", target.display())))?;
     let old = manifest_of(target);
     let new: BTreeSet<String> = fs::read_dir(staging)
-        .map_err(|e| format!("{}: {e}", staging.display()))?
+        .map_err(|e| CliError::Output(format!("{}: {e}", staging.display())))?
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .filter(|n| n != MANIFEST)
@@ -339,17 +349,19 @@ pub fn commit_staging(staging: &Path, target: &Path) -> Result<PathBuf, String> 
             // into a new folder beside it, named in the error.
             let beside = new_sibling(target, "new")?;
             commit_staging(staging, &beside)?;
-            return Err(format!(
+            return Err(CliError::Output(format!(
                 "{} was not written by this program and is left as it is; this run's results are in {}",
                 dest.display(),
                 beside.display()
-            ));
+            )));
         }
     }
-    let remove = |p: &Path| -> Result<(), String> {
+    let remove = |p: &Path| -> Result<(), CliError> {
         let r = if p.is_dir() && !p.is_symlink() { fs::remove_dir_all(p) } else { fs::remove_file(p) };
         match r {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(format!("cannot replace {}: {e}", p.display())),
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                Err(CliError::Output(format!("cannot replace {}: {e}", p.display())))
+            }
             _ => Ok(()),
         }
     };
@@ -360,13 +372,14 @@ pub fn commit_staging(staging: &Path, target: &Path) -> Result<PathBuf, String> 
     for n in &new {
         let dest = target.join(n);
         remove(&dest)?;
-        fs::rename(staging.join(n), &dest).map_err(|e| format!("cannot move result to {}: {e}", dest.display()))?;
+        fs::rename(staging.join(n), &dest)
+            .map_err(|e| CliError::Output(format!("cannot move result to {}: {e}", dest.display())))?;
     }
     let text: String = new.iter().map(|n| format!("{n}\n")).collect();
     let tmp = target.join(format!("{MANIFEST}.tmp"));
     fs::write(&tmp, text)
         .and_then(|_| fs::rename(&tmp, target.join(MANIFEST)))
-        .map_err(|e| format!("cannot write {}: {e}", target.join(MANIFEST).display()))?;
+        .map_err(|e| CliError::Output(format!("cannot write {}: {e}", target.join(MANIFEST).display())))?;
     let _ = fs::remove_dir(staging);
     cosim::detail!("wrote {}: {}", target.display(), new.iter().cloned().collect::<Vec<_>>().join(", "));
     Ok(target.to_path_buf())
@@ -384,26 +397,28 @@ impl Drop for ResultsDir {
 /// it: a shared lock, so recovery (which takes it exclusively) never reads
 /// or moves a file that is still being written. None if the folder is
 /// being recovered already (the participant then writes nothing there).
-pub fn hold_as_writer(staging: &Path) -> Result<fs::File, String> {
-    let f = fs::File::open(staging).map_err(|e| format!("--out {}: {e}", staging.display()))?;
+pub fn hold_as_writer(staging: &Path) -> Result<fs::File, CliError> {
+    let f = fs::File::open(staging).map_err(|e| CliError::Output(format!("--out {}: {e}", staging.display())))?;
     match f.try_lock_shared() {
         Ok(()) => Ok(f),
-        Err(fs::TryLockError::WouldBlock) => Err(format!(
+        Err(fs::TryLockError::WouldBlock) => Err(CliError::Output(format!(
             "--out {}: the results of this run are being recovered; nothing more can be written into them",
             staging.display()
-        )),
-        Err(fs::TryLockError::Error(e)) => Err(format!("--out {}: cannot lock it: {e}", staging.display())),
+        ))),
+        Err(fs::TryLockError::Error(e)) => {
+            Err(CliError::Output(format!("--out {}: cannot lock it: {e}", staging.display())))
+        }
     }
 }
 
 /// An exclusive hold on a staging folder once every writer has let go of
 /// it, waiting up to `within` (zero: one try). The error names the
 /// processes still writing.
-pub fn wait_for_writers(staging: &Path, within: std::time::Duration) -> Result<Option<fs::File>, String> {
+pub fn wait_for_writers(staging: &Path, within: std::time::Duration) -> Result<Option<fs::File>, CliError> {
     let f = match fs::File::open(staging) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(format!("{}: {e}", staging.display())),
+        Err(e) => return Err(CliError::Output(format!("{}: {e}", staging.display()))),
     };
     let start = std::time::Instant::now();
     loop {
@@ -413,13 +428,15 @@ pub fn wait_for_writers(staging: &Path, within: std::time::Duration) -> Result<O
                 std::thread::sleep(std::time::Duration::from_millis(20))
             }
             Err(fs::TryLockError::WouldBlock) => {
-                return Err(format!(
+                return Err(CliError::Output(format!(
                     "{}: participants of the run are still writing into it after {:.0} s; try again when they have exited",
                     staging.display(),
                     within.as_secs_f64()
-                ));
+                )));
             }
-            Err(fs::TryLockError::Error(e)) => return Err(format!("{}: cannot lock it: {e}", staging.display())),
+            Err(fs::TryLockError::Error(e)) => {
+                return Err(CliError::Output(format!("{}: cannot lock it: {e}", staging.display())));
+            }
         }
     }
 }

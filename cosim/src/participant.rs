@@ -1,6 +1,7 @@
 //! `cosim participant`: one process of a multi-process run (started by
 //! `cosim run`, or by hand in its own terminal; docs/protocol.md).
 
+use crate::error::CliError;
 use crate::loading::{case_of, load_scenario};
 use crate::run_args::{Transport, TuningArgs};
 use clap::{Args, ValueEnum};
@@ -52,34 +53,38 @@ pub struct NetArgs {
 
 impl NetArgs {
     /// The plan, checked: endpoints well formed, areas given once.
-    pub fn plan(&self) -> Result<cosim::transport::NetPlan, String> {
+    pub fn plan(&self) -> Result<cosim::transport::NetPlan, CliError> {
         use cosim::transport::Placement;
         #[cfg(feature = "zenoh")]
         for ep in &self.connect {
-            cosim::zlink::check_endpoint(ep).map_err(|e| format!("--connect {e}"))?;
+            cosim::zlink::check_endpoint(ep).map_err(|e| CliError::Run(format!("--connect {e}")))?;
         }
         #[cfg(feature = "zenoh")]
         for ep in &self.listen {
-            cosim::zlink::check_endpoint(ep).map_err(|e| format!("--listen {e}"))?;
+            cosim::zlink::check_endpoint(ep).map_err(|e| CliError::Run(format!("--listen {e}")))?;
         }
         if !self.listen.is_empty() && self.transport != Transport::Zenoh {
-            return Err("--listen makes a zenoh peer: it goes with --transport zenoh".into());
+            return Err(CliError::Run("--listen makes a zenoh peer: it goes with --transport zenoh".into()));
         }
         let placement = match (self.transport, self.remote_areas.is_empty()) {
             (Transport::Ipc, true) => Placement::Local,
             (Transport::Ipc, false) => Placement::Remote(self.remote_areas.clone()),
             (Transport::Zenoh, true) => Placement::Zenoh,
             (Transport::Zenoh, false) => {
-                return Err("--remote-areas goes with --transport ipc (with zenoh every link is remote)".into());
+                return Err(CliError::Run(
+                    "--remote-areas goes with --transport ipc (with zenoh every link is remote)".into(),
+                ));
             }
         };
         if placement.uses_zenoh() && self.connect.is_empty() && self.listen.is_empty() {
-            return Err("a participant over zenoh needs --connect tcp/HOST:PORT (the run's router)".into());
+            return Err(CliError::Run(
+                "a participant over zenoh needs --connect tcp/HOST:PORT (the run's router)".into(),
+            ));
         }
         if let Some(d) = &self.ipc_domain
             && (d.is_empty() || d.len() > 32 || !d.chars().all(|c| c.is_ascii_alphanumeric()))
         {
-            return Err(format!("--ipc-domain '{d}': use 1 to 32 letters and digits"));
+            return Err(CliError::Run(format!("--ipc-domain '{d}': use 1 to 32 letters and digits")));
         }
         Ok(cosim::transport::NetPlan {
             placement,
@@ -131,13 +136,17 @@ pub struct ParticipantArgs {
     pub orchestrator_pid: Option<u32>,
 }
 
-pub fn run(args: ParticipantArgs) -> Result<(), String> {
+pub fn run(args: ParticipantArgs) -> Result<(), CliError> {
     // SIGINT/SIGTERM (handled in main): stop at the next wait, keeping the results so far.
     if let Some(pid) = args.orchestrator_pid {
         cosim::multi::watch_orchestrator(pid);
     }
     if !(1..=cosim::limits::MAX_TIMEOUT_MS).contains(&args.timeout_ms) {
-        return Err(format!("--timeout-ms {}: use 1 to {} ms", args.timeout_ms, cosim::limits::MAX_TIMEOUT_MS));
+        return Err(CliError::Run(format!(
+            "--timeout-ms {}: use 1 to {} ms",
+            args.timeout_ms,
+            cosim::limits::MAX_TIMEOUT_MS
+        )));
     }
     if matches!(args.role, Role::Ping | Role::Pong) {
         let ctx = Ctx {
@@ -172,16 +181,16 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     let n_areas = setup.areas.members.len();
     for &a in &args.net.remote_areas {
         if a == 0 || a > n_areas {
-            return Err(format!("--remote-areas {a}: the scenario has areas 1..{n_areas}"));
+            return Err(CliError::Run(format!("--remote-areas {a}: the scenario has areas 1..{n_areas}")));
         }
         if args.role == Role::Controller && args.area == Some(a) {
-            return Err(format!(
+            return Err(CliError::Run(format!(
                 "--remote-areas {a}: area {a}'s own controller runs with --transport zenoh where it is remote"
-            ));
+            )));
         }
     }
     if !args.run.chars().all(|c| c.is_ascii_alphanumeric()) || args.run.is_empty() || args.run.len() > 32 {
-        return Err(format!("--run '{}': use 1 to 32 letters and digits", args.run));
+        return Err(CliError::Run(format!("--run '{}': use 1 to 32 letters and digits", args.run)));
     }
     // Every wait has the same timeout: a participant that times out names
     // the hung one by following who waits for whom (cosim::lockstep).
@@ -197,9 +206,9 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0)
     {
-        return Err(format!("--realtime {f}: the speed factor must be positive"));
+        return Err(CliError::Run(format!("--realtime {f}: the speed factor must be positive")));
     }
-    std::fs::create_dir_all(&ctx.out).map_err(|e| format!("--out {}: {e}", ctx.out.display()))?;
+    std::fs::create_dir_all(&ctx.out).map_err(|e| CliError::Run(format!("--out {}: {e}", ctx.out.display())))?;
     // Held while this participant writes its part of the results: recovery
     // waits for every holder to let go.
     let writing = crate::output::hold_as_writer(&ctx.out)?;
@@ -218,9 +227,9 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
         Role::Plant => run_plant::<Ipc>(&setup, &ctx),
         Role::Emulator => run_emulator::<Ipc>(&setup, &ctx),
         Role::Controller => {
-            let a = args.area.ok_or("a controller needs --area N")?;
+            let a = args.area.ok_or(CliError::Run("a controller needs --area N".into()))?;
             if a == 0 {
-                return Err("--area counts from 1".into());
+                return Err(CliError::Run("--area counts from 1".into()));
             }
             run_controller::<Ipc>(&setup, &ctx, a - 1)
         }
@@ -242,7 +251,7 @@ pub fn run(args: ParticipantArgs) -> Result<(), String> {
     result.map_err(|f| {
         // Why this participant stopped, as data, for the orchestrator.
         f.write_to(&ctx.out, &tag);
-        f.message
+        CliError::from(f)
     })
 }
 
@@ -281,17 +290,17 @@ fn service_info(name: &str, p: Ports, role: &str, needed: bool) -> serde_json::V
 /// `cosim external-info`: what an external controller of an area must do,
 /// as JSON: its generators, their laws and gains, the run's digest and
 /// length, and whether it hosts the central controller.
-pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
+pub fn external_info(args: ExternalInfoArgs) -> Result<(), CliError> {
     let s = load_scenario(args.scenario.as_ref())?;
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
     let n = setup.areas.members.len();
     if args.area == 0 || args.area > n {
-        return Err(format!("--area {}: the scenario has areas 1..{n}", args.area));
+        return Err(CliError::Run(format!("--area {}: the scenario has areas 1..{n}", args.area)));
     }
     let a = args.area - 1;
     let hosts_centre = setup.has_central() && a == cosim::multi::centre_area(&setup);
-    let plant = plant_sim::Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?;
+    let plant = plant_sim::Plant::new(&setup.case, setup.plant_config.clone(), vec![])?;
     let (pm, capacity) = (plant.pm_pu(), plant.ess_capacity_pu().to_vec());
     if hosts_centre {
         // Taking this area over takes the central controller with it.
@@ -367,7 +376,7 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), String> {
         },
         "links": links,
     });
-    println!("{}", serde_json::to_string_pretty(&info).map_err(|e| e.to_string())?);
+    println!("{}", serde_json::to_string_pretty(&info)?);
     Ok(())
 }
 
@@ -385,19 +394,18 @@ pub struct NetworkModelArgs {
 /// `cosim network-model`: the central controller's own copy of the plant
 /// (the same `Plant` the Rust central law uses, so an external centre
 /// computes the same bits), answering Pe for given machine states.
-pub fn network_model(args: NetworkModelArgs) -> Result<(), String> {
+pub fn network_model(args: NetworkModelArgs) -> Result<(), CliError> {
     use std::io::{Read, Write};
     let s = load_scenario(args.scenario.as_ref())?;
     let case = case_of(&s)?;
     let setup = Setup::new(&s, &case)?;
-    let mut model =
-        plant_sim::Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string())?;
+    let mut model = plant_sim::Plant::new(&setup.case, setup.plant_config.clone(), vec![])?;
     let m = setup.n_generators();
     let stdin = std::io::stdin();
     let stdout = std::io::stdout();
     let mut input = std::io::BufReader::new(stdin.lock());
     let mut output = std::io::BufWriter::new(stdout.lock());
-    let io = |e: std::io::Error| format!("network-model: {e}");
+    let io = |e: std::io::Error| CliError::Usage(format!("network-model: {e}"));
     let mut hello = Vec::with_capacity(4 + 8 * m);
     hello.extend_from_slice(&(m as u32).to_le_bytes());
     for p in model.pm_pu() {
@@ -413,21 +421,21 @@ pub fn network_model(args: NetworkModelArgs) -> Result<(), String> {
         // A clean end of input between requests ends the server.
         match input.read(&mut request[..1]) {
             Ok(0) => return Ok(()),
-            Ok(_) => {
-                input.read_exact(&mut request[1..]).map_err(|e| format!("network-model: request {n} cut short: {e}"))?
-            }
+            Ok(_) => input
+                .read_exact(&mut request[1..])
+                .map_err(|e| CliError::Run(format!("network-model: request {n} cut short: {e}")))?,
             Err(e) => return Err(io(e)),
         }
         let v = u32::from_le_bytes(request[..4].try_into().expect("4 bytes")) as usize;
         if v > setup.events.len() {
-            return Err(format!(
+            return Err(CliError::Run(format!(
                 "network-model: request {n}: status version {v} exceeds the scenario's {} events",
                 setup.events.len()
-            ));
+            )));
         }
         if v != version {
             let events: Vec<_> = setup.events[..v].iter().map(|e| e.kind.clone()).collect();
-            model.set_topology(&events).map_err(|e| format!("network-model: request {n}: {e}"))?;
+            model.set_topology(&events).map_err(|e| CliError::Run(format!("network-model: request {n}: {e}")))?;
             version = v;
         }
         for g in 0..m {
@@ -435,7 +443,9 @@ pub fn network_model(args: NetworkModelArgs) -> Result<(), String> {
                 let at = 4 + 32 * g + 8 * j;
                 let value = f64::from_le_bytes(request[at..at + 8].try_into().expect("8 bytes"));
                 if !value.is_finite() {
-                    return Err(format!("network-model: request {n}: state {j} of generator {g} is not finite"));
+                    return Err(CliError::Run(format!(
+                        "network-model: request {n}: state {j} of generator {g} is not finite"
+                    )));
                 }
                 x[plant_sim::STATE_SLOTS * g + j] = value;
             }

@@ -1,6 +1,7 @@
 //! PNG plots of trajectories (plotters, bitmap backend, embedded font so
 //! nothing depends on the machine's fonts).
 
+use crate::error::CliError;
 use plotters::prelude::*;
 use plotters::style::{FontFamily, FontStyle};
 use std::path::Path;
@@ -102,7 +103,7 @@ pub fn lines_png(
     y_label: &str,
     t_s: &[f64],
     series: &[(String, Vec<f64>)],
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     lines_png_with(path, title, x_label, y_label, t_s, series, &PlotOptions::default())
 }
 
@@ -116,9 +117,9 @@ pub fn lines_png_with(
     t_s: &[f64],
     series: &[(String, Vec<f64>)],
     opts: &PlotOptions,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     register_font();
-    let err = |e: &dyn std::fmt::Display| format!("plot {}: {e}", path.display());
+    let err = |e: &dyn std::fmt::Display| CliError::Output(format!("plot {}: {e}", path.display()));
     let rows_per_col = 28usize;
     let cols = series.len().div_ceil(rows_per_col).max(1);
     let longest = series.iter().map(|(n, _)| n.chars().count()).max().unwrap_or(4) as u32;

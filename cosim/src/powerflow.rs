@@ -3,6 +3,7 @@
 //! CSV files and a printed summary. The same Newton-Raphson solve, with the
 //! same reactive limits, that initialises every simulation.
 
+use crate::error::CliError;
 use crate::output::ResultsDir;
 use clap::Args;
 use num_complex::Complex64 as C64;
@@ -40,13 +41,12 @@ pub struct PowerflowArgs {
     pub force: bool,
 }
 
-pub fn run(args: PowerflowArgs) -> Result<(), String> {
+pub fn run(args: PowerflowArgs) -> Result<(), CliError> {
     let unmodelled = if args.strict { plant_sim::psse::Unmodelled::Refuse } else { plant_sim::psse::Unmodelled::Warn };
     let (case, source, warnings) = match &args.raw {
         Some(raw) => {
-            let text = std::fs::read_to_string(raw).map_err(|e| format!("{}: {e}", raw.display()))?;
-            let (case, w) = plant_sim::psse::read_network_with(&text, &raw.display().to_string(), unmodelled)
-                .map_err(|e| e.to_string())?;
+            let text = std::fs::read_to_string(raw).map_err(|e| CliError::Usage(format!("{}: {e}", raw.display())))?;
+            let (case, w) = plant_sim::psse::read_network_with(&text, &raw.display().to_string(), unmodelled)?;
             (case, raw.display().to_string(), w)
         }
         None => {
@@ -59,7 +59,7 @@ pub fn run(args: PowerflowArgs) -> Result<(), String> {
     }
     let dir = ResultsDir::create(&args.out, args.force)?;
     let opts = PowerFlowOptions { enforce_q_limits: !args.no_q_limits, ..Default::default() };
-    let pf = solve(&case, opts).map_err(|e| e.to_string())?;
+    let pf = solve(&case, opts)?;
     let flows = branch_flows(&case, &pf);
     dir.write("buses.csv", &buses_csv(&case, &pf))?;
     dir.write("branches.csv", &branches_csv(&case, &flows))?;
@@ -83,7 +83,7 @@ pub fn run(args: PowerflowArgs) -> Result<(), String> {
         "branch_losses_mw": loss.re, "branch_losses_mvar": loss.im,
         "warnings": warnings,
     });
-    dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
+    dir.write("summary.json", &(serde_json::to_string_pretty(&summary)? + "\n"))?;
     let out = dir.commit()?;
     cosim::say!(
         "{source}: power flow in {} iterations (mismatch {:.1e} pu); generation {:.2} MW {:.2} Mvar, load {:.2} MW {:.2} Mvar, branch losses {:.3} MW; {} bus(es) at a reactive limit; results in {}",

@@ -228,7 +228,7 @@ pub fn markers(s: &Scenario, r: &RunResult) -> Vec<(f64, String)> {
 
 /// omega.png, delta_coi.png (rotor angles relative to the centre of
 /// inertia), pe.png and u.png of a closed-loop run, with its events marked.
-pub fn run_plots(dir: &ResultsDir, s: &Scenario, r: &RunResult) -> Result<(), String> {
+pub fn run_plots(dir: &ResultsDir, s: &Scenario, r: &RunResult) -> Result<(), crate::error::CliError> {
     let every = (r.t_s.len() / 2000).max(1);
     let thin = |v: &[f64]| v.iter().step_by(every).copied().collect::<Vec<f64>>();
     let t = thin(&r.t_s);

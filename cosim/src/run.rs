@@ -1,6 +1,7 @@
 //! `cosim run --in-process [SCENARIO.toml]`: one closed-loop run, results
 //! to a directory (trajectory.csv, links.csv, summary.json, omega.png).
 
+use crate::error::CliError;
 use crate::loading::case_announced;
 use crate::output::ResultsDir;
 use crate::report::{note_saturation, run_plots, summary, verdict_text};
@@ -10,7 +11,7 @@ use cosim::runner::run_in_process;
 use std::io::Write as _;
 use std::time::Instant;
 
-pub fn run(args: RunArgs) -> Result<(), String> {
+pub fn run(args: RunArgs) -> Result<(), CliError> {
     if args.print_default {
         print!("{}", crate::default_scenario_toml());
         return Ok(());
@@ -31,8 +32,8 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     dir.write("scenario.toml", &s.to_toml()?)?;
     let mut f = dir.file("trajectory.csv")?;
     cosim::results::write_trajectory_with(&r, &mut f, args.record_every, args.precision)
-        .map_err(|e| format!("trajectory.csv: {e}"))?;
-    f.flush().map_err(|e| e.to_string())?;
+        .map_err(|e| CliError::Usage(format!("trajectory.csv: {e}")))?;
+    f.flush()?;
     drop(f);
     dir.write("links.csv", &links_csv(&r.link_names, &r.link_counters))?;
     r.latency.write(&dir.path("latency"))?;
@@ -40,15 +41,15 @@ pub fn run(args: RunArgs) -> Result<(), String> {
     let mut sum = summary(&s, &r, wall);
     note_saturation(&r);
     sum["latency"] = cosim::latency::summary_of_dir(&dir.path("latency"));
-    dir.write("summary.json", &(serde_json::to_string_pretty(&sum).map_err(|e| e.to_string())? + "\n"))?;
+    dir.write("summary.json", &(serde_json::to_string_pretty(&sum)? + "\n"))?;
     run_plots(&dir, &s, &r)?;
     let out = dir.commit_as(r.interrupted_at.is_none())?;
     if let Some(k) = r.interrupted_at {
-        return Err(format!(
+        return Err(CliError::Usage(format!(
             "stopped at t = {:.3} s (tick {k}); results so far (marked incomplete) in {}",
             k as f64 * r.tick_s,
             out.display()
-        ));
+        )));
     }
     cosim::say!(
         "{}: {} control, {} ticks, {} links; {}; {:.3} s wall; results in {}",

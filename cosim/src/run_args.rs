@@ -2,6 +2,7 @@
 //! and the participants it starts (how they reach each other, how they
 //! wait), and the scenario they resolve to.
 
+use crate::error::CliError;
 use crate::loading::scenario_with_sets;
 use clap::{Args, ValueEnum};
 use cosim::scenario::Scenario;
@@ -111,10 +112,11 @@ pub struct RunArgs {
 }
 
 /// `AREA=tcp/HOST:PORT` for --remote.
-fn parse_remote(s: &str) -> Result<(usize, String), String> {
-    let (a, ep) =
-        s.split_once('=').ok_or_else(|| format!("'{s}': use AREA=tcp/HOST:PORT (e.g. 3=tcp/0.0.0.0:7447)"))?;
-    let a = a.trim().parse::<usize>().map_err(|_| format!("'{s}': the area '{a}' is not a number"))?;
+fn parse_remote(s: &str) -> Result<(usize, String), CliError> {
+    let (a, ep) = s
+        .split_once('=')
+        .ok_or_else(|| CliError::Usage(format!("'{s}': use AREA=tcp/HOST:PORT (e.g. 3=tcp/0.0.0.0:7447)")))?;
+    let a = a.trim().parse::<usize>().map_err(|_| CliError::Usage(format!("'{s}': the area '{a}' is not a number")))?;
     #[cfg(feature = "zenoh")]
     {
         cosim::zlink::check_endpoint(ep)?;
@@ -123,13 +125,13 @@ fn parse_remote(s: &str) -> Result<(usize, String), String> {
     #[cfg(not(feature = "zenoh"))]
     {
         let _ = (a, ep);
-        Err(format!("'{s}': this cosim was built without zenoh (cargo build --features zenoh)"))
+        Err(CliError::Usage(format!("'{s}': this cosim was built without zenoh (cargo build --features zenoh)")))
     }
 }
 
 /// The run's scenario: the file (or the built-in default) with the
 /// command line's overrides applied, checked as a whole.
-pub fn resolve_scenario(args: &RunArgs) -> Result<Scenario, String> {
+pub fn resolve_scenario(args: &RunArgs) -> Result<Scenario, CliError> {
     let mut sets = args.set.clone();
     if let Some(t) = args.t_end {
         sets.push(format!("t_end_s={t}"));

@@ -151,7 +151,7 @@ const PLANT_KEYS: [&str; 7] = ["case", "model", "controls", "t_end_s", "tick_ms"
 
 /// With --scenario or --set: the plant options from the resolved scenario
 /// (returned, for summary.json).
-fn plant_from_scenario(args: &mut SimulateArgs) -> Result<Option<cosim::scenario::Scenario>, String> {
+fn plant_from_scenario(args: &mut SimulateArgs) -> Result<Option<cosim::scenario::Scenario>, crate::error::CliError> {
     if args.scenario.is_none() && args.set.is_empty() {
         return Ok(None);
     }
@@ -159,17 +159,18 @@ fn plant_from_scenario(args: &mut SimulateArgs) -> Result<Option<cosim::scenario
         let key = kv.split_once('=').map(|(k, _)| k.trim()).unwrap_or(kv);
         let top = key.split('.').next().unwrap_or(key);
         if !PLANT_KEYS.contains(&top) {
-            return Err(format!(
+            return Err(crate::error::CliError::Usage(format!(
                 "--set '{kv}': simulate runs the plant alone and uses only {}, and fault.* (use cosim run for {key})",
                 PLANT_KEYS[..6].join(", ")
-            ));
+            )));
         }
     }
     let s = crate::loading::scenario_with_sets(args.scenario.as_ref(), &args.set)?;
     match s.case.strip_prefix("raw:") {
         Some(rest) => {
-            let (raw, dyr) =
-                rest.split_once(',').ok_or_else(|| format!("case = '{}': use raw:FILE.raw,FILE.dyr", s.case))?;
+            let (raw, dyr) = rest.split_once(',').ok_or_else(|| {
+                crate::error::CliError::Usage(format!("case = '{}': use raw:FILE.raw,FILE.dyr", s.case))
+            })?;
             args.input.raw = Some(PathBuf::from(raw.trim()));
             args.input.dyr = Some(PathBuf::from(dyr.trim()));
         }
@@ -196,26 +197,34 @@ fn plant_from_scenario(args: &mut SimulateArgs) -> Result<Option<cosim::scenario
     Ok(Some(s))
 }
 
-fn parse_model(s: &str) -> Result<MachineModel, String> {
+fn parse_model(s: &str) -> Result<MachineModel, crate::error::CliError> {
     match s {
         "classical" => Ok(MachineModel::Classical),
         "two-axis" => Ok(MachineModel::TwoAxis),
         "dyr" => Ok(MachineModel::Dyr),
-        _ => Err(format!("unknown machine model '{s}' (use classical, two-axis or dyr)")),
+        _ => {
+            Err(crate::error::CliError::Usage(format!("unknown machine model '{s}' (use classical, two-axis or dyr)")))
+        }
     }
 }
 
-fn parse_trip(s: &str) -> Result<(u32, u32, Option<String>), String> {
+fn parse_trip(s: &str) -> Result<(u32, u32, Option<String>), crate::error::CliError> {
     let (buses, ckt) = match s.split_once(':') {
         Some((b, c)) => (b, Some(c.trim().to_string())),
         None => (s, None),
     };
-    let (f, t) = buses.split_once('-').ok_or_else(|| format!("'{s}' is not FROM-TO or FROM-TO:CKT"))?;
-    let bus = |x: &str| x.trim().parse::<u32>().map_err(|_| format!("'{x}' in '{s}' is not a bus number"));
+    let (f, t) = buses
+        .split_once('-')
+        .ok_or_else(|| crate::error::CliError::Usage(format!("'{s}' is not FROM-TO or FROM-TO:CKT")))?;
+    let bus = |x: &str| {
+        x.trim()
+            .parse::<u32>()
+            .map_err(|_| crate::error::CliError::Usage(format!("'{x}' in '{s}' is not a bus number")))
+    };
     Ok((bus(f)?, bus(t)?, ckt))
 }
 
-pub fn run(mut args: SimulateArgs) -> Result<(), String> {
+pub fn run(mut args: SimulateArgs) -> Result<(), crate::error::CliError> {
     let started = Instant::now();
     let scenario = plant_from_scenario(&mut args)?;
     // Defaults follow the file: with --dyr, the machines and controls its
@@ -243,7 +252,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         ("--t-end", "--dt-ms", "--substeps"),
     )?;
     let tick_s = args.dt_ms * 1e-3;
-    let n_ticks = plant_sim::events::tick_of(args.t_end, tick_s, "--t-end").map_err(|e| e.to_string())?;
+    let n_ticks = plant_sim::events::tick_of(args.t_end, tick_s, "--t-end")?;
     let fault = if args.no_fault {
         None
     } else if let Some(bus) = args.fault_bus {
@@ -256,7 +265,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
             x_pu: args.fault_x_pu,
         })
     } else {
-        let mut f = FaultSpec::table_ii(args.fault_case).map_err(|e| e.to_string())?;
+        let mut f = FaultSpec::table_ii(args.fault_case)?;
         f.r_pu = args.fault_r_pu;
         f.x_pu = args.fault_x_pu;
         Some(f)
@@ -264,24 +273,19 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     if let Some(f) = &fault
         && (f.fault_at_s > args.t_end || f.clear_at_s > args.t_end)
     {
-        return Err(format!(
+        return Err(crate::error::CliError::Usage(format!(
             "the fault (at {} s, cleared at {} s) is after the end of the run (--t-end {} s)",
             f.fault_at_s, f.clear_at_s, args.t_end
-        ));
+        )));
     }
     // The fault options' events, then --event's, in time order (one
     // tick's events in the order given), checked as one sequence.
     let mut given: Vec<(f64, plant_sim::EventKind)> = match &fault {
-        Some(f) => f
-            .events(case, tick_s)
-            .map_err(|e| e.to_string())?
-            .into_iter()
-            .map(|e| (e.tick as f64 * tick_s, e.kind))
-            .collect(),
+        Some(f) => f.events(case, tick_s)?.into_iter().map(|e| (e.tick as f64 * tick_s, e.kind)).collect(),
         None => vec![],
     };
     given.extend(args.events.iter().cloned());
-    let events = plant_sim::events::schedule(case, &given, tick_s, args.t_end).map_err(|e| e.to_string())?;
+    let events = plant_sim::events::schedule(case, &given, tick_s, args.t_end)?;
     let event_list: Vec<serde_json::Value> = events
         .iter()
         .map(|e| serde_json::json!({"t_s": e.tick as f64 * tick_s, "event": e.kind.to_string()}))
@@ -289,10 +293,10 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     let plant_events_start = events.first().map(|e| e.tick as f64 * tick_s);
     let preset = plant_sim::controls::Preset::parse(&controls_name).unwrap_or_default();
     if preset != plant_sim::controls::Preset::None && model == MachineModel::Classical {
-        return Err(format!(
+        return Err(crate::error::CliError::Usage(format!(
             "--controls {}: needs --model two-axis or dyr (an exciter drives a field winding)",
             controls_name
-        ));
+        )));
     }
     let controls = preset.controls_checked(case)?;
     let dyr_zeros = match args.dyr_zeros.as_deref() {
@@ -302,7 +306,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     };
     let config =
         PlantConfig { model, tick_s, substeps: args.substeps, controls, dc_zeros: dyr_zeros, ..Default::default() };
-    let mut plant = Plant::new(case, config, events).map_err(|e| e.to_string())?;
+    let mut plant = Plant::new(case, config, events)?;
     let pf = plant.power_flow().clone();
     for (b, q, w) in &pf.at_q_limit {
         cosim::note!("note: bus {b} is held at its generators' reactive limit {w} = {q:.1} Mvar (solved as PQ)");
@@ -329,7 +333,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     let bus_ids: Vec<u32> = case.bus.iter().map(|b| b.id).collect();
     let header = columns.header(&cosim::columns::MachineName::of_case(case), want_c, &bus_ids);
     let (want_v, want_f) = (columns.voltage, columns.frequency);
-    writeln!(csv, "{header}").map_err(|e| e.to_string())?;
+    writeln!(csv, "{header}")?;
     // Bus voltages and frequencies: the runners' one definition.
     let mut buses = cosim::columns::BusMeter::default();
     let plot_every = (n_ticks / 2000).max(1);
@@ -366,7 +370,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         }
         let stepping = k < n_ticks;
         if stepping {
-            plant.step(&u).map_err(|e| e.to_string())?;
+            plant.step(&u)?;
         }
         // u at row k is the input applied over [t_k, t_k+1) (held at the last row).
         if k % args.record_every == 0 || k == n_ticks {
@@ -403,7 +407,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
                     }
                 }
             }
-            writeln!(csv, "{line}").map_err(|e| e.to_string())?;
+            writeln!(csv, "{line}")?;
         }
         if k % plot_every == 0 {
             t_plot.push(meas.t_s);
@@ -428,7 +432,7 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
     if printed_progress {
         eprintln!();
     }
-    csv.flush().map_err(|e| e.to_string())?;
+    csv.flush()?;
     drop(csv);
     let sim_wall_s = sim_started.elapsed().as_secs_f64();
     let st = verdict.finish(true);
@@ -553,14 +557,14 @@ pub fn run(mut args: SimulateArgs) -> Result<(), String> {
         "simulation_wall_time_s": sim_wall_s,
     });
     crate::report::merge(&mut summary, st.summary_keys(&criteria, &names_owned, case.frequency_hz, decided));
-    dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
+    dir.write("summary.json", &(serde_json::to_string_pretty(&summary)? + "\n"))?;
     let out = dir.commit_as(interrupted_at.is_none())?;
     if let Some(k) = interrupted_at {
-        return Err(format!(
+        return Err(crate::error::CliError::Usage(format!(
             "stopped at t = {:.3} s (tick {k}); results so far (marked incomplete) in {}",
             k as f64 * tick_s,
             out.display()
-        ));
+        )));
     }
     cosim::say!(
         "{} ({}), {}: {} steps of {} ms, power flow {} iterations (mismatch {:.1e} pu), {:.3} s wall ({:.0} simulated s per wall s)",

@@ -7,6 +7,7 @@
 //! the families once per value (every combination of several), each into
 //! its own folder, with a combined table of the results.
 
+use crate::error::CliError;
 use crate::loading::{case_of, scenario_with_sets};
 use crate::output::ResultsDir;
 use crate::plot;
@@ -124,15 +125,15 @@ struct Spec {
 }
 
 /// "I/N" with 1 <= I <= N <= the sweep limit.
-fn parse_shard(s: &str) -> Result<(usize, usize), String> {
-    let bad = || format!("--shard {s}: use I/N with 1 <= I <= N (for example 3/8)");
+fn parse_shard(s: &str) -> Result<(usize, usize), CliError> {
+    let bad = || CliError::Run(format!("--shard {s}: use I/N with 1 <= I <= N (for example 3/8)"));
     let (i, n) = s.split_once('/').ok_or_else(bad)?;
     let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
     if i == 0 || n == 0 || i > n {
         return Err(bad());
     }
     if n > cosim::limits::MAX_SWEEP_POINTS {
-        return Err(format!("--shard {s}: at most {} shards", cosim::limits::MAX_SWEEP_POINTS));
+        return Err(CliError::Run(format!("--shard {s}: at most {} shards", cosim::limits::MAX_SWEEP_POINTS)));
     }
     Ok((i, n))
 }
@@ -155,20 +156,25 @@ struct Outcome {
     average_sync_s: Option<f64>,
 }
 
-fn parse_range(s: &str) -> Result<Vec<f64>, String> {
+fn parse_range(s: &str) -> Result<Vec<f64>, CliError> {
     let p: Vec<f64> = s
         .split(':')
-        .map(|x| x.trim().parse::<f64>().map_err(|_| format!("--latencies-ms '{s}': '{x}' is not a number")))
+        .map(|x| {
+            x.trim().parse::<f64>().map_err(|_| CliError::Run(format!("--latencies-ms '{s}': '{x}' is not a number")))
+        })
         .collect::<Result<_, _>>()?;
     if p.len() != 3 || !p.iter().all(|x| x.is_finite()) || p[2] <= 0.0 || p[1] < p[0] || p[0] < 0.0 {
-        return Err(format!(
+        return Err(CliError::Run(format!(
             "--latencies-ms '{s}': use FROM:TO:STEP, finite numbers with 0 <= FROM <= TO and STEP > 0"
-        ));
+        )));
     }
     let n = ((p[1] - p[0]) / p[2] + 1e-9).floor();
     let max = cosim::limits::MAX_SWEEP_POINTS;
     if n + 1.0 > max as f64 {
-        return Err(format!("--latencies-ms '{s}': {} latencies; at most {max} points per sweep", n + 1.0));
+        return Err(CliError::Run(format!(
+            "--latencies-ms '{s}': {} latencies; at most {max} points per sweep",
+            n + 1.0
+        )));
     }
     // The points at the decimals the user wrote (0:1:0.007 gives 0.511, not
     // 0.5109999999999999: the sum's rounding would show in the CSV and could
@@ -179,23 +185,28 @@ fn parse_range(s: &str) -> Result<Vec<f64>, String> {
 }
 
 /// The --vary options as (key, values), checked.
-fn parse_vary(vary: &[String]) -> Result<Vec<(String, Vec<String>)>, String> {
+fn parse_vary(vary: &[String]) -> Result<Vec<(String, Vec<String>)>, CliError> {
     let mut out: Vec<(String, Vec<String>)> = Vec::new();
     for v in vary {
-        let (key, values) = v.split_once('=').ok_or_else(|| format!("--vary '{v}': use KEY=V1,V2,..."))?;
+        let (key, values) =
+            v.split_once('=').ok_or_else(|| CliError::Run(format!("--vary '{v}': use KEY=V1,V2,...")))?;
         let key = key.trim().to_string();
         if key.is_empty() {
-            return Err(format!("--vary '{v}': no key"));
+            return Err(CliError::Run(format!("--vary '{v}': no key")));
         }
         if out.iter().any(|(k, _)| *k == key) {
-            return Err(format!("--vary '{v}': {key} is varied twice"));
+            return Err(CliError::Run(format!("--vary '{v}': {key} is varied twice")));
         }
         let values: Vec<String> = values.split(',').map(|x| x.trim().to_string()).collect();
         if values.iter().any(|x| x.is_empty()) {
-            return Err(format!("--vary '{v}': an empty value"));
+            return Err(CliError::Run(format!("--vary '{v}': an empty value")));
         }
         if values.len() > cosim::limits::MAX_SWEEP_POINTS {
-            return Err(format!("--vary '{v}': {} values; at most {}", values.len(), cosim::limits::MAX_SWEEP_POINTS));
+            return Err(CliError::Run(format!(
+                "--vary '{v}': {} values; at most {}",
+                values.len(),
+                cosim::limits::MAX_SWEEP_POINTS
+            )));
         }
         out.push((key, values));
     }
@@ -204,12 +215,15 @@ fn parse_vary(vary: &[String]) -> Result<Vec<(String, Vec<String>)>, String> {
 
 /// Every combination of the varied values, as --set options (one empty
 /// combination without --vary).
-fn combinations(vary: &[(String, Vec<String>)]) -> Result<Vec<Vec<(String, String)>>, String> {
+fn combinations(vary: &[(String, Vec<String>)]) -> Result<Vec<Vec<(String, String)>>, CliError> {
     let mut combos: Vec<Vec<(String, String)>> = vec![vec![]];
     for (k, values) in vary {
         let n = combos.len().saturating_mul(values.len());
         if n > cosim::limits::MAX_SWEEP_POINTS {
-            return Err(format!("--vary: {n} combinations; at most {}", cosim::limits::MAX_SWEEP_POINTS));
+            return Err(CliError::Run(format!(
+                "--vary: {n} combinations; at most {}",
+                cosim::limits::MAX_SWEEP_POINTS
+            )));
         }
         combos = combos
             .iter()
@@ -230,7 +244,7 @@ fn combo_label(c: &[(String, String)]) -> String {
     c.iter().map(|(k, v)| format!("{k}={v}").replace(['/', '\\'], "_")).collect::<Vec<_>>().join(",")
 }
 
-fn jobs_of(args: &Spec, combo: usize, base: &Scenario) -> Result<Vec<Job>, String> {
+fn jobs_of(args: &Spec, combo: usize, base: &Scenario) -> Result<Vec<Job>, CliError> {
     let mut jobs = Vec::new();
     if matches!(args.family, Family::Fig5 | Family::All) {
         for fc in 1..=4 {
@@ -278,7 +292,7 @@ fn jobs_of(args: &Spec, combo: usize, base: &Scenario) -> Result<Vec<Job>, Strin
         }
     }
     for j in &jobs {
-        j.scenario.validate().map_err(|e| format!("{}: {e}", j.scenario.name))?;
+        j.scenario.validate().map_err(|e| CliError::Run(format!("{}: {e}", j.scenario.name)))?;
     }
     Ok(jobs)
 }
@@ -304,20 +318,20 @@ impl Plan {
         vary: Vec<(String, Vec<String>)>,
         base_digest: String,
         bases: Vec<Scenario>,
-    ) -> Result<Plan, String> {
+    ) -> Result<Plan, CliError> {
         let combos = combinations(&vary)?;
         if combos.len() != bases.len() {
-            return Err(format!("{} combinations but {} base scenarios", combos.len(), bases.len()));
+            return Err(CliError::Run(format!("{} combinations but {} base scenarios", combos.len(), bases.len())));
         }
         let mut jobs = Vec::new();
         for (i, b) in bases.iter().enumerate() {
             let more = jobs_of(&spec, i, b)?;
             if jobs.len() + more.len() > cosim::limits::MAX_SWEEP_POINTS {
-                return Err(format!(
+                return Err(CliError::Run(format!(
                     "{} runs or more; at most {} per sweep",
                     jobs.len() + more.len(),
                     cosim::limits::MAX_SWEEP_POINTS
-                ));
+                )));
             }
             jobs.extend(more);
         }
@@ -326,7 +340,7 @@ impl Plan {
 
     /// What a shard records so that a merge can rebuild this plan without
     /// the base file, and check that all its shards belong to one sweep.
-    fn record(&self) -> Result<serde_json::Value, String> {
+    fn record(&self) -> Result<serde_json::Value, CliError> {
         let bases = self.bases.iter().map(|b| b.to_toml()).collect::<Result<Vec<_>, _>>()?;
         Ok(serde_json::json!({
             "family": self.spec.family.name(),
@@ -342,8 +356,8 @@ impl Plan {
         }))
     }
 
-    fn from_record(r: &serde_json::Value, file: &str) -> Result<Plan, String> {
-        let bad = |what: &str| format!("{file}: {what} missing or malformed");
+    fn from_record(r: &serde_json::Value, file: &str) -> Result<Plan, CliError> {
+        let bad = |what: &str| CliError::Run(format!("{file}: {what} missing or malformed"));
         let family = r["family"].as_str().and_then(Family::of_name).ok_or_else(|| bad("family"))?;
         let spec = Spec {
             family,
@@ -370,27 +384,31 @@ impl Plan {
             .iter()
             .enumerate()
             .map(|(i, t)| {
-                Scenario::from_toml(
+                Ok::<_, CliError>(Scenario::from_toml(
                     t.as_str().ok_or_else(|| bad("bases"))?,
                     &format!("{file}, base scenario {}", i + 1),
-                )
+                )?)
             })
             .collect::<Result<Vec<_>, _>>()?;
         let digest = r["base_scenario_digest"].as_str().ok_or_else(|| bad("base_scenario_digest"))?.to_string();
-        let plan = Plan::new(spec, set, vary, digest, bases).map_err(|e| format!("{file}: {e}"))?;
+        let plan = Plan::new(spec, set, vary, digest, bases).map_err(|e| CliError::Run(format!("{file}: {e}")))?;
         if r["runs"].as_u64() != Some(plan.jobs.len() as u64) {
-            return Err(format!("{file}: the recorded sweep has {} runs, its plan {}", r["runs"], plan.jobs.len()));
+            return Err(CliError::Run(format!(
+                "{file}: the recorded sweep has {} runs, its plan {}",
+                r["runs"],
+                plan.jobs.len()
+            )));
         }
         Ok(plan)
     }
 }
 
-pub fn run(args: SweepArgs) -> Result<(), String> {
+pub fn run(args: SweepArgs) -> Result<(), CliError> {
     if let Some(SweepCommand::Merge(m)) = &args.merge {
         return merge(m);
     }
     if !(args.t_end.is_finite() && args.t_end > 0.0) {
-        return Err(format!("--t-end {}: must be positive", args.t_end));
+        return Err(CliError::Run(format!("--t-end {}: must be positive", args.t_end)));
     }
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let vary = parse_vary(&args.vary)?;
@@ -400,8 +418,9 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
     for c in &combos {
         let mut sets = args.set.clone();
         sets.extend(c.iter().map(|(k, v)| format!("{k}={v}")));
-        let b = scenario_with_sets(args.base.as_ref(), &sets)
-            .map_err(|e| if c.is_empty() { e } else { format!("--vary {}: {e}", combo_label(c)) })?;
+        let b = scenario_with_sets(args.base.as_ref(), &sets).map_err(|e| {
+            if c.is_empty() { CliError::from(e) } else { CliError::Usage(format!("--vary {}: {e}", combo_label(c))) }
+        })?;
         bases.push(b);
     }
     let spec = Spec { family: args.family, latencies_ms: args.latencies_ms.clone(), t_end: args.t_end };
@@ -436,7 +455,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
     let started = Instant::now();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Outcome, String>>>> = Mutex::new((0..mine.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<Outcome, CliError>>>> = Mutex::new((0..mine.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|| {
@@ -457,7 +476,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
                             average_sync_s: st.average_sync_s,
                         }
                     });
-                    results.lock().unwrap()[k] = Some(out.map_err(|e| format!("{}: {e}", s.name)));
+                    results.lock().unwrap()[k] = Some(out.map_err(|e| CliError::Run(format!("{}: {e}", s.name))));
                     let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                     let width = 30;
                     let filled = d * width / mine.len();
@@ -474,18 +493,18 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
     }
     let wall = started.elapsed().as_secs_f64();
     if cosim::multi::stop_requested() {
-        return Err(format!(
+        return Err(CliError::Run(format!(
             "stopped after {} of {} runs; a sweep writes its tables whole, so nothing was written to {}",
             done.load(Ordering::Relaxed),
             mine.len(),
             args.out.display()
-        ));
+        )));
     }
     let results: Vec<Outcome> = results
         .into_inner()
-        .map_err(|_| "a sweep worker failed".to_string())?
+        .map_err(|_| CliError::Run("a sweep worker failed".into()))?
         .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err("a run did not start".into())))
+        .map(|r| r.unwrap_or_else(|| Err(CliError::Run("a run did not start".into()))))
         .collect::<Result<_, _>>()?;
     if let Some((i, n)) = shard {
         let rows: Vec<serde_json::Value> = mine
@@ -516,7 +535,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
             "wall_time_s": wall,
             "provenance": cosim::provenance::provenance(None),
         });
-        dir.write(SHARD_FILE, &(serde_json::to_string_pretty(&shard_json).map_err(|e| e.to_string())? + "\n"))?;
+        dir.write(SHARD_FILE, &(serde_json::to_string_pretty(&shard_json)? + "\n"))?;
         let out = dir.commit()?;
         cosim::say!(
             "shard {i}/{n}: {} of {} runs on {workers} threads in {wall:.1} s; merge the {n} folders with `cosim sweep merge`; this one is {}",
@@ -532,7 +551,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
 /// `cosim sweep merge DIR...`: the shards' outcomes, checked to come from
 /// one sweep and to cover it exactly once, written as the unsharded sweep
 /// writes them.
-fn merge(args: &MergeArgs) -> Result<(), String> {
+fn merge(args: &MergeArgs) -> Result<(), CliError> {
     let mut plan: Option<(Plan, String, usize)> = None;
     let mut seen: Vec<Option<PathBuf>> = Vec::new();
     let mut outcomes: Vec<Option<Outcome>> = Vec::new();
@@ -543,29 +562,39 @@ fn merge(args: &MergeArgs) -> Result<(), String> {
         let name = file.display().to_string();
         // A regular file of bounded size, checked before it is read (a
         // link to a device would be read until memory runs out).
-        let meta = std::fs::metadata(&file).map_err(|e| format!("{name}: {e} (is this a shard folder?)"))?;
+        let meta =
+            std::fs::metadata(&file).map_err(|e| CliError::Run(format!("{name}: {e} (is this a shard folder?)")))?;
         if !meta.is_file() {
-            return Err(format!("{name}: not a regular file, not a shard file"));
+            return Err(CliError::Run(format!("{name}: not a regular file, not a shard file")));
         }
         if meta.len() > 256 << 20 {
-            return Err(format!("{name}: larger than 256 MiB, not a shard file"));
+            return Err(CliError::Run(format!("{name}: larger than 256 MiB, not a shard file")));
         }
-        let text = std::fs::read_to_string(&file).map_err(|e| format!("{name}: {e} (is this a shard folder?)"))?;
-        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{name}: {e}"))?;
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| CliError::Run(format!("{name}: {e} (is this a shard folder?)")))?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| CliError::Run(format!("{name}: {e}")))?;
         if v["format"] != SHARD_FORMAT {
-            return Err(format!("{name}: not a shard file of this program (format {})", v["format"]));
+            return Err(CliError::Run(format!("{name}: not a shard file of this program (format {})", v["format"])));
         }
-        let digest = v["sweep_digest"].as_str().ok_or_else(|| format!("{name}: sweep_digest missing"))?.to_string();
+        let digest = v["sweep_digest"]
+            .as_str()
+            .ok_or_else(|| CliError::Run(format!("{name}: sweep_digest missing")))?
+            .to_string();
         let (i, n) = match (v["shard"].as_u64(), v["of"].as_u64()) {
             (Some(i), Some(n)) if i >= 1 && i <= n && n as usize <= cosim::limits::MAX_SWEEP_POINTS => {
                 (i as usize, n as usize)
             }
-            _ => return Err(format!("{name}: shard {} of {} is not a shard number", v["shard"], v["of"])),
+            _ => {
+                return Err(CliError::Run(format!(
+                    "{name}: shard {} of {} is not a shard number",
+                    v["shard"], v["of"]
+                )));
+            }
         };
         match &plan {
             None => {
                 if cosim::provenance::digest_text(&v["sweep"].to_string()) != digest {
-                    return Err(format!("{name}: its sweep record does not match its digest (edited?)"));
+                    return Err(CliError::Run(format!("{name}: its sweep record does not match its digest (edited?)")));
                 }
                 let p = Plan::from_record(&v["sweep"], &name)?;
                 outcomes = (0..p.jobs.len()).map(|_| None).collect();
@@ -574,39 +603,42 @@ fn merge(args: &MergeArgs) -> Result<(), String> {
             }
             Some((_, d0, n0)) => {
                 if digest != *d0 {
-                    return Err(format!(
+                    return Err(CliError::Run(format!(
                         "{name}: a shard of another sweep (its digest {digest}, the first folder's {d0})"
-                    ));
+                    )));
                 }
                 if n != *n0 {
-                    return Err(format!("{name}: shard {i} of {n}, the first folder's shards are of {n0}"));
+                    return Err(CliError::Run(format!(
+                        "{name}: shard {i} of {n}, the first folder's shards are of {n0}"
+                    )));
                 }
             }
         }
         if let Some(prev) = &seen[i - 1] {
-            return Err(format!("{name}: shard {i}/{n} given twice (also in {})", prev.display()));
+            return Err(CliError::Run(format!("{name}: shard {i}/{n} given twice (also in {})", prev.display())));
         }
         seen[i - 1] = Some(d.clone());
         let p = &plan.as_ref().expect("set above").0;
-        let rows = v["outcomes"].as_array().ok_or_else(|| format!("{name}: outcomes missing"))?;
+        let rows = v["outcomes"].as_array().ok_or_else(|| CliError::Run(format!("{name}: outcomes missing")))?;
         let expected = (i - 1..p.jobs.len()).step_by(n).count();
         if rows.len() != expected {
-            return Err(format!(
+            return Err(CliError::Run(format!(
                 "{name}: {} outcomes, shard {i}/{n} of {} runs has {expected}",
                 rows.len(),
                 p.jobs.len()
-            ));
+            )));
         }
         for r in rows {
             let k = r["run"].as_u64().map(|k| k as usize).filter(|&k| k < p.jobs.len() && k % n == i - 1);
-            let k = k.ok_or_else(|| format!("{name}: run {} is not one of shard {i}/{n}'s", r["run"]))?;
+            let k =
+                k.ok_or_else(|| CliError::Run(format!("{name}: run {} is not one of shard {i}/{n}'s", r["run"])))?;
             if r["name"] != p.jobs[k].scenario.name.as_str() {
-                return Err(format!(
+                return Err(CliError::Run(format!(
                     "{name}: run {k} is {}, the sweep's run {k} is {}",
                     r["name"], p.jobs[k].scenario.name
-                ));
+                )));
             }
-            let num = |key: &str| -> Result<Option<f64>, String> {
+            let num = |key: &str| -> Result<Option<f64>, CliError> {
                 match &r[key] {
                     serde_json::Value::Null => Ok(None),
                     x => x
@@ -615,13 +647,16 @@ fn merge(args: &MergeArgs) -> Result<(), String> {
                         .filter(|v| v.is_finite() && *v >= 0.0)
                         .map(Some)
                         .ok_or_else(|| {
-                            format!("{name}: run {k}: {key} = {x} is not a time (a number of seconds, 0 or more)")
+                            CliError::Run(format!(
+                                "{name}: run {k}: {key} = {x} is not a time (a number of seconds, 0 or more)"
+                            ))
                         }),
                 }
             };
-            let flag = |key: &str| r[key].as_bool().ok_or_else(|| format!("{name}: run {k}: {key} missing"));
+            let flag =
+                |key: &str| r[key].as_bool().ok_or_else(|| CliError::Run(format!("{name}: run {k}: {key} missing")));
             if outcomes[k].is_some() {
-                return Err(format!("{name}: run {k} given twice"));
+                return Err(CliError::Run(format!("{name}: run {k} given twice")));
             }
             outcomes[k] = Some(Outcome {
                 stable: flag("stable")?,
@@ -641,7 +676,10 @@ fn merge(args: &MergeArgs) -> Result<(), String> {
     let missing: Vec<String> =
         seen.iter().enumerate().filter(|(_, s)| s.is_none()).map(|(i, _)| format!("{}/{n}", i + 1)).collect();
     if !missing.is_empty() {
-        return Err(format!("shards missing: {} (give every one of the {n} folders)", missing.join(", ")));
+        return Err(CliError::Run(format!(
+            "shards missing: {} (give every one of the {n} folders)",
+            missing.join(", ")
+        )));
     }
     let results: Vec<Outcome> = outcomes.into_iter().map(|o| o.expect("every shard's runs are present")).collect();
     if builds.len() > 1 {
@@ -662,7 +700,7 @@ fn write_results(
     workers: usize,
     wall: f64,
     shards: Option<(usize, Vec<String>)>,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     let (jobs, vary, combos, bases) = (&plan.jobs, &plan.vary, &plan.combos, &plan.bases);
     let has = |f: &str| jobs.iter().any(|j| j.family == f);
     let mut vary_fig5 = String::new();
@@ -677,7 +715,7 @@ fn write_results(
         let sub = if vary.is_empty() { String::new() } else { combo_label(c) };
         if !sub.is_empty() {
             std::fs::create_dir(dir.path(&sub))
-                .map_err(|e| format!("cannot create {}: {e}", dir.path(&sub).display()))?;
+                .map_err(|e| CliError::Run(format!("cannot create {}: {e}", dir.path(&sub).display())))?;
             dir.write(&format!("{sub}/scenario.toml"), &bases[ci].to_toml()?)?;
             cosim::say!("{sub}:");
         }
@@ -719,7 +757,7 @@ fn write_results(
         summary["merged_from_shards"] = serde_json::json!(n);
         summary["shard_builds"] = serde_json::json!(builds);
     }
-    dir.write("summary.json", &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"))?;
+    dir.write("summary.json", &(serde_json::to_string_pretty(&summary)? + "\n"))?;
     let out = dir.commit()?;
     cosim::say!(
         "{} runs on {workers} threads in {wall:.1} s ({:.1} runs/s); results in {}",
@@ -755,7 +793,7 @@ fn fig5_limit(picked: &[(&Job, &Outcome)], fc: u32, kind: &str) -> (Option<f64>,
 
 /// One combination's fig5.csv, its plots and table4.csv, into `sub` of
 /// the results (the top level without --vary), and the console report.
-fn write_tables(dir: &ResultsDir, sub: &str, picked: &[(&Job, &Outcome)]) -> Result<Tables, String> {
+fn write_tables(dir: &ResultsDir, sub: &str, picked: &[(&Job, &Outcome)]) -> Result<Tables, CliError> {
     let at = |name: &str| if sub.is_empty() { name.to_string() } else { format!("{sub}/{name}") };
     let mut fig5 = String::from("fault_case,controller,latency_ms,stable,stability_time_s,synchronized,sync_time_s\n");
     let mut t4 = String::from("fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s\n");
@@ -845,7 +883,7 @@ fn write_tables(dir: &ResultsDir, sub: &str, picked: &[(&Job, &Outcome)]) -> Res
                 let o = picked
                     .iter()
                     .find(|(j, _)| j.family == "table4" && j.fault_case == fc && j.variant == *sc)
-                    .ok_or("a Table IV run is missing")?
+                    .ok_or(CliError::Run("a Table IV run is missing".into()))?
                     .1;
                 let v = o.average_s.map(|x| format!("{x:.3}")).unwrap_or_else(|| "unstable".into());
                 let _ = write!(line, " {:>18}", format!("{v} [{:.2}]", paper[fc as usize - 1][k]));
@@ -864,7 +902,7 @@ fn plot_vary_fig5(
     combos: &[Vec<(String, String)>],
     jobs: &[Job],
     results: &[Outcome],
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     let [(key, values)] = vary else { return Ok(()) };
     let Ok(xs) = values.iter().map(|v| v.parse::<f64>()).collect::<Result<Vec<f64>, _>>() else { return Ok(()) };
     if !jobs.iter().any(|j| j.family == "fig5") {

@@ -8,6 +8,7 @@
 //! G1..Gn): the orchestrator reads it back exactly and writes the final
 //! file in the form asked for, as the in-process runner does.
 
+use crate::error::Error;
 use num_complex::Complex64;
 use std::fmt::Write as _;
 
@@ -33,25 +34,31 @@ pub enum FrequencyUnit {
 impl Columns {
     /// From the `[output]` keys (or the same command-line options): an
     /// error names the key and the value.
-    pub fn parse(columns: &[String], unit: &str, names: &str) -> Result<Columns, String> {
+    pub fn parse(columns: &[String], unit: &str, names: &str) -> Result<Columns, Error> {
         let mut c = Columns::default();
         for x in columns {
             match x.as_str() {
                 "voltage" => c.voltage = true,
                 "frequency" => c.frequency = true,
-                other => return Err(format!("columns: '{other}' is not a column set (voltage, frequency)")),
+                other => {
+                    return Err(Error::Results(format!("columns: '{other}' is not a column set (voltage, frequency)")));
+                }
             }
         }
         c.frequency_unit = match unit {
             "" => None,
             "pu" => Some(FrequencyUnit::Pu),
             "hz" | "Hz" => Some(FrequencyUnit::Hz),
-            other => return Err(format!("frequency_unit = '{other}': use \"pu\" or \"hz\"")),
+            other => {
+                return Err(Error::Results(format!("frequency_unit = '{other}': use \"pu\" or \"hz\"")));
+            }
         };
         c.by_bus = match names {
             "" | "generator" => false,
             "bus" => true,
-            other => return Err(format!("column_names = '{other}': use \"generator\" or \"bus\"")),
+            other => {
+                return Err(Error::Results(format!("column_names = '{other}': use \"generator\" or \"bus\"")));
+            }
         };
         Ok(c)
     }
@@ -214,10 +221,10 @@ mod tests {
     #[test]
     fn bad_keys_are_named() {
         assert_eq!(
-            Columns::parse(&["angle".into()], "", "").unwrap_err(),
+            Columns::parse(&["angle".into()], "", "").unwrap_err().to_string(),
             "columns: 'angle' is not a column set (voltage, frequency)"
         );
-        assert!(Columns::parse(&[], "rad/s", "").unwrap_err().starts_with("frequency_unit = 'rad/s'"));
-        assert!(Columns::parse(&[], "", "id").unwrap_err().starts_with("column_names = 'id'"));
+        assert!(Columns::parse(&[], "rad/s", "").unwrap_err().to_string().starts_with("frequency_unit = 'rad/s'"));
+        assert!(Columns::parse(&[], "", "id").unwrap_err().to_string().starts_with("column_names = 'id'"));
     }
 }

@@ -11,7 +11,7 @@ use crate::sides::ControlSide;
 use controllers::agent::Mode;
 
 /// Run `setup` with `sides[c]` the controller of `schedule`'s group c.
-pub fn run(setup: &Setup, schedule: &Schedule, sides: Vec<ControlSide>) -> Result<RunResult, String> {
+pub fn run(setup: &Setup, schedule: &Schedule, sides: Vec<ControlSide>) -> Result<RunResult, crate::error::Error> {
     let mut plant = PlantRole::new(setup, schedule)?;
     let mut emu = EmulatorRole::new(setup, schedule)?;
     let mut ctrls: Vec<ControllerRole> =

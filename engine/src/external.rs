@@ -15,6 +15,7 @@
 //! [`Join::run_controller`]; errors are messages in the user's terms that
 //! name the participant and, where there is one, the tick.
 
+use crate::error::Error;
 use crate::multi::{Ctx, Wait};
 use crate::setup::Setup;
 use crate::sides::ControllerFactory;
@@ -48,36 +49,43 @@ impl Join {
     /// From `--run R --scenario FILE --area N [--out DIR]` (the program's
     /// arguments, without the program's name) and the environment `cosim
     /// run` sets for external commands. Each value is checked.
-    pub fn from_args(args: impl IntoIterator<Item = String>) -> Result<Join, String> {
+    pub fn from_args(args: impl IntoIterator<Item = String>) -> Result<Join, Error> {
         let (mut run, mut scenario, mut area, mut out) = (None, None, None, None);
         let mut it = args.into_iter();
         while let Some(flag) = it.next() {
-            let mut value = || it.next().ok_or_else(|| format!("{flag}: needs a value"));
+            let mut value = || it.next().ok_or_else(|| Error::Scenario(format!("{flag}: needs a value")));
             match flag.as_str() {
                 "--run" => run = Some(value()?),
                 "--scenario" => scenario = Some(PathBuf::from(value()?)),
                 "--area" => {
                     let v = value()?;
-                    area = Some(v.parse::<usize>().map_err(|_| format!("--area {v}: not a number"))?);
+                    area = Some(v.parse::<usize>().map_err(|_| Error::Scenario(format!("--area {v}: not a number")))?);
                 }
                 "--out" => out = Some(PathBuf::from(value()?)),
                 other => {
-                    return Err(format!("{other}: unknown option (use --run R --scenario FILE --area N [--out DIR])"));
+                    return Err(Error::Scenario(format!(
+                        "{other}: unknown option (use --run R --scenario FILE --area N [--out DIR])"
+                    )));
                 }
             }
         }
-        let env_ms = |key: &str, default: u64| -> Result<u64, String> {
+        let env_ms = |key: &str, default: u64| -> Result<u64, Error> {
             match std::env::var(key) {
-                Ok(v) => v.trim().parse::<u64>().map_err(|_| format!("{key}={v}: not a whole number")),
+                Ok(v) => v.trim().parse::<u64>().map_err(|_| Error::Scenario(format!("{key}={v}: not a whole number"))),
                 Err(_) => Ok(default),
             }
         };
         let timeout_ms = env_ms("COSIM_TIMEOUT_MS", 2000)?;
         if !(1..=crate::limits::MAX_TIMEOUT_MS).contains(&timeout_ms) {
-            return Err(format!("COSIM_TIMEOUT_MS={timeout_ms}: use 1 to {} ms", crate::limits::MAX_TIMEOUT_MS));
+            return Err(Error::Scenario(format!(
+                "COSIM_TIMEOUT_MS={timeout_ms}: use 1 to {} ms",
+                crate::limits::MAX_TIMEOUT_MS
+            )));
         }
         let join_s: f64 = match std::env::var("COSIM_JOIN_TIMEOUT_S") {
-            Ok(v) => v.trim().parse().map_err(|_| format!("COSIM_JOIN_TIMEOUT_S={v}: not a number"))?,
+            Ok(v) => {
+                v.trim().parse().map_err(|_| Error::Scenario(format!("COSIM_JOIN_TIMEOUT_S={v}: not a number")))?
+            }
             Err(_) => 30.0,
         };
         let join = crate::multi::join_window(join_s)?;
@@ -85,9 +93,9 @@ impl Join {
             .or_else(|| std::env::var_os("COSIM_OUT").map(PathBuf::from))
             .unwrap_or_else(|| std::env::temp_dir().join(format!("cosim-participant-{}", std::process::id())));
         let j = Join {
-            run: run.ok_or("--run R: the run id is needed")?,
-            scenario: scenario.ok_or("--scenario FILE: the run's scenario is needed")?,
-            area: area.ok_or("--area N: the area to control is needed")?,
+            run: run.ok_or(Error::Scenario("--run R: the run id is needed".into()))?,
+            scenario: scenario.ok_or(Error::Scenario("--scenario FILE: the run's scenario is needed".into()))?,
+            area: area.ok_or(Error::Scenario("--area N: the area to control is needed".into()))?,
             out,
             timeout: Duration::from_millis(timeout_ms),
             join,
@@ -96,13 +104,13 @@ impl Join {
         Ok(j)
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), Error> {
         let r = &self.run;
         if r.is_empty() || r.len() > 32 || !r.chars().all(|c| c.is_ascii_alphanumeric()) {
-            return Err(format!("--run '{r}': a run id is 1 to 32 letters and digits"));
+            return Err(Error::Scenario(format!("--run '{r}': a run id is 1 to 32 letters and digits")));
         }
         if self.area == 0 {
-            return Err("--area counts from 1".into());
+            return Err(Error::Scenario("--area counts from 1".into()));
         }
         Ok(())
     }
@@ -110,16 +118,17 @@ impl Join {
     /// Join the run as the controller of `self.area`, with the controller
     /// `factory` builds (called once, with what the area is given), and run
     /// it to the end of the run.
-    pub fn run_controller(&self, factory: &ControllerFactory) -> Result<(), String> {
+    pub fn run_controller(&self, factory: &ControllerFactory) -> Result<(), Error> {
         self.check()?;
         let s = crate::load::load_scenario(Some(&self.scenario))?;
         let case = crate::load::case_of(&s)?;
         let setup = Setup::new(&s, &case)?;
         let n_areas = setup.areas.members.len();
         if self.area > n_areas {
-            return Err(format!("--area {}: the scenario has areas 1..{n_areas}", self.area));
+            return Err(Error::Scenario(format!("--area {}: the scenario has areas 1..{n_areas}", self.area)));
         }
-        std::fs::create_dir_all(&self.out).map_err(|e| format!("--out {}: {e}", self.out.display()))?;
+        std::fs::create_dir_all(&self.out)
+            .map_err(|e| Error::Scenario(format!("--out {}: {e}", self.out.display())))?;
         let ctx = Ctx {
             run_id: self.run.clone(),
             timeout: self.timeout,
@@ -133,7 +142,7 @@ impl Join {
             .map_err(|f| {
                 // Why it stopped, as data, for `cosim run` (as its own participants do).
                 f.write_to(&self.out, &format!("controller{}", self.area));
-                f.message
+                Error::Participant(f)
             })
     }
 }

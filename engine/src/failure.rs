@@ -16,6 +16,12 @@ pub enum FailureKind {
     FollowedStop,
     /// A peer this one waited for died.
     PeerDied,
+    /// A peer on another host was lost over zenoh (it died, or its host
+    /// or the network went away).
+    PeerLost,
+    /// Nobody connected to one of this participant's services within the
+    /// join window (a participant never started or never joined).
+    NeverJoined,
     /// The orchestrator that started this participant died.
     OrchestratorGone,
     /// Ctrl-C or SIGTERM asked it to stop.
@@ -35,11 +41,24 @@ pub struct Failure {
     pub tick: Option<u64>,
     /// The message, in the user's terms, naming the participant.
     pub message: String,
+    /// The peer this stop is about, by its sender id (the one whose STOP
+    /// frame this participant followed, or the one that died or was lost).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peer: Option<u32>,
+    /// The tick that peer named in its STOP frame (the tick it was at).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peer_tick: Option<u64>,
 }
 
 impl Failure {
     pub fn new(kind: FailureKind, tick: Option<u64>, message: impl Into<String>) -> Failure {
-        Failure { kind, tick, message: message.into() }
+        Failure { kind, tick, message: message.into(), peer: None, peer_tick: None }
+    }
+
+    /// The same, about peer `id` (a sender id).
+    pub fn with_peer(mut self, id: u32) -> Failure {
+        self.peer = Some(id);
+        self
     }
 
     /// Whether this stop only followed another's (not a cause).
@@ -48,6 +67,7 @@ impl Failure {
             self.kind,
             FailureKind::FollowedStop
                 | FailureKind::PeerDied
+                | FailureKind::PeerLost
                 | FailureKind::OrchestratorGone
                 | FailureKind::Interrupted
         )
@@ -73,10 +93,12 @@ impl std::fmt::Display for Failure {
     }
 }
 
+impl std::error::Error for Failure {}
+
 /// Any other error (a message) is a failure of kind `Other`.
 impl From<String> for Failure {
     fn from(message: String) -> Failure {
-        Failure { kind: FailureKind::Other, tick: None, message }
+        Failure { kind: FailureKind::Other, tick: None, message, peer: None, peer_tick: None }
     }
 }
 

@@ -8,6 +8,7 @@
 //! Values are recorded in nanoseconds (wall clock) or in microseconds of
 //! simulated time, as each name's unit says.
 
+use crate::error::Error;
 use hdrhistogram::Histogram;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, IntervalLogWriterBuilder, LogEntry, Tag};
 use hdrhistogram::serialization::{Deserializer, V2DeflateSerializer};
@@ -43,8 +44,8 @@ impl Recorder {
     }
 
     /// Write `<name>.hlog` and `<name>.hgrm` for every series into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<(), String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    pub fn write(&self, dir: &Path) -> Result<(), Error> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::Results(format!("{}: {e}", dir.display())))?;
         for (name, s) in &self.series {
             let mut buf = Vec::new();
             let mut ser = V2DeflateSerializer::new();
@@ -53,16 +54,18 @@ impl Recorder {
                     .with_base_time(std::time::UNIX_EPOCH)
                     .with_max_value_divisor(if s.unit == "ns" { 1e3 } else { 1.0 })
                     .begin_log_with(&mut buf, &mut ser)
-                    .map_err(|e| format!("{name}.hlog: {e:?}"))?;
+                    .map_err(|e| Error::Results(format!("{name}.hlog: {e:?}")))?;
                 w.write_comment(&format!("cosim latency series {name}, values in {}", s.unit))
-                    .map_err(|e| format!("{e:?}"))?;
-                let tag = Tag::new(name).ok_or_else(|| format!("{name}: not a valid interval-log tag"))?;
+                    .map_err(|e| Error::Results(format!("{e:?}")))?;
+                let tag =
+                    Tag::new(name).ok_or_else(|| Error::Results(format!("{name}: not a valid interval-log tag")))?;
                 w.write_histogram(&s.hist, Duration::ZERO, Duration::from_secs(1), Some(tag))
-                    .map_err(|e| format!("{name}.hlog: {e:?}"))?;
+                    .map_err(|e| Error::Results(format!("{name}.hlog: {e:?}")))?;
             }
-            std::fs::write(dir.join(format!("{name}.hlog")), &buf).map_err(|e| format!("{name}.hlog: {e}"))?;
+            std::fs::write(dir.join(format!("{name}.hlog")), &buf)
+                .map_err(|e| Error::Results(format!("{name}.hlog: {e}")))?;
             std::fs::write(dir.join(format!("{name}.hgrm")), percentile_distribution(&s.hist, s.unit))
-                .map_err(|e| format!("{name}.hgrm: {e}"))?;
+                .map_err(|e| Error::Results(format!("{name}.hgrm: {e}")))?;
         }
         Ok(())
     }
@@ -112,16 +115,19 @@ pub fn percentiles_us(h: &Histogram<u64>, unit: &str) -> [f64; 5] {
 }
 
 /// Read the histogram back from an interval log written by [`Recorder::write`].
-pub fn read_hlog(path: &Path) -> Result<Histogram<u64>, String> {
-    let data = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn read_hlog(path: &Path) -> Result<Histogram<u64>, Error> {
+    let data = std::fs::read(path).map_err(|e| Error::Results(format!("{}: {e}", path.display())))?;
     let mut de = Deserializer::new();
     for entry in IntervalLogIterator::new(&data) {
         if let Ok(LogEntry::Interval(ih)) = entry {
-            let bytes = base64_decode(ih.encoded_histogram()).ok_or("bad base64 in interval log")?;
-            return de.deserialize(&mut std::io::Cursor::new(bytes)).map_err(|e| format!("{}: {e:?}", path.display()));
+            let bytes =
+                base64_decode(ih.encoded_histogram()).ok_or(Error::Results("bad base64 in interval log".into()))?;
+            return de
+                .deserialize(&mut std::io::Cursor::new(bytes))
+                .map_err(|e| Error::Results(format!("{}: {e:?}", path.display())));
         }
     }
-    Err(format!("{}: no interval histogram", path.display()))
+    Err(Error::Results(format!("{}: no interval histogram", path.display())))
 }
 
 fn base64_decode(s: &str) -> Option<Vec<u8>> {

@@ -8,6 +8,7 @@
 
 pub mod columns;
 pub mod drive;
+pub mod error;
 pub mod external;
 pub mod failure;
 pub mod latency;

@@ -3,6 +3,8 @@
 //! proportional to something the machine can hold: a trajectory in memory
 //! costs 8 bytes per value, (1 + 4 m) values per tick for m generators.
 
+use crate::error::Error;
+
 /// Shortest tick, ms (100 us ticks are supported; below 10 us the
 /// lockstep's own cost exceeds the tick).
 pub const MIN_TICK_MS: f64 = 0.01;
@@ -33,44 +35,47 @@ pub fn check_run_size(
     substeps: u32,
     n_generators: usize,
     keys: (&str, &str, &str),
-) -> Result<u64, String> {
+) -> Result<u64, Error> {
     let (t_key, tick_key, sub_key) = keys;
     // "--t-end 5" for a flag, "t_end_s = 5" for a scenario key.
     let kv = |k: &str, v: &dyn std::fmt::Display| {
         if k.starts_with("--") { format!("{k} {v}") } else { format!("{k} = {v}") }
     };
     if !(t_end_s.is_finite() && t_end_s > 0.0) {
-        return Err(format!("{}: must be a positive number of seconds", kv(t_key, &t_end_s)));
+        return Err(Error::Scenario(format!("{}: must be a positive number of seconds", kv(t_key, &t_end_s))));
     }
     if !(tick_ms.is_finite() && (MIN_TICK_MS..=MAX_TICK_MS).contains(&tick_ms)) {
-        return Err(format!("{}: must be between {MIN_TICK_MS} and {MAX_TICK_MS} ms", kv(tick_key, &tick_ms)));
+        return Err(Error::Scenario(format!(
+            "{}: must be between {MIN_TICK_MS} and {MAX_TICK_MS} ms",
+            kv(tick_key, &tick_ms)
+        )));
     }
     if !(1..=MAX_SUBSTEPS).contains(&substeps) {
-        return Err(format!("{}: must be between 1 and {MAX_SUBSTEPS}", kv(sub_key, &substeps)));
+        return Err(Error::Scenario(format!("{}: must be between 1 and {MAX_SUBSTEPS}", kv(sub_key, &substeps))));
     }
     let ticks = t_end_s / (tick_ms * 1e-3);
     if ticks > MAX_TICKS as f64 {
-        return Err(format!(
+        return Err(Error::Scenario(format!(
             "{} s at {} ms is {ticks:.3e} ticks; at most {MAX_TICKS} ticks per run (docs/limits.md)",
             kv(t_key, &t_end_s),
             kv(tick_key, &tick_ms)
-        ));
+        )));
     }
     let ticks = ticks.round() as u64;
     let values = (ticks + 1).saturating_mul(1 + 4 * n_generators as u64);
     if values > MAX_TRAJECTORY_VALUES {
-        return Err(format!(
+        return Err(Error::Scenario(format!(
             "{} s at {} ms with {n_generators} generators is {values} trajectory values; at most {MAX_TRAJECTORY_VALUES} (2 GiB) per run: shorten the run or lengthen the tick (docs/limits.md)",
             kv(t_key, &t_end_s),
             kv(tick_key, &tick_ms)
-        ));
+        )));
     }
     let steps = ticks.saturating_mul(substeps as u64);
     if steps > MAX_INTEGRATION_STEPS {
-        return Err(format!(
+        return Err(Error::Scenario(format!(
             "{ticks} ticks x {} is {steps} integration steps; at most {MAX_INTEGRATION_STEPS} per run (docs/limits.md)",
             kv(sub_key, &substeps)
-        ));
+        )));
     }
     Ok(ticks)
 }
@@ -91,7 +96,7 @@ mod tests {
             (10.0, 1.0, 0, "substeps"),
             (2e3, 1.0, 1000, "integration steps"),
         ] {
-            let e = check_run_size(t, tick, sub, 10, K).unwrap_err();
+            let e = check_run_size(t, tick, sub, 10, K).unwrap_err().to_string();
             assert!(e.contains(key), "{t} {tick} {sub}: {e}");
         }
         assert_eq!(check_run_size(10.0, 1.0, 1, 10, K).unwrap(), 10_000);
@@ -101,6 +106,6 @@ mod tests {
     #[test]
     fn memory_bound_scales_with_generators() {
         assert!(check_run_size(6000.0, 1.0, 1, 10, K).is_ok());
-        assert!(check_run_size(6000.0, 1.0, 1, 510, K).unwrap_err().contains("trajectory values"));
+        assert!(check_run_size(6000.0, 1.0, 1, 510, K).unwrap_err().to_string().contains("trajectory values"));
     }
 }

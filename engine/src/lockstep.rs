@@ -26,6 +26,7 @@ pub use controller::{run_controller, run_controller_with};
 pub use emulator::run_emulator;
 pub use plant::run_plant;
 
+use crate::error::Error;
 use crate::failure::{Failure, FailureKind};
 use crate::multi::{Ctx, Wait, check_orchestrator, header, stop_requested};
 pub use crate::peers::sender_name;
@@ -98,6 +99,15 @@ fn silent_message(ctx: &Ctx, watch: &PeerWatch, me: &str, missing: u32, tick: u6
     format!("{me}: no frame from {} for tick {tick} within {waited:?}{why}", sender_name(missing))
 }
 
+/// The stop of a participant whose peer died (on this host) or was lost
+/// over zenoh (the lost one named by its id).
+fn dead_peer(watch: &PeerWatch, tick: u64, message: String) -> Failure {
+    match watch.lost() {
+        Some(id) => Failure::new(FailureKind::PeerLost, Some(tick), message).with_peer(id),
+        None => Failure::new(FailureKind::PeerDied, Some(tick), message),
+    }
+}
+
 /// Stop every other participant: the STOP frame reaches the direct
 /// receivers, the stop file everyone else within one wait slice.
 fn announce_stop<S: Service>(ctx: &Ctx, me: &str, tick: u64, sender: u32, digest: u64, txs: &[&Tx<S>]) {
@@ -113,29 +123,29 @@ fn announce_stop<S: Service>(ctx: &Ctx, me: &str, tick: u64, sender: u32, digest
 /// The checks every received frame passes, whatever is due: a STOP frame
 /// ends the wait (this participant follows it), a frame of another
 /// scenario or whose record count disagrees with its payload is refused.
-pub(crate) fn check_frame(me: &str, tick: u64, h: &FrameHeader, recs: &[Record], digest: u64) -> Result<(), String> {
+pub(crate) fn check_frame(me: &str, tick: u64, h: &FrameHeader, recs: &[Record], digest: u64) -> Result<(), Error> {
     if h.phase == phase::STOP {
-        return Err(format!(
+        return Err(Error::Rejected(format!(
             "{me}: {} stopped the run at tick {} (I was at tick {tick})",
             sender_name(h.sender),
             h.tick
-        ));
+        )));
     }
     if h.digest != digest {
-        return Err(format!(
+        return Err(Error::Rejected(format!(
             "{me}: {} runs another scenario (digest {:016x}, mine {digest:016x})",
             sender_name(h.sender),
             h.digest
-        ));
+        )));
     }
     if h.n_records as usize != recs.len() {
-        return Err(format!(
+        return Err(Error::Rejected(format!(
             "{me}: {}'s frame of tick {} says {} records and holds {}",
             sender_name(h.sender),
             h.tick,
             h.n_records,
             recs.len()
-        ));
+        )));
     }
     Ok(())
 }
@@ -152,9 +162,10 @@ fn recv_frames<S: Service>(
     exp: Expect,
     digest: u64,
     waits: &mut Waits,
-    mut on: impl FnMut(usize, &FrameHeader, &[Record]) -> Result<(), String>,
+    mut on: impl FnMut(usize, &FrameHeader, &[Record]) -> Result<(), Error>,
 ) -> Result<(), Failure> {
-    check_orchestrator(me, exp.tick).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(exp.tick), m))?;
+    check_orchestrator(me, exp.tick)
+        .map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(exp.tick), m.to_string()))?;
     let n = exp.senders.len();
     let (tick, ph) = (exp.tick, exp.phase);
     let mut have: u128 = 0;
@@ -162,34 +173,36 @@ fn recv_frames<S: Service>(
     let start = Instant::now();
     let mut last_check = start;
     let mut noted = false;
-    // A peer's STOP frame: this participant follows it.
+    // A peer's STOP frame: this participant follows it (the peer's id).
     let mut followed = false;
+    let mut stop_from = (0, 0);
     let result = loop {
         // Take everything that is ready before sleeping again.
         while count < n {
             let took = rx
                 .take(&mut |h: &FrameHeader, recs: &[Record]| {
                     followed = h.phase == phase::STOP;
+                    stop_from = (h.sender, h.tick);
                     let i = exp.senders.iter().position(|&s| s == h.sender);
                     if i.is_some() || followed {
                         check_frame(me, tick, h, recs, digest)?;
                     }
                     let i = i.ok_or_else(|| {
-                        format!(
+                        Error::Rejected(format!(
                             "{me}: a frame from {} (tick {} phase {}) on {} was not expected; rejected",
                             sender_name(h.sender),
                             h.tick,
                             h.phase,
                             rx.name
-                        )
+                        ))
                     })?;
                     if h.tick != tick || h.phase != ph || have & (1 << i) != 0 {
-                        return Err(format!(
+                        return Err(Error::Rejected(format!(
                             "{me}: {} sent tick {} phase {} when tick {tick} phase {ph} was due; frame rejected",
                             sender_name(h.sender),
                             h.tick,
                             h.phase
-                        ));
+                        )));
                     }
                     on(i, h, recs)?;
                     have |= 1 << i;
@@ -197,9 +210,15 @@ fn recv_frames<S: Service>(
                     Ok(())
                 })
                 .map_err(|e| {
+                    let e = e.to_string();
                     let m = if e.starts_with(me) { e } else { format!("{me}: {e}") };
-                    let kind = if followed { FailureKind::FollowedStop } else { FailureKind::Other };
-                    Failure::new(kind, Some(tick), m)
+                    if followed {
+                        let mut f = Failure::new(FailureKind::FollowedStop, Some(tick), m).with_peer(stop_from.0);
+                        f.peer_tick = Some(stop_from.1);
+                        f
+                    } else {
+                        Failure::new(FailureKind::Other, Some(tick), m)
+                    }
                 })?;
             if !took {
                 break;
@@ -250,14 +269,12 @@ fn recv_frames<S: Service>(
         }
         if last_check.elapsed() > Duration::from_millis(250) {
             last_check = Instant::now();
-            check_orchestrator(me, tick).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(tick), m))?;
+            check_orchestrator(me, tick)
+                .map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(tick), m.to_string()))?;
             let dead = rx.watch.dead();
             if !dead.is_empty() {
-                break Err(Failure::new(
-                    FailureKind::PeerDied,
-                    Some(tick),
-                    format!("{me}: waiting for {} at tick {tick}: {} died", sender_name(missing), dead.join(", ")),
-                ));
+                let m = format!("{me}: waiting for {} at tick {tick}: {} died", sender_name(missing), dead.join(", "));
+                break Err(dead_peer(&rx.watch, tick, m));
             }
         }
         // A wake-up may be spurious: loop and look again, deadline by elapsed time.
@@ -277,7 +294,7 @@ fn recv_frames<S: Service>(
 /// that would vanish), within the timeout; peers that die meanwhile are
 /// named within 100 ms.
 fn barrier<S: Service>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx<S>]) -> Result<(), Failure> {
-    net.ready().map_err(|e| format!("{me}: {e}"))?;
+    net.ready().map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
     let start = Instant::now();
     // Participants may be started by hand, one terminal at a time: the
     // join window, not the per-tick timeout.
@@ -290,11 +307,12 @@ fn barrier<S: Service>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx<S>]) -> Res
         }
         if last_check.elapsed() > Duration::from_millis(100) {
             last_check = Instant::now();
-            check_orchestrator(me, 0).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(0), m))?;
+            check_orchestrator(me, 0)
+                .map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(0), m.to_string()))?;
             let dead = net.watch().dead();
             if !dead.is_empty() {
                 let m = format!("{me}: while connecting (before tick 0): {} died", dead.join(", "));
-                return Err(Failure::new(FailureKind::PeerDied, Some(0), m));
+                return Err(dead_peer(net.watch(), 0, m));
             }
             if let Ok(t) = std::fs::read_to_string(stop_file(&ctx.run_id)) {
                 return Err(Failure::new(FailureKind::FollowedStop, Some(0), stop_file_message(me, &t, None)));
@@ -302,7 +320,8 @@ fn barrier<S: Service>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx<S>]) -> Res
         }
         if start.elapsed() > limit {
             let missing: Vec<&str> = txs.iter().filter(|t| !t.connected()).map(|t| t.name.as_str()).collect();
-            return Err(format!("{me}: nobody connected to {} within {limit:?}", missing.join(", ")).into());
+            let m = format!("{me}: nobody connected to {} within {limit:?}", missing.join(", "));
+            return Err(Failure::new(FailureKind::NeverJoined, Some(0), m));
         }
         std::thread::sleep(Duration::from_micros(200));
     }
@@ -357,20 +376,20 @@ impl<S: Service> Wiring<S> {
         self.rx.extend(phases.iter().map(|&p| (p, self.rxs.len() - 1)));
     }
 
-    fn tx(&self, phase: Phase, to: Party) -> Result<&Tx<S>, String> {
+    fn tx(&self, phase: Phase, to: Party) -> Result<&Tx<S>, Error> {
         self.tx
             .iter()
             .find(|(p, t, _)| *p == phase && t.is_none_or(|t| t == to))
             .map(|&(_, _, i)| &self.txs[i])
-            .ok_or_else(|| format!("no publisher for {phase:?} frames to {to:?}"))
+            .ok_or_else(|| Error::Rejected(format!("no publisher for {phase:?} frames to {to:?}")))
     }
 
-    fn rx(&self, phase: Phase) -> Result<&Rx<S>, String> {
+    fn rx(&self, phase: Phase) -> Result<&Rx<S>, Error> {
         self.rx
             .iter()
             .find(|(p, _)| *p == phase)
             .map(|&(_, i)| &self.rxs[i])
-            .ok_or_else(|| format!("no subscriber for {phase:?} frames"))
+            .ok_or_else(|| Error::Rejected(format!("no subscriber for {phase:?} frames")))
     }
 
     /// Every publisher (the barrier waits for their receivers; a stop is
@@ -394,7 +413,7 @@ pub(crate) trait Participant {
     }
     /// After tick k's last step (the role's end of tick included).
     fn end_tick(&mut self, k: u64) -> Result<(), Failure> {
-        match self.role().end_tick(k).map_err(|m| Failure::new(FailureKind::Other, Some(k), m))? {
+        match self.role().end_tick(k).map_err(|m| Failure::new(FailureKind::Other, Some(k), m.to_string()))? {
             Flow::Continue => Ok(()),
             Flow::Diverged(why) => Err(Failure::new(FailureKind::Other, Some(k), why)),
         }
@@ -437,7 +456,9 @@ pub(crate) fn drive<S: Service>(
             match action {
                 Action::Send(step) => {
                     frame.clear();
-                    p.role().send(k, *step, &mut frame).map_err(|m| Failure::new(FailureKind::Other, Some(k), m))?;
+                    p.role()
+                        .send(k, *step, &mut frame)
+                        .map_err(|m| Failure::new(FailureKind::Other, Some(k), m.to_string()))?;
                     if let Clock::Paced(rt) = clock {
                         rt.start_tick(ctx, me, k)?;
                     }
@@ -457,8 +478,8 @@ pub(crate) fn drive<S: Service>(
                             let role = p.role();
                             let mut last_compute_ns = 0;
                             recv_frames(ctx, me, my_id, rx, exp, digest, &mut d.waits, |_, h, recs| {
-                                let from =
-                                    Party::of_sender(h.sender).ok_or_else(|| format!("no such sender {}", h.sender))?;
+                                let from = Party::of_sender(h.sender)
+                                    .ok_or_else(|| Error::Rejected(format!("no such sender {}", h.sender)))?;
                                 last_compute_ns = h.compute_ns as u64;
                                 role.take(k, *phase, from, recs, h.compute_ns)
                             })?;
@@ -473,7 +494,9 @@ pub(crate) fn drive<S: Service>(
                             }
                         }
                     }
-                    p.role().phase_done(k, *phase).map_err(|m| Failure::new(FailureKind::Other, Some(k), m))?;
+                    p.role()
+                        .phase_done(k, *phase)
+                        .map_err(|m| Failure::new(FailureKind::Other, Some(k), m.to_string()))?;
                 }
             }
         }
@@ -485,7 +508,7 @@ pub(crate) fn drive<S: Service>(
 /// The bare-IPC floor for benchmarks: `rounds` ping-pong round trips
 /// between two processes over the same kind of services, QoS and blocking
 /// waits as the lockstep. The ping side returns the round-trip times.
-pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, String> {
+pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, Error> {
     let me = if ping { "ping" } else { "pong" };
     let (my_id, peer_id) = if ping { ([SENDER_PLANT], [SENDER_EMULATOR]) } else { ([SENDER_EMULATOR], [SENDER_PLANT]) };
     let net = Net::<S>::open(ctx, me, my_id[0])?;
@@ -501,7 +524,7 @@ pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<D
         // rounds, Ctrl-C and a dead `cosim bench` end it.
         if k % 1024 == 0 {
             if stop_requested() {
-                return Err(format!("{me}: stopped at round {k} on request"));
+                return Err(Error::Rejected(format!("{me}: stopped at round {k} on request")));
             }
             check_orchestrator(me, k)?;
         }

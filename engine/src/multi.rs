@@ -5,6 +5,7 @@
 //! encoding, injections); `lockstep` holds the per-tick exchange, over
 //! `transport` (iceoryx2 on one host, zenoh across hosts; docs/network.md).
 
+use crate::error::Error;
 use crate::setup::Setup;
 use comm_emulator::Emulator;
 use controllers::agent::{Msg, Sample};
@@ -55,8 +56,8 @@ pub enum Wait {
 
 impl Wait {
     /// `block`, `spin:US` or `yield:US` (1 <= US <= 10000).
-    pub fn parse(s: &str) -> Result<Wait, String> {
-        let bad = || format!("--wait '{s}': use block, spin:US or yield:US with 1 <= US <= 10000");
+    pub fn parse(s: &str) -> Result<Wait, Error> {
+        let bad = || Error::Scenario(format!("--wait '{s}': use block, spin:US or yield:US with 1 <= US <= 10000"));
         if s == "block" {
             return Ok(Wait::Block);
         }
@@ -92,13 +93,13 @@ impl Ctx {
     }
 }
 
-pub(crate) fn node<S: Service>(ctx: &Ctx, name: &str) -> Result<Node<S>, String> {
+pub(crate) fn node<S: Service>(ctx: &Ctx, name: &str) -> Result<Node<S>, Error> {
     let cfg = services::config(ctx.ipc_domain())?;
     NodeBuilder::new()
-        .name(&NodeName::new(name).map_err(|e| format!("node name {name}: {e:?}"))?)
+        .name(&NodeName::new(name).map_err(|e| Error::Transport(format!("node name {name}: {e:?}")))?)
         .config(&cfg)
         .create::<S>()
-        .map_err(|e| format!("{name}: cannot create the iceoryx2 node: {e:?}"))
+        .map_err(|e| Error::Transport(format!("{name}: cannot create the iceoryx2 node: {e:?}")))
 }
 
 /// Names of the nodes of this run that have died (for error messages).
@@ -166,7 +167,7 @@ std::thread_local! {
 }
 
 /// An error naming the tick if the orchestrator this participant watches has died.
-pub(crate) fn check_orchestrator(me: &str, tick: u64) -> Result<(), String> {
+pub(crate) fn check_orchestrator(me: &str, tick: u64) -> Result<(), Error> {
     let pid = ORCHESTRATOR_PID.load(std::sync::atomic::Ordering::Relaxed);
     if pid == 0 {
         return Ok(());
@@ -180,7 +181,9 @@ pub(crate) fn check_orchestrator(me: &str, tick: u64) -> Result<(), String> {
         }
     });
     if due && std::os::unix::process::parent_id() != pid {
-        return Err(format!("{me}: the orchestrator (cosim run, pid {pid}) died; stopped at tick {tick}"));
+        return Err(Error::Rejected(format!(
+            "{me}: the orchestrator (cosim run, pid {pid}) died; stopped at tick {tick}"
+        )));
     }
     Ok(())
 }
@@ -191,11 +194,13 @@ pub const JOIN_TIMEOUT_S: f64 = 30.0;
 pub const MAX_JOIN_TIMEOUT_S: f64 = 3600.0;
 
 /// `--join-timeout-s` checked: a number of seconds in (0, 3600].
-pub fn join_window(s: f64) -> Result<Duration, String> {
+pub fn join_window(s: f64) -> Result<Duration, Error> {
     if s.is_finite() && s > 0.0 && s <= MAX_JOIN_TIMEOUT_S {
         Ok(Duration::from_secs_f64(s))
     } else {
-        Err(format!("--join-timeout-s {s}: use a number of seconds above 0 and at most {MAX_JOIN_TIMEOUT_S}"))
+        Err(Error::Rejected(format!(
+            "--join-timeout-s {s}: use a number of seconds above 0 and at most {MAX_JOIN_TIMEOUT_S}"
+        )))
     }
 }
 
@@ -247,11 +252,11 @@ pub(crate) fn header(tick: u64, ph: u32, sender: u32, digest: u64) -> FrameHeade
     FrameHeader { tick, phase: ph, sender, digest, n_records: 0, compute_ns: 0 }
 }
 
-pub(crate) fn finite(me: &str, what: &str, v: &[f64], tick: u64) -> Result<(), String> {
+pub(crate) fn finite(me: &str, what: &str, v: &[f64], tick: u64) -> Result<(), Error> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
-        Err(format!("{me}: {what} at tick {tick} is not finite; rejected"))
+        Err(Error::Rejected(format!("{me}: {what} at tick {tick} is not finite; rejected")))
     }
 }
 
@@ -283,8 +288,8 @@ pub(crate) fn encode(link: usize, sample_tick: u64, msg: &Msg) -> Record {
 
 /// Check a record from the wire (the memory is another process's: every
 /// index and value is checked); its link and sample tick.
-pub(crate) fn check_record(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64), String> {
-    let bad = |why: String| format!("{me}: record on link {} at tick {tick} rejected: {why}", r.link);
+pub(crate) fn check_record(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64), Error> {
+    let bad = |why: String| Error::Rejected(format!("{me}: record on link {} at tick {tick} rejected: {why}", r.link));
     let link = r.link as usize;
     if link >= setup.link_specs.len() {
         return Err(bad(format!("no such link (the scenario has {})", setup.link_specs.len())));
@@ -315,7 +320,7 @@ pub(crate) fn check_record(setup: &Setup, me: &str, tick: u64, r: &Record) -> Re
 }
 
 /// Decode and check a record from the wire ([`check_record`]'s checks).
-pub(crate) fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64, Msg), String> {
+pub(crate) fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(usize, u64, Msg), Error> {
     let (link, sample_tick) = check_record(setup, me, tick, r)?;
     let msg = match r.kind {
         kind::MEASUREMENT => Msg::Meas(Sample {
@@ -345,23 +350,26 @@ pub fn apply_injection<P>(
     names: &[String],
     inj: &shared_types::Injection,
     k: u64,
-) -> Result<(String, usize), String> {
+) -> Result<(String, usize), Error> {
     use comm_emulator::{Dos, Window};
     use shared_types::injection as ik;
     let sel = inj.selector()?;
     let links = crate::setup::select_links(sel, names, "injection")?;
     if !(inj.extra_delay_ms.is_finite() && inj.extra_delay_ms >= 0.0) {
-        return Err(format!("injection on '{sel}': extra delay {} ms must not be negative", inj.extra_delay_ms));
+        return Err(Error::Injection(format!(
+            "injection on '{sel}': extra delay {} ms must not be negative",
+            inj.extra_delay_ms
+        )));
     }
     if !(inj.loss.is_finite() && (0.0..=1.0).contains(&inj.loss)) {
-        return Err(format!("injection on '{sel}': loss {} must be a probability", inj.loss));
+        return Err(Error::Injection(format!("injection on '{sel}': loss {} must be a probability", inj.loss)));
     }
     let kind = match inj.kind {
         ik::OUTAGE_START => "outage_start",
         ik::OUTAGE_STOP => "outage_stop",
         ik::DOS_START => "dos_start",
         ik::DOS_STOP => "dos_stop",
-        other => return Err(format!("injection on '{sel}': unknown kind {other}")),
+        other => return Err(Error::Injection(format!("injection on '{sel}': unknown kind {other}"))),
     };
     let open_outage = |emu: &Emulator<P>, l: usize| emu.spec(l).outages.iter().any(|w| w.to_tick == u64::MAX);
     let open_dos = |emu: &Emulator<P>, l: usize| emu.spec(l).dos.iter().any(|d| d.window.to_tick == u64::MAX);
@@ -376,12 +384,12 @@ pub fn apply_injection<P>(
         })
         .collect();
     if changed.is_empty() {
-        return Err(match inj.kind {
+        return Err(Error::Injection(match inj.kind {
             ik::OUTAGE_START => format!("an outage is already in progress on every link of '{sel}'"),
             ik::OUTAGE_STOP => format!("no outage is in progress on '{sel}'"),
             ik::DOS_START => format!("a DoS is already in progress on every link of '{sel}'"),
             _ => format!("no DoS is in progress on '{sel}'"),
-        });
+        }));
     }
     for &l in &changed {
         let spec = emu.spec_mut(l);
@@ -480,17 +488,17 @@ mod tests {
     fn malformed_records_are_rejected() {
         let s = setup();
         assert!(decode(&s, "t", 5, &meas(0, 0, 5, [0.1, 1.0, 1.0, 0.0])).is_ok());
-        let e = decode(&s, "t", 5, &meas(0, 0, 5, [f64::NAN, 1.0, 1.0, 0.0])).unwrap_err();
+        let e = decode(&s, "t", 5, &meas(0, 0, 5, [f64::NAN, 1.0, 1.0, 0.0])).unwrap_err().to_string();
         assert!(e.contains("link 0 at tick 5") && e.contains("not finite"), "{e}");
-        assert!(decode(&s, "t", 5, &meas(0, 42, 5, [0.0; 4])).unwrap_err().contains("unknown generator"));
-        assert!(decode(&s, "t", 5, &meas(999, 0, 5, [0.0; 4])).unwrap_err().contains("no such link"));
-        assert!(decode(&s, "t", 5, &meas(0, 0, 6, [0.0; 4])).unwrap_err().contains("future"));
+        assert!(decode(&s, "t", 5, &meas(0, 42, 5, [0.0; 4])).unwrap_err().to_string().contains("unknown generator"));
+        assert!(decode(&s, "t", 5, &meas(999, 0, 5, [0.0; 4])).unwrap_err().to_string().contains("no such link"));
+        assert!(decode(&s, "t", 5, &meas(0, 0, 6, [0.0; 4])).unwrap_err().to_string().contains("future"));
         let mut r = meas(0, 0, 5, [0.0; 4]);
         r.kind = 77;
-        assert!(decode(&s, "t", 5, &r).unwrap_err().contains("unknown kind"));
+        assert!(decode(&s, "t", 5, &r).unwrap_err().to_string().contains("unknown kind"));
         r.kind = kind::STATUS;
         r.version = 99;
-        assert!(decode(&s, "t", 5, &r).unwrap_err().contains("status version"));
+        assert!(decode(&s, "t", 5, &r).unwrap_err().to_string().contains("status version"));
     }
 
     #[test]

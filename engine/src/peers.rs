@@ -3,6 +3,7 @@
 //! a receiver does with a frame. Shared by the transports and the
 //! lockstep below them; it depends on neither.
 
+use crate::error::Error;
 use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT};
 
 /// A participant's name in messages, from its sender id.
@@ -17,7 +18,7 @@ pub fn sender_name(id: u32) -> String {
 
 /// What a receiver does with one frame: its header and its records
 /// (over shared memory, in place).
-pub type OnFrame<'a> = dyn FnMut(&FrameHeader, &[Record]) -> Result<(), String> + 'a;
+pub type OnFrame<'a> = dyn FnMut(&FrameHeader, &[Record]) -> Result<(), Error> + 'a;
 
 /// Where the other participants of a run are, seen from one participant.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -69,18 +70,21 @@ impl Placement {
 
 /// `n` distinct free loopback ports: all bound at once, then let go for
 /// their users to take (a zenoh router or peers started next).
-pub fn free_loopback_ports(n: usize) -> Result<Vec<u16>, String> {
+pub fn free_loopback_ports(n: usize) -> Result<Vec<u16>, Error> {
     let held: Vec<std::net::TcpListener> = (0..n)
         .map(|_| std::net::TcpListener::bind("127.0.0.1:0"))
         .collect::<Result<_, _>>()
-        .map_err(|e| format!("no free loopback ports for zenoh: {e}"))?;
-    held.iter().map(|l| l.local_addr().map(|a| a.port())).collect::<Result<_, _>>().map_err(|e| e.to_string())
+        .map_err(|e| Error::Transport(format!("no free loopback ports for zenoh: {e}")))?;
+    held.iter()
+        .map(|l| l.local_addr().map(|a| a.port()))
+        .collect::<Result<_, _>>()
+        .map_err(|e| Error::Transport(format!("a free loopback port: {e}")))
 }
 
 /// The arguments that make `n` participants on this host a mesh of zenoh
 /// peers: participant i listens on a loopback port of its own and connects
 /// to those of participants 0..i, so every pair has a direct link.
-pub fn mesh_args(n: usize) -> Result<Vec<Vec<String>>, String> {
+pub fn mesh_args(n: usize) -> Result<Vec<Vec<String>>, Error> {
     let eps: Vec<String> = free_loopback_ports(n)?.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
     Ok((0..n)
         .map(|i| {

@@ -3,6 +3,7 @@
 //! links.csv.
 
 use crate::columns::{BusMeter, Columns, MachineName};
+use crate::error::Error;
 use crate::record::RunResult;
 use comm_emulator::Counters;
 use controllers::agent::Mode;
@@ -130,7 +131,7 @@ pub fn write_trajectory_with(
 
 /// Fill `r`'s time series from a trajectory.csv in the canonical form a
 /// participant writes ([`TrajectoryWriter`]).
-pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
+pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), Error> {
     let m = r.gen_names.len();
     // A process killed while writing leaves a last line without its end:
     // it is not a row.
@@ -143,21 +144,23 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), String> {
     if let Some(header) = complete.lines().next() {
         let want = r.columns.canonical().header(&r.machines, r.with_controls(), &r.bus_ids);
         if header != want {
-            return Err(format!(
+            return Err(Error::Results(format!(
                 "trajectory.csv: its columns are not a participant's (the canonical form: speeds in pu, bus frequencies in Hz, G1..Gn): starts '{}'",
                 header.chars().take(60).collect::<String>()
-            ));
+            )));
         }
     }
     for (i, line) in complete.lines().enumerate().skip(1) {
         let v: Vec<f64> = line
             .split(',')
-            .map(|x| x.parse::<f64>().map_err(|_| format!("trajectory.csv:{}: '{x}' is not a number", i + 1)))
+            .map(|x| {
+                x.parse::<f64>().map_err(|_| Error::Results(format!("trajectory.csv:{}: '{x}' is not a number", i + 1)))
+            })
             .collect::<Result<_, _>>()?;
         let machine_cols = if r.with_controls() { 1 + 6 * m } else { 1 + 4 * m };
         let cols = machine_cols + r.bus_v_pu.len() + r.bus_f_hz.len();
         if v.len() != cols {
-            return Err(format!("trajectory.csv:{}: {} columns, {cols} expected", i + 1, v.len()));
+            return Err(Error::Results(format!("trajectory.csv:{}: {} columns, {cols} expected", i + 1, v.len())));
         }
         r.t_s.push(v[0]);
         for g in 0..m {
@@ -194,7 +197,7 @@ pub fn links_csv_into(s: &mut String, names: &[String], counters: impl Iterator<
     }
 }
 
-pub fn read_links_csv(text: &str) -> Result<Vec<Counters>, String> {
+pub fn read_links_csv(text: &str) -> Result<Vec<Counters>, Error> {
     text.lines()
         .skip(1)
         .enumerate()
@@ -203,7 +206,7 @@ pub fn read_links_csv(text: &str) -> Result<Vec<Counters>, String> {
             let n = |j: usize| {
                 f.get(j)
                     .and_then(|x| x.parse::<u64>().ok())
-                    .ok_or_else(|| format!("links.csv:{}: bad field {}", i + 2, j + 1))
+                    .ok_or_else(|| Error::Results(format!("links.csv:{}: bad field {}", i + 2, j + 1)))
             };
             Ok(Counters { sent: n(1)?, delivered: n(2)?, dropped_loss: n(3)?, dropped_outage: n(4)?, in_flight: n(5)? })
         })
@@ -218,7 +221,7 @@ pub fn modes_csv(changes: &[(u64, usize, Mode)]) -> String {
     s
 }
 
-pub fn read_modes_csv(text: &str) -> Result<Vec<(u64, usize, Mode)>, String> {
+pub fn read_modes_csv(text: &str) -> Result<Vec<(u64, usize, Mode)>, Error> {
     text.lines()
         .skip(1)
         .map(|l| {
@@ -228,9 +231,13 @@ pub fn read_modes_csv(text: &str) -> Result<Vec<(u64, usize, Mode)>, String> {
                 Some("central") => Mode::Central,
                 Some("local") => Mode::Local,
                 Some("distributed") => Mode::Distributed,
-                other => return Err(format!("modes: unknown mode {other:?}")),
+                other => return Err(Error::Results(format!("modes: unknown mode {other:?}"))),
             };
-            Ok((f[0].parse().map_err(|_| "modes: bad tick")?, f[1].parse().map_err(|_| "modes: bad generator")?, mode))
+            Ok((
+                f[0].parse().map_err(|_| Error::Results("modes: bad tick".into()))?,
+                f[1].parse().map_err(|_| Error::Results("modes: bad generator".into()))?,
+                mode,
+            ))
         })
         .collect()
 }
@@ -295,7 +302,7 @@ mod read_back_tests {
         let final_form = String::from_utf8(final_form).unwrap();
         let plant = crate::sides::PlantSide::new(&setup).unwrap();
         let mut back = crate::record::RunResult::new(&setup, &plant.plant);
-        let err = read_trajectory(&mut back, &final_form).unwrap_err();
+        let err = read_trajectory(&mut back, &final_form).unwrap_err().to_string();
         assert!(err.contains("not a participant's"), "{err}");
         // The canonical form (as the plant writes it) reads back exactly.
         let asked = r.columns;

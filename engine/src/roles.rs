@@ -10,6 +10,7 @@
 //! queues the records themselves (checked, never rebuilt). Records from
 //! another process are never trusted: every index and value is checked.
 
+use crate::error::Error;
 use crate::multi::{check_record, decode, encode, finite};
 use crate::schedule::{Party, Phase, Schedule, Step};
 use crate::setup::Setup;
@@ -48,15 +49,15 @@ pub trait Role {
     /// Who this is.
     fn party(&self) -> Party;
     /// This role's frame of `step` at tick k, into `frame` (cleared).
-    fn send(&mut self, k: u64, step: Step, frame: &mut Frame) -> Result<(), String>;
+    fn send(&mut self, k: u64, step: Step, frame: &mut Frame) -> Result<(), Error>;
     /// One frame of `phase` at tick k from `from`.
-    fn take(&mut self, k: u64, phase: Phase, from: Party, frame: &[Record], compute_ns: u32) -> Result<(), String>;
+    fn take(&mut self, k: u64, phase: Phase, from: Party, frame: &[Record], compute_ns: u32) -> Result<(), Error>;
     /// Every frame of `phase` this role waits for at k is taken.
-    fn phase_done(&mut self, _k: u64, _phase: Phase) -> Result<(), String> {
+    fn phase_done(&mut self, _k: u64, _phase: Phase) -> Result<(), Error> {
         Ok(())
     }
     /// The tick's last step is done.
-    fn end_tick(&mut self, _k: u64) -> Result<Flow, String> {
+    fn end_tick(&mut self, _k: u64) -> Result<Flow, Error> {
         Ok(Flow::Continue)
     }
 }
@@ -78,7 +79,7 @@ pub struct PlantRole<'s> {
 }
 
 impl<'s> PlantRole<'s> {
-    pub fn new(setup: &'s Setup, schedule: &Schedule) -> Result<PlantRole<'s>, String> {
+    pub fn new(setup: &'s Setup, schedule: &Schedule) -> Result<PlantRole<'s>, Error> {
         let m = setup.n_generators();
         Ok(PlantRole {
             side: PlantSide::new(setup)?,
@@ -139,15 +140,15 @@ impl<'s> PlantRole<'s> {
 
     /// Controller `c`'s ESS inputs into `u` (every value checked: across
     /// processes the memory is another process's).
-    pub fn apply_inputs(&mut self, c: usize, k: u64, recs: &[Record]) -> Result<(), String> {
+    pub fn apply_inputs(&mut self, c: usize, k: u64, recs: &[Record]) -> Result<(), Error> {
         let m = self.setup.n_generators();
         for r in recs {
             let g = r.generator as usize;
             if r.kind != kind::INPUT || g >= m || self.controller_of_gen[g] != c || !r.f[0].is_finite() {
-                return Err(format!(
+                return Err(Error::Rejected(format!(
                     "plant-sim: input record {r:?} from controller --area {} at tick {k} rejected (kind, generator of another area, or value)",
                     c + 1
-                ));
+                )));
             }
             self.u[g] = r.f[0];
         }
@@ -160,28 +161,28 @@ impl Role for PlantRole<'_> {
         Party::Plant
     }
 
-    fn send(&mut self, k: u64, step: Step, frame: &mut Frame) -> Result<(), String> {
+    fn send(&mut self, k: u64, step: Step, frame: &mut Frame) -> Result<(), Error> {
         match step.phase {
             Phase::PlantOut => {
                 self.plant_out(k, &mut frame.records);
                 Ok(())
             }
-            p => Err(format!("plant-sim: sends no {p:?} frame")),
+            p => Err(Error::Rejected(format!("plant-sim: sends no {p:?} frame"))),
         }
     }
 
-    fn take(&mut self, k: u64, phase: Phase, from: Party, recs: &[Record], compute_ns: u32) -> Result<(), String> {
+    fn take(&mut self, k: u64, phase: Phase, from: Party, recs: &[Record], compute_ns: u32) -> Result<(), Error> {
         match (phase, from) {
             (Phase::Inputs, Party::Controller(c)) => {
                 self.last_compute_ns = compute_ns as u64;
                 self.apply_inputs(c, k, recs)
             }
-            _ => Err(format!("plant-sim: takes no {phase:?} frame from {from:?}")),
+            _ => Err(Error::Rejected(format!("plant-sim: takes no {phase:?} frame from {from:?}"))),
         }
     }
 
     /// Hold the inputs over [k, k+1) and integrate (not after the last tick).
-    fn end_tick(&mut self, k: u64) -> Result<Flow, String> {
+    fn end_tick(&mut self, k: u64) -> Result<Flow, Error> {
         if k >= self.setup.n_ticks {
             return Ok(Flow::Continue);
         }
@@ -211,7 +212,7 @@ pub struct EmulatorRole<'s> {
 }
 
 impl<'s> EmulatorRole<'s> {
-    pub fn new(setup: &'s Setup, schedule: &Schedule) -> Result<EmulatorRole<'s>, String> {
+    pub fn new(setup: &'s Setup, schedule: &Schedule) -> Result<EmulatorRole<'s>, Error> {
         let centre = schedule.centre().unwrap_or(0);
         let controller_of_link = (0..setup.link_specs.len())
             .map(|l| match setup.destination(l) {
@@ -243,7 +244,7 @@ impl<'s> EmulatorRole<'s> {
 
     /// Enter a checked record into its link at tick k (a drop is the
     /// link's doing, counted by it).
-    fn enter(&mut self, k: u64, r: &Record) -> Result<(), String> {
+    fn enter(&mut self, k: u64, r: &Record) -> Result<(), Error> {
         let (link, sample_tick) = check_record(self.setup, "comm-emulator", k, r)?;
         let _ = self.emu.send(link, k, sample_tick, *r);
         Ok(())
@@ -255,9 +256,9 @@ impl Role for EmulatorRole<'_> {
         Party::Emulator
     }
 
-    fn send(&mut self, k: u64, step: Step, frame: &mut Frame) -> Result<(), String> {
+    fn send(&mut self, k: u64, step: Step, frame: &mut Frame) -> Result<(), Error> {
         let Party::Controller(c) = step.to else {
-            return Err(format!("comm-emulator: sends no frame to {:?}", step.to));
+            return Err(Error::Rejected(format!("comm-emulator: sends no frame to {:?}", step.to)));
         };
         match step.phase {
             // Deliveries before the central commands: the centre's part.
@@ -268,20 +269,22 @@ impl Role for EmulatorRole<'_> {
                 self.release(k);
             }
             Phase::DeliverB => {}
-            p => return Err(format!("comm-emulator: sends no {p:?} frame")),
+            p => return Err(Error::Rejected(format!("comm-emulator: sends no {p:?} frame"))),
         }
         frame.records.append(&mut self.due[c]);
         Ok(())
     }
 
-    fn take(&mut self, k: u64, phase: Phase, _from: Party, recs: &[Record], _compute_ns: u32) -> Result<(), String> {
+    fn take(&mut self, k: u64, phase: Phase, _from: Party, recs: &[Record], _compute_ns: u32) -> Result<(), Error> {
         match phase {
             Phase::PlantOut => {
                 let m = self.setup.n_generators();
                 for r in recs {
                     if r.kind == kind::LOCAL {
                         if r.generator as usize >= m || !r.f.iter().all(|x| x.is_finite()) {
-                            return Err(format!("comm-emulator: local measurement {r:?} at tick {k} rejected"));
+                            return Err(Error::Rejected(format!(
+                                "comm-emulator: local measurement {r:?} at tick {k} rejected"
+                            )));
                         }
                     } else {
                         self.enter(k, r)?;
@@ -297,13 +300,13 @@ impl Role for EmulatorRole<'_> {
                 }
                 Ok(())
             }
-            p => Err(format!("comm-emulator: takes no {p:?} frame")),
+            p => Err(Error::Rejected(format!("comm-emulator: takes no {p:?} frame"))),
         }
     }
 
     /// References enter their links in link order, however many
     /// controllers sent them and in whatever order their frames came.
-    fn phase_done(&mut self, k: u64, phase: Phase) -> Result<(), String> {
+    fn phase_done(&mut self, k: u64, phase: Phase) -> Result<(), Error> {
         if phase == Phase::References {
             self.refs.sort_by_key(|r| r.link);
             for i in 0..self.refs.len() {
@@ -373,7 +376,7 @@ impl Role for ControllerRole<'_> {
         Party::Controller(self.index)
     }
 
-    fn send(&mut self, k: u64, step: Step, frame: &mut Frame) -> Result<(), String> {
+    fn send(&mut self, k: u64, step: Step, frame: &mut Frame) -> Result<(), Error> {
         match step.phase {
             Phase::Commands => {
                 self.side.central_commands(self.setup, k, &mut self.out);
@@ -397,12 +400,12 @@ impl Role for ControllerRole<'_> {
                 self.side.references(self.setup, k, &mut self.out);
                 self.encode_out(frame);
             }
-            p => return Err(format!("{}: sends no {p:?} frame", self.me)),
+            p => return Err(Error::Rejected(format!("{}: sends no {p:?} frame", self.me))),
         }
         Ok(())
     }
 
-    fn take(&mut self, k: u64, phase: Phase, _from: Party, recs: &[Record], _compute_ns: u32) -> Result<(), String> {
+    fn take(&mut self, k: u64, phase: Phase, _from: Party, recs: &[Record], _compute_ns: u32) -> Result<(), Error> {
         match phase {
             Phase::DeliverA | Phase::DeliverB => {
                 for r in recs {
@@ -418,7 +421,10 @@ impl Role for ControllerRole<'_> {
                 for r in recs.iter().filter(|r| r.kind == kind::LOCAL) {
                     let g = r.generator as usize;
                     if g >= m {
-                        return Err(format!("{}: local measurement of generator {g} at tick {k} rejected", self.me));
+                        return Err(Error::Rejected(format!(
+                            "{}: local measurement of generator {g} at tick {k} rejected",
+                            self.me
+                        )));
                     }
                     if self.agents.contains(&g) {
                         finite(&self.me, "a local measurement", &r.f, k)?;
@@ -428,7 +434,7 @@ impl Role for ControllerRole<'_> {
                 }
                 Ok(())
             }
-            p => Err(format!("{}: takes no {p:?} frame", self.me)),
+            p => Err(Error::Rejected(format!("{}: takes no {p:?} frame", self.me))),
         }
     }
 }

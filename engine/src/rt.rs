@@ -2,6 +2,7 @@
 //! pacing on the monotonic clock. Each setting is applied where the user
 //! has the rights; a refusal is reported plainly, never fatal.
 
+use crate::error::Error;
 use std::time::Duration;
 
 /// What `cosim run --rt-priority N --cpus LIST --mlock` asks of every participant.
@@ -16,11 +17,12 @@ pub struct RtOptions {
 }
 
 /// Parse a CPU list such as "0", "0,1" or "0-3".
-pub fn parse_cpus(text: &str) -> Result<Vec<usize>, String> {
+pub fn parse_cpus(text: &str) -> Result<Vec<usize>, Error> {
     let n = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let mut cpus = Vec::new();
     for part in text.split(',') {
-        let bad = || format!("--cpus '{text}': use CPU numbers 0..{} as a list (0,1) or range (0-1)", n - 1);
+        let bad =
+            || Error::Realtime(format!("--cpus '{text}': use CPU numbers 0..{} as a list (0,1) or range (0-1)", n - 1));
         let (a, b) = match part.trim().split_once('-') {
             Some((a, b)) => {
                 (a.trim().parse::<usize>().map_err(|_| bad())?, b.trim().parse::<usize>().map_err(|_| bad())?)
@@ -78,12 +80,12 @@ pub fn apply(opts: &RtOptions) -> Vec<String> {
 }
 
 #[allow(unsafe_code)]
-fn set_fifo(priority: i32) -> Result<(), String> {
+fn set_fifo(priority: i32) -> Result<(), Error> {
     let param = libc::sched_param { sched_priority: priority };
     // SAFETY: sched_setscheduler reads one plain struct that outlives the
     // call; pid 0 is this process; no memory is shared or retained.
     let r = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error().to_string()) }
+    if r == 0 { Ok(()) } else { Err(Error::Realtime(std::io::Error::last_os_error().to_string())) }
 }
 
 /// The monotonic clock, ns (the clock `Instant` reads on Linux).

@@ -3,6 +3,7 @@
 //! every frame handed over in memory. The names a user builds on are
 //! gathered here: the set-up, the sides, the run's records.
 
+use crate::error::Error;
 use crate::scenario::Scenario;
 use plant_sim::Case;
 
@@ -13,7 +14,7 @@ pub use controllers::agent::{AreaController, AreaSetup, Law, Mode, Msg, Outgoing
 
 /// The whole run in one process, in protocol order, with the paper's laws
 /// (one controller for every area, as one process hosts them).
-pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
+pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, Error> {
     let setup = Setup::new(s, case)?;
     let m = setup.n_generators();
     let all_areas = vec![(0..setup.areas.members.len()).collect()];
@@ -23,7 +24,7 @@ pub fn run_in_process(s: &Scenario, case: &Case) -> Result<RunResult, String> {
 
 /// The whole run in one process with a controller of the user's per area
 /// (examples/pi_deadband.rs).
-pub fn run_in_process_with(s: &Scenario, case: &Case, factory: &ControllerFactory) -> Result<RunResult, String> {
+pub fn run_in_process_with(s: &Scenario, case: &Case, factory: &ControllerFactory) -> Result<RunResult, Error> {
     let setup = Setup::new(s, case)?;
     let n_areas = setup.areas.members.len();
     let centre = setup.centre_area();
@@ -31,7 +32,8 @@ pub fn run_in_process_with(s: &Scenario, case: &Case, factory: &ControllerFactor
     for a in 0..n_areas {
         let agents = setup.areas.members[a].clone();
         let info = setup.area_setup(a, &agents, setup.has_central() && a == centre);
-        let mut side = ControlSide::with_controller(factory(&info).map_err(|e| format!("area {}: {e}", a + 1))?);
+        let mut side =
+            ControlSide::with_controller(factory(&info).map_err(|e| Error::Scenario(format!("area {}: {e}", a + 1)))?);
         side.set_series_suffix(&format!("_area{}", a + 1));
         sides.push(side);
     }

@@ -3,6 +3,7 @@
 //! `Scenario::default()` is the built-in default scenario: NE-39, Table II
 //! fault 1, two-axis machines, adaptive PFL, fibre links.
 
+use crate::error::Error;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -72,9 +73,9 @@ impl Output {
     }
 
     /// The columns these keys ask for (errors name the key and value).
-    pub fn columns(&self) -> Result<crate::columns::Columns, String> {
+    pub fn columns(&self) -> Result<crate::columns::Columns, Error> {
         crate::columns::Columns::parse(&self.columns, &self.frequency_unit, &self.column_names)
-            .map_err(|e| format!("output.{e}"))
+            .map_err(|e| Error::Scenario(format!("output.{e}")))
     }
 }
 
@@ -135,12 +136,12 @@ impl StudyEvent {
     }
 
     /// The event, checked as `--event` is (the message names `[[event]]` N).
-    pub fn parse(&self, n: usize) -> Result<(f64, plant_sim::EventKind), String> {
-        plant_sim::events::parse_event(&self.spec()).map_err(|e| format!("[[event]] {n}: {e}"))
+    pub fn parse(&self, n: usize) -> Result<(f64, plant_sim::EventKind), Error> {
+        plant_sim::events::parse_event(&self.spec()).map_err(|e| Error::Scenario(format!("[[event]] {n}: {e}")))
     }
 
     /// An `[[event]]` for an event given as `--event`'s text.
-    pub fn from_spec(spec: &str) -> Result<StudyEvent, String> {
+    pub fn from_spec(spec: &str) -> Result<StudyEvent, Error> {
         use plant_sim::EventKind as K;
         let (t, kind) = plant_sim::events::parse_event(spec)?;
         let e = StudyEvent { at_s: t, ..Default::default() };
@@ -377,16 +378,17 @@ impl Stability {
 }
 
 impl Scenario {
-    pub fn from_toml(text: &str, file: &str) -> Result<Scenario, String> {
+    pub fn from_toml(text: &str, file: &str) -> Result<Scenario, Error> {
         let s: Scenario = toml::from_str(text).map_err(|e| {
             let line = e.span().map(|sp| text[..sp.start].matches('\n').count() + 1).unwrap_or(0);
-            format!("{file}:{line}: {}", e.message())
+            Error::Scenario(format!("{file}:{line}: {}", e.message()))
         })?;
         // Defaults follow the file: a PSS/E case without `model` or
         // `controls` runs its machines and controls as its DYR file says.
         let mut s = s;
         if s.case.starts_with("raw:") {
-            let table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("{file}: {}", e.message()))?;
+            let table: toml::Table =
+                text.parse().map_err(|e: toml::de::Error| Error::Scenario(format!("{file}: {}", e.message())))?;
             if !table.contains_key("model") {
                 s.model = "dyr".into();
             }
@@ -394,23 +396,27 @@ impl Scenario {
                 s.controls = "dyr".into();
             }
         }
-        s.validate().map_err(|e| format!("{file}: {e}"))?;
+        s.validate().map_err(|e| Error::Scenario(format!("{file}: {e}")))?;
         Ok(s)
     }
 
     /// Range checks; each error names the key.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         let pos = |k: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{k} = {v} must be positive")) }
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(Error::Scenario(format!("{k} = {v} must be positive"))) }
         };
         let nonneg = |k: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(format!("{k} = {v} must not be negative")) }
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(Error::Scenario(format!("{k} = {v} must not be negative")))
+            }
         };
         let prob = |k: &str, v: f64| {
             if v.is_finite() && (0.0..=1.0).contains(&v) {
                 Ok(())
             } else {
-                Err(format!("{k} = {v} must be a probability in [0, 1]"))
+                Err(Error::Scenario(format!("{k} = {v} must be a probability in [0, 1]")))
             }
         };
         crate::limits::check_run_size(
@@ -421,23 +427,26 @@ impl Scenario {
             ("t_end_s", "tick_ms", "substeps"),
         )?;
         if !matches!(self.model.as_str(), "classical" | "two-axis" | "dyr") {
-            return Err(format!("model = '{}' must be 'classical', 'two-axis' or 'dyr'", self.model));
+            return Err(Error::Scenario(format!("model = '{}' must be 'classical', 'two-axis' or 'dyr'", self.model)));
         }
         if plant_sim::controls::Preset::parse(&self.controls).is_none() {
-            return Err(format!(
+            return Err(Error::Scenario(format!(
                 "controls = '{}' must be 'none', 'ne39', 'ne39-exciters', 'ne39-governors' or 'dyr'",
                 self.controls
-            ));
+            )));
         }
         if self.controls != "none" && self.model == "classical" {
-            return Err(format!(
+            return Err(Error::Scenario(format!(
                 "controls = '{}' needs model = 'two-axis' or 'dyr' (an exciter drives a field winding)",
                 self.controls
-            ));
+            )));
         }
         let f = &self.fault;
         if f.case > 4 {
-            return Err(format!("fault.case = {} must be 0 (use fault.bus) or a Table II case 1..4", f.case));
+            return Err(Error::Scenario(format!(
+                "fault.case = {} must be 0 (use fault.bus) or a Table II case 1..4",
+                f.case
+            )));
         }
         nonneg("fault.at_s", f.at_s)?;
         nonneg("fault.clear_s", f.clear_s)?;
@@ -451,14 +460,14 @@ impl Scenario {
         c.parse_b_actuators()?;
         c.parse_c_head_pa()?;
         if c.areas == 0 {
-            return Err("control.areas = 0 must be at least 1".into());
+            return Err(Error::Scenario("control.areas = 0 must be at least 1".into()));
         }
         let t_end = self.t_end_s;
         let within = |k: &str, v: f64| {
             if v <= t_end {
                 Ok(())
             } else {
-                Err(format!("{k} = {v} s is after the end of the run (t_end_s = {t_end} s)"))
+                Err(Error::Scenario(format!("{k} = {v} s is after the end of the run (t_end_s = {t_end} s)")))
             }
         };
         if f.case != 0 || f.bus != 0 {
@@ -474,27 +483,33 @@ impl Scenario {
         nonneg("control.safety_margin_s", c.safety_margin_s)?;
         nonneg("control.ess_fraction_of_rating", c.ess_fraction_of_rating)?;
         if c.ess_energy_s.is_nan() || c.ess_energy_s <= 0.0 {
-            return Err(format!(
+            return Err(Error::Scenario(format!(
                 "control.ess_energy_s = {} must be positive (seconds at the power limit; inf: no energy limit)",
                 c.ess_energy_s
-            ));
+            )));
         }
         prob("control.ess_initial_soc", c.ess_initial_soc)?;
         if c.sensor_period_ticks == 0 {
-            return Err("control.sensor_period_ticks = 0 must be at least 1".into());
+            return Err(Error::Scenario("control.sensor_period_ticks = 0 must be at least 1".into()));
         }
         let l = &self.links;
         if !matches!(l.kind.as_str(), "fibre" | "constant") {
-            return Err(format!("links.kind = '{}' must be 'fibre' or 'constant'", l.kind));
+            return Err(Error::Scenario(format!("links.kind = '{}' must be 'fibre' or 'constant'", l.kind)));
         }
         nonneg("links.delay_ms", l.delay_ms)?;
         nonneg("links.actuation_delay_ms", l.actuation_delay_ms)?;
         if !matches!(l.jitter.as_str(), "none" | "uniform" | "normal" | "pareto" | "paretonormal") {
-            return Err(format!("links.jitter = '{}' must be none, uniform, normal, pareto or paretonormal", l.jitter));
+            return Err(Error::Scenario(format!(
+                "links.jitter = '{}' must be none, uniform, normal, pareto or paretonormal",
+                l.jitter
+            )));
         }
         nonneg("links.jitter_ms", l.jitter_ms)?;
         if !(l.jitter_correlation.is_finite() && (0.0..1.0).contains(&l.jitter_correlation)) {
-            return Err(format!("links.jitter_correlation = {} must be in [0, 1)", l.jitter_correlation));
+            return Err(Error::Scenario(format!(
+                "links.jitter_correlation = {} must be in [0, 1)",
+                l.jitter_correlation
+            )));
         }
         prob("links.loss", l.loss)?;
         for (k, v) in [
@@ -510,20 +525,27 @@ impl Scenario {
             nonneg(&format!("outage[{i}].from_s"), o.from_s)?;
             within(&format!("outage[{i}].from_s"), o.from_s)?;
             if o.links.is_empty() {
-                return Err(format!("outage[{i}].links = []: name at least one link, generator (\"G3\") or \"all\""));
+                return Err(Error::Scenario(format!(
+                    "outage[{i}].links = []: name at least one link, generator (\"G3\") or \"all\""
+                )));
             }
             if !(o.to_s.is_finite() && o.to_s > o.from_s) {
-                return Err(format!("outage[{i}].to_s = {} must be after from_s = {}", o.to_s, o.from_s));
+                return Err(Error::Scenario(format!(
+                    "outage[{i}].to_s = {} must be after from_s = {}",
+                    o.to_s, o.from_s
+                )));
             }
         }
         for (i, d) in self.dos.iter().enumerate() {
             nonneg(&format!("dos[{i}].from_s"), d.from_s)?;
             within(&format!("dos[{i}].from_s"), d.from_s)?;
             if d.links.is_empty() {
-                return Err(format!("dos[{i}].links = []: name at least one link, generator (\"G3\") or \"all\""));
+                return Err(Error::Scenario(format!(
+                    "dos[{i}].links = []: name at least one link, generator (\"G3\") or \"all\""
+                )));
             }
             if !(d.to_s.is_finite() && d.to_s > d.from_s) {
-                return Err(format!("dos[{i}].to_s = {} must be after from_s = {}", d.to_s, d.from_s));
+                return Err(Error::Scenario(format!("dos[{i}].to_s = {} must be after from_s = {}", d.to_s, d.from_s)));
             }
             nonneg(&format!("dos[{i}].extra_delay_ms"), d.extra_delay_ms)?;
             prob(&format!("dos[{i}].loss"), d.loss)?;
@@ -537,8 +559,9 @@ impl Scenario {
 
     /// The scenario as a TOML file that reads back to the same scenario
     /// (every key resolved: written into results folders for provenance).
-    pub fn to_toml(&self) -> Result<String, String> {
-        let text = toml::to_string(self).map_err(|e| format!("cannot write the scenario as TOML: {e}"))?;
+    pub fn to_toml(&self) -> Result<String, Error> {
+        let text =
+            toml::to_string(self).map_err(|e| Error::Scenario(format!("cannot write the scenario as TOML: {e}")))?;
         if self.case.starts_with("raw:") && is_none_str(&self.controls) {
             // Left out, "none" would read back as the PSS/E case's default
             // ("dyr"): say it.
@@ -615,7 +638,7 @@ fn is_local(s: &str) -> bool {
 
 impl Scenario {
     /// The reading of DC exciters' VRMAX = 0 and KE = 0 (`dyr_zeros`).
-    pub fn dc_zeros(&self) -> Result<plant_sim::controls::DcZeros, String> {
+    pub fn dc_zeros(&self) -> Result<plant_sim::controls::DcZeros, Error> {
         use plant_sim::controls::DcZeros::*;
         choose("dyr_zeros", &self.dyr_zeros, &[("psse", Psse), ("andes", Andes)], true)
     }
@@ -655,7 +678,7 @@ pub enum HeadPa {
 
 /// `value` of scenario key `key` as one of `choices`: the error names the
 /// key, the value and every word allowed (`quoted`: in quotes).
-fn choose<T: Copy>(key: &str, value: &str, choices: &[(&str, T)], quoted: bool) -> Result<T, String> {
+fn choose<T: Copy>(key: &str, value: &str, choices: &[(&str, T)], quoted: bool) -> Result<T, Error> {
     if let Some(&(_, v)) = choices.iter().find(|(w, _)| *w == value) {
         return Ok(v);
     }
@@ -665,11 +688,11 @@ fn choose<T: Copy>(key: &str, value: &str, choices: &[(&str, T)], quoted: bool) 
         Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
         _ => words.join(""),
     };
-    Err(format!("{key} = '{value}' must be {list}"))
+    Err(Error::Scenario(format!("{key} = '{value}' must be {list}")))
 }
 
 impl Control {
-    pub fn parse_kind(&self) -> Result<ControlKind, String> {
+    pub fn parse_kind(&self) -> Result<ControlKind, Error> {
         use ControlKind::*;
         let choices = [
             ("none", None),
@@ -682,12 +705,12 @@ impl Control {
     }
 
     /// The distributed communication scenario (`control.scenario`, Fig. 7's A, B, C).
-    pub fn parse_architecture(&self) -> Result<controllers::areas::Scenario, String> {
+    pub fn parse_architecture(&self) -> Result<controllers::areas::Scenario, Error> {
         use controllers::areas::Scenario::*;
         choose("control.scenario", &self.scenario, &[("A", A), ("B", B), ("C", C)], false)
     }
 
-    pub fn parse_dipfl_law(&self) -> Result<controllers::agent::DipflLaw, String> {
+    pub fn parse_dipfl_law(&self) -> Result<controllers::agent::DipflLaw, Error> {
         use controllers::agent::DipflLaw::*;
         choose(
             "control.dipfl_law",
@@ -697,7 +720,7 @@ impl Control {
         )
     }
 
-    pub fn parse_b_actuators(&self) -> Result<BActuators, String> {
+    pub fn parse_b_actuators(&self) -> Result<BActuators, Error> {
         choose(
             "control.b_actuators",
             &self.b_actuators,
@@ -706,7 +729,7 @@ impl Control {
         )
     }
 
-    pub fn parse_c_head_pa(&self) -> Result<HeadPa, String> {
+    pub fn parse_c_head_pa(&self) -> Result<HeadPa, Error> {
         choose(
             "control.c_head_pa",
             &self.c_head_pa,

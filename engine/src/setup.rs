@@ -2,6 +2,7 @@
 //! the case: timing, events, the analysis (bounds, areas, gains), the
 //! links and their routes, and each generator's law.
 
+use crate::error::Error;
 use crate::scenario::Scenario;
 use crate::scenario::{BActuators, ControlKind, HeadPa};
 use comm_emulator::{DelayModel, Dos, Jitter, LinkSpec, Loss, Window};
@@ -21,7 +22,7 @@ pub fn model_of(s: &Scenario) -> MachineModel {
     }
 }
 
-fn parse_trip(t: &str) -> Result<Option<(u32, u32, Option<String>)>, String> {
+fn parse_trip(t: &str) -> Result<Option<(u32, u32, Option<String>)>, Error> {
     if t.trim().is_empty() {
         return Ok(None);
     }
@@ -29,16 +30,20 @@ fn parse_trip(t: &str) -> Result<Option<(u32, u32, Option<String>)>, String> {
         Some((b, c)) => (b, Some(c.trim().to_string())),
         None => (t, None),
     };
-    let (a, b) = buses.split_once('-').ok_or_else(|| format!("fault.trip = '{t}' is not FROM-TO or FROM-TO:CKT"))?;
-    let n = |x: &str| x.trim().parse::<u32>().map_err(|_| format!("fault.trip = '{t}': '{x}' is not a bus number"));
+    let (a, b) = buses
+        .split_once('-')
+        .ok_or_else(|| Error::Scenario(format!("fault.trip = '{t}' is not FROM-TO or FROM-TO:CKT")))?;
+    let n = |x: &str| {
+        x.trim().parse::<u32>().map_err(|_| Error::Scenario(format!("fault.trip = '{t}': '{x}' is not a bus number")))
+    };
     Ok(Some((n(a)?, n(b)?, ckt)))
 }
 
 /// The fault of a scenario, if any.
-pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, String> {
+pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, Error> {
     let f = &s.fault;
     if f.case > 0 {
-        let mut spec = FaultSpec::table_ii(f.case as usize).map_err(|e| format!("fault.case: {e}"))?;
+        let mut spec = FaultSpec::table_ii(f.case as usize).map_err(|e| Error::Scenario(format!("fault.case: {e}")))?;
         spec.r_pu = f.r_pu;
         spec.x_pu = f.x_pu;
         return Ok(Some(spec));
@@ -184,7 +189,7 @@ fn build_links(
 
 /// Resolve a link selector of an outage/DoS: a link name, a generator name
 /// (every link that starts or ends there), or "all".
-pub fn select_links(sel: &str, names: &[String], key: &str) -> Result<Vec<usize>, String> {
+pub fn select_links(sel: &str, names: &[String], key: &str) -> Result<Vec<usize>, Error> {
     if sel == "all" {
         return Ok((0..names.len()).collect());
     }
@@ -198,7 +203,10 @@ pub fn select_links(sel: &str, names: &[String], key: &str) -> Result<Vec<usize>
         .map(|(i, _)| i)
         .collect();
     if hits.is_empty() {
-        return Err(format!("{key}: '{sel}' names no link of this scenario (links: {})", names.join(", ")));
+        return Err(Error::Scenario(format!(
+            "{key}: '{sel}' names no link of this scenario (links: {})",
+            names.join(", ")
+        )));
     }
     Ok(hits)
 }
@@ -237,7 +245,7 @@ pub struct Setup {
 }
 
 impl Setup {
-    pub fn new(s: &Scenario, case: &Case) -> Result<Setup, String> {
+    pub fn new(s: &Scenario, case: &Case) -> Result<Setup, Error> {
         s.validate()?;
         crate::limits::check_run_size(
             s.t_end_s,
@@ -247,18 +255,18 @@ impl Setup {
             ("t_end_s", "tick_ms", "substeps"),
         )?;
         if s.control.areas > case.generator.len() {
-            return Err(format!(
+            return Err(Error::Scenario(format!(
                 "control.areas = {} but the case has {} generators (at most one area per generator)",
                 s.control.areas,
                 case.generator.len()
-            ));
+            )));
         }
         let tick_s = s.tick_ms * 1e-3;
-        let tick = |t: f64, key: &str| plant_sim::events::tick_of(t, tick_s, key).map_err(|e| e.to_string());
+        let tick = |t: f64, key: &str| plant_sim::events::tick_of(t, tick_s, key);
         let n_ticks = tick(s.t_end_s, "t_end_s")?;
         let activate_tick = tick(s.control.activate_at_s, "control.activate_at_s")?;
         let fault_events = match fault_of(s)? {
-            Some(f) => f.events(case, tick_s).map_err(|e| e.to_string())?,
+            Some(f) => f.events(case, tick_s)?,
             None => vec![],
         };
         // The fault's events, then the scenario's [[event]] list, checked
@@ -268,7 +276,7 @@ impl Setup {
         for (n, e) in s.events.iter().enumerate() {
             given.push(e.parse(n + 1)?);
         }
-        let events = plant_sim::events::schedule(case, &given, tick_s, s.t_end_s).map_err(|e| e.to_string())?;
+        let events = plant_sim::events::schedule(case, &given, tick_s, s.t_end_s)?;
         // Stability is measured from the first disturbance.
         let fault_tick = events.first().map(|e| e.tick);
         let capacity: Vec<f64> =
@@ -291,24 +299,24 @@ impl Setup {
         let m = case.generator.len();
         // Analysis: coupling, bounds, areas (the case's own network).
         let em = EmParams::paper(case.frequency_hz);
-        let pc = PhysicalCoupling::of_case(case).map_err(|e| e.to_string())?;
+        let pc = PhysicalCoupling::of_case(case)?;
         let bounds = delay_bounds(&pc, &em);
-        let min = smallest_bound(&bounds).ok_or("no two generators are connected")?;
+        let min = smallest_bound(&bounds).ok_or(Error::Scenario("no two generators are connected".into()))?;
         let mut t_max_s = vec![vec![f64::INFINITY; m]; m];
         for b in &bounds {
             t_max_s[b.i][b.j] = b.t_max_s;
             t_max_s[b.j][b.i] = b.t_max_s;
         }
-        let phys = coupling_weights(&pc, &em, &[]).map_err(|e| e.to_string())?;
-        let areas =
-            spectral_areas(&phys, &pc.h_s, s.control.areas.min(m)).map_err(|e| format!("control.areas: {e}"))?;
-        let centre = pc.find(&s.control.centre).map_err(|e| format!("control.centre: {e}"))?;
+        let phys = coupling_weights(&pc, &em, &[])?;
+        let areas = spectral_areas(&phys, &pc.h_s, s.control.areas.min(m))
+            .map_err(|e| Error::Scenario(format!("control.areas: {e}")))?;
+        let centre = pc.find(&s.control.centre).map_err(|e| Error::Scenario(format!("control.centre: {e}")))?;
         let alpha = pfl::alpha_for_time_constant(&pc.h_s, s.control.tau_s);
 
         let (mut link_specs, routes) = build_links(s, &pc, &em, &areas, centre);
         let link_names: Vec<String> = link_specs.iter().map(|l| l.name.clone()).collect();
         // Scripted outages and DoS windows, on the links their selectors name.
-        let window = |kind: &str, i: usize, from_s: f64, to_s: f64| -> Result<Window, String> {
+        let window = |kind: &str, i: usize, from_s: f64, to_s: f64| -> Result<Window, Error> {
             Ok(Window {
                 from_tick: tick(from_s, &format!("{kind}[{i}].from_s"))?,
                 to_tick: tick(to_s, &format!("{kind}[{i}].to_s"))?,

@@ -2,6 +2,7 @@
 //! its sensors, and a controller (the paper's laws or a user's) with its
 //! compute time and the age of the data it used recorded.
 
+use crate::error::Error;
 use crate::setup::Setup;
 use comm_emulator::Envelope;
 use controllers::agent::{AreaController, AreaSetup, Mode, Msg, Outgoing};
@@ -19,9 +20,8 @@ pub struct PlantSide {
 }
 
 impl PlantSide {
-    pub fn new(setup: &Setup) -> Result<PlantSide, String> {
-        let plant =
-            Plant::new(&setup.case, setup.plant_config.clone(), setup.events.clone()).map_err(|e| e.to_string())?;
+    pub fn new(setup: &Setup) -> Result<PlantSide, Error> {
+        let plant = Plant::new(&setup.case, setup.plant_config.clone(), setup.events.clone())?;
         let c = setup.columns();
         Ok(PlantSide {
             plant,
@@ -41,17 +41,17 @@ impl PlantSide {
     }
 
     /// Steps 6-8: hold the inputs over [k, k+1) and integrate.
-    pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
-        self.plant.step(u).map_err(|e| e.to_string())
+    pub fn step(&mut self, u: &[f64]) -> Result<(), Error> {
+        Ok(self.plant.step(u)?)
     }
 
     /// The same, telling a diverged simulation (a state became NaN or
     /// infinite: the system fell apart) apart from other errors.
-    pub fn step_or_diverge(&mut self, u: &[f64]) -> Result<Option<String>, String> {
+    pub fn step_or_diverge(&mut self, u: &[f64]) -> Result<Option<String>, Error> {
         match self.plant.step(u) {
             Ok(()) => Ok(None),
             Err(e @ plant_sim::PlantError::NonFinite { .. }) => Ok(Some(e.to_string())),
-            Err(e) => Err(e.to_string()),
+            Err(e) => Err(e.into()),
         }
     }
 }
@@ -75,7 +75,7 @@ pub struct ControlSide {
 impl ControlSide {
     /// The paper's laws for `agents`, with the central controller if
     /// `with_central` and the scenario has one.
-    pub fn new(setup: &Setup, agents: Vec<usize>, with_central: bool) -> Result<ControlSide, String> {
+    pub fn new(setup: &Setup, agents: Vec<usize>, with_central: bool) -> Result<ControlSide, Error> {
         let area = agents.first().map(|&g| setup.areas.area_of[g]).unwrap_or(0);
         let a = setup.area_setup(area, &agents, with_central && setup.has_central());
         Ok(ControlSide::with_controller(paper_controller(setup, &a)?))
@@ -101,8 +101,8 @@ impl ControlSide {
     }
 
     /// Steps 3-4: take in a delivered message.
-    pub fn receive(&mut self, _setup: &Setup, env: Envelope<Msg>) -> Result<(), String> {
-        self.ctrl.receive(env.link, env.payload).map_err(String::from)
+    pub fn receive(&mut self, _setup: &Setup, env: Envelope<Msg>) -> Result<(), Error> {
+        Ok(self.ctrl.receive(env.link, env.payload)?)
     }
 
     /// Step 4: the central controller's commands at tick k (if this side
@@ -152,12 +152,12 @@ impl ControlSide {
 /// A user's controller for each area: called once per area with what the
 /// area's controller is given; the area hosting the centre gets
 /// `hosts_centre` (the paper's laws: [`ControlSide::new`]).
-pub type ControllerFactory<'f> = dyn Fn(&AreaSetup) -> Result<Box<dyn AreaController + Send>, String> + 'f;
+pub type ControllerFactory<'f> = dyn Fn(&AreaSetup) -> Result<Box<dyn AreaController + Send>, Error> + 'f;
 
 /// The paper's laws for one area (what [`ControlSide::new`] builds), as a
 /// factory for the in-process runner (`runner::run_in_process_with`) and the participant runners.
-pub fn paper_controller(setup: &Setup, a: &AreaSetup) -> Result<Box<dyn AreaController + Send>, String> {
-    let model = || Plant::new(&setup.case, setup.plant_config.clone(), vec![]).map_err(|e| e.to_string());
+pub fn paper_controller(setup: &Setup, a: &AreaSetup) -> Result<Box<dyn AreaController + Send>, Error> {
+    let model = || Plant::new(&setup.case, setup.plant_config.clone(), vec![]);
     let c = &setup.scenario.control;
     let dipfl_law = c.dipfl_law();
     let ctrl =

@@ -9,6 +9,7 @@
 //! receiving queue: a bridge thread moves the remote frames into the
 //! local iceoryx2 service, so one listener wakes the receiver for both.
 
+use crate::error::Error;
 use crate::failure::Failure;
 #[cfg(feature = "zenoh")]
 use crate::failure::FailureKind;
@@ -32,6 +33,16 @@ pub struct PeerWatch {
 }
 
 impl PeerWatch {
+    /// The first peer zenoh lost (its sender id), if any.
+    pub fn lost(&self) -> Option<u32> {
+        #[cfg(feature = "zenoh")]
+        if let Some(b) = &self.book {
+            let b = b.lock().unwrap_or_else(|e| e.into_inner());
+            return b.lost.iter().copied().find(|&id| id != self.me);
+        }
+        None
+    }
+
     /// Names of the peers that died or were cut off.
     pub fn dead(&self) -> Vec<String> {
         // Liveness is a property of processes: ask the ipc variant (the
@@ -80,12 +91,12 @@ fn open_zenoh_watching_the_run(ctx: &Ctx, my_id: u32) -> Result<crate::zlink::Se
         .spawn(move || {
             let _ = tx.send(crate::zlink::Session::open(&run, my_id, &connect, &listen, limit));
         })
-        .map_err(|e| format!("{me}: cannot start the zenoh session: {e}"))?;
+        .map_err(|e| Error::Transport(format!("{me}: cannot start the zenoh session: {e}")))?;
     loop {
         match rx.recv_timeout(std::time::Duration::from_millis(10)) {
             Ok(session) => return session.map_err(Failure::from),
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                return Err(format!("{me}: the zenoh session could not be opened").into());
+                return Err(Error::Transport(format!("{me}: the zenoh session could not be opened")).into());
             }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                 // Still connecting: tick 0 is the one this participant is at.
@@ -94,7 +105,7 @@ fn open_zenoh_watching_the_run(ctx: &Ctx, my_id: u32) -> Result<crate::zlink::Se
                     return Err(Failure::new(FailureKind::Interrupted, Some(0), m));
                 }
                 crate::multi::check_orchestrator(&me, 0)
-                    .map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(0), m))?;
+                    .map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(0), m.to_string()))?;
                 if let Ok(t) = std::fs::read_to_string(crate::stop::stop_file(&ctx.run_id)) {
                     let m = crate::stop::stop_file_message(&me, &t, None);
                     return Err(Failure::new(FailureKind::FollowedStop, Some(0), m));
@@ -110,10 +121,10 @@ impl<S: Service> Net<S> {
         #[cfg(feature = "zenoh")]
         let zenoh = if ctx.net.placement.needs_zenoh(my_id) {
             if ctx.net.connect.is_empty() && ctx.net.listen.is_empty() {
-                return Err(format!(
+                return Err(Error::Transport(format!(
                     "{}: a zenoh transport needs the run's router (--connect tcp/HOST:PORT)",
                     crate::peers::sender_name(my_id)
-                )
+                ))
                 .into());
             }
             Some(open_zenoh_watching_the_run(ctx, my_id)?)
@@ -122,7 +133,9 @@ impl<S: Service> Net<S> {
         };
         #[cfg(not(feature = "zenoh"))]
         if ctx.net.placement.uses_zenoh() {
-            return Err("this cosim was built without zenoh (cargo build --features zenoh)".into());
+            return Err(
+                Error::Transport("this cosim was built without zenoh (cargo build --features zenoh)".into()).into()
+            );
         }
         let watch = PeerWatch {
             run: ctx.ipc_domain().to_string(),
@@ -164,7 +177,7 @@ impl<S: Service> Net<S> {
     }
 
     /// The sending end of service `name` to `receivers` (sender ids).
-    pub fn tx(&self, name: &str, ports: Ports, receivers: &[u32]) -> Result<Tx<S>, String> {
+    pub fn tx(&self, name: &str, ports: Ports, receivers: &[u32]) -> Result<Tx<S>, Error> {
         let (local, remote) = self.split(receivers);
         let ipc = if local.is_empty() {
             None
@@ -190,7 +203,7 @@ impl<S: Service> Net<S> {
     }
 
     /// The receiving end of service `name` from `senders` (sender ids).
-    pub fn rx(&self, name: &str, ports: Ports, senders: &[u32]) -> Result<Rx<S>, String> {
+    pub fn rx(&self, name: &str, ports: Ports, senders: &[u32]) -> Result<Rx<S>, Error> {
         let (local, remote) = self.split(senders);
         #[cfg(not(feature = "zenoh"))]
         let _ = remote;
@@ -213,7 +226,7 @@ impl<S: Service> Net<S> {
     }
 
     /// Every port exists: tell the peers (over zenoh) that this one is here.
-    pub fn ready(&self) -> Result<(), String> {
+    pub fn ready(&self) -> Result<(), Error> {
         #[cfg(feature = "zenoh")]
         if let Some(z) = &self.zenoh {
             z.ready()?;
@@ -260,20 +273,20 @@ impl<S: Service> Tx<S> {
         self.ipc.as_ref().is_none_or(|t| t.connected())
     }
 
-    pub fn send(&self, header: FrameHeader, records: &[Record]) -> Result<(), String> {
+    pub fn send(&self, header: FrameHeader, records: &[Record]) -> Result<(), Error> {
         if records.len() > shared_types::MAX_RECORDS {
-            return Err(format!(
+            return Err(Error::Transport(format!(
                 "{}: {} records exceed the {} a frame carries",
                 self.name,
                 records.len(),
                 shared_types::MAX_RECORDS
-            ));
+            )));
         }
         // The network first: its frames have further to go.
         #[cfg(feature = "zenoh")]
         if let Some(z) = &self.zenoh {
             let h = FrameHeader { n_records: records.len() as u32, ..header };
-            z.send(&h, records).map_err(|e| format!("{}: {e}", self.name))?;
+            z.send(&h, records).map_err(|e| Error::Transport(format!("{}: {e}", self.name)))?;
         }
         if let Some(t) = &self.ipc {
             t.send(header, records)?;
@@ -298,13 +311,16 @@ pub struct Rx<S: Service> {
 impl<S: Service> Rx<S> {
     /// Hand the next frame, if one is there, to `on` (over shared memory in
     /// place: nothing is copied); false if none is there.
-    pub fn take(&self, on: &mut OnFrame) -> Result<bool, String> {
+    pub fn take(&self, on: &mut OnFrame) -> Result<bool, Error> {
         match &self.end {
             RxEnd::Ipc(rx, bridge) => {
                 if let Some(b) = bridge {
                     b.check()?;
                 }
-                let Some(sample) = rx.subscriber.receive().map_err(|e| format!("receive on {}: {e:?}", self.name))?
+                let Some(sample) = rx
+                    .subscriber
+                    .receive()
+                    .map_err(|e| Error::Transport(format!("receive on {}: {e:?}", self.name)))?
                 else {
                     return Ok(false);
                 };
@@ -317,10 +333,12 @@ impl<S: Service> Rx<S> {
     }
 
     /// Block until a frame may be there, at most `d` (a wake-up may be spurious).
-    pub fn wait(&self, d: Duration) -> Result<(), String> {
+    pub fn wait(&self, d: Duration) -> Result<(), Error> {
         match &self.end {
             RxEnd::Ipc(rx, _) => {
-                rx.listener.timed_wait(|_| {}, d).map_err(|e| format!("wait on {}: {e:?}", self.name))?;
+                rx.listener
+                    .timed_wait(|_| {}, d)
+                    .map_err(|e| Error::Transport(format!("wait on {}: {e:?}", self.name)))?;
                 Ok(())
             }
             #[cfg(feature = "zenoh")]
@@ -340,11 +358,11 @@ pub struct Bridge {
 
 impl Bridge {
     #[cfg(feature = "zenoh")]
-    fn start<S: Service>(ctx: &Ctx, name: &str, ports: Ports, zrx: crate::zlink::ZRx) -> Result<Bridge, String> {
+    fn start<S: Service>(ctx: &Ctx, name: &str, ports: Ports, zrx: crate::zlink::ZRx) -> Result<Bridge, Error> {
         use std::sync::atomic::Ordering;
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let error = std::sync::Arc::new(std::sync::Mutex::new(None));
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), Error>>();
         let (ctx, name) = (ctx.clone(), name.to_string());
         let (st, er) = (stop.clone(), error.clone());
         let thread = std::thread::spawn(move || {
@@ -370,7 +388,7 @@ impl Bridge {
                     None => Ok(()),
                     Some(s) => {
                         let h = crate::zlink::decode_frame(&s.payload().to_bytes(), &mut recs)?;
-                        tx.send(h, &recs)
+                        tx.send(h, &recs).map_err(Error::from)
                     }
                 });
                 if let Err(e) = got {
@@ -381,13 +399,13 @@ impl Bridge {
                 }
             }
         });
-        ready_rx.recv().map_err(|_| "the zenoh bridge thread failed to start".to_string())??;
+        ready_rx.recv().map_err(|_| Error::Transport("the zenoh bridge thread failed to start".into()))??;
         Ok(Bridge { stop, error, thread: Some(thread) })
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), Error> {
         match self.error.lock().unwrap_or_else(|e| e.into_inner()).as_ref() {
-            Some(e) => Err(e.clone()),
+            Some(e) => Err(Error::Transport(e.clone())),
             None => Ok(()),
         }
     }

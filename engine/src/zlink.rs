@@ -15,6 +15,7 @@
 //! killed process closes its TCP connection, seen at once; a host that
 //! vanishes is seen when its lease (1 s) runs out.
 
+use crate::error::Error;
 use shared_types::{FrameHeader, Record};
 use std::cell::RefCell;
 use std::collections::BTreeSet;
@@ -60,9 +61,9 @@ pub fn participant_config(
     connect: &[String],
     listen: &[String],
     connect_timeout: Duration,
-) -> Result<zenoh::Config, String> {
+) -> Result<zenoh::Config, Error> {
     let mut c = base_config()?;
-    let json = |v: &[String]| serde_json::to_string(v).map_err(|e| e.to_string());
+    let json = |v: &[String]| serde_json::to_string(v).map_err(|e| Error::Transport(format!("zenoh endpoints: {e}")));
     set(&mut c, "mode", if listen.is_empty() { "\"client\"" } else { "\"peer\"" })?;
     set(&mut c, "connect/endpoints", &json(connect)?)?;
     set(&mut c, "connect/timeout_ms", &connect_timeout.as_millis().to_string())?;
@@ -72,16 +73,16 @@ pub fn participant_config(
 }
 
 /// The run's router: listens at `listen`, routes between the participants.
-pub fn router_config(listen: &[String]) -> Result<zenoh::Config, String> {
+pub fn router_config(listen: &[String]) -> Result<zenoh::Config, Error> {
     let mut c = base_config()?;
-    let eps = serde_json::to_string(listen).map_err(|e| e.to_string())?;
+    let eps = serde_json::to_string(listen).map_err(|e| Error::Transport(format!("zenoh endpoints: {e}")))?;
     set(&mut c, "mode", "\"router\"")?;
     set(&mut c, "listen/endpoints", &eps)?;
     set(&mut c, "connect/endpoints", "[]")?;
     Ok(c)
 }
 
-fn base_config() -> Result<zenoh::Config, String> {
+fn base_config() -> Result<zenoh::Config, Error> {
     let mut c = zenoh::Config::default();
     set(&mut c, "scouting/multicast/enabled", "false")?;
     set(&mut c, "scouting/gossip/enabled", "false")?;
@@ -100,7 +101,7 @@ fn base_config() -> Result<zenoh::Config, String> {
 /// Open a zenoh session. zenoh reads its own `ZENOH_RUNTIME` variable
 /// (thread pools) when its first session opens, and panics on a value it
 /// cannot parse; that is turned into an error naming the variable.
-fn open_session(config: zenoh::Config) -> Result<zenoh::Result<zenoh::Session>, String> {
+fn open_session(config: zenoh::Config) -> Result<zenoh::Result<zenoh::Session>, Error> {
     let Some(v) = std::env::var_os("ZENOH_RUNTIME") else {
         return Ok(zenoh::open(config).wait());
     };
@@ -109,10 +110,10 @@ fn open_session(config: zenoh::Config) -> Result<zenoh::Result<zenoh::Session>, 
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| zenoh::open(config).wait()));
     std::panic::set_hook(hook);
     r.map_err(|_| {
-        format!(
+        Error::Transport(format!(
             "ZENOH_RUNTIME={} is not a zenoh runtime configuration (zenoh's own variable: fix or unset it)",
             v.to_string_lossy()
-        )
+        ))
     })
 }
 
@@ -125,23 +126,25 @@ fn said(e: impl std::fmt::Display) -> String {
     }
 }
 
-fn set(c: &mut zenoh::Config, key: &str, value: &str) -> Result<(), String> {
-    c.insert_json5(key, value).map_err(|e| format!("zenoh configuration {key} = {value}: {e}"))
+fn set(c: &mut zenoh::Config, key: &str, value: &str) -> Result<(), Error> {
+    c.insert_json5(key, value).map_err(|e| Error::Transport(format!("zenoh configuration {key} = {value}: {e}")))
 }
 
 /// An endpoint as the user gives it (`tcp/HOST:PORT`), checked before
 /// anything starts.
-pub fn check_endpoint(ep: &str) -> Result<(), String> {
-    let (proto, addr) =
-        ep.split_once('/').ok_or_else(|| format!("endpoint '{ep}': use tcp/HOST:PORT (e.g. tcp/192.168.1.10:7447)"))?;
+pub fn check_endpoint(ep: &str) -> Result<(), Error> {
+    let (proto, addr) = ep
+        .split_once('/')
+        .ok_or_else(|| Error::Transport(format!("endpoint '{ep}': use tcp/HOST:PORT (e.g. tcp/192.168.1.10:7447)")))?;
     if proto != "tcp" {
-        return Err(format!("endpoint '{ep}': only tcp is built in (tcp/HOST:PORT)"));
+        return Err(Error::Transport(format!("endpoint '{ep}': only tcp is built in (tcp/HOST:PORT)")));
     }
-    let (host, port) = addr.rsplit_once(':').ok_or_else(|| format!("endpoint '{ep}': no port (tcp/HOST:PORT)"))?;
+    let (host, port) =
+        addr.rsplit_once(':').ok_or_else(|| Error::Transport(format!("endpoint '{ep}': no port (tcp/HOST:PORT)")))?;
     if host.is_empty() || port.parse::<u16>().is_err() {
-        return Err(format!("endpoint '{ep}': host and a port 0-65535 are needed (tcp/HOST:PORT)"));
+        return Err(Error::Transport(format!("endpoint '{ep}': host and a port 0-65535 are needed (tcp/HOST:PORT)")));
     }
-    ep.parse::<zenoh::config::EndPoint>().map_err(|e| format!("endpoint '{ep}': {e}"))?;
+    ep.parse::<zenoh::config::EndPoint>().map_err(|e| Error::Transport(format!("endpoint '{ep}': {e}")))?;
     Ok(())
 }
 
@@ -155,13 +158,13 @@ pub struct Router {
 impl Router {
     /// A router at `listen` and at a free loopback port, for the
     /// participants on this host.
-    pub fn open(listen: &[String]) -> Result<Router, String> {
+    pub fn open(listen: &[String]) -> Result<Router, Error> {
         let port = crate::peers::free_loopback_ports(1)?[0];
         let loopback = format!("tcp/127.0.0.1:{port}");
         let mut all = vec![loopback.clone()];
         all.extend(listen.iter().filter(|l| **l != loopback).cloned());
         let session = open_session(router_config(&all)?)?
-            .map_err(|e| format!("zenoh router on {}: {}", all.join(", "), said(e)))?;
+            .map_err(|e| Error::Transport(format!("zenoh router on {}: {}", all.join(", "), said(e))))?;
         Ok(Router { _session: session, listen: all, loopback })
     }
 
@@ -193,13 +196,22 @@ impl Session {
         connect: &[String],
         listen: &[String],
         connect_timeout: Duration,
-    ) -> Result<Session, String> {
+    ) -> Result<Session, Error> {
         let who = crate::peers::sender_name(my_id);
         let session = open_session(participant_config(connect, listen, connect_timeout)?)?.map_err(|e| {
             if listen.is_empty() {
-                format!("{who}: cannot reach the run's zenoh router at {}: {}", connect.join(", "), said(e))
+                Error::Transport(format!(
+                    "{who}: cannot reach the run's zenoh router at {}: {}",
+                    connect.join(", "),
+                    said(e)
+                ))
             } else {
-                format!("{who}: zenoh peer at {} cannot reach {}: {}", listen.join(", "), connect.join(", "), said(e))
+                Error::Transport(format!(
+                    "{who}: zenoh peer at {} cannot reach {}: {}",
+                    listen.join(", "),
+                    connect.join(", "),
+                    said(e)
+                ))
             }
         })?;
         let book = Arc::new(Mutex::new(Book::default()));
@@ -233,22 +245,27 @@ impl Session {
                 }
             })
             .wait()
-            .map_err(|e| format!("{who}: zenoh liveliness: {e}"))?;
+            .map_err(|e| Error::Transport(format!("{who}: zenoh liveliness: {e}")))?;
         Ok(Session { session, run: run.to_string(), my_id, book, _watch: watch, tokens: Mutex::new(Vec::new()) })
     }
 
     /// Declare this participant present (all its ports exist).
-    pub fn ready(&self) -> Result<(), String> {
+    pub fn ready(&self) -> Result<(), Error> {
         self.declare(&alive_key(&self.run, self.my_id))
     }
 
     /// Declare this participant's loop over.
-    pub fn done(&self) -> Result<(), String> {
+    pub fn done(&self) -> Result<(), Error> {
         self.declare(&done_key(&self.run, self.my_id))
     }
 
-    fn declare(&self, key: &str) -> Result<(), String> {
-        let t = self.session.liveliness().declare_token(key).wait().map_err(|e| format!("zenoh token {key}: {e}"))?;
+    fn declare(&self, key: &str) -> Result<(), Error> {
+        let t = self
+            .session
+            .liveliness()
+            .declare_token(key)
+            .wait()
+            .map_err(|e| Error::Transport(format!("zenoh token {key}: {e}")))?;
         self.tokens.lock().unwrap_or_else(|e| e.into_inner()).push(t);
         Ok(())
     }
@@ -267,7 +284,7 @@ impl Session {
         ids.iter().all(|i| b.done.contains(i) || b.lost.contains(i))
     }
 
-    pub fn tx(&self, service: &str, receivers: Vec<u32>) -> Result<ZTx, String> {
+    pub fn tx(&self, service: &str, receivers: Vec<u32>) -> Result<ZTx, Error> {
         let publisher = self
             .session
             .declare_publisher(service.to_string())
@@ -275,17 +292,17 @@ impl Session {
             .priority(zenoh::qos::Priority::RealTime)
             .express(true)
             .wait()
-            .map_err(|e| format!("zenoh publisher on {service}: {e}"))?;
+            .map_err(|e| Error::Transport(format!("zenoh publisher on {service}: {e}")))?;
         Ok(ZTx { publisher, receivers, book: self.book.clone(), buf: RefCell::new(Vec::new()) })
     }
 
-    pub fn rx(&self, service: &str) -> Result<ZRx, String> {
+    pub fn rx(&self, service: &str) -> Result<ZRx, Error> {
         let subscriber = self
             .session
             .declare_subscriber(service.to_string())
             .with(zenoh::handlers::FifoChannel::new(64))
             .wait()
-            .map_err(|e| format!("zenoh subscriber on {service}: {e}"))?;
+            .map_err(|e| Error::Transport(format!("zenoh subscriber on {service}: {e}")))?;
         Ok(ZRx { subscriber, pending: RefCell::new(None), records: RefCell::new(Vec::new()) })
     }
 }
@@ -305,10 +322,10 @@ impl ZTx {
         self.receivers.iter().all(|i| b.alive.contains(i))
     }
 
-    pub fn send(&self, header: &FrameHeader, records: &[Record]) -> Result<(), String> {
+    pub fn send(&self, header: &FrameHeader, records: &[Record]) -> Result<(), Error> {
         let mut buf = self.buf.borrow_mut();
         encode_frame(header, records, &mut buf);
-        self.publisher.put(buf.as_slice()).wait().map_err(|e| format!("zenoh put: {e}"))
+        self.publisher.put(buf.as_slice()).wait().map_err(|e| Error::Transport(format!("zenoh put: {e}")))
     }
 }
 
@@ -322,24 +339,24 @@ pub struct ZRx {
 
 impl ZRx {
     /// Hand the next frame, if one is there, to `on`; false if none.
-    pub fn take(&self, name: &str, on: &mut crate::peers::OnFrame) -> Result<bool, String> {
+    pub fn take(&self, name: &str, on: &mut crate::peers::OnFrame) -> Result<bool, Error> {
         let sample = match self.pending.borrow_mut().take() {
             Some(s) => s,
             None => match self.subscriber.try_recv() {
                 Ok(Some(s)) => s,
                 Ok(None) => return Ok(false),
-                Err(e) => return Err(format!("{name}: zenoh receive: {e}")),
+                Err(e) => return Err(Error::Transport(format!("{name}: zenoh receive: {e}"))),
             },
         };
         let bytes = sample.payload().to_bytes();
         let mut recs = self.records.borrow_mut();
-        let h = decode_frame(&bytes, &mut recs).map_err(|e| format!("{name}: {e}"))?;
+        let h = decode_frame(&bytes, &mut recs).map_err(|e| Error::Transport(format!("{name}: {e}")))?;
         on(&h, &recs)?;
         Ok(true)
     }
 
     /// Block until a frame is there or `d` has passed.
-    pub fn wait(&self, name: &str, d: Duration) -> Result<(), String> {
+    pub fn wait(&self, name: &str, d: Duration) -> Result<(), Error> {
         if self.pending.borrow().is_some() {
             return Ok(());
         }
@@ -348,13 +365,13 @@ impl ZRx {
                 *self.pending.borrow_mut() = s;
                 Ok(())
             }
-            Err(e) => Err(format!("{name}: zenoh receive: {e}")),
+            Err(e) => Err(Error::Transport(format!("{name}: zenoh receive: {e}"))),
         }
     }
 
     /// Block until the next frame (for a bridge thread): None after `d`.
-    pub fn next(&self, d: Duration) -> Result<Option<Sample>, String> {
-        self.subscriber.recv_timeout(d).map_err(|e| format!("zenoh receive: {e}"))
+    pub fn next(&self, d: Duration) -> Result<Option<Sample>, Error> {
+        self.subscriber.recv_timeout(d).map_err(|e| Error::Transport(format!("zenoh receive: {e}")))
     }
 }
 
@@ -381,12 +398,12 @@ pub fn encode_frame(h: &FrameHeader, records: &[Record], out: &mut Vec<u8>) {
 
 /// Read a frame from its bytes (another host's: lengths checked; the
 /// values are checked by the lockstep as those from shared memory are).
-pub fn decode_frame(b: &[u8], records: &mut Vec<Record>) -> Result<FrameHeader, String> {
+pub fn decode_frame(b: &[u8], records: &mut Vec<Record>) -> Result<FrameHeader, Error> {
     if b.len() < HEADER_BYTES || !(b.len() - HEADER_BYTES).is_multiple_of(RECORD_BYTES) {
-        return Err(format!(
+        return Err(Error::Transport(format!(
             "a frame of {} bytes is not a {HEADER_BYTES}-byte header and whole {RECORD_BYTES}-byte records; rejected",
             b.len()
-        ));
+        )));
     }
     let u32_at = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().expect("4 bytes"));
     let u64_at = |i: usize| u64::from_le_bytes(b[i..i + 8].try_into().expect("8 bytes"));
@@ -400,10 +417,10 @@ pub fn decode_frame(b: &[u8], records: &mut Vec<Record>) -> Result<FrameHeader, 
     };
     let n = (b.len() - HEADER_BYTES) / RECORD_BYTES;
     if n > shared_types::MAX_RECORDS {
-        return Err(format!(
+        return Err(Error::Transport(format!(
             "a frame of {n} records exceeds the {} a frame carries; rejected",
             shared_types::MAX_RECORDS
-        ));
+        )));
     }
     records.clear();
     for i in 0..n {
@@ -449,7 +466,7 @@ mod tests {
             );
             assert!(a.f.iter().zip(&r.f).all(|(x, y)| x.to_bits() == y.to_bits()));
         }
-        let e = decode_frame(&b[..b.len() - 1], &mut back).unwrap_err();
+        let e = decode_frame(&b[..b.len() - 1], &mut back).unwrap_err().to_string();
         assert!(e.contains("not a 32-byte header and whole 56-byte records"), "{e}");
         assert!(decode_frame(&b[..10], &mut back).is_err());
     }

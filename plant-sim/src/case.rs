@@ -308,7 +308,12 @@ impl Case {
 
     /// Index of the branch between `a` and `b` (either orientation). With
     /// parallel circuits, `ckt` must say which.
-    pub fn find_branch(&self, a: u32, b: u32, ckt: Option<&str>) -> std::result::Result<usize, String> {
+    pub fn find_branch(
+        &self,
+        a: u32,
+        b: u32,
+        ckt: Option<&str>,
+    ) -> std::result::Result<usize, crate::BranchLookupError> {
         let hits: Vec<usize> = self
             .branch
             .iter()
@@ -318,9 +323,9 @@ impl Case {
             .map(|(i, _)| i)
             .collect();
         match hits.len() {
-            0 => Err(format!("there is no branch between buses {a} and {b}")),
+            0 => Err(crate::BranchLookupError::NoBranch { a, b }),
             1 => Ok(hits[0]),
-            n => Err(format!("{n} parallel branches join buses {a} and {b}: name the circuit (FROM-TO:CKT)")),
+            n => Err(crate::BranchLookupError::Parallel { n, a, b }),
         }
     }
 

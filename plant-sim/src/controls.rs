@@ -778,16 +778,13 @@ impl Preset {
     /// The controls for `case` (generators matched by bus number); an
     /// NE-39 preset on a case whose generators are not NE-39's ten (buses
     /// 30 to 39) is refused.
-    pub fn controls_checked(self, case: &crate::Case) -> Result<Controls, String> {
+    pub fn controls_checked(self, case: &crate::Case) -> Result<Controls, crate::ControlsError> {
         if self == Preset::Dyr {
             // A DYR file without control records says "constant Efd and
             // Pm": that is what "dyr" (as the file says) runs. Without a
             // DYR file there is nothing to follow.
             if case.dyr_file.is_none() {
-                return Err(format!(
-                    "controls = 'dyr': case {} has no DYR file whose exciter, governor and stabilizer records could act",
-                    case.name
-                ));
+                return Err(crate::ControlsError::NoDyr { case: case.name.clone() });
             }
             return Ok(case.dyr_controls.clone());
         }
@@ -795,11 +792,7 @@ impl Preset {
             let mut buses: Vec<u32> = case.generator.iter().map(|g| g.bus).collect();
             buses.sort_unstable();
             if buses != (30..=39).collect::<Vec<u32>>() {
-                return Err(format!(
-                    "controls = '{}' is NE-39's data (generators at buses 30 to 39); case {} has generators at other buses",
-                    self.name(),
-                    case.name
-                ));
+                return Err(crate::ControlsError::NotNe39 { preset: self.name().to_string(), case: case.name.clone() });
             }
         }
         Ok(self.controls(case))

@@ -48,3 +48,33 @@ pub type Result<T> = std::result::Result<T, PlantError>;
 pub(crate) fn case_err(element: impl Into<String>, reason: impl Into<String>) -> PlantError {
     PlantError::Case { element: element.into(), reason: reason.into() }
 }
+
+/// Why a study event's text (`cosim simulate --event`, `[[event]]`) is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "--event '{spec}': {why} (use T:fault:BUS[:R:X], T:clear:BUS, T:trip:FROM-TO[:CKT], T:close:FROM-TO[:CKT], T:trip-gen:Gi, T:load:BUS:FACTOR or T:shunt:BUS:MVAR)"
+)]
+pub struct EventSpecError {
+    pub spec: String,
+    pub why: String,
+}
+
+/// Why no single branch joins two buses.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BranchLookupError {
+    #[error("there is no branch between buses {a} and {b}")]
+    NoBranch { a: u32, b: u32 },
+    #[error("{n} parallel branches join buses {a} and {b}: name the circuit (FROM-TO:CKT)")]
+    Parallel { n: usize, a: u32, b: u32 },
+}
+
+/// Why a controls preset does not fit a case.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlsError {
+    #[error("controls = 'dyr': case {case} has no DYR file whose exciter, governor and stabilizer records could act")]
+    NoDyr { case: String },
+    #[error(
+        "controls = '{preset}' is NE-39's data (generators at buses 30 to 39); case {case} has generators at other buses"
+    )]
+    NotNe39 { preset: String, case: String },
+}

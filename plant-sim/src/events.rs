@@ -138,7 +138,7 @@ impl FaultSpec {
         ];
         if let Some((f, t, ckt)) = &self.trip {
             case.find_branch(*f, *t, ckt.as_deref())
-                .map_err(|reason| PlantError::Event { event: format!("trip {f}-{t}"), reason })?;
+                .map_err(|reason| PlantError::Event { event: format!("trip {f}-{t}"), reason: reason.to_string() })?;
             ev.push(Event { tick: off, kind: EventKind::TripBranch { from: *f, to: *t, ckt: ckt.clone() } });
         }
         Ok(ev)
@@ -150,12 +150,8 @@ impl FaultSpec {
 /// default 0 + j1e-4), `T:clear:BUS`, `T:trip:FROM-TO[:CKT]`,
 /// `T:close:FROM-TO[:CKT]`, `T:trip-gen:Gi`, `T:load:BUS:FACTOR`,
 /// `T:shunt:BUS:MVAR`; T in seconds.
-pub fn parse_event(spec: &str) -> std::result::Result<(f64, EventKind), String> {
-    let bad = |why: &str| {
-        format!(
-            "--event '{spec}': {why} (use T:fault:BUS[:R:X], T:clear:BUS, T:trip:FROM-TO[:CKT], T:close:FROM-TO[:CKT], T:trip-gen:Gi, T:load:BUS:FACTOR or T:shunt:BUS:MVAR)"
-        )
-    };
+pub fn parse_event(spec: &str) -> std::result::Result<(f64, EventKind), crate::EventSpecError> {
+    let bad = |why: &str| crate::EventSpecError { spec: spec.to_string(), why: why.to_string() };
     let parts: Vec<&str> = spec.split(':').map(str::trim).collect();
     if parts.len() < 3 {
         return Err(bad("needs a time, a kind and its arguments"));
@@ -172,7 +168,7 @@ pub fn parse_event(spec: &str) -> std::result::Result<(f64, EventKind), String> 
             .filter(|v| v.is_finite() && *v >= 0.0)
             .ok_or_else(|| bad(&format!("{what} '{s}' is not a non-negative number")))
     };
-    let branch = |rest: &[&str]| -> std::result::Result<(u32, u32, Option<String>), String> {
+    let branch = |rest: &[&str]| -> std::result::Result<(u32, u32, Option<String>), crate::EventSpecError> {
         let (f, t) = rest[0].split_once('-').ok_or_else(|| bad(&format!("'{}' is not FROM-TO", rest[0])))?;
         match rest.len() {
             1 => Ok((bus(f)?, bus(t)?, None)),
@@ -290,7 +286,7 @@ pub fn schedule(case: &Case, given: &[(f64, EventKind)], tick_s: f64, t_end_s: f
                 }
             }
             EventKind::TripBranch { from, to, ckt } | EventKind::CloseBranch { from, to, ckt } => {
-                let k = case.find_branch(*from, *to, ckt.as_deref()).map_err(err)?;
+                let k = case.find_branch(*from, *to, ckt.as_deref()).map_err(|e| err(e.to_string()))?;
                 let close = matches!(e.kind, EventKind::CloseBranch { .. });
                 if open.contains(&k) != close {
                     return Err(err(format!("the branch is {} already", if close { "closed" } else { "open" })));

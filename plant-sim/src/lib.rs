@@ -22,6 +22,6 @@ pub mod ybus;
 
 pub use case::Case;
 pub use controls::Controls;
-pub use error::{PlantError, Result};
+pub use error::{BranchLookupError, ControlsError, EventSpecError, PlantError, Result};
 pub use events::{Event, EventKind, FaultSpec};
 pub use plant::{MachineModel, Measurements, NetworkSolve, Plant, PlantConfig, STATE_SLOTS};

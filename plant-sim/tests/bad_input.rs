@@ -219,7 +219,7 @@ fn dyr_controls_read_in_psse_field_order() {
     assert_eq!(Preset::Dyr.controls_checked(&with).unwrap(), preset);
     // A DYR file without control records: "as the file says" is none.
     assert!(Preset::Dyr.controls_checked(&case).unwrap().is_empty());
-    assert!(Preset::Dyr.controls_checked(&Case::ne39()).unwrap_err().contains("has no DYR file"));
+    assert!(Preset::Dyr.controls_checked(&Case::ne39()).unwrap_err().to_string().contains("has no DYR file"));
 
     // Bad records name file, line and field.
     let line = dyr.lines().count() + 1;

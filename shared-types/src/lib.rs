@@ -128,6 +128,18 @@ pub struct Injection {
     pub loss: f64,
 }
 
+/// Why an injection's link selector is refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SelectorError {
+    #[error("link selector '{0}' must be 1 to 64 bytes")]
+    Size(String),
+    /// Received memory: the length field is out of range.
+    #[error("injection selector length {0} is out of range")]
+    Length(usize),
+    #[error("injection selector is not UTF-8")]
+    NotUtf8,
+}
+
 /// Kinds of [`Injection`].
 pub mod injection {
     pub const OUTAGE_START: u32 = 1;
@@ -137,10 +149,10 @@ pub mod injection {
 }
 
 impl Injection {
-    pub fn new(kind: u32, selector: &str, extra_delay_ms: f64, loss: f64) -> Result<Injection, String> {
+    pub fn new(kind: u32, selector: &str, extra_delay_ms: f64, loss: f64) -> Result<Injection, SelectorError> {
         let b = selector.as_bytes();
         if b.is_empty() || b.len() > 64 {
-            return Err(format!("link selector '{selector}' must be 1 to 64 bytes"));
+            return Err(SelectorError::Size(selector.to_string()));
         }
         let mut sel = [0u8; 64];
         sel[..b.len()].copy_from_slice(b);
@@ -148,12 +160,12 @@ impl Injection {
     }
 
     /// The selector, checked (received memory is not trusted).
-    pub fn selector(&self) -> Result<&str, String> {
+    pub fn selector(&self) -> Result<&str, SelectorError> {
         let n = self.selector_len as usize;
         if n == 0 || n > 64 {
-            return Err(format!("injection selector length {n} is out of range"));
+            return Err(SelectorError::Length(n));
         }
-        std::str::from_utf8(&self.selector[..n]).map_err(|_| "injection selector is not UTF-8".to_string())
+        std::str::from_utf8(&self.selector[..n]).map_err(|_| SelectorError::NotUtf8)
     }
 }
 

@@ -71,9 +71,40 @@ const CONTROL_ACK_PORTS: Ports = Ports { publishers: 2, subscribers: 64, nodes: 
 
 type ControlService<S> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, crate::Injection, ()>;
 
-fn open_control<S: Service>(node: &Node<S>, run: &str) -> Result<ControlService<S>, String> {
+/// Why a service of a run could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    /// iceoryx2 refused to open, create or use a service or port (`what`
+    /// names it; `detail` is iceoryx2's own error).
+    #[error("{what}: {detail}")]
+    Iceoryx2 { what: String, detail: String },
+    /// A run id iceoryx2 cannot use as its files' prefix.
+    #[error("run id '{run}': {detail}")]
+    RunId { run: String, detail: String },
+    /// A frame holds more records than a frame carries.
+    #[error("{service}: {n} records exceed the {max} a frame carries")]
+    TooManyRecords { service: String, n: usize, max: usize },
+    /// `cosim inject`: nobody listens for injections on this run.
+    #[error("run '{run}' has no emulator listening (is it running?)")]
+    NoEmulator { run: String },
+    #[error("run '{run}': the injection reached no emulator")]
+    NotDelivered { run: String },
+    /// The emulator refused the injection (its reason).
+    #[error("run '{run}' refused the injection at tick {tick}: {reason}")]
+    Refused { run: String, tick: u64, reason: String },
+    #[error("run '{run}' did not confirm the injection within {timeout:?}")]
+    NotConfirmed { run: String, timeout: std::time::Duration },
+}
+
+impl ServiceError {
+    fn iceoryx2(what: impl Into<String>, e: impl std::fmt::Debug) -> ServiceError {
+        ServiceError::Iceoryx2 { what: what.into(), detail: format!("{e:?}") }
+    }
+}
+
+fn open_control<S: Service>(node: &Node<S>, run: &str) -> Result<ControlService<S>, ServiceError> {
     let name = control(run);
-    let sn = ServiceName::new(&name).map_err(|e| format!("service {name}: {e:?}"))?;
+    let sn = ServiceName::new(&name).map_err(|e| ServiceError::iceoryx2(format!("service {name}"), e))?;
     node.service_builder(&sn)
         .publish_subscribe::<crate::Injection>()
         .enable_safe_overflow(false)
@@ -83,15 +114,15 @@ fn open_control<S: Service>(node: &Node<S>, run: &str) -> Result<ControlService<
         .max_subscribers(2)
         .max_nodes(80)
         .open_or_create()
-        .map_err(|e| format!("service {name}: {e:?}"))
+        .map_err(|e| ServiceError::iceoryx2(format!("service {name}"), e))
 }
 
 type ReplyService<S> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, crate::InjectionReply, ()>;
 
 /// The emulator's answers, one per injection, to every `cosim inject`.
-fn open_reply<S: Service>(node: &Node<S>, run: &str) -> Result<ReplyService<S>, String> {
+fn open_reply<S: Service>(node: &Node<S>, run: &str) -> Result<ReplyService<S>, ServiceError> {
     let name = format!("{}-reply", control(run));
-    let sn = ServiceName::new(&name).map_err(|e| format!("service {name}: {e:?}"))?;
+    let sn = ServiceName::new(&name).map_err(|e| ServiceError::iceoryx2(format!("service {name}"), e))?;
     node.service_builder(&sn)
         .publish_subscribe::<crate::InjectionReply>()
         .enable_safe_overflow(true)
@@ -101,7 +132,7 @@ fn open_reply<S: Service>(node: &Node<S>, run: &str) -> Result<ReplyService<S>, 
         .max_subscribers(64)
         .max_nodes(80)
         .open_or_create()
-        .map_err(|e| format!("service {name}: {e:?}"))
+        .map_err(|e| ServiceError::iceoryx2(format!("service {name}"), e))
 }
 
 /// The emulator's end of the control service: the injections, the
@@ -112,23 +143,23 @@ pub struct ControlRx<S: Service> {
     pub ack: Notifier<S>,
 }
 
-pub fn control_rx<S: Service>(node: &Node<S>, run: &str) -> Result<ControlRx<S>, String> {
+pub fn control_rx<S: Service>(node: &Node<S>, run: &str) -> Result<ControlRx<S>, ServiceError> {
     let injections = open_control(node, run)?
         .subscriber_builder()
         .buffer_size(64)
         .create()
-        .map_err(|e| format!("control subscriber: {e:?}"))?;
+        .map_err(|e| ServiceError::iceoryx2("control subscriber", e))?;
     // Safe overflow on the answers: a sender that went away must never
     // block the emulator.
     let replies = open_reply(node, run)?
         .publisher_builder()
         .backpressure_strategy(BackpressureStrategy::DiscardData)
         .create()
-        .map_err(|e| format!("control reply publisher: {e:?}"))?;
+        .map_err(|e| ServiceError::iceoryx2("control reply publisher", e))?;
     let ack = open_event(node, &format!("{}-ack", control(run)), CONTROL_ACK_PORTS)?
         .notifier_builder()
         .create()
-        .map_err(|e| format!("control acknowledgement notifier: {e:?}"))?;
+        .map_err(|e| ServiceError::iceoryx2("control acknowledgement notifier", e))?;
     Ok(ControlRx { injections, replies, ack })
 }
 
@@ -141,56 +172,62 @@ pub fn send_injection(
     run: &str,
     inj: crate::Injection,
     timeout: std::time::Duration,
-) -> Result<crate::InjectionReply, String> {
+) -> Result<crate::InjectionReply, ServiceError> {
     let svc = open_control(node, run)?;
     let replies = open_reply(node, run)?
         .subscriber_builder()
         .buffer_size(64)
         .create()
-        .map_err(|e| format!("control reply subscriber: {e:?}"))?;
+        .map_err(|e| ServiceError::iceoryx2("control reply subscriber", e))?;
     let ack = open_event(node, &format!("{}-ack", control(run)), CONTROL_ACK_PORTS)?
         .listener_builder()
         .create()
-        .map_err(|e| format!("control acknowledgement listener: {e:?}"))?;
+        .map_err(|e| ServiceError::iceoryx2("control acknowledgement listener", e))?;
     if svc.dynamic_config().number_of_subscribers() == 0 {
-        return Err(format!("run '{run}' has no emulator listening (is it running?)"));
+        return Err(ServiceError::NoEmulator { run: run.to_string() });
     }
     let publisher = svc
         .publisher_builder()
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .create()
-        .map_err(|e| format!("control publisher: {e:?}"))?;
+        .map_err(|e| ServiceError::iceoryx2("control publisher", e))?;
     let me = publisher.id().value();
-    let n = publisher.send_copy(inj).map_err(|e| format!("control send: {e:?}"))?;
+    let n = publisher.send_copy(inj).map_err(|e| ServiceError::iceoryx2("control send", e))?;
     if n == 0 {
-        return Err(format!("run '{run}': the injection reached no emulator"));
+        return Err(ServiceError::NotDelivered { run: run.to_string() });
     }
     // Keep the publisher (and its sample) alive until the emulator answers.
     let start = std::time::Instant::now();
     loop {
-        while let Some(r) = replies.receive().map_err(|e| format!("control reply: {e:?}"))? {
+        while let Some(r) = replies.receive().map_err(|e| ServiceError::iceoryx2("control reply", e))? {
             if r.payload().id() == me {
                 let reply = *r.payload();
                 return if reply.status == crate::InjectionReply::APPLIED {
                     Ok(reply)
                 } else {
-                    Err(format!("run '{run}' refused the injection at tick {}: {}", reply.tick, reply.message()))
+                    Err(ServiceError::Refused {
+                        run: run.to_string(),
+                        tick: reply.tick,
+                        reason: reply.message().to_string(),
+                    })
                 };
             }
         }
         if start.elapsed() > timeout {
-            return Err(format!("run '{run}' did not confirm the injection within {timeout:?}"));
+            return Err(ServiceError::NotConfirmed { run: run.to_string(), timeout });
         }
-        ack.timed_wait(|_| {}, std::time::Duration::from_millis(50)).map_err(|e| format!("acknowledgement: {e:?}"))?;
+        ack.timed_wait(|_| {}, std::time::Duration::from_millis(50))
+            .map_err(|e| ServiceError::iceoryx2("acknowledgement", e))?;
     }
 }
 
 /// The iceoryx2 config of a run: its own prefix, so concurrent runs and
 /// test suites never see each other's resources.
-pub fn config(run: &str) -> Result<Config, String> {
+pub fn config(run: &str) -> Result<Config, ServiceError> {
     let mut cfg = Config::default();
     let prefix = format!("cosim_{run}_");
-    cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| format!("run id '{run}': {e:?}"))?;
+    cfg.global.prefix = FileName::new(prefix.as_bytes())
+        .map_err(|e| ServiceError::RunId { run: run.to_string(), detail: format!("{e:?}") })?;
     Ok(cfg)
 }
 
@@ -217,18 +254,22 @@ impl<S: Service> Tx<S> {
 
     /// Send one frame: loan exactly `records.len()` records in shared
     /// memory, write them in place, send, wake the receiver.
-    pub fn send(&self, header: FrameHeader, records: &[Record]) -> Result<(), String> {
+    pub fn send(&self, header: FrameHeader, records: &[Record]) -> Result<(), ServiceError> {
         if records.len() > MAX_RECORDS {
-            return Err(format!("{}: {} records exceed the {MAX_RECORDS} a frame carries", self.name, records.len()));
+            return Err(ServiceError::TooManyRecords {
+                service: self.name.clone(),
+                n: records.len(),
+                max: MAX_RECORDS,
+            });
         }
         let mut sample = self
             .publisher
             .loan_slice_uninit(records.len())
-            .map_err(|e| format!("{}: loan failed: {e:?}", self.name))?;
+            .map_err(|e| ServiceError::iceoryx2(format!("{}: loan failed", self.name), e))?;
         *sample.user_header_mut() = FrameHeader { n_records: records.len() as u32, ..header };
         let sample = sample.write_from_fn(|i| records[i]);
-        sample.send().map_err(|e| format!("{}: send failed: {e:?}", self.name))?;
-        self.notifier.notify().map_err(|e| format!("{}: notify failed: {e:?}", self.name))?;
+        sample.send().map_err(|e| ServiceError::iceoryx2(format!("{}: send failed", self.name), e))?;
+        self.notifier.notify().map_err(|e| ServiceError::iceoryx2(format!("{}: notify failed", self.name), e))?;
         Ok(())
     }
 }
@@ -240,8 +281,8 @@ pub struct Rx<S: Service = ipc::Service> {
     pub listener: Listener<S>,
 }
 
-fn open_pubsub<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<PubSub<S>, String> {
-    let sn = ServiceName::new(name).map_err(|e| format!("service {name}: {e:?}"))?;
+fn open_pubsub<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<PubSub<S>, ServiceError> {
+    let sn = ServiceName::new(name).map_err(|e| ServiceError::iceoryx2(format!("service {name}"), e))?;
     node.service_builder(&sn)
         .publish_subscribe::<[Record]>()
         .user_header::<FrameHeader>()
@@ -253,21 +294,21 @@ fn open_pubsub<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<P
         .max_subscribers(ports.subscribers)
         .max_nodes(ports.nodes)
         .open_or_create()
-        .map_err(|e| format!("service {name}: {e:?}"))
+        .map_err(|e| ServiceError::iceoryx2(format!("service {name}"), e))
 }
 
-fn open_event<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Event<S>, String> {
-    let sn = ServiceName::new(name).map_err(|e| format!("event service {name}: {e:?}"))?;
+fn open_event<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Event<S>, ServiceError> {
+    let sn = ServiceName::new(name).map_err(|e| ServiceError::iceoryx2(format!("event service {name}"), e))?;
     node.service_builder(&sn)
         .event()
         .max_listeners(ports.subscribers)
         .max_notifiers(ports.publishers)
         .max_nodes(ports.nodes)
         .open_or_create()
-        .map_err(|e| format!("event service {name}: {e:?}"))
+        .map_err(|e| ServiceError::iceoryx2(format!("event service {name}"), e))
 }
 
-pub fn tx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Tx<S>, String> {
+pub fn tx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Tx<S>, ServiceError> {
     let ps = open_pubsub(node, name, ports)?;
     let publisher = ps
         .publisher_builder()
@@ -276,20 +317,22 @@ pub fn tx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Tx<S>,
         .max_loaned_samples(2)
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .create()
-        .map_err(|e| format!("publisher on {name}: {e:?}"))?;
+        .map_err(|e| ServiceError::iceoryx2(format!("publisher on {name}"), e))?;
     let ev = open_event(node, name, ports)?;
-    let notifier = ev.notifier_builder().create().map_err(|e| format!("notifier on {name}: {e:?}"))?;
+    let notifier =
+        ev.notifier_builder().create().map_err(|e| ServiceError::iceoryx2(format!("notifier on {name}"), e))?;
     Ok(Tx { name: name.to_string(), service: ps, event: ev, publisher, notifier, receivers: ports.subscribers })
 }
 
-pub fn rx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Rx<S>, String> {
+pub fn rx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Rx<S>, ServiceError> {
     let ps = open_pubsub(node, name, ports)?;
     let subscriber = ps
         .subscriber_builder()
         .buffer_size(SUBSCRIBER_BUFFER)
         .create()
-        .map_err(|e| format!("subscriber on {name}: {e:?}"))?;
+        .map_err(|e| ServiceError::iceoryx2(format!("subscriber on {name}"), e))?;
     let ev = open_event(node, name, ports)?;
-    let listener = ev.listener_builder().create().map_err(|e| format!("listener on {name}: {e:?}"))?;
+    let listener =
+        ev.listener_builder().create().map_err(|e| ServiceError::iceoryx2(format!("listener on {name}"), e))?;
     Ok(Rx { name: name.to_string(), subscriber, listener })
 }

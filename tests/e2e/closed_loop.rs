@@ -129,17 +129,19 @@ fn default_scenario_file_is_the_built_in_default() {
 
 #[test]
 fn scenario_errors_name_the_key() {
-    let e = Scenario::from_toml("[control]\nkind = \"adaptive\"\nalpha = 3\n", "s.toml").unwrap_err();
+    let e = Scenario::from_toml("[control]\nkind = \"adaptive\"\nalpha = 3\n", "s.toml").unwrap_err().to_string();
     assert!(e.starts_with("s.toml:3:") && e.contains("alpha"), "{e}");
-    let e = Scenario::from_toml("[links]\ndelay_ms = -5\n", "s.toml").unwrap_err();
+    let e = Scenario::from_toml("[links]\ndelay_ms = -5\n", "s.toml").unwrap_err().to_string();
     assert!(e.contains("links.delay_ms = -5"), "{e}");
-    let e = Scenario::from_toml("[control]\nkind = \"magic\"\n", "s.toml").unwrap_err();
+    let e = Scenario::from_toml("[control]\nkind = \"magic\"\n", "s.toml").unwrap_err().to_string();
     assert!(e.contains("control.kind = 'magic'"), "{e}");
-    let e = Scenario::from_toml("[[outage]]\nlinks = [\"G3\"]\nfrom_s = 2.0\nto_s = 1.0\n", "s.toml").unwrap_err();
+    let e = Scenario::from_toml("[[outage]]\nlinks = [\"G3\"]\nfrom_s = 2.0\nto_s = 1.0\n", "s.toml")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("outage[0].to_s"), "{e}");
     let mut s = Scenario::default();
     s.outage.push(cosim::scenario::Outage { links: vec!["G42".into()], from_s: 1.0, to_s: 2.0 });
-    let e = run_in_process(&s, &Case::ne39()).err().unwrap();
+    let e = run_in_process(&s, &Case::ne39()).err().unwrap().to_string();
     assert!(e.contains("outage[0].links: 'G42' names no link"), "{e}");
 }
 

@@ -404,7 +404,9 @@ fn bad_multi_process_requests_fail_clearly() {
 }
 
 /// A controller factory that threads can share.
-type SyncFactory<'f> = dyn Fn(&controllers::agent::AreaSetup) -> Result<Box<dyn controllers::agent::AreaController + Send>, String>
+type SyncFactory<'f> = dyn Fn(
+        &controllers::agent::AreaSetup,
+    ) -> Result<Box<dyn controllers::agent::AreaController + Send>, cosim::error::Error>
     + Sync
     + 'f;
 
@@ -525,7 +527,7 @@ fn a_users_law_runs_the_same_in_process_and_across_participants() {
     let case = plant_sim::Case::ne39();
     let setup = Setup::new(&s, &case).unwrap();
     let factory =
-        |a: &controllers::agent::AreaSetup| -> Result<Box<dyn controllers::agent::AreaController + Send>, String> {
+        |a: &controllers::agent::AreaSetup| -> Result<Box<dyn controllers::agent::AreaController + Send>, cosim::error::Error> {
             Ok(Box::new(PiDeadband::new(a)))
         };
     run_local_threads(&setup, &dir, "usr", &factory);

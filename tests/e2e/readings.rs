@@ -35,11 +35,11 @@ fn default_readings_are_todays_behaviour() {
     for k in ["dipfl_law", "b_actuators", "c_head_pa"] {
         assert!(!text.contains(k), "{k} in {text}");
     }
-    let e = Scenario::from_toml("[control]\nb_actuators = \"some\"\n", "s.toml").unwrap_err();
+    let e = Scenario::from_toml("[control]\nb_actuators = \"some\"\n", "s.toml").unwrap_err().to_string();
     assert!(e.contains("control.b_actuators = 'some'"), "{e}");
-    let e = Scenario::from_toml("[control]\nc_head_pa = \"remote\"\n", "s.toml").unwrap_err();
+    let e = Scenario::from_toml("[control]\nc_head_pa = \"remote\"\n", "s.toml").unwrap_err().to_string();
     assert!(e.contains("control.c_head_pa = 'remote'"), "{e}");
-    let e = Scenario::from_toml("[control]\ndipfl_law = \"eq29\"\n", "s.toml").unwrap_err();
+    let e = Scenario::from_toml("[control]\ndipfl_law = \"eq29\"\n", "s.toml").unwrap_err().to_string();
     assert!(e.contains("control.dipfl_law = 'eq29'"), "{e}");
 }
 

@@ -4,6 +4,7 @@
 //! and inputs that miss their deadline are applied when they arrive).
 
 use super::{check_frame, stop_requested};
+use crate::error::Error;
 use crate::failure::{Failure, FailureKind};
 use crate::multi::{Ctx, check_orchestrator};
 use crate::roles::Role;
@@ -67,7 +68,7 @@ impl Pacing {
         let _ = ctx;
         let start_k = self.t0_ns + k * self.tick_ns;
         sleep_until_ns(start_k, REALTIME_SPIN);
-        check_orchestrator(me, k).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(k), m))?;
+        check_orchestrator(me, k).map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(k), m.to_string()))?;
         if stop_requested() {
             return Err(Failure::new(
                 FailureKind::Interrupted,
@@ -116,18 +117,19 @@ impl Pacing {
                 followed = h.phase == shared_types::phase::STOP;
                 check_frame(me, k, h, recs, digest)?;
                 if due.is_none_or(|d| h.phase != Phase::Inputs.wire() || h.tick != d) {
-                    return Err(format!(
+                    return Err(Error::Rejected(format!(
                         "{me}: unexpected frame from {} tick {} phase {}; rejected",
                         crate::peers::sender_name(h.sender),
                         h.tick,
                         h.phase
-                    ));
+                    )));
                 }
                 role.take(k, Phase::Inputs, Party::Controller(a), recs, h.compute_ns)?;
                 got = Some((a, *h));
                 Ok(())
             })
             .map_err(|e| {
+                let e = e.to_string();
                 let m = if e.starts_with(me) { e } else { format!("{me}: {e}") };
                 Failure::new(if followed { FailureKind::FollowedStop } else { FailureKind::Other }, Some(k), m)
             })?;
@@ -168,7 +170,7 @@ impl Pacing {
                 }
             }
             let left = Duration::from_nanos(if now < deadline { deadline - now } else { 1_000_000 });
-            rx.wait(left.min(Duration::from_millis(100))).map_err(|e| format!("{me}: {e}"))?;
+            rx.wait(left.min(Duration::from_millis(100))).map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
         }
         Ok(())
     }

@@ -3,6 +3,7 @@
 
 use super::clock::Clock;
 use super::{Drive, Participant, Wiring, announce_stop, barrier, context_switches, drive, write_waits};
+use crate::error::Error;
 use crate::failure::Failure;
 use crate::multi::Ctx;
 use crate::results::modes_csv;
@@ -40,7 +41,7 @@ pub fn run_controller_with<S: Service>(
 ) -> Result<(), Failure> {
     let n_areas = setup.areas.members.len();
     if area >= n_areas {
-        return Err(format!("controller --area {}: the scenario has {n_areas} areas", area + 1).into());
+        return Err(Error::Rejected(format!("controller --area {}: the scenario has {n_areas} areas", area + 1)).into());
     }
     let me = format!("controller --area {}", area + 1);
     let my_id = SENDER_CONTROLLER_BASE + area as u32;
@@ -73,7 +74,7 @@ pub fn run_controller_with<S: Service>(
     p.role.side.latency.write(&ctx.out.join("latency"))?;
     write_waits(ctx, my_id, &d.waits, switches);
     std::fs::write(ctx.out.join(format!("modes_area{}.csv", area + 1)), modes_csv(&p.role.side.take_mode_changes()))
-        .map_err(|e| format!("{me}: modes: {e}"))?;
+        .map_err(|e| Error::Rejected(format!("{me}: modes: {e}")))?;
     if result.is_err() {
         announce_stop(ctx, &me, d.at, my_id, setup.digest64, &wiring.publishers());
     } else {

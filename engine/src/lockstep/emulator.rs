@@ -3,6 +3,7 @@
 
 use super::clock::Clock;
 use super::{Drive, Participant, Wiring, announce_stop, barrier, context_switches, drive, write_waits};
+use crate::error::Error;
 use crate::failure::Failure;
 use crate::multi::{Ctx, apply_injection, links_file};
 use crate::roles::{EmulatorRole, Role};
@@ -33,25 +34,27 @@ impl<S: Service> Participant for EmulatorProcess<'_, S> {
         // From tick 0 on, so an emulator stopped early leaves its file.
         if k.is_multiple_of(LINKS_EVERY) {
             write_counters(&self.out, &self.link_names, &self.role.emu, &mut self.counters_text)
-                .map_err(|e| format!("{me}: {e}"))?;
+                .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
         }
         // Live injections take effect at the start of the tick, before
         // anything is sent at it.
-        while let Some(sample) = self.control.injections.receive().map_err(|e| format!("{me}: control: {e:?}"))? {
+        while let Some(sample) =
+            self.control.injections.receive().map_err(|e| Error::Rejected(format!("{me}: control: {e:?}")))?
+        {
             let inj = *sample.payload();
             let from = sample.header().publisher_id().value();
             drop(sample);
             // Each injection is answered, by the id of its sender.
             let reply = match apply_injection(&mut self.role.emu, &self.link_names, &inj, k) {
                 Ok((line, n)) => {
-                    self.injections.line(&line).map_err(|e| format!("{me}: {e}"))?;
+                    self.injections.line(&line).map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
                     shared_types::InjectionReply::new(from, k, true, n as u32, "applied")
                 }
                 Err(e) => {
                     self.injections
-                        .line(&crate::multi::refused_injection_line(&inj, k, &e))
-                        .map_err(|e| format!("{me}: {e}"))?;
-                    shared_types::InjectionReply::new(from, k, false, 0, &e)
+                        .line(&crate::multi::refused_injection_line(&inj, k, &e.to_string()))
+                        .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
+                    shared_types::InjectionReply::new(from, k, false, 0, &e.to_string())
                 }
             };
             let _ = self.control.replies.send_copy(reply);
@@ -84,7 +87,7 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure>
         // One publisher per area carries both of its delivery phases.
         wiring.add_tx(&[Phase::DeliverA, Phase::DeliverB], Some(Party::Controller(a)), tx);
     }
-    let control = services::control_rx(net.node(), &ctx.run_id)?;
+    let control = services::control_rx(net.node(), &ctx.run_id).map_err(Error::from)?;
     let role = EmulatorRole::new(setup, &schedule)?;
     barrier(ctx, &net, me, &wiring.publishers())?;
     let switches = context_switches();
@@ -97,7 +100,8 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure>
     // plant's trajectory), so an emulator that dies or hangs leaves them:
     // each injection is written when applied, the counters every
     // `LINKS_EVERY` ticks.
-    let injections = InjectionLog::create(&ctx.out.join("injections.csv")).map_err(|e| format!("{me}: {e}"))?;
+    let injections =
+        InjectionLog::create(&ctx.out.join("injections.csv")).map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
     let mut p =
         EmulatorProcess { role, out: ctx.out.clone(), control, link_names, injections, counters_text: String::new() };
     let mut d = Drive::default();
@@ -107,7 +111,8 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure>
     latency.series.extend(std::mem::take(&mut p.role.latency.series));
     latency.write(&ctx.out.join("latency"))?;
     write_waits(ctx, SENDER_EMULATOR, &d.waits, switches);
-    write_counters(&ctx.out, &p.link_names, &p.role.emu, &mut p.counters_text).map_err(|e| format!("{me}: {e}"))?;
+    write_counters(&ctx.out, &p.link_names, &p.role.emu, &mut p.counters_text)
+        .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
     if result.is_err() {
         announce_stop(ctx, me, d.at, SENDER_EMULATOR, setup.digest64, &wiring.publishers());
     } else {
@@ -123,17 +128,17 @@ const LINKS_EVERY: u64 = 100;
 struct InjectionLog(std::fs::File);
 
 impl InjectionLog {
-    fn create(path: &std::path::Path) -> Result<InjectionLog, String> {
-        let mut f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    fn create(path: &std::path::Path) -> Result<InjectionLog, Error> {
+        let mut f = std::fs::File::create(path).map_err(|e| Error::Rejected(format!("{}: {e}", path.display())))?;
         std::io::Write::write_all(&mut f, b"tick,kind,selector,links,extra_delay_ms,loss,status,reason\n")
-            .map_err(|e| format!("injections.csv: {e}"))?;
+            .map_err(|e| Error::Rejected(format!("injections.csv: {e}")))?;
         Ok(InjectionLog(f))
     }
 
     /// One unbuffered write per line: a reader sees whole lines only.
-    fn line(&mut self, line: &str) -> Result<(), String> {
+    fn line(&mut self, line: &str) -> Result<(), Error> {
         std::io::Write::write_all(&mut self.0, format!("{line}\n").as_bytes())
-            .map_err(|e| format!("injections.csv: {e}"))
+            .map_err(|e| Error::Rejected(format!("injections.csv: {e}")))
     }
 }
 
@@ -144,10 +149,10 @@ fn write_counters<M>(
     names: &[String],
     emu: &Emulator<M>,
     text: &mut String,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     crate::results::links_csv_into(text, names, (0..emu.n_links()).map(|l| emu.counters(l)));
     let tmp = out.join("links.csv.new");
     std::fs::write(&tmp, text.as_bytes())
         .and_then(|_| std::fs::rename(&tmp, out.join("links.csv")))
-        .map_err(|e| format!("links.csv: {e}"))
+        .map_err(|e| Error::Rejected(format!("links.csv: {e}")))
 }

@@ -4,6 +4,7 @@
 
 use super::clock::{Clock, Pacing, REALTIME_START_MARGIN};
 use super::{Drive, Participant, Wiring, announce_stop, barrier, context_switches, drive, write_waits};
+use crate::error::Error;
 use crate::failure::{Failure, FailureKind};
 use crate::multi::Ctx;
 use crate::results::TrajectoryWriter;
@@ -35,7 +36,7 @@ impl PlantProcess<'_> {
         if self.row_pending {
             self.traj
                 .row(&self.row, &self.row_u, &self.row_buses)
-                .map_err(|e| format!("plant-sim: trajectory.csv: {e}"))?;
+                .map_err(|e| Error::Rejected(format!("plant-sim: trajectory.csv: {e}")))?;
             self.row_pending = false;
         }
         Ok(())
@@ -60,7 +61,7 @@ impl Participant for PlantProcess<'_> {
         copy_measurements(&side.meas, &mut self.row);
         self.row_buses.v_pu.clone_from(&side.buses.v_pu);
         self.row_buses.f_hz.clone_from(&side.buses.f_hz);
-        match self.role.end_tick(k).map_err(|m| Failure::new(FailureKind::Other, Some(k), m))? {
+        match self.role.end_tick(k).map_err(|m| Failure::new(FailureKind::Other, Some(k), m.to_string()))? {
             crate::roles::Flow::Continue => {}
             crate::roles::Flow::Diverged(why) => return Err(Failure::new(FailureKind::Other, Some(k), why)),
         }
@@ -118,7 +119,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
         setup.columns(),
         &bus_ids,
     )
-    .map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    .map_err(|e| Error::Rejected(format!("{me}: trajectory.csv: {e}")))?;
     let mut p = PlantProcess {
         role,
         out: ctx.out.clone(),
@@ -138,7 +139,7 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
     let plan = schedule.plan(Party::Plant);
     let result = drive(setup, ctx, me, SENDER_PLANT, &plan, &wiring, &mut p, &mut clock, &mut d);
     p.write_row()?;
-    p.traj.finish().map_err(|e| format!("{me}: trajectory.csv: {e}"))?;
+    p.traj.finish().map_err(|e| Error::Rejected(format!("{me}: trajectory.csv: {e}")))?;
     let loop_s = loop_started.elapsed().as_secs_f64();
     if let (Some(factor), Clock::Paced(rt)) = (ctx.realtime, &clock) {
         let ticks = p.rows.saturating_sub(1) as f64;
@@ -147,10 +148,12 @@ pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
         let achieved = ticks * setup.tick_s / paced_s.max(1e-9);
         rt.record_into(&mut d.latency);
         let report = rt.report(factor, achieved, ticks);
-        std::fs::write(ctx.out.join("realtime.json"), report.to_string()).map_err(|e| format!("{me}: {e}"))?;
+        std::fs::write(ctx.out.join("realtime.json"), report.to_string())
+            .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
     }
     d.latency.write(&ctx.out.join("latency"))?;
-    std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n")).map_err(|e| format!("{me}: {e}"))?;
+    std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n"))
+        .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
     write_waits(ctx, SENDER_PLANT, &d.waits, switches);
     if result.is_err() {
         announce_stop(ctx, me, p.role.side.plant.tick(), SENDER_PLANT, setup.digest64, &wiring.publishers());
