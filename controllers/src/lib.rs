@@ -9,6 +9,7 @@
 
 pub mod agent;
 pub mod areas;
+pub mod assign;
 pub mod coupling;
 pub mod em_wave;
 pub mod error;

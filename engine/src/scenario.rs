@@ -644,37 +644,7 @@ impl Scenario {
     }
 }
 
-/// The control architecture (`control.kind`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ControlKind {
-    /// No storage control (the plant alone).
-    None,
-    Centralized,
-    Decentralized,
-    Adaptive,
-    Distributed,
-}
-
-impl ControlKind {
-    /// Whether the architecture has a central controller (its links and status).
-    pub fn has_centre(self) -> bool {
-        matches!(self, ControlKind::Centralized | ControlKind::Adaptive)
-    }
-}
-
-/// Scenario B's actuators (`control.b_actuators`): every machine, or the heads only.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum BActuators {
-    All,
-    Heads,
-}
-
-/// Where a scenario C head takes P_A from (`control.c_head_pa`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum HeadPa {
-    Local,
-    Communicated,
-}
+pub use controllers::assign::{BActuators, ControlKind, HeadPa};
 
 /// `value` of scenario key `key` as one of `choices`: the error names the
 /// key, the value and every word allowed (`quoted`: in quotes).
@@ -762,6 +732,17 @@ impl Control {
     /// `control.c_head_pa` of a validated scenario (else local).
     pub fn c_head_pa(&self) -> HeadPa {
         self.parse_c_head_pa().unwrap_or(HeadPa::Local)
+    }
+
+    /// The choices of a validated scenario, for `controllers::assign`
+    /// (each generator's law, the architecture's links).
+    pub fn assignment(&self) -> controllers::assign::Architecture {
+        controllers::assign::Architecture {
+            kind: self.kind(),
+            scenario: self.architecture(),
+            b_actuators: self.b_actuators(),
+            c_head_pa: self.c_head_pa(),
+        }
     }
 }
 

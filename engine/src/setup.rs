@@ -4,10 +4,10 @@
 
 use crate::error::Error;
 use crate::scenario::Scenario;
-use crate::scenario::{BActuators, ControlKind, HeadPa};
 use comm_emulator::{DelayModel, Dos, Jitter, LinkSpec, Loss, Window};
 use controllers::agent::{AreaSetup, Law, Route};
-use controllers::areas::{Areas, Scenario as CommScenario, spectral_areas};
+use controllers::areas::{Areas, spectral_areas};
+use controllers::assign::LinkDelay;
 use controllers::coupling::{PhysicalCoupling, coupling_weights, delay_bounds, smallest_bound};
 use controllers::em_wave::{EmParams, METRES_PER_MILE};
 use controllers::pfl;
@@ -83,7 +83,9 @@ fn loss_of(s: &Scenario) -> Loss {
     }
 }
 
-/// Links, their routes and names for the scenario's control architecture.
+/// The links of the scenario's control architecture (which, where, and
+/// what each delay is made of: `controllers::assign`), each with its
+/// channel model from the scenario's `[links]`.
 fn build_links(
     s: &Scenario,
     pc: &PhysicalCoupling,
@@ -91,7 +93,6 @@ fn build_links(
     areas: &Areas,
     centre: usize,
 ) -> (Vec<LinkSpec>, Vec<Route>) {
-    let names = &pc.names;
     let fibre_s = |i: usize, j: usize| {
         if i == j || s.links.kind == "constant" {
             0.0
@@ -99,90 +100,28 @@ fn build_links(
             em.equivalent_distance_miles(pc.z_pu(i, j)) * METRES_PER_MILE / s.links.fibre_speed_m_per_s
         }
     };
-    let spec = |name: String, base_s: f64| LinkSpec {
-        name,
-        delay: DelayModel {
-            base_s,
-            jitter: jitter_of(s),
-            correlation: s.links.jitter_correlation,
-            no_reorder: s.links.no_reorder,
-        },
-        loss: loss_of(s),
-        outages: vec![],
-        dos: vec![],
-    };
+    let (d, act) = (s.links.delay_ms * 1e-3, s.links.actuation_delay_ms * 1e-3);
     let mut specs = Vec::new();
     let mut routes = Vec::new();
-    let d = s.links.delay_ms * 1e-3;
-    match s.control.kind() {
-        ControlKind::Centralized | ControlKind::Adaptive => {
-            for g in 0..pc.len() {
-                specs.push(spec(format!("meas:{}->centre", names[g]), fibre_s(g, centre) + d));
-                routes.push(Route::SensorToCentre(g));
-            }
-            for g in 0..pc.len() {
-                specs.push(spec(
-                    format!("cmd:centre->{}", names[g]),
-                    fibre_s(g, centre) + s.links.actuation_delay_ms * 1e-3,
-                ));
-                routes.push(Route::CentreToEss(g));
-            }
-            specs.push(spec("status:plant->centre".into(), d));
-            routes.push(Route::StatusToCentre);
-        }
-        ControlKind::Distributed => {
-            let sc = s.control.architecture();
-            for (a, b) in sc.links(areas) {
-                if sc == CommScenario::B {
-                    // Members report to their head; the head sends back the
-                    // area reference (eq. 29 computed once, at the head),
-                    // unless only the heads actuate.
-                    let (head, member) = if areas.heads.contains(&a) { (a, b) } else { (b, a) };
-                    specs.push(spec(format!("meas:{}->{}", names[member], names[head]), fibre_s(member, head) + d));
-                    routes.push(Route::SensorToAgent { from: member, to: head });
-                    if s.control.b_actuators() == BActuators::All {
-                        specs.push(spec(
-                            format!("ref:{}->{}", names[head], names[member]),
-                            fibre_s(member, head) + s.links.actuation_delay_ms * 1e-3,
-                        ));
-                        routes.push(Route::HeadToMember { member });
-                    }
-                } else if sc == CommScenario::C
-                    && s.control.c_head_pa() == HeadPa::Communicated
-                    && areas.heads.contains(&a)
-                    && areas.heads.contains(&b)
-                {
-                    // Between heads: each head's own samples (sensor), and
-                    // the samples it holds of its members (relayed).
-                    for (from, to) in [(a, b), (b, a)] {
-                        specs.push(spec(format!("meas:{}->{}", names[from], names[to]), fibre_s(from, to) + d));
-                        routes.push(Route::SensorToAgent { from, to });
-                        specs.push(spec(
-                            format!("relay:{}->{}", names[from], names[to]),
-                            fibre_s(from, to) + s.links.actuation_delay_ms * 1e-3,
-                        ));
-                        routes.push(Route::HeadToHead { from, to });
-                    }
-                } else {
-                    for (from, to) in [(a, b), (b, a)] {
-                        specs.push(spec(format!("meas:{}->{}", names[from], names[to]), fibre_s(from, to) + d));
-                        routes.push(Route::SensorToAgent { from, to });
-                    }
-                }
-            }
-            if sc == CommScenario::C && s.control.c_head_pa() == HeadPa::Communicated {
-                // A head's own state reaches its estimator through its
-                // sensor's fixed delay (as G1's reaches the centre), and the
-                // switching status reaches its network model.
-                for &h in &areas.heads {
-                    specs.push(spec(format!("meas:{}->{}", names[h], names[h]), d));
-                    routes.push(Route::SensorToAgent { from: h, to: h });
-                    specs.push(spec(format!("status:plant->{}", names[h]), d));
-                    routes.push(Route::StatusToAgent { to: h });
-                }
-            }
-        }
-        _ => {}
+    for l in s.control.assignment().links(&pc.names, areas, centre) {
+        let base_s = match l.delay {
+            LinkDelay::Sensing { from, to } => fibre_s(from, to) + d,
+            LinkDelay::Actuation { from, to } => fibre_s(from, to) + act,
+            LinkDelay::Status => d,
+        };
+        specs.push(LinkSpec {
+            name: l.name,
+            delay: DelayModel {
+                base_s,
+                jitter: jitter_of(s),
+                correlation: s.links.jitter_correlation,
+                no_reorder: s.links.no_reorder,
+            },
+            loss: loss_of(s),
+            outages: vec![],
+            dos: vec![],
+        });
+        routes.push(l.route);
     }
     (specs, routes)
 }
@@ -362,27 +301,7 @@ impl Setup {
             .map(|(l, _)| l)
             .collect();
         let ref_links = controllers::agent::reference_links(&routes);
-        let laws = (0..m)
-            .map(|g| match s.control.kind() {
-                ControlKind::Centralized => Law::Central,
-                ControlKind::Decentralized => Law::Local,
-                ControlKind::Adaptive => Law::Adaptive,
-                ControlKind::Distributed => {
-                    let head = areas.heads.contains(&g);
-                    match s.control.architecture() {
-                        CommScenario::B if head => Law::DiPfl,
-                        CommScenario::B if s.control.b_actuators() == BActuators::Heads => Law::Off,
-                        CommScenario::B => Law::DiPflFollower,
-                        CommScenario::C if head && s.control.c_head_pa() == HeadPa::Communicated => {
-                            Law::HeadPflCommunicated
-                        }
-                        CommScenario::C if head => Law::HeadPfl,
-                        _ => Law::DiPfl,
-                    }
-                }
-                ControlKind::None => Law::Off,
-            })
-            .collect();
+        let laws = s.control.assignment().laws(&areas);
         Ok(Setup {
             digest64: u64::from_str_radix(&s.digest(), 16).unwrap_or(0),
             scenario: s.clone(),
