@@ -27,12 +27,35 @@ pub struct LogEntry {
     pub fate: Result<u64, DropCause>,
 }
 
+/// Hashing for the queue's sequence numbers: unique, increasing integers,
+/// spread by a multiplication (Fibonacci hashing) instead of SipHash, which
+/// guards against keys an adversary picks and costs a tenth of a
+/// microsecond per message here.
+#[derive(Default, Clone, Copy)]
+struct SeqHasher(u64);
+
+impl std::hash::Hasher for SeqHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0.rotate_left(8) ^ b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        }
+    }
+    fn write_u64(&mut self, k: u64) {
+        self.0 = k.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+}
+
+type SeqHash = std::hash::BuildHasherDefault<SeqHasher>;
+
 pub struct Emulator<P> {
     links: Vec<Link>,
     tick_s: f64,
     seq: u64,
     heap: BinaryHeap<Reverse<(u64, u64)>>,
-    pending: std::collections::HashMap<u64, Envelope<P>>,
+    pending: std::collections::HashMap<u64, Envelope<P>, SeqHash>,
     pub log: Option<Vec<LogEntry>>,
 }
 

@@ -329,6 +329,8 @@ pub struct ControllerRole<'s> {
     pub side: ControlSide,
     /// The generators whose ESS this controller drives.
     agents: Vec<usize>,
+    /// Per generator: whether it is one of `agents`.
+    mine: Vec<bool>,
     /// Its generators' local measurements: speed and electrical power, no
     /// delay (docs/controllers.md); the other fields stay zero.
     local: plant_sim::Measurements,
@@ -358,7 +360,8 @@ impl<'s> ControllerRole<'s> {
             pm_pu: zeros,
             ..Default::default()
         };
-        ControllerRole { setup, index, me, side, agents, local, out: Vec::new(), u: vec![0.0; m] }
+        let mine = (0..m).map(|g| agents.contains(&g)).collect();
+        ControllerRole { setup, index, me, side, agents, mine, local, out: Vec::new(), u: vec![0.0; m] }
     }
 
     /// The name this controller gives itself in messages.
@@ -426,7 +429,7 @@ impl Role for ControllerRole<'_> {
                             self.me
                         )));
                     }
-                    if self.agents.contains(&g) {
+                    if self.mine[g] {
                         finite(&self.me, "a local measurement", &r.f, k)?;
                         self.local.omega_pu[g] = r.f[0];
                         self.local.pe_pu[g] = r.f[1];
