@@ -8,6 +8,7 @@
 
 pub mod columns;
 pub mod drive;
+pub mod endpoint;
 pub mod error;
 pub mod external;
 pub mod failure;

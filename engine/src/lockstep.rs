@@ -110,7 +110,7 @@ fn dead_peer(watch: &PeerWatch, tick: u64, message: String) -> Failure {
 
 /// Stop every other participant: the STOP frame reaches the direct
 /// receivers, the stop file everyone else within one wait slice.
-fn announce_stop<S: Service>(ctx: &Ctx, me: &str, tick: u64, sender: u32, digest: u64, txs: &[&Tx<S>]) {
+fn announce_stop(ctx: &Ctx, me: &str, tick: u64, sender: u32, digest: u64, txs: &[&Tx]) {
     let p = stop_file(&ctx.run_id);
     if !p.exists() {
         let _ = std::fs::write(&p, format!("{me} {tick}\n"));
@@ -154,11 +154,11 @@ pub(crate) fn check_frame(me: &str, tick: u64, h: &FrameHeader, recs: &[Record],
 /// (in place, in shared memory: nothing is copied), in whatever order
 /// they come.
 #[allow(clippy::too_many_arguments)]
-fn recv_frames<S: Service>(
+fn recv_frames(
     ctx: &Ctx,
     me: &str,
     my_id: u32,
-    rx: &Rx<S>,
+    rx: &Rx,
     exp: Expect,
     digest: u64,
     waits: &mut Waits,
@@ -293,7 +293,7 @@ fn recv_frames<S: Service>(
 /// Wait until every sender's receivers are connected (samples sent before
 /// that would vanish), within the timeout; peers that die meanwhile are
 /// named within 100 ms.
-fn barrier<S: Service>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx<S>]) -> Result<(), Failure> {
+fn barrier<S: Service + 'static>(ctx: &Ctx, net: &Net<S>, me: &str, txs: &[&Tx]) -> Result<(), Failure> {
     net.ready().map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
     let start = Instant::now();
     // Participants may be started by hand, one terminal at a time: the
@@ -352,31 +352,31 @@ fn write_waits(ctx: &Ctx, id: u32, waits: &Waits, switches_at_start: (u64, u64))
 
 /// Where each of a participant's frames goes and comes from: its phases'
 /// publishers (to one receiver, or to all) and subscribers.
-pub(crate) struct Wiring<S: Service> {
+pub(crate) struct Wiring {
     tx: Vec<(Phase, Option<Party>, usize)>,
-    txs: Vec<Tx<S>>,
+    txs: Vec<Tx>,
     rx: Vec<(Phase, usize)>,
-    rxs: Vec<Rx<S>>,
+    rxs: Vec<Rx>,
 }
 
-impl<S: Service> Wiring<S> {
-    pub(crate) fn new() -> Wiring<S> {
+impl Wiring {
+    pub(crate) fn new() -> Wiring {
         Wiring { tx: Vec::new(), txs: Vec::new(), rx: Vec::new(), rxs: Vec::new() }
     }
 
     /// `phases`' frames to `to` (None: to everyone) leave through `tx`.
-    pub(crate) fn add_tx(&mut self, phases: &[Phase], to: Option<Party>, tx: Tx<S>) {
+    pub(crate) fn add_tx(&mut self, phases: &[Phase], to: Option<Party>, tx: Tx) {
         self.txs.push(tx);
         self.tx.extend(phases.iter().map(|&p| (p, to, self.txs.len() - 1)));
     }
 
     /// `phases`' frames come in through `rx`.
-    pub(crate) fn add_rx(&mut self, phases: &[Phase], rx: Rx<S>) {
+    pub(crate) fn add_rx(&mut self, phases: &[Phase], rx: Rx) {
         self.rxs.push(rx);
         self.rx.extend(phases.iter().map(|&p| (p, self.rxs.len() - 1)));
     }
 
-    fn tx(&self, phase: Phase, to: Party) -> Result<&Tx<S>, Error> {
+    fn tx(&self, phase: Phase, to: Party) -> Result<&Tx, Error> {
         self.tx
             .iter()
             .find(|(p, t, _)| *p == phase && t.is_none_or(|t| t == to))
@@ -384,7 +384,7 @@ impl<S: Service> Wiring<S> {
             .ok_or_else(|| Error::Rejected(format!("no publisher for {phase:?} frames to {to:?}")))
     }
 
-    fn rx(&self, phase: Phase) -> Result<&Rx<S>, Error> {
+    fn rx(&self, phase: Phase) -> Result<&Rx, Error> {
         self.rx
             .iter()
             .find(|(p, _)| *p == phase)
@@ -394,7 +394,7 @@ impl<S: Service> Wiring<S> {
 
     /// Every publisher (the barrier waits for their receivers; a stop is
     /// announced on each).
-    pub(crate) fn publishers(&self) -> Vec<&Tx<S>> {
+    pub(crate) fn publishers(&self) -> Vec<&Tx> {
         self.txs.iter().collect()
     }
 }
@@ -435,13 +435,13 @@ pub(crate) struct Drive {
 /// frames sent to it (every frame checked), pace the plant's ticks when
 /// `clock` is paced.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn drive<S: Service>(
+pub(crate) fn drive(
     setup: &Setup,
     ctx: &Ctx,
     me: &str,
     my_id: u32,
     plan: &Plan,
-    wiring: &Wiring<S>,
+    wiring: &Wiring,
     p: &mut dyn Participant,
     clock: &mut Clock,
     d: &mut Drive,
@@ -508,7 +508,7 @@ pub(crate) fn drive<S: Service>(
 /// The bare-IPC floor for benchmarks: `rounds` ping-pong round trips
 /// between two processes over the same kind of services, QoS and blocking
 /// waits as the lockstep. The ping side returns the round-trip times.
-pub fn ping_pong<S: Service>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, Error> {
+pub fn ping_pong<S: Service + 'static>(ctx: &Ctx, ping: bool, rounds: u64) -> Result<Vec<Duration>, Error> {
     let me = if ping { "ping" } else { "pong" };
     let (my_id, peer_id) = if ping { ([SENDER_PLANT], [SENDER_EMULATOR]) } else { ([SENDER_EMULATOR], [SENDER_PLANT]) };
     let net = Net::<S>::open(ctx, me, my_id[0])?;

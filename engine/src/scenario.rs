@@ -493,17 +493,10 @@ impl Scenario {
             return Err(Error::Scenario("control.sensor_period_ticks = 0 must be at least 1".into()));
         }
         let l = &self.links;
-        if !matches!(l.kind.as_str(), "fibre" | "constant") {
-            return Err(Error::Scenario(format!("links.kind = '{}' must be 'fibre' or 'constant'", l.kind)));
-        }
+        l.parse_link_kind()?;
         nonneg("links.delay_ms", l.delay_ms)?;
         nonneg("links.actuation_delay_ms", l.actuation_delay_ms)?;
-        if !matches!(l.jitter.as_str(), "none" | "uniform" | "normal" | "pareto" | "paretonormal") {
-            return Err(Error::Scenario(format!(
-                "links.jitter = '{}' must be none, uniform, normal, pareto or paretonormal",
-                l.jitter
-            )));
-        }
+        l.parse_jitter_kind()?;
         nonneg("links.jitter_ms", l.jitter_ms)?;
         if !(l.jitter_correlation.is_finite() && (0.0..1.0).contains(&l.jitter_correlation)) {
             return Err(Error::Scenario(format!(
@@ -645,6 +638,53 @@ impl Scenario {
 }
 
 pub use controllers::assign::{BActuators, ControlKind, HeadPa};
+
+/// What a link's delay is made of (`links.kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkKind {
+    /// Propagation over the equivalent distance, plus the fixed delay.
+    Fibre,
+    /// The fixed delay alone.
+    Constant,
+}
+
+/// The jitter's distribution (`links.jitter`; netem's names).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JitterKind {
+    None,
+    Uniform,
+    Normal,
+    Pareto,
+    ParetoNormal,
+}
+
+impl Links {
+    pub fn parse_link_kind(&self) -> Result<LinkKind, Error> {
+        choose("links.kind", &self.kind, &[("fibre", LinkKind::Fibre), ("constant", LinkKind::Constant)], true)
+    }
+
+    pub fn parse_jitter_kind(&self) -> Result<JitterKind, Error> {
+        use JitterKind::*;
+        let choices = [
+            ("none", None),
+            ("uniform", Uniform),
+            ("normal", Normal),
+            ("pareto", Pareto),
+            ("paretonormal", ParetoNormal),
+        ];
+        choose("links.jitter", &self.jitter, &choices, false)
+    }
+
+    /// `links.kind` of a validated scenario (else fibre).
+    pub fn link_kind(&self) -> LinkKind {
+        self.parse_link_kind().unwrap_or(LinkKind::Fibre)
+    }
+
+    /// `links.jitter` of a validated scenario (else none).
+    pub fn jitter_kind(&self) -> JitterKind {
+        self.parse_jitter_kind().unwrap_or(JitterKind::None)
+    }
+}
 
 /// `value` of scenario key `key` as one of `choices`: the error names the
 /// key, the value and every word allowed (`quoted`: in quotes).

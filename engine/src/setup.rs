@@ -3,7 +3,7 @@
 //! links and their routes, and each generator's law.
 
 use crate::error::Error;
-use crate::scenario::Scenario;
+use crate::scenario::{JitterKind, LinkKind, Scenario};
 use comm_emulator::{DelayModel, Dos, Jitter, LinkSpec, Loss, Window};
 use controllers::agent::{AreaSetup, Law, Route};
 use controllers::areas::{Areas, spectral_areas};
@@ -63,12 +63,12 @@ pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, Error> {
 
 fn jitter_of(s: &Scenario) -> Jitter {
     let j = s.links.jitter_ms * 1e-3;
-    match s.links.jitter.as_str() {
-        "uniform" => Jitter::Uniform { jitter_s: j },
-        "normal" => Jitter::Normal { jitter_s: j },
-        "pareto" => Jitter::Pareto { jitter_s: j },
-        "paretonormal" => Jitter::ParetoNormal { jitter_s: j },
-        _ => Jitter::None,
+    match s.links.jitter_kind() {
+        JitterKind::Uniform => Jitter::Uniform { jitter_s: j },
+        JitterKind::Normal => Jitter::Normal { jitter_s: j },
+        JitterKind::Pareto => Jitter::Pareto { jitter_s: j },
+        JitterKind::ParetoNormal => Jitter::ParetoNormal { jitter_s: j },
+        JitterKind::None => Jitter::None,
     }
 }
 
@@ -93,8 +93,9 @@ fn build_links(
     areas: &Areas,
     centre: usize,
 ) -> (Vec<LinkSpec>, Vec<Route>) {
+    let constant = s.links.link_kind() == LinkKind::Constant;
     let fibre_s = |i: usize, j: usize| {
-        if i == j || s.links.kind == "constant" {
+        if i == j || constant {
             0.0
         } else {
             em.equivalent_distance_miles(pc.z_pu(i, j)) * METRES_PER_MILE / s.links.fibre_speed_m_per_s

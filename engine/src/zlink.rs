@@ -16,6 +16,7 @@
 //! vanishes is seen when its lease (1 s) runs out.
 
 use crate::error::Error;
+use crate::failure::{Failure, FailureKind};
 use shared_types::{FrameHeader, Record};
 use std::cell::RefCell;
 use std::collections::BTreeSet;
@@ -436,6 +437,114 @@ pub fn decode_frame(b: &[u8], records: &mut Vec<Record>) -> Result<FrameHeader, 
         });
     }
     Ok(h)
+}
+
+/// zenoh as a transport: the links to participants on other hosts.
+impl crate::endpoint::Transport for Session {
+    fn sink(
+        &self,
+        name: &str,
+        _ports: shared_types::services::Ports,
+        receivers: &[u32],
+    ) -> Result<Box<dyn crate::endpoint::FrameSink>, Error> {
+        Ok(Box::new(self.tx(name, receivers.to_vec())?))
+    }
+
+    fn source(
+        &self,
+        name: &str,
+        _ports: shared_types::services::Ports,
+    ) -> Result<Box<dyn crate::endpoint::FrameSource>, Error> {
+        Ok(Box::new(self.rx(name)?))
+    }
+
+    fn sendable_source(
+        &self,
+        name: &str,
+        _ports: shared_types::services::Ports,
+    ) -> Result<Option<Box<dyn crate::endpoint::FrameSource + Send>>, Error> {
+        Ok(Some(Box::new(self.rx(name)?)))
+    }
+
+    fn ready(&self) -> Result<(), Error> {
+        Session::ready(self)
+    }
+
+    fn finish(&self, peers: &[u32], timeout: Duration) {
+        let _ = self.done();
+        let start = std::time::Instant::now();
+        while !self.all_done_or_gone(peers) && start.elapsed() < timeout {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    fn lost_peers(&self) -> Option<crate::endpoint::LostPeers> {
+        let (book, me) = (self.book.clone(), self.my_id);
+        Some(std::sync::Arc::new(move || {
+            let b = book.lock().unwrap_or_else(|e| e.into_inner());
+            b.lost.iter().copied().filter(|&id| id != me).collect()
+        }))
+    }
+}
+
+impl crate::endpoint::FrameSink for ZTx {
+    fn connected(&self) -> bool {
+        ZTx::connected(self)
+    }
+
+    fn send(&self, header: FrameHeader, records: &[Record]) -> Result<(), Error> {
+        let h = FrameHeader { n_records: records.len() as u32, ..header };
+        ZTx::send(self, &h, records)
+    }
+}
+
+impl crate::endpoint::FrameSource for ZRx {
+    fn take(&self, name: &str, on: &mut crate::peers::OnFrame) -> Result<bool, Error> {
+        ZRx::take(self, name, on)
+    }
+
+    fn wait(&self, name: &str, d: Duration) -> Result<(), Error> {
+        ZRx::wait(self, name, d)
+    }
+}
+
+/// Open this participant's zenoh session while watching the run: opening
+/// blocks until every endpoint answers (up to the join window), and a peer
+/// killed before it listens would keep it there; meanwhile the run's stop
+/// file, a stop request and the orchestrator's death end the wait at once,
+/// as they end every other wait before tick 0.
+pub(crate) fn open_watching_the_run(ctx: &crate::multi::Ctx, my_id: u32) -> Result<Session, Failure> {
+    let me = crate::peers::sender_name(my_id);
+    let (run, connect, listen) = (ctx.run_id.clone(), ctx.net.connect.clone(), ctx.net.listen.clone());
+    let limit = ctx.timeout.max(ctx.join);
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::Builder::new()
+        .name("zenoh-open".into())
+        .spawn(move || {
+            let _ = tx.send(Session::open(&run, my_id, &connect, &listen, limit));
+        })
+        .map_err(|e| Error::Transport(format!("{me}: cannot start the zenoh session: {e}")))?;
+    loop {
+        match rx.recv_timeout(std::time::Duration::from_millis(10)) {
+            Ok(session) => return session.map_err(Failure::from),
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(Error::Transport(format!("{me}: the zenoh session could not be opened")).into());
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                // Still connecting: tick 0 is the one this participant is at.
+                if crate::multi::stop_requested() {
+                    let m = format!("{me}: stopped on request while waiting for peers to connect");
+                    return Err(Failure::new(FailureKind::Interrupted, Some(0), m));
+                }
+                crate::multi::check_orchestrator(&me, 0)
+                    .map_err(|m| Failure::new(FailureKind::OrchestratorGone, Some(0), m.to_string()))?;
+                if let Ok(t) = std::fs::read_to_string(crate::stop::stop_file(&ctx.run_id)) {
+                    let m = crate::stop::stop_file_message(&me, &t, None);
+                    return Err(Failure::new(FailureKind::FollowedStop, Some(0), m));
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]

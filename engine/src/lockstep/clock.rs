@@ -10,7 +10,6 @@ use crate::multi::{Ctx, check_orchestrator};
 use crate::roles::Role;
 use crate::schedule::{Party, Phase};
 use crate::transport::Rx;
-use iceoryx2::service::Service;
 use shared_types::{FrameHeader, Record, SENDER_CONTROLLER_BASE};
 use std::time::Duration;
 
@@ -95,12 +94,12 @@ impl Pacing {
     /// (the held inputs meanwhile), as a real actuator would. The plant
     /// goes on with held inputs at most two ticks behind the oldest.
     #[allow(clippy::too_many_arguments)]
-    pub fn take_inputs<S: Service>(
+    pub fn take_inputs(
         &mut self,
         ctx: &Ctx,
         me: &str,
         k: u64,
-        rx: &Rx<S>,
+        rx: &Rx,
         digest: u64,
         role: &mut dyn Role,
         latency: &mut crate::latency::Recorder,

@@ -27,13 +27,13 @@ impl Participant for ControllerProcess<'_> {
 }
 
 /// One area's controller process (area 0-based), with the paper's laws.
-pub fn run_controller<S: Service>(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Failure> {
+pub fn run_controller<S: Service + 'static>(setup: &Setup, ctx: &Ctx, area: usize) -> Result<(), Failure> {
     run_controller_with::<S>(setup, ctx, area, &|a| crate::sides::paper_controller(setup, a))
 }
 
 /// One area's controller process running a controller of the user's
 /// (`factory` is called once, with what the area's controller is given).
-pub fn run_controller_with<S: Service>(
+pub fn run_controller_with<S: Service + 'static>(
     setup: &Setup,
     ctx: &Ctx,
     area: usize,

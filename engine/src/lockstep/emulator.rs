@@ -67,7 +67,7 @@ impl<S: Service> Participant for EmulatorProcess<'_, S> {
 /// The channel-emulator process: it owns the links, so every message on a
 /// link passes it; it works one tick ahead of the plant where the links
 /// allow it (the lockstep module's comment).
-pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
+pub fn run_emulator<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
     let me = "comm-emulator";
     let schedule = Schedule::per_area(setup, setup.plant_links_have_lookahead());
     let net = Net::<S>::open(ctx, me, SENDER_EMULATOR)?;
@@ -83,7 +83,7 @@ pub fn run_emulator<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure>
     wiring.add_rx(&[Phase::Commands, Phase::References], from_ctrl);
     for a in 0..n_areas {
         let to = [SENDER_CONTROLLER_BASE + a as u32];
-        let tx: Tx<S> = net.tx(&services::emu_to_ctrl(&ctx.run_id, a + 1), Ports::ONE_TO_ONE, &to)?;
+        let tx: Tx = net.tx(&services::emu_to_ctrl(&ctx.run_id, a + 1), Ports::ONE_TO_ONE, &to)?;
         // One publisher per area carries both of its delivery phases.
         wiring.add_tx(&[Phase::DeliverA, Phase::DeliverB], Some(Party::Controller(a)), tx);
     }

@@ -88,7 +88,7 @@ fn copy_measurements(from: &plant_sim::Measurements, to: &mut plant_sim::Measure
 }
 
 /// The plant process.
-pub fn run_plant<S: Service>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
+pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
     let me = "plant-sim";
     let n_areas = setup.areas.members.len();
     let schedule = Schedule::per_area(setup, setup.plant_links_have_lookahead());
