@@ -8,6 +8,7 @@
 //! - robustness: no data loss, bounded sizes, Ctrl-C, hostile arguments, a killed orchestrator
 //! - readings: the paper's ambiguous points as scenario keys, each changing only what it should
 //! - structure: no import cycle between the modules of any crate
+//! - link_rules: per-link channel rules (`[[link]]`)
 //! - closed_loop: the in-process runner: control laws against their
 //!   linear solution, switching, determinism, outages, scenario errors
 
@@ -17,6 +18,8 @@ mod analyze;
 mod closed_loop;
 #[path = "e2e/common.rs"]
 mod common;
+#[path = "e2e/link_rules.rs"]
+mod link_rules;
 #[path = "e2e/multi_process.rs"]
 mod multi_process;
 #[path = "e2e/network.rs"]

@@ -52,6 +52,20 @@ pub fn summary_with(
         })).collect::<Vec<_>>(),
         "storage": storage_summary(s, r),
         "links": r.link_names.len(),
+        // Every link's channel model as resolved from [links] and its
+        // [[link]] rules (docs/network-models.md).
+        "link_models": r
+            .link_names
+            .iter()
+            .zip(&r.link_models)
+            .map(|(name, m)| {
+                let mut v = serde_json::to_value(m).unwrap_or_default();
+                if let Some(o) = v.as_object_mut() {
+                    o.insert("link".into(), serde_json::Value::String(name.clone()));
+                }
+                v
+            })
+            .collect::<Vec<_>>(),
         "power_flow": { "iterations": r.power_flow_iterations, "mismatch_pu": r.power_flow_mismatch_pu },
         "wall_time_s": wall_s,
         "runner": runner,

@@ -29,6 +29,8 @@ pub struct RunResult {
     pub efd_pu: Vec<Vec<f64>>,
     pub pm_pu: Vec<Vec<f64>>,
     pub link_names: Vec<String>,
+    /// Each link's resolved channel keys (`[links]`, then its `[[link]]` rules).
+    pub link_models: Vec<crate::scenario::Links>,
     pub link_counters: Vec<comm_emulator::Counters>,
     /// (tick, generator, mode) each time an agent's mode changes.
     pub mode_changes: Vec<(u64, usize, Mode)>,
@@ -108,6 +110,7 @@ impl RunResult {
             efd_pu: if plant.has_controls() { vec![Vec::new(); m] } else { Vec::new() },
             pm_pu: if plant.has_controls() { vec![Vec::new(); m] } else { Vec::new() },
             link_names: setup.link_names(),
+            link_models: setup.link_models.clone(),
             link_counters: vec![],
             mode_changes: vec![],
             t_max_star_s: setup.t_max_star_s,

@@ -48,6 +48,10 @@ pub struct Scenario {
     /// trajectory.csv's extra columns, units and names (`[output]`).
     #[serde(skip_serializing_if = "Output::is_default")]
     pub output: Output,
+    /// Per-link rules (`[[link]]`), applied in order over `[links]`
+    /// (docs/network-models.md).
+    #[serde(rename = "link", skip_serializing_if = "Vec::is_empty")]
+    pub link_rules: Vec<LinkRule>,
 }
 
 /// `[output]`: what trajectory.csv holds beyond the machines' own columns.
@@ -253,7 +257,73 @@ pub struct Links {
     pub fibre_speed_m_per_s: f64,
 }
 
-/// An outage of the named links (see `cosim run --list-links`) or of every
+/// One `[[link]]` rule: the links `select` picks, and the `[links]` keys it
+/// sets for them (later rules override earlier ones key by key).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkRule {
+    /// A link name (`meas:G3->centre`), a pattern with `*` (`meas:*`), a
+    /// kind (`kind:meas`, `kind:cmd`, `kind:status`, `kind:ref`,
+    /// `kind:relay`), an area (`area:2`, counted from 1: every link that
+    /// starts or ends at one of its generators), a generator (`G3`), or `all`.
+    pub select: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_ms: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuation_delay_ms: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jitter: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jitter_ms: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub jitter_correlation: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_reorder: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ge_p: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ge_r: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ge_loss_good: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ge_loss_bad: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fibre_speed_m_per_s: Option<f64>,
+}
+
+impl LinkRule {
+    /// `links` with this rule's keys set.
+    pub fn apply(&self, links: &mut Links) {
+        macro_rules! set {
+            ($($k:ident),*) => {$(
+                if let Some(v) = &self.$k {
+                    links.$k = v.clone();
+                }
+            )*};
+        }
+        set!(
+            kind,
+            delay_ms,
+            actuation_delay_ms,
+            jitter,
+            jitter_ms,
+            jitter_correlation,
+            no_reorder,
+            loss,
+            ge_p,
+            ge_r,
+            ge_loss_good,
+            ge_loss_bad,
+            fibre_speed_m_per_s
+        );
+    }
+}
+
+/// An outage of the named links (the `link` column of links.csv) or of every
 /// link touching a generator ("G3") or "all".
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -308,6 +378,7 @@ impl Default for Scenario {
             stability: Stability::default(),
             events: vec![],
             output: Output::default(),
+            link_rules: vec![],
         }
     }
 }
@@ -492,28 +563,17 @@ impl Scenario {
         if c.sensor_period_ticks == 0 {
             return Err(Error::Scenario("control.sensor_period_ticks = 0 must be at least 1".into()));
         }
-        let l = &self.links;
-        l.parse_link_kind()?;
-        nonneg("links.delay_ms", l.delay_ms)?;
-        nonneg("links.actuation_delay_ms", l.actuation_delay_ms)?;
-        l.parse_jitter_kind()?;
-        nonneg("links.jitter_ms", l.jitter_ms)?;
-        if !(l.jitter_correlation.is_finite() && (0.0..1.0).contains(&l.jitter_correlation)) {
-            return Err(Error::Scenario(format!(
-                "links.jitter_correlation = {} must be in [0, 1)",
-                l.jitter_correlation
-            )));
+        self.links.validate("links")?;
+        for (i, rule) in self.link_rules.iter().enumerate() {
+            if rule.select.trim().is_empty() {
+                return Err(Error::Scenario(format!(
+                    "link[{i}].select = '': name links (a link, a pattern such as meas:*, kind:K, area:N, a generator or all)"
+                )));
+            }
+            let mut l = self.links.clone();
+            rule.apply(&mut l);
+            l.validate(&format!("link[{i}]"))?;
         }
-        prob("links.loss", l.loss)?;
-        for (k, v) in [
-            ("links.ge_p", l.ge_p),
-            ("links.ge_r", l.ge_r),
-            ("links.ge_loss_good", l.ge_loss_good),
-            ("links.ge_loss_bad", l.ge_loss_bad),
-        ] {
-            prob(k, v)?;
-        }
-        pos("links.fibre_speed_m_per_s", l.fibre_speed_m_per_s)?;
         for (i, o) in self.outage.iter().enumerate() {
             nonneg(&format!("outage[{i}].from_s"), o.from_s)?;
             within(&format!("outage[{i}].from_s"), o.from_s)?;
@@ -583,6 +643,7 @@ impl Scenario {
             ", ess_energy_s: inf",
             ", ess_initial_soc: 0.5",
             ", output: Output { columns: [], frequency_unit: \"\", column_names: \"\" }",
+            ", link_rules: []",
         ] {
             text = text.replacen(default, "", 1);
         }
@@ -659,6 +720,53 @@ pub enum JitterKind {
 }
 
 impl Links {
+    /// Every key in range; errors name `prefix.key` (`links.delay_ms`,
+    /// `link[2].loss`).
+    pub fn validate(&self, prefix: &str) -> Result<(), Error> {
+        let k = |key: &str| format!("{prefix}.{key}");
+        let bad = |key: &str, v: f64, rule: &str| Err(Error::Scenario(format!("{} = {v} {rule}", k(key))));
+        let nonneg =
+            |key: &str, v: f64| if v.is_finite() && v >= 0.0 { Ok(()) } else { bad(key, v, "must not be negative") };
+        let prob = |key: &str, v: f64| {
+            if v.is_finite() && (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                bad(key, v, "must be a probability in [0, 1]")
+            }
+        };
+        choose(&k("kind"), &self.kind, &[("fibre", LinkKind::Fibre), ("constant", LinkKind::Constant)], true)?;
+        nonneg("delay_ms", self.delay_ms)?;
+        nonneg("actuation_delay_ms", self.actuation_delay_ms)?;
+        {
+            use JitterKind::*;
+            let choices = [
+                ("none", None),
+                ("uniform", Uniform),
+                ("normal", Normal),
+                ("pareto", Pareto),
+                ("paretonormal", ParetoNormal),
+            ];
+            choose(&k("jitter"), &self.jitter, &choices, false)?;
+        }
+        nonneg("jitter_ms", self.jitter_ms)?;
+        if !(self.jitter_correlation.is_finite() && (0.0..1.0).contains(&self.jitter_correlation)) {
+            return bad("jitter_correlation", self.jitter_correlation, "must be in [0, 1)");
+        }
+        prob("loss", self.loss)?;
+        for (key, v) in [
+            ("ge_p", self.ge_p),
+            ("ge_r", self.ge_r),
+            ("ge_loss_good", self.ge_loss_good),
+            ("ge_loss_bad", self.ge_loss_bad),
+        ] {
+            prob(key, v)?;
+        }
+        if !(self.fibre_speed_m_per_s.is_finite() && self.fibre_speed_m_per_s > 0.0) {
+            return bad("fibre_speed_m_per_s", self.fibre_speed_m_per_s, "must be positive");
+        }
+        Ok(())
+    }
+
     pub fn parse_link_kind(&self) -> Result<LinkKind, Error> {
         choose("links.kind", &self.kind, &[("fibre", LinkKind::Fibre), ("constant", LinkKind::Constant)], true)
     }

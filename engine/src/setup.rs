@@ -61,9 +61,9 @@ pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, Error> {
     }))
 }
 
-fn jitter_of(s: &Scenario) -> Jitter {
-    let j = s.links.jitter_ms * 1e-3;
-    match s.links.jitter_kind() {
+fn jitter_of(l: &crate::scenario::Links) -> Jitter {
+    let j = l.jitter_ms * 1e-3;
+    match l.jitter_kind() {
         JitterKind::Uniform => Jitter::Uniform { jitter_s: j },
         JitterKind::Normal => Jitter::Normal { jitter_s: j },
         JitterKind::Pareto => Jitter::Pareto { jitter_s: j },
@@ -72,8 +72,7 @@ fn jitter_of(s: &Scenario) -> Jitter {
     }
 }
 
-fn loss_of(s: &Scenario) -> Loss {
-    let l = &s.links;
+fn loss_of(l: &crate::scenario::Links) -> Loss {
     if l.ge_p > 0.0 || l.ge_r > 0.0 || l.ge_loss_good > 0.0 || l.ge_loss_bad > 0.0 {
         Loss::GilbertElliott { p: l.ge_p, r: l.ge_r, loss_good: l.ge_loss_good, loss_bad: l.ge_loss_bad }
     } else if l.loss > 0.0 {
@@ -83,28 +82,48 @@ fn loss_of(s: &Scenario) -> Loss {
     }
 }
 
+/// Every link's emulator model, route and resolved `[links]` keys.
+type BuiltLinks = (Vec<LinkSpec>, Vec<Route>, Vec<crate::scenario::Links>);
+
 /// The links of the scenario's control architecture (which, where, and
 /// what each delay is made of: `controllers::assign`), each with its
-/// channel model from the scenario's `[links]`.
+/// channel model: `[links]`, then every `[[link]]` rule that selects it,
+/// in order. A rule that selects nothing is an error naming it.
 fn build_links(
     s: &Scenario,
     pc: &PhysicalCoupling,
     em: &EmParams,
     areas: &Areas,
     centre: usize,
-) -> (Vec<LinkSpec>, Vec<Route>) {
-    let constant = s.links.link_kind() == LinkKind::Constant;
-    let fibre_s = |i: usize, j: usize| {
-        if i == j || constant {
-            0.0
-        } else {
-            em.equivalent_distance_miles(pc.z_pu(i, j)) * METRES_PER_MILE / s.links.fibre_speed_m_per_s
+) -> Result<BuiltLinks, Error> {
+    let planned = s.control.assignment().links(&pc.names, areas, centre);
+    let names: Vec<&str> = planned.iter().map(|l| l.name.as_str()).collect();
+    let mut models = vec![s.links.clone(); planned.len()];
+    for (i, rule) in s.link_rules.iter().enumerate() {
+        let picked = select_by_rule(&rule.select, &names, &pc.names, areas)
+            .map_err(|why| Error::Scenario(format!("link[{i}].select = '{}': {why}", rule.select)))?;
+        if picked.is_empty() {
+            return Err(Error::Scenario(format!(
+                "link[{i}].select = '{}' selects no link of this scenario (links: {})",
+                rule.select,
+                names.join(", ")
+            )));
         }
-    };
-    let (d, act) = (s.links.delay_ms * 1e-3, s.links.actuation_delay_ms * 1e-3);
+        for l in picked {
+            rule.apply(&mut models[l]);
+        }
+    }
     let mut specs = Vec::new();
     let mut routes = Vec::new();
-    for l in s.control.assignment().links(&pc.names, areas, centre) {
+    for (l, m) in planned.into_iter().zip(&models) {
+        let fibre_s = |i: usize, j: usize| {
+            if i == j || m.link_kind() == LinkKind::Constant {
+                0.0
+            } else {
+                em.equivalent_distance_miles(pc.z_pu(i, j)) * METRES_PER_MILE / m.fibre_speed_m_per_s
+            }
+        };
+        let (d, act) = (m.delay_ms * 1e-3, m.actuation_delay_ms * 1e-3);
         let base_s = match l.delay {
             LinkDelay::Sensing { from, to } => fibre_s(from, to) + d,
             LinkDelay::Actuation { from, to } => fibre_s(from, to) + act,
@@ -114,17 +133,76 @@ fn build_links(
             name: l.name,
             delay: DelayModel {
                 base_s,
-                jitter: jitter_of(s),
-                correlation: s.links.jitter_correlation,
-                no_reorder: s.links.no_reorder,
+                jitter: jitter_of(m),
+                correlation: m.jitter_correlation,
+                no_reorder: m.no_reorder,
             },
-            loss: loss_of(s),
+            loss: loss_of(m),
             outages: vec![],
             dos: vec![],
         });
         routes.push(l.route);
     }
-    (specs, routes)
+    Ok((specs, routes, models))
+}
+
+/// The links (indices into `links`) a `[[link]]` rule's `select` picks:
+/// a link name, a pattern with `*`, `kind:K`, `area:N` (from 1), a
+/// generator, or `all`.
+fn select_by_rule(sel: &str, links: &[&str], gens: &[String], areas: &Areas) -> Result<Vec<usize>, String> {
+    let parts = |name: &str| name.split([':', '-', '>']).map(str::to_string).collect::<Vec<_>>();
+    let all = 0..links.len();
+    if sel == "all" {
+        return Ok(all.collect());
+    }
+    if let Some(k) = sel.strip_prefix("kind:") {
+        let prefix = match k {
+            "meas" | "measurement" => "meas",
+            "cmd" | "command" => "cmd",
+            "status" => "status",
+            "ref" | "reference" => "ref",
+            "relay" => "relay",
+            _ => return Err(format!("kind '{k}' is not one of meas, cmd, status, ref, relay")),
+        };
+        return Ok(all.filter(|&i| links[i].split(':').next() == Some(prefix)).collect());
+    }
+    if let Some(a) = sel.strip_prefix("area:") {
+        let n: usize = a
+            .parse()
+            .ok()
+            .filter(|&n| n >= 1 && n <= areas.members.len())
+            .ok_or_else(|| format!("'{a}' is not an area of this scenario (1 to {})", areas.members.len()))?;
+        let members: Vec<&str> = areas.members[n - 1].iter().map(|&g| gens[g].as_str()).collect();
+        return Ok(all.filter(|&i| parts(links[i]).iter().any(|p| members.contains(&p.as_str()))).collect());
+    }
+    if sel.contains('*') {
+        return Ok(all.filter(|&i| glob(sel, links[i])).collect());
+    }
+    if let Some(i) = links.iter().position(|n| *n == sel) {
+        return Ok(vec![i]);
+    }
+    if gens.iter().any(|g| g == sel) {
+        return Ok(all.filter(|&i| parts(links[i]).iter().any(|p| p == sel)).collect());
+    }
+    Err("not a link name, a pattern with *, kind:K, area:N, a generator or all".into())
+}
+
+/// Whether `text` matches `pattern`, where `*` stands for any run of characters.
+fn glob(pattern: &str, text: &str) -> bool {
+    let mut pieces = pattern.split('*');
+    let first = pieces.next().unwrap_or("");
+    let Some(mut rest) = text.strip_prefix(first) else { return false };
+    let pieces: Vec<&str> = pieces.collect();
+    for (i, p) in pieces.iter().enumerate() {
+        if i == pieces.len() - 1 {
+            return rest.ends_with(p);
+        }
+        match rest.find(p) {
+            Some(at) => rest = &rest[at + p.len()..],
+            None => return false,
+        }
+    }
+    rest.is_empty()
 }
 
 /// Resolve a link selector of an outage/DoS: a link name, a generator name
@@ -177,6 +255,8 @@ pub struct Setup {
     pub areas: Areas,
     pub alpha: Vec<f64>,
     pub link_specs: Vec<LinkSpec>,
+    /// Each link's resolved `[links]` keys (`[links]`, then its `[[link]]` rules).
+    pub link_models: Vec<crate::scenario::Links>,
     routes: Vec<Route>,
     sensor_links: Vec<Vec<usize>>,
     status_links: Vec<usize>,
@@ -253,7 +333,7 @@ impl Setup {
         let centre = pc.find(&s.control.centre).map_err(|e| Error::Scenario(format!("control.centre: {e}")))?;
         let alpha = pfl::alpha_for_time_constant(&pc.h_s, s.control.tau_s);
 
-        let (mut link_specs, routes) = build_links(s, &pc, &em, &areas, centre);
+        let (mut link_specs, routes, link_models) = build_links(s, &pc, &em, &areas, centre)?;
         let link_names: Vec<String> = link_specs.iter().map(|l| l.name.clone()).collect();
         // Scripted outages and DoS windows, on the links their selectors name.
         let window = |kind: &str, i: usize, from_s: f64, to_s: f64| -> Result<Window, Error> {
@@ -322,6 +402,7 @@ impl Setup {
             areas,
             alpha,
             link_specs,
+            link_models,
             routes,
             sensor_links,
             status_links,
