@@ -719,6 +719,17 @@ pub enum JitterKind {
     ParetoNormal,
 }
 
+/// `links.kind`'s words.
+const LINK_KINDS: [(&str, LinkKind); 2] = [("fibre", LinkKind::Fibre), ("constant", LinkKind::Constant)];
+/// `links.jitter`'s words (netem's distribution names).
+const JITTER_KINDS: [(&str, JitterKind); 5] = [
+    ("none", JitterKind::None),
+    ("uniform", JitterKind::Uniform),
+    ("normal", JitterKind::Normal),
+    ("pareto", JitterKind::Pareto),
+    ("paretonormal", JitterKind::ParetoNormal),
+];
+
 impl Links {
     /// Every key in range; errors name `prefix.key` (`links.delay_ms`,
     /// `link[2].loss`).
@@ -734,20 +745,10 @@ impl Links {
                 bad(key, v, "must be a probability in [0, 1]")
             }
         };
-        choose(&k("kind"), &self.kind, &[("fibre", LinkKind::Fibre), ("constant", LinkKind::Constant)], true)?;
+        choose(&k("kind"), &self.kind, &LINK_KINDS, true)?;
         nonneg("delay_ms", self.delay_ms)?;
         nonneg("actuation_delay_ms", self.actuation_delay_ms)?;
-        {
-            use JitterKind::*;
-            let choices = [
-                ("none", None),
-                ("uniform", Uniform),
-                ("normal", Normal),
-                ("pareto", Pareto),
-                ("paretonormal", ParetoNormal),
-            ];
-            choose(&k("jitter"), &self.jitter, &choices, false)?;
-        }
+        choose(&k("jitter"), &self.jitter, &JITTER_KINDS, false)?;
         nonneg("jitter_ms", self.jitter_ms)?;
         if !(self.jitter_correlation.is_finite() && (0.0..1.0).contains(&self.jitter_correlation)) {
             return bad("jitter_correlation", self.jitter_correlation, "must be in [0, 1)");
@@ -768,19 +769,11 @@ impl Links {
     }
 
     pub fn parse_link_kind(&self) -> Result<LinkKind, Error> {
-        choose("links.kind", &self.kind, &[("fibre", LinkKind::Fibre), ("constant", LinkKind::Constant)], true)
+        choose("links.kind", &self.kind, &LINK_KINDS, true)
     }
 
     pub fn parse_jitter_kind(&self) -> Result<JitterKind, Error> {
-        use JitterKind::*;
-        let choices = [
-            ("none", None),
-            ("uniform", Uniform),
-            ("normal", Normal),
-            ("pareto", Pareto),
-            ("paretonormal", ParetoNormal),
-        ];
-        choose("links.jitter", &self.jitter, &choices, false)
+        choose("links.jitter", &self.jitter, &JITTER_KINDS, false)
     }
 
     /// `links.kind` of a validated scenario (else fibre).
