@@ -248,6 +248,15 @@ impl ResultsDir {
         }
         let staging = target.with_file_name(format!("{}{}", staging_prefix(target), std::process::id()));
         if staging.exists() {
+            // Left by an earlier process that had this pid: never take
+            // results `cosim recover` could still rebuild.
+            if recoverable(&staging) {
+                return Err(CliError::Output(format!(
+                    "{} holds the results of a stopped run (left by an earlier process with this id); `cosim recover {}` moves them in first",
+                    staging.display(),
+                    target.display()
+                )));
+            }
             fs::remove_dir_all(&staging)
                 .map_err(|e| CliError::Output(format!("cannot clear {}: {e}", staging.display())))?;
         }

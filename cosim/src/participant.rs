@@ -299,7 +299,7 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), CliError> {
         return Err(CliError::Run(format!("--area {}: the scenario has areas 1..{n}", args.area)));
     }
     let a = args.area - 1;
-    let hosts_centre = setup.has_central() && a == cosim::multi::centre_area(&setup);
+    let hosts_centre = setup.has_central() && a == setup.centre_area();
     let plant = plant_sim::Plant::new(&setup.case, setup.plant_config.clone(), vec![])?;
     let (pm, capacity) = (plant.pm_pu(), plant.ess_capacity_pu().to_vec());
     if hosts_centre {
@@ -355,7 +355,7 @@ pub fn external_info(args: ExternalInfoArgs) -> Result<(), CliError> {
             "links": service_info(&services::ctrl_to_emu("<run>"), Ports::ctrls_to_one(n), "publish", hosts_centre || setup.area_sends_references(a)),
         },
         "sender": shared_types::SENDER_CONTROLLER_BASE as usize + a,
-        "digest": cosim::multi::digest64(&setup),
+        "digest": setup.digest64,
         "ticks": setup.n_ticks + 1,
         "tick_s": setup.tick_s,
         "activate_tick": setup.activate_tick,

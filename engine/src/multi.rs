@@ -80,11 +80,6 @@ impl Wait {
     }
 }
 
-/// 64-bit digest of the scenario (from its hex digest).
-pub fn digest64(setup: &Setup) -> u64 {
-    setup.digest64
-}
-
 impl Ctx {
     /// The iceoryx2 domain of this participant's shared memory: the run
     /// id, unless the participant was given one of its own.
@@ -460,12 +455,6 @@ pub fn csv_fields(line: &str) -> Vec<String> {
     }
     out.push(cur);
     out
-}
-
-/// The area (0-based) whose controller hosts the central controller.
-pub fn centre_area(setup: &Setup) -> usize {
-    let centre = setup.names.iter().position(|n| *n == setup.scenario.control.centre).unwrap_or(0);
-    setup.areas.area_of[centre]
 }
 
 #[cfg(test)]

@@ -364,11 +364,6 @@ impl<'s> ControllerRole<'s> {
         ControllerRole { setup, index, me, side, agents, mine, local, out: Vec::new(), u: vec![0.0; m] }
     }
 
-    /// The name this controller gives itself in messages.
-    pub fn name(&self) -> &str {
-        &self.me
-    }
-
     fn encode_out(&mut self, frame: &mut Frame) {
         frame.records.extend(self.out.drain(..).map(|(l, st, msg)| encode(l, st, &msg)));
     }

@@ -231,11 +231,6 @@ impl Schedule {
         };
         Plan { before: actions(&self.before), active: actions(&self.active), activate_tick: self.activate_tick }
     }
-
-    /// Whether `me` takes part in `phase` at some tick, as sender or receiver.
-    pub fn uses(&self, me: Party, phase: Phase) -> bool {
-        self.active.iter().chain(&self.before).any(|s| s.phase == phase && (s.from == me || s.to == me))
-    }
 }
 
 #[cfg(test)]

@@ -40,11 +40,6 @@ impl PlantSide {
         }
     }
 
-    /// Steps 6-8: hold the inputs over [k, k+1) and integrate.
-    pub fn step(&mut self, u: &[f64]) -> Result<(), Error> {
-        Ok(self.plant.step(u)?)
-    }
-
     /// The same, telling a diverged simulation (a state became NaN or
     /// infinite: the system fell apart) apart from other errors.
     pub fn step_or_diverge(&mut self, u: &[f64]) -> Result<Option<String>, Error> {
