@@ -149,6 +149,17 @@ fn a_killed_remote_participant_is_named_within_a_second() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("controller --area 2 (remote) was lost over zenoh at tick"), "{err}");
+    // The tick named is the one the run was at: the trajectory holds the
+    // rows before it (one row either way, as the plant writes each row
+    // after the next tick's frame is out).
+    let named: u64 = err
+        .split("was lost over zenoh at tick ")
+        .nth(1)
+        .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no tick in {err}"));
+    let rows = std::fs::read_to_string(b.join("trajectory.csv")).unwrap().lines().count() as u64 - 1;
+    assert!(named.abs_diff(rows) <= 1, "named tick {named}, {rows} rows in trajectory.csv");
     // The peers notice within their 250 ms liveness check; the run then
     // writes its results and exits. A loaded machine gets some slack.
     eprintln!("killed remote participant: the run ended {ended:?} after the kill");
