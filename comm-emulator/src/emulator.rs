@@ -1,7 +1,9 @@
 //! The delivery queue over all links, ordered by (delivery tick, sequence):
 //! messages due at the same tick come out in the order they were sent.
 
-use crate::link::{Counters, DropCause, Link};
+use crate::link::{Counters, DropCause, Fate, Link};
+use crate::queue::FloodCounters;
+use crate::stats::DelayCounts;
 use crate::model::{LinkError, LinkSpec};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -15,6 +17,11 @@ pub struct Envelope<P> {
     pub sample_tick: u64,
     pub sent_tick: u64,
     pub deliver_tick: u64,
+    /// Delivered corrupted: the bit to flip (the receiver maps it onto
+    /// its payload's bits).
+    pub corrupt_bit: Option<u32>,
+    /// A copy made by the link's `duplicate`.
+    pub copy: bool,
     pub payload: P,
 }
 
@@ -59,7 +66,7 @@ pub struct Emulator<P> {
     pub log: Option<Vec<LogEntry>>,
 }
 
-impl<P> Emulator<P> {
+impl<P: Clone> Emulator<P> {
     /// Links get streams 0, 1, 2, ... of the scenario `seed`, in the order given.
     pub fn new(specs: Vec<LinkSpec>, seed: u64, tick_s: f64) -> Result<Emulator<P>, LinkError> {
         if !(tick_s.is_finite() && tick_s > 0.0) {
@@ -94,19 +101,55 @@ impl<P> Emulator<P> {
         self.links[link].counters
     }
 
-    /// Send `payload` (sampled at `sample_tick`) on `link` at `tick`.
+    /// The delays of what `link` delivered so far.
+    pub fn delays(&self, link: usize) -> &DelayCounts {
+        &self.links[link].delays
+    }
+
+    /// The packets of `link`'s floods so far.
+    pub fn flood_counters(&self, link: usize) -> FloodCounters {
+        self.links[link].flood_counters()
+    }
+
+    pub fn tick_s(&self) -> f64 {
+        self.tick_s
+    }
+
+    /// Send `payload` (sampled at `sample_tick`) on `link` at `tick`: the
+    /// message's fate (a copy made by `duplicate` has its own, after it).
     pub fn send(&mut self, link: usize, tick: u64, sample_tick: u64, payload: P) -> Result<u64, DropCause> {
+        let copy = self.links[link].duplicates();
+        let fate = self.links[link].send(tick, self.tick_s, false);
+        if copy {
+            let second = self.links[link].send(tick, self.tick_s, true);
+            self.queue(link, tick, sample_tick, fate, false, payload.clone());
+            self.queue(link, tick, sample_tick, second, true, payload);
+        } else {
+            self.queue(link, tick, sample_tick, fate, false, payload);
+        }
+        fate.at
+    }
+
+    fn queue(&mut self, link: usize, tick: u64, sample_tick: u64, fate: Fate, copy: bool, payload: P) {
         let seq = self.seq;
         self.seq += 1;
-        let fate = self.links[link].send(tick, self.tick_s);
         if let Some(log) = &mut self.log {
-            log.push(LogEntry { link, seq, sent_tick: tick, fate });
+            log.push(LogEntry { link, seq, sent_tick: tick, fate: fate.at });
         }
-        if let Ok(at) = fate {
+        if let Ok(at) = fate.at {
             self.heap.push(Reverse((at, seq)));
-            self.pending.insert(seq, Envelope { link, seq, sample_tick, sent_tick: tick, deliver_tick: at, payload });
+            let env = Envelope {
+                link,
+                seq,
+                sample_tick,
+                sent_tick: tick,
+                deliver_tick: at,
+                corrupt_bit: fate.corrupt_bit,
+                copy,
+                payload,
+            };
+            self.pending.insert(seq, env);
         }
-        fate
     }
 
     /// Move every message due at or before `tick` into `out`, in
@@ -118,7 +161,7 @@ impl<P> Emulator<P> {
             }
             self.heap.pop();
             let env = self.pending.remove(&seq).expect("queued message");
-            self.links[env.link].mark_delivered();
+            self.links[env.link].mark_delivered(env.deliver_tick - env.sent_tick);
             out.push(env);
         }
     }

@@ -1,16 +1,29 @@
 //! `comm-emulator`: the channel between sensors, controllers and actuators,
-//! in simulated time. Per directed link: constant or fibre delay, netem-style
-//! jitter (uniform, normal, pareto, paretonormal, with correlation and an
-//! option that forbids reordering), Bernoulli or Gilbert-Elliott loss,
-//! scheduled outages and denial-of-service windows. One seeded random stream
-//! per link; a delivery queue ordered by (delivery tick, sequence); counters
-//! per link that always balance. No wall clock, no I/O.
+//! in simulated time. Per directed link, netem's vocabulary and arithmetic
+//! (tc-netem(8)): constant or fibre delay, jitter (uniform, normal, pareto,
+//! paretonormal, or a netem `.dist` table) with correlation and an option
+//! that forbids reordering; random loss with correlation, the 4-state and
+//! Gilbert-Elliott loss models; duplication, corruption and reordering;
+//! a rate with per-message overhead and a tail-drop queue, with floods of
+//! attackers' traffic competing for it; scheduled outages and
+//! denial-of-service windows. One seeded random stream per link; a
+//! delivery queue ordered by (delivery tick, sequence); counters per link
+//! that always balance and its delivered delays. No wall clock, no I/O.
 
+pub mod delay;
+pub mod dist;
 pub mod emulator;
 pub mod link;
+pub mod loss;
+pub mod mangle;
 pub mod model;
+pub mod queue;
 pub mod rng;
+pub mod stats;
 
+pub use dist::{DistError, DistTable};
 pub use emulator::{Emulator, Envelope, LogEntry};
-pub use link::{Counters, DropCause};
-pub use model::{DelayModel, Dos, Jitter, LinkError, LinkSpec, Loss, Window};
+pub use link::{Counters, DropCause, Fate};
+pub use model::{Chance, Corrupt, DelayModel, Dos, Flood, Jitter, LinkError, LinkSpec, Loss, Rate, Reorder, Window};
+pub use queue::FloodCounters;
+pub use stats::{DelayCounts, DelaySummary};

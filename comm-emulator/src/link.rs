@@ -1,18 +1,30 @@
-//! One link's state: its random stream, the Gilbert-Elliott state, the
-//! previous uniform (for correlation), the last delivery (for no-reorder)
-//! and its counters.
+//! One link's state: its random streams, the loss chain, the correlated
+//! draws, the queue, the last delivery (for no-reorder), its counters and
+//! delivered delays. A message's fate is decided when it is sent.
 
-use crate::model::{Jitter, LinkSpec, Loss};
-use crate::rng::{Rng, normal_quantile};
+use crate::delay::{Correlated, ticks_at_or_after};
+use crate::loss::LossState;
+use crate::model::LinkSpec;
+use crate::queue::{FloodCounters, Transmitter};
+use crate::rng::Rng;
+use crate::stats::DelayCounts;
 
 /// Why a message was not delivered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DropCause {
+    /// The loss model or a DoS window's loss.
     Loss,
+    /// Sent or due in an outage.
     Outage,
+    /// The link's queue was full (tail drop).
+    Queue,
+    /// Corrupted, and caught by the receiver's checksum.
+    Corrupt,
 }
 
-/// Counters of a link. Always: sent = delivered + dropped_loss + dropped_outage + in_flight.
+/// Counters of a link. Always: sent + duplicated = delivered +
+/// dropped_loss + dropped_outage + dropped_queue + dropped_corrupt +
+/// in_flight.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Counters {
     pub sent: u64,
@@ -20,93 +32,115 @@ pub struct Counters {
     pub dropped_loss: u64,
     pub dropped_outage: u64,
     pub in_flight: u64,
+    pub dropped_queue: u64,
+    pub dropped_corrupt: u64,
+    /// Copies made by `duplicate` (each has its own fate).
+    pub duplicated: u64,
+    /// Messages with a bit flipped (dropped or, if the link says so,
+    /// delivered).
+    pub corrupted: u64,
+    /// Delivered messages that arrived before one sent earlier on the link.
+    pub reordered: u64,
 }
 
 impl Counters {
     pub fn balanced(&self) -> bool {
-        self.sent == self.delivered + self.dropped_loss + self.dropped_outage + self.in_flight
+        self.sent + self.duplicated
+            == self.delivered
+                + self.dropped_loss
+                + self.dropped_outage
+                + self.dropped_queue
+                + self.dropped_corrupt
+                + self.in_flight
     }
+}
+
+/// A message's fate: the tick it is delivered at or why it is dropped,
+/// and the bit to flip in it if it is delivered corrupted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fate {
+    pub at: Result<u64, DropCause>,
+    pub corrupt_bit: Option<u32>,
 }
 
 #[derive(Debug, Clone)]
 pub struct Link {
     pub spec: LinkSpec,
     rng: Rng,
-    ge_bad: bool,
-    last_u: Option<f64>,
+    loss: LossState,
+    delay_cor: Correlated,
+    dup_cor: Correlated,
+    corrupt_cor: Correlated,
+    reorder_cor: Correlated,
+    /// Messages sent with their delay since the last reordered one.
+    reorder_count: u64,
+    queue: Transmitter,
     last_deliver_tick: u64,
+    /// The latest delivery tick of a message sent so far.
+    latest_at: u64,
     pub counters: Counters,
+    pub delays: DelayCounts,
 }
 
-/// Pareto shape used for the pareto jitter (netem's table uses 3).
-const PARETO_SHAPE: f64 = 3.0;
-
-fn standard_pareto(u: f64) -> f64 {
-    let a = PARETO_SHAPE;
-    let mean = a / (a - 1.0);
-    let sd = (a / ((a - 1.0) * (a - 1.0) * (a - 2.0))).sqrt();
-    ((1.0 - u).powf(-1.0 / a) - mean) / sd
-}
+/// The floods' random stream of link `stream` is its own, so a flood
+/// moves no draw of the link's messages.
+const FLOOD_STREAM_SALT: u64 = 0xF100_D5EE_D000_0001;
 
 impl Link {
     pub fn new(spec: LinkSpec, seed: u64, stream: u64) -> Link {
+        let floods = spec.floods.len();
         Link {
             spec,
             rng: Rng::new(seed, stream),
-            ge_bad: false,
-            last_u: None,
+            loss: LossState::default(),
+            delay_cor: Correlated::default(),
+            dup_cor: Correlated::default(),
+            corrupt_cor: Correlated::default(),
+            reorder_cor: Correlated::default(),
+            reorder_count: 0,
+            queue: Transmitter::new(floods, Rng::new(seed ^ FLOOD_STREAM_SALT, stream)),
             last_deliver_tick: 0,
+            latest_at: 0,
             counters: Counters::default(),
+            delays: DelayCounts::default(),
         }
     }
 
-    fn correlated_uniform(&mut self) -> f64 {
-        let u = self.rng.uniform();
-        let c = self.spec.delay.correlation;
-        let v = match self.last_u {
-            Some(prev) if c > 0.0 => (1.0 - c) * u + c * prev,
-            _ => u,
-        };
-        self.last_u = Some(v);
-        v
+    /// The floods' packets so far.
+    pub fn flood_counters(&self) -> FloodCounters {
+        self.queue.flood
     }
 
-    /// The delay of a message sent now, s (before DoS extra delay).
-    fn draw_delay_s(&mut self) -> f64 {
-        let base = self.spec.delay.base_s;
-        let d = match self.spec.delay.jitter {
-            Jitter::None => base,
-            Jitter::Uniform { jitter_s } => base + jitter_s * (2.0 * self.correlated_uniform() - 1.0),
-            Jitter::Normal { jitter_s } => base + jitter_s * normal_quantile(self.correlated_uniform()),
-            Jitter::Pareto { jitter_s } => base + jitter_s * standard_pareto(self.correlated_uniform()),
-            Jitter::ParetoNormal { jitter_s } => {
-                let n = normal_quantile(self.correlated_uniform());
-                let p = standard_pareto(self.correlated_uniform());
-                base + jitter_s * (0.25 * n + 0.75 * p)
-            }
-        };
-        d.max(0.0)
+    /// Whether the next message is duplicated (netem draws this first).
+    pub(crate) fn duplicates(&mut self) -> bool {
+        let c = self.spec.duplicate;
+        c.is_on() && self.dup_cor.draw(&mut self.rng, c.correlation) < c.p
     }
 
-    fn lost(&mut self) -> bool {
-        match self.spec.loss {
-            Loss::None => false,
-            Loss::Bernoulli { p } => self.rng.uniform() < p,
-            Loss::GilbertElliott { p, r, loss_good, loss_bad } => {
-                let flip = self.rng.uniform();
-                self.ge_bad = if self.ge_bad { flip >= r } else { flip < p };
-                self.rng.uniform() < if self.ge_bad { loss_bad } else { loss_good }
-            }
+    /// The fate of a message (or a copy) sent at `tick`. The random draws
+    /// are made in a fixed order whatever the outcome (loss, corruption,
+    /// reordering, delay, DoS windows), so one message's fate never shifts
+    /// another's draws.
+    pub(crate) fn send(&mut self, tick: u64, tick_s: f64, copy: bool) -> Fate {
+        if copy {
+            self.counters.duplicated += 1;
+        } else {
+            self.counters.sent += 1;
         }
-    }
-
-    /// The fate of a message sent at `tick`: the tick it is delivered at,
-    /// or why it is dropped. The random draws are made in a fixed order
-    /// whatever the outcome, so one message's fate never shifts another's.
-    pub fn send(&mut self, tick: u64, tick_s: f64) -> Result<u64, DropCause> {
-        self.counters.sent += 1;
-        let lost = self.lost();
-        let mut delay_s = self.draw_delay_s();
+        let lost = self.loss.lost(&self.spec.loss, &mut self.rng);
+        let corrupt = self.spec.corrupt.chance;
+        let corrupt_bit = if corrupt.is_on() {
+            let hit = self.corrupt_cor.draw(&mut self.rng, corrupt.correlation) < corrupt.p;
+            let bit = (self.rng.next_u64() >> 32) as u32;
+            hit.then_some(bit)
+        } else {
+            None
+        };
+        let reorder = self.spec.reorder;
+        let at_once = reorder.chance.is_on()
+            && self.reorder_count >= reorder.gap as u64
+            && self.reorder_cor.draw(&mut self.rng, reorder.chance.correlation) < reorder.chance.p;
+        let mut delay_s = self.spec.delay.draw_s(&mut self.rng, &mut self.delay_cor);
         let mut dos_lost = false;
         for d in &self.spec.dos {
             if d.window.contains(tick) {
@@ -116,32 +150,62 @@ impl Link {
                 }
             }
         }
-        // A message is available at the first tick at or after its arrival
-        // (a tiny tolerance keeps an exact multiple of the tick on that tick).
-        let mut at = tick + ((delay_s / tick_s) - 1e-9).ceil().max(0.0) as u64;
-        if self.spec.delay.no_reorder {
-            at = at.max(self.last_deliver_tick);
-        }
-        let fate = if self.spec.outages.iter().any(|w| w.contains(tick) || w.contains(at)) {
-            Err(DropCause::Outage)
+        let outage = |w: &crate::model::Window, t: u64| w.contains(t);
+        let drop = |c: DropCause| Fate { at: Err(c), corrupt_bit: None };
+        let fate = if self.spec.outages.iter().any(|w| outage(w, tick)) {
+            drop(DropCause::Outage)
         } else if lost || dos_lost {
-            Err(DropCause::Loss)
+            drop(DropCause::Loss)
         } else {
-            Ok(at)
+            // netem sends a reordered message at once, ahead of its queue.
+            let mut at = if at_once {
+                self.reorder_count = 0;
+                Some(tick)
+            } else {
+                self.reorder_count += 1;
+                match &self.spec.rate {
+                    None => Some(tick + ticks_at_or_after(delay_s, tick_s)),
+                    Some(rate) => {
+                        let t_s = tick as f64 * tick_s;
+                        self.queue
+                            .send(rate, &self.spec.floods, t_s, tick_s, self.spec.message_bytes)
+                            .map(|gone_s| tick + ticks_at_or_after(gone_s - t_s + delay_s, tick_s))
+                    }
+                }
+            };
+            if self.spec.delay.no_reorder {
+                at = at.map(|a| a.max(self.last_deliver_tick));
+            }
+            match at {
+                None => drop(DropCause::Queue),
+                Some(a) if self.spec.outages.iter().any(|w| outage(w, a)) => drop(DropCause::Outage),
+                Some(_) if corrupt_bit.is_some() && !self.spec.corrupt.deliver => drop(DropCause::Corrupt),
+                Some(a) => Fate { at: Ok(a), corrupt_bit },
+            }
         };
-        match fate {
+        if corrupt_bit.is_some() && !matches!(fate.at, Err(DropCause::Loss | DropCause::Outage | DropCause::Queue)) {
+            self.counters.corrupted += 1;
+        }
+        match fate.at {
             Ok(at) => {
+                if at < self.latest_at {
+                    self.counters.reordered += 1;
+                }
+                self.latest_at = self.latest_at.max(at);
                 self.last_deliver_tick = at;
                 self.counters.in_flight += 1;
             }
             Err(DropCause::Loss) => self.counters.dropped_loss += 1,
             Err(DropCause::Outage) => self.counters.dropped_outage += 1,
+            Err(DropCause::Queue) => self.counters.dropped_queue += 1,
+            Err(DropCause::Corrupt) => self.counters.dropped_corrupt += 1,
         }
         fate
     }
 
-    pub(crate) fn mark_delivered(&mut self) {
+    pub(crate) fn mark_delivered(&mut self, delay_ticks: u64) {
         self.counters.in_flight -= 1;
         self.counters.delivered += 1;
+        self.delays.record(delay_ticks);
     }
 }

@@ -1,93 +1,12 @@
-//! What a link does to a message: delay with jitter, loss, outages and
-//! denial-of-service windows. The models follow Linux netem's where netem
-//! has one (tc-netem(8)), in simulated time.
+//! Everything about one directed link: its delay, loss, duplication,
+//! corruption, reordering, bottleneck, outages, denial-of-service windows
+//! and floods (each concern in its own module). The models follow Linux
+//! netem's where netem has one (tc-netem(8)), in simulated time.
 
-/// Jitter distribution, netem-style: the delay is `base + jitter * X` with X
-/// drawn from a standardized distribution (never below zero in total).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Jitter {
-    None,
-    /// X uniform on [-1, 1] (netem's default without a table).
-    Uniform {
-        jitter_s: f64,
-    },
-    /// X standard normal (mean 0, sigma 1): sigma = jitter.
-    Normal {
-        jitter_s: f64,
-    },
-    /// X Pareto with shape 3, shifted and scaled to mean 0 and sigma 1 (the
-    /// heavy right tail of netem's pareto table).
-    Pareto {
-        jitter_s: f64,
-    },
-    /// X = 0.25 normal + 0.75 pareto (both standardized), netem's
-    /// paretonormal mix.
-    ParetoNormal {
-        jitter_s: f64,
-    },
-}
-
-/// Delay of a link.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DelayModel {
-    /// Constant part, s (fibre propagation plus sensing/processing, or any constant).
-    pub base_s: f64,
-    pub jitter: Jitter,
-    /// netem correlation in [0, 1): each uniform draw is blended with the
-    /// previous one, u = (1 - c) u_new + c u_prev, before the distribution
-    /// is applied (netem's get_crandom; not a true correlated process).
-    pub correlation: f64,
-    /// Forbid reordering: a message is never delivered before one sent
-    /// earlier on the same link (it waits for it instead).
-    pub no_reorder: bool,
-}
-
-impl DelayModel {
-    pub fn constant(base_s: f64) -> DelayModel {
-        DelayModel { base_s, jitter: Jitter::None, correlation: 0.0, no_reorder: false }
-    }
-
-    /// The smallest delay this model can draw, s (a DoS window only adds):
-    /// uniform jitter reaches base - jitter, the standardized pareto(3)
-    /// never goes below (1 - 1.5) / sqrt(3/4) = -0.577; normal and
-    /// paretonormal jitter are unbounded below (the total is floored at 0).
-    pub fn min_delay_s(&self) -> f64 {
-        let lowest = match self.jitter {
-            Jitter::None => self.base_s,
-            Jitter::Uniform { jitter_s } => self.base_s - jitter_s,
-            Jitter::Pareto { jitter_s } => self.base_s - jitter_s * 0.5 / 0.75f64.sqrt(),
-            Jitter::Normal { .. } | Jitter::ParetoNormal { .. } => 0.0,
-        };
-        lowest.max(0.0)
-    }
-
-    /// The fewest ticks of `tick_s` after its sending tick a message can
-    /// be delivered (the emulator's rounding: the first tick at or after
-    /// its arrival). A link with at least 1 gives lookahead.
-    pub fn min_delay_ticks(&self, tick_s: f64) -> u64 {
-        ((self.min_delay_s() / tick_s) - 1e-9).ceil().max(0.0) as u64
-    }
-}
-
-/// Loss process of a link.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Loss {
-    None,
-    /// Independent loss with probability p.
-    Bernoulli {
-        p: f64,
-    },
-    /// Gilbert-Elliott, netem's `gemodel p r 1-h 1-k`: Good -> Bad with
-    /// probability p per message, Bad -> Good with r; a message is lost with
-    /// probability `loss_good` (netem 1-k) in Good and `loss_bad` (netem 1-h)
-    /// in Bad. The chain steps once per message, before its fate is drawn.
-    GilbertElliott {
-        p: f64,
-        r: f64,
-        loss_good: f64,
-        loss_bad: f64,
-    },
-}
+pub use crate::delay::{DelayModel, Jitter};
+pub use crate::loss::Loss;
+pub use crate::mangle::{Chance, Corrupt, Reorder};
+pub use crate::queue::{Flood, Rate};
 
 /// A window of ticks [from_tick, to_tick).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -116,10 +35,20 @@ pub struct LinkSpec {
     pub name: String,
     pub delay: DelayModel,
     pub loss: Loss,
+    pub duplicate: Chance,
+    pub corrupt: Corrupt,
+    pub reorder: Reorder,
+    /// The link's bottleneck (None: unlimited capacity, no queue).
+    pub rate: Option<Rate>,
+    /// Bytes of one message on the wire before the rate's overhead (the
+    /// records it carries), for the rate.
+    pub message_bytes: u32,
     /// The link delivers nothing while an outage lasts: a message sent in
     /// it, or due for delivery in it, is dropped.
     pub outages: Vec<Window>,
     pub dos: Vec<Dos>,
+    /// Attackers' traffic in the link's queue (needs a rate).
+    pub floods: Vec<Flood>,
 }
 
 impl LinkSpec {
@@ -128,9 +57,26 @@ impl LinkSpec {
             name: name.into(),
             delay: DelayModel::constant(delay_s),
             loss: Loss::None,
+            duplicate: Chance::NEVER,
+            corrupt: Corrupt::default(),
+            reorder: Reorder::default(),
+            rate: None,
+            message_bytes: 0,
             outages: vec![],
             dos: vec![],
+            floods: vec![],
         }
+    }
+
+    /// The smallest delay a message of this link can have, s: a message
+    /// reordered by netem's `reorder` is sent at once.
+    pub fn min_delay_s(&self) -> f64 {
+        if self.reorder.chance.is_on() { 0.0 } else { self.delay.min_delay_s() }
+    }
+
+    /// The fewest ticks after its sending tick a message can be delivered.
+    pub fn min_delay_ticks(&self, tick_s: f64) -> u64 {
+        crate::delay::ticks_at_or_after(self.min_delay_s(), tick_s)
     }
 
     /// Check every parameter; the error names the link and the value.
@@ -145,20 +91,35 @@ impl LinkSpec {
         if !(d.correlation.is_finite() && (0.0..1.0).contains(&d.correlation)) {
             return bad("jitter correlation (must be in [0, 1))", d.correlation);
         }
-        let j = match d.jitter {
-            Jitter::None => 0.0,
-            Jitter::Uniform { jitter_s }
-            | Jitter::Normal { jitter_s }
-            | Jitter::Pareto { jitter_s }
-            | Jitter::ParetoNormal { jitter_s } => jitter_s,
-        };
+        let j = d.jitter.scale_s();
         if !(j.is_finite() && j >= 0.0) {
             return bad("jitter (s, must be >= 0)", j);
         }
         let prob = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
+        let corr = |v: f64| v.is_finite() && (0.0..1.0).contains(&v);
         match self.loss {
             Loss::None => {}
-            Loss::Bernoulli { p } if !prob(p) => return bad("loss probability", p),
+            Loss::Bernoulli { p, correlation } => {
+                if !prob(p) {
+                    return bad("loss probability", p);
+                }
+                if !corr(correlation) {
+                    return bad("loss correlation (must be in [0, 1))", correlation);
+                }
+            }
+            Loss::FourState { p13, p31, p32, p23, p14 } => {
+                for (n, v) in [("p13", p13), ("p31", p31), ("p32", p32), ("p23", p23), ("p14", p14)] {
+                    if !prob(v) {
+                        return bad(&format!("4-state loss {n}"), v);
+                    }
+                }
+                if p13 + p14 > 1.0 {
+                    return bad("4-state loss p13 + p14 (must be at most 1)", p13 + p14);
+                }
+                if p31 + p32 > 1.0 {
+                    return bad("4-state loss p31 + p32 (must be at most 1)", p31 + p32);
+                }
+            }
             Loss::GilbertElliott { p, r, loss_good, loss_bad } => {
                 for (n, v) in [("p", p), ("r", r), ("loss_good", loss_good), ("loss_bad", loss_bad)] {
                     if !prob(v) {
@@ -166,7 +127,50 @@ impl LinkSpec {
                     }
                 }
             }
-            _ => {}
+        }
+        for (what, c) in [("duplicate", self.duplicate), ("corrupt", self.corrupt.chance), ("reorder", self.reorder.chance)]
+        {
+            if !prob(c.p) {
+                return bad(&format!("{what} probability"), c.p);
+            }
+            if !corr(c.correlation) {
+                return bad(&format!("{what} correlation (must be in [0, 1))"), c.correlation);
+            }
+        }
+        if self.reorder.chance.is_on() && d.no_reorder {
+            return Err(LinkError::Conflict {
+                link: self.name.clone(),
+                why: "reorder sends messages ahead of earlier ones, no_reorder forbids it".into(),
+            });
+        }
+        if let Some(rate) = &self.rate {
+            if !(rate.bits_per_s.is_finite() && rate.bits_per_s > 0.0) {
+                return bad("rate (bit/s, must be positive)", rate.bits_per_s);
+            }
+            if rate.limit == 0 {
+                return bad("queue limit (messages, must be at least 1)", 0.0);
+            }
+        }
+        for f in &self.floods {
+            if self.rate.is_none() {
+                return Err(LinkError::Conflict {
+                    link: self.name.clone(),
+                    why: "a flood competes for the link's rate, and the link has none (set rate_kbit)".into(),
+                });
+            }
+            if !(f.bits_per_s.is_finite() && f.bits_per_s > 0.0) {
+                return bad("flood rate (bit/s, must be positive)", f.bits_per_s);
+            }
+            if f.packet_bytes == 0 {
+                return bad("flood packet size (bytes, must be at least 1)", 0.0);
+            }
+            if f.window.to_tick <= f.window.from_tick {
+                return Err(LinkError::Window {
+                    link: self.name.clone(),
+                    from_tick: f.window.from_tick,
+                    to_tick: f.window.to_tick,
+                });
+            }
         }
         for w in self.outages.iter().chain(self.dos.iter().map(|d| &d.window)) {
             if w.to_tick <= w.from_tick {
@@ -193,6 +197,8 @@ pub enum LinkError {
     OutOfRange { link: String, what: String, value: f64 },
     #[error("link {link}: window [{from_tick}, {to_tick}) is empty or reversed")]
     Window { link: String, from_tick: u64, to_tick: u64 },
+    #[error("link {link}: {why}")]
+    Conflict { link: String, why: String },
     #[error("tick {0} s must be positive")]
     Tick(f64),
 }

@@ -153,7 +153,7 @@ fn no_reorder_keeps_fifo() {
     assert_eq!(out.len(), 5000);
     assert!(out.windows(2).all(|w| w[0].payload < w[1].payload));
     // Without the option the same jitter reorders.
-    let spec = LinkSpec { delay: DelayModel { no_reorder: false, ..em.spec(0).delay }, ..em.spec(0).clone() };
+    let spec = LinkSpec { delay: DelayModel { no_reorder: false, ..em.spec(0).delay.clone() }, ..em.spec(0).clone() };
     let mut em: Emulator<u64> = Emulator::new(vec![spec], 8, 1e-3).unwrap();
     let mut out = Vec::new();
     for k in 0..5000 {
@@ -166,7 +166,7 @@ fn no_reorder_keeps_fifo() {
 #[test]
 fn bernoulli_loss_rate() {
     let p = 0.1;
-    let spec = LinkSpec { loss: Loss::Bernoulli { p }, ..LinkSpec::ideal("l", 0.0) };
+    let spec = LinkSpec { loss: Loss::Bernoulli { p, correlation: 0.0 }, ..LinkSpec::ideal("l", 0.0) };
     let mut em: Emulator<()> = Emulator::new(vec![spec], 9, 1e-3).unwrap();
     for k in 0..N {
         let _ = em.send(0, k, k, ());
@@ -255,7 +255,7 @@ fn same_seed_same_log_and_streams_are_independent() {
             correlation: 0.3,
             no_reorder: false,
         },
-        loss: Loss::Bernoulli { p: 0.2 },
+        loss: Loss::Bernoulli { p: 0.2, correlation: 0.0 },
         ..LinkSpec::ideal("l", 0.0)
     };
     let run = |seed: u64, links: usize| {
@@ -280,7 +280,7 @@ fn bad_parameters_name_the_link() {
     let mut spec = LinkSpec::ideal("G3->ctrl", -0.01);
     assert!(Emulator::<()>::new(vec![spec.clone()], 1, 1e-3).err().unwrap().to_string().contains("G3->ctrl"));
     spec.delay.base_s = 0.01;
-    spec.loss = Loss::Bernoulli { p: 1.5 };
+    spec.loss = Loss::Bernoulli { p: 1.5, correlation: 0.0 };
     assert!(Emulator::<()>::new(vec![spec.clone()], 1, 1e-3).err().unwrap().to_string().contains("loss probability"));
     spec.loss = Loss::None;
     spec.outages = vec![Window { from_tick: 5, to_tick: 5 }];
@@ -299,7 +299,7 @@ fn no_message_arrives_before_the_minimum_delay() {
         Jitter::Normal { jitter_s: 0.004 },
         Jitter::ParetoNormal { jitter_s: 0.004 },
     ] {
-        let delay = DelayModel { base_s: 0.005, jitter, correlation: 0.3, no_reorder: false };
+        let delay = DelayModel { base_s: 0.005, jitter: jitter.clone(), correlation: 0.3, no_reorder: false };
         let min = delay.min_delay_ticks(tick_s);
         let spec = LinkSpec { delay, ..LinkSpec::ideal("l", 0.0) };
         let mut emu: Emulator<u64> = Emulator::new(vec![spec], 3, tick_s).unwrap();
@@ -318,3 +318,5 @@ fn no_message_arrives_before_the_minimum_delay() {
         }
     }
 }
+
+mod netem;

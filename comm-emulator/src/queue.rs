@@ -1,0 +1,138 @@
+//! A link's bottleneck: serialization at a rate with a per-message
+//! overhead (netem `rate RATE PACKETOVERHEAD`), a FIFO queue of `limit`
+//! messages with tail drop, and floods, attackers' traffic that competes
+//! for the same queue. Time is continuous (s); the emulator rounds the
+//! arrival to its tick.
+
+use crate::model::Window;
+use crate::rng::Rng;
+use std::collections::VecDeque;
+
+/// The bottleneck of a link.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rate {
+    /// Capacity, bit/s.
+    pub bits_per_s: f64,
+    /// Bytes added to every message on the wire (netem's packet
+    /// overhead: 28 for UDP over IPv4, 42 with Ethernet's header too).
+    pub overhead_bytes: u32,
+    /// Messages the queue holds, the one being sent included; a message
+    /// that finds it full is dropped (tail drop).
+    pub limit: u32,
+}
+
+impl Rate {
+    /// Time to put `bytes` (overhead excluded) on the wire, s.
+    pub fn serialization_s(&self, bytes: u32) -> f64 {
+        (bytes + self.overhead_bytes) as f64 * 8.0 / self.bits_per_s
+    }
+}
+
+/// An attacker's traffic on a link while `window` lasts: packets of
+/// `packet_bytes` at a mean `bits_per_s`, as a Poisson stream (or evenly
+/// spaced), entering the same queue as the link's messages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flood {
+    pub window: Window,
+    pub bits_per_s: f64,
+    pub packet_bytes: u32,
+    pub poisson: bool,
+}
+
+/// Counts of a link's floods.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FloodCounters {
+    pub sent: u64,
+    pub dropped_queue: u64,
+}
+
+/// The queue's state: when each message in it leaves the wire, the
+/// floods' next packet, their random stream.
+#[derive(Debug, Clone)]
+pub(crate) struct Transmitter {
+    /// Departure times of the messages (the link's and the floods') still
+    /// queued or being sent, in order, s.
+    departures: VecDeque<f64>,
+    /// When the wire is free of everything queued so far, s.
+    free_at_s: f64,
+    /// The next flood packet's arrival, s, per flood (None: not started).
+    next_flood_s: Vec<Option<f64>>,
+    rng: Rng,
+    pub flood: FloodCounters,
+}
+
+impl Transmitter {
+    pub(crate) fn new(n_floods: usize, rng: Rng) -> Transmitter {
+        Transmitter {
+            departures: VecDeque::new(),
+            free_at_s: 0.0,
+            next_flood_s: vec![None; n_floods],
+            rng,
+            flood: FloodCounters::default(),
+        }
+    }
+
+    /// Messages in the queue at `t_s` (sending or waiting).
+    fn backlog(&mut self, t_s: f64) -> usize {
+        while self.departures.front().is_some_and(|&d| d <= t_s) {
+            self.departures.pop_front();
+        }
+        self.departures.len()
+    }
+
+    /// Enter a message of `bytes` at `t_s`: its departure time, s, or None
+    /// when the queue is full.
+    fn enter(&mut self, rate: &Rate, t_s: f64, bytes: u32) -> Option<f64> {
+        if self.backlog(t_s) >= rate.limit as usize {
+            return None;
+        }
+        let done = self.free_at_s.max(t_s) + rate.serialization_s(bytes);
+        self.free_at_s = done;
+        self.departures.push_back(done);
+        Some(done)
+    }
+
+    /// Bring the floods' packets up to `t_s` into the queue, in time order.
+    fn flood_until(&mut self, rate: &Rate, floods: &[Flood], t_s: f64, tick_s: f64) {
+        loop {
+            // The earliest pending flood packet before t_s.
+            let mut next: Option<(usize, f64)> = None;
+            for (i, f) in floods.iter().enumerate() {
+                let from_s = f.window.from_tick as f64 * tick_s;
+                let to_s = f.window.to_tick as f64 * tick_s;
+                if self.next_flood_s[i].is_none() && t_s >= from_s {
+                    self.next_flood_s[i] = Some(from_s + self.gap_s(f));
+                }
+                let Some(a) = self.next_flood_s[i] else { continue };
+                if a >= to_s {
+                    continue;
+                }
+                if a < t_s && next.is_none_or(|(_, b)| a < b) {
+                    next = Some((i, a));
+                }
+            }
+            let Some((i, a)) = next else { return };
+            self.flood.sent += 1;
+            if self.enter(rate, a, floods[i].packet_bytes).is_none() {
+                self.flood.dropped_queue += 1;
+            }
+            let gap = self.gap_s(&floods[i]);
+            self.next_flood_s[i] = Some(a + gap);
+        }
+    }
+
+    /// Time to a flood's next packet, s.
+    fn gap_s(&mut self, f: &Flood) -> f64 {
+        let mean = f.packet_bytes as f64 * 8.0 / f.bits_per_s;
+        if f.poisson { -mean * self.rng.uniform().ln() } else { mean }
+    }
+
+    /// A message of `bytes` sent at `t_s`, after the floods' packets before
+    /// it: its departure time, s, or None when the queue is full.
+    pub(crate) fn send(&mut self, rate: &Rate, floods: &[Flood], t_s: f64, tick_s: f64, bytes: u32) -> Option<f64> {
+        if !floods.is_empty() {
+            self.flood_until(rate, floods, t_s, tick_s);
+        }
+        self.enter(rate, t_s, bytes)
+    }
+}
