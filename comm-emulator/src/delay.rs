@@ -12,18 +12,29 @@ use std::sync::Arc;
 pub enum Jitter {
     None,
     /// X uniform on [-1, 1] (netem's default without a table).
-    Uniform { jitter_s: f64 },
+    Uniform {
+        jitter_s: f64,
+    },
     /// X standard normal (mean 0, sigma 1): sigma = jitter.
-    Normal { jitter_s: f64 },
+    Normal {
+        jitter_s: f64,
+    },
     /// X Pareto with shape 3, shifted and scaled to mean 0 and sigma 1 (the
     /// heavy right tail of netem's pareto table).
-    Pareto { jitter_s: f64 },
+    Pareto {
+        jitter_s: f64,
+    },
     /// X = 0.25 normal + 0.75 pareto (both standardized), netem's
     /// paretonormal mix.
-    ParetoNormal { jitter_s: f64 },
+    ParetoNormal {
+        jitter_s: f64,
+    },
     /// X from a netem distribution table (an iproute2 `.dist` file), with
     /// netem's lookup: X = table[floor(u * size)] / 8192.
-    Table { jitter_s: f64, table: Arc<DistTable> },
+    Table {
+        jitter_s: f64,
+        table: Arc<DistTable>,
+    },
 }
 
 impl Jitter {

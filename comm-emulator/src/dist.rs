@@ -35,9 +35,8 @@ impl DistTable {
         for (i, line) in text.lines().enumerate() {
             let data = line.split('#').next().unwrap_or("");
             for word in data.split_whitespace() {
-                let v: i16 = word
-                    .parse()
-                    .map_err(|_| DistError::Entry { file: file.into(), line: i + 1, word: word.into() })?;
+                let v: i16 =
+                    word.parse().map_err(|_| DistError::Entry { file: file.into(), line: i + 1, word: word.into() })?;
                 if entries.len() == MAX_ENTRIES {
                     return Err(DistError::TooLong { file: file.into(), line: i + 1 });
                 }

@@ -2,9 +2,9 @@
 //! messages due at the same tick come out in the order they were sent.
 
 use crate::link::{Counters, DropCause, Fate, Link};
+use crate::model::{LinkError, LinkSpec};
 use crate::queue::FloodCounters;
 use crate::stats::DelayCounts;
-use crate::model::{LinkError, LinkSpec};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -66,7 +66,7 @@ pub struct Emulator<P> {
     pub log: Option<Vec<LogEntry>>,
 }
 
-impl<P: Clone> Emulator<P> {
+impl<P> Emulator<P> {
     /// Links get streams 0, 1, 2, ... of the scenario `seed`, in the order given.
     pub fn new(specs: Vec<LinkSpec>, seed: u64, tick_s: f64) -> Result<Emulator<P>, LinkError> {
         if !(tick_s.is_finite() && tick_s > 0.0) {
@@ -115,6 +115,22 @@ impl<P: Clone> Emulator<P> {
         self.tick_s
     }
 
+    /// Move every message due at or before `tick` into `out`, in
+    /// (delivery tick, sequence) order.
+    pub fn deliver_due(&mut self, tick: u64, out: &mut Vec<Envelope<P>>) {
+        while let Some(&Reverse((at, seq))) = self.heap.peek() {
+            if at > tick {
+                break;
+            }
+            self.heap.pop();
+            let env = self.pending.remove(&seq).expect("queued message");
+            self.links[env.link].mark_delivered(env.deliver_tick - env.sent_tick);
+            out.push(env);
+        }
+    }
+}
+
+impl<P: Clone> Emulator<P> {
     /// Send `payload` (sampled at `sample_tick`) on `link` at `tick`: the
     /// message's fate (a copy made by `duplicate` has its own, after it).
     pub fn send(&mut self, link: usize, tick: u64, sample_tick: u64, payload: P) -> Result<u64, DropCause> {
@@ -149,20 +165,6 @@ impl<P: Clone> Emulator<P> {
                 payload,
             };
             self.pending.insert(seq, env);
-        }
-    }
-
-    /// Move every message due at or before `tick` into `out`, in
-    /// (delivery tick, sequence) order.
-    pub fn deliver_due(&mut self, tick: u64, out: &mut Vec<Envelope<P>>) {
-        while let Some(&Reverse((at, seq))) = self.heap.peek() {
-            if at > tick {
-                break;
-            }
-            self.heap.pop();
-            let env = self.pending.remove(&seq).expect("queued message");
-            self.links[env.link].mark_delivered(env.deliver_tick - env.sent_tick);
-            out.push(env);
         }
     }
 }

@@ -11,18 +11,32 @@ pub enum Loss {
     /// netem `loss random P [CORR]`: a message is lost when a correlated
     /// uniform (netem's get_crandom with correlation `correlation`) is
     /// below p. With correlation 0 the losses are independent.
-    Bernoulli { p: f64, correlation: f64 },
+    Bernoulli {
+        p: f64,
+        correlation: f64,
+    },
     /// netem `loss state p13 p31 p32 p23 p14`: the 4-state Markov model
     /// of Salsano et al. (1 good reception in a gap, 2 good reception in
     /// a burst, 3 loss in a burst, 4 isolated loss in a gap). The chain
     /// steps once per message; the message is lost when it steps into 3
     /// or 4 or stays in 3.
-    FourState { p13: f64, p31: f64, p32: f64, p23: f64, p14: f64 },
+    FourState {
+        p13: f64,
+        p31: f64,
+        p32: f64,
+        p23: f64,
+        p14: f64,
+    },
     /// Gilbert-Elliott, netem's `gemodel p r 1-h 1-k`: Good -> Bad with
     /// probability p per message, Bad -> Good with r; the message is lost
     /// with probability `loss_good` (netem 1-k) or `loss_bad` (netem 1-h)
     /// of the state the chain was in before it stepped (netem's order).
-    GilbertElliott { p: f64, r: f64, loss_good: f64, loss_bad: f64 },
+    GilbertElliott {
+        p: f64,
+        r: f64,
+        loss_good: f64,
+        loss_bad: f64,
+    },
 }
 
 impl Loss {

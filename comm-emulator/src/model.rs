@@ -128,7 +128,8 @@ impl LinkSpec {
                 }
             }
         }
-        for (what, c) in [("duplicate", self.duplicate), ("corrupt", self.corrupt.chance), ("reorder", self.reorder.chance)]
+        for (what, c) in
+            [("duplicate", self.duplicate), ("corrupt", self.corrupt.chance), ("reorder", self.reorder.chance)]
         {
             if !prob(c.p) {
                 return bad(&format!("{what} probability"), c.p);

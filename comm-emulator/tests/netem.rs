@@ -317,7 +317,12 @@ fn a_poisson_flood_queues_as_m_d_1() {
     // M/D/1 is rho S / (2 (1 - rho)) = 1.6 ms.
     let tick_s = 1e-6;
     let rate = Rate { bits_per_s: 10e6, overhead_bytes: 0, limit: 100_000 };
-    let flood = Flood { window: Window { from_tick: 0, to_tick: u64::MAX }, bits_per_s: 8e6, packet_bytes: 1000, poisson: true };
+    let flood = Flood {
+        window: Window { from_tick: 0, to_tick: u64::MAX },
+        bits_per_s: 8e6,
+        packet_bytes: 1000,
+        poisson: true,
+    };
     let spec = LinkSpec { rate: Some(rate), message_bytes: 1, floods: vec![flood], ..LinkSpec::ideal("f", 0.0) };
     let mut em: Emulator<()> = Emulator::new(vec![spec], 7, tick_s).unwrap();
     let s_probe = rate.serialization_s(1);
@@ -341,9 +346,15 @@ fn a_poisson_flood_queues_as_m_d_1() {
 fn a_flood_moves_only_its_own_link_and_only_through_the_queue() {
     let tick_s = 1e-4;
     let rate = Rate { bits_per_s: 1e6, overhead_bytes: 28, limit: 1000 };
-    let jitter = DelayModel { base_s: 0.005, jitter: Jitter::Normal { jitter_s: 0.001 }, correlation: 0.0, no_reorder: false };
+    let jitter =
+        DelayModel { base_s: 0.005, jitter: Jitter::Normal { jitter_s: 0.001 }, correlation: 0.0, no_reorder: false };
     let base = LinkSpec { rate: Some(rate), message_bytes: 56, delay: jitter, ..link("a") };
-    let flood = Flood { window: Window { from_tick: 1000, to_tick: 3000 }, bits_per_s: 0.9e6, packet_bytes: 500, poisson: true };
+    let flood = Flood {
+        window: Window { from_tick: 1000, to_tick: 3000 },
+        bits_per_s: 0.9e6,
+        packet_bytes: 500,
+        poisson: true,
+    };
     let flooded = LinkSpec { floods: vec![flood], ..base.clone() };
     let run = |specs: Vec<LinkSpec>| {
         let mut em: Emulator<()> = Emulator::new(specs, 9, tick_s).unwrap();
@@ -397,11 +408,15 @@ fn bad_new_parameters_name_the_link() {
     bad(LinkSpec { rate: Some(Rate { bits_per_s: -1.0, ..rate }), ..l.clone() }, "rate");
     bad(LinkSpec { rate: Some(Rate { limit: 0, ..rate }), ..l.clone() }, "queue limit");
     bad(LinkSpec { duplicate: Chance { p: 1.5, correlation: 0.0 }, ..l.clone() }, "duplicate probability");
-    bad(LinkSpec { reorder: Reorder { chance: Chance { p: 0.1, correlation: 1.0 }, gap: 1 }, ..l.clone() }, "reorder correlation");
+    bad(
+        LinkSpec { reorder: Reorder { chance: Chance { p: 0.1, correlation: 1.0 }, gap: 1 }, ..l.clone() },
+        "reorder correlation",
+    );
     let mut nr = l.clone();
     nr.delay.no_reorder = true;
     bad(LinkSpec { reorder: Reorder { chance: Chance { p: 0.1, correlation: 0.0 }, gap: 1 }, ..nr }, "no_reorder");
-    let flood = Flood { window: Window { from_tick: 0, to_tick: 10 }, bits_per_s: 1e5, packet_bytes: 100, poisson: true };
+    let flood =
+        Flood { window: Window { from_tick: 0, to_tick: 10 }, bits_per_s: 1e5, packet_bytes: 100, poisson: true };
     bad(LinkSpec { floods: vec![flood], ..l.clone() }, "has none");
     bad(LinkSpec { loss: Loss::FourState { p13: 0.6, p31: 0.5, p32: 0.0, p23: 1.0, p14: 0.6 }, ..l }, "p13 + p14");
 }

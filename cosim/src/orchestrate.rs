@@ -758,7 +758,7 @@ pub fn collect(
         read_trajectory(&mut r, &t)?;
     }
     if let Some(l) = read("links.csv") {
-        r.link_counters = read_links_csv(&l)?;
+        (r.link_counters, r.link_delays) = read_links_csv(&l)?;
     }
     let mut modes = Vec::new();
     for a in 1..=setup.areas.members.len() {

@@ -35,7 +35,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::Usage(format!("trajectory.csv: {e}")))?;
     f.flush()?;
     drop(f);
-    dir.write("links.csv", &links_csv(&r.link_names, &r.link_counters))?;
+    dir.write("links.csv", &links_csv(&r.link_names, &r.link_counters, &r.link_delays))?;
     r.latency.write(&dir.path("latency"))?;
     crate::bench::run_latency_png(&dir.path("latency"), &dir.path("latency.png"))?;
     let mut sum = summary(&s, &r, wall);

@@ -57,6 +57,7 @@ pub fn run(setup: &Setup, schedule: &Schedule, sides: Vec<ControlSide>) -> Resul
         }
     }
     res.link_counters = (0..emu.emu.n_links()).map(|l| emu.emu.counters(l)).collect();
+    res.link_delays = (0..emu.emu.n_links()).map(|l| emu.emu.delays(l).summary(setup.tick_s)).collect();
     let mut modes: Vec<(u64, usize, Mode)> = ctrls.iter_mut().flat_map(|c| c.side.take_mode_changes()).collect();
     modes.sort_by_key(|&(k, g, _)| (k, g));
     res.mode_changes = modes;

@@ -32,6 +32,8 @@ pub struct RunResult {
     /// Each link's resolved channel keys (`[links]`, then its `[[link]]` rules).
     pub link_models: Vec<crate::scenario::Links>,
     pub link_counters: Vec<comm_emulator::Counters>,
+    /// Each link's delivered delays (links.csv's delay_* columns).
+    pub link_delays: Vec<comm_emulator::DelaySummary>,
     /// (tick, generator, mode) each time an agent's mode changes.
     pub mode_changes: Vec<(u64, usize, Mode)>,
     pub t_max_star_s: f64,
@@ -112,6 +114,7 @@ impl RunResult {
             link_names: setup.link_names(),
             link_models: setup.link_models.clone(),
             link_counters: vec![],
+            link_delays: vec![],
             mode_changes: vec![],
             t_max_star_s: setup.t_max_star_s,
             t_max_star_pair: setup.t_max_star_pair,

@@ -5,7 +5,7 @@
 use crate::columns::{BusMeter, Columns, MachineName};
 use crate::error::Error;
 use crate::record::RunResult;
-use comm_emulator::Counters;
+use comm_emulator::{Counters, DelaySummary};
 use controllers::agent::Mode;
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -182,35 +182,78 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), Error> {
     Ok(())
 }
 
-pub fn links_csv(names: &[String], counters: &[Counters]) -> String {
+/// links.csv's header: each link's counters (comm_emulator::Counters),
+/// then its delivered delays (mean, median, 99th percentile; empty
+/// without deliveries).
+pub const LINKS_CSV_HEADER: &str = "link,sent,delivered,dropped_loss,dropped_outage,in_flight,dropped_queue,dropped_corrupt,duplicated,corrupted,reordered,delay_mean_ms,delay_p50_ms,delay_p99_ms";
+
+pub fn links_csv(names: &[String], counters: &[Counters], delays: &[DelaySummary]) -> String {
     let mut s = String::new();
-    links_csv_into(&mut s, names, counters.iter().copied());
+    links_csv_into(&mut s, names, counters.iter().copied().zip(delays.iter().copied()));
     s
 }
 
 /// links.csv into `s` (cleared first; its capacity is reused).
-pub fn links_csv_into(s: &mut String, names: &[String], counters: impl Iterator<Item = Counters>) {
+pub fn links_csv_into(s: &mut String, names: &[String], rows: impl Iterator<Item = (Counters, DelaySummary)>) {
     s.clear();
-    s.push_str("link,sent,delivered,dropped_loss,dropped_outage,in_flight\n");
-    for (n, c) in names.iter().zip(counters) {
-        let _ = writeln!(s, "{n},{},{},{},{},{}", c.sent, c.delivered, c.dropped_loss, c.dropped_outage, c.in_flight);
+    s.push_str(LINKS_CSV_HEADER);
+    s.push('\n');
+    let ms = |s: &mut String, v: Option<f64>| {
+        s.push(',');
+        if let Some(v) = v {
+            let _ = write!(s, "{v:.6}");
+        }
+    };
+    for (n, (c, d)) in names.iter().zip(rows) {
+        let _ = write!(
+            s,
+            "{n},{},{},{},{},{},{},{},{},{},{}",
+            c.sent,
+            c.delivered,
+            c.dropped_loss,
+            c.dropped_outage,
+            c.in_flight,
+            c.dropped_queue,
+            c.dropped_corrupt,
+            c.duplicated,
+            c.corrupted,
+            c.reordered
+        );
+        ms(s, d.mean_ms);
+        ms(s, d.p50_ms);
+        ms(s, d.p99_ms);
+        s.push('\n');
     }
 }
 
-pub fn read_links_csv(text: &str) -> Result<Vec<Counters>, Error> {
-    text.lines()
-        .skip(1)
-        .enumerate()
-        .map(|(i, l)| {
-            let f: Vec<&str> = l.split(',').collect();
-            let n = |j: usize| {
-                f.get(j)
-                    .and_then(|x| x.parse::<u64>().ok())
-                    .ok_or_else(|| Error::Results(format!("links.csv:{}: bad field {}", i + 2, j + 1)))
-            };
-            Ok(Counters { sent: n(1)?, delivered: n(2)?, dropped_loss: n(3)?, dropped_outage: n(4)?, in_flight: n(5)? })
-        })
-        .collect()
+/// links.csv back: every link's counters and delivered delays.
+pub fn read_links_csv(text: &str) -> Result<(Vec<Counters>, Vec<DelaySummary>), Error> {
+    let mut counters = vec![];
+    let mut delays = vec![];
+    for (i, l) in text.lines().skip(1).enumerate() {
+        let f: Vec<&str> = l.split(',').collect();
+        let bad = |j: usize| Error::Results(format!("links.csv:{}: bad field {}", i + 2, j + 1));
+        let n = |j: usize| f.get(j).and_then(|x| x.parse::<u64>().ok()).ok_or_else(|| bad(j));
+        let ms = |j: usize| match f.get(j) {
+            Some(&"") => Ok(None),
+            Some(x) => x.parse::<f64>().map(Some).map_err(|_| bad(j)),
+            None => Err(bad(j)),
+        };
+        counters.push(Counters {
+            sent: n(1)?,
+            delivered: n(2)?,
+            dropped_loss: n(3)?,
+            dropped_outage: n(4)?,
+            in_flight: n(5)?,
+            dropped_queue: n(6)?,
+            dropped_corrupt: n(7)?,
+            duplicated: n(8)?,
+            corrupted: n(9)?,
+            reordered: n(10)?,
+        });
+        delays.push(DelaySummary { mean_ms: ms(11)?, p50_ms: ms(12)?, p99_ms: ms(13)? });
+    }
+    Ok((counters, delays))
 }
 
 pub fn modes_csv(changes: &[(u64, usize, Mode)]) -> String {

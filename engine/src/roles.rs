@@ -238,7 +238,11 @@ impl<'s> EmulatorRole<'s> {
         for env in self.delivered.drain(..) {
             let us = ((env.deliver_tick - env.sent_tick) as f64 * self.setup.tick_s * 1e6).round() as u64;
             self.latency.record("emulator_residence", "us_sim", us);
-            self.due[self.controller_of_link[env.link]].push(env.payload);
+            let mut r = env.payload;
+            if let Some(bit) = env.corrupt_bit {
+                flip_value_bit(&mut r, bit);
+            }
+            self.due[self.controller_of_link[env.link]].push(r);
         }
     }
 
@@ -249,6 +253,15 @@ impl<'s> EmulatorRole<'s> {
         let _ = self.emu.send(link, k, sample_tick, *r);
         Ok(())
     }
+}
+
+/// A message delivered corrupted (`corrupt_deliver`): one bit of its four
+/// values flips (bit mod 256); the header (link, kind, generator, tick)
+/// stays, as a frame check over the header alone would keep it.
+fn flip_value_bit(r: &mut Record, bit: u32) {
+    let b = bit % 256;
+    let v = &mut r.f[(b / 64) as usize];
+    *v = f64::from_bits(v.to_bits() ^ (1u64 << (b % 64)));
 }
 
 impl Role for EmulatorRole<'_> {
@@ -408,7 +421,16 @@ impl Role for ControllerRole<'_> {
             Phase::DeliverA | Phase::DeliverB => {
                 for r in recs {
                     let (link, st, payload) = decode(self.setup, &self.me, k, r)?;
-                    let env = Envelope { link, seq: 0, sample_tick: st, sent_tick: k, deliver_tick: k, payload };
+                    let env = Envelope {
+                        link,
+                        seq: 0,
+                        sample_tick: st,
+                        sent_tick: k,
+                        deliver_tick: k,
+                        corrupt_bit: None,
+                        copy: false,
+                        payload,
+                    };
                     self.side.receive(self.setup, env)?;
                 }
                 Ok(())

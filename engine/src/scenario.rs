@@ -52,6 +52,9 @@ pub struct Scenario {
     /// (docs/network-models.md).
     #[serde(rename = "link", skip_serializing_if = "Vec::is_empty")]
     pub link_rules: Vec<LinkRule>,
+    /// Attackers' traffic competing for links' queues (`[[flood]]`).
+    #[serde(rename = "flood", skip_serializing_if = "Vec::is_empty")]
+    pub floods: Vec<FloodWindow>,
 }
 
 /// `[output]`: what trajectory.csv holds beyond the machines' own columns.
@@ -255,6 +258,32 @@ pub struct Links {
     pub ge_loss_bad: f64,
     /// Fibre signal speed, m/s.
     pub fibre_speed_m_per_s: f64,
+    /// netem `loss random P CORR`: the correlation of `loss`'s draws, [0, 1).
+    pub loss_correlation: f64,
+    /// netem `loss state p13 [p31 [p32 [p23 [p14]]]]`: the 4-state Markov
+    /// loss model, 1 to 5 probabilities with tc's defaults for the rest
+    /// (p31 = 1 - p13, p32 = 0, p23 = 1, p14 = 0); empty: off.
+    pub loss_state: Vec<f64>,
+    /// netem `duplicate P CORR`: probability a message is sent twice.
+    pub duplicate: f64,
+    pub duplicate_correlation: f64,
+    /// netem `corrupt P CORR`: probability one bit of a message flips.
+    pub corrupt: f64,
+    pub corrupt_correlation: f64,
+    /// Deliver corrupted messages (a bit flipped in their values) instead
+    /// of dropping them at the receiver's checksum.
+    pub corrupt_deliver: bool,
+    /// netem `reorder P CORR gap N`: after `reorder_gap` messages sent with
+    /// their delay, each further one is sent at once with probability P.
+    pub reorder: f64,
+    pub reorder_correlation: f64,
+    pub reorder_gap: u32,
+    /// netem `rate`: the link's capacity, kbit/s; 0: unlimited (no queue).
+    pub rate_kbit: f64,
+    /// netem's packet overhead: bytes added to each message on the wire.
+    pub overhead_bytes: u32,
+    /// netem `limit`: messages the link's queue holds (tail drop beyond).
+    pub limit: u32,
 }
 
 /// One `[[link]]` rule: the links `select` picks, and the `[links]` keys it
@@ -293,6 +322,32 @@ pub struct LinkRule {
     pub ge_loss_bad: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fibre_speed_m_per_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss_correlation: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss_state: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duplicate: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duplicate_correlation: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrupt: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrupt_correlation: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corrupt_deliver: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reorder: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reorder_correlation: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reorder_gap: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_kbit: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub overhead_bytes: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<u32>,
 }
 
 impl LinkRule {
@@ -318,7 +373,20 @@ impl LinkRule {
             ge_r,
             ge_loss_good,
             ge_loss_bad,
-            fibre_speed_m_per_s
+            fibre_speed_m_per_s,
+            loss_correlation,
+            loss_state,
+            duplicate,
+            duplicate_correlation,
+            corrupt,
+            corrupt_correlation,
+            corrupt_deliver,
+            reorder,
+            reorder_correlation,
+            reorder_gap,
+            rate_kbit,
+            overhead_bytes,
+            limit
         );
     }
 }
@@ -343,6 +411,31 @@ pub struct DosWindow {
     pub extra_delay_ms: f64,
     #[serde(default)]
     pub loss: f64,
+}
+
+/// An attacker's flood: traffic at `rate_kbit` in packets of
+/// `packet_bytes` entering the queue of each link `links` names (links
+/// with a `rate_kbit`), while [from_s, to_s) lasts.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FloodWindow {
+    pub links: Vec<String>,
+    pub from_s: f64,
+    pub to_s: f64,
+    pub rate_kbit: f64,
+    #[serde(default = "default_flood_packet_bytes")]
+    pub packet_bytes: u32,
+    /// "poisson" (exponential gaps, the default) or "constant" (even gaps).
+    #[serde(default = "default_flood_pattern")]
+    pub pattern: String,
+}
+
+fn default_flood_packet_bytes() -> u32 {
+    1000
+}
+
+fn default_flood_pattern() -> String {
+    "poisson".into()
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -379,6 +472,7 @@ impl Default for Scenario {
             events: vec![],
             output: Output::default(),
             link_rules: vec![],
+            floods: vec![],
         }
     }
 }
@@ -427,6 +521,19 @@ impl Default for Links {
             ge_loss_good: 0.0,
             ge_loss_bad: 0.0,
             fibre_speed_m_per_s: 3.0e8,
+            loss_correlation: 0.0,
+            loss_state: vec![],
+            duplicate: 0.0,
+            duplicate_correlation: 0.0,
+            corrupt: 0.0,
+            corrupt_correlation: 0.0,
+            corrupt_deliver: false,
+            reorder: 0.0,
+            reorder_correlation: 0.0,
+            reorder_gap: 1,
+            rate_kbit: 0.0,
+            overhead_bytes: 0,
+            limit: 1000,
         }
     }
 }
@@ -603,6 +710,29 @@ impl Scenario {
             nonneg(&format!("dos[{i}].extra_delay_ms"), d.extra_delay_ms)?;
             prob(&format!("dos[{i}].loss"), d.loss)?;
         }
+        for (i, f) in self.floods.iter().enumerate() {
+            nonneg(&format!("flood[{i}].from_s"), f.from_s)?;
+            within(&format!("flood[{i}].from_s"), f.from_s)?;
+            if f.links.is_empty() {
+                return Err(Error::Scenario(format!(
+                    "flood[{i}].links = []: name at least one link, generator (\"G3\") or \"all\""
+                )));
+            }
+            if !(f.to_s.is_finite() && f.to_s > f.from_s) {
+                return Err(Error::Scenario(format!(
+                    "flood[{i}].to_s = {} must be after from_s = {}",
+                    f.to_s, f.from_s
+                )));
+            }
+            pos(&format!("flood[{i}].rate_kbit"), f.rate_kbit)?;
+            if f.packet_bytes == 0 || f.packet_bytes > 65_535 {
+                return Err(Error::Scenario(format!(
+                    "flood[{i}].packet_bytes = {} must be 1..=65535 (an IP packet)",
+                    f.packet_bytes
+                )));
+            }
+            choose(&format!("flood[{i}].pattern"), &f.pattern, &FLOOD_PATTERNS, true)?;
+        }
         pos("stability.omega_band_pu", self.stability.omega_band_pu)?;
         pos("stability.max_angle_difference_rad", self.stability.max_angle_difference_rad)?;
         nonneg("stability.settle_margin_s", self.stability.settle_margin_s)?;
@@ -644,8 +774,20 @@ impl Scenario {
             ", ess_initial_soc: 0.5",
             ", output: Output { columns: [], frequency_unit: \"\", column_names: \"\" }",
             ", link_rules: []",
+            ", floods: []",
         ] {
             text = text.replacen(default, "", 1);
+        }
+        // The channel keys added with netem's models, at their defaults
+        // ([links]) or unset ([[link]] rules).
+        let links = format!("{:?}", Links::default());
+        let first = ", loss_correlation: ";
+        if let Some(at) = links.find(first) {
+            text = text.replace(&links[at..links.len() - 2], "");
+        }
+        let rule = format!("{:?}", LinkRule::default());
+        if let Some(at) = rule.find(first) {
+            text = text.replace(&rule[at..rule.len() - 2], "");
         }
         // Each event's generator field (added with trip-gen), when unused.
         text = text.replace(", generator: \"\"", "");
@@ -717,7 +859,12 @@ pub enum JitterKind {
     Normal,
     Pareto,
     ParetoNormal,
+    /// `dist:FILE`: a netem distribution table (an iproute2 `.dist` file).
+    Table,
 }
+
+/// `flood.pattern`'s words: whether the flood's gaps are exponential.
+pub const FLOOD_PATTERNS: [(&str, bool); 2] = [("poisson", true), ("constant", false)];
 
 /// `links.kind`'s words.
 const LINK_KINDS: [(&str, LinkKind); 2] = [("fibre", LinkKind::Fibre), ("constant", LinkKind::Constant)];
@@ -748,12 +895,55 @@ impl Links {
         choose(&k("kind"), &self.kind, &LINK_KINDS, true)?;
         nonneg("delay_ms", self.delay_ms)?;
         nonneg("actuation_delay_ms", self.actuation_delay_ms)?;
-        choose(&k("jitter"), &self.jitter, &JITTER_KINDS, false)?;
+        self.parse_jitter_kind_as(&k("jitter"))?;
         nonneg("jitter_ms", self.jitter_ms)?;
-        if !(self.jitter_correlation.is_finite() && (0.0..1.0).contains(&self.jitter_correlation)) {
-            return bad("jitter_correlation", self.jitter_correlation, "must be in [0, 1)");
-        }
+        let corr = |key: &str, v: f64| {
+            if v.is_finite() && (0.0..1.0).contains(&v) { Ok(()) } else { bad(key, v, "must be in [0, 1)") }
+        };
+        corr("jitter_correlation", self.jitter_correlation)?;
         prob("loss", self.loss)?;
+        corr("loss_correlation", self.loss_correlation)?;
+        if self.loss_state.len() > 5 {
+            return Err(Error::Scenario(format!(
+                "{} has {} values: netem's 4-state model takes 1 to 5 (p13 [p31 [p32 [p23 [p14]]]])",
+                k("loss_state"),
+                self.loss_state.len()
+            )));
+        }
+        for (i, &v) in self.loss_state.iter().enumerate() {
+            prob(&format!("loss_state[{i}]"), v)?;
+        }
+        if let Some([p13, p31, p32, _, p14]) = self.four_state() {
+            if p13 + p14 > 1.0 {
+                return bad("loss_state p13 + p14", p13 + p14, "must be at most 1");
+            }
+            if p31 + p32 > 1.0 {
+                return bad("loss_state p31 + p32", p31 + p32, "must be at most 1");
+            }
+        }
+        for (key, p, c) in [
+            ("duplicate", self.duplicate, self.duplicate_correlation),
+            ("corrupt", self.corrupt, self.corrupt_correlation),
+            ("reorder", self.reorder, self.reorder_correlation),
+        ] {
+            prob(key, p)?;
+            corr(&format!("{key}_correlation"), c)?;
+        }
+        if self.reorder > 0.0 && self.no_reorder {
+            return Err(Error::Scenario(format!(
+                "{} = {} and {} = true contradict: reorder sends messages ahead of earlier ones",
+                k("reorder"),
+                self.reorder,
+                k("no_reorder")
+            )));
+        }
+        nonneg("rate_kbit", self.rate_kbit)?;
+        if self.limit == 0 {
+            return bad("limit", 0.0, "must be at least 1 (messages the queue holds)");
+        }
+        if self.overhead_bytes > 65_535 {
+            return bad("overhead_bytes", self.overhead_bytes as f64, "must be at most 65535");
+        }
         for (key, v) in [
             ("ge_p", self.ge_p),
             ("ge_r", self.ge_r),
@@ -773,7 +963,33 @@ impl Links {
     }
 
     pub fn parse_jitter_kind(&self) -> Result<JitterKind, Error> {
-        choose("links.jitter", &self.jitter, &JITTER_KINDS, false)
+        self.parse_jitter_kind_as("links.jitter")
+    }
+
+    fn parse_jitter_kind_as(&self, key: &str) -> Result<JitterKind, Error> {
+        if let Some(path) = self.jitter.strip_prefix("dist:") {
+            if path.trim().is_empty() {
+                return Err(Error::Scenario(format!(
+                    "{key} = 'dist:': name a netem distribution table (dist:/usr/lib/x86_64-linux-gnu/tc/normal.dist)"
+                )));
+            }
+            return Ok(JitterKind::Table);
+        }
+        choose(key, &self.jitter, &JITTER_KINDS, false)
+            .map_err(|e| Error::Scenario(format!("{e}, or dist:FILE (a netem .dist table)")))
+    }
+
+    /// The distribution table's file of `jitter = "dist:FILE"`.
+    pub fn jitter_table_path(&self) -> Option<&str> {
+        self.jitter.strip_prefix("dist:")
+    }
+
+    /// `loss_state` with tc's defaults filled in: p13, p31, p32, p23, p14.
+    pub fn four_state(&self) -> Option<[f64; 5]> {
+        let v = &self.loss_state;
+        let p13 = *v.first()?;
+        let get = |i: usize, default: f64| v.get(i).copied().unwrap_or(default);
+        Some([p13, get(1, 1.0 - p13), get(2, 0.0), get(3, 1.0), get(4, 0.0)])
     }
 
     /// `links.kind` of a validated scenario (else fibre).

@@ -4,7 +4,9 @@
 
 use crate::error::Error;
 use crate::scenario::{JitterKind, LinkKind, Scenario};
-use comm_emulator::{DelayModel, Dos, Jitter, LinkSpec, Loss, Window};
+use comm_emulator::{
+    Chance, Corrupt, DelayModel, DistTable, Dos, Flood, Jitter, LinkSpec, Loss, Rate, Reorder, Window,
+};
 use controllers::agent::{AreaSetup, Law, Route};
 use controllers::areas::{Areas, spectral_areas};
 use controllers::assign::LinkDelay;
@@ -13,6 +15,8 @@ use controllers::em_wave::{EmParams, METRES_PER_MILE};
 use controllers::pfl;
 use plant_sim::events::FaultSpec;
 use plant_sim::{Case, MachineModel, PlantConfig};
+use std::collections::HashMap;
+use std::sync::Arc;
 
 pub fn model_of(s: &Scenario) -> MachineModel {
     match s.model.as_str() {
@@ -61,22 +65,50 @@ pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, Error> {
     }))
 }
 
-fn jitter_of(l: &crate::scenario::Links) -> Jitter {
+/// Bytes of one message on the wire before the rate's overhead: every
+/// link's message carries one record (shared_types::Record: link, kind,
+/// generator and version as u32, the sample tick as u64, four f64 values).
+pub const MESSAGE_BYTES: u32 = std::mem::size_of::<shared_types::Record>() as u32;
+
+/// netem tables read so far, by path (each file read once per set-up).
+type Tables = HashMap<String, Arc<DistTable>>;
+
+fn jitter_of(l: &crate::scenario::Links, key: &str, tables: &mut Tables) -> Result<Jitter, Error> {
     let j = l.jitter_ms * 1e-3;
-    match l.jitter_kind() {
+    Ok(match l.jitter_kind() {
         JitterKind::Uniform => Jitter::Uniform { jitter_s: j },
         JitterKind::Normal => Jitter::Normal { jitter_s: j },
         JitterKind::Pareto => Jitter::Pareto { jitter_s: j },
         JitterKind::ParetoNormal => Jitter::ParetoNormal { jitter_s: j },
+        JitterKind::Table => {
+            let path = l.jitter_table_path().unwrap_or_default().to_string();
+            let table = match tables.get(&path) {
+                Some(t) => t.clone(),
+                None => {
+                    let text = std::fs::read_to_string(&path)
+                        .map_err(|e| Error::Scenario(format!("{key} = 'dist:{path}': {e}")))?;
+                    let t =
+                        Arc::new(DistTable::parse(&text, &path).map_err(|e| Error::Scenario(format!("{key}: {e}")))?);
+                    tables.insert(path, t.clone());
+                    t
+                }
+            };
+            Jitter::Table { jitter_s: j, table }
+        }
         JitterKind::None => Jitter::None,
-    }
+    })
 }
 
+/// The loss model of a link's keys: `loss_state` (netem's 4-state model)
+/// before `ge_*` (Gilbert-Elliott) before `loss` (random), when more than
+/// one is set.
 fn loss_of(l: &crate::scenario::Links) -> Loss {
-    if l.ge_p > 0.0 || l.ge_r > 0.0 || l.ge_loss_good > 0.0 || l.ge_loss_bad > 0.0 {
+    if let Some([p13, p31, p32, p23, p14]) = l.four_state() {
+        Loss::FourState { p13, p31, p32, p23, p14 }
+    } else if l.ge_p > 0.0 || l.ge_r > 0.0 || l.ge_loss_good > 0.0 || l.ge_loss_bad > 0.0 {
         Loss::GilbertElliott { p: l.ge_p, r: l.ge_r, loss_good: l.ge_loss_good, loss_bad: l.ge_loss_bad }
     } else if l.loss > 0.0 {
-        Loss::Bernoulli { p: l.loss }
+        Loss::Bernoulli { p: l.loss, correlation: l.loss_correlation }
     } else {
         Loss::None
     }
@@ -97,7 +129,8 @@ fn build_links(
     centre: usize,
 ) -> Result<BuiltLinks, Error> {
     let planned = s.control.assignment().links(&pc.names, areas, centre);
-    let names: Vec<&str> = planned.iter().map(|l| l.name.as_str()).collect();
+    let owned: Vec<String> = planned.iter().map(|l| l.name.clone()).collect();
+    let names: Vec<&str> = owned.iter().map(String::as_str).collect();
     let mut models = vec![s.links.clone(); planned.len()];
     for (i, rule) in s.link_rules.iter().enumerate() {
         let picked = select_by_rule(&rule.select, &names, &pc.names, areas)
@@ -113,9 +146,21 @@ fn build_links(
             rule.apply(&mut models[l]);
         }
     }
+    // Which key names a link's jitter in messages: the last rule that set it.
+    let jitter_key = |l: usize| {
+        let picked_by = |i: usize| {
+            s.link_rules[i].jitter.is_some()
+                && select_by_rule(&s.link_rules[i].select, &names, &pc.names, areas).is_ok_and(|p| p.contains(&l))
+        };
+        (0..s.link_rules.len())
+            .rev()
+            .find(|&i| picked_by(i))
+            .map_or("links.jitter".to_string(), |i| format!("link[{i}].jitter"))
+    };
+    let mut tables = Tables::new();
     let mut specs = Vec::new();
     let mut routes = Vec::new();
-    for (l, m) in planned.into_iter().zip(&models) {
+    for (index, (l, m)) in planned.into_iter().zip(&models).enumerate() {
         let fibre_s = |i: usize, j: usize| {
             if i == j || m.link_kind() == LinkKind::Constant {
                 0.0
@@ -133,13 +178,29 @@ fn build_links(
             name: l.name,
             delay: DelayModel {
                 base_s,
-                jitter: jitter_of(m),
+                jitter: jitter_of(m, &jitter_key(index), &mut tables)?,
                 correlation: m.jitter_correlation,
                 no_reorder: m.no_reorder,
             },
             loss: loss_of(m),
+            duplicate: Chance { p: m.duplicate, correlation: m.duplicate_correlation },
+            corrupt: Corrupt {
+                chance: Chance { p: m.corrupt, correlation: m.corrupt_correlation },
+                deliver: m.corrupt_deliver,
+            },
+            reorder: Reorder {
+                chance: Chance { p: m.reorder, correlation: m.reorder_correlation },
+                gap: m.reorder_gap,
+            },
+            rate: (m.rate_kbit > 0.0).then_some(Rate {
+                bits_per_s: m.rate_kbit * 1e3,
+                overhead_bytes: m.overhead_bytes,
+                limit: m.limit,
+            }),
+            message_bytes: MESSAGE_BYTES,
             outages: vec![],
             dos: vec![],
+            floods: vec![],
         });
         routes.push(l.route);
     }
@@ -362,6 +423,26 @@ impl Setup {
                 }
             }
         }
+        for (i, f) in s.floods.iter().enumerate() {
+            let w = window("flood", i, f.from_s, f.to_s)?;
+            let poisson = f.pattern != "constant";
+            for sel in &f.links {
+                for l in select_links(sel, &link_names, &format!("flood[{i}].links"))? {
+                    if link_specs[l].rate.is_none() {
+                        return Err(Error::Scenario(format!(
+                            "flood[{i}].links: '{sel}' takes in link {}, which has no rate_kbit for the flood to compete for (set it in [links] or a [[link]] rule)",
+                            link_names[l]
+                        )));
+                    }
+                    link_specs[l].floods.push(Flood {
+                        window: w,
+                        bits_per_s: f.rate_kbit * 1e3,
+                        packet_bytes: f.packet_bytes,
+                        poisson,
+                    });
+                }
+            }
+        }
         let sensor_links: Vec<Vec<usize>> = (0..m)
             .map(|g| {
                 routes
@@ -467,14 +548,14 @@ impl Setup {
     pub fn plant_links_have_lookahead(&self) -> bool {
         self.routes.iter().zip(&self.link_specs).all(|(r, l)| {
             matches!(r, Route::CentreToEss(_) | Route::HeadToMember { .. } | Route::HeadToHead { .. })
-                || l.delay.min_delay_ticks(self.tick_s) >= 1
+                || l.min_delay_ticks(self.tick_s) >= 1
         })
     }
 
     /// The smallest delay, in ticks, of any link between processes (for
     /// the docs and the benchmark's report).
     pub fn min_link_delay_ticks(&self) -> Option<u64> {
-        self.link_specs.iter().map(|l| l.delay.min_delay_ticks(self.tick_s)).min()
+        self.link_specs.iter().map(|l| l.min_delay_ticks(self.tick_s)).min()
     }
 
     /// Whether area `area`'s controller sends messages after its inputs:

@@ -463,7 +463,7 @@ fn participants_over_the_local_service_equal_in_process() {
     let mut want = Vec::new();
     write_trajectory(&r, &mut want).unwrap();
     assert!(std::fs::read(dir.join("trajectory.csv")).unwrap() == want, "trajectory differs");
-    let links = cosim::results::links_csv(&r.link_names, &r.link_counters);
+    let links = cosim::results::links_csv(&r.link_names, &r.link_counters, &r.link_delays);
     assert_eq!(std::fs::read_to_string(dir.join("links.csv")).unwrap(), links);
 }
 

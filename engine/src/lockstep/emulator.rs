@@ -150,7 +150,12 @@ fn write_counters<M>(
     emu: &Emulator<M>,
     text: &mut String,
 ) -> Result<(), Error> {
-    crate::results::links_csv_into(text, names, (0..emu.n_links()).map(|l| emu.counters(l)));
+    let tick_s = emu.tick_s();
+    crate::results::links_csv_into(
+        text,
+        names,
+        (0..emu.n_links()).map(|l| (emu.counters(l), emu.delays(l).summary(tick_s))),
+    );
     let tmp = out.join("links.csv.new");
     std::fs::write(&tmp, text.as_bytes())
         .and_then(|_| std::fs::rename(&tmp, out.join("links.csv")))
