@@ -9,11 +9,14 @@
 //! - readings: the paper's ambiguous points as scenario keys, each changing only what it should
 //! - structure: no import cycle between the modules of any crate
 //! - link_rules: per-link channel rules (`[[link]]`)
+//! - channel: netem's models end to end (floods, every model in every runner, bad input)
 //! - closed_loop: the in-process runner: control laws against their
 //!   linear solution, switching, determinism, outages, scenario errors
 
 #[path = "e2e/analyze.rs"]
 mod analyze;
+#[path = "e2e/channel.rs"]
+mod channel;
 #[path = "e2e/closed_loop.rs"]
 mod closed_loop;
 #[path = "e2e/common.rs"]

@@ -17,8 +17,8 @@ pub struct Envelope<P> {
     pub sample_tick: u64,
     pub sent_tick: u64,
     pub deliver_tick: u64,
-    /// Delivered corrupted: the bit to flip (the receiver maps it onto
-    /// its payload's bits).
+    /// Delivered corrupted: the bit that was flipped (by the emulator's
+    /// corruptor, which maps it onto the payload's bits).
     pub corrupt_bit: Option<u32>,
     /// A copy made by the link's `duplicate`.
     pub copy: bool,
@@ -63,6 +63,10 @@ pub struct Emulator<P> {
     seq: u64,
     heap: BinaryHeap<Reverse<(u64, u64)>>,
     pending: std::collections::HashMap<u64, Envelope<P>, SeqHash>,
+    /// Flips a bit of a payload delivered corrupted; false when the result
+    /// would fail the receiver's frame check (then it is dropped, counted
+    /// as corrupt). By default the payload is left as it is.
+    corruptor: fn(&mut P, u32) -> bool,
     pub log: Option<Vec<LogEntry>>,
 }
 
@@ -76,7 +80,21 @@ impl<P> Emulator<P> {
             s.validate()?;
         }
         let links = specs.into_iter().enumerate().map(|(i, s)| Link::new(s, seed, i as u64)).collect();
-        Ok(Emulator { links, tick_s, seq: 0, heap: BinaryHeap::new(), pending: Default::default(), log: None })
+        Ok(Emulator {
+            links,
+            tick_s,
+            seq: 0,
+            heap: BinaryHeap::new(),
+            pending: Default::default(),
+            corruptor: |_, _| true,
+            log: None,
+        })
+    }
+
+    /// How a payload delivered corrupted is corrupted (and checked).
+    pub fn with_corruptor(mut self, corrupt: fn(&mut P, u32) -> bool) -> Self {
+        self.corruptor = corrupt;
+        self
     }
 
     /// Keep a log of every message's fate.
@@ -135,9 +153,11 @@ impl<P: Clone> Emulator<P> {
     /// message's fate (a copy made by `duplicate` has its own, after it).
     pub fn send(&mut self, link: usize, tick: u64, sample_tick: u64, payload: P) -> Result<u64, DropCause> {
         let copy = self.links[link].duplicates();
-        let fate = self.links[link].send(tick, self.tick_s, false);
+        let corrupt = self.corruptor;
+        let survives = |bit: u32| corrupt(&mut payload.clone(), bit);
+        let fate = self.links[link].send(tick, self.tick_s, false, &survives);
         if copy {
-            let second = self.links[link].send(tick, self.tick_s, true);
+            let second = self.links[link].send(tick, self.tick_s, true, &survives);
             self.queue(link, tick, sample_tick, fate, false, payload.clone());
             self.queue(link, tick, sample_tick, second, true, payload);
         } else {
@@ -146,13 +166,16 @@ impl<P: Clone> Emulator<P> {
         fate.at
     }
 
-    fn queue(&mut self, link: usize, tick: u64, sample_tick: u64, fate: Fate, copy: bool, payload: P) {
+    fn queue(&mut self, link: usize, tick: u64, sample_tick: u64, fate: Fate, copy: bool, mut payload: P) {
         let seq = self.seq;
         self.seq += 1;
         if let Some(log) = &mut self.log {
             log.push(LogEntry { link, seq, sent_tick: tick, fate: fate.at });
         }
         if let Ok(at) = fate.at {
+            if let Some(bit) = fate.corrupt_bit {
+                (self.corruptor)(&mut payload, bit);
+            }
             self.heap.push(Reverse((at, seq)));
             let env = Envelope {
                 link,

@@ -20,6 +20,7 @@ pub mod model;
 pub mod queue;
 pub mod rng;
 pub mod stats;
+pub mod window;
 
 pub use dist::{DistError, DistTable};
 pub use emulator::{Emulator, Envelope, LogEntry};

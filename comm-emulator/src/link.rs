@@ -121,7 +121,10 @@ impl Link {
     /// are made in a fixed order whatever the outcome (loss, corruption,
     /// reordering, delay, DoS windows), so one message's fate never shifts
     /// another's draws.
-    pub(crate) fn send(&mut self, tick: u64, tick_s: f64, copy: bool) -> Fate {
+    /// `survives(bit)`: whether the message, with that bit flipped, passes
+    /// the receiver's frame check (asked only of a message delivered
+    /// corrupted).
+    pub(crate) fn send(&mut self, tick: u64, tick_s: f64, copy: bool, survives: &dyn Fn(u32) -> bool) -> Fate {
         if copy {
             self.counters.duplicated += 1;
         } else {
@@ -150,7 +153,7 @@ impl Link {
                 }
             }
         }
-        let outage = |w: &crate::model::Window, t: u64| w.contains(t);
+        let outage = |w: &crate::window::Window, t: u64| w.contains(t);
         let drop = |c: DropCause| Fate { at: Err(c), corrupt_bit: None };
         let fate = if self.spec.outages.iter().any(|w| outage(w, tick)) {
             drop(DropCause::Outage)
@@ -179,7 +182,9 @@ impl Link {
             match at {
                 None => drop(DropCause::Queue),
                 Some(a) if self.spec.outages.iter().any(|w| outage(w, a)) => drop(DropCause::Outage),
-                Some(_) if corrupt_bit.is_some() && !self.spec.corrupt.deliver => drop(DropCause::Corrupt),
+                Some(_) if corrupt_bit.is_some_and(|b| !self.spec.corrupt.deliver || !survives(b)) => {
+                    drop(DropCause::Corrupt)
+                }
                 Some(a) => Fate { at: Ok(a), corrupt_bit },
             }
         };

@@ -7,19 +7,7 @@ pub use crate::delay::{DelayModel, Jitter};
 pub use crate::loss::Loss;
 pub use crate::mangle::{Chance, Corrupt, Reorder};
 pub use crate::queue::{Flood, Rate};
-
-/// A window of ticks [from_tick, to_tick).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Window {
-    pub from_tick: u64,
-    pub to_tick: u64,
-}
-
-impl Window {
-    pub fn contains(&self, tick: u64) -> bool {
-        self.from_tick <= tick && tick < self.to_tick
-    }
-}
+pub use crate::window::Window;
 
 /// A denial-of-service window: extra delay and/or extra independent loss.
 #[derive(Debug, Clone, Copy, PartialEq)]

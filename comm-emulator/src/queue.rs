@@ -4,8 +4,8 @@
 //! for the same queue. Time is continuous (s); the emulator rounds the
 //! arrival to its tick.
 
-use crate::model::Window;
 use crate::rng::Rng;
+use crate::window::Window;
 use std::collections::VecDeque;
 
 /// The bottleneck of a link.

@@ -221,7 +221,8 @@ impl<'s> EmulatorRole<'s> {
             })
             .collect();
         Ok(EmulatorRole {
-            emu: Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?,
+            emu: Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?
+                .with_corruptor(flip_value_bit),
             controller_of_link,
             due: vec![Vec::new(); schedule.groups().len()],
             delivered: Vec::new(),
@@ -238,11 +239,7 @@ impl<'s> EmulatorRole<'s> {
         for env in self.delivered.drain(..) {
             let us = ((env.deliver_tick - env.sent_tick) as f64 * self.setup.tick_s * 1e6).round() as u64;
             self.latency.record("emulator_residence", "us_sim", us);
-            let mut r = env.payload;
-            if let Some(bit) = env.corrupt_bit {
-                flip_value_bit(&mut r, bit);
-            }
-            self.due[self.controller_of_link[env.link]].push(r);
+            self.due[self.controller_of_link[env.link]].push(env.payload);
         }
     }
 
@@ -257,11 +254,13 @@ impl<'s> EmulatorRole<'s> {
 
 /// A message delivered corrupted (`corrupt_deliver`): one bit of its four
 /// values flips (bit mod 256); the header (link, kind, generator, tick)
-/// stays, as a frame check over the header alone would keep it.
-fn flip_value_bit(r: &mut Record, bit: u32) {
+/// stays, so it reaches its controller. A value no longer finite fails
+/// every receiver's frame check: false, and the message is dropped.
+fn flip_value_bit(r: &mut Record, bit: u32) -> bool {
     let b = bit % 256;
     let v = &mut r.f[(b / 64) as usize];
     *v = f64::from_bits(v.to_bits() ^ (1u64 << (b % 64)));
+    v.is_finite()
 }
 
 impl Role for EmulatorRole<'_> {

@@ -414,8 +414,9 @@ pub struct DosWindow {
 }
 
 /// An attacker's flood: traffic at `rate_kbit` in packets of
-/// `packet_bytes` entering the queue of each link `links` names (links
-/// with a `rate_kbit`), while [from_s, to_s) lasts.
+/// `packet_bytes` entering the queue of each link `links` selects (in any
+/// form a `[[link]]` rule's `select` takes; links with a `rate_kbit`),
+/// while [from_s, to_s) lasts.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FloodWindow {

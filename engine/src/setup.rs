@@ -426,8 +426,14 @@ impl Setup {
         for (i, f) in s.floods.iter().enumerate() {
             let w = window("flood", i, f.from_s, f.to_s)?;
             let poisson = f.pattern != "constant";
+            let names: Vec<&str> = link_names.iter().map(String::as_str).collect();
             for sel in &f.links {
-                for l in select_links(sel, &link_names, &format!("flood[{i}].links"))? {
+                let picked = select_by_rule(sel, &names, &pc.names, &areas)
+                    .map_err(|why| Error::Scenario(format!("flood[{i}].links: '{sel}': {why}")))?;
+                if picked.is_empty() {
+                    return Err(Error::Scenario(format!("flood[{i}].links: '{sel}' selects no link of this scenario")));
+                }
+                for l in picked {
                     if link_specs[l].rate.is_none() {
                         return Err(Error::Scenario(format!(
                             "flood[{i}].links: '{sel}' takes in link {}, which has no rate_kbit for the flood to compete for (set it in [links] or a [[link]] rule)",

@@ -67,8 +67,8 @@ fn rules_that_select_nothing_or_nothing_known_are_refused_by_name() {
     assert!(e.contains("link[0].loss = 1.5 must be a probability in [0, 1]"), "{e}");
     let e = setup_of("[[link]]\nselect = \"\"\n").err().unwrap();
     assert!(e.contains("link[0].select = ''"), "{e}");
-    let e = setup_of("[[link]]\nselect = \"all\"\nrate_kbit = 5\n").err().unwrap();
-    assert!(e.contains("rate_kbit"), "{e}");
+    let e = setup_of("[[link]]\nselect = \"all\"\nbandwidth_kbit = 5\n").err().unwrap();
+    assert!(e.contains("bandwidth_kbit"), "{e}");
 }
 
 #[test]
@@ -113,7 +113,7 @@ fn resolved_models_in_summary_and_the_same_bytes_across_runners() {
     let links = std::fs::read_to_string(a.join("links.csv")).unwrap();
     let row = |name: &str| -> Vec<u64> {
         let l = links.lines().find(|l| l.starts_with(&format!("{name},"))).unwrap();
-        l.split(',').skip(1).map(|x| x.parse().unwrap()).collect()
+        l.split(',').skip(1).take(10).map(|x| x.parse().unwrap()).collect()
     };
     let (g3, g4) = (row("meas:G3->centre"), row("meas:G4->centre"));
     assert!(g3[2] as f64 > 0.4 * g3[0] as f64 && (g3[2] as f64) < 0.6 * g3[0] as f64, "{g3:?}");

@@ -1,0 +1,167 @@
+//! The channel as netem models it, end to end (docs/netem.md): a flood on
+//! one link's queue delays that link and no other and changes the closed
+//! loop; every model on gives the same bytes in one process, across
+//! processes and over zenoh; links.csv's counters and delays balance; bad
+//! channel input is refused before anything runs, naming the key (and the
+//! file and line of a table), leaving nothing behind.
+
+use crate::common::*;
+use std::path::Path;
+
+/// netem's normal table as Debian's iproute2 installs it (the CI installs
+/// iproute2 if it is missing).
+const NORMAL_DIST: &str = "/usr/lib/x86_64-linux-gnu/tc/normal.dist";
+
+fn rows(dir: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(dir.join("links.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+fn row<'a>(rows: &'a [Vec<String>], link: &str) -> &'a [String] {
+    rows.iter().find(|r| r[0] == link).unwrap_or_else(|| panic!("no link {link}"))
+}
+
+fn col(rows: &[Vec<String>], name: &str) -> usize {
+    rows[0].iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// The centre's links: 10 Mbit/s with UDP/IPv4's 28 bytes per message.
+const CONGESTED: &str = "name = \"flood\"\nt_end_s = 3.0\n\
+[control]\nkind = \"centralized\"\n\
+[links]\nrate_kbit = 10000.0\noverhead_bytes = 28\n";
+
+#[test]
+fn a_flood_delays_its_link_only_and_changes_the_loop() {
+    let dir = scratch("flood");
+    let quiet = write_scenario(&dir, "quiet", CONGESTED);
+    // 90 % of G3's sensor link, Poisson packets of 1000 bytes, 1.0-3.0 s.
+    let flood = format!(
+        "{CONGESTED}[[flood]]\nlinks = [\"meas:G3->centre\"]\nfrom_s = 1.0\nto_s = 3.0\nrate_kbit = 9000.0\npacket_bytes = 1000\n"
+    );
+    let loud = write_scenario(&dir, "loud", &flood);
+    let (a, b) = (dir.join("quiet"), dir.join("loud"));
+    run_ok(cosim().arg("run").arg("--in-process").arg(&quiet).arg("--out").arg(&a));
+    run_ok(cosim().arg("run").arg("--in-process").arg(&loud).arg("--out").arg(&b));
+    let (qa, qb) = (rows(&a), rows(&b));
+    // Every other link's row is the same, byte for byte.
+    for r in &qa[1..] {
+        if r[0] != "meas:G3->centre" {
+            assert_eq!(r.as_slice(), row(&qb, &r[0]), "{} changed", r[0]);
+        }
+    }
+    // G3's: the messages' own load is 84 bytes a ms (6.7 %); with the flood
+    // the queue is 97 % busy for 2 of the 3 s. M/D/1 with the flood's
+    // 0.8 ms packets waits about rho S / (2 (1 - rho)) = 12 ms while it
+    // lasts: the mean over the run rises by several ms, the p99 more.
+    let (mean, p99) = (col(&qa, "delay_mean_ms"), col(&qa, "delay_p99_ms"));
+    let f = |r: &[String], c: usize| r[c].parse::<f64>().unwrap();
+    let (ga, gb) = (row(&qa, "meas:G3->centre"), row(&qb, "meas:G3->centre"));
+    assert!(f(gb, mean) > f(ga, mean) + 3.0, "mean {} -> {}", f(ga, mean), f(gb, mean));
+    assert!(f(gb, p99) > f(ga, p99) + 10.0, "p99 {} -> {}", f(ga, p99), f(gb, p99));
+    // The loop: the same rows until the flood's first late sample can
+    // reach the centre (1.0 s), then the centre acts on older samples of
+    // G3 and the trajectory differs.
+    let ta = std::fs::read_to_string(a.join("trajectory.csv")).unwrap();
+    let tb = std::fs::read_to_string(b.join("trajectory.csv")).unwrap();
+    let (la, lb): (Vec<&str>, Vec<&str>) = (ta.lines().collect(), tb.lines().collect());
+    assert_eq!(la.len(), lb.len());
+    let first_diff = la.iter().zip(&lb).position(|(x, y)| x != y).expect("the flood changes the trajectory");
+    let t_s: f64 = la[first_diff].split(',').next().unwrap().parse().unwrap();
+    assert!(t_s > 1.0, "the trajectory differs at {t_s} s, before the flood");
+    // The resolved model is in summary.json.
+    let s = summary(&b);
+    let models = s["link_models"].as_array().unwrap();
+    assert!(models.iter().all(|m| m["rate_kbit"] == 10000.0 && m["overhead_bytes"] == 28), "{models:?}");
+}
+
+/// Every model of the channel at once: a netem table, the 4-state loss,
+/// duplication, corruption (dropped and delivered), reordering, a rate and
+/// queue with a flood, Gilbert-Elliott on status.
+const EVERYTHING: &str = "name = \"everything\"\nt_end_s = 1.5\nseed = 7\n\
+[control]\nkind = \"centralized\"\n\
+[links]\njitter = \"dist:/usr/lib/x86_64-linux-gnu/tc/normal.dist\"\njitter_ms = 2.0\njitter_correlation = 0.25\n\
+loss_state = [0.01, 0.3, 0.05, 0.2, 0.002]\nduplicate = 0.02\ncorrupt = 0.01\n\
+rate_kbit = 2000.0\noverhead_bytes = 28\nlimit = 50\n\
+[[link]]\nselect = \"kind:meas\"\nreorder = 0.05\nreorder_gap = 3\n\
+[[link]]\nselect = \"kind:status\"\nge_p = 0.01\nge_r = 0.3\nge_loss_bad = 0.5\nloss_state = []\n\
+[[link]]\nselect = \"G5\"\ncorrupt = 0.05\ncorrupt_deliver = true\n\
+[[flood]]\nlinks = [\"G2\"]\nfrom_s = 0.8\nto_s = 1.2\nrate_kbit = 1900.0\npacket_bytes = 500\n";
+
+#[test]
+fn every_model_on_gives_the_same_bytes_in_every_runner() {
+    assert!(Path::new(NORMAL_DIST).exists(), "{NORMAL_DIST} is missing: install iproute2");
+    let dir = scratch("everything");
+    let sc = write_scenario(&dir, "everything", EVERYTHING);
+    let (a, b, z) = (dir.join("in"), dir.join("mp"), dir.join("z"));
+    run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
+    run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&b).args(["--timeout-ms", "10000"]));
+    run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&z).args(["--transport", "zenoh", "--timeout-ms", "10000"]));
+    same_files(&a, &b);
+    same_files(&a, &z);
+    // Each model did something, and the counters balance.
+    let r = rows(&a);
+    let sum = |name: &str| r[1..].iter().map(|x| x[col(&r, name)].parse::<u64>().unwrap()).sum::<u64>();
+    for c in ["dropped_loss", "dropped_queue", "dropped_corrupt", "duplicated", "corrupted", "reordered"] {
+        assert!(sum(c) > 0, "{c} is 0 everywhere");
+    }
+    for x in &r[1..] {
+        let n = |c: &str| x[col(&r, c)].parse::<u64>().unwrap();
+        let out = n("delivered")
+            + n("dropped_loss")
+            + n("dropped_outage")
+            + n("dropped_queue")
+            + n("dropped_corrupt")
+            + n("in_flight");
+        assert_eq!(n("sent") + n("duplicated"), out, "{} does not balance", x[0]);
+    }
+    // Only G5's links deliver corrupted messages (those whose flipped bit
+    // leaves every value finite: the rest fail the receiver's frame
+    // check); every other link's corrupted messages are dropped.
+    for x in &r[1..] {
+        let n = |c: &str| x[col(&r, c)].parse::<u64>().unwrap();
+        let g5 = x[0].split([':', '-', '>']).any(|p| p == "G5");
+        if g5 {
+            assert!(n("dropped_corrupt") < n("corrupted"), "{}: {x:?}", x[0]);
+        } else {
+            assert_eq!(n("dropped_corrupt"), n("corrupted"), "{}", x[0]);
+        }
+    }
+}
+
+#[test]
+fn bad_channel_input_is_refused_before_anything_runs() {
+    let dir = scratch("bad-channel");
+    let bad_table = dir.join("bad.dist");
+    std::fs::write(&bad_table, "# a table\n 1 2 3\n 4 five 6\n").unwrap();
+    let cases: Vec<(String, String)> = vec![
+        ("[links]\njitter = \"dist:/nonexistent/x.dist\"\njitter_ms = 1.0\n".into(), "links.jitter = 'dist:/nonexistent/x.dist'".into()),
+        (
+            format!("[[link]]\nselect = \"kind:meas\"\njitter = \"dist:{}\"\njitter_ms = 1.0\n", bad_table.display()),
+            format!("link[0].jitter: {}:3: 'five' is not a table entry", bad_table.display()),
+        ),
+        ("[links]\nrate_kbit = -5.0\n".into(), "links.rate_kbit = -5 must not be negative".into()),
+        ("[links]\nlimit = 0\n".into(), "links.limit = 0 must be at least 1".into()),
+        ("[[link]]\nselect = \"all\"\nduplicate = 1.5\n".into(), "link[0].duplicate = 1.5 must be a probability in [0, 1]".into()),
+        ("[links]\nloss_state = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]\n".into(), "links.loss_state has 6 values".into()),
+        ("[links]\nreorder = 0.1\nno_reorder = true\n".into(), "links.reorder = 0.1 and links.no_reorder = true contradict".into()),
+        (
+            "[[flood]]\nlinks = [\"G3\"]\nfrom_s = 1.0\nto_s = 2.0\nrate_kbit = 100.0\n".into(),
+            "which has no rate_kbit for the flood to compete for".into(),
+        ),
+        (
+            "[links]\nrate_kbit = 100.0\n[[flood]]\nlinks = [\"G3\"]\nfrom_s = 1.0\nto_s = 2.0\nrate_kbit = 100.0\npattern = \"bursty\"\n".into(),
+            "flood[0].pattern".into(),
+        ),
+        ("[[link]]\nselect = \"kind:video\"\nloss = 0.1\n".into(), "kind 'video' is not one of".into()),
+    ];
+    for (i, (body, words)) in cases.iter().enumerate() {
+        let sc = write_scenario(&dir, &format!("bad{i}"), body);
+        let out = dir.join(format!("out{i}"));
+        let e = run_err(cosim().arg("run").arg(&sc).arg("--out").arg(&out));
+        assert!(e.contains(words.as_str()), "case {i}: {e}");
+        assert!(!out.exists(), "case {i}: {} was created", out.display());
+    }
+}
