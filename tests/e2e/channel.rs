@@ -165,3 +165,31 @@ fn bad_channel_input_is_refused_before_anything_runs() {
         assert!(!out.exists(), "case {i}: {} was created", out.display());
     }
 }
+
+/// The README's congested-area example does what its comments say.
+#[test]
+fn the_congested_area_example_drops_area_2_to_local_control() {
+    let dir = scratch("congested-example");
+    let sc = repo_root().join("cosim/scenarios/examples/congested-area.toml");
+    let out = dir.join("out");
+    run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&out));
+    let r = rows(&out);
+    for x in &r[1..] {
+        let area2 = x[0].split([':', '-', '>']).any(|p| p == "G4" || p == "G5");
+        let dropped: u64 = x[col(&r, "dropped_queue")].parse().unwrap();
+        assert_eq!(dropped > 0, area2, "{}: dropped_queue {dropped}", x[0]);
+    }
+    let s = summary(&out);
+    let local_in_flood = |g: &str| {
+        s["mode_changes"].as_array().unwrap().iter().any(|m| {
+            let t = m["t_s"].as_f64().unwrap();
+            m["gen"] == g && m["mode"] == "local" && t > 0.8 && t < 4.0
+        })
+    };
+    assert!(local_in_flood("G4") && local_in_flood("G5"), "{}", s["mode_changes"]);
+    // Both back under central control after it.
+    for g in ["G4", "G5"] {
+        let last = s["mode_changes"].as_array().unwrap().iter().rev().find(|m| m["gen"] == g).unwrap();
+        assert!(last["mode"] == "central" && last["t_s"].as_f64().unwrap() > 4.0, "{g}: {last}");
+    }
+}
