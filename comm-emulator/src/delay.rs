@@ -98,7 +98,14 @@ impl DelayModel {
 /// The first whole number of ticks at or after `t_s` (a tiny tolerance
 /// keeps an exact multiple of the tick on that tick).
 pub fn ticks_at_or_after(t_s: f64, tick_s: f64) -> u64 {
-    ((t_s / tick_s) - 1e-9).ceil().max(0.0) as u64
+    let x = (t_s / tick_s) - 1e-9;
+    if x <= 0.0 {
+        return 0;
+    }
+    // ceil without the libm call (x86-64's baseline has no rounding
+    // instruction): the same value for every x in (0, 2^53).
+    let i = x as u64;
+    if (i as f64) < x { i + 1 } else { i }
 }
 
 /// netem's correlated uniform (get_crandom): u = (1 - c) u_new + c u_prev.

@@ -55,8 +55,12 @@ impl DistTable {
     /// bits, so a correlation of successive u has next to no effect on a
     /// table's draws, in netem as here.
     pub fn lookup(&self, u: f64) -> f64 {
-        let rnd = (u * 4_294_967_296.0) as u64;
-        self.entries[(rnd % self.entries.len() as u64) as usize] as f64 / DIST_SCALE
+        let rnd = (u * 4_294_967_296.0) as u64 as u32;
+        let n = self.entries.len() as u32;
+        // The remainder by a power of two (every shipped table has 4096
+        // entries) is a mask: the same entry, without a division.
+        let i = if n.is_power_of_two() { rnd & (n - 1) } else { rnd % n };
+        self.entries[i as usize] as f64 / DIST_SCALE
     }
 
     /// The smallest standardized value the table holds.

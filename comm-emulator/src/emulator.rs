@@ -1,12 +1,12 @@
-//! The delivery queue over all links, ordered by (delivery tick, sequence):
-//! messages due at the same tick come out in the order they were sent.
+//! The emulator: every link, and the delivery queue over all of them
+//! (calendar.rs), ordered by (delivery tick, sequence): messages due at
+//! the same tick come out in the order they were sent.
 
+use crate::calendar::Calendar;
 use crate::link::{Counters, DropCause, Fate, Link};
 use crate::model::{LinkError, LinkSpec};
 use crate::queue::FloodCounters;
 use crate::stats::DelayCounts;
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 
 /// A message with the tick its sample was taken at, so the receiver can
 /// measure its age.
@@ -34,35 +34,11 @@ pub struct LogEntry {
     pub fate: Result<u64, DropCause>,
 }
 
-/// Hashing for the queue's sequence numbers: unique, increasing integers,
-/// spread by a multiplication (Fibonacci hashing) instead of SipHash, which
-/// guards against keys an adversary picks and costs a tenth of a
-/// microsecond per message here.
-#[derive(Default, Clone, Copy)]
-struct SeqHasher(u64);
-
-impl std::hash::Hasher for SeqHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0.rotate_left(8) ^ b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        }
-    }
-    fn write_u64(&mut self, k: u64) {
-        self.0 = k.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    }
-}
-
-type SeqHash = std::hash::BuildHasherDefault<SeqHasher>;
-
 pub struct Emulator<P> {
     links: Vec<Link>,
     tick_s: f64,
     seq: u64,
-    heap: BinaryHeap<Reverse<(u64, u64)>>,
-    pending: std::collections::HashMap<u64, Envelope<P>, SeqHash>,
+    queue: Calendar<P>,
     /// Flips a bit of a payload delivered corrupted; false when the result
     /// would fail the receiver's frame check (then it is dropped, counted
     /// as corrupt). By default the payload is left as it is.
@@ -79,16 +55,12 @@ impl<P> Emulator<P> {
         for s in &specs {
             s.validate()?;
         }
+        // The ring spans twice the longest constant delay (and at least 64
+        // ticks): jitter, queues and DoS windows beyond it use the far queue.
+        let longest_s = specs.iter().map(|s| s.delay.base_s).fold(0.0, f64::max);
+        let span = (2.0 * longest_s / tick_s).min(1e6) as u64 + 64;
         let links = specs.into_iter().enumerate().map(|(i, s)| Link::new(s, seed, i as u64)).collect();
-        Ok(Emulator {
-            links,
-            tick_s,
-            seq: 0,
-            heap: BinaryHeap::new(),
-            pending: Default::default(),
-            corruptor: |_, _| true,
-            log: None,
-        })
+        Ok(Emulator { links, tick_s, seq: 0, queue: Calendar::new(span), corruptor: |_, _| true, log: None })
     }
 
     /// How a payload delivered corrupted is corrupted (and checked).
@@ -136,15 +108,11 @@ impl<P> Emulator<P> {
     /// Move every message due at or before `tick` into `out`, in
     /// (delivery tick, sequence) order.
     pub fn deliver_due(&mut self, tick: u64, out: &mut Vec<Envelope<P>>) {
-        while let Some(&Reverse((at, seq))) = self.heap.peek() {
-            if at > tick {
-                break;
-            }
-            self.heap.pop();
-            let env = self.pending.remove(&seq).expect("queued message");
-            self.links[env.link].mark_delivered(env.deliver_tick - env.sent_tick);
+        let links = &mut self.links;
+        self.queue.drain_due(tick, |env| {
+            links[env.link].mark_delivered(env.deliver_tick - env.sent_tick);
             out.push(env);
-        }
+        });
     }
 }
 
@@ -176,7 +144,6 @@ impl<P: Clone> Emulator<P> {
             if let Some(bit) = fate.corrupt_bit {
                 (self.corruptor)(&mut payload, bit);
             }
-            self.heap.push(Reverse((at, seq)));
             let env = Envelope {
                 link,
                 seq,
@@ -187,7 +154,7 @@ impl<P: Clone> Emulator<P> {
                 copy,
                 payload,
             };
-            self.pending.insert(seq, env);
+            self.queue.push(env);
         }
     }
 }

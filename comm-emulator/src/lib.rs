@@ -10,6 +10,7 @@
 //! delivery queue ordered by (delivery tick, sequence); counters per link
 //! that always balance and its delivered delays. No wall clock, no I/O.
 
+mod calendar;
 pub mod delay;
 pub mod dist;
 pub mod emulator;

@@ -57,6 +57,8 @@ pub(crate) struct Transmitter {
     free_at_s: f64,
     /// The next flood packet's arrival, s, per flood (None: not started).
     next_flood_s: Vec<Option<f64>>,
+    /// No flood acts before this time, s (a shortcut past idle calls).
+    next_any_s: f64,
     rng: Rng,
     pub flood: FloodCounters,
 }
@@ -67,6 +69,7 @@ impl Transmitter {
             departures: VecDeque::new(),
             free_at_s: 0.0,
             next_flood_s: vec![None; n_floods],
+            next_any_s: f64::NEG_INFINITY,
             rng,
             flood: FloodCounters::default(),
         }
@@ -94,6 +97,9 @@ impl Transmitter {
 
     /// Bring the floods' packets up to `t_s` into the queue, in time order.
     fn flood_until(&mut self, rate: &Rate, floods: &[Flood], t_s: f64, tick_s: f64) {
+        if t_s <= self.next_any_s {
+            return;
+        }
         loop {
             // The earliest pending flood packet before t_s.
             let mut next: Option<(usize, f64)> = None;
@@ -111,7 +117,12 @@ impl Transmitter {
                     next = Some((i, a));
                 }
             }
-            let Some((i, a)) = next else { return };
+            let Some((i, a)) = next else {
+                // Nothing before t_s: the earliest packet still to come
+                // (or a window still to open) bounds the next call's work.
+                self.next_any_s = self.earliest_pending_s(floods, tick_s);
+                return;
+            };
             self.flood.sent += 1;
             if self.enter(rate, a, floods[i].packet_bytes).is_none() {
                 self.flood.dropped_queue += 1;
@@ -119,6 +130,24 @@ impl Transmitter {
             let gap = self.gap_s(&floods[i]);
             self.next_flood_s[i] = Some(a + gap);
         }
+    }
+
+    /// A bound below which no flood acts (a call at t_s <= it has nothing
+    /// to do): the next packet's time, or just before a window not yet
+    /// open (infinite when every flood is over).
+    fn earliest_pending_s(&self, floods: &[Flood], tick_s: f64) -> f64 {
+        let mut t = f64::INFINITY;
+        for (i, f) in floods.iter().enumerate() {
+            let to_s = f.window.to_tick as f64 * tick_s;
+            let next = match self.next_flood_s[i] {
+                Some(a) if a < to_s => a,
+                Some(_) => continue,
+                // A window opens at from_s itself (t_s >= from_s).
+                None => (f.window.from_tick as f64 * tick_s).next_down(),
+            };
+            t = t.min(next);
+        }
+        t
     }
 
     /// Time to a flood's next packet, s.

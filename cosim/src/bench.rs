@@ -22,6 +22,9 @@ pub enum BenchCommand {
     /// A Python controller (cosim_sdk) against the Rust one: loop speed and
     /// compute-time percentiles of the same area in the same scenario.
     Python(PythonArgs),
+    /// The channel emulator with every model on against its earlier models:
+    /// ns per message on one link, us per tick with 21 and 10,000 links.
+    Channel(crate::bench_channel::ChannelArgs),
 }
 
 #[derive(Args, Debug)]
@@ -91,6 +94,7 @@ pub fn run(cmd: BenchCommand) -> Result<(), crate::error::CliError> {
         BenchCommand::Latency(a) => a,
         BenchCommand::Lockstep(a) => return lockstep(a),
         BenchCommand::Python(a) => return python(a),
+        BenchCommand::Channel(a) => return crate::bench_channel::run(a),
     };
     if !(1..=cosim::limits::MAX_PING_PONG_ROUNDS).contains(&args.rounds) {
         return Err(crate::error::CliError::Bench(format!(

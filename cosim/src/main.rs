@@ -3,6 +3,7 @@
 
 mod analyze;
 mod bench;
+mod bench_channel;
 mod cases;
 mod clean;
 mod comtrade;
