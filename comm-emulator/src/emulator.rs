@@ -2,6 +2,7 @@
 //! (calendar.rs), ordered by (delivery tick, sequence): messages due at
 //! the same tick come out in the order they were sent.
 
+use crate::attack::{Attack, AttackState, Tamper};
 use crate::calendar::Calendar;
 use crate::link::{Counters, DropCause, Fate, Link};
 use crate::model::{LinkError, LinkSpec};
@@ -43,10 +44,14 @@ pub struct Emulator<P> {
     /// would fail the receiver's frame check (then it is dropped, counted
     /// as corrupt). By default the payload is left as it is.
     corruptor: fn(&mut P, u32) -> bool,
+    /// Per link with attacks: their state (replay's history, freezes).
+    attacks: Vec<Option<AttackState<P>>>,
+    /// Applies an attack's change to a payload (by default: none).
+    tamperer: fn(&mut P, Tamper),
     pub log: Option<Vec<LogEntry>>,
 }
 
-impl<P> Emulator<P> {
+impl<P: Clone> Emulator<P> {
     /// Links get streams 0, 1, 2, ... of the scenario `seed`, in the order given.
     pub fn new(specs: Vec<LinkSpec>, seed: u64, tick_s: f64) -> Result<Emulator<P>, LinkError> {
         if !(tick_s.is_finite() && tick_s > 0.0) {
@@ -59,10 +64,34 @@ impl<P> Emulator<P> {
         // ticks): jitter, queues and DoS windows beyond it use the far queue.
         let longest_s = specs.iter().map(|s| s.delay.base_s).fold(0.0, f64::max);
         let span = (2.0 * longest_s / tick_s).min(1e6) as u64 + 64;
+        let attacks = specs.iter().map(|s| (!s.attacks.is_empty()).then(|| AttackState::new(&s.attacks))).collect();
         let links = specs.into_iter().enumerate().map(|(i, s)| Link::new(s, seed, i as u64)).collect();
-        Ok(Emulator { links, tick_s, seq: 0, queue: Calendar::new(span), corruptor: |_, _| true, log: None })
+        Ok(Emulator {
+            links,
+            tick_s,
+            seq: 0,
+            queue: Calendar::new(span),
+            corruptor: |_, _| true,
+            attacks,
+            tamperer: |_, _| {},
+            log: None,
+        })
     }
 
+    /// How an attack changes a payload.
+    pub fn with_tamperer(mut self, tamper: fn(&mut P, Tamper)) -> Self {
+        self.tamperer = tamper;
+        self
+    }
+
+    /// Start an attack on `link` (a live injection).
+    pub fn add_attack(&mut self, link: usize, attack: Attack) {
+        self.links[link].spec.attacks.push(attack);
+        self.attacks[link].get_or_insert_with(|| AttackState::new(&[])).add(&attack);
+    }
+}
+
+impl<P> Emulator<P> {
     /// How a payload delivered corrupted is corrupted (and checked).
     pub fn with_corruptor(mut self, corrupt: fn(&mut P, u32) -> bool) -> Self {
         self.corruptor = corrupt;
@@ -120,6 +149,15 @@ impl<P: Clone> Emulator<P> {
     /// Send `payload` (sampled at `sample_tick`) on `link` at `tick`: the
     /// message's fate (a copy made by `duplicate` has its own, after it).
     pub fn send(&mut self, link: usize, tick: u64, sample_tick: u64, payload: P) -> Result<u64, DropCause> {
+        let payload = match &mut self.attacks[link] {
+            None => payload,
+            Some(state) => {
+                let l = &mut self.links[link];
+                let (p, changed) = state.apply(&l.spec.attacks, tick, sample_tick, payload, self.tamperer);
+                l.counters.tampered += changed as u64;
+                p
+            }
+        };
         let copy = self.links[link].duplicates();
         let corrupt = self.corruptor;
         let survives = |bit: u32| corrupt(&mut payload.clone(), bit);

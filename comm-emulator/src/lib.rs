@@ -6,10 +6,12 @@
 //! Gilbert-Elliott loss models; duplication, corruption and reordering;
 //! a rate with per-message overhead and a tail-drop queue, with floods of
 //! attackers' traffic competing for it; scheduled outages and
-//! denial-of-service windows. One seeded random stream per link; a
+//! denial-of-service windows; data-integrity attacks (bias, scaling,
+//! replay, freezing). One seeded random stream per link; a
 //! delivery queue ordered by (delivery tick, sequence); counters per link
 //! that always balance and its delivered delays. No wall clock, no I/O.
 
+pub mod attack;
 mod calendar;
 pub mod delay;
 pub mod dist;
@@ -26,6 +28,9 @@ pub mod window;
 pub use dist::{DistError, DistTable};
 pub use emulator::{Emulator, Envelope, LogEntry};
 pub use link::{Counters, DropCause, Fate};
-pub use model::{Chance, Corrupt, DelayModel, Dos, Flood, Jitter, LinkError, LinkSpec, Loss, Rate, Reorder, Window};
+pub use model::{
+    Attack, Chance, Corrupt, DelayModel, Dos, Flood, Jitter, LinkError, LinkSpec, Loss, Rate, Reorder, Tamper,
+    Tampering, Window,
+};
 pub use queue::FloodCounters;
 pub use stats::{DelayCounts, DelaySummary};

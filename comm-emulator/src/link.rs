@@ -41,6 +41,8 @@ pub struct Counters {
     pub corrupted: u64,
     /// Delivered messages that arrived before one sent earlier on the link.
     pub reordered: u64,
+    /// Messages an attack changed (bias, scaling, replay, freezing).
+    pub tampered: u64,
 }
 
 impl Counters {

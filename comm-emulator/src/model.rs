@@ -3,6 +3,7 @@
 //! and floods (each concern in its own module). The models follow Linux
 //! netem's where netem has one (tc-netem(8)), in simulated time.
 
+pub use crate::attack::{Attack, Tamper, Tampering};
 pub use crate::delay::{DelayModel, Jitter};
 pub use crate::loss::Loss;
 pub use crate::mangle::{Chance, Corrupt, Reorder};
@@ -37,6 +38,8 @@ pub struct LinkSpec {
     pub dos: Vec<Dos>,
     /// Attackers' traffic in the link's queue (needs a rate).
     pub floods: Vec<Flood>,
+    /// Data-integrity attacks on what the link carries.
+    pub attacks: Vec<Attack>,
 }
 
 impl LinkSpec {
@@ -53,6 +56,7 @@ impl LinkSpec {
             outages: vec![],
             dos: vec![],
             floods: vec![],
+            attacks: vec![],
         }
     }
 
@@ -164,6 +168,21 @@ impl LinkSpec {
         for w in self.outages.iter().chain(self.dos.iter().map(|d| &d.window)) {
             if w.to_tick <= w.from_tick {
                 return Err(LinkError::Window { link: self.name.clone(), from_tick: w.from_tick, to_tick: w.to_tick });
+            }
+        }
+        for a in &self.attacks {
+            if a.window.to_tick <= a.window.from_tick {
+                return Err(LinkError::Window {
+                    link: self.name.clone(),
+                    from_tick: a.window.from_tick,
+                    to_tick: a.window.to_tick,
+                });
+            }
+            match a.tampering {
+                Tampering::Bias { offset } if !offset.is_finite() => return bad("bias offset", offset),
+                Tampering::Scale { factor } if !factor.is_finite() => return bad("scale factor", factor),
+                Tampering::Replay { lag_ticks: 0 } => return bad("replay lag (ticks, must be at least 1)", 0.0),
+                _ => {}
             }
         }
         for dos in &self.dos {

@@ -420,3 +420,90 @@ fn bad_new_parameters_name_the_link() {
     bad(LinkSpec { floods: vec![flood], ..l.clone() }, "has none");
     bad(LinkSpec { loss: Loss::FourState { p13: 0.6, p31: 0.5, p32: 0.0, p23: 1.0, p14: 0.6 }, ..l }, "p13 + p14");
 }
+
+/// A payload of (value, stamp) for the attack tests.
+type Msg = (f64, u64);
+
+fn tamper(m: &mut Msg, t: Tamper) {
+    match t {
+        Tamper::Bias { offset, fields } if fields & 1 != 0 => m.0 += offset,
+        Tamper::Scale { factor, fields } if fields & 1 != 0 => m.0 *= factor,
+        Tamper::Restamp { sample_tick } => m.1 = sample_tick,
+        _ => {}
+    }
+}
+
+/// What a link delivers, one message sent per tick with value = tick.
+fn attacked(tampering: Tampering, window: Window) -> (Vec<Envelope<Msg>>, Counters) {
+    let spec = LinkSpec { attacks: vec![Attack { window, tampering, fields: 1 }], ..LinkSpec::ideal("a", 0.002) };
+    let mut em: Emulator<Msg> = Emulator::new(vec![spec], 1, 1e-3).unwrap().with_tamperer(tamper);
+    let mut out = vec![];
+    for k in 0..100u64 {
+        em.send(0, k, k, (k as f64, k)).unwrap();
+        em.deliver_due(k, &mut out);
+    }
+    em.deliver_due(u64::MAX, &mut out);
+    (out, em.counters(0))
+}
+
+#[test]
+fn data_attacks_rewrite_what_the_link_carries_in_their_window_only() {
+    let w = Window { from_tick: 40, to_tick: 60 };
+    let inside = |e: &Envelope<Msg>| w.contains(e.sent_tick);
+    let (bias, c) = attacked(Tampering::Bias { offset: 0.5 }, w);
+    assert_eq!(c.tampered, 20);
+    for e in &bias {
+        let want = e.sent_tick as f64 + if inside(e) { 0.5 } else { 0.0 };
+        assert_eq!(e.payload, (want, e.sent_tick), "tick {}", e.sent_tick);
+    }
+    let (scale, _) = attacked(Tampering::Scale { factor: 2.0 }, w);
+    assert!(scale.iter().all(|e| e.payload.0 == e.sent_tick as f64 * if inside(e) { 2.0 } else { 1.0 }));
+    // Replay: the message of 15 ticks earlier, stamped as sent now.
+    let (replay, c) = attacked(Tampering::Replay { lag_ticks: 15 }, w);
+    assert_eq!(c.tampered, 20);
+    for e in &replay {
+        let value = if inside(e) { (e.sent_tick - 15) as f64 } else { e.sent_tick as f64 };
+        assert_eq!(e.payload, (value, e.sent_tick), "tick {}", e.sent_tick);
+    }
+    // Freeze: the window's first message, again and again, stamped fresh.
+    let (freeze, _) = attacked(Tampering::Freeze, w);
+    for e in &freeze {
+        let value = if inside(e) { 40.0 } else { e.sent_tick as f64 };
+        assert_eq!(e.payload, (value, e.sent_tick), "tick {}", e.sent_tick);
+    }
+    // The channel itself is untouched: the same deliveries at the same ticks.
+    let (plain, c0) = attacked(Tampering::Bias { offset: 0.0 }, Window { from_tick: 200, to_tick: 300 });
+    assert_eq!(c0.tampered, 0);
+    let ticks = |v: &[Envelope<Msg>]| v.iter().map(|e| (e.sent_tick, e.deliver_tick)).collect::<Vec<_>>();
+    for v in [&bias, &scale, &replay, &freeze] {
+        assert_eq!(ticks(v), ticks(&plain));
+    }
+}
+
+#[test]
+fn a_live_replay_records_its_lag_first() {
+    let spec = LinkSpec::ideal("a", 0.0);
+    let mut em: Emulator<Msg> = Emulator::new(vec![spec], 1, 1e-3).unwrap().with_tamperer(tamper);
+    let mut out = vec![];
+    for k in 0..50u64 {
+        if k == 20 {
+            em.add_attack(
+                0,
+                Attack {
+                    window: Window { from_tick: 20, to_tick: u64::MAX },
+                    tampering: Tampering::Replay { lag_ticks: 10 },
+                    fields: 1,
+                },
+            );
+        }
+        em.send(0, k, k, (k as f64, k)).unwrap();
+        em.deliver_due(k, &mut out);
+    }
+    // Ticks 20-29 pass as sent (the attacker records); from 30 on, the
+    // message of 10 ticks earlier.
+    for e in &out {
+        let value = if e.sent_tick >= 30 { e.sent_tick - 10 } else { e.sent_tick };
+        assert_eq!(e.payload, (value as f64, e.sent_tick), "tick {}", e.sent_tick);
+    }
+    assert_eq!(em.counters(0).tampered, 20);
+}

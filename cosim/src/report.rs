@@ -66,6 +66,18 @@ pub fn summary_with(
                 v
             })
             .collect::<Vec<_>>(),
+        // Every scheduled data-integrity attack, with the ticks it lasts
+        // and the links it took in (docs/netem.md, "Attacks").
+        "attacks": s.attacks.iter().zip(&r.attack_links).map(|(a, links)| {
+            let tick = |t: f64| (t / r.tick_s).round() as u64;
+            let mut v = serde_json::to_value(a).unwrap_or_default();
+            if let Some(o) = v.as_object_mut() {
+                o.insert("links".into(), serde_json::json!(links));
+                o.insert("from_tick".into(), serde_json::json!(tick(a.from_s)));
+                o.insert("to_tick".into(), serde_json::json!(tick(a.to_s)));
+            }
+            v
+        }).collect::<Vec<_>>(),
         "power_flow": { "iterations": r.power_flow_iterations, "mismatch_pu": r.power_flow_mismatch_pu },
         "wall_time_s": wall_s,
         "runner": runner,

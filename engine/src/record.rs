@@ -31,6 +31,8 @@ pub struct RunResult {
     pub link_names: Vec<String>,
     /// Each link's resolved channel keys (`[links]`, then its `[[link]]` rules).
     pub link_models: Vec<crate::scenario::Links>,
+    /// The links each `[[attack]]` took in, by name.
+    pub attack_links: Vec<Vec<String>>,
     pub link_counters: Vec<comm_emulator::Counters>,
     /// Each link's delivered delays (links.csv's delay_* columns).
     pub link_delays: Vec<comm_emulator::DelaySummary>,
@@ -113,6 +115,11 @@ impl RunResult {
             pm_pu: if plant.has_controls() { vec![Vec::new(); m] } else { Vec::new() },
             link_names: setup.link_names(),
             link_models: setup.link_models.clone(),
+            attack_links: setup
+                .attack_links
+                .iter()
+                .map(|ls| ls.iter().map(|&l| setup.link_names[l].clone()).collect())
+                .collect(),
             link_counters: vec![],
             link_delays: vec![],
             mode_changes: vec![],

@@ -185,7 +185,7 @@ pub fn read_trajectory(r: &mut RunResult, text: &str) -> Result<(), Error> {
 /// links.csv's header: each link's counters (comm_emulator::Counters),
 /// then its delivered delays (mean, median, 99th percentile; empty
 /// without deliveries).
-pub const LINKS_CSV_HEADER: &str = "link,sent,delivered,dropped_loss,dropped_outage,in_flight,dropped_queue,dropped_corrupt,duplicated,corrupted,reordered,delay_mean_ms,delay_p50_ms,delay_p99_ms";
+pub const LINKS_CSV_HEADER: &str = "link,sent,delivered,dropped_loss,dropped_outage,in_flight,dropped_queue,dropped_corrupt,duplicated,corrupted,reordered,tampered,delay_mean_ms,delay_p50_ms,delay_p99_ms";
 
 pub fn links_csv(names: &[String], counters: &[Counters], delays: &[DelaySummary]) -> String {
     let mut s = String::new();
@@ -207,7 +207,7 @@ pub fn links_csv_into(s: &mut String, names: &[String], rows: impl Iterator<Item
     for (n, (c, d)) in names.iter().zip(rows) {
         let _ = write!(
             s,
-            "{n},{},{},{},{},{},{},{},{},{},{}",
+            "{n},{},{},{},{},{},{},{},{},{},{},{}",
             c.sent,
             c.delivered,
             c.dropped_loss,
@@ -217,7 +217,8 @@ pub fn links_csv_into(s: &mut String, names: &[String], rows: impl Iterator<Item
             c.dropped_corrupt,
             c.duplicated,
             c.corrupted,
-            c.reordered
+            c.reordered,
+            c.tampered
         );
         ms(s, d.mean_ms);
         ms(s, d.p50_ms);
@@ -250,8 +251,9 @@ pub fn read_links_csv(text: &str) -> Result<(Vec<Counters>, Vec<DelaySummary>), 
             duplicated: n(8)?,
             corrupted: n(9)?,
             reordered: n(10)?,
+            tampered: n(11)?,
         });
-        delays.push(DelaySummary { mean_ms: ms(11)?, p50_ms: ms(12)?, p99_ms: ms(13)? });
+        delays.push(DelaySummary { mean_ms: ms(12)?, p50_ms: ms(13)?, p99_ms: ms(14)? });
     }
     Ok((counters, delays))
 }

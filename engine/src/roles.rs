@@ -222,7 +222,8 @@ impl<'s> EmulatorRole<'s> {
             .collect();
         Ok(EmulatorRole {
             emu: Emulator::new(setup.link_specs.clone(), setup.scenario.seed, setup.tick_s)?
-                .with_corruptor(flip_value_bit),
+                .with_corruptor(flip_value_bit)
+                .with_tamperer(tamper),
             controller_of_link,
             due: vec![Vec::new(); schedule.groups().len()],
             delivered: Vec::new(),
@@ -261,6 +262,17 @@ fn flip_value_bit(r: &mut Record, bit: u32) -> bool {
     let v = &mut r.f[(b / 64) as usize];
     *v = f64::from_bits(v.to_bits() ^ (1u64 << (b % 64)));
     v.is_finite()
+}
+
+/// An attack's change to a record (`[[attack]]`): bias and scaling of the
+/// values its mask names (in the record's order), or a fresh stamp.
+fn tamper(r: &mut Record, t: comm_emulator::Tamper) {
+    use comm_emulator::Tamper::*;
+    match t {
+        Bias { offset, fields } => (0..4).filter(|i| fields & (1 << i) != 0).for_each(|i| r.f[i] += offset),
+        Scale { factor, fields } => (0..4).filter(|i| fields & (1 << i) != 0).for_each(|i| r.f[i] *= factor),
+        Restamp { sample_tick } => r.sample_tick = sample_tick,
+    }
 }
 
 impl Role for EmulatorRole<'_> {

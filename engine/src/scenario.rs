@@ -55,6 +55,9 @@ pub struct Scenario {
     /// Attackers' traffic competing for links' queues (`[[flood]]`).
     #[serde(rename = "flood", skip_serializing_if = "Vec::is_empty")]
     pub floods: Vec<FloodWindow>,
+    /// Data-integrity attacks on links (`[[attack]]`).
+    #[serde(rename = "attack", skip_serializing_if = "Vec::is_empty")]
+    pub attacks: Vec<AttackWindow>,
 }
 
 /// `[output]`: what trajectory.csv holds beyond the machines' own columns.
@@ -431,6 +434,35 @@ pub struct FloodWindow {
     pub pattern: String,
 }
 
+/// A data-integrity attack: while [from_s, to_s) lasts, an attacker on
+/// the path of each link `links` selects (any `[[link]]` select form)
+/// rewrites what it carries: `kind = "bias"` adds `offset` to the chosen
+/// `fields`, `"scale"` multiplies them by `factor`, `"replay"` sends the
+/// message of `lag_ms` earlier stamped as fresh, `"freeze"` sends the
+/// window's first message again and again stamped as fresh.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttackWindow {
+    pub links: Vec<String>,
+    pub from_s: f64,
+    pub to_s: f64,
+    pub kind: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factor: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lag_ms: Option<f64>,
+    /// The values bias and scaling change, by name (measurements:
+    /// delta_rad, omega_pu, eqp_pu, edp_pu; commands: u_pu; references:
+    /// omega_hat_pu); empty: all of them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fields: Vec<String>,
+}
+
+/// `attack.kind`'s words.
+pub const ATTACK_KINDS: [&str; 4] = ["bias", "scale", "replay", "freeze"];
+
 fn default_flood_packet_bytes() -> u32 {
     1000
 }
@@ -474,6 +506,7 @@ impl Default for Scenario {
             output: Output::default(),
             link_rules: vec![],
             floods: vec![],
+            attacks: vec![],
         }
     }
 }
@@ -734,6 +767,69 @@ impl Scenario {
             }
             choose(&format!("flood[{i}].pattern"), &f.pattern, &FLOOD_PATTERNS, true)?;
         }
+        for (i, a) in self.attacks.iter().enumerate() {
+            let key = |k: &str| format!("attack[{i}].{k}");
+            nonneg(&key("from_s"), a.from_s)?;
+            within(&key("from_s"), a.from_s)?;
+            if a.links.is_empty() {
+                return Err(Error::Scenario(format!("{} = []: name at least one link", key("links"))));
+            }
+            if !(a.to_s.is_finite() && a.to_s > a.from_s) {
+                return Err(Error::Scenario(format!(
+                    "{} = {} must be after from_s = {}",
+                    key("to_s"),
+                    a.to_s,
+                    a.from_s
+                )));
+            }
+            let choices: Vec<(&str, ())> = ATTACK_KINDS.iter().map(|w| (*w, ())).collect();
+            choose(&key("kind"), &a.kind, &choices, true)?;
+            let needs = |k: &str, v: Option<f64>| match v {
+                Some(v) if v.is_finite() => Ok(v),
+                Some(v) => Err(Error::Scenario(format!("{} = {v} must be a finite number", key(k)))),
+                None => Err(Error::Scenario(format!("{} = \"{}\" needs {}", key("kind"), a.kind, key(k)))),
+            };
+            let unused = |k: &str, v: Option<f64>| match v {
+                Some(_) => Err(Error::Scenario(format!("{} is not used by kind = \"{}\"", key(k), a.kind))),
+                None => Ok(()),
+            };
+            let (o, f, l) = (a.offset, a.factor, a.lag_ms);
+            match a.kind.as_str() {
+                "bias" => {
+                    needs("offset", o)?;
+                    unused("factor", f)?;
+                    unused("lag_ms", l)?;
+                }
+                "scale" => {
+                    needs("factor", f)?;
+                    unused("offset", o)?;
+                    unused("lag_ms", l)?;
+                }
+                "replay" => {
+                    if needs("lag_ms", l)? <= 0.0 {
+                        return Err(Error::Scenario(format!(
+                            "{} = {} must be positive",
+                            key("lag_ms"),
+                            l.unwrap_or(0.0)
+                        )));
+                    }
+                    unused("offset", o)?;
+                    unused("factor", f)?;
+                }
+                _ => {
+                    unused("offset", o)?;
+                    unused("factor", f)?;
+                    unused("lag_ms", l)?;
+                }
+            }
+            if matches!(a.kind.as_str(), "replay" | "freeze") && !a.fields.is_empty() {
+                return Err(Error::Scenario(format!(
+                    "{}: a {} replaces whole messages; fields is for bias and scale",
+                    key("fields"),
+                    a.kind
+                )));
+            }
+        }
         pos("stability.omega_band_pu", self.stability.omega_band_pu)?;
         pos("stability.max_angle_difference_rad", self.stability.max_angle_difference_rad)?;
         nonneg("stability.settle_margin_s", self.stability.settle_margin_s)?;
@@ -776,6 +872,7 @@ impl Scenario {
             ", output: Output { columns: [], frequency_unit: \"\", column_names: \"\" }",
             ", link_rules: []",
             ", floods: []",
+            ", attacks: []",
         ] {
             text = text.replacen(default, "", 1);
         }

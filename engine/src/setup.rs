@@ -5,7 +5,8 @@
 use crate::error::Error;
 use crate::scenario::{JitterKind, LinkKind, Scenario};
 use comm_emulator::{
-    Chance, Corrupt, DelayModel, DistTable, Dos, Flood, Jitter, LinkSpec, Loss, Rate, Reorder, Window,
+    Attack, Chance, Corrupt, DelayModel, DistTable, Dos, Flood, Jitter, LinkSpec, Loss, Rate, Reorder, Tampering,
+    Window,
 };
 use controllers::agent::{AreaSetup, Law, Route};
 use controllers::areas::{Areas, spectral_areas};
@@ -69,6 +70,29 @@ pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, Error> {
 /// link's message carries one record (shared_types::Record: link, kind,
 /// generator and version as u32, the sample tick as u64, four f64 values).
 pub const MESSAGE_BYTES: u32 = std::mem::size_of::<shared_types::Record>() as u32;
+
+/// The values of a link's records an attack may change, by name, in the
+/// record's order (shared_types::kind): a bit mask for the tamperer.
+fn attack_fields(link: &str, wanted: &[String]) -> Result<u8, String> {
+    let names: &[&str] = match link.split(':').next().unwrap_or("") {
+        "meas" | "relay" => &["delta_rad", "omega_pu", "eqp_pu", "edp_pu"],
+        "cmd" => &["u_pu"],
+        "ref" => &["omega_hat_pu"],
+        _ => return Err("a status link carries no values to attack".into()),
+    };
+    if wanted.is_empty() {
+        return Ok((1u8 << names.len()) - 1);
+    }
+    let mut mask = 0;
+    for w in wanted {
+        let i = names
+            .iter()
+            .position(|n| n == w)
+            .ok_or_else(|| format!("its records have no field '{w}' (they have {})", names.join(", ")))?;
+        mask |= 1 << i;
+    }
+    Ok(mask)
+}
 
 /// netem tables read so far, by path (each file read once per set-up).
 type Tables = HashMap<String, Arc<DistTable>>;
@@ -201,6 +225,7 @@ fn build_links(
             outages: vec![],
             dos: vec![],
             floods: vec![],
+            attacks: vec![],
         });
         routes.push(l.route);
     }
@@ -318,6 +343,8 @@ pub struct Setup {
     pub link_specs: Vec<LinkSpec>,
     /// Each link's resolved `[links]` keys (`[links]`, then its `[[link]]` rules).
     pub link_models: Vec<crate::scenario::Links>,
+    /// The links each `[[attack]]` took in.
+    pub attack_links: Vec<Vec<usize>>,
     routes: Vec<Route>,
     sensor_links: Vec<Vec<usize>>,
     status_links: Vec<usize>,
@@ -449,6 +476,45 @@ impl Setup {
                 }
             }
         }
+        let mut attack_links = Vec::new();
+        for (i, a) in s.attacks.iter().enumerate() {
+            let w = window("attack", i, a.from_s, a.to_s)?;
+            let tampering = match a.kind.as_str() {
+                "bias" => Tampering::Bias { offset: a.offset.unwrap_or(0.0) },
+                "scale" => Tampering::Scale { factor: a.factor.unwrap_or(1.0) },
+                "replay" => {
+                    let lag_ms = a.lag_ms.unwrap_or(0.0);
+                    let lag_ticks = (lag_ms * 1e-3 / tick_s).round() as u64;
+                    if lag_ticks == 0 {
+                        return Err(Error::Scenario(format!(
+                            "attack[{i}].lag_ms = {lag_ms} is less than half a tick ({} ms)",
+                            tick_s * 1e3
+                        )));
+                    }
+                    Tampering::Replay { lag_ticks }
+                }
+                _ => Tampering::Freeze,
+            };
+            let names: Vec<&str> = link_names.iter().map(String::as_str).collect();
+            let mut picked_all = Vec::new();
+            for sel in &a.links {
+                let picked = select_by_rule(sel, &names, &pc.names, &areas)
+                    .map_err(|why| Error::Scenario(format!("attack[{i}].links: '{sel}': {why}")))?;
+                if picked.is_empty() {
+                    return Err(Error::Scenario(format!(
+                        "attack[{i}].links: '{sel}' selects no link of this scenario"
+                    )));
+                }
+                for l in picked {
+                    let fields = attack_fields(&link_names[l], &a.fields).map_err(|why| {
+                        Error::Scenario(format!("attack[{i}]: '{sel}' takes in {}: {why}", link_names[l]))
+                    })?;
+                    link_specs[l].attacks.push(Attack { window: w, tampering, fields });
+                    picked_all.push(l);
+                }
+            }
+            attack_links.push(picked_all);
+        }
         let sensor_links: Vec<Vec<usize>> = (0..m)
             .map(|g| {
                 routes
@@ -490,6 +556,7 @@ impl Setup {
             alpha,
             link_specs,
             link_models,
+            attack_links,
             routes,
             sensor_links,
             status_links,

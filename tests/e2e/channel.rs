@@ -79,7 +79,7 @@ fn a_flood_delays_its_link_only_and_changes_the_loop() {
 
 /// Every model of the channel at once: a netem table, the 4-state loss,
 /// duplication, corruption (dropped and delivered), reordering, a rate and
-/// queue with a flood, Gilbert-Elliott on status.
+/// queue with a flood, Gilbert-Elliott on status, a replay and a scaling.
 const EVERYTHING: &str = "name = \"everything\"\nt_end_s = 1.5\nseed = 7\n\
 [control]\nkind = \"centralized\"\n\
 [links]\njitter = \"dist:/usr/lib/x86_64-linux-gnu/tc/normal.dist\"\njitter_ms = 2.0\njitter_correlation = 0.25\n\
@@ -88,7 +88,9 @@ rate_kbit = 2000.0\noverhead_bytes = 28\nlimit = 50\n\
 [[link]]\nselect = \"kind:meas\"\nreorder = 0.05\nreorder_gap = 3\n\
 [[link]]\nselect = \"kind:status\"\nge_p = 0.01\nge_r = 0.3\nge_loss_bad = 0.5\nloss_state = []\n\
 [[link]]\nselect = \"G5\"\ncorrupt = 0.05\ncorrupt_deliver = true\n\
-[[flood]]\nlinks = [\"G2\"]\nfrom_s = 0.8\nto_s = 1.2\nrate_kbit = 1900.0\npacket_bytes = 500\n";
+[[flood]]\nlinks = [\"G2\"]\nfrom_s = 0.8\nto_s = 1.2\nrate_kbit = 1900.0\npacket_bytes = 500\n\
+[[attack]]\nlinks = [\"kind:meas\"]\nfrom_s = 0.9\nto_s = 1.1\nkind = \"replay\"\nlag_ms = 50.0\n\
+[[attack]]\nlinks = [\"kind:cmd\"]\nfrom_s = 1.0\nto_s = 1.2\nkind = \"scale\"\nfactor = 0.5\n";
 
 #[test]
 fn every_model_on_gives_the_same_bytes_in_every_runner() {
@@ -104,7 +106,7 @@ fn every_model_on_gives_the_same_bytes_in_every_runner() {
     // Each model did something, and the counters balance.
     let r = rows(&a);
     let sum = |name: &str| r[1..].iter().map(|x| x[col(&r, name)].parse::<u64>().unwrap()).sum::<u64>();
-    for c in ["dropped_loss", "dropped_queue", "dropped_corrupt", "duplicated", "corrupted", "reordered"] {
+    for c in ["dropped_loss", "dropped_queue", "dropped_corrupt", "duplicated", "corrupted", "reordered", "tampered"] {
         assert!(sum(c) > 0, "{c} is 0 everywhere");
     }
     for x in &r[1..] {
@@ -191,5 +193,129 @@ fn the_congested_area_example_drops_area_2_to_local_control() {
     for g in ["G4", "G5"] {
         let last = s["mode_changes"].as_array().unwrap().iter().rev().find(|m| m["gen"] == g).unwrap();
         assert!(last["mode"] == "central" && last["t_s"].as_f64().unwrap() > 4.0, "{g}: {last}");
+    }
+}
+
+/// The README's replay example does what its comments say; an honest
+/// delay of the same 300 ms does not.
+#[test]
+fn the_replay_example_fools_the_adaptive_controller() {
+    let dir = scratch("replay-example");
+    let sc = repo_root().join("cosim/scenarios/examples/replay-attack.toml");
+    let (a, plain, dos) = (dir.join("replay"), dir.join("plain"), dir.join("dos"));
+    run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
+    run_ok(cosim().args(["run", "--in-process", "--t-end", "8"]).arg("--out").arg(&plain));
+    let honest = write_scenario(
+        &dir,
+        "dos",
+        "name = \"dos-300\"\nt_end_s = 8.0\n[[dos]]\nlinks = [\"all\"]\nfrom_s = 0.7\nto_s = 3.0\nextra_delay_ms = 300.0\n",
+    );
+    run_ok(cosim().arg("run").arg("--in-process").arg(&honest).arg("--out").arg(&dos));
+    let s = summary(&a);
+    assert_eq!(s["stable"], false, "{}", s["synchronism"]);
+    let lost = s["lost_synchronism_at_s"].as_f64().unwrap();
+    assert!(lost > 3.0 && lost < 4.0, "lost synchronism at {lost} s");
+    // Each generator's mode at 1 s (its last change at or before it).
+    let modes_at_1s = |s: &serde_json::Value| -> Vec<String> {
+        (1..=10)
+            .map(|g| {
+                let name = format!("G{g}");
+                let changes = s["mode_changes"].as_array().unwrap();
+                let last =
+                    changes.iter().filter(|m| m["gen"] == name.as_str() && m["t_s"].as_f64().unwrap() <= 1.0).last();
+                last.unwrap()["mode"].as_str().unwrap().to_string()
+            })
+            .collect()
+    };
+    // Fooled: every generator under central control during the attack.
+    assert!(modes_at_1s(&s).iter().all(|m| m == "central"), "{}", s["mode_changes"]);
+    // The honest delay: every one falls back, and the grid survives.
+    let d = summary(&dos);
+    assert!(modes_at_1s(&d).iter().all(|m| m == "local") && d["stable"] == true, "{}", d["mode_changes"]);
+    // Every sensor link carried 2300 replayed samples (0.7 s to 3 s); the
+    // channel itself did the same as without the attack.
+    let (r, p) = (rows(&a), rows(&plain));
+    for x in &r[1..] {
+        let tampered: u64 = x[col(&r, "tampered")].parse().unwrap();
+        assert_eq!(tampered, if x[0].starts_with("meas:") { 2300 } else { 0 }, "{}", x[0]);
+        let y = row(&p, &x[0]);
+        assert_eq!(x[1..col(&r, "tampered")], y[1..col(&p, "tampered")], "{}: the channel changed", x[0]);
+    }
+    // The plant's trajectory is the same bytes until the first replayed
+    // sample can act: sent at 0.7 s, delivered 10 ms later at the
+    // earliest (links.delay_ms), and acted on in that tick's row.
+    let (ta, tp) = (
+        std::fs::read_to_string(a.join("trajectory.csv")).unwrap(),
+        std::fs::read_to_string(plain.join("trajectory.csv")).unwrap(),
+    );
+    let first_diff = ta.lines().zip(tp.lines()).position(|(x, y)| x != y).expect("the attack changes the run");
+    let t_s: f64 = ta.lines().nth(first_diff).unwrap().split(',').next().unwrap().parse().unwrap();
+    assert!(t_s > 0.71 - 1e-9, "the trajectory differs at {t_s} s");
+    let attacks = s["attacks"].as_array().unwrap();
+    assert_eq!((attacks[0]["from_tick"].as_u64(), attacks[0]["to_tick"].as_u64()), (Some(700), Some(3000)));
+    assert_eq!(attacks[0]["links"].as_array().unwrap().len(), 10);
+}
+
+/// A bias on one generator's speed sample: only that link's messages
+/// change, by exactly the offset, and every runner gives the same bytes.
+#[test]
+fn a_bias_changes_one_value_of_one_link_the_same_in_every_runner() {
+    let dir = scratch("bias");
+    let body = "name = \"bias\"\nt_end_s = 2.0\n\
+        [[attack]]\nlinks = [\"meas:G3->centre\"]\nfrom_s = 1.0\nto_s = 1.5\nkind = \"bias\"\noffset = 0.01\nfields = [\"omega_pu\"]\n\
+        [[attack]]\nlinks = [\"cmd:centre->G7\"]\nfrom_s = 1.2\nto_s = 1.4\nkind = \"freeze\"\n";
+    let sc = write_scenario(&dir, "bias", body);
+    let (a, b) = (dir.join("in"), dir.join("mp"));
+    run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
+    run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&b).args(["--timeout-ms", "10000"]));
+    same_files(&a, &b);
+    let r = rows(&a);
+    for x in &r[1..] {
+        let tampered: u64 = x[col(&r, "tampered")].parse().unwrap();
+        let want = match x[0].as_str() {
+            "meas:G3->centre" => 500,
+            "cmd:centre->G7" => 200,
+            _ => 0,
+        };
+        assert_eq!(tampered, want, "{}", x[0]);
+    }
+}
+
+#[test]
+fn bad_attacks_are_refused_before_anything_runs() {
+    let dir = scratch("bad-attack");
+    let cases = [
+        (
+            "[[attack]]\nlinks = [\"kind:meas\"]\nfrom_s = 1.0\nto_s = 2.0\nkind = \"replay\"\n",
+            "attack[0].kind = \"replay\" needs attack[0].lag_ms",
+        ),
+        ("[[attack]]\nlinks = [\"kind:meas\"]\nfrom_s = 1.0\nto_s = 2.0\nkind = \"spoof\"\n", "attack[0].kind"),
+        (
+            "[[attack]]\nlinks = [\"kind:status\"]\nfrom_s = 1.0\nto_s = 2.0\nkind = \"freeze\"\n",
+            "a status link carries no values to attack",
+        ),
+        (
+            "[[attack]]\nlinks = [\"kind:cmd\"]\nfrom_s = 1.0\nto_s = 2.0\nkind = \"bias\"\noffset = 0.1\nfields = [\"omega_pu\"]\n",
+            "its records have no field 'omega_pu' (they have u_pu)",
+        ),
+        (
+            "[[attack]]\nlinks = [\"G3\"]\nfrom_s = 1.0\nto_s = 2.0\nkind = \"bias\"\nfactor = 2.0\n",
+            "attack[0].kind = \"bias\" needs attack[0].offset",
+        ),
+        (
+            "[[attack]]\nlinks = [\"kind:meas\"]\nfrom_s = 2.0\nto_s = 1.0\nkind = \"freeze\"\n",
+            "attack[0].to_s = 1 must be after from_s = 2",
+        ),
+        (
+            "[[attack]]\nlinks = [\"meas:G3->centre\"]\nfrom_s = 1.0\nto_s = 2.0\nkind = \"replay\"\nlag_ms = 0.2\n",
+            "attack[0].lag_ms = 0.2 is less than half a tick",
+        ),
+    ];
+    for (i, (body, words)) in cases.iter().enumerate() {
+        let sc = write_scenario(&dir, &format!("bad{i}"), body);
+        let out = dir.join(format!("out{i}"));
+        let e = run_err(cosim().arg("run").arg(&sc).arg("--out").arg(&out));
+        assert!(e.contains(words), "case {i}: {e}");
+        assert!(!out.exists(), "case {i}: {} was created", out.display());
     }
 }
