@@ -221,8 +221,7 @@ fn the_replay_example_fools_the_adaptive_controller() {
             .map(|g| {
                 let name = format!("G{g}");
                 let changes = s["mode_changes"].as_array().unwrap();
-                let last =
-                    changes.iter().filter(|m| m["gen"] == name.as_str() && m["t_s"].as_f64().unwrap() <= 1.0).last();
+                let last = changes.iter().rfind(|m| m["gen"] == name.as_str() && m["t_s"].as_f64().unwrap() <= 1.0);
                 last.unwrap()["mode"].as_str().unwrap().to_string()
             })
             .collect()
