@@ -6,7 +6,7 @@
 //! Buckets keep their capacity, so a run in its steady state allocates
 //! nothing per message.
 
-use crate::emulator::Envelope;
+use crate::envelope::Envelope;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 

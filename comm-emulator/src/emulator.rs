@@ -4,27 +4,11 @@
 
 use crate::attack::{Attack, AttackState, Tamper};
 use crate::calendar::Calendar;
+pub use crate::envelope::Envelope;
 use crate::link::{Counters, DropCause, Fate, Link};
 use crate::model::{LinkError, LinkSpec};
 use crate::queue::FloodCounters;
 use crate::stats::DelayCounts;
-
-/// A message with the tick its sample was taken at, so the receiver can
-/// measure its age.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Envelope<P> {
-    pub link: usize,
-    pub seq: u64,
-    pub sample_tick: u64,
-    pub sent_tick: u64,
-    pub deliver_tick: u64,
-    /// Delivered corrupted: the bit that was flipped (by the emulator's
-    /// corruptor, which maps it onto the payload's bits).
-    pub corrupt_bit: Option<u32>,
-    /// A copy made by the link's `duplicate`.
-    pub copy: bool,
-    pub payload: P,
-}
 
 /// One entry of the delivery log (for determinism checks and debugging).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -7,7 +7,8 @@
 //! a rate with per-message overhead and a tail-drop queue, with floods of
 //! attackers' traffic competing for it; scheduled outages and
 //! denial-of-service windows; data-integrity attacks (bias, scaling,
-//! replay, freezing). One seeded random stream per link; a
+//! replay, freezing); measured delay traces and Mahimahi bandwidth traces.
+//! One seeded random stream per link; a
 //! delivery queue ordered by (delivery tick, sequence); counters per link
 //! that always balance and its delivered delays. No wall clock, no I/O.
 
@@ -16,6 +17,7 @@ mod calendar;
 pub mod delay;
 pub mod dist;
 pub mod emulator;
+pub mod envelope;
 pub mod link;
 pub mod loss;
 pub mod mangle;
@@ -23,6 +25,7 @@ pub mod model;
 pub mod queue;
 pub mod rng;
 pub mod stats;
+pub mod trace;
 pub mod window;
 
 pub use dist::{DistError, DistTable};
@@ -34,3 +37,4 @@ pub use model::{
 };
 pub use queue::FloodCounters;
 pub use stats::{DelayCounts, DelaySummary};
+pub use trace::{DelayTrace, OpportunityTrace, TraceError};

@@ -145,7 +145,13 @@ impl Link {
         let at_once = reorder.chance.is_on()
             && self.reorder_count >= reorder.gap as u64
             && self.reorder_cor.draw(&mut self.rng, reorder.chance.correlation) < reorder.chance.p;
-        let mut delay_s = self.spec.delay.draw_s(&mut self.rng, &mut self.delay_cor);
+        let (mut delay_s, trace_lost) = match &self.spec.delay_trace {
+            None => (self.spec.delay.draw_s(&mut self.rng, &mut self.delay_cor), false),
+            Some(trace) => match trace.at(tick as f64 * tick_s) {
+                Some(d) => (d, false),
+                None => (0.0, true),
+            },
+        };
         let mut dos_lost = false;
         for d in &self.spec.dos {
             if d.window.contains(tick) {
@@ -159,7 +165,7 @@ impl Link {
         let drop = |c: DropCause| Fate { at: Err(c), corrupt_bit: None };
         let fate = if self.spec.outages.iter().any(|w| outage(w, tick)) {
             drop(DropCause::Outage)
-        } else if lost || dos_lost {
+        } else if lost || dos_lost || trace_lost {
             drop(DropCause::Loss)
         } else {
             // netem sends a reordered message at once, ahead of its queue.

@@ -8,6 +8,7 @@ pub use crate::delay::{DelayModel, Jitter};
 pub use crate::loss::Loss;
 pub use crate::mangle::{Chance, Corrupt, Reorder};
 pub use crate::queue::{Flood, Rate};
+pub use crate::trace::{DelayTrace, OpportunityTrace};
 pub use crate::window::Window;
 
 /// A denial-of-service window: extra delay and/or extra independent loss.
@@ -40,6 +41,8 @@ pub struct LinkSpec {
     pub floods: Vec<Flood>,
     /// Data-integrity attacks on what the link carries.
     pub attacks: Vec<Attack>,
+    /// A measured delay trace in place of `delay` (its jitter unused).
+    pub delay_trace: Option<std::sync::Arc<DelayTrace>>,
 }
 
 impl LinkSpec {
@@ -57,13 +60,20 @@ impl LinkSpec {
             dos: vec![],
             floods: vec![],
             attacks: vec![],
+            delay_trace: None,
         }
     }
 
     /// The smallest delay a message of this link can have, s: a message
     /// reordered by netem's `reorder` is sent at once.
     pub fn min_delay_s(&self) -> f64 {
-        if self.reorder.chance.is_on() { 0.0 } else { self.delay.min_delay_s() }
+        if self.reorder.chance.is_on() {
+            0.0
+        } else if let Some(t) = &self.delay_trace {
+            t.min_delay_s()
+        } else {
+            self.delay.min_delay_s()
+        }
     }
 
     /// The fewest ticks after its sending tick a message can be delivered.
@@ -137,7 +147,7 @@ impl LinkSpec {
             });
         }
         if let Some(rate) = &self.rate {
-            if !(rate.bits_per_s.is_finite() && rate.bits_per_s > 0.0) {
+            if rate.opportunities.is_none() && !(rate.bits_per_s.is_finite() && rate.bits_per_s > 0.0) {
                 return bad("rate (bit/s, must be positive)", rate.bits_per_s);
             }
             if rate.limit == 0 {

@@ -5,13 +5,15 @@
 //! arrival to its tick.
 
 use crate::rng::Rng;
+use crate::trace::{MAHIMAHI_MTU_BYTES, OpportunityTrace};
 use crate::window::Window;
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 /// The bottleneck of a link.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Rate {
-    /// Capacity, bit/s.
+    /// Capacity, bit/s (unused with `opportunities`).
     pub bits_per_s: f64,
     /// Bytes added to every message on the wire (netem's packet
     /// overhead: 28 for UDP over IPv4, 42 with Ethernet's header too).
@@ -19,6 +21,10 @@ pub struct Rate {
     /// Messages the queue holds, the one being sent included; a message
     /// that finds it full is dropped (tail drop).
     pub limit: u32,
+    /// A Mahimahi trace's delivery opportunities in place of the constant
+    /// rate: each drains up to 1504 bytes, a message leaving at the
+    /// opportunity that drains its last byte.
+    pub opportunities: Option<Arc<OpportunityTrace>>,
 }
 
 impl Rate {
@@ -55,6 +61,9 @@ pub(crate) struct Transmitter {
     departures: VecDeque<f64>,
     /// When the wire is free of everything queued so far, s.
     free_at_s: f64,
+    /// With a Mahimahi trace: the opportunity in use and its bytes used.
+    opportunity: u64,
+    opportunity_used: u32,
     /// The next flood packet's arrival, s, per flood (None: not started).
     next_flood_s: Vec<Option<f64>>,
     /// No flood acts before this time, s (a shortcut past idle calls).
@@ -68,6 +77,8 @@ impl Transmitter {
         Transmitter {
             departures: VecDeque::new(),
             free_at_s: 0.0,
+            opportunity: 0,
+            opportunity_used: 0,
             next_flood_s: vec![None; n_floods],
             next_any_s: f64::NEG_INFINITY,
             rng,
@@ -86,13 +97,41 @@ impl Transmitter {
     /// Enter a message of `bytes` at `t_s`: its departure time, s, or None
     /// when the queue is full.
     fn enter(&mut self, rate: &Rate, t_s: f64, bytes: u32) -> Option<f64> {
-        if self.backlog(t_s) >= rate.limit as usize {
+        let backlog = self.backlog(t_s);
+        if backlog >= rate.limit as usize {
             return None;
         }
-        let done = self.free_at_s.max(t_s) + rate.serialization_s(bytes);
+        let done = match &rate.opportunities {
+            None => self.free_at_s.max(t_s) + rate.serialization_s(bytes),
+            Some(trace) => self.drain(trace, t_s, backlog == 0, bytes + rate.overhead_bytes)?,
+        };
         self.free_at_s = done;
         self.departures.push_back(done);
         Some(done)
+    }
+
+    /// The time a message of `bytes` entering at `t_s` leaves through a
+    /// Mahimahi trace's opportunities (mahimahi's byte accounting: an
+    /// opportunity drains up to 1504 bytes of the queue's head, a message
+    /// may span several); None past the end of a trace that does not loop.
+    /// An idle queue wastes the opportunities before `t_s`.
+    fn drain(&mut self, trace: &OpportunityTrace, t_s: f64, idle: bool, bytes: u32) -> Option<f64> {
+        if idle && trace.time_s(self.opportunity).is_some_and(|o| o < t_s) {
+            self.opportunity = first_at_or_after(trace, t_s);
+            self.opportunity_used = 0;
+        }
+        let mut left = bytes;
+        loop {
+            let time = trace.time_s(self.opportunity)?;
+            let room = MAHIMAHI_MTU_BYTES - self.opportunity_used;
+            if left <= room {
+                self.opportunity_used += left;
+                return Some(time.max(t_s));
+            }
+            left -= room;
+            self.opportunity += 1;
+            self.opportunity_used = 0;
+        }
     }
 
     /// Bring the floods' packets up to `t_s` into the queue, in time order.
@@ -164,4 +203,14 @@ impl Transmitter {
         }
         self.enter(rate, t_s, bytes)
     }
+}
+
+/// The first opportunity at or after `t_s` (counted over the loops).
+fn first_at_or_after(trace: &OpportunityTrace, t_s: f64) -> u64 {
+    let period = trace.period_ms();
+    let t_ms = t_s * 1e3;
+    let lap = (t_ms / period as f64).floor().max(0.0) as u64;
+    let within = t_ms - (lap * period) as f64;
+    let i = trace.ms.partition_point(|&m| (m as f64) < within - 1e-9) as u64;
+    lap * trace.ms.len() as u64 + i
 }

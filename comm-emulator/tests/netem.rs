@@ -277,8 +277,8 @@ fn reordering_sends_one_in_gap_plus_one_over_p_at_once() {
 fn a_saturated_link_delays_by_the_serialization_time_and_drops_at_the_limit() {
     let tick_s = 1e-6;
     // 1 Mbit/s, 100-byte messages + 28 bytes of overhead: 1.024 ms each.
-    let rate = Rate { bits_per_s: 1e6, overhead_bytes: 28, limit: 10 };
-    let spec = LinkSpec { rate: Some(rate), message_bytes: 100, ..LinkSpec::ideal("q", 0.002) };
+    let rate = Rate { bits_per_s: 1e6, overhead_bytes: 28, limit: 10, opportunities: None };
+    let spec = LinkSpec { rate: Some(rate.clone()), message_bytes: 100, ..LinkSpec::ideal("q", 0.002) };
     let mut em: Emulator<()> = Emulator::new(vec![spec], 1, tick_s).unwrap();
     let s = rate.serialization_s(100);
     assert!((s - 1.024e-3).abs() < 1e-12);
@@ -316,14 +316,15 @@ fn a_poisson_flood_queues_as_m_d_1() {
     // time-average waiting time (their own load is 0.08 %), which for
     // M/D/1 is rho S / (2 (1 - rho)) = 1.6 ms.
     let tick_s = 1e-6;
-    let rate = Rate { bits_per_s: 10e6, overhead_bytes: 0, limit: 100_000 };
+    let rate = Rate { bits_per_s: 10e6, overhead_bytes: 0, limit: 100_000, opportunities: None };
     let flood = Flood {
         window: Window { from_tick: 0, to_tick: u64::MAX },
         bits_per_s: 8e6,
         packet_bytes: 1000,
         poisson: true,
     };
-    let spec = LinkSpec { rate: Some(rate), message_bytes: 1, floods: vec![flood], ..LinkSpec::ideal("f", 0.0) };
+    let spec =
+        LinkSpec { rate: Some(rate.clone()), message_bytes: 1, floods: vec![flood], ..LinkSpec::ideal("f", 0.0) };
     let mut em: Emulator<()> = Emulator::new(vec![spec], 7, tick_s).unwrap();
     let s_probe = rate.serialization_s(1);
     let every = 1000u64;
@@ -345,7 +346,7 @@ fn a_poisson_flood_queues_as_m_d_1() {
 #[test]
 fn a_flood_moves_only_its_own_link_and_only_through_the_queue() {
     let tick_s = 1e-4;
-    let rate = Rate { bits_per_s: 1e6, overhead_bytes: 28, limit: 1000 };
+    let rate = Rate { bits_per_s: 1e6, overhead_bytes: 28, limit: 1000, opportunities: None };
     let jitter =
         DelayModel { base_s: 0.005, jitter: Jitter::Normal { jitter_s: 0.001 }, correlation: 0.0, no_reorder: false };
     let base = LinkSpec { rate: Some(rate), message_bytes: 56, delay: jitter, ..link("a") };
@@ -404,8 +405,8 @@ fn bad_new_parameters_name_the_link() {
         assert!(e.contains("x->y") && e.contains(words), "{e}");
     };
     let l = LinkSpec::ideal("x->y", 0.01);
-    let rate = Rate { bits_per_s: 1e6, overhead_bytes: 0, limit: 10 };
-    bad(LinkSpec { rate: Some(Rate { bits_per_s: -1.0, ..rate }), ..l.clone() }, "rate");
+    let rate = Rate { bits_per_s: 1e6, overhead_bytes: 0, limit: 10, opportunities: None };
+    bad(LinkSpec { rate: Some(Rate { bits_per_s: -1.0, ..rate.clone() }), ..l.clone() }, "rate");
     bad(LinkSpec { rate: Some(Rate { limit: 0, ..rate }), ..l.clone() }, "queue limit");
     bad(LinkSpec { duplicate: Chance { p: 1.5, correlation: 0.0 }, ..l.clone() }, "duplicate probability");
     bad(
@@ -506,4 +507,112 @@ fn a_live_replay_records_its_lag_first() {
         assert_eq!(e.payload, (value as f64, e.sent_tick), "tick {}", e.sent_tick);
     }
     assert_eq!(em.counters(0).tampered, 20);
+}
+
+#[test]
+fn a_delay_trace_replaces_the_delay_step_by_step_and_loops() {
+    let text = "# measured\ntime_s,delay_ms\n0.0,10\n0.005,25.5\n0.010,lost\n0.015,\n0.020,3\n";
+    let t = Arc::new(DelayTrace::parse(text, "t.csv", false).unwrap());
+    assert_eq!(t.steps.len(), 5);
+    assert!((t.period_s() - 0.025).abs() < 1e-12);
+    let spec = LinkSpec { delay_trace: Some(t.clone()), ..LinkSpec::ideal("t", 0.5) };
+    let (f, c) = fates(spec, 25, 1e-3, 1);
+    let want: Vec<Result<u64, DropCause>> = (0..25u64)
+        .map(|k| match k / 5 {
+            0 => Ok(10),
+            1 => Ok(26), // 25.5 ms: the first tick at or after it
+            2 | 3 => Err(DropCause::Loss),
+            _ => Ok(3),
+        })
+        .collect();
+    assert_eq!(f, want);
+    assert_eq!(c.dropped_loss, 10);
+    // Looped: tick 25 is the trace's time 0 again; unlooped, the last step holds.
+    let looped = Arc::new(DelayTrace::parse(text, "t.csv", true).unwrap());
+    assert_eq!(looped.at(0.026), Some(0.010));
+    assert_eq!(t.at(0.026), Some(0.003));
+    assert!(t.covers_s() < 1.0 && looped.covers_s().is_infinite());
+}
+
+#[test]
+fn bad_delay_traces_are_refused_by_file_and_line() {
+    let e = |text: &str| DelayTrace::parse(text, "d.csv", false).unwrap_err().to_string();
+    assert_eq!(e("t,d\n0,1\n"), "d.csv:1: header 't,d' must be time_s,delay_ms");
+    assert_eq!(e("time_s,delay_ms\n0,1\n0.1,x\n"), "d.csv:3: delay 'x' is not a number of ms or 'lost'");
+    assert_eq!(e("time_s,delay_ms\n0.2,1\n0.1,1\n"), "d.csv:3: time 0.1 s is not after the line before's 0.2 s");
+    assert_eq!(e("time_s,delay_ms\n0,-4\n"), "d.csv:2: delay -4 ms must be 0 to 3600000 (an hour)");
+    assert_eq!(e("time_s,delay_ms\n0,1,2\n"), "d.csv:2: '0,1,2' has 3 fields, not 2 (time_s,delay_ms)");
+    assert_eq!(e(""), "d.csv: is empty (a header time_s,delay_ms, then one line per step)");
+    assert_eq!(e("time_s,delay_ms\n"), "d.csv: has a header but no steps");
+    let m = |text: &str| OpportunityTrace::parse(text, "b.mahi", true).unwrap_err().to_string();
+    assert_eq!(m("1\n2\nx\n"), "b.mahi:3: 'x' is not a whole number of ms");
+    assert_eq!(m("5\n3\n"), "b.mahi:2: 3 ms is before the line before's");
+    assert!(m("\n").contains("needs opportunities"));
+}
+
+/// One opportunity per ms is 1504 bytes a ms: 12.032 Mbit/s.
+fn every_ms(n: u64) -> Arc<OpportunityTrace> {
+    let text: String = (1..=n).map(|m| format!("{m}\n")).collect();
+    Arc::new(OpportunityTrace::parse(&text, "cbr.mahi", true).unwrap())
+}
+
+fn through(trace: Arc<OpportunityTrace>, sizes: &[(u64, u32)], tick_s: f64) -> Vec<Result<u64, DropCause>> {
+    let rate = Rate { bits_per_s: trace.mean_bits_per_s(), overhead_bytes: 0, limit: 1000, opportunities: Some(trace) };
+    sizes
+        .iter()
+        .map(|&(tick, bytes)| {
+            // One emulator per size: message_bytes belongs to the link.
+            let spec = LinkSpec { rate: Some(rate.clone()), message_bytes: bytes, ..LinkSpec::ideal("m", 0.0) };
+            let mut em: Emulator<()> = Emulator::new(vec![spec], 1, tick_s).unwrap();
+            em.send(0, tick, tick, ())
+        })
+        .collect()
+}
+
+#[test]
+fn mahimahi_opportunities_drain_1504_bytes_each() {
+    let tick_s = 1e-4;
+    let cbr = every_ms(1000);
+    assert!((cbr.mean_bits_per_s() - 12.032e6).abs() < 1.0);
+    // A message waits for the next opportunity (the one at 1 ms), one of
+    // 3000 bytes for the second (1504 + 1496), one sent at 2.5 ms for the
+    // one at 3 ms: an idle queue wastes the opportunities before.
+    let f = through(cbr.clone(), &[(0, 100), (0, 3000), (25, 100)], tick_s);
+    assert_eq!(f, vec![Ok(10), Ok(20), Ok(30)]);
+    // Small messages share an opportunity; the 16th of 100 bytes does not fit.
+    let spec = LinkSpec {
+        rate: Some(Rate { bits_per_s: 1.0, overhead_bytes: 0, limit: 1000, opportunities: Some(cbr) }),
+        message_bytes: 100,
+        ..LinkSpec::ideal("m", 0.0)
+    };
+    let mut em: Emulator<()> = Emulator::new(vec![spec], 1, tick_s).unwrap();
+    let f: Vec<_> = (0..16).map(|_| em.send(0, 0, 0, ())).collect();
+    assert!(f[..15].iter().all(|r| *r == Ok(10)), "{f:?}");
+    assert_eq!(f[15], Ok(20));
+    // It loops with the period of its last line: opportunity 1000 is at 1001 ms.
+    let t = every_ms(1000);
+    assert!((t.time_s(1000).unwrap() - 1.001).abs() < 1e-12);
+    // A trace that does not loop carries nothing past its end.
+    let once = Arc::new(OpportunityTrace::parse("1\n2\n", "two.mahi", false).unwrap());
+    let f = through(once, &[(0, 1504), (0, 3100)], tick_s);
+    assert_eq!(f[0], Ok(10));
+    assert_eq!(f[1], Err(DropCause::Queue));
+}
+
+/// The two traces the project ships read as their maker script says.
+#[test]
+fn the_shipped_traces_read() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cosim/scenarios/traces");
+    let wan = std::fs::read_to_string(format!("{dir}/wan-congested.csv")).unwrap();
+    let t = DelayTrace::parse(&wan, "wan-congested.csv", false).unwrap();
+    assert_eq!(t.steps.len(), 2000);
+    assert!((t.period_s() - 20.0).abs() < 1e-9);
+    let lost = t.steps.iter().filter(|s| s.1.is_none()).count();
+    assert!(lost > 0 && lost < 100, "{lost} lost steps");
+    assert!(t.min_delay_s() >= 0.020);
+    let cell = std::fs::read_to_string(format!("{dir}/cell-uplink.mahimahi")).unwrap();
+    let c = OpportunityTrace::parse(&cell, "cell-uplink.mahimahi", true).unwrap();
+    assert_eq!(c.period_ms(), 10_000);
+    let mbps = c.mean_bits_per_s() / 1e6;
+    assert!((0.5..3.0).contains(&mbps), "{mbps} Mbit/s");
 }

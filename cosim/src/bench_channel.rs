@@ -56,7 +56,7 @@ fn everything(spec: &LinkSpec, table: &Option<Arc<DistTable>>) -> LinkSpec {
         duplicate: Chance { p: 0.01, correlation: 0.1 },
         corrupt: Corrupt { chance: Chance { p: 0.01, correlation: 0.0 }, deliver: true },
         reorder: Reorder { chance: Chance { p: 0.01, correlation: 0.0 }, gap: 5 },
-        rate: Some(Rate { bits_per_s: 10e6, overhead_bytes: 28, limit: 1000 }),
+        rate: Some(Rate { bits_per_s: 10e6, overhead_bytes: 28, limit: 1000, opportunities: None }),
         message_bytes: std::mem::size_of::<Record>() as u32,
         floods: vec![Flood {
             window: Window { from_tick: 0, to_tick: u64::MAX },
@@ -139,11 +139,11 @@ pub fn run(a: ChannelArgs) -> Result<(), CliError> {
         ("  + duplicate", LinkSpec { duplicate: full.duplicate, ..base.clone() }),
         ("  + corrupt", LinkSpec { corrupt: full.corrupt, ..base.clone() }),
         ("  + reorder", LinkSpec { reorder: full.reorder, ..base.clone() }),
-        ("  + rate and queue", LinkSpec { rate: full.rate, message_bytes: full.message_bytes, ..base.clone() }),
+        ("  + rate and queue", LinkSpec { rate: full.rate.clone(), message_bytes: full.message_bytes, ..base.clone() }),
         (
             "  + rate, queue and flood",
             LinkSpec {
-                rate: full.rate,
+                rate: full.rate.clone(),
                 message_bytes: full.message_bytes,
                 floods: full.floods.clone(),
                 ..base.clone()

@@ -287,6 +287,15 @@ pub struct Links {
     pub overhead_bytes: u32,
     /// netem `limit`: messages the link's queue holds (tail drop beyond).
     pub limit: u32,
+    /// A measured one-way delay trace (CSV `time_s,delay_ms`, `lost` for a
+    /// lost packet) in place of `delay_ms` and jitter; "": none.
+    pub delay_trace: String,
+    /// Repeat the delay trace; else it must cover the run.
+    pub delay_trace_loop: bool,
+    /// A Mahimahi delivery-opportunity trace in place of `rate_kbit`; "": none.
+    pub bandwidth_trace: String,
+    /// Repeat the bandwidth trace (mahimahi's default); else it must cover the run.
+    pub bandwidth_trace_loop: bool,
 }
 
 /// One `[[link]]` rule: the links `select` picks, and the `[links]` keys it
@@ -351,6 +360,14 @@ pub struct LinkRule {
     pub overhead_bytes: Option<u32>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limit: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_trace: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_trace_loop: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bandwidth_trace: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bandwidth_trace_loop: Option<bool>,
 }
 
 impl LinkRule {
@@ -389,7 +406,11 @@ impl LinkRule {
             reorder_gap,
             rate_kbit,
             overhead_bytes,
-            limit
+            limit,
+            delay_trace,
+            delay_trace_loop,
+            bandwidth_trace,
+            bandwidth_trace_loop
         );
     }
 }
@@ -568,6 +589,10 @@ impl Default for Links {
             rate_kbit: 0.0,
             overhead_bytes: 0,
             limit: 1000,
+            delay_trace: String::new(),
+            delay_trace_loop: false,
+            bandwidth_trace: String::new(),
+            bandwidth_trace_loop: true,
         }
     }
 }
@@ -1038,6 +1063,22 @@ impl Links {
         nonneg("rate_kbit", self.rate_kbit)?;
         if self.limit == 0 {
             return bad("limit", 0.0, "must be at least 1 (messages the queue holds)");
+        }
+        if !self.delay_trace.is_empty() && self.jitter != "none" {
+            return Err(Error::Scenario(format!(
+                "{} and {} = '{}' contradict: the trace's delays replace the delay model and its jitter",
+                k("delay_trace"),
+                k("jitter"),
+                self.jitter
+            )));
+        }
+        if !self.bandwidth_trace.is_empty() && self.rate_kbit > 0.0 {
+            return Err(Error::Scenario(format!(
+                "{} and {} = {} contradict: the trace's delivery opportunities are the link's capacity",
+                k("bandwidth_trace"),
+                k("rate_kbit"),
+                self.rate_kbit
+            )));
         }
         if self.overhead_bytes > 65_535 {
             return bad("overhead_bytes", self.overhead_bytes as f64, "must be at most 65535");

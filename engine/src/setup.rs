@@ -5,8 +5,8 @@
 use crate::error::Error;
 use crate::scenario::{JitterKind, LinkKind, Scenario};
 use comm_emulator::{
-    Attack, Chance, Corrupt, DelayModel, DistTable, Dos, Flood, Jitter, LinkSpec, Loss, Rate, Reorder, Tampering,
-    Window,
+    Attack, Chance, Corrupt, DelayModel, DelayTrace, DistTable, Dos, Flood, Jitter, LinkSpec, Loss, OpportunityTrace,
+    Rate, Reorder, Tampering, Window,
 };
 use controllers::agent::{AreaSetup, Law, Route};
 use controllers::areas::{Areas, spectral_areas};
@@ -97,6 +97,77 @@ fn attack_fields(link: &str, wanted: &[String]) -> Result<u8, String> {
 /// netem tables read so far, by path (each file read once per set-up).
 type Tables = HashMap<String, Arc<DistTable>>;
 
+/// Traces read so far, by (path, looped).
+#[derive(Default)]
+struct Traces {
+    delay: HashMap<(String, bool), Arc<DelayTrace>>,
+    bandwidth: HashMap<(String, bool), Arc<OpportunityTrace>>,
+}
+
+fn read_file(key: &str, path: &str) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|e| Error::Scenario(format!("{key} = '{path}': {e}")))
+}
+
+/// A link's delay trace (`delay_trace`), which must cover the run unless it loops.
+fn delay_trace_of(
+    l: &crate::scenario::Links,
+    key: &str,
+    run_s: f64,
+    traces: &mut Traces,
+) -> Result<Option<Arc<DelayTrace>>, Error> {
+    if l.delay_trace.is_empty() {
+        return Ok(None);
+    }
+    let id = (l.delay_trace.clone(), l.delay_trace_loop);
+    if let Some(t) = traces.delay.get(&id) {
+        return Ok(Some(t.clone()));
+    }
+    let text = read_file(key, &l.delay_trace)?;
+    let t = Arc::new(
+        DelayTrace::parse(&text, &l.delay_trace, l.delay_trace_loop)
+            .map_err(|e| Error::Scenario(format!("{key}: {e}")))?,
+    );
+    if t.covers_s() < run_s {
+        return Err(Error::Scenario(format!(
+            "{key} = '{}' covers {} s and the run lasts {run_s} s: set delay_trace_loop = true or shorten the run",
+            l.delay_trace,
+            t.covers_s()
+        )));
+    }
+    traces.delay.insert(id, t.clone());
+    Ok(Some(t))
+}
+
+/// A link's Mahimahi trace (`bandwidth_trace`), which must cover the run unless it loops.
+fn bandwidth_trace_of(
+    l: &crate::scenario::Links,
+    key: &str,
+    run_s: f64,
+    traces: &mut Traces,
+) -> Result<Option<Arc<OpportunityTrace>>, Error> {
+    if l.bandwidth_trace.is_empty() {
+        return Ok(None);
+    }
+    let id = (l.bandwidth_trace.clone(), l.bandwidth_trace_loop);
+    if let Some(t) = traces.bandwidth.get(&id) {
+        return Ok(Some(t.clone()));
+    }
+    let text = read_file(key, &l.bandwidth_trace)?;
+    let t = Arc::new(
+        OpportunityTrace::parse(&text, &l.bandwidth_trace, l.bandwidth_trace_loop)
+            .map_err(|e| Error::Scenario(format!("{key}: {e}")))?,
+    );
+    if t.covers_s() < run_s {
+        return Err(Error::Scenario(format!(
+            "{key} = '{}' covers {} s and the run lasts {run_s} s: set bandwidth_trace_loop = true or shorten the run",
+            l.bandwidth_trace,
+            t.covers_s()
+        )));
+    }
+    traces.bandwidth.insert(id, t.clone());
+    Ok(Some(t))
+}
+
 fn jitter_of(l: &crate::scenario::Links, key: &str, tables: &mut Tables) -> Result<Jitter, Error> {
     let j = l.jitter_ms * 1e-3;
     Ok(match l.jitter_kind() {
@@ -170,18 +241,25 @@ fn build_links(
             rule.apply(&mut models[l]);
         }
     }
-    // Which key names a link's jitter in messages: the last rule that set it.
-    let jitter_key = |l: usize| {
+    // Which key names a link's file in messages: the last rule that set it.
+    let key_of = |l: usize, key: &str| {
+        let sets = |r: &crate::scenario::LinkRule| match key {
+            "jitter" => r.jitter.is_some(),
+            "delay_trace" => r.delay_trace.is_some(),
+            _ => r.bandwidth_trace.is_some(),
+        };
         let picked_by = |i: usize| {
-            s.link_rules[i].jitter.is_some()
+            sets(&s.link_rules[i])
                 && select_by_rule(&s.link_rules[i].select, &names, &pc.names, areas).is_ok_and(|p| p.contains(&l))
         };
         (0..s.link_rules.len())
             .rev()
             .find(|&i| picked_by(i))
-            .map_or("links.jitter".to_string(), |i| format!("link[{i}].jitter"))
+            .map_or(format!("links.{key}"), |i| format!("link[{i}].{key}"))
     };
+    let run_s = s.t_end_s;
     let mut tables = Tables::new();
+    let mut traces = Traces::default();
     let mut specs = Vec::new();
     let mut routes = Vec::new();
     for (index, (l, m)) in planned.into_iter().zip(&models).enumerate() {
@@ -202,7 +280,7 @@ fn build_links(
             name: l.name,
             delay: DelayModel {
                 base_s,
-                jitter: jitter_of(m, &jitter_key(index), &mut tables)?,
+                jitter: jitter_of(m, &key_of(index, "jitter"), &mut tables)?,
                 correlation: m.jitter_correlation,
                 no_reorder: m.no_reorder,
             },
@@ -216,11 +294,21 @@ fn build_links(
                 chance: Chance { p: m.reorder, correlation: m.reorder_correlation },
                 gap: m.reorder_gap,
             },
-            rate: (m.rate_kbit > 0.0).then_some(Rate {
-                bits_per_s: m.rate_kbit * 1e3,
-                overhead_bytes: m.overhead_bytes,
-                limit: m.limit,
-            }),
+            rate: match bandwidth_trace_of(m, &key_of(index, "bandwidth_trace"), run_s, &mut traces)? {
+                Some(t) => Some(Rate {
+                    bits_per_s: t.mean_bits_per_s(),
+                    overhead_bytes: m.overhead_bytes,
+                    limit: m.limit,
+                    opportunities: Some(t),
+                }),
+                None => (m.rate_kbit > 0.0).then_some(Rate {
+                    bits_per_s: m.rate_kbit * 1e3,
+                    overhead_bytes: m.overhead_bytes,
+                    limit: m.limit,
+                    opportunities: None,
+                }),
+            },
+            delay_trace: delay_trace_of(m, &key_of(index, "delay_trace"), run_s, &mut traces)?,
             message_bytes: MESSAGE_BYTES,
             outages: vec![],
             dos: vec![],

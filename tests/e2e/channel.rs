@@ -318,3 +318,104 @@ fn bad_attacks_are_refused_before_anything_runs() {
         assert!(!out.exists(), "case {i}: {} was created", out.display());
     }
 }
+
+/// The shipped traces on links: a delay trace on G3's sensor link gives
+/// exactly the trace's delays and losses, a Mahimahi trace on area 2's
+/// links queues them, and both runners give the same bytes.
+#[test]
+fn traced_links_follow_their_traces_the_same_in_every_runner() {
+    let dir = scratch("traces");
+    let traces = repo_root().join("cosim/scenarios/traces");
+    let wan = traces.join("wan-congested.csv");
+    let cell = traces.join("cell-uplink.mahimahi");
+    let body = format!(
+        "name = \"traced\"\nt_end_s = 3.0\n[control]\nkind = \"centralized\"\n\
+         [[link]]\nselect = \"meas:G3->centre\"\ndelay_trace = \"{}\"\n\
+         [[link]]\nselect = \"area:2\"\nbandwidth_trace = \"{}\"\noverhead_bytes = 28\n",
+        wan.display(),
+        cell.display()
+    );
+    let sc = write_scenario(&dir, "traced", &body);
+    let (a, b) = (dir.join("in"), dir.join("mp"));
+    run_ok(cosim().arg("run").arg("--in-process").arg(&sc).arg("--out").arg(&a));
+    run_ok(cosim().arg("run").arg(&sc).arg("--out").arg(&b).args(["--timeout-ms", "10000"]));
+    same_files(&a, &b);
+    // What the trace says of every tick 0..=3000 (steps of 10 ms).
+    let text = std::fs::read_to_string(&wan).unwrap();
+    let steps: Vec<Option<f64>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse::<f64>().ok())
+        .collect();
+    // Every tick's sample: lost, or delivered (by the last tick, 3000)
+    // at the first tick at or after its delay.
+    let (mut lost, mut ticks, mut n) = (0u64, 0u64, 0u64);
+    for k in 0..=3000usize {
+        match steps[k / 10] {
+            None => lost += 1,
+            Some(ms) => {
+                let dt = (ms - 1e-9).ceil() as u64;
+                if k as u64 + dt <= 3000 {
+                    ticks += dt;
+                    n += 1;
+                }
+            }
+        }
+    }
+    let r = rows(&a);
+    let g3 = row(&r, "meas:G3->centre");
+    assert_eq!(g3[col(&r, "dropped_loss")].parse::<u64>().unwrap(), lost);
+    assert_eq!(g3[col(&r, "delivered")].parse::<u64>().unwrap(), n);
+    let mean: f64 = g3[col(&r, "delay_mean_ms")].parse().unwrap();
+    let want = ticks as f64 / n as f64;
+    // links.csv writes 6 decimals.
+    assert!((mean - want).abs() < 1e-6, "mean {mean} ms vs the trace's {want} ms");
+    // Area 2's links queue behind the cellular uplink (1.4 Mbit/s on
+    // average, 0.5 at its worst, against 672 kbit/s of samples).
+    for x in &r[1..] {
+        let area2 = x[0].split([':', '-', '>']).any(|p| p == "G4" || p == "G5");
+        let p99: f64 = x[col(&r, "delay_p99_ms")].parse().unwrap();
+        if area2 && x[0].starts_with("meas:") {
+            assert!(p99 > 12.0, "{}: p99 {p99} ms", x[0]);
+        }
+    }
+}
+
+#[test]
+fn bad_traces_are_refused_before_anything_runs() {
+    let dir = scratch("bad-traces");
+    let short = dir.join("short.csv");
+    std::fs::write(&short, "time_s,delay_ms\n0,10\n0.5,12\n").unwrap();
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "time_s,delay_ms\n0,10\n0.5,soon\n").unwrap();
+    let cases = [
+        (
+            format!("[links]\ndelay_trace = \"{}\"\n", short.display()),
+            "covers 1 s and the run lasts 10 s: set delay_trace_loop = true".to_string(),
+        ),
+        (
+            format!("[[link]]\nselect = \"G3\"\ndelay_trace = \"{}\"\n", bad.display()),
+            format!("link[0].delay_trace: {}:3: delay 'soon'", bad.display()),
+        ),
+        (
+            "[links]\nbandwidth_trace = \"/nonexistent/up.mahi\"\n".to_string(),
+            "links.bandwidth_trace = '/nonexistent/up.mahi'".to_string(),
+        ),
+        (
+            format!("[links]\ndelay_trace = \"{}\"\njitter = \"uniform\"\n", short.display()),
+            "contradict: the trace's delays replace the delay model".to_string(),
+        ),
+        (
+            "[links]\nbandwidth_trace = \"x.mahi\"\nrate_kbit = 100.0\n".to_string(),
+            "contradict: the trace's delivery opportunities".to_string(),
+        ),
+    ];
+    for (i, (body, words)) in cases.iter().enumerate() {
+        let sc = write_scenario(&dir, &format!("bad{i}"), body);
+        let out = dir.join(format!("out{i}"));
+        let e = run_err(cosim().arg("run").arg(&sc).arg("--out").arg(&out));
+        assert!(e.contains(words.as_str()), "case {i}: {e}");
+        assert!(!out.exists(), "case {i}: {} was created", out.display());
+    }
+}
