@@ -68,10 +68,10 @@ impl DelayTrace {
             if !(t.is_finite() && t >= 0.0) {
                 return Err(line_err(i + 1, format!("time {t} s must be a finite number >= 0")));
             }
-            if let Some(&(prev, _)) = steps.last() {
-                if t <= prev {
-                    return Err(line_err(i + 1, format!("time {t} s is not after the line before's {prev} s")));
-                }
+            if let Some(&(prev, _)) = steps.last()
+                && t <= prev
+            {
+                return Err(line_err(i + 1, format!("time {t} s is not after the line before's {prev} s")));
             }
             let d = match f[1] {
                 "" | "lost" => None,
