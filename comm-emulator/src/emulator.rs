@@ -96,6 +96,11 @@ impl<P> Emulator<P> {
         &self.links[link].spec
     }
 
+    /// Start a flood on `link` (a live injection; the link needs a rate).
+    pub fn add_flood(&mut self, link: usize, flood: crate::queue::Flood) {
+        self.links[link].add_flood(flood);
+    }
+
     pub fn spec_mut(&mut self, link: usize) -> &mut LinkSpec {
         &mut self.links[link].spec
     }

@@ -108,6 +108,12 @@ impl Link {
         }
     }
 
+    /// Start a flood on the running link (a live injection).
+    pub fn add_flood(&mut self, flood: crate::queue::Flood) {
+        self.spec.floods.push(flood);
+        self.queue.add_flood();
+    }
+
     /// The floods' packets so far.
     pub fn flood_counters(&self) -> FloodCounters {
         self.queue.flood

@@ -86,6 +86,12 @@ impl Transmitter {
         }
     }
 
+    /// A flood added to a running link.
+    pub(crate) fn add_flood(&mut self) {
+        self.next_flood_s.push(None);
+        self.next_any_s = f64::NEG_INFINITY;
+    }
+
     /// Messages in the queue at `t_s` (sending or waiting).
     fn backlog(&mut self, t_s: f64) -> usize {
         while self.departures.front().is_some_and(|&d| d <= t_s) {

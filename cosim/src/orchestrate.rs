@@ -805,7 +805,9 @@ pub fn collect(
                     let num = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok());
                     serde_json::json!({"tick": f.first().and_then(|x| x.parse::<u64>().ok()), "kind": f.get(1), "selector": f.get(2),
                         "n_links": f.get(3).and_then(|x| x.parse::<u64>().ok()), "extra_delay_ms": num(4), "loss": num(5),
-                        "status": f.get(6), "reason": f.get(7).filter(|r| !r.is_empty())})
+                        "status": f.get(6), "reason": f.get(7).filter(|r| !r.is_empty()),
+                        "value": num(8), "fields": f.get(9).filter(|r| !r.is_empty()),
+                        "packet_bytes": f.get(10).and_then(|x| x.parse::<u64>().ok())})
                 })
                 .collect()
         })

@@ -26,6 +26,9 @@ pub const MAX_SWEEP_POINTS: usize = 10_000;
 pub const MAX_PING_PONG_ROUNDS: u64 = 10_000_000;
 /// Longest timeout a user may ask for, ms (an hour).
 pub const MAX_TIMEOUT_MS: u64 = 3_600_000;
+/// The longest replay lag, ticks: a replaying link keeps this many of its
+/// messages (100 s at 1 ms, about 6 MB a link).
+pub const MAX_REPLAY_LAG_TICKS: u64 = 100_000;
 
 /// Check a run's length against the bounds above; `what` names the keys
 /// (scenario keys or command-line flags) in the message.

@@ -336,46 +336,116 @@ pub(crate) fn decode(setup: &Setup, me: &str, tick: u64, r: &Record) -> Result<(
     Ok((link, sample_tick, msg))
 }
 
-/// Apply a live injection at tick `k`; returns its log line
-/// (`tick,kind,selector,links,extra_delay_ms,loss,status,reason`) and the number of links
-/// it changed. Starting what is already in progress on every selected link,
-/// or stopping what is in progress on none, is refused.
-pub fn apply_injection<P>(
+/// The words of an injection kind in injections.csv.
+fn injection_kind_name(kind: u32) -> &'static str {
+    use shared_types::injection as ik;
+    match kind {
+        ik::OUTAGE_START => "outage_start",
+        ik::OUTAGE_STOP => "outage_stop",
+        ik::DOS_START => "dos_start",
+        ik::DOS_STOP => "dos_stop",
+        ik::BIAS_START => "bias_start",
+        ik::SCALE_START => "scale_start",
+        ik::REPLAY_START => "replay_start",
+        ik::FREEZE_START => "freeze_start",
+        ik::ATTACK_STOP => "attack_stop",
+        ik::FLOOD_START => "flood_start",
+        ik::FLOOD_STOP => "flood_stop",
+        _ => "unknown",
+    }
+}
+
+/// injections.csv's columns.
+pub const INJECTIONS_CSV_HEADER: &str =
+    "tick,kind,selector,links,extra_delay_ms,loss,status,reason,value,fields,packet_bytes";
+
+/// Apply a live injection at tick `k`; returns its log line (the columns
+/// of [`INJECTIONS_CSV_HEADER`]) and the number of links it changed.
+/// Starting what is already in progress on every selected link, or
+/// stopping what is in progress on none, is refused; so is an attack on a
+/// link whose records lack the named values, and a flood on a link
+/// without a rate.
+pub fn apply_injection<P: Clone>(
     emu: &mut Emulator<P>,
     names: &[String],
     inj: &shared_types::Injection,
     k: u64,
 ) -> Result<(String, usize), Error> {
-    use comm_emulator::{Dos, Window};
+    use comm_emulator::{Attack, Dos, Flood, Tampering, Window};
     use shared_types::injection as ik;
     let sel = inj.selector()?;
     let links = crate::setup::select_links(sel, names, "injection")?;
+    let refuse = |why: String| Err(Error::Injection(format!("injection on '{sel}': {why}")));
     if !(inj.extra_delay_ms.is_finite() && inj.extra_delay_ms >= 0.0) {
-        return Err(Error::Injection(format!(
-            "injection on '{sel}': extra delay {} ms must not be negative",
-            inj.extra_delay_ms
-        )));
+        return refuse(format!("extra delay {} ms must not be negative", inj.extra_delay_ms));
     }
     if !(inj.loss.is_finite() && (0.0..=1.0).contains(&inj.loss)) {
-        return Err(Error::Injection(format!("injection on '{sel}': loss {} must be a probability", inj.loss)));
+        return refuse(format!("loss {} must be a probability", inj.loss));
     }
-    let kind = match inj.kind {
-        ik::OUTAGE_START => "outage_start",
-        ik::OUTAGE_STOP => "outage_stop",
-        ik::DOS_START => "dos_start",
-        ik::DOS_STOP => "dos_stop",
-        other => return Err(Error::Injection(format!("injection on '{sel}': unknown kind {other}"))),
+    if !inj.value.is_finite() {
+        return refuse(format!("value {} must be a finite number", inj.value));
+    }
+    let kind = injection_kind_name(inj.kind);
+    if kind == "unknown" {
+        return refuse(format!("unknown kind {}", inj.kind));
+    }
+    let open = |w: &Window| w.to_tick == u64::MAX;
+    let from_now = Window { from_tick: k, to_tick: u64::MAX };
+    let tampering = match inj.kind {
+        ik::BIAS_START => Some(Tampering::Bias { offset: inj.value }),
+        ik::SCALE_START => Some(Tampering::Scale { factor: inj.value }),
+        ik::REPLAY_START => {
+            let lag_ticks = (inj.value * 1e-3 / emu.tick_s()).round();
+            if !(lag_ticks >= 1.0 && lag_ticks <= crate::limits::MAX_REPLAY_LAG_TICKS as f64) {
+                return refuse(format!(
+                    "replay lag {} ms must be 1 tick to {} ticks",
+                    inj.value,
+                    crate::limits::MAX_REPLAY_LAG_TICKS
+                ));
+            }
+            Some(Tampering::Replay { lag_ticks: lag_ticks as u64 })
+        }
+        ik::FREEZE_START => Some(Tampering::Freeze),
+        _ => None,
     };
-    let open_outage = |emu: &Emulator<P>, l: usize| emu.spec(l).outages.iter().any(|w| w.to_tick == u64::MAX);
-    let open_dos = |emu: &Emulator<P>, l: usize| emu.spec(l).dos.iter().any(|d| d.window.to_tick == u64::MAX);
-    let changed: Vec<usize> = links
-        .iter()
-        .copied()
-        .filter(|&l| match inj.kind {
-            ik::OUTAGE_START => !open_outage(emu, l),
-            ik::OUTAGE_STOP => open_outage(emu, l),
-            ik::DOS_START => !open_dos(emu, l),
-            _ => open_dos(emu, l),
+    if inj.kind == ik::FLOOD_START && !(inj.value > 0.0 && inj.value <= 1e9 && (1..=65_535).contains(&inj.packet_bytes))
+    {
+        return refuse(format!(
+            "a flood needs a rate of 0 to 1e9 kbit/s (got {}) and packets of 1 to 65535 bytes (got {})",
+            inj.value, inj.packet_bytes
+        ));
+    }
+    // Attacks: each link's own mask of the named values; a link whose
+    // records lack them refuses the whole injection.
+    let mut masks = vec![0u8; links.len()];
+    if tampering.is_some() {
+        for (i, &l) in links.iter().enumerate() {
+            masks[i] = crate::setup::record_fields(&names[l], inj.fields)
+                .map_err(|why| Error::Injection(format!("injection on '{sel}': {}: {why}", names[l])))?;
+        }
+    }
+    if inj.kind == ik::FLOOD_START
+        && let Some(&l) = links.iter().find(|&&l| emu.spec(l).rate.is_none())
+    {
+        return refuse(format!("{} has no rate_kbit for a flood to compete for", names[l]));
+    }
+    let changed: Vec<usize> = (0..links.len())
+        .filter(|&i| {
+            let spec = emu.spec(links[i]);
+            match inj.kind {
+                ik::OUTAGE_START => !spec.outages.iter().any(open),
+                ik::OUTAGE_STOP => spec.outages.iter().any(open),
+                ik::DOS_START => !spec.dos.iter().any(|d| open(&d.window)),
+                ik::DOS_STOP => spec.dos.iter().any(|d| open(&d.window)),
+                ik::ATTACK_STOP => spec.attacks.iter().any(|a| open(&a.window)),
+                ik::FLOOD_START => true,
+                ik::FLOOD_STOP => spec.floods.iter().any(|f| open(&f.window)),
+                // An attack of the same kind in progress is not started twice.
+                _ => !spec.attacks.iter().any(|a| {
+                    open(&a.window)
+                        && std::mem::discriminant(&a.tampering) == std::mem::discriminant(&tampering.unwrap())
+                }),
+            }
         })
         .collect();
     if changed.is_empty() {
@@ -383,47 +453,87 @@ pub fn apply_injection<P>(
             ik::OUTAGE_START => format!("an outage is already in progress on every link of '{sel}'"),
             ik::OUTAGE_STOP => format!("no outage is in progress on '{sel}'"),
             ik::DOS_START => format!("a DoS is already in progress on every link of '{sel}'"),
-            _ => format!("no DoS is in progress on '{sel}'"),
+            ik::DOS_STOP => format!("no DoS is in progress on '{sel}'"),
+            ik::ATTACK_STOP => format!("no attack is in progress on '{sel}'"),
+            ik::FLOOD_STOP => format!("no flood is in progress on '{sel}'"),
+            _ => format!("a {kind} attack is already in progress on every link of '{sel}'"),
         }));
     }
-    for &l in &changed {
-        let spec = emu.spec_mut(l);
+    let close = |w: &mut Window| {
+        if w.to_tick == u64::MAX {
+            w.to_tick = k.max(w.from_tick + 1);
+        }
+    };
+    for &i in &changed {
+        let l = links[i];
         match inj.kind {
-            ik::OUTAGE_START => spec.outages.push(Window { from_tick: k, to_tick: u64::MAX }),
-            ik::OUTAGE_STOP => spec
-                .outages
-                .iter_mut()
-                .filter(|w| w.to_tick == u64::MAX)
-                .for_each(|w| w.to_tick = k.max(w.from_tick + 1)),
-            ik::DOS_START => spec.dos.push(Dos {
-                window: Window { from_tick: k, to_tick: u64::MAX },
+            ik::OUTAGE_START => emu.spec_mut(l).outages.push(from_now),
+            ik::OUTAGE_STOP => emu.spec_mut(l).outages.iter_mut().for_each(close),
+            ik::DOS_START => emu.spec_mut(l).dos.push(Dos {
+                window: from_now,
                 extra_delay_s: inj.extra_delay_ms * 1e-3,
                 extra_loss_p: inj.loss,
             }),
-            _ => spec
-                .dos
-                .iter_mut()
-                .filter(|d| d.window.to_tick == u64::MAX)
-                .for_each(|d| d.window.to_tick = k.max(d.window.from_tick + 1)),
+            ik::DOS_STOP => emu.spec_mut(l).dos.iter_mut().for_each(|d| close(&mut d.window)),
+            ik::ATTACK_STOP => emu.spec_mut(l).attacks.iter_mut().for_each(|a| close(&mut a.window)),
+            ik::FLOOD_START => emu.add_flood(
+                l,
+                Flood {
+                    window: from_now,
+                    bits_per_s: inj.value * 1e3,
+                    packet_bytes: inj.packet_bytes,
+                    poisson: inj.fields != 1,
+                },
+            ),
+            ik::FLOOD_STOP => emu.spec_mut(l).floods.iter_mut().for_each(|f| close(&mut f.window)),
+            _ => emu.add_attack(
+                l,
+                Attack { window: from_now, tampering: tampering.expect("an attack kind"), fields: masks[i] },
+            ),
         }
     }
-    let line = format!("{k},{kind},{},{},{},{},applied,", csv_field(sel), changed.len(), inj.extra_delay_ms, inj.loss);
+    let line = format!(
+        "{k},{kind},{},{},{},{},applied,,{}",
+        csv_field(sel),
+        changed.len(),
+        inj.extra_delay_ms,
+        inj.loss,
+        extra_columns(inj)
+    );
     Ok((line, changed.len()))
 }
 
-/// The log line of an injection that was refused: what was asked, and why
-/// (`tick,kind,selector,links,extra_delay_ms,loss,status,reason`).
-pub fn refused_injection_line(inj: &shared_types::Injection, k: u64, reason: &str) -> String {
+/// injections.csv's value, fields and packet_bytes of an injection.
+fn extra_columns(inj: &shared_types::Injection) -> String {
     use shared_types::injection as ik;
-    let kind = match inj.kind {
-        ik::OUTAGE_START => "outage_start",
-        ik::OUTAGE_STOP => "outage_stop",
-        ik::DOS_START => "dos_start",
-        ik::DOS_STOP => "dos_stop",
-        _ => "unknown",
+    let fields = match inj.kind {
+        ik::FLOOD_START if inj.fields == 1 => "constant".to_string(),
+        ik::FLOOD_START => "poisson".to_string(),
+        ik::BIAS_START | ik::SCALE_START if inj.fields == 0 => "all".to_string(),
+        ik::BIAS_START | ik::SCALE_START => shared_types::injection::field::NAMES
+            .iter()
+            .filter(|(_, b)| inj.fields & b != 0)
+            .map(|(n, _)| *n)
+            .collect::<Vec<_>>()
+            .join(";"),
+        _ => String::new(),
     };
+    format!("{},{fields},{}", inj.value, inj.packet_bytes)
+}
+
+/// The log line of an injection that was refused: what was asked, and why
+/// (the columns of [`INJECTIONS_CSV_HEADER`]).
+pub fn refused_injection_line(inj: &shared_types::Injection, k: u64, reason: &str) -> String {
     let sel = inj.selector().unwrap_or("?");
-    format!("{k},{kind},{},0,{},{},rejected,{}", csv_field(sel), inj.extra_delay_ms, inj.loss, csv_field(reason))
+    format!(
+        "{k},{},{},0,{},{},rejected,{},{}",
+        injection_kind_name(inj.kind),
+        csv_field(sel),
+        inj.extra_delay_ms,
+        inj.loss,
+        csv_field(reason),
+        extra_columns(inj)
+    )
 }
 
 /// A CSV field: quoted (quotes doubled) when it holds a comma, a quote or

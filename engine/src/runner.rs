@@ -8,7 +8,7 @@ use crate::scenario::Scenario;
 use plant_sim::Case;
 
 pub use crate::record::{RunResult, Stability, StorageUse, stability};
-pub use crate::setup::{Setup, fault_of, model_of, select_links};
+pub use crate::setup::{Setup, fault_of, field_bits, model_of, record_fields, select_links};
 pub use crate::sides::{ControlSide, ControllerFactory, PlantSide, paper_controller};
 pub use controllers::agent::{AreaController, AreaSetup, Law, Mode, Msg, Outgoing, Route, Sample};
 

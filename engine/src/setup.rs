@@ -71,27 +71,36 @@ pub fn fault_of(s: &Scenario) -> Result<Option<FaultSpec>, Error> {
 /// generator and version as u32, the sample tick as u64, four f64 values).
 pub const MESSAGE_BYTES: u32 = std::mem::size_of::<shared_types::Record>() as u32;
 
-/// The values of a link's records an attack may change, by name, in the
-/// record's order (shared_types::kind): a bit mask for the tamperer.
-fn attack_fields(link: &str, wanted: &[String]) -> Result<u8, String> {
-    let names: &[&str] = match link.split(':').next().unwrap_or("") {
-        "meas" | "relay" => &["delta_rad", "omega_pu", "eqp_pu", "edp_pu"],
-        "cmd" => &["u_pu"],
-        "ref" => &["omega_hat_pu"],
+/// The field bits (shared_types::injection::field) of value names.
+pub fn field_bits(names: &[String]) -> Result<u32, String> {
+    let all = shared_types::injection::field::NAMES;
+    names.iter().try_fold(0, |bits, n| match all.iter().find(|(w, _)| w == n) {
+        Some((_, b)) => Ok(bits | b),
+        None => {
+            let words: Vec<&str> = all.iter().map(|(w, _)| *w).collect();
+            Err(format!("'{n}' is not a value name ({})", words.join(", ")))
+        }
+    })
+}
+
+/// The values of a link's records (in the record's order) that field
+/// `bits` name, as the tamperer's mask; 0 names all of them.
+pub fn record_fields(link: &str, bits: u32) -> Result<u8, String> {
+    use shared_types::injection::field::*;
+    let own: &[(&str, u32)] = match link.split(':').next().unwrap_or("") {
+        "meas" | "relay" => &[("delta_rad", DELTA_RAD), ("omega_pu", OMEGA_PU), ("eqp_pu", EQP_PU), ("edp_pu", EDP_PU)],
+        "cmd" => &[("u_pu", U_PU)],
+        "ref" => &[("omega_hat_pu", OMEGA_HAT_PU)],
         _ => return Err("a status link carries no values to attack".into()),
     };
-    if wanted.is_empty() {
-        return Ok((1u8 << names.len()) - 1);
+    if bits == 0 {
+        return Ok((1u8 << own.len()) - 1);
     }
-    let mut mask = 0;
-    for w in wanted {
-        let i = names
-            .iter()
-            .position(|n| n == w)
-            .ok_or_else(|| format!("its records have no field '{w}' (they have {})", names.join(", ")))?;
-        mask |= 1 << i;
+    let theirs: Vec<&str> = own.iter().map(|(n, _)| *n).collect();
+    if let Some((n, _)) = NAMES.iter().find(|(_, b)| bits & b != 0 && !own.iter().any(|(_, o)| o == b)) {
+        return Err(format!("its records have no field '{n}' (they have {})", theirs.join(", ")));
     }
-    Ok(mask)
+    Ok(own.iter().enumerate().filter(|(_, (_, b))| bits & b != 0).fold(0, |m, (i, _)| m | (1 << i)))
 }
 
 /// netem tables read so far, by path (each file read once per set-up).
@@ -573,6 +582,12 @@ impl Setup {
                 "replay" => {
                     let lag_ms = a.lag_ms.unwrap_or(0.0);
                     let lag_ticks = (lag_ms * 1e-3 / tick_s).round() as u64;
+                    if lag_ticks > crate::limits::MAX_REPLAY_LAG_TICKS {
+                        return Err(Error::Scenario(format!(
+                            "attack[{i}].lag_ms = {lag_ms} is more than {} ticks (a replaying link keeps that many messages)",
+                            crate::limits::MAX_REPLAY_LAG_TICKS
+                        )));
+                    }
                     if lag_ticks == 0 {
                         return Err(Error::Scenario(format!(
                             "attack[{i}].lag_ms = {lag_ms} is less than half a tick ({} ms)",
@@ -594,7 +609,9 @@ impl Setup {
                     )));
                 }
                 for l in picked {
-                    let fields = attack_fields(&link_names[l], &a.fields).map_err(|why| {
+                    let bits =
+                        field_bits(&a.fields).map_err(|why| Error::Scenario(format!("attack[{i}].fields: {why}")))?;
+                    let fields = record_fields(&link_names[l], bits).map_err(|why| {
                         Error::Scenario(format!("attack[{i}]: '{sel}' takes in {}: {why}", link_names[l]))
                     })?;
                     link_specs[l].attacks.push(Attack { window: w, tampering, fields });

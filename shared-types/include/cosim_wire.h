@@ -26,13 +26,16 @@ typedef struct cosim_record {
     double f[4]; /* offset 24 */
 } cosim_record;
 
-/* iceoryx2 type name "cosim.Injection.v1", 88 bytes */
+/* iceoryx2 type name "cosim.Injection.v2", 104 bytes */
 typedef struct cosim_injection {
     uint32_t kind; /* offset 0 */
     uint32_t selector_len; /* offset 4 */
     uint8_t selector[64]; /* offset 8 */
     double extra_delay_ms; /* offset 72 */
     double loss; /* offset 80 */
+    double value; /* offset 88 */
+    uint32_t fields; /* offset 96 */
+    uint32_t packet_bytes; /* offset 100 */
 } cosim_injection;
 
 /* iceoryx2 type name "cosim.InjectionReply.v1", 160 bytes */
@@ -69,5 +72,19 @@ typedef struct cosim_injection_reply {
 #define COSIM_INJECTION_OUTAGE_STOP 2u
 #define COSIM_INJECTION_DOS_START 3u
 #define COSIM_INJECTION_DOS_STOP 4u
+#define COSIM_INJECTION_BIAS_START 5u
+#define COSIM_INJECTION_SCALE_START 6u
+#define COSIM_INJECTION_REPLAY_START 7u
+#define COSIM_INJECTION_FREEZE_START 8u
+#define COSIM_INJECTION_ATTACK_STOP 9u
+#define COSIM_INJECTION_FLOOD_START 10u
+#define COSIM_INJECTION_FLOOD_STOP 11u
+
+#define COSIM_FIELD_DELTA_RAD 1u
+#define COSIM_FIELD_OMEGA_PU 2u
+#define COSIM_FIELD_EQP_PU 4u
+#define COSIM_FIELD_EDP_PU 8u
+#define COSIM_FIELD_U_PU 16u
+#define COSIM_FIELD_OMEGA_HAT_PU 32u
 
 #endif /* COSIM_WIRE_H */

@@ -35,13 +35,16 @@ pub const STRUCTS: &[(&str, &str, &[Field])] = &[
     ),
     (
         "cosim_injection",
-        "cosim.Injection.v1",
+        "cosim.Injection.v2",
         &[
             ("uint32_t", "kind", 0),
             ("uint32_t", "selector_len", 0),
             ("uint8_t", "selector", 64),
             ("double", "extra_delay_ms", 0),
             ("double", "loss", 0),
+            ("double", "value", 0),
+            ("uint32_t", "fields", 0),
+            ("uint32_t", "packet_bytes", 0),
         ],
     ),
     (
@@ -115,7 +118,26 @@ pub fn header() -> String {
             ][..],
         ),
         ("COSIM_SENDER_", &[("PLANT", 0), ("EMULATOR", 1), ("CONTROLLER_BASE", 100)][..]),
-        ("COSIM_INJECTION_", &[("OUTAGE_START", 1), ("OUTAGE_STOP", 2), ("DOS_START", 3), ("DOS_STOP", 4)][..]),
+        (
+            "COSIM_INJECTION_",
+            &[
+                ("OUTAGE_START", 1),
+                ("OUTAGE_STOP", 2),
+                ("DOS_START", 3),
+                ("DOS_STOP", 4),
+                ("BIAS_START", 5),
+                ("SCALE_START", 6),
+                ("REPLAY_START", 7),
+                ("FREEZE_START", 8),
+                ("ATTACK_STOP", 9),
+                ("FLOOD_START", 10),
+                ("FLOOD_STOP", 11),
+            ][..],
+        ),
+        (
+            "COSIM_FIELD_",
+            &[("DELTA_RAD", 1), ("OMEGA_PU", 2), ("EQP_PU", 4), ("EDP_PU", 8), ("U_PU", 16), ("OMEGA_HAT_PU", 32)][..],
+        ),
     ] {
         for (n, v) in consts {
             s.push_str(&format!("#define {prefix}{n} {v}u\n"));

@@ -113,7 +113,7 @@ pub const SENDER_CONTROLLER_BASE: u32 = 100;
 /// (`services::control`) by `cosim inject` or any script; the emulator
 /// applies it at the start of its next tick and logs it.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cosim.Injection.v1")]
+#[type_name("cosim.Injection.v2")]
 #[repr(C)]
 pub struct Injection {
     /// One of [`injection`].
@@ -126,6 +126,14 @@ pub struct Injection {
     pub extra_delay_ms: f64,
     /// DOS_START: extra independent loss probability.
     pub loss: f64,
+    /// BIAS_START: the offset; SCALE_START: the factor; REPLAY_START: the
+    /// lag, ms; FLOOD_START: the attacker's rate, kbit/s.
+    pub value: f64,
+    /// Attacks: the values bias and scaling change ([`injection::field`]
+    /// bits; 0: all); FLOOD_START: 1 for evenly spaced packets (0: Poisson).
+    pub fields: u32,
+    /// FLOOD_START: the attacker's packet size, bytes.
+    pub packet_bytes: u32,
 }
 
 /// Why an injection's link selector is refused.
@@ -146,6 +154,33 @@ pub mod injection {
     pub const OUTAGE_STOP: u32 = 2;
     pub const DOS_START: u32 = 3;
     pub const DOS_STOP: u32 = 4;
+    pub const BIAS_START: u32 = 5;
+    pub const SCALE_START: u32 = 6;
+    pub const REPLAY_START: u32 = 7;
+    pub const FREEZE_START: u32 = 8;
+    /// Ends every attack in progress on the links.
+    pub const ATTACK_STOP: u32 = 9;
+    pub const FLOOD_START: u32 = 10;
+    pub const FLOOD_STOP: u32 = 11;
+
+    /// The values an attack changes, by name, whatever the record's kind.
+    pub mod field {
+        pub const DELTA_RAD: u32 = 1;
+        pub const OMEGA_PU: u32 = 2;
+        pub const EQP_PU: u32 = 4;
+        pub const EDP_PU: u32 = 8;
+        pub const U_PU: u32 = 16;
+        pub const OMEGA_HAT_PU: u32 = 32;
+        /// Each bit's name.
+        pub const NAMES: [(&str, u32); 6] = [
+            ("delta_rad", DELTA_RAD),
+            ("omega_pu", OMEGA_PU),
+            ("eqp_pu", EQP_PU),
+            ("edp_pu", EDP_PU),
+            ("u_pu", U_PU),
+            ("omega_hat_pu", OMEGA_HAT_PU),
+        ];
+    }
 }
 
 impl Injection {
@@ -156,7 +191,25 @@ impl Injection {
         }
         let mut sel = [0u8; 64];
         sel[..b.len()].copy_from_slice(b);
-        Ok(Injection { kind, selector_len: b.len() as u32, selector: sel, extra_delay_ms, loss })
+        Ok(Injection {
+            kind,
+            selector_len: b.len() as u32,
+            selector: sel,
+            extra_delay_ms,
+            loss,
+            value: 0.0,
+            fields: 0,
+            packet_bytes: 0,
+        })
+    }
+
+    /// An attack or a flood: its value, field bits (or flood spacing) and
+    /// packet size.
+    pub fn with(mut self, value: f64, fields: u32, packet_bytes: u32) -> Injection {
+        self.value = value;
+        self.fields = fields;
+        self.packet_bytes = packet_bytes;
+        self
     }
 
     /// The selector, checked (received memory is not trusted).

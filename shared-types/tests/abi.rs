@@ -31,12 +31,15 @@ fn header_layout() {
 
 #[test]
 fn injection_layout() {
-    assert_eq!(size_of::<Injection>(), 88);
+    assert_eq!(size_of::<Injection>(), 104);
     assert_eq!(offset_of!(Injection, kind), 0);
     assert_eq!(offset_of!(Injection, selector_len), 4);
     assert_eq!(offset_of!(Injection, selector), 8);
     assert_eq!(offset_of!(Injection, extra_delay_ms), 72);
     assert_eq!(offset_of!(Injection, loss), 80);
+    assert_eq!(offset_of!(Injection, value), 88);
+    assert_eq!(offset_of!(Injection, fields), 96);
+    assert_eq!(offset_of!(Injection, packet_bytes), 100);
     let i = Injection::new(1, "G3", 0.0, 0.0).unwrap();
     assert_eq!(i.selector().unwrap(), "G3");
     assert!(Injection::new(1, "", 0.0, 0.0).is_err());
@@ -96,6 +99,9 @@ fn c_header_matches_the_rust_layout() {
                 offset_of!(Injection, selector),
                 offset_of!(Injection, extra_delay_ms),
                 offset_of!(Injection, loss),
+                offset_of!(Injection, value),
+                offset_of!(Injection, fields),
+                offset_of!(Injection, packet_bytes),
             ],
         ),
         (

@@ -419,3 +419,130 @@ fn bad_traces_are_refused_before_anything_runs() {
         assert!(!out.exists(), "case {i}: {} was created", out.display());
     }
 }
+
+/// Attacks and floods started and stopped live with `cosim inject`: each
+/// applied one is logged in injections.csv with its tick and takes effect
+/// (links.csv's tampered count grows); one a link cannot take is refused
+/// with the reason, logged, and changes nothing.
+#[test]
+fn live_attacks_and_floods_through_cosim_inject() {
+    use std::process::Stdio;
+    use std::time::Duration;
+    let dir = scratch("live-attacks");
+    let sc = write_scenario(&dir, "live", "t_end_s = 60.0\n[links]\nrate_kbit = 2000.0\noverhead_bytes = 28\n");
+    let out = dir.join("r");
+    let run = format!("liveatk{}", std::process::id());
+    let child = cosim()
+        .arg("run")
+        .arg(&sc)
+        .args(["--realtime", "--run-id", &run, "--out"])
+        .arg(&out)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_until("the run lists its links", Duration::from_secs(60), || {
+        cosim().args(["inject", "--run", &run, "--list"]).output().unwrap().status.success()
+    });
+    let inject = |args: &[&str]| {
+        let mut c = cosim();
+        c.args(["inject", "--run", &run]).args(args);
+        c
+    };
+    let o = run_ok(&mut inject(&[
+        "--links",
+        "meas:G3->centre",
+        "--attack",
+        "bias",
+        "--value",
+        "0.01",
+        "--fields",
+        "omega_pu",
+    ]));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("bias attack started"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    run_ok(&mut inject(&["--links", "meas:G4->centre", "--attack", "replay", "--value", "50"]));
+    run_ok(&mut inject(&[
+        "--links",
+        "meas:G5->centre",
+        "--flood",
+        "start",
+        "--value",
+        "1500",
+        "--packet-bytes",
+        "500",
+    ]));
+    // Refused: a command carries no omega_pu; a status link no values; no
+    // attack is in progress on G9's links.
+    let e = run_err(&mut inject(&[
+        "--links",
+        "cmd:centre->G3",
+        "--attack",
+        "scale",
+        "--value",
+        "2",
+        "--fields",
+        "omega_pu",
+    ]));
+    assert!(e.contains("cmd:centre->G3: its records have no field 'omega_pu' (they have u_pu)"), "{e}");
+    let e = run_err(&mut inject(&["--links", "status:plant->centre", "--attack", "freeze"]));
+    assert!(e.contains("a status link carries no values to attack"), "{e}");
+    let e = run_err(&mut inject(&["--links", "G9", "--attack", "stop"]));
+    assert!(e.contains("no attack is in progress on 'G9'"), "{e}");
+    let e = run_err(&mut inject(&["--links", "G9", "--attack", "bias"]));
+    assert!(e.contains("--value"), "{e}");
+    // The bias and the replay act: links.csv (written every 100 ticks)
+    // counts tampered messages on both links.
+    // links.csv is in the run's staging folder (".r.partial-PID") until it ends.
+    let staging_links = || -> Option<String> {
+        let staging = entries_with(&dir, ".r.partial").into_iter().next()?;
+        std::fs::read_to_string(dir.join(staging).join("links.csv")).ok()
+    };
+    let count = |text: &str, link: &str| -> u64 {
+        let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+        let c = rows[0].iter().position(|h| *h == "tampered").unwrap();
+        rows.iter().find(|r| r[0] == link).map_or(0, |r| r[c].parse().unwrap_or(0))
+    };
+    wait_until("the attacks to tamper with messages", Duration::from_secs(60), || {
+        staging_links().is_some_and(|t| count(&t, "meas:G3->centre") > 0 && count(&t, "meas:G4->centre") > 0)
+    });
+    run_ok(&mut inject(&["--links", "G3", "--attack", "stop"]));
+    run_ok(&mut inject(&["--links", "meas:G5->centre", "--flood", "stop"]));
+    let _ = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = std::fs::read_to_string(out.join("injections.csv")).unwrap();
+    let lines: Vec<&str> = log.lines().collect();
+    assert_eq!(lines[0], "tick,kind,selector,links,extra_delay_ms,loss,status,reason,value,fields,packet_bytes");
+    let kinds: Vec<(&str, &str)> = lines[1..]
+        .iter()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[1], f[6])
+        })
+        .collect();
+    for (kind, status) in [
+        ("bias_start", "applied"),
+        ("replay_start", "applied"),
+        ("flood_start", "applied"),
+        ("scale_start", "rejected"),
+        ("freeze_start", "rejected"),
+        ("attack_stop", "rejected"),
+        ("attack_stop", "applied"),
+        ("flood_stop", "applied"),
+    ] {
+        assert!(kinds.contains(&(kind, status)), "{kind} {status} missing from {log}");
+    }
+    let bias = lines.iter().find(|l| l.contains(",bias_start,")).unwrap();
+    assert!(bias.ends_with(",0.01,omega_pu,1000"), "{bias}");
+    let s = summary(&out);
+    let inj = s["runner"]["injections"].as_array().unwrap();
+    assert!(
+        inj.iter().any(|i| i["kind"] == "flood_start" && i["value"] == 1500.0 && i["packet_bytes"] == 500),
+        "{inj:?}"
+    );
+    let links = std::fs::read_to_string(out.join("links.csv")).unwrap();
+    assert!(count(&links, "meas:G3->centre") > 0 && count(&links, "meas:G7->centre") == 0, "{links}");
+}

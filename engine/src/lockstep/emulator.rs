@@ -130,7 +130,7 @@ struct InjectionLog(std::fs::File);
 impl InjectionLog {
     fn create(path: &std::path::Path) -> Result<InjectionLog, Error> {
         let mut f = std::fs::File::create(path).map_err(|e| Error::Rejected(format!("{}: {e}", path.display())))?;
-        std::io::Write::write_all(&mut f, b"tick,kind,selector,links,extra_delay_ms,loss,status,reason\n")
+        std::io::Write::write_all(&mut f, format!("{}\n", crate::multi::INJECTIONS_CSV_HEADER).as_bytes())
             .map_err(|e| Error::Rejected(format!("injections.csv: {e}")))?;
         Ok(InjectionLog(f))
     }
