@@ -7,7 +7,8 @@ use crate::calendar::Calendar;
 pub use crate::envelope::Envelope;
 use crate::link::{Counters, DropCause, Fate, Link};
 use crate::model::{LinkError, LinkSpec};
-use crate::queue::FloodCounters;
+use crate::queue::{FloodCounters, Transmitter};
+use crate::rng::Rng;
 use crate::stats::DelayCounts;
 
 /// One entry of the delivery log (for determinism checks and debugging).
@@ -19,8 +20,15 @@ pub struct LogEntry {
     pub fate: Result<u64, DropCause>,
 }
 
+/// The floods' random stream of a queue is its own (of its first link's
+/// index), so a flood moves no draw of any link's messages.
+const FLOOD_STREAM_SALT: u64 = 0xF100_D5EE_D000_0001;
+
 pub struct Emulator<P> {
     links: Vec<Link>,
+    /// The bottlenecks: each link with a rate has one, its own or shared.
+    queues: Vec<Transmitter>,
+    queue_of: Vec<Option<usize>>,
     tick_s: f64,
     seq: u64,
     queue: Calendar<P>,
@@ -49,9 +57,12 @@ impl<P: Clone> Emulator<P> {
         let longest_s = specs.iter().map(|s| s.delay.base_s).fold(0.0, f64::max);
         let span = (2.0 * longest_s / tick_s).min(1e6) as u64 + 64;
         let attacks = specs.iter().map(|s| (!s.attacks.is_empty()).then(|| AttackState::new(&s.attacks))).collect();
+        let (queues, queue_of) = bottlenecks(&specs, seed)?;
         let links = specs.into_iter().enumerate().map(|(i, s)| Link::new(s, seed, i as u64)).collect();
         Ok(Emulator {
             links,
+            queues,
+            queue_of,
             tick_s,
             seq: 0,
             queue: Calendar::new(span),
@@ -96,9 +107,22 @@ impl<P> Emulator<P> {
         &self.links[link].spec
     }
 
-    /// Start a flood on `link` (a live injection; the link needs a rate).
+    /// Start a flood on `link`'s queue (a live injection; the link needs
+    /// a rate). A flood of the same id already there is not added twice.
     pub fn add_flood(&mut self, link: usize, flood: crate::queue::Flood) {
-        self.links[link].add_flood(flood);
+        if let Some(q) = self.queue_of[link] {
+            self.queues[q].add_flood(flood);
+        }
+    }
+
+    /// End the floods in progress on `link`'s queue at `tick`; whether
+    /// there was one.
+    pub fn stop_floods(&mut self, link: usize, tick: u64) -> bool {
+        self.queue_of[link].is_some_and(|q| self.queues[q].stop_floods(tick))
+    }
+
+    pub fn has_open_flood(&self, link: usize) -> bool {
+        self.queue_of[link].is_some_and(|q| self.queues[q].has_open_flood())
     }
 
     pub fn spec_mut(&mut self, link: usize) -> &mut LinkSpec {
@@ -114,9 +138,9 @@ impl<P> Emulator<P> {
         &self.links[link].delays
     }
 
-    /// The packets of `link`'s floods so far.
+    /// The packets of the floods in `link`'s queue so far.
     pub fn flood_counters(&self, link: usize) -> FloodCounters {
-        self.links[link].flood_counters()
+        self.queue_of[link].map(|q| self.queues[q].flood).unwrap_or_default()
     }
 
     pub fn tick_s(&self) -> f64 {
@@ -150,9 +174,10 @@ impl<P: Clone> Emulator<P> {
         let copy = self.links[link].duplicates();
         let corrupt = self.corruptor;
         let survives = |bit: u32| corrupt(&mut payload.clone(), bit);
-        let fate = self.links[link].send(tick, self.tick_s, false, &survives);
+        let queue = self.queue_of[link];
+        let fate = self.links[link].send(tick, self.tick_s, false, queue.map(|q| &mut self.queues[q]), &survives);
         if copy {
-            let second = self.links[link].send(tick, self.tick_s, true, &survives);
+            let second = self.links[link].send(tick, self.tick_s, true, queue.map(|q| &mut self.queues[q]), &survives);
             self.queue(link, tick, sample_tick, fate, false, payload.clone());
             self.queue(link, tick, sample_tick, second, true, payload);
         } else {
@@ -184,4 +209,58 @@ impl<P: Clone> Emulator<P> {
             self.queue.push(env);
         }
     }
+}
+
+/// Check the links' bottlenecks (links sharing one agree on its rate and
+/// limit) without building an emulator: for a set-up to refuse them
+/// before anything runs.
+pub fn check_bottlenecks(specs: &[LinkSpec]) -> Result<(), LinkError> {
+    bottlenecks(specs, 0).map(|_| ())
+}
+
+/// The queues of the links with a rate: one per link, or one per
+/// bottleneck name shared by its links (which must agree on the rate and
+/// the limit), each with the floods of its links (once each, by id).
+fn bottlenecks(specs: &[LinkSpec], seed: u64) -> Result<(Vec<Transmitter>, Vec<Option<usize>>), LinkError> {
+    let mut queues: Vec<Transmitter> = Vec::new();
+    let mut owner: Vec<usize> = Vec::new();
+    let mut names: Vec<(String, usize)> = Vec::new();
+    let mut queue_of = vec![None; specs.len()];
+    for (l, s) in specs.iter().enumerate() {
+        let Some(rate) = &s.rate else { continue };
+        let shared = s.bottleneck.as_ref().and_then(|b| names.iter().find(|(n, _)| n == b).map(|&(_, q)| q));
+        let q = match shared {
+            Some(q) => {
+                let first = &specs[owner[q]];
+                let other = first.rate.as_ref().expect("a queue's link has a rate");
+                if other.bits_per_s != rate.bits_per_s
+                    || other.limit != rate.limit
+                    || other.opportunities != rate.opportunities
+                {
+                    return Err(LinkError::Conflict {
+                        link: s.name.clone(),
+                        why: format!(
+                            "shares bottleneck '{}' with {} but not its rate and limit (one queue has one of each)",
+                            s.bottleneck.as_deref().unwrap_or(""),
+                            first.name
+                        ),
+                    });
+                }
+                q
+            }
+            None => {
+                queues.push(Transmitter::new(Rng::new(seed ^ FLOOD_STREAM_SALT, l as u64)));
+                owner.push(l);
+                if let Some(b) = &s.bottleneck {
+                    names.push((b.clone(), queues.len() - 1));
+                }
+                queues.len() - 1
+            }
+        };
+        for f in &s.floods {
+            queues[q].add_flood(*f);
+        }
+        queue_of[l] = Some(q);
+    }
+    Ok((queues, queue_of))
 }

@@ -5,7 +5,7 @@
 use crate::delay::{Correlated, ticks_at_or_after};
 use crate::loss::LossState;
 use crate::model::LinkSpec;
-use crate::queue::{FloodCounters, Transmitter};
+use crate::queue::Transmitter;
 use crate::rng::Rng;
 use crate::stats::DelayCounts;
 
@@ -76,7 +76,6 @@ pub struct Link {
     reorder_cor: Correlated,
     /// Messages sent with their delay since the last reordered one.
     reorder_count: u64,
-    queue: Transmitter,
     last_deliver_tick: u64,
     /// The latest delivery tick of a message sent so far.
     latest_at: u64,
@@ -84,13 +83,8 @@ pub struct Link {
     pub delays: DelayCounts,
 }
 
-/// The floods' random stream of link `stream` is its own, so a flood
-/// moves no draw of the link's messages.
-const FLOOD_STREAM_SALT: u64 = 0xF100_D5EE_D000_0001;
-
 impl Link {
     pub fn new(spec: LinkSpec, seed: u64, stream: u64) -> Link {
-        let floods = spec.floods.len();
         Link {
             spec,
             rng: Rng::new(seed, stream),
@@ -100,23 +94,11 @@ impl Link {
             corrupt_cor: Correlated::default(),
             reorder_cor: Correlated::default(),
             reorder_count: 0,
-            queue: Transmitter::new(floods, Rng::new(seed ^ FLOOD_STREAM_SALT, stream)),
             last_deliver_tick: 0,
             latest_at: 0,
             counters: Counters::default(),
             delays: DelayCounts::default(),
         }
-    }
-
-    /// Start a flood on the running link (a live injection).
-    pub fn add_flood(&mut self, flood: crate::queue::Flood) {
-        self.spec.floods.push(flood);
-        self.queue.add_flood();
-    }
-
-    /// The floods' packets so far.
-    pub fn flood_counters(&self) -> FloodCounters {
-        self.queue.flood
     }
 
     /// Whether the next message is duplicated (netem draws this first).
@@ -132,7 +114,15 @@ impl Link {
     /// `survives(bit)`: whether the message, with that bit flipped, passes
     /// the receiver's frame check (asked only of a message delivered
     /// corrupted).
-    pub(crate) fn send(&mut self, tick: u64, tick_s: f64, copy: bool, survives: &dyn Fn(u32) -> bool) -> Fate {
+    /// `queue`: the link's bottleneck (its own, or one it shares).
+    pub(crate) fn send(
+        &mut self,
+        tick: u64,
+        tick_s: f64,
+        copy: bool,
+        queue: Option<&mut Transmitter>,
+        survives: &dyn Fn(u32) -> bool,
+    ) -> Fate {
         if copy {
             self.counters.duplicated += 1;
         } else {
@@ -180,14 +170,14 @@ impl Link {
                 Some(tick)
             } else {
                 self.reorder_count += 1;
-                match &self.spec.rate {
-                    None => Some(tick + ticks_at_or_after(delay_s, tick_s)),
-                    Some(rate) => {
+                match (&self.spec.rate, queue) {
+                    (Some(rate), Some(queue)) => {
                         let t_s = tick as f64 * tick_s;
-                        self.queue
-                            .send(rate, &self.spec.floods, t_s, tick_s, self.spec.message_bytes)
+                        queue
+                            .send(rate, t_s, tick_s, self.spec.message_bytes)
                             .map(|gone_s| tick + ticks_at_or_after(gone_s - t_s + delay_s, tick_s))
                     }
+                    _ => Some(tick + ticks_at_or_after(delay_s, tick_s)),
                 }
             };
             if self.spec.delay.no_reorder {

@@ -43,6 +43,9 @@ pub struct LinkSpec {
     pub attacks: Vec<Attack>,
     /// A measured delay trace in place of `delay` (its jitter unused).
     pub delay_trace: Option<std::sync::Arc<DelayTrace>>,
+    /// Links with the same bottleneck name (and the same rate and limit)
+    /// share one queue; None: the link's own.
+    pub bottleneck: Option<String>,
 }
 
 impl LinkSpec {
@@ -61,6 +64,7 @@ impl LinkSpec {
             floods: vec![],
             attacks: vec![],
             delay_trace: None,
+            bottleneck: None,
         }
     }
 

@@ -35,10 +35,13 @@ impl Rate {
 }
 
 /// An attacker's traffic on a link while `window` lasts: packets of
-/// `packet_bytes` at a mean `bits_per_s`, as a Poisson stream (or evenly
-/// spaced), entering the same queue as the link's messages.
+/// `packet_bytes` (on the wire) at a mean `bits_per_s`, as a Poisson
+/// stream (or evenly spaced), entering the same queue as the link's
+/// messages. `id` names the flood: one flood on several links that share
+/// a bottleneck enters its queue once.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Flood {
+    pub id: u64,
     pub window: Window,
     pub bits_per_s: f64,
     pub packet_bytes: u32,
@@ -64,6 +67,8 @@ pub(crate) struct Transmitter {
     /// With a Mahimahi trace: the opportunity in use and its bytes used.
     opportunity: u64,
     opportunity_used: u32,
+    /// The floods entering this queue.
+    pub(crate) floods: Vec<Flood>,
     /// The next flood packet's arrival, s, per flood (None: not started).
     next_flood_s: Vec<Option<f64>>,
     /// No flood acts before this time, s (a shortcut past idle calls).
@@ -73,23 +78,43 @@ pub(crate) struct Transmitter {
 }
 
 impl Transmitter {
-    pub(crate) fn new(n_floods: usize, rng: Rng) -> Transmitter {
+    pub(crate) fn new(rng: Rng) -> Transmitter {
         Transmitter {
+            floods: Vec::new(),
             departures: VecDeque::new(),
             free_at_s: 0.0,
             opportunity: 0,
             opportunity_used: 0,
-            next_flood_s: vec![None; n_floods],
+            next_flood_s: Vec::new(),
             next_any_s: f64::NEG_INFINITY,
             rng,
             flood: FloodCounters::default(),
         }
     }
 
-    /// A flood added to a running link.
-    pub(crate) fn add_flood(&mut self) {
+    /// A flood entering this queue (once, by its id).
+    pub(crate) fn add_flood(&mut self, flood: Flood) {
+        if self.floods.iter().any(|f| f.id == flood.id) {
+            return;
+        }
+        self.floods.push(flood);
         self.next_flood_s.push(None);
         self.next_any_s = f64::NEG_INFINITY;
+    }
+
+    /// End every flood in progress at `tick`; whether there was one.
+    pub(crate) fn stop_floods(&mut self, tick: u64) -> bool {
+        let mut any = false;
+        for f in self.floods.iter_mut().filter(|f| f.window.to_tick == u64::MAX) {
+            f.window.to_tick = tick.max(f.window.from_tick + 1);
+            any = true;
+        }
+        self.next_any_s = f64::NEG_INFINITY;
+        any
+    }
+
+    pub(crate) fn has_open_flood(&self) -> bool {
+        self.floods.iter().any(|f| f.window.to_tick == u64::MAX)
     }
 
     /// Messages in the queue at `t_s` (sending or waiting).
@@ -100,16 +125,16 @@ impl Transmitter {
         self.departures.len()
     }
 
-    /// Enter a message of `bytes` at `t_s`: its departure time, s, or None
-    /// when the queue is full.
+    /// Enter a message of `bytes` on the wire at `t_s`: its departure
+    /// time, s, or None when the queue is full.
     fn enter(&mut self, rate: &Rate, t_s: f64, bytes: u32) -> Option<f64> {
         let backlog = self.backlog(t_s);
         if backlog >= rate.limit as usize {
             return None;
         }
         let done = match &rate.opportunities {
-            None => self.free_at_s.max(t_s) + rate.serialization_s(bytes),
-            Some(trace) => self.drain(trace, t_s, backlog == 0, bytes + rate.overhead_bytes)?,
+            None => self.free_at_s.max(t_s) + bytes as f64 * 8.0 / rate.bits_per_s,
+            Some(trace) => self.drain(trace, t_s, backlog == 0, bytes)?,
         };
         self.free_at_s = done;
         self.departures.push_back(done);
@@ -141,18 +166,19 @@ impl Transmitter {
     }
 
     /// Bring the floods' packets up to `t_s` into the queue, in time order.
-    fn flood_until(&mut self, rate: &Rate, floods: &[Flood], t_s: f64, tick_s: f64) {
+    fn flood_until(&mut self, rate: &Rate, t_s: f64, tick_s: f64) {
         if t_s <= self.next_any_s {
             return;
         }
         loop {
             // The earliest pending flood packet before t_s.
             let mut next: Option<(usize, f64)> = None;
-            for (i, f) in floods.iter().enumerate() {
+            for i in 0..self.floods.len() {
+                let f = self.floods[i];
                 let from_s = f.window.from_tick as f64 * tick_s;
                 let to_s = f.window.to_tick as f64 * tick_s;
                 if self.next_flood_s[i].is_none() && t_s >= from_s {
-                    self.next_flood_s[i] = Some(from_s + self.gap_s(f));
+                    self.next_flood_s[i] = Some(from_s + self.gap_s(&f));
                 }
                 let Some(a) = self.next_flood_s[i] else { continue };
                 if a >= to_s {
@@ -165,14 +191,15 @@ impl Transmitter {
             let Some((i, a)) = next else {
                 // Nothing before t_s: the earliest packet still to come
                 // (or a window still to open) bounds the next call's work.
-                self.next_any_s = self.earliest_pending_s(floods, tick_s);
+                self.next_any_s = self.earliest_pending_s(tick_s);
                 return;
             };
             self.flood.sent += 1;
-            if self.enter(rate, a, floods[i].packet_bytes).is_none() {
+            let f = self.floods[i];
+            if self.enter(rate, a, f.packet_bytes).is_none() {
                 self.flood.dropped_queue += 1;
             }
-            let gap = self.gap_s(&floods[i]);
+            let gap = self.gap_s(&f);
             self.next_flood_s[i] = Some(a + gap);
         }
     }
@@ -180,9 +207,9 @@ impl Transmitter {
     /// A bound below which no flood acts (a call at t_s <= it has nothing
     /// to do): the next packet's time, or just before a window not yet
     /// open (infinite when every flood is over).
-    fn earliest_pending_s(&self, floods: &[Flood], tick_s: f64) -> f64 {
+    fn earliest_pending_s(&self, tick_s: f64) -> f64 {
         let mut t = f64::INFINITY;
-        for (i, f) in floods.iter().enumerate() {
+        for (i, f) in self.floods.iter().enumerate() {
             let to_s = f.window.to_tick as f64 * tick_s;
             let next = match self.next_flood_s[i] {
                 Some(a) if a < to_s => a,
@@ -203,11 +230,12 @@ impl Transmitter {
 
     /// A message of `bytes` sent at `t_s`, after the floods' packets before
     /// it: its departure time, s, or None when the queue is full.
-    pub(crate) fn send(&mut self, rate: &Rate, floods: &[Flood], t_s: f64, tick_s: f64, bytes: u32) -> Option<f64> {
-        if !floods.is_empty() {
-            self.flood_until(rate, floods, t_s, tick_s);
+    /// (`bytes` before the rate's overhead.)
+    pub(crate) fn send(&mut self, rate: &Rate, t_s: f64, tick_s: f64, bytes: u32) -> Option<f64> {
+        if !self.floods.is_empty() {
+            self.flood_until(rate, t_s, tick_s);
         }
-        self.enter(rate, t_s, bytes)
+        self.enter(rate, t_s, bytes + rate.overhead_bytes)
     }
 }
 

@@ -318,6 +318,7 @@ fn a_poisson_flood_queues_as_m_d_1() {
     let tick_s = 1e-6;
     let rate = Rate { bits_per_s: 10e6, overhead_bytes: 0, limit: 100_000, opportunities: None };
     let flood = Flood {
+        id: 0,
         window: Window { from_tick: 0, to_tick: u64::MAX },
         bits_per_s: 8e6,
         packet_bytes: 1000,
@@ -351,6 +352,7 @@ fn a_flood_moves_only_its_own_link_and_only_through_the_queue() {
         DelayModel { base_s: 0.005, jitter: Jitter::Normal { jitter_s: 0.001 }, correlation: 0.0, no_reorder: false };
     let base = LinkSpec { rate: Some(rate), message_bytes: 56, delay: jitter, ..link("a") };
     let flood = Flood {
+        id: 0,
         window: Window { from_tick: 1000, to_tick: 3000 },
         bits_per_s: 0.9e6,
         packet_bytes: 500,
@@ -416,8 +418,13 @@ fn bad_new_parameters_name_the_link() {
     let mut nr = l.clone();
     nr.delay.no_reorder = true;
     bad(LinkSpec { reorder: Reorder { chance: Chance { p: 0.1, correlation: 0.0 }, gap: 1 }, ..nr }, "no_reorder");
-    let flood =
-        Flood { window: Window { from_tick: 0, to_tick: 10 }, bits_per_s: 1e5, packet_bytes: 100, poisson: true };
+    let flood = Flood {
+        id: 0,
+        window: Window { from_tick: 0, to_tick: 10 },
+        bits_per_s: 1e5,
+        packet_bytes: 100,
+        poisson: true,
+    };
     bad(LinkSpec { floods: vec![flood], ..l.clone() }, "has none");
     bad(LinkSpec { loss: Loss::FourState { p13: 0.6, p31: 0.5, p32: 0.0, p23: 1.0, p14: 0.6 }, ..l }, "p13 + p14");
 }
@@ -615,4 +622,43 @@ fn the_shipped_traces_read() {
     assert_eq!(c.period_ms(), 10_000);
     let mbps = c.mean_bits_per_s() / 1e6;
     assert!((0.5..3.0).contains(&mbps), "{mbps} Mbit/s");
+}
+
+#[test]
+fn links_behind_one_bottleneck_share_its_queue_and_its_floods() {
+    let tick_s = 1e-4;
+    // 100 kbit/s, 100-byte messages: 8 ms each on the wire.
+    let rate = Rate { bits_per_s: 1e5, overhead_bytes: 0, limit: 100, opportunities: None };
+    let own = LinkSpec { rate: Some(rate.clone()), message_bytes: 100, ..LinkSpec::ideal("a", 0.0) };
+    let shared = LinkSpec { bottleneck: Some("wan".into()), ..own.clone() };
+    // Two links sending at tick 0: apart, each leaves after 8 ms; behind
+    // one bottleneck, the second waits for the first (16 ms).
+    let both = |a: LinkSpec, b: LinkSpec| {
+        let mut em: Emulator<()> = Emulator::new(vec![a, b], 1, tick_s).unwrap();
+        (em.send(0, 0, 0, ()), em.send(1, 0, 0, ()))
+    };
+    assert_eq!(both(own.clone(), LinkSpec { name: "b".into(), ..own.clone() }), (Ok(80), Ok(80)));
+    assert_eq!(both(shared.clone(), LinkSpec { name: "b".into(), ..shared.clone() }), (Ok(80), Ok(160)));
+    // One flood named on both links enters the shared queue once: its
+    // offered rate is its own, not twice it.
+    let flood = Flood {
+        id: 3,
+        window: Window { from_tick: 0, to_tick: u64::MAX },
+        bits_per_s: 5e4,
+        packet_bytes: 100,
+        poisson: false,
+    };
+    let a = LinkSpec { floods: vec![flood], message_bytes: 1, ..shared.clone() };
+    let b = LinkSpec { name: "b".into(), ..a.clone() };
+    let mut em: Emulator<()> = Emulator::new(vec![a, b], 1, tick_s).unwrap();
+    for k in (0..100_000u64).step_by(100) {
+        let _ = em.send(1, k, k, ());
+    }
+    let offered = em.flood_counters(0).sent as f64 * 800.0 / (100_000.0 * tick_s);
+    assert!((offered / 5e4 - 1.0).abs() < 0.01, "offered {offered} bit/s");
+    assert_eq!(em.flood_counters(0), em.flood_counters(1));
+    // Links of one bottleneck must agree on its rate.
+    let other = LinkSpec { name: "b".into(), rate: Some(Rate { bits_per_s: 2e5, ..rate }), ..shared.clone() };
+    let e = Emulator::<()>::new(vec![shared, other], 1, tick_s).err().unwrap().to_string();
+    assert!(e.contains("link b: shares bottleneck 'wan' with a but not its rate and limit"), "{e}");
 }

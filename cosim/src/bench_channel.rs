@@ -59,6 +59,7 @@ fn everything(spec: &LinkSpec, table: &Option<Arc<DistTable>>) -> LinkSpec {
         rate: Some(Rate { bits_per_s: 10e6, overhead_bytes: 28, limit: 1000, opportunities: None }),
         message_bytes: std::mem::size_of::<Record>() as u32,
         floods: vec![Flood {
+            id: 0,
             window: Window { from_tick: 0, to_tick: u64::MAX },
             bits_per_s: 2e6,
             packet_bytes: 1000,

@@ -439,7 +439,7 @@ pub fn apply_injection<P: Clone>(
                 ik::DOS_STOP => spec.dos.iter().any(|d| open(&d.window)),
                 ik::ATTACK_STOP => spec.attacks.iter().any(|a| open(&a.window)),
                 ik::FLOOD_START => true,
-                ik::FLOOD_STOP => spec.floods.iter().any(|f| open(&f.window)),
+                ik::FLOOD_STOP => emu.has_open_flood(links[i]),
                 // An attack of the same kind in progress is not started twice.
                 _ => !spec.attacks.iter().any(|a| {
                     open(&a.window)
@@ -464,6 +464,8 @@ pub fn apply_injection<P: Clone>(
             w.to_tick = k.max(w.from_tick + 1);
         }
     };
+    // One live flood is one flood, however many links of a bottleneck it names.
+    let flood_id = (1u64 << 32) + k;
     for &i in &changed {
         let l = links[i];
         match inj.kind {
@@ -479,13 +481,16 @@ pub fn apply_injection<P: Clone>(
             ik::FLOOD_START => emu.add_flood(
                 l,
                 Flood {
+                    id: flood_id,
                     window: from_now,
                     bits_per_s: inj.value * 1e3,
                     packet_bytes: inj.packet_bytes,
                     poisson: inj.fields != 1,
                 },
             ),
-            ik::FLOOD_STOP => emu.spec_mut(l).floods.iter_mut().for_each(|f| close(&mut f.window)),
+            ik::FLOOD_STOP => {
+                emu.stop_floods(l, k);
+            }
             _ => emu.add_attack(
                 l,
                 Attack { window: from_now, tampering: tampering.expect("an attack kind"), fields: masks[i] },

@@ -296,6 +296,9 @@ pub struct Links {
     pub bandwidth_trace: String,
     /// Repeat the bandwidth trace (mahimahi's default); else it must cover the run.
     pub bandwidth_trace_loop: bool,
+    /// Links with the same name here share one queue (their rate and
+    /// limit must agree): a shared bottleneck. "": the link's own.
+    pub bottleneck: String,
 }
 
 /// One `[[link]]` rule: the links `select` picks, and the `[links]` keys it
@@ -368,6 +371,8 @@ pub struct LinkRule {
     pub bandwidth_trace: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bandwidth_trace_loop: Option<bool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bottleneck: Option<String>,
 }
 
 impl LinkRule {
@@ -410,7 +415,8 @@ impl LinkRule {
             delay_trace,
             delay_trace_loop,
             bandwidth_trace,
-            bandwidth_trace_loop
+            bandwidth_trace_loop,
+            bottleneck
         );
     }
 }
@@ -593,6 +599,7 @@ impl Default for Links {
             delay_trace_loop: false,
             bandwidth_trace: String::new(),
             bandwidth_trace_loop: true,
+            bottleneck: String::new(),
         }
     }
 }
@@ -1078,6 +1085,13 @@ impl Links {
                 k("bandwidth_trace"),
                 k("rate_kbit"),
                 self.rate_kbit
+            )));
+        }
+        if !self.bottleneck.is_empty() && self.rate_kbit == 0.0 && self.bandwidth_trace.is_empty() {
+            return Err(Error::Scenario(format!(
+                "{} = '{}' needs a rate_kbit or a bandwidth_trace (the shared queue's capacity)",
+                k("bottleneck"),
+                self.bottleneck
             )));
         }
         if self.overhead_bytes > 65_535 {

@@ -318,6 +318,7 @@ fn build_links(
                 }),
             },
             delay_trace: delay_trace_of(m, &key_of(index, "delay_trace"), run_s, &mut traces)?,
+            bottleneck: (!m.bottleneck.is_empty()).then(|| m.bottleneck.clone()),
             message_bytes: MESSAGE_BYTES,
             outages: vec![],
             dos: vec![],
@@ -565,6 +566,7 @@ impl Setup {
                         )));
                     }
                     link_specs[l].floods.push(Flood {
+                        id: i as u64,
                         window: w,
                         bits_per_s: f.rate_kbit * 1e3,
                         packet_bytes: f.packet_bytes,
@@ -573,6 +575,7 @@ impl Setup {
                 }
             }
         }
+        comm_emulator::emulator::check_bottlenecks(&link_specs).map_err(|e| Error::Scenario(e.to_string()))?;
         let mut attack_links = Vec::new();
         for (i, a) in s.attacks.iter().enumerate() {
             let w = window("attack", i, a.from_s, a.to_s)?;

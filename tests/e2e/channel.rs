@@ -88,6 +88,7 @@ rate_kbit = 2000.0\noverhead_bytes = 28\nlimit = 50\n\
 [[link]]\nselect = \"kind:meas\"\nreorder = 0.05\nreorder_gap = 3\n\
 [[link]]\nselect = \"kind:status\"\nge_p = 0.01\nge_r = 0.3\nge_loss_bad = 0.5\nloss_state = []\n\
 [[link]]\nselect = \"G5\"\ncorrupt = 0.05\ncorrupt_deliver = true\n\
+[[link]]\nselect = \"area:3\"\nbottleneck = \"wan3\"\n\
 [[flood]]\nlinks = [\"G2\"]\nfrom_s = 0.8\nto_s = 1.2\nrate_kbit = 1900.0\npacket_bytes = 500\n\
 [[attack]]\nlinks = [\"kind:meas\"]\nfrom_s = 0.9\nto_s = 1.1\nkind = \"replay\"\nlag_ms = 50.0\n\
 [[attack]]\nlinks = [\"kind:cmd\"]\nfrom_s = 1.0\nto_s = 1.2\nkind = \"scale\"\nfactor = 0.5\n";
@@ -158,6 +159,11 @@ fn bad_channel_input_is_refused_before_anything_runs() {
             "flood[0].pattern".into(),
         ),
         ("[[link]]\nselect = \"kind:video\"\nloss = 0.1\n".into(), "kind 'video' is not one of".into()),
+        ("[[link]]\nselect = \"G3\"\nbottleneck = \"wan\"\n".into(), "link[0].bottleneck = 'wan' needs a rate_kbit or a bandwidth_trace".into()),
+        (
+            "[links]\nrate_kbit = 1000.0\nbottleneck = \"wan\"\n[[link]]\nselect = \"G3\"\nrate_kbit = 500.0\n".into(),
+            "shares bottleneck 'wan' with".into(),
+        ),
     ];
     for (i, (body, words)) in cases.iter().enumerate() {
         let sc = write_scenario(&dir, &format!("bad{i}"), body);
