@@ -163,6 +163,9 @@ impl Link {
             drop(DropCause::Outage)
         } else if lost || dos_lost || trace_lost {
             drop(DropCause::Loss)
+        } else if self.spec.held_limit.is_some_and(|n| self.counters.in_flight >= n as u64) {
+            // netem's limit: the qdisc holds every packet until it is sent.
+            drop(DropCause::Queue)
         } else {
             // netem sends a reordered message at once, ahead of its queue.
             let mut at = if at_once {

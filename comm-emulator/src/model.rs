@@ -46,6 +46,11 @@ pub struct LinkSpec {
     /// Links with the same bottleneck name (and the same rate and limit)
     /// share one queue; None: the link's own.
     pub bottleneck: Option<String>,
+    /// netem's reading of `limit`: the most messages the link holds,
+    /// waiting or delayed (netem's qdisc counts both); a message sent
+    /// beyond it is dropped (`dropped_queue`). None: only the
+    /// bottleneck's queue limits.
+    pub held_limit: Option<u32>,
 }
 
 impl LinkSpec {
@@ -65,6 +70,7 @@ impl LinkSpec {
             attacks: vec![],
             delay_trace: None,
             bottleneck: None,
+            held_limit: None,
         }
     }
 
@@ -157,6 +163,9 @@ impl LinkSpec {
             if rate.limit == 0 {
                 return bad("queue limit (messages, must be at least 1)", 0.0);
             }
+        }
+        if self.held_limit == Some(0) {
+            return bad("limit (messages held, must be at least 1)", 0.0);
         }
         for f in &self.floods {
             if self.rate.is_none() {

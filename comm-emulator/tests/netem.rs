@@ -662,3 +662,24 @@ fn links_behind_one_bottleneck_share_its_queue_and_its_floods() {
     let e = Emulator::<()>::new(vec![shared, other], 1, tick_s).err().unwrap().to_string();
     assert!(e.contains("link b: shares bottleneck 'wan' with a but not its rate and limit"), "{e}");
 }
+
+/// netem's reading of `limit`: it counts every message held for its
+/// delay, so a long delay at a high message rate overflows it.
+#[test]
+fn netem_limit_counts_the_messages_held_for_their_delay() {
+    let spec = LinkSpec { held_limit: Some(50), ..LinkSpec::ideal("n", 0.100) };
+    let mut em: Emulator<()> = Emulator::new(vec![spec], 1, 1e-3).unwrap();
+    let mut out = vec![];
+    let mut fates = vec![];
+    for k in 0..300u64 {
+        em.deliver_due(k, &mut out);
+        fates.push(em.send(0, k, k, ()));
+    }
+    // 50 held, then each delivery (from 100 ms on) frees one place.
+    assert!(fates[..50].iter().all(|f| f.is_ok()));
+    assert!(fates[50..100].iter().all(|f| *f == Err(DropCause::Queue)));
+    assert!(fates[100..150].iter().all(|f| f.is_ok()), "{:?}", &fates[100..150]);
+    assert!(fates[150..200].iter().all(|f| *f == Err(DropCause::Queue)));
+    let c = em.counters(0);
+    assert!(c.balanced() && c.dropped_queue == 150 - 0 && c.in_flight <= 50, "{c:?}");
+}

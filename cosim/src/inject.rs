@@ -169,7 +169,11 @@ pub fn run(args: InjectArgs) -> Result<(), CliError> {
     }
     let links = args.links.as_deref().unwrap_or_default();
     let hit = cosim::runner::select_links(links, &names, "--links")?;
-    let inj = Injection::new(kind, links, args.extra_delay_ms, args.loss)?.with(value, fields, args.packet_bytes);
+    let inj = Injection::new(kind, links, args.extra_delay_ms, args.loss)?.with(
+        value,
+        fields,
+        if kind == injection::FLOOD_START { args.packet_bytes } else { 0 },
+    );
     let cfg = shared_types::services::config(&args.run)?;
     let node = iceoryx2::prelude::NodeBuilder::new()
         .config(&cfg)

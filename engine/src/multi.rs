@@ -523,7 +523,13 @@ fn extra_columns(inj: &shared_types::Injection) -> String {
             .join(";"),
         _ => String::new(),
     };
-    format!("{},{fields},{}", inj.value, inj.packet_bytes)
+    // Only the columns an injection of its kind uses are filled.
+    let value = match inj.kind {
+        ik::BIAS_START | ik::SCALE_START | ik::REPLAY_START | ik::FLOOD_START => inj.value.to_string(),
+        _ => String::new(),
+    };
+    let packet_bytes = if inj.kind == ik::FLOOD_START { inj.packet_bytes.to_string() } else { String::new() };
+    format!("{value},{fields},{packet_bytes}")
 }
 
 /// The log line of an injection that was refused: what was asked, and why

@@ -299,6 +299,11 @@ pub struct Links {
     /// Links with the same name here share one queue (their rate and
     /// limit must agree): a shared bottleneck. "": the link's own.
     pub bottleneck: String,
+    /// What `limit` counts: "queue" (the messages waiting for the
+    /// bottleneck; only with a rate) or "netem" (every message the link
+    /// holds, waiting or delayed, as netem's qdisc counts; with or without
+    /// a rate).
+    pub limit_counts: String,
 }
 
 /// One `[[link]]` rule: the links `select` picks, and the `[links]` keys it
@@ -373,6 +378,8 @@ pub struct LinkRule {
     pub bandwidth_trace_loop: Option<bool>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bottleneck: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit_counts: Option<String>,
 }
 
 impl LinkRule {
@@ -416,7 +423,8 @@ impl LinkRule {
             delay_trace_loop,
             bandwidth_trace,
             bandwidth_trace_loop,
-            bottleneck
+            bottleneck,
+            limit_counts
         );
     }
 }
@@ -600,6 +608,7 @@ impl Default for Links {
             bandwidth_trace: String::new(),
             bandwidth_trace_loop: true,
             bottleneck: String::new(),
+            limit_counts: "queue".into(),
         }
     }
 }
@@ -993,6 +1002,17 @@ pub enum JitterKind {
     Table,
 }
 
+/// `links.limit_counts`'s words: whether `limit` counts every message
+/// held (netem's reading) rather than the bottleneck's queue.
+pub const LIMIT_COUNTS: [(&str, bool); 2] = [("queue", false), ("netem", true)];
+
+impl Links {
+    /// Whether `limit` is netem's (every message held).
+    pub fn limit_is_netem(&self) -> bool {
+        choose("links.limit_counts", &self.limit_counts, &LIMIT_COUNTS, true).unwrap_or(false)
+    }
+}
+
 /// `flood.pattern`'s words: whether the flood's gaps are exponential.
 pub const FLOOD_PATTERNS: [(&str, bool); 2] = [("poisson", true), ("constant", false)];
 
@@ -1087,6 +1107,7 @@ impl Links {
                 self.rate_kbit
             )));
         }
+        choose(&k("limit_counts"), &self.limit_counts, &LIMIT_COUNTS, true)?;
         if !self.bottleneck.is_empty() && self.rate_kbit == 0.0 && self.bandwidth_trace.is_empty() {
             return Err(Error::Scenario(format!(
                 "{} = '{}' needs a rate_kbit or a bandwidth_trace (the shared queue's capacity)",

@@ -280,6 +280,8 @@ fn build_links(
             }
         };
         let (d, act) = (m.delay_ms * 1e-3, m.actuation_delay_ms * 1e-3);
+        // netem's limit counts every message held, the queue's none more.
+        let queue_limit = if m.limit_is_netem() { u32::MAX } else { m.limit };
         let base_s = match l.delay {
             LinkDelay::Sensing { from, to } => fibre_s(from, to) + d,
             LinkDelay::Actuation { from, to } => fibre_s(from, to) + act,
@@ -307,18 +309,19 @@ fn build_links(
                 Some(t) => Some(Rate {
                     bits_per_s: t.mean_bits_per_s(),
                     overhead_bytes: m.overhead_bytes,
-                    limit: m.limit,
+                    limit: queue_limit,
                     opportunities: Some(t),
                 }),
                 None => (m.rate_kbit > 0.0).then_some(Rate {
                     bits_per_s: m.rate_kbit * 1e3,
                     overhead_bytes: m.overhead_bytes,
-                    limit: m.limit,
+                    limit: queue_limit,
                     opportunities: None,
                 }),
             },
             delay_trace: delay_trace_of(m, &key_of(index, "delay_trace"), run_s, &mut traces)?,
             bottleneck: (!m.bottleneck.is_empty()).then(|| m.bottleneck.clone()),
+            held_limit: m.limit_is_netem().then_some(m.limit),
             message_bytes: MESSAGE_BYTES,
             outages: vec![],
             dos: vec![],

@@ -159,6 +159,7 @@ fn bad_channel_input_is_refused_before_anything_runs() {
             "flood[0].pattern".into(),
         ),
         ("[[link]]\nselect = \"kind:video\"\nloss = 0.1\n".into(), "kind 'video' is not one of".into()),
+        ("[links]\nlimit_counts = \"all\"\n".into(), "links.limit_counts".into()),
         ("[[link]]\nselect = \"G3\"\nbottleneck = \"wan\"\n".into(), "link[0].bottleneck = 'wan' needs a rate_kbit or a bandwidth_trace".into()),
         (
             "[links]\nrate_kbit = 1000.0\nbottleneck = \"wan\"\n[[link]]\nselect = \"G3\"\nrate_kbit = 500.0\n".into(),
@@ -542,7 +543,9 @@ fn live_attacks_and_floods_through_cosim_inject() {
         assert!(kinds.contains(&(kind, status)), "{kind} {status} missing from {log}");
     }
     let bias = lines.iter().find(|l| l.contains(",bias_start,")).unwrap();
-    assert!(bias.ends_with(",0.01,omega_pu,1000"), "{bias}");
+    assert!(bias.ends_with(",0.01,omega_pu,"), "{bias}");
+    let flood = lines.iter().find(|l| l.contains(",flood_start,")).unwrap();
+    assert!(flood.ends_with(",1500,poisson,500"), "{flood}");
     let s = summary(&out);
     let inj = s["runner"]["injections"].as_array().unwrap();
     assert!(

@@ -339,10 +339,13 @@ fn concurrent_injections_are_each_applied_once() {
     assert!(refused[0]["reason"].as_str().unwrap().contains("no outage is in progress"), "{:?}", refused[0]);
     let csv = std::fs::read_to_string(out.join("injections.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("tick,kind,selector,links,extra_delay_ms,loss,status,reason"));
+    assert_eq!(
+        lines.next(),
+        Some("tick,kind,selector,links,extra_delay_ms,loss,status,reason,value,fields,packet_bytes")
+    );
     for l in lines {
         let f = cosim::multi::csv_fields(l);
-        assert_eq!(f.len(), 8, "{l}");
+        assert_eq!(f.len(), 11, "{l}");
         assert!(f[2] == "G2" || f[2].starts_with('G'), "selector column: {l}");
         assert!(f[6] == "applied" || f[6] == "rejected", "{l}");
     }
