@@ -681,5 +681,5 @@ fn netem_limit_counts_the_messages_held_for_their_delay() {
     assert!(fates[100..150].iter().all(|f| f.is_ok()), "{:?}", &fates[100..150]);
     assert!(fates[150..200].iter().all(|f| *f == Err(DropCause::Queue)));
     let c = em.counters(0);
-    assert!(c.balanced() && c.dropped_queue == 150 - 0 && c.in_flight <= 50, "{c:?}");
+    assert!(c.balanced() && c.dropped_queue == 150 && c.in_flight <= 50, "{c:?}");
 }
