@@ -56,6 +56,18 @@ fn the_tick_loop_allocates_nothing_per_tick() {
         ("centralized", "[control]\nkind = \"centralized\"\n[links]\nloss = 0.05\n"),
         ("decentralized", "[control]\nkind = \"decentralized\"\n"),
         ("distributed", "[control]\nkind = \"distributed\"\nscenario = \"B\"\n"),
+        // Every channel model at once: the queues, floods, replay history
+        // and delay counts grow to their steady size, then no more.
+        (
+            "every channel model",
+            "[control]\nkind = \"centralized\"\n\
+             [links]\njitter = \"normal\"\njitter_ms = 2.0\nloss_state = [0.01, 0.3]\nduplicate = 0.02\n\
+             corrupt = 0.01\nrate_kbit = 2000.0\noverhead_bytes = 28\nlimit = 50\n\
+             [[link]]\nselect = \"kind:meas\"\nreorder = 0.05\n\
+             [[link]]\nselect = \"area:2\"\nbottleneck = \"wan2\"\n\
+             [[flood]]\nlinks = [\"G2\"]\nfrom_s = 0.5\nto_s = 4.0\nrate_kbit = 1200.0\n\
+             [[attack]]\nlinks = [\"kind:meas\"]\nfrom_s = 0.8\nto_s = 4.0\nkind = \"replay\"\nlag_ms = 100.0\n",
+        ),
     ] {
         let short = allocations_of(body, 2.0);
         let long = allocations_of(body, 4.0);

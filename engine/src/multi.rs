@@ -290,7 +290,22 @@ pub(crate) fn check_record(setup: &Setup, me: &str, tick: u64, r: &Record) -> Re
         return Err(bad(format!("no such link (the scenario has {})", setup.link_specs.len())));
     }
     if !r.f.iter().all(|x| x.is_finite()) {
-        return Err(bad("a value is not finite".into()));
+        // A law fed a corrupted value (corrupt_deliver) may answer with a
+        // non-finite command: say where it may come from.
+        let corrupting: Vec<&str> = setup
+            .link_specs
+            .iter()
+            .filter(|l| l.corrupt.deliver && l.corrupt.chance.is_on())
+            .map(|l| l.name.as_str())
+            .collect();
+        let hint = match corrupting.as_slice() {
+            [] => String::new(),
+            ls => format!(
+                " (the links {} deliver corrupted values, corrupt_deliver = true: a law without input checks can turn one into a non-finite command)",
+                ls.join(", ")
+            ),
+        };
+        return Err(bad(format!("a value {:?} is not finite{hint}", r.f)));
     }
     match r.kind {
         kind::MEASUREMENT => {
