@@ -125,7 +125,7 @@ fn cycle(g: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
 fn no_import_cycle_between_modules() {
     let root = repo_root();
     let mut checked = 0;
-    for krate in ["engine", "cosim", "plant-sim", "controllers", "comm-emulator", "shared-types"] {
+    for krate in ["engine", "cosim", "plant-sim", "controllers", "comm-emulator", "shared-types", "edge"] {
         let src = root.join(krate).join("src");
         for top in ["lib.rs", "main.rs"] {
             if !src.join(top).exists() {

@@ -1,0 +1,18 @@
+//! The pyPMU decoding test needs Python with synchrophasor (PyPI); where
+//! it is missing the test is marked ignored, saying so, instead of
+//! passing silently (CI installs it and fails if it cannot).
+fn main() {
+    println!("cargo::rustc-check-cfg=cfg(no_python_synchrophasor)");
+    println!("cargo:rerun-if-env-changed=COSIM_PYTHON");
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let have = std::process::Command::new(&python)
+        .args(["-c", "import synchrophasor"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        println!("cargo:rustc-cfg=no_python_synchrophasor");
+        println!(
+            "cargo:warning={python} has no synchrophasor module: the pyPMU decoding test is ignored (pip install synchrophasor)"
+        );
+    }
+}
