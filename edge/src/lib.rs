@@ -5,3 +5,4 @@
 //! Transport-free, no I/O.
 
 pub mod c37118;
+pub mod pmu;

@@ -250,3 +250,73 @@ fn pypmu_decodes_our_configuration_and_data_frames() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+mod pmu {
+    use edge::pmu::*;
+    use std::f64::consts::PI;
+
+    /// A bus voltage of magnitude 1.02 whose angle is `theta(t)`.
+    fn feed(e: &mut Estimator, tick_s: f64, until_s: f64, theta: impl Fn(f64) -> f64) {
+        let n = (until_s / tick_s).round() as u64;
+        for k in 0..=n {
+            let t = k as f64 * tick_s;
+            e.push(t, &[(1.02 * theta(t).cos(), 1.02 * theta(t).sin())]);
+        }
+    }
+
+    #[test]
+    fn an_off_nominal_frequency_is_read_exactly_between_ticks() {
+        // 60.2 Hz on a 60 Hz system: the phasor turns at 0.2 rev/s.
+        let tick_s = 1e-3;
+        let mut e = Estimator::new(1, tick_s, 60.0, 2.0).unwrap();
+        // Frame 29 (0.96667 s) falls between ticks 966 and 967: estimated
+        // once tick 967 is in, as a stream reports it.
+        feed(&mut e, tick_s, 0.967, |t| 2.0 * PI * 0.2 * t + 3.0);
+        let clock = FrameClock::new(30, tick_s).unwrap();
+        let t = clock.time_s(29);
+        let r = e.estimate(t, 0).unwrap();
+        let want = (2.0 * PI * 0.2 * t + 3.0 + PI).rem_euclid(2.0 * PI) - PI;
+        assert!((r.magnitude - 1.02).abs() < 1e-12);
+        assert!((r.angle_rad - want).abs() < 1e-9, "{} vs {want}", r.angle_rad);
+        assert!((r.freq_hz - 60.2).abs() < 1e-9, "{}", r.freq_hz);
+        assert!(r.rocof_hz_per_s.abs() < 1e-6, "{}", r.rocof_hz_per_s);
+    }
+
+    #[test]
+    fn a_ramp_gives_its_rocof_and_a_frequency_lagging_half_a_window() {
+        // f(t) = 60 + 0.5 t: theta = 2 pi (0.25 t^2).
+        let tick_s = 1e-3;
+        let mut e = Estimator::new(1, tick_s, 60.0, 2.0).unwrap();
+        feed(&mut e, tick_s, 2.0, |t| 2.0 * PI * 0.25 * t * t);
+        let w = 2.0 / 60.0;
+        let t = 2.0;
+        let r = e.estimate(t, 0).unwrap();
+        // Linear interpolation between ticks errs by at most theta'' h^2 / 8
+        // = 2 pi 0.5 (1 ms)^2 / 8 = 3.9e-7 rad at t - W and t - 2W: at most
+        // 3.8e-6 Hz in a frequency and 2.3e-4 Hz/s in the ROCOF.
+        assert!((r.rocof_hz_per_s - 0.5).abs() < 2.3e-4, "{}", r.rocof_hz_per_s);
+        assert!((r.freq_hz - (60.0 + 0.5 * (t - w / 2.0))).abs() < 3.8e-6, "{}", r.freq_hz);
+    }
+
+    #[test]
+    fn frames_fall_at_n_over_fps_and_rates_are_bounded() {
+        let clock = FrameClock::new(30, 1e-3).unwrap();
+        let all: Vec<u64> = clock.frames(-1.0, 1.0).collect();
+        assert_eq!(all.len(), 31, "frames 0 to 30 in the first second");
+        // Tick by tick, every frame comes out once.
+        let mut seen = vec![];
+        for k in 1..=1000u64 {
+            seen.extend(clock.frames((k - 1) as f64 * 1e-3, k as f64 * 1e-3));
+        }
+        assert_eq!(seen, (1..=30).collect::<Vec<_>>());
+        assert_eq!(FrameClock::new(5, 1e-3), Err(PmuError::Rate(5)));
+        assert_eq!(FrameClock::new(300, 1e-3), Err(PmuError::Rate(300)));
+        let e = FrameClock::new(240, 10e-3).unwrap_err().to_string();
+        assert!(e.contains("the tick of 10 ms gives 100 at most"), "{e}");
+        assert!(Estimator::new(1, 0.1, 60.0, 2.0).is_err(), "a window of 33 ms under a 100 ms tick");
+        // No estimate before two windows of samples.
+        let mut e = Estimator::new(1, 1e-3, 60.0, 2.0).unwrap();
+        feed(&mut e, 1e-3, 0.05, |_| 0.0);
+        assert!(e.estimate(0.05, 0).is_none());
+    }
+}
