@@ -94,7 +94,7 @@ impl Estimator {
     /// `n_bus` buses sampled every `tick_s`; the window in nominal cycles.
     pub fn new(n_bus: usize, tick_s: f64, fnom_hz: f64, window_cycles: f64) -> Result<Estimator, PmuError> {
         let window_s = window_cycles / fnom_hz;
-        if !(window_s >= tick_s - 1e-12) {
+        if window_s.is_nan() || window_s < tick_s - 1e-12 {
             return Err(PmuError::Window { window_ms: window_s * 1e3, tick_ms: tick_s * 1e3 });
         }
         // Two windows back from a frame, plus the tick it falls in.
