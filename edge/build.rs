@@ -1,6 +1,7 @@
-//! The pyPMU decoding test needs Python with synchrophasor (PyPI); where
-//! it is missing the test is marked ignored, saying so, instead of
-//! passing silently (CI installs it and fails if it cannot).
+//! The pyPMU decoding test needs Python with synchrophasor (PyPI), the
+//! Modbus client test pymodbus; where one is missing its test is marked
+//! ignored, saying so, instead of passing silently (CI installs both and
+//! fails if it cannot).
 fn main() {
     println!("cargo::rustc-check-cfg=cfg(no_python_synchrophasor)");
     println!("cargo:rerun-if-env-changed=COSIM_PYTHON");
@@ -13,6 +14,15 @@ fn main() {
         println!("cargo:rustc-cfg=no_python_synchrophasor");
         println!(
             "cargo:warning={python} has no synchrophasor module: the pyPMU decoding test is ignored (pip install synchrophasor)"
+        );
+    }
+    println!("cargo::rustc-check-cfg=cfg(no_python_pymodbus)");
+    let have =
+        std::process::Command::new(&python).args(["-c", "import pymodbus"]).output().is_ok_and(|o| o.status.success());
+    if !have {
+        println!("cargo:rustc-cfg=no_python_pymodbus");
+        println!(
+            "cargo:warning={python} has no pymodbus module: the Modbus client test is ignored (pip install pymodbus)"
         );
     }
 }

@@ -5,4 +5,5 @@
 //! Transport-free, no I/O.
 
 pub mod c37118;
+pub mod modbus;
 pub mod pmu;
