@@ -9,6 +9,7 @@
 //!   the system base, an IEEE-754 float32, high word first; written whole
 //!   (function 16 over both registers), checked against Gi's storage limit;
 //! - coil i-1: Gi's unit enabled (its set-point drives its storage).
+//!
 //! A request the map cannot take gets an exception and changes nothing:
 //! 1 an unsupported function, 2 an address outside the map or a write
 //! that splits a float, 3 a value out of range (a set-point beyond the
