@@ -65,7 +65,7 @@ impl Setpoints {
 
     fn register(&self, r: usize) -> u16 {
         let bits = self.value_pu[r / 2].to_bits();
-        if r % 2 == 0 { (bits >> 16) as u16 } else { bits as u16 }
+        if r.is_multiple_of(2) { (bits >> 16) as u16 } else { bits as u16 }
     }
 
     /// Answer one whole frame (`request`, MBAP header included) into
@@ -122,7 +122,7 @@ impl Setpoints {
                     let why = format!("count {count} with {bytes} bytes in a PDU of {}", pdu.len());
                     return self.finish(refuse(reply, exception::ILLEGAL_DATA_VALUE, why), reply);
                 }
-                if start % 2 != 0 || count % 2 != 0 || start + count > self.registers() {
+                if !start.is_multiple_of(2) || !count.is_multiple_of(2) || start + count > self.registers() {
                     let why = format!(
                         "registers {start}..{}: set-points are whole float32 pairs at even addresses below {}",
                         start + count,
