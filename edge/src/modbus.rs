@@ -224,7 +224,7 @@ impl Setpoints {
     }
 
     /// Fill in the answer's MBAP length.
-    fn finish(&self, outcome: Outcome, reply: &mut Vec<u8>) -> Outcome {
+    fn finish(&self, outcome: Outcome, reply: &mut [u8]) -> Outcome {
         if reply.len() >= MBAP {
             let len = (reply.len() - 6) as u16;
             reply[4..6].copy_from_slice(&len.to_be_bytes());
