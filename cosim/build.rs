@@ -29,6 +29,14 @@ fn main() {
             "cargo:warning={python} lacks eclipse-zenoh or cosim_sdk: the Python-over-zenoh test is ignored (pip install ./python[zenoh])"
         );
     }
+    // The Modbus device test needs pymodbus.
+    println!("cargo::rustc-check-cfg=cfg(no_python_pymodbus)");
+    let have =
+        std::process::Command::new(&python).args(["-c", "import pymodbus"]).output().is_ok_and(|o| o.status.success());
+    if !have {
+        println!("cargo:rustc-cfg=no_python_pymodbus");
+        println!("cargo:warning={python} has no pymodbus: the Modbus device test is ignored (pip install pymodbus)");
+    }
     // The user-participant example is its own crate (examples/rust-participant,
     // not a workspace member): its test runs the program `.ci/run` builds,
     // and is marked ignored, saying how to build it, where it is not built.

@@ -191,6 +191,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             args.external_controllers.len()
         )));
     }
+    if let Some(m) = &args.modbus
+        && m.parse::<std::net::SocketAddr>().is_err()
+    {
+        return Err(CliError::Run(format!(
+            "--modbus '{m}': give an address as HOST:PORT with HOST an IP, 127.0.0.1:1502"
+        )));
+    }
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0 && f <= 1000.0)
     {
@@ -260,6 +267,9 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             && name == "plant-sim"
         {
             cmd.args(["--realtime", &f.to_string()]);
+            if let Some(m) = &args.modbus {
+                cmd.args(["--modbus", m]);
+            }
         }
         cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
         cosim::detail!("starting {name}: {cmd:?}");

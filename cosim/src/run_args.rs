@@ -26,6 +26,12 @@ pub struct RunArgs {
     /// counted.
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "1.0", conflicts_with = "in_process")]
     pub realtime: Option<f64>,
+    /// Serve the storage set-points over Modbus TCP at HOST:PORT (real
+    /// time only: a device has no tick): holding registers 2(i-1), 2(i-1)+1
+    /// are Gi's set-point, pu, float32 high word first; coil i-1 enables
+    /// Gi's unit, whose set-point then replaces its law's (docs/devices.md).
+    #[arg(long, value_name = "HOST:PORT", requires = "realtime")]
+    pub modbus: Option<String>,
     /// Override the scenario's t_end_s, s.
     #[arg(long)]
     pub t_end: Option<f64>,

@@ -561,6 +561,7 @@ mod tests {
             realtime: None,
             wait: Wait::Block,
             net: Default::default(),
+            modbus: None,
         };
         let net = Net::<Local>::open(&ctx, "t", SENDER_EMULATOR).unwrap();
         let name = format!("cosim/{}/test", ctx.run_id);

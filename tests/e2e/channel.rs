@@ -555,3 +555,64 @@ fn live_attacks_and_floods_through_cosim_inject() {
     let links = std::fs::read_to_string(out.join("links.csv")).unwrap();
     assert!(count(&links, "meas:G3->centre") > 0 && count(&links, "meas:G7->centre") == 0, "{links}");
 }
+
+/// A Modbus TCP device (pymodbus) sets G3's storage set-point in a
+/// real-time run with no built-in law: the value appears in trajectory.csv's
+/// u_pu_G3 from the tick modbus.csv names (the later of the write and the
+/// enable), and a set-point beyond the storage limit is refused with
+/// exception 3, logged, and changes nothing.
+#[test]
+#[cfg_attr(no_python_pymodbus, ignore = "python3 has no pymodbus (pip install pymodbus)")]
+fn a_modbus_device_sets_a_storage_set_point() {
+    let dir = scratch("modbus-device");
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let sc = write_scenario(&dir, "none", "name = \"modbus\"\nt_end_s = 3.0\n[control]\nkind = \"none\"\n");
+    let out = dir.join("r");
+    let run = cosim()
+        .arg("run")
+        .arg(&sc)
+        .args(["--realtime", "--modbus", &format!("127.0.0.1:{port}"), "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = repo_root().join("tests/e2e/python/modbus_setpoint.py");
+    let o = std::process::Command::new(python).arg(script).arg(port.to_string()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((v["write"].as_bool(), v["enable"].as_bool()), (Some(false), Some(false)), "{v}");
+    assert_eq!(v["too_big"].as_u64(), Some(3), "{v}");
+    assert!((v["read"].as_f64().unwrap() - 0.2).abs() < 1e-7, "{v}");
+    let r = run.wait_with_output().unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let log = std::fs::read_to_string(out.join("modbus.csv")).unwrap();
+    let tick_of = |what: &str| -> u64 {
+        let l = log.lines().find(|l| l.split(',').nth(1) == Some(what)).unwrap_or_else(|| panic!("no {what} in {log}"));
+        l.split(',').next().unwrap().parse().unwrap()
+    };
+    let from = tick_of("setpoint").max(tick_of("enable"));
+    assert!(log.lines().any(|l| l.contains(",refused,") && l.contains(",3,")), "{log}");
+    let traj = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = traj.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let c = header.iter().position(|h| *h == "u_pu_G3").unwrap();
+    for (k, l) in lines.enumerate() {
+        let u: f64 = l.split(',').nth(c).unwrap().parse().unwrap();
+        let want = if (k as u64) < from { 0.0 } else { 0.2f32 as f64 };
+        assert!((u - want).abs() < 1e-6, "tick {k}: u_pu_G3 = {u}, want {want} (set from tick {from})");
+    }
+}
+
+#[test]
+fn modbus_needs_real_time_and_an_address() {
+    let e = run_err(cosim().args(["run", "--modbus", "127.0.0.1:1502", "--t-end", "0.1"]));
+    assert!(e.contains("--realtime"), "{e}");
+    let dir = scratch("modbus-bad");
+    let out = dir.join("r");
+    let e =
+        run_err(cosim().args(["run", "--realtime", "--modbus", "plant-pc:1502", "--t-end", "1", "--out"]).arg(&out));
+    assert!(e.contains("--modbus 'plant-pc:1502': give an address as HOST:PORT with HOST an IP"), "{e}");
+    assert!(!out.exists());
+}

@@ -29,6 +29,71 @@ struct PlantProcess<'s> {
     row_u: Vec<f64>,
     row_pending: bool,
     rows: u64,
+    modbus: Option<ModbusPort>,
+}
+
+/// Storage set-points over Modbus TCP (`cosim run --modbus`): polled at
+/// the end of every tick, before the plant integrates; an enabled unit's
+/// set-point replaces its law's input over that tick. Every request is
+/// logged in modbus.csv with its tick.
+struct ModbusPort {
+    server: edge::modbus::Server,
+    map: edge::modbus::Setpoints,
+    outcomes: Vec<edge::modbus::Outcome>,
+    log: std::fs::File,
+    names: Vec<String>,
+}
+
+impl ModbusPort {
+    fn open(addr: &str, setup: &Setup, out: &std::path::Path) -> Result<ModbusPort, Error> {
+        let server = edge::modbus::Server::bind(addr)
+            .map_err(|e| Error::Rejected(format!("plant-sim: --modbus {addr}: {e}")))?;
+        let limits = setup.plant_config.ess_capacity_pu.clone().unwrap_or_else(|| vec![0.0; setup.n_generators()]);
+        let path = out.join("modbus.csv");
+        let mut log =
+            std::fs::File::create(&path).map_err(|e| Error::Rejected(format!("plant-sim: {}: {e}", path.display())))?;
+        std::io::Write::write_all(&mut log, b"tick,what,generator,value_pu,code,reason\n")
+            .map_err(|e| Error::Rejected(format!("plant-sim: modbus.csv: {e}")))?;
+        Ok(ModbusPort {
+            server,
+            map: edge::modbus::Setpoints::new(limits),
+            outcomes: Vec::new(),
+            log,
+            names: setup.names.clone(),
+        })
+    }
+
+    /// Serve what came in at tick `k`, log it, and put the enabled units'
+    /// set-points into `u`.
+    fn tick(&mut self, k: u64, u: &mut [f64]) -> Result<(), Error> {
+        let names = &self.names;
+        use edge::modbus::Outcome::*;
+        self.server.poll(&mut self.map, &mut self.outcomes);
+        for o in self.outcomes.drain(..) {
+            let lines: Vec<String> = match o {
+                Read => vec![],
+                Setpoints(v) => v.iter().map(|(g, x)| format!("{k},setpoint,{},{x},,", names[*g])).collect(),
+                Enables(v) => v
+                    .iter()
+                    .map(|(g, on)| format!("{k},{},{},,,", if *on { "enable" } else { "disable" }, names[*g]))
+                    .collect(),
+                Refused { function, code, why } => {
+                    vec![format!("{k},refused,,,{code},\"function {function}: {}\"", why.replace('"', "'"))]
+                }
+                Malformed(why) => vec![format!("{k},malformed,,,,\"{}\"", why.replace('"', "'"))],
+            };
+            for l in lines {
+                std::io::Write::write_all(&mut self.log, format!("{l}\n").as_bytes())
+                    .map_err(|e| Error::Rejected(format!("plant-sim: modbus.csv: {e}")))?;
+            }
+        }
+        for (g, on) in self.map.enabled.iter().enumerate() {
+            if *on {
+                u[g] = self.map.value_pu[g] as f64;
+            }
+        }
+        Ok(())
+    }
 }
 
 impl PlantProcess<'_> {
@@ -61,6 +126,9 @@ impl Participant for PlantProcess<'_> {
         copy_measurements(&side.meas, &mut self.row);
         self.row_buses.v_pu.clone_from(&side.buses.v_pu);
         self.row_buses.f_hz.clone_from(&side.buses.f_hz);
+        if let Some(m) = &mut self.modbus {
+            m.tick(k, &mut self.role.u).map_err(|e| Failure::new(FailureKind::Other, Some(k), e.to_string()))?;
+        }
         match self.role.end_tick(k).map_err(|m| Failure::new(FailureKind::Other, Some(k), m.to_string()))? {
             crate::roles::Flow::Continue => {}
             crate::roles::Flow::Diverged(why) => return Err(Failure::new(FailureKind::Other, Some(k), why)),
@@ -107,6 +175,9 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
     // Everything slow (the power flow, the first factorization) before the
     // barrier, so tick 0 starts with every participant ready.
     let role = PlantRole::new(setup, &schedule)?;
+    // The device's port is open before the run starts (a bad address or
+    // a port in use stops it here, named).
+    let modbus = ctx.modbus.as_deref().map(|a| ModbusPort::open(a, setup, &ctx.out)).transpose()?;
     barrier(ctx, &net, me, &wiring.publishers())?;
     let switches = context_switches();
     // The trajectory goes to disk row by row: what was done survives a kill.
@@ -129,6 +200,7 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
         row_u: vec![0.0; setup.n_generators()],
         row_pending: false,
         rows: 0,
+        modbus,
     };
     let mut clock = match ctx.realtime {
         Some(factor) => Clock::Paced(Pacing::new(n_areas, setup.tick_s, factor)),
