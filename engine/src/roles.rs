@@ -257,7 +257,7 @@ impl<'s> EmulatorRole<'s> {
 /// values flips (bit mod 256); the header (link, kind, generator, tick)
 /// stays, so it reaches its controller. A value no longer finite fails
 /// every receiver's frame check: false, and the message is dropped.
-fn flip_value_bit(r: &mut Record, bit: u32) -> bool {
+pub fn flip_value_bit(r: &mut Record, bit: u32) -> bool {
     let b = bit % 256;
     let v = &mut r.f[(b / 64) as usize];
     *v = f64::from_bits(v.to_bits() ^ (1u64 << (b % 64)));
