@@ -69,7 +69,6 @@ fn everything(spec: &LinkSpec, table: &Option<Arc<DistTable>>) -> LinkSpec {
     }
 }
 
-
 /// Repeats of each measurement; the fastest is reported (the others met
 /// the machine's other work or a cold cache).
 const REPEATS: usize = 3;
@@ -86,8 +85,9 @@ fn time_ticks(specs: Vec<LinkSpec>, ticks: u64) -> Result<f64, CliError> {
 
 fn time_ticks_once(specs: Vec<LinkSpec>, ticks: u64) -> Result<f64, CliError> {
     let n = specs.len();
-    let mut emu: Emulator<Record> =
-        Emulator::new(specs, 1, 1e-3).map_err(|e| CliError::Bench(e.to_string()))?.with_corruptor(cosim::roles::flip_value_bit);
+    let mut emu: Emulator<Record> = Emulator::new(specs, 1, 1e-3)
+        .map_err(|e| CliError::Bench(e.to_string()))?
+        .with_corruptor(cosim::roles::flip_value_bit);
     let mut out = Vec::with_capacity(4 * n);
     let rec = Record { f: [1.0, 0.5, 0.25, 0.0], ..Record::EMPTY };
     // Warm up the queue's tables and the delivery queue.
