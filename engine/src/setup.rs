@@ -117,64 +117,71 @@ fn read_file(key: &str, path: &str) -> Result<String, Error> {
     std::fs::read_to_string(path).map_err(|e| Error::Scenario(format!("{key} = '{path}': {e}")))
 }
 
-/// A link's delay trace (`delay_trace`), which must cover the run unless it loops.
+/// A trace file (read once per set-up, by path and looping), which must
+/// cover the run unless it loops; errors name `key` (and the file's line).
+fn load_trace<T>(
+    path: &str,
+    looped: bool,
+    key: &str,
+    run_s: f64,
+    cache: &mut HashMap<(String, bool), Arc<T>>,
+    parse: fn(&str, &str, bool) -> Result<T, comm_emulator::TraceError>,
+    covers_s: fn(&T) -> f64,
+) -> Result<Option<Arc<T>>, Error> {
+    if path.is_empty() {
+        return Ok(None);
+    }
+    let id = (path.to_string(), looped);
+    if let Some(t) = cache.get(&id) {
+        return Ok(Some(t.clone()));
+    }
+    let text = read_file(key, path)?;
+    let t = Arc::new(parse(&text, path, looped).map_err(|e| Error::Scenario(format!("{key}: {e}")))?);
+    if covers_s(&t) < run_s {
+        return Err(Error::Scenario(format!(
+            "{key} = '{path}' covers {} s and the run lasts {run_s} s: set {}_loop = true or shorten the run",
+            covers_s(&t),
+            key.rsplit('.').next().unwrap_or(key)
+        )));
+    }
+    cache.insert(id, t.clone());
+    Ok(Some(t))
+}
+
+/// A link's delay trace (`delay_trace`).
 fn delay_trace_of(
     l: &crate::scenario::Links,
     key: &str,
     run_s: f64,
     traces: &mut Traces,
 ) -> Result<Option<Arc<DelayTrace>>, Error> {
-    if l.delay_trace.is_empty() {
-        return Ok(None);
-    }
-    let id = (l.delay_trace.clone(), l.delay_trace_loop);
-    if let Some(t) = traces.delay.get(&id) {
-        return Ok(Some(t.clone()));
-    }
-    let text = read_file(key, &l.delay_trace)?;
-    let t = Arc::new(
-        DelayTrace::parse(&text, &l.delay_trace, l.delay_trace_loop)
-            .map_err(|e| Error::Scenario(format!("{key}: {e}")))?,
-    );
-    if t.covers_s() < run_s {
-        return Err(Error::Scenario(format!(
-            "{key} = '{}' covers {} s and the run lasts {run_s} s: set delay_trace_loop = true or shorten the run",
-            l.delay_trace,
-            t.covers_s()
-        )));
-    }
-    traces.delay.insert(id, t.clone());
-    Ok(Some(t))
+    load_trace(
+        &l.delay_trace,
+        l.delay_trace_loop,
+        key,
+        run_s,
+        &mut traces.delay,
+        DelayTrace::parse,
+        DelayTrace::covers_s,
+    )
 }
 
-/// A link's Mahimahi trace (`bandwidth_trace`), which must cover the run unless it loops.
+/// A link's Mahimahi trace (`bandwidth_trace`).
 fn bandwidth_trace_of(
     l: &crate::scenario::Links,
     key: &str,
     run_s: f64,
     traces: &mut Traces,
 ) -> Result<Option<Arc<OpportunityTrace>>, Error> {
-    if l.bandwidth_trace.is_empty() {
-        return Ok(None);
-    }
-    let id = (l.bandwidth_trace.clone(), l.bandwidth_trace_loop);
-    if let Some(t) = traces.bandwidth.get(&id) {
-        return Ok(Some(t.clone()));
-    }
-    let text = read_file(key, &l.bandwidth_trace)?;
-    let t = Arc::new(
-        OpportunityTrace::parse(&text, &l.bandwidth_trace, l.bandwidth_trace_loop)
-            .map_err(|e| Error::Scenario(format!("{key}: {e}")))?,
-    );
-    if t.covers_s() < run_s {
-        return Err(Error::Scenario(format!(
-            "{key} = '{}' covers {} s and the run lasts {run_s} s: set bandwidth_trace_loop = true or shorten the run",
-            l.bandwidth_trace,
-            t.covers_s()
-        )));
-    }
-    traces.bandwidth.insert(id, t.clone());
-    Ok(Some(t))
+    load_trace(
+        &l.bandwidth_trace,
+        l.bandwidth_trace_loop,
+        key,
+        run_s,
+        &mut traces.bandwidth,
+        OpportunityTrace::parse,
+        OpportunityTrace::covers_s,
+    )
 }
 
 fn jitter_of(l: &crate::scenario::Links, key: &str, tables: &mut Tables) -> Result<Jitter, Error> {

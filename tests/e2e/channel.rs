@@ -28,6 +28,24 @@ fn col(rows: &[Vec<String>], name: &str) -> usize {
     rows[0].iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"))
 }
 
+/// Each scenario body is refused by `cosim run` with an error holding its
+/// words, before anything runs: no results folder, no staging folder, and
+/// nothing in `dir` but the files the test put there.
+fn refused_before_anything_runs(dir: &Path, cases: &[(String, String)]) {
+    let others = || -> Vec<String> {
+        entries_with(dir, "").into_iter().filter(|n| !(n.starts_with("bad") && n.ends_with(".toml"))).collect()
+    };
+    let before = others();
+    for (i, (body, words)) in cases.iter().enumerate() {
+        let sc = write_scenario(dir, &format!("bad{i}"), body);
+        let out = dir.join(format!("out{i}"));
+        let e = run_err(cosim().arg("run").arg(&sc).arg("--out").arg(&out));
+        assert!(e.contains(words.as_str()), "case {i}: {e}");
+        assert!(!out.exists(), "case {i}: {} was created", out.display());
+        assert_eq!(others(), before, "case {i} left something in {}", dir.display());
+    }
+}
+
 /// The centre's links: 10 Mbit/s with UDP/IPv4's 28 bytes per message.
 const CONGESTED: &str = "name = \"flood\"\nt_end_s = 3.0\n\
 [control]\nkind = \"centralized\"\n\
@@ -166,13 +184,7 @@ fn bad_channel_input_is_refused_before_anything_runs() {
             "shares bottleneck 'wan' with".into(),
         ),
     ];
-    for (i, (body, words)) in cases.iter().enumerate() {
-        let sc = write_scenario(&dir, &format!("bad{i}"), body);
-        let out = dir.join(format!("out{i}"));
-        let e = run_err(cosim().arg("run").arg(&sc).arg("--out").arg(&out));
-        assert!(e.contains(words.as_str()), "case {i}: {e}");
-        assert!(!out.exists(), "case {i}: {} was created", out.display());
-    }
+    refused_before_anything_runs(&dir, &cases);
 }
 
 /// The README's congested-area example does what its comments say.
@@ -317,13 +329,8 @@ fn bad_attacks_are_refused_before_anything_runs() {
             "attack[0].lag_ms = 0.2 is less than half a tick",
         ),
     ];
-    for (i, (body, words)) in cases.iter().enumerate() {
-        let sc = write_scenario(&dir, &format!("bad{i}"), body);
-        let out = dir.join(format!("out{i}"));
-        let e = run_err(cosim().arg("run").arg(&sc).arg("--out").arg(&out));
-        assert!(e.contains(words), "case {i}: {e}");
-        assert!(!out.exists(), "case {i}: {} was created", out.display());
-    }
+    let cases: Vec<(String, String)> = cases.iter().map(|(b, w)| (b.to_string(), w.to_string())).collect();
+    refused_before_anything_runs(&dir, &cases);
 }
 
 /// The shipped traces on links: a delay trace on G3's sensor link gives
@@ -418,13 +425,7 @@ fn bad_traces_are_refused_before_anything_runs() {
             "contradict: the trace's delivery opportunities".to_string(),
         ),
     ];
-    for (i, (body, words)) in cases.iter().enumerate() {
-        let sc = write_scenario(&dir, &format!("bad{i}"), body);
-        let out = dir.join(format!("out{i}"));
-        let e = run_err(cosim().arg("run").arg(&sc).arg("--out").arg(&out));
-        assert!(e.contains(words.as_str()), "case {i}: {e}");
-        assert!(!out.exists(), "case {i}: {} was created", out.display());
-    }
+    refused_before_anything_runs(&dir, &cases);
 }
 
 /// Attacks and floods started and stopped live with `cosim inject`: each
