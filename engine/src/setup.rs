@@ -243,6 +243,8 @@ fn build_links(
     let owned: Vec<String> = planned.iter().map(|l| l.name.clone()).collect();
     let names: Vec<&str> = owned.iter().map(String::as_str).collect();
     let mut models = vec![s.links.clone(); planned.len()];
+    // Per rule, the links it picked (for naming a link's key in messages).
+    let mut picks: Vec<Vec<bool>> = Vec::with_capacity(s.link_rules.len());
     for (i, rule) in s.link_rules.iter().enumerate() {
         let picked = select_by_rule(&rule.select, &names, &pc.names, areas)
             .map_err(|why| Error::Scenario(format!("link[{i}].select = '{}': {why}", rule.select)))?;
@@ -253,9 +255,12 @@ fn build_links(
                 names.join(", ")
             )));
         }
+        let mut mask = vec![false; planned.len()];
         for l in picked {
             rule.apply(&mut models[l]);
+            mask[l] = true;
         }
+        picks.push(mask);
     }
     // Which key names a link's file in messages: the last rule that set it.
     let key_of = |l: usize, key: &str| {
@@ -264,10 +269,7 @@ fn build_links(
             "delay_trace" => r.delay_trace.is_some(),
             _ => r.bandwidth_trace.is_some(),
         };
-        let picked_by = |i: usize| {
-            sets(&s.link_rules[i])
-                && select_by_rule(&s.link_rules[i].select, &names, &pc.names, areas).is_ok_and(|p| p.contains(&l))
-        };
+        let picked_by = |i: usize| sets(&s.link_rules[i]) && picks[i][l];
         (0..s.link_rules.len())
             .rev()
             .find(|&i| picked_by(i))
