@@ -198,6 +198,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             "--modbus '{m}': give an address as HOST:PORT with HOST an IP, 127.0.0.1:1502"
         )));
     }
+    // A port in use is refused before anything starts or is written (the
+    // plant binds it again when it starts, and says so if it lost it since).
+    if let Some(m) = &args.modbus
+        && let Err(e) = std::net::TcpListener::bind(m.as_str())
+    {
+        return Err(CliError::Run(format!("--modbus {m}: {e}")));
+    }
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0 && f <= 1000.0)
     {

@@ -616,4 +616,16 @@ fn modbus_needs_real_time_and_an_address() {
         run_err(cosim().args(["run", "--realtime", "--modbus", "plant-pc:1502", "--t-end", "1", "--out"]).arg(&out));
     assert!(e.contains("--modbus 'plant-pc:1502': give an address as HOST:PORT with HOST an IP"), "{e}");
     assert!(!out.exists());
+    // A port in use: refused before any participant starts; nothing
+    // written, no staging folder, no shared-memory or node files of the run.
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = busy.local_addr().unwrap().port();
+    let run = format!("mbbusy{}", std::process::id());
+    let addr = format!("127.0.0.1:{port}");
+    let e = run_err(
+        cosim().args(["run", "--realtime", "--modbus", &addr, "--t-end", "1", "--run-id", &run, "--out"]).arg(&out),
+    );
+    assert!(e.contains(&format!("--modbus {addr}: Address already in use")), "{e}");
+    assert!(!out.exists() && entries_with(&dir, ".partial").is_empty(), "{:?}", entries_with(&dir, ""));
+    assert!(run_files_left(&run).is_empty(), "{:?}", run_files_left(&run));
 }
