@@ -555,6 +555,9 @@ fn live_attacks_and_floods_through_cosim_inject() {
     );
     let links = std::fs::read_to_string(out.join("links.csv")).unwrap();
     assert!(count(&links, "meas:G3->centre") > 0 && count(&links, "meas:G7->centre") == 0, "{links}");
+    // Nothing of the run is left: no staging folder, no shared memory or node files.
+    assert!(entries_with(&dir, ".r.partial").is_empty(), "{:?}", entries_with(&dir, ""));
+    wait_until("the run's iceoryx2 files to go", Duration::from_secs(30), || run_files_left(&run).is_empty());
 }
 
 /// A Modbus TCP device (pymodbus) sets G3's storage set-point in a
