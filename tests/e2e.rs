@@ -10,6 +10,7 @@
 //! - structure: no import cycle between the modules of any crate
 //! - link_rules: per-link channel rules (`[[link]]`)
 //! - channel: netem's models end to end (floods, every model in every runner, bad input)
+//! - devices: C37.118 PMU streams read by a PDC we did not write (TCP, UDP, outages)
 //! - closed_loop: the in-process runner: control laws against their
 //!   linear solution, switching, determinism, outages, scenario errors
 
@@ -21,6 +22,8 @@ mod channel;
 mod closed_loop;
 #[path = "e2e/common.rs"]
 mod common;
+#[path = "e2e/devices.rs"]
+mod devices;
 #[path = "e2e/link_rules.rs"]
 mod link_rules;
 #[path = "e2e/multi_process.rs"]

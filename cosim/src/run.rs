@@ -25,6 +25,12 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     if s.fault.case == 0 && s.fault.bus == 0 {
         cosim::note!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
     }
+    if s.pmu.is_on() {
+        return Err(CliError::Run(format!(
+            "pmu.serve = {}: the PMU stream is served by the plant's own process; run without --in-process",
+            s.pmu.serve
+        )));
+    }
     let case = case_announced(&s)?;
     let dir = ResultsDir::create(&args.out, args.force)?;
     let r = run_in_process(&s, &case)?;

@@ -32,6 +32,20 @@ pub struct RunArgs {
     /// Gi's unit, whose set-point then replaces its law's (docs/devices.md).
     #[arg(long, value_name = "HOST:PORT", requires = "realtime")]
     pub modbus: Option<String>,
+    /// Serve the plant's buses as IEEE C37.118.2 PMUs in one stream:
+    /// tcp:HOST:PORT (PDCs connect and command it) or udp:HOST:PORT
+    /// (spontaneous frames to that device); the scenario's `[pmu] serve`
+    /// (docs/devices.md).
+    #[arg(long, value_name = "tcp:HOST:PORT|udp:HOST:PORT")]
+    pub pmu: Option<String>,
+    /// The PMUs' reporting rate, frames/s (10 to 240, at most one a tick;
+    /// default 30); `[pmu] rate_fps`.
+    #[arg(long, value_name = "FPS")]
+    pub pmu_rate: Option<u32>,
+    /// The buses with a PMU, by case bus number (default: every
+    /// generator's bus); `[pmu] buses`.
+    #[arg(long, value_name = "BUS,BUS,...", value_delimiter = ',')]
+    pub pmu_buses: Vec<u32>,
     /// Override the scenario's t_end_s, s.
     #[arg(long)]
     pub t_end: Option<f64>,
@@ -157,6 +171,18 @@ pub fn resolve_scenario(args: &RunArgs) -> Result<Scenario, CliError> {
     }
     if let Some(n) = &args.column_names {
         s.output.column_names = n.clone();
+    }
+    if let Some(p) = &args.pmu {
+        s.pmu.serve = p.clone();
+    }
+    if let Some(r) = args.pmu_rate {
+        s.pmu.rate_fps = r;
+    }
+    if !args.pmu_buses.is_empty() {
+        s.pmu.buses = args.pmu_buses.clone();
+    }
+    if !s.pmu.is_on() && (args.pmu_rate.is_some() || !args.pmu_buses.is_empty()) {
+        return Err(CliError::Run("--pmu-rate and --pmu-buses set up a PMU stream: give --pmu tcp:HOST:PORT or udp:HOST:PORT (or [pmu] serve)".into()));
     }
     s.validate()?;
     Ok(s)

@@ -151,6 +151,20 @@ impl Estimator {
         None
     }
 
+    /// Fill the window with `v` held constant before `t0_s` (a run that
+    /// starts from equilibrium), so the first frames have a frequency.
+    pub fn prime(&mut self, t0_s: f64, v: &[(f64, f64)]) {
+        for j in (1..self.cap).rev() {
+            self.push(t0_s - j as f64 * self.tick_s, v);
+        }
+    }
+
+    /// `bus`'s (|V|, angle) at `t_s` (angle unwrapped), interpolated; None
+    /// outside the samples kept.
+    pub fn phasor(&self, t_s: f64, bus: usize) -> Option<(f64, f64)> {
+        self.at(t_s, bus)
+    }
+
     /// `bus`'s report at frame time `t_s`; None until two windows of
     /// samples before it are kept.
     pub fn estimate(&self, t_s: f64, bus: usize) -> Option<Estimate> {

@@ -7,6 +7,7 @@
 //! (`external`; docs/architecture.md).
 
 pub mod columns;
+pub mod devices;
 pub mod drive;
 pub mod endpoint;
 pub mod error;

@@ -112,3 +112,7 @@ mod tests {
         assert!(check_run_size(6000.0, 1.0, 1, 510, K).unwrap_err().to_string().contains("trajectory values"));
     }
 }
+
+/// The most PMUs in one C37.118 stream (`[pmu].buses`): NUM_PMU is 16
+/// bits, and a data frame must fit FRAMESIZE's 65535 bytes.
+pub const MAX_PMUS: usize = 1000;

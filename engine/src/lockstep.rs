@@ -20,6 +20,7 @@ mod clock;
 mod controller;
 mod emulator;
 mod plant;
+mod pmu;
 
 pub use clock::Clock;
 pub use controller::{run_controller, run_controller_with};

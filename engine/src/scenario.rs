@@ -58,6 +58,102 @@ pub struct Scenario {
     /// Data-integrity attacks on links (`[[attack]]`).
     #[serde(rename = "attack", skip_serializing_if = "Vec::is_empty")]
     pub attacks: Vec<AttackWindow>,
+    /// The plant's buses as C37.118.2 PMUs served to devices (`[pmu]`,
+    /// `cosim run --pmu`; docs/devices.md).
+    #[serde(skip_serializing_if = "PmuStream::is_default")]
+    pub pmu: PmuStream,
+}
+
+/// `[pmu]`: a C37.118.2-2011 stream of the plant's buses, as a PDC would
+/// concentrate them (one stream, one PMU per bus), leaving through its own
+/// emulated link (`[pmu.link]`, the keys of `[links]`).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PmuStream {
+    /// "" (no stream), "tcp:HOST:PORT" (PDCs connect and command it) or
+    /// "udp:HOST:PORT" (spontaneous frames sent to that device).
+    pub serve: String,
+    /// Reporting rate, frames per second (10 to 240, at most one a tick).
+    pub rate_fps: u32,
+    /// The buses with a PMU (case bus numbers); empty: every generator's bus.
+    pub buses: Vec<u32>,
+    /// Branch currents to report, "FROM-TO" or "FROM-TO:CKT", measured at
+    /// FROM, which must be a PMU's bus.
+    pub branches: Vec<String>,
+    /// "float" (phasors, FREQ and DFREQ as float32) or "int16" (scaled).
+    pub format: String,
+    /// What a float32 FREQ holds: "actual" (Hz) or "deviation" (Hz off
+    /// nominal, as pyPMU reads it).
+    pub float_freq: String,
+    /// The frequency estimate's window, nominal cycles.
+    pub window_cycles: f64,
+    /// The stream's IDCODE (its PMUs get the next ones).
+    pub idcode: u16,
+    /// Hold tick 0 until a TCP device has sent start (within the join window).
+    pub wait_for_start: bool,
+    /// The PMU -> device link's channel model (`delay_ms` is its whole
+    /// fixed delay: the device's distance is not in the model).
+    pub link: Links,
+}
+
+impl Default for PmuStream {
+    fn default() -> Self {
+        PmuStream {
+            serve: String::new(),
+            rate_fps: 30,
+            buses: vec![],
+            branches: vec![],
+            format: "float".into(),
+            float_freq: "actual".into(),
+            window_cycles: 2.0,
+            idcode: 1,
+            wait_for_start: false,
+            link: Links::default(),
+        }
+    }
+}
+
+impl PmuStream {
+    /// The keys a case is not needed for (buses and branches are checked
+    /// against the case when the run is set up).
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::Scenario(format!("pmu.{m}")));
+        if self.is_on() {
+            if let Err(e) = self.serve.parse::<edge::stream::Serve>() {
+                return bad(format!("serve = {e}"));
+            }
+        }
+        if !(10..=240).contains(&self.rate_fps) {
+            return bad(format!("rate_fps = {}: C37.118.1 reporting rates are 10 to 240 frames/s", self.rate_fps));
+        }
+        if !matches!(self.format.as_str(), "float" | "int16") {
+            return bad(format!("format = '{}' must be 'float' or 'int16'", self.format));
+        }
+        if !matches!(self.float_freq.as_str(), "actual" | "deviation") {
+            return bad(format!("float_freq = '{}' must be 'actual' or 'deviation'", self.float_freq));
+        }
+        if !(self.window_cycles.is_finite() && self.window_cycles > 0.0 && self.window_cycles <= 60.0) {
+            return bad(format!("window_cycles = {} must be above 0 and at most 60 cycles", self.window_cycles));
+        }
+        if self.idcode == 0 {
+            return bad("idcode = 0: IDCODEs start at 1".into());
+        }
+        if self.buses.len() > crate::limits::MAX_PMUS {
+            return bad(format!("buses: {} PMUs, at most {} in one stream", self.buses.len(), crate::limits::MAX_PMUS));
+        }
+        if self.wait_for_start && !self.serve.starts_with("tcp:") {
+            return bad("wait_for_start = true needs serve = \"tcp:...\" (a UDP device sends no start)".into());
+        }
+        self.link.validate("pmu.link")
+    }
+
+    pub fn is_default(&self) -> bool {
+        *self == PmuStream::default()
+    }
+
+    pub fn is_on(&self) -> bool {
+        !self.serve.is_empty()
+    }
 }
 
 /// `[output]`: what trajectory.csv holds beyond the machines' own columns.
@@ -542,6 +638,7 @@ impl Default for Scenario {
             link_rules: vec![],
             floods: vec![],
             attacks: vec![],
+            pmu: PmuStream::default(),
         }
     }
 }
@@ -746,6 +843,7 @@ impl Scenario {
             return Err(Error::Scenario("control.sensor_period_ticks = 0 must be at least 1".into()));
         }
         self.links.validate("links")?;
+        self.pmu.validate()?;
         for (i, rule) in self.link_rules.iter().enumerate() {
             if rule.select.trim().is_empty() {
                 return Err(Error::Scenario(format!(
@@ -900,6 +998,7 @@ impl Scenario {
         // were recorded with. (Debug escapes quotes inside strings, so no
         // value can contain these patterns.)
         let mut text = format!("{self:?}");
+        text = text.replacen(&format!(", pmu: {:?}", PmuStream::default()), "", 1);
         for default in [
             ", strict: false",
             ", dyr_zeros: \"psse\"",

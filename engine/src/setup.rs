@@ -289,57 +289,85 @@ fn build_links(
             }
         };
         let (d, act) = (m.delay_ms * 1e-3, m.actuation_delay_ms * 1e-3);
-        // netem's limit counts every message held, the queue's none more.
-        let queue_limit = if m.limit_is_netem() { u32::MAX } else { m.limit };
         let base_s = match l.delay {
             LinkDelay::Sensing { from, to } => fibre_s(from, to) + d,
             LinkDelay::Actuation { from, to } => fibre_s(from, to) + act,
             LinkDelay::Status => d,
         };
-        specs.push(LinkSpec {
-            name: l.name,
-            delay: DelayModel {
-                base_s,
-                jitter: jitter_of(m, &key_of(index, "jitter"), &mut tables)?,
-                correlation: m.jitter_correlation,
-                no_reorder: m.no_reorder,
-            },
-            loss: loss_of(m),
-            duplicate: Chance { p: m.duplicate, correlation: m.duplicate_correlation },
-            corrupt: Corrupt {
-                chance: Chance { p: m.corrupt, correlation: m.corrupt_correlation },
-                deliver: m.corrupt_deliver,
-            },
-            reorder: Reorder {
-                chance: Chance { p: m.reorder, correlation: m.reorder_correlation },
-                gap: m.reorder_gap,
-            },
-            rate: match bandwidth_trace_of(m, &key_of(index, "bandwidth_trace"), run_s, &mut traces)? {
-                Some(t) => Some(Rate {
-                    bits_per_s: t.mean_bits_per_s(),
-                    overhead_bytes: m.overhead_bytes,
-                    limit: queue_limit,
-                    opportunities: Some(t),
-                }),
-                None => (m.rate_kbit > 0.0).then_some(Rate {
-                    bits_per_s: m.rate_kbit * 1e3,
-                    overhead_bytes: m.overhead_bytes,
-                    limit: queue_limit,
-                    opportunities: None,
-                }),
-            },
-            delay_trace: delay_trace_of(m, &key_of(index, "delay_trace"), run_s, &mut traces)?,
-            bottleneck: (!m.bottleneck.is_empty()).then(|| m.bottleneck.clone()),
-            held_limit: m.limit_is_netem().then_some(m.limit),
-            message_bytes: MESSAGE_BYTES,
-            outages: vec![],
-            dos: vec![],
-            floods: vec![],
-            attacks: vec![],
-        });
+        specs.push(link_spec(l.name, base_s, m, &|key| key_of(index, key), run_s, &mut tables, &mut traces)?);
         routes.push(l.route);
     }
     Ok((specs, routes, models))
+}
+
+/// One link's channel model from its resolved `[links]` keys `m`, with
+/// `base_s` its fixed delay; `key_of` names the key that set a file (for
+/// messages), `run_s` the run's length (a trace must cover it or loop).
+fn link_spec(
+    name: String,
+    base_s: f64,
+    m: &crate::scenario::Links,
+    key_of: &dyn Fn(&str) -> String,
+    run_s: f64,
+    tables: &mut Tables,
+    traces: &mut Traces,
+) -> Result<LinkSpec, Error> {
+    // netem's limit counts every message held, the queue's none more.
+    let queue_limit = if m.limit_is_netem() { u32::MAX } else { m.limit };
+    Ok(LinkSpec {
+        name,
+        delay: DelayModel {
+            base_s,
+            jitter: jitter_of(m, &key_of("jitter"), tables)?,
+            correlation: m.jitter_correlation,
+            no_reorder: m.no_reorder,
+        },
+        loss: loss_of(m),
+        duplicate: Chance { p: m.duplicate, correlation: m.duplicate_correlation },
+        corrupt: Corrupt {
+            chance: Chance { p: m.corrupt, correlation: m.corrupt_correlation },
+            deliver: m.corrupt_deliver,
+        },
+        reorder: Reorder { chance: Chance { p: m.reorder, correlation: m.reorder_correlation }, gap: m.reorder_gap },
+        rate: match bandwidth_trace_of(m, &key_of("bandwidth_trace"), run_s, traces)? {
+            Some(t) => Some(Rate {
+                bits_per_s: t.mean_bits_per_s(),
+                overhead_bytes: m.overhead_bytes,
+                limit: queue_limit,
+                opportunities: Some(t),
+            }),
+            None => (m.rate_kbit > 0.0).then_some(Rate {
+                bits_per_s: m.rate_kbit * 1e3,
+                overhead_bytes: m.overhead_bytes,
+                limit: queue_limit,
+                opportunities: None,
+            }),
+        },
+        delay_trace: delay_trace_of(m, &key_of("delay_trace"), run_s, traces)?,
+        bottleneck: (!m.bottleneck.is_empty()).then(|| m.bottleneck.clone()),
+        held_limit: m.limit_is_netem().then_some(m.limit),
+        message_bytes: MESSAGE_BYTES,
+        outages: vec![],
+        dos: vec![],
+        floods: vec![],
+        attacks: vec![],
+    })
+}
+
+/// The PMU -> device link (`[pmu.link]`): `delay_ms` is its whole fixed
+/// delay (the device's distance is not in the model).
+pub(crate) fn pmu_link_spec(s: &Scenario) -> Result<LinkSpec, Error> {
+    let m = &s.pmu.link;
+    let key = |k: &str| format!("pmu.link.{k}");
+    link_spec(
+        crate::devices::PMU_LINK.into(),
+        m.delay_ms * 1e-3,
+        m,
+        &key,
+        s.t_end_s,
+        &mut Tables::new(),
+        &mut Traces::default(),
+    )
 }
 
 /// The links (indices into `links`) a `[[link]]` rule's `select` picks:
@@ -455,6 +483,8 @@ pub struct Setup {
     pub link_models: Vec<crate::scenario::Links>,
     /// The links each `[[attack]]` took in.
     pub attack_links: Vec<Vec<usize>>,
+    /// The plant's PMU stream (`[pmu]`), resolved against the case.
+    pub pmu: Option<crate::devices::PmuSetup>,
     routes: Vec<Route>,
     sensor_links: Vec<Vec<usize>>,
     status_links: Vec<usize>,
@@ -540,9 +570,14 @@ impl Setup {
                 to_tick: tick(to_s, &format!("{kind}[{i}].to_s"))?,
             })
         };
+        let mut pmu = crate::devices::PmuSetup::of(s, case, tick_s)?;
         for (i, o) in s.outage.iter().enumerate() {
             let w = window("outage", i, o.from_s, o.to_s)?;
             for sel in &o.links {
+                if let Some(p) = pmu.as_mut().filter(|_| sel == crate::devices::PMU_LINK) {
+                    p.link.outages.push(w);
+                    continue;
+                }
                 for l in select_links(sel, &link_names, &format!("outage[{i}].links"))? {
                     link_specs[l].outages.push(w);
                 }
@@ -550,13 +585,14 @@ impl Setup {
         }
         for (i, d) in s.dos.iter().enumerate() {
             let w = window("dos", i, d.from_s, d.to_s)?;
+            let dos = Dos { window: w, extra_delay_s: d.extra_delay_ms * 1e-3, extra_loss_p: d.loss };
             for sel in &d.links {
+                if let Some(p) = pmu.as_mut().filter(|_| sel == crate::devices::PMU_LINK) {
+                    p.link.dos.push(dos);
+                    continue;
+                }
                 for l in select_links(sel, &link_names, &format!("dos[{i}].links"))? {
-                    link_specs[l].dos.push(Dos {
-                        window: w,
-                        extra_delay_s: d.extra_delay_ms * 1e-3,
-                        extra_loss_p: d.loss,
-                    });
+                    link_specs[l].dos.push(dos);
                 }
             }
         }
@@ -677,6 +713,7 @@ impl Setup {
             link_specs,
             link_models,
             attack_links,
+            pmu,
             routes,
             sensor_links,
             status_links,

@@ -967,6 +967,11 @@ impl Plant {
         }
     }
 
+    /// Whether each of the case's branches is in service (`case.branch` order).
+    pub fn branches_in_service(&self) -> &[bool] {
+        &self.topo.in_service
+    }
+
     /// Whether each generator is in service (false from its trip on).
     pub fn generators_in_service(&self) -> &[bool] {
         &self.gen_in_service

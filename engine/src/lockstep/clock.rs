@@ -58,6 +58,11 @@ impl Pacing {
         }
     }
 
+    /// Tick 0's start on the monotonic clock, ns (as scheduled, before any slip).
+    pub fn t0_ns(&self) -> u64 {
+        self.t0_ns
+    }
+
     /// Wait for tick k's start (an absolute deadline on the monotonic
     /// clock). A tick that starts more than one tick late moves the
     /// schedule (a slip, counted) rather than running the next ticks back

@@ -30,6 +30,7 @@ struct PlantProcess<'s> {
     row_pending: bool,
     rows: u64,
     modbus: Option<ModbusPort>,
+    pmu: Option<super::pmu::PmuPort>,
 }
 
 /// Storage set-points over Modbus TCP (`cosim run --modbus`): polled at
@@ -126,6 +127,11 @@ impl Participant for PlantProcess<'_> {
         copy_measurements(&side.meas, &mut self.row);
         self.row_buses.v_pu.clone_from(&side.buses.v_pu);
         self.row_buses.f_hz.clone_from(&side.buses.f_hz);
+        if let Some(p) = &mut self.pmu {
+            let side = &self.role.side;
+            p.tick(k, &side.plant, &side.meas.omega_pu)
+                .map_err(|e| Failure::new(FailureKind::Other, Some(k), e.to_string()))?;
+        }
         if let Some(m) = &mut self.modbus {
             m.tick(k, &mut self.role.u).map_err(|e| Failure::new(FailureKind::Other, Some(k), e.to_string()))?;
         }
@@ -178,6 +184,10 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
     // The device's port is open before the run starts (a bad address or
     // a port in use stops it here, named).
     let modbus = ctx.modbus.as_deref().map(|a| ModbusPort::open(a, setup, &ctx.out)).transpose()?;
+    let mut pmu = setup.pmu.as_ref().map(|_| super::pmu::PmuPort::open(setup, &ctx.out, ctx.realtime)).transpose()?;
+    if let Some(p) = &mut pmu {
+        p.wait_for_start(ctx.join)?;
+    }
     barrier(ctx, &net, me, &wiring.publishers())?;
     let switches = context_switches();
     // The trajectory goes to disk row by row: what was done survives a kill.
@@ -201,9 +211,16 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
         row_pending: false,
         rows: 0,
         modbus,
+        pmu,
     };
     let mut clock = match ctx.realtime {
-        Some(factor) => Clock::Paced(Pacing::new(n_areas, setup.tick_s, factor)),
+        Some(factor) => {
+            let pacing = Pacing::new(n_areas, setup.tick_s, factor);
+            if let Some(p) = &mut p.pmu {
+                p.set_paced(pacing.t0_ns(), factor);
+            }
+            Clock::Paced(pacing)
+        }
         None => Clock::AsFastAsPossible,
     };
     let mut d = Drive::default();
@@ -224,6 +241,9 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
             .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
     }
     d.latency.write(&ctx.out.join("latency"))?;
+    if let Some(pm) = &mut p.pmu {
+        pm.finish(&ctx.out)?;
+    }
     std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n"))
         .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
     write_waits(ctx, SENDER_PLANT, &d.waits, switches);

@@ -1,0 +1,254 @@
+//! The devices' side of the setup: the PMU stream of `[pmu]` resolved
+//! against the case (which buses, which branch currents, the channels'
+//! names and scales, the C37.118.2 configuration), checked before anything
+//! runs. The plant's process serves it (lockstep/pmu.rs).
+
+use crate::error::Error;
+use crate::scenario::Scenario;
+use comm_emulator::LinkSpec;
+use edge::c37118::{self, FloatFreq, Format, PhasorKind};
+use edge::pmu::FrameClock;
+use edge::stream::Serve;
+use plant_sim::Case;
+
+/// The PMU -> device link's name (outages and DoS windows select it).
+pub const PMU_LINK: &str = "pmu";
+
+/// One PMU: a bus, what it reports, and its per-unit bases.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PmuSite {
+    /// Index into `case.bus`.
+    pub bus: usize,
+    /// Volts (phase to neutral, RMS) per pu of voltage: base kV x 1000 / sqrt 3.
+    pub v_base_v: f64,
+    /// Amperes per pu of current: base MVA / (sqrt 3 x base kV).
+    pub i_base_a: f64,
+    /// Branch currents reported: (branch index, measured at the branch's from end).
+    pub currents: Vec<(usize, bool)>,
+    /// Generators at the bus (their speeds are the analogs).
+    pub generators: Vec<usize>,
+    /// The branches at the bus whose status the digital word carries (at
+    /// most 16; bit j set when branch j is open).
+    pub breakers: Vec<usize>,
+}
+
+/// The stream `[pmu]` asks for.
+#[derive(Debug, Clone)]
+pub struct PmuSetup {
+    pub serve: Serve,
+    pub clock: FrameClock,
+    pub config: c37118::Config,
+    pub sites: Vec<PmuSite>,
+    pub window_cycles: f64,
+    pub wait_for_start: bool,
+    pub link: LinkSpec,
+    /// The header frame's text: what the stream is and how to read it.
+    pub header: String,
+}
+
+/// A phasor's int16 scale (PHUNIT, 10^-5 units per bit) so that `full`
+/// (in V or A) is the largest value.
+fn scale_for(full: f64) -> u32 {
+    ((full / 32767.0) / 1e-5).round().clamp(1.0, ((1u32 << 24) - 1) as f64) as u32
+}
+
+fn branch_of(case: &Case, spec: &str) -> Result<(usize, bool), String> {
+    let (buses, ckt) = match spec.split_once(':') {
+        Some((b, c)) => (b, Some(c.trim())),
+        None => (spec, None),
+    };
+    let (a, b) = buses.split_once('-').ok_or_else(|| format!("'{spec}' is not FROM-TO or FROM-TO:CKT"))?;
+    let num = |x: &str| x.trim().parse::<u32>().map_err(|_| format!("'{spec}': '{x}' is not a bus number"));
+    let (from, to) = (num(a)?, num(b)?);
+    let hits: Vec<(usize, bool)> = case
+        .branch
+        .iter()
+        .enumerate()
+        .filter(|(_, br)| ckt.is_none_or(|c| br.ckt.trim() == c))
+        .filter_map(|(k, br)| {
+            if br.from == from && br.to == to {
+                Some((k, true))
+            } else if br.from == to && br.to == from {
+                Some((k, false))
+            } else {
+                None
+            }
+        })
+        .collect();
+    match hits.as_slice() {
+        [one] => Ok(*one),
+        [] => Err(format!(
+            "'{spec}': the case has no branch {from}-{to}{}",
+            ckt.map(|c| format!(" circuit {c}")).unwrap_or_default()
+        )),
+        _ => Err(format!("'{spec}': the case has parallel branches {from}-{to}: name the circuit, {from}-{to}:CKT")),
+    }
+}
+
+impl PmuSetup {
+    /// `[pmu]` against the case and the tick; None when no stream is served.
+    pub fn of(s: &Scenario, case: &Case, tick_s: f64) -> Result<Option<PmuSetup>, Error> {
+        let p = &s.pmu;
+        if !p.is_on() {
+            return Ok(None);
+        }
+        let bad = |m: String| Error::Scenario(format!("pmu.{m}"));
+        let serve: Serve = p.serve.parse().map_err(|e| bad(format!("serve = {e}")))?;
+        let clock = FrameClock::new(p.rate_fps, tick_s).map_err(|e| bad(format!("rate_fps: {e}")))?;
+        let fnom = case.frequency_hz.round() as u32;
+        if fnom != 50 && fnom != 60 {
+            return Err(bad(format!(
+                "the case's nominal frequency {} Hz: C37.118 streams are 50 or 60 Hz",
+                case.frequency_hz
+            )));
+        }
+        edge::pmu::Estimator::new(1, tick_s, case.frequency_hz, p.window_cycles)
+            .map_err(|e| bad(format!("window_cycles: {e}")))?;
+        let idx = case.bus_index();
+        let mut bus_ids: Vec<u32> = if p.buses.is_empty() {
+            let mut v = Vec::new();
+            for g in &case.generator {
+                if !v.contains(&g.bus) {
+                    v.push(g.bus);
+                }
+            }
+            v
+        } else {
+            p.buses.clone()
+        };
+        for (i, b) in bus_ids.iter().enumerate() {
+            if !idx.contains_key(b) {
+                return Err(bad(format!("buses[{i}] = {b}: the case has no bus {b}")));
+            }
+            if bus_ids[..i].contains(b) {
+                return Err(bad(format!("buses[{i}] = {b}: bus {b} is listed twice")));
+            }
+        }
+        if bus_ids.len() + p.idcode as usize >= u16::MAX as usize {
+            return Err(bad(format!(
+                "idcode = {}: the PMUs' IDCODEs (the next {}) would pass 65535",
+                p.idcode,
+                bus_ids.len()
+            )));
+        }
+        let mut sites: Vec<PmuSite> = bus_ids
+            .iter()
+            .map(|b| {
+                let bus = idx[b];
+                let kv = case.bus[bus].base_kv;
+                PmuSite {
+                    bus,
+                    v_base_v: kv * 1e3 / 3f64.sqrt(),
+                    i_base_a: case.base_mva * 1e6 / (3f64.sqrt() * kv * 1e3),
+                    currents: vec![],
+                    generators: case
+                        .generator
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, g)| g.bus == *b)
+                        .map(|(i, _)| i)
+                        .collect(),
+                    breakers: case
+                        .branch
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, br)| br.from == *b || br.to == *b)
+                        .map(|(k, _)| k)
+                        .take(16)
+                        .collect(),
+                }
+            })
+            .collect();
+        for (i, spec) in p.branches.iter().enumerate() {
+            let (k, at_from) = branch_of(case, spec).map_err(|e| bad(format!("branches[{i}] = {e}")))?;
+            let br = &case.branch[k];
+            let end = if at_from { br.from } else { br.to };
+            let Some(site) = bus_ids.iter().position(|b| *b == end) else {
+                return Err(bad(format!(
+                    "branches[{i}] = '{spec}': its current is measured at bus {end}, which has no PMU (buses: {bus_ids:?})"
+                )));
+            };
+            sites[site].currents.push((k, at_from));
+        }
+        bus_ids.truncate(sites.len());
+        let format = Format {
+            polar: true,
+            phasor_float: p.format == "float",
+            analog_float: true,
+            freq_float: p.format == "float",
+        };
+        let names = &s_names(case);
+        let pmus = sites
+            .iter()
+            .enumerate()
+            .map(|(i, site)| {
+                let id = case.bus[site.bus].id;
+                let mut phasors = vec![(format!("V_B{id}"), PhasorKind::Voltage, scale_for(1.5 * site.v_base_v))];
+                for &(k, at_from) in &site.currents {
+                    let br = &case.branch[k];
+                    let (a, b) = if at_from { (br.from, br.to) } else { (br.to, br.from) };
+                    phasors.push((format!("I_{a}-{b}"), PhasorKind::Current, scale_for(10.0 * site.i_base_a)));
+                }
+                let mut bits: [String; 16] = Default::default();
+                for (j, &k) in site.breakers.iter().enumerate() {
+                    let br = &case.branch[k];
+                    bits[j] = format!("OPEN_{}-{}", br.from, br.to);
+                }
+                let valid = if site.breakers.len() >= 16 { u16::MAX } else { (1u16 << site.breakers.len()) - 1 };
+                // Bit j set: branch j at the bus is open (out of service);
+                // the normal state is every bit clear. (A normal-state mask
+                // of 0 also keeps pyPMU reading CFG-2: it does not shift the
+                // mask's first word when it decodes one.)
+                c37118::Pmu {
+                    station: format!("B{id}"),
+                    idcode: p.idcode + 1 + i as u16,
+                    format,
+                    phasors,
+                    analogs: site.generators.iter().map(|&g| (format!("omega_pu_{}", names[g]), 1)).collect(),
+                    digitals: vec![(bits, 0, valid)],
+                    fnom_hz: fnom,
+                    cfgcnt: 1,
+                }
+            })
+            .collect();
+        let config = c37118::Config {
+            float_freq: if p.float_freq == "deviation" { FloatFreq::Deviation } else { FloatFreq::Actual },
+            idcode: p.idcode,
+            time_base: 1_000_000,
+            pmus,
+            data_rate: p.rate_fps as i16,
+        };
+        config.check().map_err(|e| bad(e.to_string()))?;
+        let mut link = crate::setup::pmu_link_spec(s)?;
+        link.message_bytes = config.data_frame_size() as u32;
+        let header = format!(
+            "cosim plant '{}': case {}, {} PMUs at {} frames/s; phasors positive sequence in V and A (phase to neutral RMS), \
+             polar; FREQ {}; analogs are generator speeds in pu; digital bit j set = branch j at the bus open; \
+             SOC/FRACSEC = the run's epoch + simulation time",
+            s.name,
+            case.name,
+            sites.len(),
+            p.rate_fps,
+            if p.format == "int16" {
+                "int16 mHz off nominal".to_string()
+            } else {
+                format!("float32 ({})", p.float_freq)
+            },
+        );
+        Ok(Some(PmuSetup {
+            serve,
+            clock,
+            config,
+            sites,
+            window_cycles: p.window_cycles,
+            wait_for_start: p.wait_for_start,
+            link,
+            header,
+        }))
+    }
+}
+
+/// The generators' names as the run uses them (G1..Gn, case order).
+fn s_names(case: &Case) -> Vec<String> {
+    case.generator.iter().map(|g| g.name.clone()).collect()
+}
