@@ -191,19 +191,25 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             args.external_controllers.len()
         )));
     }
-    if let Some(m) = &args.modbus
-        && m.parse::<std::net::SocketAddr>().is_err()
-    {
+    // A device has no tick: a lockstep run waits for its writes, or the
+    // run is paced to the wall clock.
+    if s.modbus.is_on() && args.realtime.is_none() && s.modbus.deadline_ms == 0.0 {
         return Err(CliError::Run(format!(
-            "--modbus '{m}': give an address as HOST:PORT with HOST an IP, 127.0.0.1:1502"
+            "modbus.serve = {}: a device has no tick to keep; give --realtime, or --device-deadline-ms MS for a lockstep run that waits for its writes",
+            s.modbus.serve
         )));
+    }
+    if s.modbus.is_on() && args.realtime.is_some() && s.modbus.deadline_ms > 0.0 {
+        return Err(CliError::Run(
+            "--device-deadline-ms holds a lockstep run for the device; a real-time run waits for nobody: give one of them".into(),
+        ));
     }
     // A port in use is refused before anything starts or is written (the
     // plant binds it again when it starts, and says so if it lost it since).
-    if let Some(m) = &args.modbus
-        && let Err(e) = std::net::TcpListener::bind(m.as_str())
+    if s.modbus.is_on()
+        && let Err(e) = std::net::TcpListener::bind(s.modbus.serve.as_str())
     {
-        return Err(CliError::Run(format!("--modbus {m}: {e}")));
+        return Err(CliError::Run(format!("modbus.serve = {}: {e}", s.modbus.serve)));
     }
     // A PMU stream's TCP port in use is refused here too, before anything
     // starts or is written.
@@ -281,9 +287,6 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             && name == "plant-sim"
         {
             cmd.args(["--realtime", &f.to_string()]);
-            if let Some(m) = &args.modbus {
-                cmd.args(["--modbus", m]);
-            }
         }
         cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).process_group(0);
         cosim::detail!("starting {name}: {cmd:?}");

@@ -116,9 +116,6 @@ pub struct ParticipantArgs {
     /// Plant only: pace ticks to the wall clock at this speed factor.
     #[arg(long)]
     pub realtime: Option<f64>,
-    /// Plant only: serve storage set-points over Modbus TCP here.
-    #[arg(long)]
-    pub modbus: Option<String>,
     /// Ping-pong rounds (benchmark roles).
     #[arg(long, default_value_t = 20000)]
     pub rounds: u64,
@@ -160,7 +157,6 @@ pub fn run(args: ParticipantArgs) -> Result<(), CliError> {
             realtime: None,
             wait: args.tuning.wait,
             net: args.net.plan()?,
-            modbus: None,
         };
         let times =
             cosim::lockstep::ping_pong::<iceoryx2::prelude::ipc::Service>(&ctx, args.role == Role::Ping, args.rounds);
@@ -206,7 +202,6 @@ pub fn run(args: ParticipantArgs) -> Result<(), CliError> {
         realtime: args.realtime,
         wait: args.tuning.wait,
         net: args.net.plan()?,
-        modbus: args.modbus.clone(),
     };
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0)

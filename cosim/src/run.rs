@@ -25,10 +25,14 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     if s.fault.case == 0 && s.fault.bus == 0 {
         cosim::note!("note: no fault in this scenario (fault.case = 0 and fault.bus = 0): an undisturbed run");
     }
-    if s.pmu.is_on() {
+    if s.pmu.is_on() || s.modbus.is_on() {
         return Err(CliError::Run(format!(
-            "pmu.serve = {}: the PMU stream is served by the plant's own process; run without --in-process",
-            s.pmu.serve
+            "{}: devices are served by the plant's own process; run without --in-process",
+            if s.pmu.is_on() {
+                format!("pmu.serve = {}", s.pmu.serve)
+            } else {
+                format!("modbus.serve = {}", s.modbus.serve)
+            }
         )));
     }
     let case = case_announced(&s)?;

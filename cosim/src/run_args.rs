@@ -26,12 +26,24 @@ pub struct RunArgs {
     /// counted.
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "1.0", conflicts_with = "in_process")]
     pub realtime: Option<f64>,
-    /// Serve the storage set-points over Modbus TCP at HOST:PORT (real
-    /// time only: a device has no tick): holding registers 2(i-1), 2(i-1)+1
-    /// are Gi's set-point, pu, float32 high word first; coil i-1 enables
-    /// Gi's unit, whose set-point then replaces its law's (docs/devices.md).
-    #[arg(long, value_name = "HOST:PORT", requires = "realtime")]
+    /// Serve the storage set-points over Modbus TCP at HOST:PORT (with
+    /// --realtime, or --device-deadline-ms in lockstep): holding registers
+    /// 2(i-1), 2(i-1)+1 are Gi's set-point, pu, float32 high word first;
+    /// coil i-1 enables Gi's unit, whose set-point then replaces its law's;
+    /// each write reaches the plant through the `modbus` link
+    /// (`[modbus]`, docs/devices.md).
+    #[arg(long, value_name = "HOST:PORT")]
     pub modbus: Option<String>,
+    /// Lockstep runs with --modbus: after each PMU frame (each tick without
+    /// --pmu) wait at most MS, wall clock, for the device's write; a miss
+    /// is logged (`[modbus] deadline_ms`).
+    #[arg(long, value_name = "MS")]
+    pub device_deadline_ms: Option<f64>,
+    /// With --modbus: an enabled unit whose device has not written for MS
+    /// goes back to its own law (logged); default: it holds the last
+    /// set-point (`[modbus] watchdog_ms`).
+    #[arg(long, value_name = "MS")]
+    pub modbus_watchdog_ms: Option<f64>,
     /// Serve the plant's buses as IEEE C37.118.2 PMUs in one stream:
     /// tcp:HOST:PORT (PDCs connect and command it) or udp:HOST:PORT
     /// (spontaneous frames to that device); the scenario's `[pmu] serve`
@@ -174,6 +186,20 @@ pub fn resolve_scenario(args: &RunArgs) -> Result<Scenario, CliError> {
     }
     if let Some(p) = &args.pmu {
         s.pmu.serve = p.clone();
+    }
+    if let Some(m) = &args.modbus {
+        s.modbus.serve = m.clone();
+    }
+    if let Some(d) = args.device_deadline_ms {
+        s.modbus.deadline_ms = d;
+    }
+    if let Some(w) = args.modbus_watchdog_ms {
+        s.modbus.watchdog_ms = w;
+    }
+    if !s.modbus.is_on() && (args.device_deadline_ms.is_some() || args.modbus_watchdog_ms.is_some()) {
+        return Err(CliError::Run(
+            "--device-deadline-ms and --modbus-watchdog-ms are for a Modbus device: give --modbus HOST:PORT (or [modbus] serve)".into(),
+        ));
     }
     if let Some(r) = args.pmu_rate {
         s.pmu.rate_fps = r;

@@ -13,6 +13,8 @@ use plant_sim::Case;
 
 /// The PMU -> device link's name (outages and DoS windows select it).
 pub const PMU_LINK: &str = "pmu";
+/// The Modbus device -> plant link's name.
+pub const MODBUS_LINK: &str = "modbus";
 
 /// One PMU: a bus, what it reports, and its per-unit bases.
 #[derive(Debug, Clone, PartialEq)]

@@ -137,7 +137,6 @@ impl Join {
             realtime: None,
             wait: Wait::Block,
             net: Default::default(),
-            modbus: None,
         };
         crate::lockstep::run_controller_with::<iceoryx2::prelude::ipc::Service>(&setup, &ctx, self.area - 1, factory)
             .map_err(|f| {

@@ -19,6 +19,7 @@
 mod clock;
 mod controller;
 mod emulator;
+mod modbus;
 mod plant;
 mod pmu;
 
@@ -562,7 +563,6 @@ mod tests {
             realtime: None,
             wait: Wait::Block,
             net: Default::default(),
-            modbus: None,
         };
         let net = Net::<Local>::open(&ctx, "t", SENDER_EMULATOR).unwrap();
         let name = format!("cosim/{}/test", ctx.run_id);

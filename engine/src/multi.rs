@@ -37,9 +37,6 @@ pub struct Ctx {
     pub wait: Wait,
     /// Where the peers are and how to reach them (iceoryx2 here, zenoh elsewhere).
     pub net: crate::peers::NetPlan,
-    /// Plant only: serve storage set-points over Modbus TCP at this
-    /// address (`cosim run --modbus`; docs/devices.md).
-    pub modbus: Option<String>,
 }
 
 /// How a participant waits for a frame.

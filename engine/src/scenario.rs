@@ -62,6 +62,59 @@ pub struct Scenario {
     /// `cosim run --pmu`; docs/devices.md).
     #[serde(skip_serializing_if = "PmuStream::is_default")]
     pub pmu: PmuStream,
+    /// Storage set-points over Modbus TCP (`[modbus]`, `cosim run
+    /// --modbus`; docs/devices.md).
+    #[serde(skip_serializing_if = "ModbusPort::is_default")]
+    pub modbus: ModbusPort,
+}
+
+/// `[modbus]`: a Modbus TCP server of the storage set-points; each write
+/// reaches the plant through the device -> plant link (`[modbus.link]`,
+/// the keys of `[links]`).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModbusPort {
+    /// "" (no server) or "HOST:PORT" with HOST an IP.
+    pub serve: String,
+    /// After this long without a write to an enabled unit, the unit falls
+    /// back to its own law (logged); 0: it holds the last set-point.
+    pub watchdog_ms: f64,
+    /// Lockstep runs: after each tick that delivered a PMU frame (every
+    /// tick without a PMU stream) wait at most this long, wall clock, for
+    /// the device's next write (a miss is logged); 0 in real time.
+    pub deadline_ms: f64,
+    /// The device -> plant link's channel model (`delay_ms` its whole fixed delay).
+    pub link: Links,
+}
+
+impl Default for ModbusPort {
+    fn default() -> Self {
+        ModbusPort { serve: String::new(), watchdog_ms: 0.0, deadline_ms: 0.0, link: Links::default() }
+    }
+}
+
+impl ModbusPort {
+    pub fn is_default(&self) -> bool {
+        *self == ModbusPort::default()
+    }
+
+    pub fn is_on(&self) -> bool {
+        !self.serve.is_empty()
+    }
+
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::Scenario(format!("modbus.{m}")));
+        if self.is_on() && self.serve.parse::<std::net::SocketAddr>().is_err() {
+            return bad(format!("serve = '{}': give HOST:PORT with HOST an IP, as 127.0.0.1:1502", self.serve));
+        }
+        if !(self.watchdog_ms.is_finite() && (0.0..=3_600_000.0).contains(&self.watchdog_ms)) {
+            return bad(format!("watchdog_ms = {}: use 0 (hold the last set-point) to 3600000 ms", self.watchdog_ms));
+        }
+        if !(self.deadline_ms.is_finite() && (0.0..=60_000.0).contains(&self.deadline_ms)) {
+            return bad(format!("deadline_ms = {}: use 0 (no wait) to 60000 ms", self.deadline_ms));
+        }
+        self.link.validate("modbus.link")
+    }
 }
 
 /// `[pmu]`: a C37.118.2-2011 stream of the plant's buses, as a PDC would
@@ -639,6 +692,7 @@ impl Default for Scenario {
             floods: vec![],
             attacks: vec![],
             pmu: PmuStream::default(),
+            modbus: ModbusPort::default(),
         }
     }
 }
@@ -844,6 +898,7 @@ impl Scenario {
         }
         self.links.validate("links")?;
         self.pmu.validate()?;
+        self.modbus.validate()?;
         for (i, rule) in self.link_rules.iter().enumerate() {
             if rule.select.trim().is_empty() {
                 return Err(Error::Scenario(format!(
@@ -999,6 +1054,7 @@ impl Scenario {
         // value can contain these patterns.)
         let mut text = format!("{self:?}");
         text = text.replacen(&format!(", pmu: {:?}", PmuStream::default()), "", 1);
+        text = text.replacen(&format!(", modbus: {:?}", ModbusPort::default()), "", 1);
         for default in [
             ", strict: false",
             ", dyr_zeros: \"psse\"",

@@ -370,6 +370,24 @@ pub(crate) fn pmu_link_spec(s: &Scenario) -> Result<LinkSpec, Error> {
     )
 }
 
+/// The device -> plant link of the Modbus set-points (`[modbus.link]`).
+pub(crate) fn modbus_link_spec(s: &Scenario) -> Result<LinkSpec, Error> {
+    let m = &s.modbus.link;
+    let key = |k: &str| format!("modbus.link.{k}");
+    let mut spec = link_spec(
+        crate::devices::MODBUS_LINK.into(),
+        m.delay_ms * 1e-3,
+        m,
+        &key,
+        s.t_end_s,
+        &mut Tables::new(),
+        &mut Traces::default(),
+    )?;
+    // A write of one float: function 16's request, MBAP header included.
+    spec.message_bytes = 17;
+    Ok(spec)
+}
+
 /// The links (indices into `links`) a `[[link]]` rule's `select` picks:
 /// a link name, a pattern with `*`, `kind:K`, `area:N` (from 1), a
 /// generator, or `all`.
@@ -485,6 +503,8 @@ pub struct Setup {
     pub attack_links: Vec<Vec<usize>>,
     /// The plant's PMU stream (`[pmu]`), resolved against the case.
     pub pmu: Option<crate::devices::PmuSetup>,
+    /// The Modbus set-points' device -> plant link (`[modbus.link]`).
+    pub modbus_link: Option<LinkSpec>,
     routes: Vec<Route>,
     sensor_links: Vec<Vec<usize>>,
     status_links: Vec<usize>,
@@ -571,11 +591,16 @@ impl Setup {
             })
         };
         let mut pmu = crate::devices::PmuSetup::of(s, case, tick_s)?;
+        let mut modbus_link = if s.modbus.is_on() { Some(modbus_link_spec(s)?) } else { None };
         for (i, o) in s.outage.iter().enumerate() {
             let w = window("outage", i, o.from_s, o.to_s)?;
             for sel in &o.links {
                 if let Some(p) = pmu.as_mut().filter(|_| sel == crate::devices::PMU_LINK) {
                     p.link.outages.push(w);
+                    continue;
+                }
+                if let Some(l) = modbus_link.as_mut().filter(|_| sel == crate::devices::MODBUS_LINK) {
+                    l.outages.push(w);
                     continue;
                 }
                 for l in select_links(sel, &link_names, &format!("outage[{i}].links"))? {
@@ -589,6 +614,10 @@ impl Setup {
             for sel in &d.links {
                 if let Some(p) = pmu.as_mut().filter(|_| sel == crate::devices::PMU_LINK) {
                     p.link.dos.push(dos);
+                    continue;
+                }
+                if let Some(l) = modbus_link.as_mut().filter(|_| sel == crate::devices::MODBUS_LINK) {
+                    l.dos.push(dos);
                     continue;
                 }
                 for l in select_links(sel, &link_names, &format!("dos[{i}].links"))? {
@@ -714,6 +743,7 @@ impl Setup {
             link_models,
             attack_links,
             pmu,
+            modbus_link,
             routes,
             sensor_links,
             status_links,

@@ -29,72 +29,8 @@ struct PlantProcess<'s> {
     row_u: Vec<f64>,
     row_pending: bool,
     rows: u64,
-    modbus: Option<ModbusPort>,
+    modbus: Option<super::modbus::ModbusPort>,
     pmu: Option<super::pmu::PmuPort>,
-}
-
-/// Storage set-points over Modbus TCP (`cosim run --modbus`): polled at
-/// the end of every tick, before the plant integrates; an enabled unit's
-/// set-point replaces its law's input over that tick. Every request is
-/// logged in modbus.csv with its tick.
-struct ModbusPort {
-    server: edge::modbus::Server,
-    map: edge::modbus::Setpoints,
-    outcomes: Vec<edge::modbus::Outcome>,
-    log: std::fs::File,
-    names: Vec<String>,
-}
-
-impl ModbusPort {
-    fn open(addr: &str, setup: &Setup, out: &std::path::Path) -> Result<ModbusPort, Error> {
-        let server = edge::modbus::Server::bind(addr)
-            .map_err(|e| Error::Rejected(format!("plant-sim: --modbus {addr}: {e}")))?;
-        let limits = setup.plant_config.ess_capacity_pu.clone().unwrap_or_else(|| vec![0.0; setup.n_generators()]);
-        let path = out.join("modbus.csv");
-        let mut log =
-            std::fs::File::create(&path).map_err(|e| Error::Rejected(format!("plant-sim: {}: {e}", path.display())))?;
-        std::io::Write::write_all(&mut log, b"tick,what,generator,value_pu,code,reason\n")
-            .map_err(|e| Error::Rejected(format!("plant-sim: modbus.csv: {e}")))?;
-        Ok(ModbusPort {
-            server,
-            map: edge::modbus::Setpoints::new(limits),
-            outcomes: Vec::new(),
-            log,
-            names: setup.names.clone(),
-        })
-    }
-
-    /// Serve what came in at tick `k`, log it, and put the enabled units'
-    /// set-points into `u`.
-    fn tick(&mut self, k: u64, u: &mut [f64]) -> Result<(), Error> {
-        let names = &self.names;
-        use edge::modbus::Outcome::*;
-        self.server.poll(&mut self.map, &mut self.outcomes);
-        for o in self.outcomes.drain(..) {
-            let lines: Vec<String> = match o {
-                Read => vec![],
-                Setpoints(v) => v.iter().map(|(g, x)| format!("{k},setpoint,{},{x},,", names[*g])).collect(),
-                Enables(v) => v
-                    .iter()
-                    .map(|(g, on)| format!("{k},{},{},,,", if *on { "enable" } else { "disable" }, names[*g]))
-                    .collect(),
-                Refused { function, code, why } => {
-                    vec![format!("{k},refused,,,{code},\"function {function}: {}\"", why.replace('"', "'"))]
-                }
-                Malformed(why) => vec![format!("{k},malformed,,,,\"{}\"", why.replace('"', "'"))],
-            };
-            for l in lines {
-                std::io::Write::write_all(&mut self.log, format!("{l}\n").as_bytes())
-                    .map_err(|e| Error::Rejected(format!("plant-sim: modbus.csv: {e}")))?;
-            }
-        }
-        for (g, on) in self.map.enabled.iter().enumerate() {
-            if *on {
-                u[g] = self.map.value_pu[g] as f64;
-            }
-        }
-        Ok(())
-    }
 }
 
 impl PlantProcess<'_> {
@@ -127,13 +63,16 @@ impl Participant for PlantProcess<'_> {
         copy_measurements(&side.meas, &mut self.row);
         self.row_buses.v_pu.clone_from(&side.buses.v_pu);
         self.row_buses.f_hz.clone_from(&side.buses.f_hz);
+        let fail = |e: Error| Failure::new(FailureKind::Other, Some(k), e.to_string());
+        // Without a PMU stream a lockstep device is waited for every tick.
+        let mut frames_out = self.pmu.is_none();
         if let Some(p) = &mut self.pmu {
             let side = &self.role.side;
-            p.tick(k, &side.plant, &side.meas.omega_pu)
-                .map_err(|e| Failure::new(FailureKind::Other, Some(k), e.to_string()))?;
+            frames_out = p.tick(k, &side.plant, &side.meas.omega_pu).map_err(fail)? > 0;
         }
         if let Some(m) = &mut self.modbus {
-            m.tick(k, &mut self.role.u).map_err(|e| Failure::new(FailureKind::Other, Some(k), e.to_string()))?;
+            let frame = self.pmu.as_ref().and_then(|p| p.last_departure());
+            m.tick(k, &mut self.role.u, frames_out, frame).map_err(fail)?;
         }
         match self.role.end_tick(k).map_err(|m| Failure::new(FailureKind::Other, Some(k), m.to_string()))? {
             crate::roles::Flow::Continue => {}
@@ -161,11 +100,52 @@ fn copy_measurements(from: &plant_sim::Measurements, to: &mut plant_sim::Measure
     }
 }
 
+/// Hold the plant before it joins until a PMU device has sent start
+/// (`[pmu] wait_for_start`), for at most the join window, answering the
+/// Modbus device meanwhile.
+fn wait_for_devices(
+    ctx: &Ctx,
+    pmu: &mut Option<super::pmu::PmuPort>,
+    modbus: &mut Option<super::modbus::ModbusPort>,
+) -> Result<(), Error> {
+    let Some(p) = pmu.as_mut().filter(|p| p.waits_for_start()) else { return Ok(()) };
+    let until = Instant::now() + ctx.join;
+    while !p.poll_before_start()? {
+        if super::stop_requested() {
+            return Err(Error::Rejected("plant-sim: stopped on request while waiting for a PMU device's start".into()));
+        }
+        if let Some(m) = modbus.as_mut() {
+            m.poll_before_start();
+        }
+        if Instant::now() > until {
+            return Err(Error::Rejected(format!(
+                "plant-sim: pmu.wait_for_start: no device sent start to {} within the join window ({:.0} s)",
+                p.serve(),
+                ctx.join.as_secs_f64()
+            )));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    Ok(())
+}
+
 /// The plant process.
 pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), Failure> {
     let me = "plant-sim";
     let n_areas = setup.areas.members.len();
     let schedule = Schedule::per_area(setup, setup.plant_links_have_lookahead());
+    // The devices' ports are open before the run starts (a bad address or
+    // a port in use stops it here, named), and a device that is to start
+    // the PMU stream is waited for before this process joins: the others
+    // wait for it within the join window, not the per-tick timeout.
+    let mut modbus = setup
+        .scenario
+        .modbus
+        .is_on()
+        .then(|| super::modbus::ModbusPort::open(setup, &ctx.out, ctx.realtime.is_none()))
+        .transpose()?;
+    let mut pmu = setup.pmu.as_ref().map(|_| super::pmu::PmuPort::open(setup, &ctx.out, ctx.realtime)).transpose()?;
+    wait_for_devices(ctx, &mut pmu, &mut modbus)?;
     let net = Net::<S>::open(ctx, me, SENDER_PLANT)?;
     let ctrls: Vec<u32> = (0..n_areas).map(|a| SENDER_CONTROLLER_BASE + a as u32).collect();
     let mut everyone = vec![SENDER_EMULATOR];
@@ -181,13 +161,6 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
     // Everything slow (the power flow, the first factorization) before the
     // barrier, so tick 0 starts with every participant ready.
     let role = PlantRole::new(setup, &schedule)?;
-    // The device's port is open before the run starts (a bad address or
-    // a port in use stops it here, named).
-    let modbus = ctx.modbus.as_deref().map(|a| ModbusPort::open(a, setup, &ctx.out)).transpose()?;
-    let mut pmu = setup.pmu.as_ref().map(|_| super::pmu::PmuPort::open(setup, &ctx.out, ctx.realtime)).transpose()?;
-    if let Some(p) = &mut pmu {
-        p.wait_for_start(ctx.join)?;
-    }
     barrier(ctx, &net, me, &wiring.publishers())?;
     let switches = context_switches();
     // The trajectory goes to disk row by row: what was done survives a kill.
@@ -243,6 +216,9 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
     d.latency.write(&ctx.out.join("latency"))?;
     if let Some(pm) = &mut p.pmu {
         pm.finish(&ctx.out)?;
+    }
+    if let Some(m) = &mut p.modbus {
+        m.finish(&ctx.out)?;
     }
     std::fs::write(ctx.out.join("loop_time_s.txt"), format!("{loop_s}\n"))
         .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;

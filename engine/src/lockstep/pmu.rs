@@ -76,6 +76,19 @@ pub(super) struct PmuPort {
     lateness: crate::latency::Recorder,
     counts: Counts,
     primed: bool,
+    last_departure: Option<(u64, u64)>,
+}
+
+/// Milliseconds to 3 decimals, or nothing (written without allocating).
+struct Ms(Option<f64>);
+
+impl std::fmt::Display for Ms {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(ms) => write!(f, "{ms:.3}"),
+            None => Ok(()),
+        }
+    }
 }
 
 fn io(what: &str, e: impl std::fmt::Display) -> Error {
@@ -183,6 +196,7 @@ impl PmuPort {
             lateness: Default::default(),
             counts: Counts::default(),
             primed: false,
+            last_departure: None,
         })
     }
 
@@ -195,26 +209,21 @@ impl PmuPort {
         Stamp::at(self.epoch_soc, t_s.max(0.0), self.setup.config.time_base, self.quality)
     }
 
-    /// Hold the run until a TCP device has sent start, for at most `window`.
-    pub fn wait_for_start(&mut self, window: std::time::Duration) -> Result<(), Error> {
-        if !self.setup.wait_for_start {
-            return Ok(());
-        }
-        let until = std::time::Instant::now() + window;
-        while !self.server.any_on() {
-            let now = self.stamp(0.0);
-            self.server.poll(now, &mut self.events);
-            self.log_events(0)?;
-            if std::time::Instant::now() > until {
-                return Err(Error::Rejected(format!(
-                    "plant-sim: pmu.wait_for_start: no device sent start to {} within the join window ({:.0} s)",
-                    self.setup.serve,
-                    window.as_secs_f64()
-                )));
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
-        Ok(())
+    /// Whether the run is to wait for a device's start before tick 0.
+    pub fn waits_for_start(&self) -> bool {
+        self.setup.wait_for_start
+    }
+
+    /// Before tick 0: obey what devices sent; whether one has started the data.
+    pub fn poll_before_start(&mut self) -> Result<bool, Error> {
+        let now = self.stamp(0.0);
+        self.server.poll(now, &mut self.events);
+        self.log_events(0)?;
+        Ok(self.server.any_on())
+    }
+
+    pub fn serve(&self) -> edge::stream::Serve {
+        self.setup.serve
     }
 
     fn log_events(&mut self, k: u64) -> Result<(), Error> {
@@ -234,9 +243,15 @@ impl PmuPort {
         Ok(())
     }
 
+    /// The last frame that left for the devices: its sample tick and its
+    /// departure on the monotonic clock, ns.
+    pub fn last_departure(&self) -> Option<(u64, u64)> {
+        self.last_departure
+    }
+
     /// Tick `k`: sample, build and send the frames due, deliver what the
-    /// link gives at `k`, obey commands.
-    pub fn tick(&mut self, k: u64, plant: &plant_sim::Plant, omega_pu: &[f64]) -> Result<(), Error> {
+    /// link gives at `k`, obey commands; how many frames left for the devices.
+    pub fn tick(&mut self, k: u64, plant: &plant_sim::Plant, omega_pu: &[f64]) -> Result<usize, Error> {
         let t = k as f64 * self.tick_s;
         plant.bus_voltages_into(&mut self.v, &mut self.work);
         for (s, &b) in self.sample.iter_mut().zip(&self.buses) {
@@ -259,11 +274,13 @@ impl PmuPort {
         }
         self.emu.deliver_due(k, &mut self.delivered);
         let mut delivered = std::mem::take(&mut self.delivered);
+        let out = delivered.len();
         for env in delivered.drain(..) {
             self.deliver(&env, now)?;
         }
         self.delivered = delivered;
-        self.log_events(k)
+        self.log_events(k)?;
+        Ok(out)
     }
 
     fn build(&mut self, n: u64, k: u64, in_service: &[bool]) -> Result<(), Error> {
@@ -348,15 +365,16 @@ impl PmuPort {
             flip(&mut self.slots[at].bytes, bit);
         }
         let receivers = self.server.send_data(&self.slots[at].bytes, now, &mut self.events);
+        self.last_departure = Some((self.slots[at].sample_tick, crate::rt::now_ns()));
         let departed = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
         let lateness_ms = match self.paced {
             Some((t0, ns_per_tick)) => {
                 let due = t0 as f64 + env.deliver_tick as f64 * ns_per_tick;
                 let late_ns = (crate::rt::now_ns() as f64 - due).max(0.0);
                 self.lateness.record("pmu_departure_lateness", "ns", late_ns as u64);
-                format!("{:.3}", late_ns * 1e-6)
+                Ms(Some(late_ns * 1e-6))
             }
-            None => String::new(),
+            None => Ms(None),
         };
         self.counts.delivered += 1;
         if receivers == 0 {
