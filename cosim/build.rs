@@ -37,6 +37,18 @@ fn main() {
         println!("cargo:rustc-cfg=no_python_pymodbus");
         println!("cargo:warning={python} has no pymodbus: the Modbus device test is ignored (pip install pymodbus)");
     }
+    // The PMU stream tests need pyPMU (PyPI: synchrophasor).
+    println!("cargo::rustc-check-cfg=cfg(no_python_synchrophasor)");
+    let have = std::process::Command::new(&python)
+        .args(["-c", "import collections, collections.abc; collections.Sequence = collections.abc.Sequence; import synchrophasor.pdc"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        println!("cargo:rustc-cfg=no_python_synchrophasor");
+        println!(
+            "cargo:warning={python} has no synchrophasor (pyPMU): the PMU stream tests are ignored (pip install synchrophasor)"
+        );
+    }
     // The user-participant example is its own crate (examples/rust-participant,
     // not a workspace member): its test runs the program `.ci/run` builds,
     // and is marked ignored, saying how to build it, where it is not built.

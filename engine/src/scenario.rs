@@ -194,7 +194,7 @@ impl PmuStream {
         if self.buses.len() > crate::limits::MAX_PMUS {
             return bad(format!("buses: {} PMUs, at most {} in one stream", self.buses.len(), crate::limits::MAX_PMUS));
         }
-        if self.wait_for_start && !self.serve.starts_with("tcp:") {
+        if self.wait_for_start && self.is_on() && !self.serve.starts_with("tcp:") {
             return bad("wait_for_start = true needs serve = \"tcp:...\" (a UDP device sends no start)".into());
         }
         self.link.validate("pmu.link")

@@ -1,8 +1,10 @@
 //! Devices that speak the grid's protocols (docs/devices.md): a PDC we did
 //! not write (pyPMU, PyPI `synchrophasor`) reads the plant's C37.118.2
 //! stream over TCP and over UDP, through the PMU link's emulated delay and
-//! outages, and its values are the trajectory's; bad PMU input is refused
-//! before anything runs.
+//! outages, and its values are the trajectory's; pymodbus writes storage
+//! set-points that pass the device -> plant link and a watchdog; the
+//! wide-area damping example closes the loop over both; bad device input
+//! is refused before anything runs.
 
 use crate::common::*;
 use std::path::Path;
@@ -28,6 +30,7 @@ fn frame_time(f: &serde_json::Value, epoch: f64) -> f64 {
 }
 
 #[test]
+#[cfg_attr(no_python_synchrophasor, ignore = "python3 has no synchrophasor (pip install synchrophasor)")]
 fn a_pdc_reads_the_stream_over_tcp_and_its_values_are_the_trajectorys() {
     let dir = scratch("pmu-tcp");
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
@@ -157,6 +160,7 @@ fn a_pdc_reads_the_stream_over_tcp_and_its_values_are_the_trajectorys() {
 }
 
 #[test]
+#[cfg_attr(no_python_synchrophasor, ignore = "python3 has no synchrophasor (pip install synchrophasor)")]
 fn a_udp_device_gets_the_stream_in_real_time_through_its_link_and_nothing_in_an_outage() {
     let dir = scratch("pmu-udp");
     let mut pdc = std::process::Command::new(python())
@@ -221,7 +225,7 @@ fn a_udp_device_gets_the_stream_in_real_time_through_its_link_and_nothing_in_an_
 }
 
 #[test]
-fn bad_pmu_input_is_refused_before_anything_runs() {
+fn bad_device_input_is_refused_before_anything_runs() {
     let dir = scratch("pmu-bad");
     let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let busy_port = busy.local_addr().unwrap().port();
@@ -274,6 +278,44 @@ fn bad_pmu_input_is_refused_before_anything_runs() {
             vec!["--pmu".into(), format!("tcp:127.0.0.1:{busy_port}")],
             format!("pmu.serve = tcp:127.0.0.1:{busy_port}: Address already in use"),
         ),
+        (vec!["--modbus".into(), "127.0.0.1:1502".into()], "give --realtime, or --device-deadline-ms".into()),
+        (
+            vec!["--realtime".into(), "--modbus".into(), "plant-pc:1502".into()],
+            "modbus.serve = 'plant-pc:1502': give HOST:PORT with HOST an IP".into(),
+        ),
+        (
+            vec!["--realtime".into(), "--modbus".into(), format!("127.0.0.1:{busy_port}")],
+            format!("modbus.serve = 127.0.0.1:{busy_port}: Address already in use"),
+        ),
+        (
+            vec![
+                "--realtime".into(),
+                "--modbus".into(),
+                "127.0.0.1:1502".into(),
+                "--device-deadline-ms".into(),
+                "100".into(),
+            ],
+            "a real-time run waits for nobody".into(),
+        ),
+        (vec!["--device-deadline-ms".into(), "100".into()], "give --modbus HOST:PORT".into()),
+        (
+            vec!["--modbus".into(), "127.0.0.1:1502".into(), "--device-deadline-ms".into(), "100000".into()],
+            "modbus.deadline_ms = 100000".into(),
+        ),
+        (
+            vec!["--realtime".into(), "--modbus".into(), "127.0.0.1:1502".into(), "--modbus-watchdog-ms=-5".into()],
+            "modbus.watchdog_ms = -5".into(),
+        ),
+        (
+            vec![
+                "--modbus".into(),
+                "127.0.0.1:1502".into(),
+                "--device-deadline-ms".into(),
+                "100".into(),
+                "--in-process".into(),
+            ],
+            "run without --in-process".into(),
+        ),
     ];
     for (i, (args, words)) in cases.iter().enumerate() {
         let out = dir.join(format!("out{i}"));
@@ -284,4 +326,190 @@ fn bad_pmu_input_is_refused_before_anything_runs() {
         assert!(entries_with(&dir, "").is_empty(), "case {i} left {:?}", entries_with(&dir, ""));
         assert!(run_files_left(&run).is_empty(), "case {i}: {:?}", run_files_left(&run));
     }
+}
+
+/// A Modbus TCP device (pymodbus) sets G3's storage set-point in a
+/// real-time run with no built-in law: each write reaches the plant 30 ms
+/// (the `modbus` link's delay) after it came in; u_pu_G3 is the set-point
+/// from the later of the set-point's and the enable's arrival, until the
+/// watchdog (500 ms without a write) gives the unit back to its law (0
+/// here); a set-point beyond the storage limit is refused with exception
+/// 3, logged, and changes nothing.
+#[test]
+#[cfg_attr(no_python_pymodbus, ignore = "python3 has no pymodbus (pip install pymodbus)")]
+fn a_modbus_write_passes_its_link_and_a_silent_device_falls_back_to_its_law() {
+    let dir = scratch("modbus-device");
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let sc = write_scenario(
+        &dir,
+        "none",
+        "name = \"modbus\"\nt_end_s = 5.0\n[control]\nkind = \"none\"\n[modbus.link]\ndelay_ms = 30.0\n",
+    );
+    let out = dir.join("r");
+    let run = cosim()
+        .arg("run")
+        .arg(&sc)
+        .args(["--realtime", "--modbus", &format!("127.0.0.1:{port}"), "--modbus-watchdog-ms", "500", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let script = repo_root().join("tests/e2e/python/modbus_setpoint.py");
+    let o = std::process::Command::new(python()).arg(script).arg(port.to_string()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!((v["write"].as_bool(), v["enable"].as_bool()), (Some(false), Some(false)), "{v}");
+    assert_eq!(v["too_big"].as_u64(), Some(3), "{v}");
+    assert!((v["read"].as_f64().unwrap() - 0.2).abs() < 1e-7, "{v}");
+    let r = run.wait_with_output().unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (h, log) = csv(&out.join("modbus.csv"));
+    let tick_of = |what: &str, reason: &str| -> u64 {
+        let l = log
+            .iter()
+            .find(|l| l[1] == what && (reason.is_empty() || l[at(&h, "reason")] == reason))
+            .unwrap_or_else(|| panic!("no {what} {reason} in {log:?}"));
+        l[0].parse().unwrap()
+    };
+    let (set, on) = (tick_of("setpoint", ""), tick_of("enable", ""));
+    assert_eq!(set, tick_of("received", "setpoint") + 30, "{log:?}");
+    assert_eq!(on, tick_of("received", "enable") + 30, "{log:?}");
+    let from = set.max(on);
+    let dog = tick_of("watchdog", "");
+    assert_eq!(dog, from + 500, "{log:?}");
+    assert!(log.iter().any(|l| l[1] == "refused" && l[at(&h, "code")] == "3"), "{log:?}");
+    let (th, traj) = csv(&out.join("trajectory.csv"));
+    let c = at(&th, "u_pu_G3");
+    for (k, row) in traj.iter().enumerate() {
+        let u: f64 = row[c].parse().unwrap();
+        let want = if (from..dog).contains(&(k as u64)) { 0.2f32 as f64 } else { 0.0 };
+        assert!((u - want).abs() < 1e-6, "tick {k}: u_pu_G3 = {u}, want {want} (set from {from}, watchdog at {dog})");
+    }
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("modbus.json")).unwrap()).unwrap();
+    assert_eq!((m["link"]["sent"].as_u64(), m["link"]["delivered"].as_u64()), (Some(2), Some(2)), "{m}");
+}
+
+/// The example's README (examples/wide-area-damping) runs as written: the
+/// controller answers every frame of the lockstep run, its set-points take
+/// effect the two links' 20 ms after the sample they answer, and it damps
+/// the machines' swings against each other; the real-time command holds
+/// its clock with the device in the loop (10 s here, 60 s in the README).
+#[test]
+#[cfg_attr(no_python_synchrophasor, ignore = "python3 has no synchrophasor (pip install synchrophasor)")]
+#[cfg_attr(no_python_pymodbus, ignore = "python3 has no pymodbus (pip install pymodbus)")]
+fn the_wide_area_damping_example_damps_the_swings() {
+    let dir = scratch("wams");
+    let readme = std::fs::read_to_string(repo_root().join("examples/wide-area-damping/README.md")).unwrap();
+    let mut blocks: Vec<Vec<String>> = Vec::new();
+    let mut inside = false;
+    for line in readme.lines() {
+        if line.trim_start().starts_with("```") {
+            inside = line.trim() == "```sh";
+            if inside {
+                blocks.push(Vec::new());
+            }
+            continue;
+        }
+        if inside {
+            blocks.last_mut().unwrap().push(line.trim().to_string());
+        }
+    }
+    assert_eq!(blocks.len(), 2, "{blocks:?}");
+    // The project's README shows the first pair as it is here.
+    let top = std::fs::read_to_string(repo_root().join("README.md")).unwrap();
+    let at_damping = top.find("damping.py --pmu").expect("README.md shows the damping example");
+    let start = top[..at_damping].rfind("```sh\n").unwrap() + 6;
+    let end = start + top[start..].find("```").unwrap();
+    let shown: Vec<String> = top[start..end].lines().map(|l| l.trim().to_string()).collect();
+    assert_eq!(shown, blocks[0], "README.md's damping example differs from examples/wide-area-damping/README.md");
+    // Each block: `cosim run ... &` and the controller; run with this
+    // build's cosim and the test's Python, on free ports, results here.
+    let free = || std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port().to_string();
+    let run_block = |block: &[String], out: &Path, t_end: Option<&str>| -> String {
+        let (pmu, modbus) = (free(), free());
+        let words = |l: &str| -> Vec<String> {
+            l.trim_end_matches('&')
+                .replace("4712", &pmu)
+                .replace("1502", &modbus)
+                .split_whitespace()
+                .map(str::to_string)
+                .collect()
+        };
+        let run_words = words(&block[0]);
+        assert_eq!(&run_words[..2], ["cosim", "run"], "{block:?}");
+        let mut cmd = cosim();
+        cmd.current_dir(repo_root());
+        let mut it = run_words[1..].iter();
+        while let Some(a) = it.next() {
+            match a.as_str() {
+                "--out" => {
+                    it.next();
+                    cmd.arg("--out").arg(out);
+                }
+                "--t-end" if t_end.is_some() => {
+                    it.next();
+                    cmd.args(["--t-end", t_end.unwrap()]);
+                }
+                _ => {
+                    cmd.arg(a);
+                }
+            }
+        }
+        let run = cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+        let dev_words = words(&block[1]);
+        assert!(dev_words[0].ends_with("python") && dev_words[1].ends_with("damping.py"), "{block:?}");
+        let dev = std::process::Command::new(python()).current_dir(repo_root()).args(&dev_words[1..]).output().unwrap();
+        let r = run.wait_with_output().unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert!(dev.status.success(), "{}", String::from_utf8_lossy(&dev.stderr));
+        String::from_utf8_lossy(&dev.stderr).into_owned()
+    };
+    let out = dir.join("lockstep");
+    let said = run_block(&blocks[0], &out, None);
+    assert!(said.contains("damping: 300 frames answered for 10 units"), "{said}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("modbus.json")).unwrap()).unwrap();
+    assert_eq!(m["missed_deadlines"].as_u64(), Some(0), "{m}");
+    let e2e = std::fs::read_to_string(out.join("latency/setpoint_end_to_end.hgrm")).unwrap();
+    assert!(e2e.contains("#[Max     =    20015.000"), "20 ms of the two links (HdrHistogram's 3 digits): {e2e}");
+    // The same scenario without the device: the storage does nothing.
+    let alone = dir.join("alone");
+    run_ok(
+        cosim()
+            .current_dir(repo_root())
+            .args([
+                "run",
+                "examples/wide-area-damping/scenario.toml",
+                "--set",
+                "pmu.serve=\"\"",
+                "--set",
+                "modbus.serve=\"\"",
+                "--out",
+            ])
+            .arg(&alone),
+    );
+    // RMS of every speed's difference from the machines' mean, 1 to 10 s.
+    let spread = |dir: &Path| -> f64 {
+        let (h, rows) = csv(&dir.join("trajectory.csv"));
+        let cols: Vec<usize> = (1..=10).map(|g| at(&h, &format!("omega_pu_G{g}"))).collect();
+        let (mut sum, mut n) = (0.0, 0.0);
+        for r in rows.iter().filter(|r| r[0].parse::<f64>().unwrap() >= 1.0) {
+            let w: Vec<f64> = cols.iter().map(|&c| r[c].parse().unwrap()).collect();
+            let mean = w.iter().sum::<f64>() / 10.0;
+            sum += w.iter().map(|x| (x - mean).powi(2)).sum::<f64>();
+            n += 10.0;
+        }
+        (sum / n).sqrt()
+    };
+    let (with, without) = (spread(&out), spread(&alone));
+    assert!(with < 0.5 * without, "speed spread {with:.3e} pu with the controller, {without:.3e} without");
+    // Real time, 10 s: the clock held (no slips), every frame out and its lateness summed up.
+    let rt = dir.join("realtime");
+    let said = run_block(&blocks[1], &rt, Some("10"));
+    assert!(said.contains("frames answered"), "{said}");
+    let pmu: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(rt.join("pmu.json")).unwrap()).unwrap();
+    assert!(pmu["departure_lateness"]["frames"].as_u64().unwrap() >= 299, "{pmu}");
+    assert!(rt.join("latency/device_response.hgrm").exists());
 }

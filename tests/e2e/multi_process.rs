@@ -425,7 +425,6 @@ fn run_local_threads(setup: &cosim::runner::Setup, dir: &Path, run_prefix: &str,
         realtime: None,
         wait: cosim::multi::Wait::Block,
         net: Default::default(),
-        modbus: None,
     };
     let areas = setup.areas.members.len();
     std::thread::scope(|sc| {

@@ -44,6 +44,7 @@ pub struct Pacing {
     /// Ticks that started more than a tick late, and the schedule moved by them.
     slips: u64,
     slipped_ns: u64,
+    shared_t0: Option<std::rc::Rc<std::cell::Cell<u64>>>,
 }
 
 impl Pacing {
@@ -58,9 +59,12 @@ impl Pacing {
         }
     }
 
-    /// Tick 0's start on the monotonic clock, ns (as scheduled, before any slip).
-    pub fn t0_ns(&self) -> u64 {
-        self.t0_ns
+    /// Tick 0's start on the monotonic clock, ns, as the schedule stands:
+    /// a slip moves it (the cell is kept up to date for the devices, whose
+    /// frames are due on the same schedule).
+    pub fn shared_t0(&mut self) -> std::rc::Rc<std::cell::Cell<u64>> {
+        let cell = self.shared_t0.get_or_insert_with(|| std::rc::Rc::new(std::cell::Cell::new(self.t0_ns)));
+        cell.clone()
     }
 
     /// Wait for tick k's start (an absolute deadline on the monotonic
@@ -86,6 +90,9 @@ impl Pacing {
             self.slips += 1;
             self.slipped_ns += late_ns;
             self.t0_ns += late_ns;
+            if let Some(c) = &self.shared_t0 {
+                c.set(self.t0_ns);
+            }
             start_k + late_ns
         } else {
             start_k

@@ -188,9 +188,9 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
     };
     let mut clock = match ctx.realtime {
         Some(factor) => {
-            let pacing = Pacing::new(n_areas, setup.tick_s, factor);
+            let mut pacing = Pacing::new(n_areas, setup.tick_s, factor);
             if let Some(p) = &mut p.pmu {
-                p.set_paced(pacing.t0_ns(), factor);
+                p.set_paced(pacing.shared_t0(), factor);
             }
             Clock::Paced(pacing)
         }

@@ -71,8 +71,9 @@ pub(super) struct PmuPort {
     events_log: std::fs::File,
     epoch_soc: u32,
     quality: u8,
-    /// Real time: tick 0's start on the monotonic clock, and ns per tick.
-    paced: Option<(u64, f64)>,
+    /// Real time: tick 0's start on the monotonic clock as the schedule
+    /// stands (slips move it), and ns per tick.
+    paced: Option<(std::rc::Rc<std::cell::Cell<u64>>, f64)>,
     lateness: crate::latency::Recorder,
     counts: Counts,
     primed: bool,
@@ -200,8 +201,9 @@ impl PmuPort {
         })
     }
 
-    /// A paced run's tick 0 (monotonic ns) and its wall ns per tick.
-    pub fn set_paced(&mut self, t0_ns: u64, factor: f64) {
+    /// A paced run's tick 0 (monotonic ns, kept by the pacing) and its
+    /// speed factor.
+    pub fn set_paced(&mut self, t0_ns: std::rc::Rc<std::cell::Cell<u64>>, factor: f64) {
         self.paced = Some((t0_ns, self.tick_s / factor * 1e9));
     }
 
@@ -367,9 +369,9 @@ impl PmuPort {
         let receivers = self.server.send_data(&self.slots[at].bytes, now, &mut self.events);
         self.last_departure = Some((self.slots[at].sample_tick, crate::rt::now_ns()));
         let departed = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
-        let lateness_ms = match self.paced {
+        let lateness_ms = match &self.paced {
             Some((t0, ns_per_tick)) => {
-                let due = t0 as f64 + env.deliver_tick as f64 * ns_per_tick;
+                let due = t0.get() as f64 + env.deliver_tick as f64 * ns_per_tick;
                 let late_ns = (crate::rt::now_ns() as f64 - due).max(0.0);
                 self.lateness.record("pmu_departure_lateness", "ns", late_ns as u64);
                 Ms(Some(late_ns * 1e-6))
