@@ -107,7 +107,7 @@ impl PmuSetup {
         edge::pmu::Estimator::new(1, tick_s, case.frequency_hz, p.window_cycles)
             .map_err(|e| bad(format!("window_cycles: {e}")))?;
         let idx = case.bus_index();
-        let mut bus_ids: Vec<u32> = if p.buses.is_empty() {
+        let bus_ids: Vec<u32> = if p.buses.is_empty() {
             let mut v = Vec::new();
             for g in &case.generator {
                 if !v.contains(&g.bus) {
@@ -172,14 +172,13 @@ impl PmuSetup {
             };
             sites[site].currents.push((k, at_from));
         }
-        bus_ids.truncate(sites.len());
         let format = Format {
             polar: true,
             phasor_float: p.format == "float",
             analog_float: true,
             freq_float: p.format == "float",
         };
-        let names = &s_names(case);
+        let names = generator_names(case);
         let pmus = sites
             .iter()
             .enumerate()
@@ -251,6 +250,6 @@ impl PmuSetup {
 }
 
 /// The generators' names as the run uses them (G1..Gn, case order).
-fn s_names(case: &Case) -> Vec<String> {
+fn generator_names(case: &Case) -> Vec<String> {
     case.generator.iter().map(|g| g.name.clone()).collect()
 }

@@ -839,6 +839,19 @@ impl Setup {
         &self.sensor_links[g]
     }
 
+    /// The devices' links (`pmu`, `modbus`), which the plant's process
+    /// owns: `cosim inject` on them is answered by the plant.
+    pub fn device_link_names(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if self.pmu.is_some() {
+            v.push(crate::devices::PMU_LINK.to_string());
+        }
+        if self.modbus_link.is_some() {
+            v.push(crate::devices::MODBUS_LINK.to_string());
+        }
+        v
+    }
+
     pub fn link_names(&self) -> Vec<String> {
         self.link_specs.iter().map(|l| l.name.clone()).collect()
     }

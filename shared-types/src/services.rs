@@ -111,7 +111,8 @@ fn open_control<S: Service>(node: &Node<S>, run: &str) -> Result<ControlService<
         .subscriber_max_buffer_size(64)
         .history_size(0)
         .max_publishers(64)
-        .max_subscribers(2)
+        // The emulator (the run's links) and the plant (the devices' links).
+        .max_subscribers(4)
         .max_nodes(80)
         .open_or_create()
         .map_err(|e| ServiceError::iceoryx2(format!("service {name}"), e))
@@ -128,7 +129,7 @@ fn open_reply<S: Service>(node: &Node<S>, run: &str) -> Result<ReplyService<S>, 
         .enable_safe_overflow(true)
         .subscriber_max_buffer_size(64)
         .history_size(0)
-        .max_publishers(1)
+        .max_publishers(2)
         .max_subscribers(64)
         .max_nodes(80)
         .open_or_create()

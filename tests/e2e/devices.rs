@@ -513,3 +513,92 @@ fn the_wide_area_damping_example_damps_the_swings() {
     assert!(pmu["departure_lateness"]["frames"].as_u64().unwrap() >= 299, "{pmu}");
     assert!(rt.join("latency/device_response.hgrm").exists());
 }
+
+/// `cosim inject` on the PMU link: the plant, which owns it, answers; an
+/// outage started and stopped live drops exactly the frames sent or due
+/// between the two ticks the answers name, the device receives none of
+/// them, device_injections.csv logs both, and an attack (a device link
+/// carries frames, not records) is refused with the reason.
+#[test]
+#[cfg_attr(no_python_synchrophasor, ignore = "python3 has no synchrophasor (pip install synchrophasor)")]
+fn a_live_outage_on_the_pmu_link_through_cosim_inject() {
+    use std::time::Duration;
+    let dir = scratch("pmu-inject");
+    let mut pdc = std::process::Command::new(python())
+        .arg(repo_root().join("tests/e2e/python/pmu_pdc.py"))
+        .arg("udp")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = std::io::BufReader::new(pdc.stdout.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut stdout, &mut line).unwrap();
+    let port: u16 = line.trim().parse().unwrap();
+    let sc = write_scenario(&dir, "pmu", "name = \"pmu-inject\"\nt_end_s = 8.0\n[pmu]\nfloat_freq = \"deviation\"\n");
+    let out = dir.join("r");
+    let run = format!("pmuinj{}", std::process::id());
+    let child = cosim()
+        .arg("run")
+        .arg(&sc)
+        .args(["--realtime", "--pmu", &format!("udp:127.0.0.1:{port}"), "--run-id", &run, "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_until("the run lists its links", Duration::from_secs(60), || {
+        cosim().args(["inject", "--run", &run, "--list"]).output().unwrap().status.success()
+    });
+    let listed = String::from_utf8(cosim().args(["inject", "--run", &run, "--list"]).output().unwrap().stdout).unwrap();
+    assert!(listed.lines().any(|l| l == "pmu"), "{listed}");
+    let tick_of = |o: &std::process::Output| -> u64 {
+        let text = String::from_utf8_lossy(&o.stdout);
+        text.trim().rsplit(' ').next().unwrap().parse().unwrap_or_else(|_| panic!("{text}"))
+    };
+    let start = tick_of(&run_ok(cosim().args(["inject", "--run", &run, "--links", "pmu", "--outage", "start"])));
+    let e = run_err(cosim().args(["inject", "--run", &run, "--links", "pmu", "--attack", "bias", "--value", "1"]));
+    assert!(e.contains("a device's link takes outages and DoS windows"), "{e}");
+    // Half a second of outage, at least: wait for the plant's progress.
+    let progress = || -> u64 {
+        entries_with(&dir, ".partial")
+            .iter()
+            .find_map(|p| std::fs::read_to_string(dir.join(p).join("progress.txt")).ok())
+            .and_then(|t| t.trim().parse().ok())
+            .unwrap_or(0)
+    };
+    wait_until("the run to pass 1 s after the outage", Duration::from_secs(60), || progress() >= start + 1000);
+    let stop = tick_of(&run_ok(cosim().args(["inject", "--run", &run, "--links", "pmu", "--outage", "stop"])));
+    let r = child.wait_with_output().unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    drop(pdc.stdin.take());
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut text).unwrap();
+    assert!(pdc.wait().unwrap().success());
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let pmu: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("pmu.json")).unwrap()).unwrap();
+    let epoch = pmu["epoch_soc"].as_f64().unwrap();
+    let got: Vec<u64> =
+        v["frames"].as_array().unwrap().iter().map(|f| (frame_time(f, epoch) * 30.0).round() as u64).collect();
+    // Frame n is sampled and sent at tick ceil(n / 30 s), due 10 ticks later.
+    let sent = |n: u64| ((n as f64 / 30.0) * 1000.0 - 1e-9).ceil() as u64;
+    let lost = |n: u64| (start..stop).contains(&sent(n)) || (start..stop).contains(&(sent(n) + 10));
+    let want: Vec<u64> = (0..240).filter(|&n| !lost(n)).collect();
+    assert!(want.len() < 240 - 25, "the outage covers {} frames", 240 - want.len());
+    assert_eq!(got, want, "frames received (outage from tick {start} to {stop})");
+    let (ph, log) = csv(&out.join("pmu.csv"));
+    for r in &log {
+        let n: u64 = r[0].parse().unwrap();
+        if n < 240 {
+            assert_eq!(r[at(&ph, "fate")], if lost(n) { "dropped_outage" } else { "delivered" }, "frame {n}: {r:?}");
+        }
+    }
+    let (ih, inj) = csv(&out.join("device_injections.csv"));
+    let rows: Vec<(String, String, String)> =
+        inj.iter().map(|r| (r[0].clone(), r[at(&ih, "kind")].clone(), r[at(&ih, "status")].clone())).collect();
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    assert_eq!((rows[0].0.parse::<u64>().unwrap(), rows[2].0.parse::<u64>().unwrap()), (start, stop), "{rows:?}");
+    let emu = std::fs::read_to_string(out.join("injections.csv")).unwrap();
+    assert_eq!(emu.lines().count(), 1, "the emulator's log holds none of the device link's: {emu}");
+    wait_until("the run's iceoryx2 files to go", Duration::from_secs(30), || run_files_left(&run).is_empty());
+}

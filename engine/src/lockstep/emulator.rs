@@ -20,6 +20,8 @@ struct EmulatorProcess<'s, S: Service> {
     out: std::path::PathBuf,
     control: ControlRx<S>,
     link_names: Vec<String>,
+    /// The devices' links (the plant answers injections on them).
+    device_links: Vec<String>,
     injections: InjectionLog,
     counters_text: String,
 }
@@ -44,6 +46,10 @@ impl<S: Service> Participant for EmulatorProcess<'_, S> {
             let inj = *sample.payload();
             let from = sample.header().publisher_id().value();
             drop(sample);
+            // The devices' links are the plant's: it answers those.
+            if inj.selector().is_ok_and(|s| self.device_links.iter().any(|d| d == s)) {
+                continue;
+            }
             // Each injection is answered, by the id of its sender.
             let reply = match apply_injection(&mut self.role.emu, &self.link_names, &inj, k) {
                 Ok((line, n)) => {
@@ -94,7 +100,8 @@ pub fn run_emulator<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<()
     let link_names = setup.link_names();
     // The run's link names, for `cosim inject` to check selectors against
     // before it sends anything (removed with the run's other files).
-    let listing: String = link_names.iter().map(|n| format!("{n}\n")).collect();
+    let device_links = setup.device_link_names();
+    let listing: String = link_names.iter().chain(&device_links).map(|n| format!("{n}\n")).collect();
     let _ = std::fs::write(links_file(&ctx.run_id), listing);
     // injections.csv and links.csv are on disk as the run goes (like the
     // plant's trajectory), so an emulator that dies or hangs leaves them:
@@ -102,8 +109,15 @@ pub fn run_emulator<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<()
     // `LINKS_EVERY` ticks.
     let injections =
         InjectionLog::create(&ctx.out.join("injections.csv")).map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
-    let mut p =
-        EmulatorProcess { role, out: ctx.out.clone(), control, link_names, injections, counters_text: String::new() };
+    let mut p = EmulatorProcess {
+        role,
+        out: ctx.out.clone(),
+        control,
+        link_names,
+        device_links,
+        injections,
+        counters_text: String::new(),
+    };
     let mut d = Drive::default();
     let plan = schedule.plan(Party::Emulator);
     let result = drive(setup, ctx, me, SENDER_EMULATOR, &plan, &wiring, &mut p, &mut Clock::AsFastAsPossible, &mut d);
@@ -125,10 +139,10 @@ pub fn run_emulator<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<()
 const LINKS_EVERY: u64 = 100;
 
 /// injections.csv, one line per injection, on disk as soon as it is applied.
-struct InjectionLog(std::fs::File);
+pub(super) struct InjectionLog(std::fs::File);
 
 impl InjectionLog {
-    fn create(path: &std::path::Path) -> Result<InjectionLog, Error> {
+    pub(super) fn create(path: &std::path::Path) -> Result<InjectionLog, Error> {
         let mut f = std::fs::File::create(path).map_err(|e| Error::Rejected(format!("{}: {e}", path.display())))?;
         std::io::Write::write_all(&mut f, format!("{}\n", crate::multi::INJECTIONS_CSV_HEADER).as_bytes())
             .map_err(|e| Error::Rejected(format!("injections.csv: {e}")))?;
@@ -136,7 +150,7 @@ impl InjectionLog {
     }
 
     /// One unbuffered write per line: a reader sees whole lines only.
-    fn line(&mut self, line: &str) -> Result<(), Error> {
+    pub(super) fn line(&mut self, line: &str) -> Result<(), Error> {
         std::io::Write::write_all(&mut self.0, format!("{line}\n").as_bytes())
             .map_err(|e| Error::Rejected(format!("injections.csv: {e}")))
     }

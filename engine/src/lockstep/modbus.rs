@@ -88,6 +88,11 @@ impl ModbusPort {
         })
     }
 
+    /// A live injection (`cosim inject --links modbus`) on the device -> plant link at `k`.
+    pub fn inject(&mut self, inj: &shared_types::Injection, k: u64) -> Result<(String, usize), Error> {
+        crate::multi::apply_injection(&mut self.emu, &[crate::devices::MODBUS_LINK.to_string()], inj, k)
+    }
+
     /// Before tick 0 (while the run waits for a PMU device): answer what
     /// came in; the writes are passed on at tick 0.
     pub fn poll_before_start(&mut self) {

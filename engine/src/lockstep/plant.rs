@@ -17,7 +17,7 @@ use shared_types::services::{self, Ports};
 use shared_types::{SENDER_CONTROLLER_BASE, SENDER_EMULATOR, SENDER_PLANT};
 use std::time::Instant;
 
-struct PlantProcess<'s> {
+struct PlantProcess<'s, S: Service> {
     role: PlantRole<'s>,
     out: std::path::PathBuf,
     traj: TrajectoryWriter,
@@ -31,9 +31,56 @@ struct PlantProcess<'s> {
     rows: u64,
     modbus: Option<super::modbus::ModbusPort>,
     pmu: Option<super::pmu::PmuPort>,
+    /// `cosim inject` on the devices' links (the plant owns them), and
+    /// device_injections.csv.
+    control: Option<(shared_types::services::ControlRx<S>, super::emulator::InjectionLog)>,
 }
 
-impl PlantProcess<'_> {
+impl<S: Service> PlantProcess<'_, S> {
+    /// Live injections on the devices' links take effect at the start of
+    /// the tick, as the emulator's do on the run's links; each is answered.
+    /// Only outages and DoS windows: the devices' links carry frames and
+    /// writes, not records an attack could rewrite.
+    fn device_injections(&mut self, k: u64) -> Result<(), Error> {
+        use shared_types::injection as ik;
+        let Some((control, log)) = &mut self.control else { return Ok(()) };
+        while let Some(sample) =
+            control.injections.receive().map_err(|e| Error::Rejected(format!("plant-sim: control: {e:?}")))?
+        {
+            let inj = *sample.payload();
+            let from = sample.header().publisher_id().value();
+            drop(sample);
+            let Ok(sel) = inj.selector() else { continue };
+            let emu_result = match sel {
+                crate::devices::PMU_LINK => self.pmu.as_mut().map(|p| p.inject(&inj, k)),
+                crate::devices::MODBUS_LINK => self.modbus.as_mut().map(|m| m.inject(&inj, k)),
+                _ => None,
+            };
+            // Any other selector is the emulator's to answer.
+            let Some(result) = emu_result else { continue };
+            let result = if matches!(inj.kind, ik::OUTAGE_START | ik::OUTAGE_STOP | ik::DOS_START | ik::DOS_STOP) {
+                result
+            } else {
+                Err(Error::Injection(format!(
+                    "injection on '{sel}': a device's link takes outages and DoS windows (it carries frames and writes, not records to attack or a queue to flood)"
+                )))
+            };
+            let reply = match result {
+                Ok((line, n)) => {
+                    log.line(&line)?;
+                    shared_types::InjectionReply::new(from, k, true, n as u32, "applied")
+                }
+                Err(e) => {
+                    log.line(&crate::multi::refused_injection_line(&inj, k, &e.to_string()))?;
+                    shared_types::InjectionReply::new(from, k, false, 0, &e.to_string())
+                }
+            };
+            let _ = control.replies.send_copy(reply);
+            let _ = control.ack.notify();
+        }
+        Ok(())
+    }
+
     fn write_row(&mut self) -> Result<(), Failure> {
         if self.row_pending {
             self.traj
@@ -45,9 +92,13 @@ impl PlantProcess<'_> {
     }
 }
 
-impl Participant for PlantProcess<'_> {
+impl<S: Service> Participant for PlantProcess<'_, S> {
     fn role(&mut self) -> &mut dyn Role {
         &mut self.role
+    }
+
+    fn begin_tick(&mut self, k: u64) -> Result<(), Failure> {
+        self.device_injections(k).map_err(|e| Failure::new(FailureKind::Other, Some(k), e.to_string()))
     }
 
     fn sent(&mut self, _k: u64, _phase: Phase) -> Result<(), Failure> {
@@ -161,6 +212,12 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
     // Everything slow (the power flow, the first factorization) before the
     // barrier, so tick 0 starts with every participant ready.
     let role = PlantRole::new(setup, &schedule)?;
+    let control = if setup.device_link_names().is_empty() {
+        None
+    } else {
+        let rx = services::control_rx(net.node(), &ctx.run_id).map_err(Error::from)?;
+        Some((rx, super::emulator::InjectionLog::create(&ctx.out.join("device_injections.csv"))?))
+    };
     barrier(ctx, &net, me, &wiring.publishers())?;
     let switches = context_switches();
     // The trajectory goes to disk row by row: what was done survives a kill.
@@ -185,6 +242,7 @@ pub fn run_plant<S: Service + 'static>(setup: &Setup, ctx: &Ctx) -> Result<(), F
         rows: 0,
         modbus,
         pmu,
+        control,
     };
     let mut clock = match ctx.realtime {
         Some(factor) => {

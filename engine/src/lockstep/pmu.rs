@@ -211,6 +211,11 @@ impl PmuPort {
         Stamp::at(self.epoch_soc, t_s.max(0.0), self.setup.config.time_base, self.quality)
     }
 
+    /// A live injection (`cosim inject --links pmu`) on the PMU link at `k`.
+    pub fn inject(&mut self, inj: &shared_types::Injection, k: u64) -> Result<(String, usize), Error> {
+        crate::multi::apply_injection(&mut self.emu, &[crate::devices::PMU_LINK.to_string()], inj, k)
+    }
+
     /// Whether the run is to wait for a device's start before tick 0.
     pub fn waits_for_start(&self) -> bool {
         self.setup.wait_for_start
@@ -293,10 +298,9 @@ impl PmuPort {
             1.0
         };
         for (i, site) in self.setup.sites.iter().enumerate() {
-            // The PMUs' buses come first in the estimator's.
-            let b = i;
             let vals = &mut self.values[i];
-            let e = self.est.estimate(t_f, b).expect("the window is primed");
+            // The PMUs' buses come first in the estimator's.
+            let e = self.est.estimate(t_f, i).expect("the window is primed");
             vals.phasors[0] = (e.magnitude * site.v_base_v, e.angle_rad);
             vals.freq_hz = e.freq_hz;
             vals.rocof_hz_per_s = e.rocof_hz_per_s;
