@@ -30,6 +30,10 @@ pub const MAX_TIMEOUT_MS: u64 = 3_600_000;
 /// messages (100 s at 1 ms, about 6 MB a link).
 pub const MAX_REPLAY_LAG_TICKS: u64 = 100_000;
 
+/// The most PMUs in one C37.118 stream (`[pmu].buses`): NUM_PMU is 16
+/// bits, and a data frame must fit FRAMESIZE's 65535 bytes.
+pub const MAX_PMUS: usize = 1000;
+
 /// Check a run's length against the bounds above; `what` names the keys
 /// (scenario keys or command-line flags) in the message.
 pub fn check_run_size(
@@ -112,7 +116,3 @@ mod tests {
         assert!(check_run_size(6000.0, 1.0, 1, 510, K).unwrap_err().to_string().contains("trajectory values"));
     }
 }
-
-/// The most PMUs in one C37.118 stream (`[pmu].buses`): NUM_PMU is 16
-/// bits, and a data frame must fit FRAMESIZE's 65535 bytes.
-pub const MAX_PMUS: usize = 1000;

@@ -171,10 +171,10 @@ impl PmuStream {
     /// against the case when the run is set up).
     pub fn validate(&self) -> Result<(), Error> {
         let bad = |m: String| Err(Error::Scenario(format!("pmu.{m}")));
-        if self.is_on() {
-            if let Err(e) = self.serve.parse::<edge::stream::Serve>() {
-                return bad(format!("serve = {e}"));
-            }
+        if self.is_on()
+            && let Err(e) = self.serve.parse::<edge::stream::Serve>()
+        {
+            return bad(format!("serve = {e}"));
         }
         if !(10..=240).contains(&self.rate_fps) {
             return bad(format!("rate_fps = {}: C37.118.1 reporting rates are 10 to 240 frames/s", self.rate_fps));

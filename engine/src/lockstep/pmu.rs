@@ -53,7 +53,7 @@ pub(super) struct PmuPort {
     /// the far ends of the branches whose currents are reported.
     buses: Vec<usize>,
     /// Per site, per current: (branch, index of the near and far bus in `buses`, admittances).
-    currents: Vec<Vec<(usize, usize, usize, C64, C64)>>,
+    currents: Vec<Vec<Current>>,
     /// The case's bus numbers (`case.bus` order).
     bus_ids: Vec<u32>,
     v: Vec<C64>,
@@ -78,6 +78,18 @@ pub(super) struct PmuPort {
     counts: Counts,
     primed: bool,
     last_departure: Option<(u64, u64)>,
+}
+
+/// A reported current: (branch, index of the near and far bus in the
+/// estimator's buses, the near and far admittances of I = y_near V_near +
+/// y_far V_far).
+type Current = (usize, usize, usize, C64, C64);
+
+/// The wall clock, since 1970: a device-edge read (the stamps' epoch and
+/// the frames' departure times), never an input of the simulation.
+#[allow(clippy::disallowed_methods)]
+fn unix_now() -> std::time::Duration {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default()
 }
 
 /// Milliseconds to 3 decimals, or nothing (written without allocating).
@@ -167,7 +179,7 @@ impl PmuPort {
         events_log.write_all(b"tick,event,peer,detail\n").map_err(|e| io("pmu_events.csv", e))?;
         // The epoch: the next whole second of the wall clock, so that frame
         // n / fps of a second is at that fraction of a UTC second.
-        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        let now = unix_now();
         let epoch_soc = now.as_secs() as u32 + 1;
         let quality = if realtime == Some(1.0) { QUALITY_WALL } else { QUALITY_SIMULATED };
         let m = setup.n_generators();
@@ -372,7 +384,7 @@ impl PmuPort {
         }
         let receivers = self.server.send_data(&self.slots[at].bytes, now, &mut self.events);
         self.last_departure = Some((self.slots[at].sample_tick, crate::rt::now_ns()));
-        let departed = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        let departed = unix_now();
         let lateness_ms = match &self.paced {
             Some((t0, ns_per_tick)) => {
                 let due = t0.get() as f64 + env.deliver_tick as f64 * ns_per_tick;
