@@ -88,8 +88,9 @@ fn branch_of(case: &Case, spec: &str) -> Result<(usize, bool), String> {
 }
 
 impl PmuSetup {
-    /// `[pmu]` against the case and the tick; None when no stream is served.
-    pub fn of(s: &Scenario, case: &Case, tick_s: f64) -> Result<Option<PmuSetup>, Error> {
+    /// `[pmu]` against the case and the tick, with `link` the PMU link's
+    /// channel model (`[pmu.link]`); None when no stream is served.
+    pub fn of(s: &Scenario, case: &Case, tick_s: f64, link: LinkSpec) -> Result<Option<PmuSetup>, Error> {
         let p = &s.pmu;
         if !p.is_on() {
             return Ok(None);
@@ -220,7 +221,7 @@ impl PmuSetup {
             data_rate: p.rate_fps as i16,
         };
         config.check().map_err(|e| bad(e.to_string()))?;
-        let mut link = crate::setup::pmu_link_spec(s)?;
+        let mut link = link;
         link.message_bytes = config.data_frame_size() as u32;
         let header = format!(
             "cosim plant '{}': case {}, {} PMUs at {} frames/s; phasors positive sequence in V and A (phase to neutral RMS), \

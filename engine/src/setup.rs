@@ -590,7 +590,8 @@ impl Setup {
                 to_tick: tick(to_s, &format!("{kind}[{i}].to_s"))?,
             })
         };
-        let mut pmu = crate::devices::PmuSetup::of(s, case, tick_s)?;
+        let mut pmu =
+            if s.pmu.is_on() { crate::devices::PmuSetup::of(s, case, tick_s, pmu_link_spec(s)?)? } else { None };
         let mut modbus_link = if s.modbus.is_on() { Some(modbus_link_spec(s)?) } else { None };
         for (i, o) in s.outage.iter().enumerate() {
             let w = window("outage", i, o.from_s, o.to_s)?;
