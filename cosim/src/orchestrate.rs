@@ -213,10 +213,12 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     }
     // A PMU stream's TCP port in use is refused here too, before anything
     // starts or is written.
-    if let Ok(edge::stream::Serve::Tcp(a)) = s.pmu.serve.parse::<edge::stream::Serve>()
-        && let Err(e) = std::net::TcpListener::bind(a)
-    {
-        return Err(CliError::Run(format!("pmu.serve = tcp:{a}: {e}")));
+    for st in setup.pmu.iter().flat_map(|p| &p.streams) {
+        if let edge::stream::Serve::Tcp(a) = st.serve
+            && let Err(e) = std::net::TcpListener::bind(a)
+        {
+            return Err(CliError::Run(format!("pmu.serve = tcp:{a}: {e}")));
+        }
     }
     if let Some(f) = args.realtime
         && !(f.is_finite() && f > 0.0 && f <= 1000.0)

@@ -34,12 +34,24 @@ pub struct PmuSite {
     pub breakers: Vec<usize>,
 }
 
-/// The stream `[pmu]` asks for.
+/// One C37.118 stream: where, its configuration, and its PMUs (a range
+/// of `PmuSetup::sites`).
+#[derive(Debug, Clone)]
+pub struct Stream {
+    pub serve: Serve,
+    pub config: c37118::Config,
+    pub sites: std::ops::Range<usize>,
+}
+
+/// The stream(s) `[pmu]` asks for.
 #[derive(Debug, Clone)]
 pub struct PmuSetup {
     pub serve: Serve,
     pub clock: FrameClock,
+    /// Every PMU (the one stream's configuration, or the streams' together).
     pub config: c37118::Config,
+    /// One stream, or one per PMU (`[pmu] streams`).
+    pub streams: Vec<Stream>,
     pub sites: Vec<PmuSite>,
     pub window_cycles: f64,
     pub wait_for_start: bool,
@@ -107,6 +119,7 @@ impl PmuSetup {
         }
         edge::pmu::Estimator::new(1, tick_s, case.frequency_hz, p.window_cycles)
             .map_err(|e| bad(format!("window_cycles: {e}")))?;
+        let each = p.streams == "each";
         let idx = case.bus_index();
         let bus_ids: Vec<u32> = if p.buses.is_empty() {
             let mut v = Vec::new();
@@ -203,7 +216,7 @@ impl PmuSetup {
                 // mask's first word when it decodes one.)
                 c37118::Pmu {
                     station: format!("B{id}"),
-                    idcode: p.idcode + 1 + i as u16,
+                    idcode: p.idcode + i as u16 + u16::from(!each),
                     format,
                     phasors,
                     analogs: site.generators.iter().map(|&g| (format!("omega_pu_{}", names[g]), 1)).collect(),
@@ -221,8 +234,34 @@ impl PmuSetup {
             data_rate: p.rate_fps as i16,
         };
         config.check().map_err(|e| bad(e.to_string()))?;
+        let streams = if each {
+            let shifted = |a: std::net::SocketAddr, i: usize| -> Result<std::net::SocketAddr, Error> {
+                let port = a.port() as usize + i;
+                if port > u16::MAX as usize {
+                    return Err(bad(format!(
+                        "serve = {serve}: one stream per PMU takes ports {} to {} (past 65535)",
+                        a.port(),
+                        a.port() as usize + sites.len() - 1
+                    )));
+                }
+                Ok(std::net::SocketAddr::new(a.ip(), port as u16))
+            };
+            (0..sites.len())
+                .map(|i| {
+                    let at = match serve {
+                        Serve::Tcp(a) => Serve::Tcp(shifted(a, i)?),
+                        Serve::Udp(a) => Serve::Udp(shifted(a, i)?),
+                    };
+                    let pmu = config.pmus[i].clone();
+                    let one = c37118::Config { idcode: pmu.idcode, pmus: vec![pmu], ..config.clone() };
+                    Ok(Stream { serve: at, config: one, sites: i..i + 1 })
+                })
+                .collect::<Result<Vec<_>, Error>>()?
+        } else {
+            vec![Stream { serve, config: config.clone(), sites: 0..sites.len() }]
+        };
         let mut link = link;
-        link.message_bytes = config.data_frame_size() as u32;
+        link.message_bytes = streams.iter().map(|st| st.config.data_frame_size()).max().unwrap_or(0) as u32;
         let header = format!(
             "cosim plant '{}': case {}, {} PMUs at {} frames/s; phasors positive sequence in V and A (phase to neutral RMS), \
              polar; FREQ {}; analogs are generator speeds in pu; digital bit j set = branch j at the bus open; \
@@ -241,6 +280,7 @@ impl PmuSetup {
             serve,
             clock,
             config,
+            streams,
             sites,
             window_cycles: p.window_cycles,
             wait_for_start: p.wait_for_start,

@@ -140,7 +140,11 @@ pub struct PmuStream {
     pub float_freq: String,
     /// The frequency estimate's window, nominal cycles.
     pub window_cycles: f64,
-    /// The stream's IDCODE (its PMUs get the next ones).
+    /// "one" (every PMU in one stream, as a PDC concentrates them) or
+    /// "each" (one stream per PMU: the i-th at serve's port + i).
+    pub streams: String,
+    /// The stream's IDCODE (its PMUs get the next ones); with one stream
+    /// per PMU, the i-th stream's (and its PMU's) is idcode + i.
     pub idcode: u16,
     /// Hold tick 0 until a TCP device has sent start (within the join window).
     pub wait_for_start: bool,
@@ -159,6 +163,7 @@ impl Default for PmuStream {
             format: "float".into(),
             float_freq: "actual".into(),
             window_cycles: 2.0,
+            streams: "one".into(),
             idcode: 1,
             wait_for_start: false,
             link: Links::default(),
@@ -181,6 +186,9 @@ impl PmuStream {
         }
         if !matches!(self.format.as_str(), "float" | "int16") {
             return bad(format!("format = '{}' must be 'float' or 'int16'", self.format));
+        }
+        if !matches!(self.streams.as_str(), "one" | "each") {
+            return bad(format!("streams = '{}' must be 'one' or 'each'", self.streams));
         }
         if !matches!(self.float_freq.as_str(), "actual" | "deviation") {
             return bad(format!("float_freq = '{}' must be 'actual' or 'deviation'", self.float_freq));

@@ -278,6 +278,14 @@ fn bad_device_input_is_refused_before_anything_runs() {
             vec!["--pmu".into(), format!("tcp:127.0.0.1:{busy_port}")],
             format!("pmu.serve = tcp:127.0.0.1:{busy_port}: Address already in use"),
         ),
+        (
+            vec!["--pmu".into(), "tcp:127.0.0.1:65534".into(), "--set".into(), "pmu.streams=\"each\"".into()],
+            "one stream per PMU takes ports 65534 to 65543 (past 65535)".into(),
+        ),
+        (
+            vec!["--pmu".into(), "tcp:127.0.0.1:4712".into(), "--set".into(), "pmu.streams=\"many\"".into()],
+            "pmu.streams = 'many'".into(),
+        ),
         (vec!["--modbus".into(), "127.0.0.1:1502".into()], "give --realtime, or --device-deadline-ms".into()),
         (
             vec!["--realtime".into(), "--modbus".into(), "plant-pc:1502".into()],
@@ -601,4 +609,83 @@ fn a_live_outage_on_the_pmu_link_through_cosim_inject() {
     let emu = std::fs::read_to_string(out.join("injections.csv")).unwrap();
     assert_eq!(emu.lines().count(), 1, "the emulator's log holds none of the device link's: {emu}");
     wait_until("the run's iceoryx2 files to go", Duration::from_secs(30), || run_files_left(&run).is_empty());
+}
+
+/// One stream per PMU (`streams = "each"`): the i-th PMU's stream at the
+/// given port + i with IDCODE idcode + i, one PMU in its CFG-2; a PDC on
+/// each (two at once) gets every frame of its own PMU, whose voltage is
+/// the trajectory's.
+#[test]
+#[cfg_attr(no_python_synchrophasor, ignore = "python3 has no synchrophasor (pip install synchrophasor)")]
+fn one_stream_per_pmu_each_read_by_its_own_pdc() {
+    let dir = scratch("pmu-each");
+    // Two free ports in a row.
+    let port = (0..50)
+        .find_map(|_| {
+            let a = std::net::TcpListener::bind("127.0.0.1:0").ok()?;
+            let p = a.local_addr().ok()?.port();
+            std::net::TcpListener::bind(("127.0.0.1", p.checked_add(1)?)).ok().map(|_| p)
+        })
+        .expect("two free ports in a row");
+    let body = format!(
+        "name = \"each\"\nt_end_s = 1.0\n[output]\ncolumns = [\"voltage\"]\n\
+         [pmu]\nserve = \"tcp:127.0.0.1:{port}\"\nstreams = \"each\"\nbuses = [30, 38]\nidcode = 7\n\
+         wait_for_start = true\nfloat_freq = \"deviation\"\n"
+    );
+    let sc = write_scenario(&dir, "each", &body);
+    let out = dir.join("r");
+    let run = cosim()
+        .arg("run")
+        .arg(&sc)
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let script = repo_root().join("tests/e2e/python/pmu_pdc.py");
+    let pdcs: Vec<_> = [(port, 7), (port + 1, 8)]
+        .iter()
+        .map(|(p, id)| {
+            std::process::Command::new(python())
+                .arg(&script)
+                .args(["tcp", &p.to_string(), &id.to_string()])
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let outs: Vec<_> = pdcs.into_iter().map(|c| c.wait_with_output().unwrap()).collect();
+    let r = run.wait_with_output().unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let pmu: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("pmu.json")).unwrap()).unwrap();
+    let epoch = pmu["epoch_soc"].as_f64().unwrap();
+    let (th, traj) = csv(&out.join("trajectory.csv"));
+    for (o, (id, bus)) in outs.iter().zip([(7, 30), (8, 38)]) {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let cfg = &v["config"];
+        assert_eq!((cfg["id_code"].as_u64(), cfg["num_pmu"].as_u64()), (Some(id), Some(1)), "{cfg}");
+        assert_eq!(cfg["stations"].as_str().map(str::trim), Some(format!("B{bus}").as_str()), "{cfg}");
+        let frames = v["frames"].as_array().unwrap();
+        assert_eq!(frames.len(), 30, "0..1 s at 30 frames/s, the last still in the link");
+        let v_base =
+            pmu["pmus"].as_array().unwrap().iter().find(|p| p["bus"] == bus).unwrap()["v_base_v"].as_f64().unwrap();
+        for (n, f) in frames.iter().enumerate().filter(|(n, _)| n % 3 == 0) {
+            let k = (frame_time(f, epoch) * 1000.0).round() as usize;
+            assert_eq!(k, n * 100 / 3);
+            let want: f64 = traj[k][at(&th, &format!("v_pu_B{bus}"))].parse().unwrap();
+            let got = f["phasors"][0][0].as_f64().unwrap() / v_base;
+            assert!((got - want).abs() < 1e-6 * want, "B{bus} frame {n}: {got} vs {want}");
+        }
+    }
+    let streams = pmu["streams"].as_array().unwrap();
+    assert_eq!(streams.len(), 2, "{pmu}");
+    assert_eq!(streams[1]["serve"].as_str(), Some(format!("tcp:127.0.0.1:{}", port + 1).as_str()));
+    assert_eq!(pmu["link"]["delivered"].as_u64(), Some(60), "{pmu}");
+    let (ph, log) = csv(&out.join("pmu.csv"));
+    for id in ["7", "8"] {
+        assert_eq!(log.iter().filter(|r| r[at(&ph, "stream")] == id && r[at(&ph, "fate")] == "delivered").count(), 30);
+    }
 }

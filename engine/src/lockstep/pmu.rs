@@ -27,6 +27,8 @@ const QUALITY_SIMULATED: u8 = 0x0F;
 
 struct Slot {
     frame: u64,
+    /// The stream's IDCODE.
+    stream: u16,
     t_s: f64,
     stamp: Stamp,
     sample_tick: u64,
@@ -47,7 +49,11 @@ struct Counts {
 
 pub(super) struct PmuPort {
     setup: PmuSetup,
-    server: StreamServer,
+    /// Per stream (one, or one per PMU): its server and its link (index).
+    servers: Vec<StreamServer>,
+    /// Frames kept per stream (slot = stream x n_slots + frame mod n_slots).
+    n_slots: usize,
+    link_names: Vec<String>,
     est: Estimator,
     /// The buses the estimator follows (case.bus indices): the PMUs' and
     /// the far ends of the branches whose currents are reported.
@@ -113,9 +119,15 @@ impl PmuPort {
     /// the logs in `out`; `realtime` is the speed factor of a paced run.
     pub fn open(setup: &crate::setup::Setup, out: &std::path::Path, realtime: Option<f64>) -> Result<PmuPort, Error> {
         let p = setup.pmu.clone().expect("a PMU stream");
-        let frames = Frames { config: p.config.clone(), header: p.header.clone() };
-        let server = StreamServer::open(p.serve, frames)
-            .map_err(|e| Error::Rejected(format!("plant-sim: pmu.serve = {}: {e}", p.serve)))?;
+        let servers = p
+            .streams
+            .iter()
+            .map(|st| {
+                let frames = Frames { config: st.config.clone(), header: p.header.clone() };
+                StreamServer::open(st.serve, frames)
+                    .map_err(|e| Error::Rejected(format!("plant-sim: pmu.serve = {}: {e}", st.serve)))
+            })
+            .collect::<Result<Vec<_>, Error>>()?;
         let case = &setup.case;
         let mut buses: Vec<usize> = p.sites.iter().map(|s| s.bus).collect();
         let idx = case.bus_index();
@@ -140,10 +152,11 @@ impl PmuPort {
         let est = Estimator::new(buses.len(), setup.tick_s, case.frequency_hz, p.window_cycles)
             .map_err(|e| Error::Scenario(format!("pmu.window_cycles: {e}")))?;
         let n_slots = ((SLOT_SPAN_S * p.clock.fps as f64) as usize).max(16);
-        let frame_bytes = p.config.data_frame_size();
-        let slots = (0..n_slots)
-            .map(|_| Slot {
+        let frame_bytes = p.link.message_bytes as usize;
+        let slots = (0..n_slots * p.streams.len())
+            .map(|i| Slot {
                 frame: u64::MAX,
+                stream: p.streams[i / n_slots].config.idcode,
                 t_s: 0.0,
                 stamp: Stamp { soc: 0, fraction: 0, quality: 0 },
                 sample_tick: 0,
@@ -164,7 +177,22 @@ impl PmuPort {
                 digitals: vec![0; m.digitals.len()],
             })
             .collect();
-        let emu = Emulator::new(vec![p.link.clone()], setup.scenario.seed ^ 0x504D_555F_4C49_4E4B, setup.tick_s)
+        // One link per stream, each with the link's model: "pmu", or
+        // "pmu:B<bus>" per stream (an injection on "pmu" takes them all).
+        let one = p.streams.len() == 1;
+        let links: Vec<comm_emulator::LinkSpec> = p
+            .streams
+            .iter()
+            .map(|st| {
+                let mut l = p.link.clone();
+                if !one {
+                    l.name = format!("{}:{}", crate::devices::PMU_LINK, st.config.pmus[0].station);
+                }
+                l
+            })
+            .collect();
+        let link_names = links.iter().map(|l| l.name.clone()).collect();
+        let emu = Emulator::new(links, setup.scenario.seed ^ 0x504D_555F_4C49_4E4B, setup.tick_s)
             .map_err(|e| Error::Scenario(format!("pmu.link: {e}")))?
             // A frame delivered corrupted has a bit flipped on the wire
             // (deliver, below).
@@ -172,7 +200,7 @@ impl PmuPort {
         let log_path = out.join("pmu.csv");
         let mut log = std::io::BufWriter::new(std::fs::File::create(&log_path).map_err(|e| io("pmu.csv", e))?);
         log.write_all(
-            b"frame,t_s,soc,fracsec,sample_tick,sent_tick,delivered_tick,fate,receivers,departed_unix_s,lateness_ms\n",
+            b"frame,stream,t_s,soc,fracsec,sample_tick,sent_tick,delivered_tick,fate,receivers,departed_unix_s,lateness_ms\n",
         )
         .map_err(|e| io("pmu.csv", e))?;
         let mut events_log = std::fs::File::create(out.join("pmu_events.csv")).map_err(|e| io("pmu_events.csv", e))?;
@@ -189,7 +217,9 @@ impl PmuPort {
             currents,
             bus_ids: case.bus.iter().map(|b| b.id).collect(),
             setup: p,
-            server,
+            servers,
+            n_slots,
+            link_names,
             est,
             v: Vec::new(),
             work: Vec::new(),
@@ -225,7 +255,7 @@ impl PmuPort {
 
     /// A live injection (`cosim inject --links pmu`) on the PMU link at `k`.
     pub fn inject(&mut self, inj: &shared_types::Injection, k: u64) -> Result<(String, usize), Error> {
-        crate::multi::apply_injection(&mut self.emu, &[crate::devices::PMU_LINK.to_string()], inj, k)
+        crate::multi::apply_injection(&mut self.emu, &self.link_names, inj, k)
     }
 
     /// Whether the run is to wait for a device's start before tick 0.
@@ -233,12 +263,15 @@ impl PmuPort {
         self.setup.wait_for_start
     }
 
-    /// Before tick 0: obey what devices sent; whether one has started the data.
+    /// Before tick 0: obey what devices sent; whether every stream has a
+    /// device that started its data.
     pub fn poll_before_start(&mut self) -> Result<bool, Error> {
         let now = self.stamp(0.0);
-        self.server.poll(now, &mut self.events);
+        for s in &mut self.servers {
+            s.poll(now, &mut self.events);
+        }
         self.log_events(0)?;
-        Ok(self.server.any_on())
+        Ok(self.servers.iter().all(|s| s.any_on()))
     }
 
     pub fn serve(&self) -> edge::stream::Serve {
@@ -285,7 +318,9 @@ impl PmuPort {
         }
         self.est.push(t, &self.sample);
         let now = self.stamp(t);
-        self.server.poll(now, &mut self.events);
+        for s in &mut self.servers {
+            s.poll(now, &mut self.events);
+        }
         self.log_events(k)?;
         let from = if k == 0 { -1.0 } else { t - self.tick_s };
         for n in self.setup.clock.frames(from, t) {
@@ -338,39 +373,46 @@ impl PmuPort {
             vals.digitals[0] = word;
         }
         let stamp = self.stamp(t_f);
-        let at = (n % self.slots.len() as u64) as usize;
-        let slot = &mut self.slots[at];
-        slot.frame = n;
-        slot.t_s = t_f;
-        slot.stamp = stamp;
-        slot.sample_tick = k;
-        slot.in_flight = false;
-        self.setup.config.data_frame(stamp, &self.values, &mut slot.bytes);
-        self.counts.built += 1;
-        match self.emu.send(0, k, k, n) {
-            Ok(_) => {
-                self.slots[at].in_flight = true;
-                Ok(())
-            }
-            Err(cause) => {
-                let fate = match cause {
-                    DropCause::Loss => "dropped_loss",
-                    DropCause::Outage => "dropped_outage",
-                    DropCause::Queue => "dropped_queue",
-                    DropCause::Corrupt => "dropped_corrupt",
-                };
-                writeln!(self.log, "{n},{t_f},{},{},{k},{k},,{fate},0,,", stamp.soc, stamp.fracsec())
-                    .map_err(|e| io("pmu.csv", e))
+        for (j, st) in self.setup.streams.iter().enumerate() {
+            let at = self.slot_of(j, n);
+            let slot = &mut self.slots[at];
+            slot.frame = n;
+            slot.t_s = t_f;
+            slot.stamp = stamp;
+            slot.sample_tick = k;
+            slot.in_flight = false;
+            st.config.data_frame(stamp, &self.values[st.sites.clone()], &mut slot.bytes);
+            self.counts.built += 1;
+            match self.emu.send(j, k, k, n) {
+                Ok(_) => self.slots[at].in_flight = true,
+                Err(cause) => {
+                    let fate = match cause {
+                        DropCause::Loss => "dropped_loss",
+                        DropCause::Outage => "dropped_outage",
+                        DropCause::Queue => "dropped_queue",
+                        DropCause::Corrupt => "dropped_corrupt",
+                    };
+                    let id = st.config.idcode;
+                    writeln!(self.log, "{n},{id},{t_f},{},{},{k},{k},,{fate},0,,", stamp.soc, stamp.fracsec())
+                        .map_err(|e| io("pmu.csv", e))?;
+                }
             }
         }
+        Ok(())
+    }
+
+    /// Frame `n` of stream `j`'s slot.
+    fn slot_of(&self, j: usize, n: u64) -> usize {
+        j * self.n_slots + (n % self.n_slots as u64) as usize
     }
 
     fn deliver(&mut self, env: &Envelope<u64>, now: Stamp) -> Result<(), Error> {
         let n = env.payload;
-        let at = (n % self.slots.len() as u64) as usize;
+        let at = self.slot_of(env.link, n);
         if self.slots[at].frame != n {
             self.counts.expired += 1;
-            return writeln!(self.log, "{n},,,,,{},{},expired,0,,", env.sent_tick, env.deliver_tick)
+            let id = self.setup.streams[env.link].config.idcode;
+            return writeln!(self.log, "{n},{id},,,,,{},{},expired,0,,", env.sent_tick, env.deliver_tick)
                 .map_err(|e| io("pmu.csv", e));
         }
         // Delivered corrupted: one bit flipped on the wire (the device's CRC
@@ -382,7 +424,7 @@ impl PmuPort {
         if let Some(bit) = env.corrupt_bit {
             flip(&mut self.slots[at].bytes, bit);
         }
-        let receivers = self.server.send_data(&self.slots[at].bytes, now, &mut self.events);
+        let receivers = self.servers[env.link].send_data(&self.slots[at].bytes, now, &mut self.events);
         self.last_departure = Some((self.slots[at].sample_tick, crate::rt::now_ns()));
         let departed = unix_now();
         let lateness_ms = match &self.paced {
@@ -405,7 +447,8 @@ impl PmuPort {
         let s = &self.slots[at];
         writeln!(
             self.log,
-            "{n},{},{},{},{},{},{},{},{receivers},{:.6},{lateness_ms}",
+            "{n},{},{},{},{},{},{},{},{},{receivers},{:.6},{lateness_ms}",
+            s.stream,
             s.t_s,
             s.stamp.soc,
             s.stamp.fracsec(),
@@ -421,12 +464,13 @@ impl PmuPort {
     /// pmu.json and the lateness histogram; the logs flushed.
     pub fn finish(&mut self, out: &std::path::Path) -> Result<(), Error> {
         let mut left: Vec<&Slot> = self.slots.iter().filter(|s| s.in_flight).collect();
-        left.sort_by_key(|s| s.frame);
+        left.sort_by_key(|s| (s.frame, s.stream));
         for s in left {
             writeln!(
                 self.log,
-                "{},{},{},{},{},{},,in_flight,0,,",
+                "{},{},{},{},{},{},{},,in_flight,0,,",
                 s.frame,
+                s.stream,
                 s.t_s,
                 s.stamp.soc,
                 s.stamp.fracsec(),
@@ -437,14 +481,31 @@ impl PmuPort {
         }
         self.log.flush().map_err(|e| io("pmu.csv", e))?;
         let c = self.counts;
-        // The link's own counters (they count duplicates' fates too).
-        let lc = self.emu.counters(0);
+        // The links' own counters (they count duplicates' fates too),
+        // summed over the streams.
+        let mut lc = comm_emulator::link::Counters::default();
+        for l in 0..self.emu.n_links() {
+            let c = self.emu.counters(l);
+            lc.sent += c.sent;
+            lc.delivered += c.delivered;
+            lc.duplicated += c.duplicated;
+            lc.dropped_loss += c.dropped_loss;
+            lc.dropped_outage += c.dropped_outage;
+            lc.dropped_queue += c.dropped_queue;
+            lc.dropped_corrupt += c.dropped_corrupt;
+            lc.corrupted += c.corrupted;
+            lc.in_flight += c.in_flight;
+        }
         let lateness = self.lateness.series.get("pmu_departure_lateness").map(|s| {
             let q = |p: f64| s.hist.value_at_quantile(p) as f64 * 1e-6;
             serde_json::json!({"p50_ms": q(0.5), "p99_ms": q(0.99), "max_ms": s.hist.max() as f64 * 1e-6, "frames": s.hist.len()})
         });
         let j = serde_json::json!({
             "serve": self.setup.serve.to_string(),
+            "streams": self.setup.streams.iter().map(|st| serde_json::json!({
+                "serve": st.serve.to_string(), "idcode": st.config.idcode,
+                "stations": st.config.pmus.iter().map(|m| m.station.clone()).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
             "rate_fps": self.setup.clock.fps,
             "idcode": self.setup.config.idcode,
             "pmus": self.setup.config.pmus.iter().zip(&self.setup.sites).map(|(m, s)| serde_json::json!({

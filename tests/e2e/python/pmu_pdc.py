@@ -1,7 +1,8 @@
 """A phasor data concentrator reading a run's C37.118.2 stream with pyPMU
 (PyPI: synchrophasor), a client this project did not write.
 
-  python pmu_pdc.py tcp PORT   connect (retrying until the run's PMU port
+  python pmu_pdc.py tcp PORT [IDCODE]
+                               connect (retrying until the run's PMU port
                                is up) with pyPMU's Pdc, ask the header and
                                CFG-2, send two command frames the stream must
                                refuse (a bad CRC, CFG-3), start the data and
@@ -53,10 +54,10 @@ def config(cfg):
     }
 
 
-def tcp(port):
+def tcp(port, idcode):
     deadline = time.time() + 120
     while True:
-        pdc = Pdc(pdc_id=1, pmu_ip="127.0.0.1", pmu_port=port)
+        pdc = Pdc(pdc_id=idcode, pmu_ip="127.0.0.1", pmu_port=port)
         pdc.logger.disabled = True
         pdc.run()
         try:
@@ -71,10 +72,10 @@ def tcp(port):
     cfg = pdc.get_config("cfg2")
     out["config"] = config(cfg)
     s = pdc.pmu_socket
-    bad = bytearray(CommandFrame(1, "cfg2").convert2bytes())
+    bad = bytearray(CommandFrame(idcode, "cfg2").convert2bytes())
     bad[-1] ^= 0xFF
     s.sendall(bytes(bad))
-    s.sendall(CommandFrame(1, "cfg3").convert2bytes())
+    s.sendall(CommandFrame(idcode, "cfg3").convert2bytes())
     pdc.start()
     out["frames"] = []
     buf = b""
@@ -125,6 +126,6 @@ def udp():
 
 
 if sys.argv[1] == "tcp":
-    print(json.dumps(tcp(int(sys.argv[2]))))
+    print(json.dumps(tcp(int(sys.argv[2]), int(sys.argv[3]) if len(sys.argv) > 3 else 1)))
 else:
     print(json.dumps(udp()))
