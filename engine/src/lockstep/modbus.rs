@@ -148,11 +148,12 @@ impl ModbusPort {
                     vec![]
                 }
             };
+            // The device's answer to the last frame out: once per request.
+            if let (Some((_, departed_ns)), false) = (frame, writes.is_empty()) {
+                self.latency.record("device_response", "ns", now_ns.saturating_sub(departed_ns));
+            }
             for mut w in writes {
-                if let Some((sample_tick, departed_ns)) = frame {
-                    w.frame_tick = Some(sample_tick);
-                    self.latency.record("device_response", "ns", now_ns.saturating_sub(departed_ns));
-                }
+                w.frame_tick = frame.map(|f| f.0);
                 let what = match w.enable {
                     None => "setpoint",
                     Some(true) => "enable",

@@ -436,6 +436,8 @@ impl PmuPort {
             }
             None => Ms(None),
         };
+        let link_us = ((env.deliver_tick - env.sent_tick) as f64 * self.tick_s * 1e6) as u64;
+        self.lateness.record("pmu_link", "us_sim", link_us);
         self.counts.delivered += 1;
         if receivers == 0 {
             self.counts.to_nobody += 1;
