@@ -337,7 +337,7 @@ fn bad_device_input_is_refused_before_anything_runs() {
 }
 
 /// A Modbus TCP device (pymodbus) sets G3's storage set-point in a
-/// real-time run with no built-in law: each write reaches the plant 30 ms
+/// real-time run (8 s) with no built-in law: each write reaches the plant 30 ms
 /// (the `modbus` link's delay) after it came in; u_pu_G3 is the set-point
 /// from the later of the set-point's and the enable's arrival, until the
 /// watchdog (500 ms without a write) gives the unit back to its law (0
@@ -351,7 +351,7 @@ fn a_modbus_write_passes_its_link_and_a_silent_device_falls_back_to_its_law() {
     let sc = write_scenario(
         &dir,
         "none",
-        "name = \"modbus\"\nt_end_s = 5.0\n[control]\nkind = \"none\"\n[modbus.link]\ndelay_ms = 30.0\n",
+        "name = \"modbus\"\nt_end_s = 8.0\n[control]\nkind = \"none\"\n[modbus.link]\ndelay_ms = 30.0\n",
     );
     let out = dir.join("r");
     let run = cosim()
@@ -523,8 +523,8 @@ fn the_wide_area_damping_example_damps_the_swings() {
 }
 
 /// `cosim inject` on the PMU link: the plant, which owns it, answers; an
-/// outage started and stopped live drops exactly the frames sent or due
-/// between the two ticks the answers name, the device receives none of
+/// outage started and stopped live drops exactly the frames sent between
+/// the two ticks the answers name, the device receives none of
 /// them, device_injections.csv logs both, and an attack (a device link
 /// carries frames, not records) is refused with the reason.
 #[test]
@@ -543,7 +543,7 @@ fn a_live_outage_on_the_pmu_link_through_cosim_inject() {
     let mut line = String::new();
     std::io::BufRead::read_line(&mut stdout, &mut line).unwrap();
     let port: u16 = line.trim().parse().unwrap();
-    let sc = write_scenario(&dir, "pmu", "name = \"pmu-inject\"\nt_end_s = 8.0\n[pmu]\nfloat_freq = \"deviation\"\n");
+    let sc = write_scenario(&dir, "pmu", "name = \"pmu-inject\"\nt_end_s = 10.0\n[pmu]\nfloat_freq = \"deviation\"\n");
     let out = dir.join("r");
     let run = format!("pmuinj{}", std::process::id());
     let child = cosim()
@@ -588,16 +588,18 @@ fn a_live_outage_on_the_pmu_link_through_cosim_inject() {
     let epoch = pmu["epoch_soc"].as_f64().unwrap();
     let got: Vec<u64> =
         v["frames"].as_array().unwrap().iter().map(|f| (frame_time(f, epoch) * 30.0).round() as u64).collect();
-    // Frame n is sampled and sent at tick ceil(n / 30 s), due 10 ticks later.
+    // Frame n is sampled and sent at tick ceil(n / 30 s). A live outage
+    // drops what is sent from its tick to the stop's; what was already on
+    // its way when it began arrives (as on every link, docs/netem.md).
     let sent = |n: u64| ((n as f64 / 30.0) * 1000.0 - 1e-9).ceil() as u64;
-    let lost = |n: u64| (start..stop).contains(&sent(n)) || (start..stop).contains(&(sent(n) + 10));
-    let want: Vec<u64> = (0..240).filter(|&n| !lost(n)).collect();
-    assert!(want.len() < 240 - 25, "the outage covers {} frames", 240 - want.len());
+    let lost = |n: u64| (start..stop).contains(&sent(n));
+    let want: Vec<u64> = (0..300).filter(|&n| !lost(n)).collect();
+    assert!(want.len() < 300 - 25, "the outage covers {} frames", 300 - want.len());
     assert_eq!(got, want, "frames received (outage from tick {start} to {stop})");
     let (ph, log) = csv(&out.join("pmu.csv"));
     for r in &log {
         let n: u64 = r[0].parse().unwrap();
-        if n < 240 {
+        if n < 300 {
             assert_eq!(r[at(&ph, "fate")], if lost(n) { "dropped_outage" } else { "delivered" }, "frame {n}: {r:?}");
         }
     }
