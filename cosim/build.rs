@@ -49,6 +49,12 @@ fn main() {
             "cargo:warning={python} has no synchrophasor (pyPMU): the PMU stream tests are ignored (pip install synchrophasor)"
         );
     }
+    // The CFG-3 check reads the stream's CFG-3 with Wireshark's dissector.
+    println!("cargo::rustc-check-cfg=cfg(no_tshark)");
+    if !std::process::Command::new("tshark").arg("-v").output().is_ok_and(|o| o.status.success()) {
+        println!("cargo:rustc-cfg=no_tshark");
+        println!("cargo:warning=no tshark: the PMU stream's CFG-3 check is left out (apt-get install tshark)");
+    }
     // The user-participant example is its own crate (examples/rust-participant,
     // not a workspace member): its test runs the program `.ci/run` builds,
     // and is marked ignored, saying how to build it, where it is not built.

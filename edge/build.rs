@@ -25,4 +25,13 @@ fn main() {
             "cargo:warning={python} has no pymodbus module: the Modbus client test is ignored (pip install pymodbus)"
         );
     }
+    // The CFG-3 test needs Wireshark's dissector (tshark).
+    println!("cargo::rustc-check-cfg=cfg(no_tshark)");
+    let have = std::process::Command::new("tshark").arg("-v").output().is_ok_and(|o| o.status.success());
+    if !have {
+        println!("cargo:rustc-cfg=no_tshark");
+        println!(
+            "cargo:warning=no tshark: the CFG-3 test against Wireshark's dissector is ignored (apt-get install tshark)"
+        );
+    }
 }

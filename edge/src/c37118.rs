@@ -149,6 +149,18 @@ pub struct Config {
     pub data_rate: i16,
 }
 
+/// What CFG-3 says of the measurement beyond CFG-2 (every PMU of the
+/// stream measures alike).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Cfg3Info {
+    /// SVC_CLASS: b'P' (protection, short window) or b'M' (measurement).
+    pub service_class: u8,
+    /// WINDOW: the estimation window, microseconds.
+    pub window_us: i32,
+    /// GRP_DLY: the measurement's group delay, microseconds.
+    pub group_delay_us: i32,
+}
+
 /// One PMU's values in a data frame.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PmuValues {
@@ -250,7 +262,7 @@ impl Config {
                 }
             }
         }
-        if self.data_frame_size() > 65_535 || self.config_frame_size() > 65_535 {
+        if self.data_frame_size() > 65_535 || self.config_frame_size().max(self.config3_frame_size()) > 65_535 {
             return bad("the stream's frames would exceed 65535 bytes".into());
         }
         Ok(())
@@ -274,6 +286,28 @@ impl Config {
             16 + 2 + 2 + 6 + 16 * names + 4 * (p.phasors.len() + p.analogs.len() + p.digitals.len()) + 4
         };
         14 + 4 + 2 + self.pmus.iter().map(per).sum::<usize>() + 2 + 2
+    }
+
+    /// Bytes of a CFG-3 frame (names of at most 16 bytes each, as checked).
+    fn config3_frame_size(&self) -> usize {
+        let per = |p: &Pmu| {
+            let names: usize = p.phasors.iter().map(|n| 1 + n.0.len()).sum::<usize>()
+                + p.analogs.iter().map(|n| 1 + n.0.len()).sum::<usize>()
+                + p.digitals.iter().flat_map(|d| d.0.iter()).map(|n| 1 + n.trim().len()).sum::<usize>();
+            1 + p.station.len()
+                + 2
+                + 16
+                + 8
+                + names
+                + 12 * p.phasors.len()
+                + 8 * p.analogs.len()
+                + 4 * p.digitals.len()
+                + 12
+                + 1
+                + 8
+                + 4
+        };
+        14 + 2 + 4 + 2 + self.pmus.iter().map(per).sum::<usize>() + 2 + 2
     }
 
     /// A CFG-1 or CFG-2 frame (they share the layout) into `out`.
@@ -315,6 +349,77 @@ impl Config {
                 put16(out, *valid);
             }
             // FNOM: bit 0 set for 50 Hz.
+            put16(out, (p.fnom_hz == 50) as u16);
+            put16(out, p.cfgcnt);
+        }
+        put16(out, self.data_rate as u16);
+        finish(out);
+    }
+
+    /// A CFG-3 frame (C37.118.2-2011's extended configuration) into
+    /// `out`, in one piece (CONT_IDX 0): names as a length byte and the
+    /// name, a global PMU id (16 bytes: zeros, then the PMU's IDCODE),
+    /// PHSCALE per phasor (modification flags 0, the phasor type:
+    /// positive sequence, voltage or current; the scale in V or A per bit
+    /// and an angle offset of 0), ANSCALE per analog (scale 1, offset 0),
+    /// DIGUNIT, the location as unspecified (+infinity), the service
+    /// class, WINDOW and GRP_DLY (us), FNOM and CFGCNT.
+    pub fn config3_frame(&self, stamp: Stamp, info: &Cfg3Info, out: &mut Vec<u8>) {
+        begin(out, FrameType::Cfg3, self.idcode, stamp);
+        put16(out, 0);
+        put32(out, self.time_base);
+        put16(out, self.pmus.len() as u16);
+        let name = |out: &mut Vec<u8>, n: &str| {
+            let b = &n.as_bytes()[..n.len().min(255)];
+            out.push(b.len() as u8);
+            out.extend_from_slice(b);
+        };
+        for p in &self.pmus {
+            name(out, &p.station);
+            put16(out, p.idcode);
+            let mut g = [0u8; 16];
+            g[14..].copy_from_slice(&p.idcode.to_be_bytes());
+            out.extend_from_slice(&g);
+            put16(out, p.format.bits());
+            put16(out, p.phasors.len() as u16);
+            put16(out, p.analogs.len() as u16);
+            put16(out, p.digitals.len() as u16);
+            for (n, _, _) in &p.phasors {
+                name(out, n);
+            }
+            for (n, _) in &p.analogs {
+                name(out, n);
+            }
+            for (names, _, _) in &p.digitals {
+                for n in names {
+                    name(out, n.trim());
+                }
+            }
+            for (_, kind, scale) in &p.phasors {
+                put16(out, 0);
+                // Bit 3: current; bits 2-0: 1, positive sequence.
+                out.push(match kind {
+                    PhasorKind::Voltage => 0x01,
+                    PhasorKind::Current => 0x09,
+                });
+                out.push(0);
+                putf(out, *scale as f64 * 1e-5);
+                putf(out, 0.0);
+            }
+            for _ in &p.analogs {
+                putf(out, 1.0);
+                putf(out, 0.0);
+            }
+            for (_, normal, valid) in &p.digitals {
+                put16(out, *normal);
+                put16(out, *valid);
+            }
+            for _ in 0..3 {
+                putf(out, f64::INFINITY);
+            }
+            out.push(info.service_class);
+            put32(out, info.window_us as u32);
+            put32(out, info.group_delay_us as u32);
             put16(out, (p.fnom_hz == 50) as u16);
             put16(out, p.cfgcnt);
         }

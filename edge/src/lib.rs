@@ -8,5 +8,6 @@
 
 pub mod c37118;
 pub mod modbus;
+pub mod pcap;
 pub mod pmu;
 pub mod stream;

@@ -67,6 +67,8 @@ struct Client {
 pub struct Frames {
     pub config: c37118::Config,
     pub header: String,
+    /// What CFG-3 adds (service class, window, group delay).
+    pub cfg3: c37118::Cfg3Info,
 }
 
 enum Transport {
@@ -234,19 +236,17 @@ fn serve(c: &mut Client, frames: &Frames, now: Stamp, out: &mut Vec<u8>, events:
                     Command::SendCfg1 => Some(FrameType::Cfg1),
                     Command::SendCfg2 => Some(FrameType::Cfg2),
                     Command::SendHeader => Some(FrameType::Header),
-                    Command::SendCfg3 | Command::Extended => {
-                        events.push(Event::Refused(
-                            c.peer,
-                            format!("{cmd:?} is not served (CFG-2 describes this stream)"),
-                        ));
+                    Command::SendCfg3 => Some(FrameType::Cfg3),
+                    Command::Extended => {
+                        events.push(Event::Refused(c.peer, "extended frames are not served".into()));
                         continue;
                     }
                 };
                 if let Some(kind) = reply {
-                    if kind == FrameType::Header {
-                        c37118::header_frame(frames.config.idcode, now, &frames.header, out);
-                    } else {
-                        frames.config.config_frame(kind, now, out);
+                    match kind {
+                        FrameType::Header => c37118::header_frame(frames.config.idcode, now, &frames.header, out),
+                        FrameType::Cfg3 => frames.config.config3_frame(now, &frames.cfg3, out),
+                        _ => frames.config.config_frame(kind, now, out),
                     }
                     // Blocking for an answer is fine: it is small and rare.
                     let _ = c.stream.set_nonblocking(false);

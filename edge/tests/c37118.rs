@@ -320,3 +320,133 @@ mod pmu {
         assert!(e.estimate(0.05, 0).is_none());
     }
 }
+
+/// Wireshark's dissector (tshark), which this project did not write,
+/// reads our CFG-3 (C37.118.2-2011's extended configuration: names by
+/// length, PHSCALE with the phasor type, ANSCALE, location, service class,
+/// window, group delay) and decodes a data frame of two PMUs with it: float
+/// polar and int16 rectangular, the latter through CFG-3's scale factors.
+#[test]
+#[cfg_attr(no_tshark, ignore = "no tshark (apt-get install tshark)")]
+fn wireshark_reads_our_cfg3_and_decodes_data_with_it() {
+    let dir = std::env::temp_dir().join(format!("edge-tshark-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut cfg = one_pmu(Format { polar: true, phasor_float: true, analog_float: true, freq_float: true });
+    let mut second = cfg.pmus[0].clone();
+    second.station = "BUS 39".into();
+    second.idcode = 39;
+    second.format = Format::default();
+    second.phasors.push(("I39-1".into(), PhasorKind::Current, 3_052));
+    cfg.pmus.push(second);
+    cfg.check().unwrap();
+    let info = Cfg3Info { service_class: b'P', window_us: 33_333, group_delay_us: 0 };
+    let mut c3 = Vec::new();
+    cfg.config3_frame(Stamp { soc: 1_700_000_000, fraction: 0, quality: 0 }, &info, &mut c3);
+    let a = PmuValues {
+        stat: 0,
+        phasors: vec![(345_000.0, 0.1)],
+        freq_hz: 60.02,
+        rocof_hz_per_s: -0.3,
+        analogs: vec![1.0005],
+        digitals: vec![0b11],
+    };
+    let b = PmuValues {
+        stat: 0,
+        phasors: vec![(2.0e5, -0.5), (500.0, 1.0)],
+        freq_hz: 59.95,
+        rocof_hz_per_s: 0.25,
+        analogs: vec![-42.0],
+        digitals: vec![0],
+    };
+    let mut d = Vec::new();
+    cfg.data_frame(Stamp { soc: 1_700_000_000, fraction: 33_333, quality: 0 }, &[a, b], &mut d);
+    let pcap = dir.join("cfg3.pcap");
+    std::fs::write(&pcap, edge::pcap::udp_capture(&[c3, d], 1_700_000_000)).unwrap();
+    let tshark = |args: &[&str]| -> String {
+        let o = std::process::Command::new("tshark")
+            .arg("-r")
+            .arg(&pcap)
+            .args(["-d", "udp.port==4713,synphasor"])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let fields = [
+        "synphasor.frtype",
+        "synphasor.checksum.status",
+        "synphasor.conf.contindx",
+        "synphasor.conf.timebase",
+        "synphasor.conf.numpmu",
+        "synphasor.station_name",
+        "synphasor.idcode_data_source",
+        "synphasor.conf.phasor_type",
+        "synphasor.conf.phasor_component",
+        "synphasor.conf.phasor_scale_factor",
+        "synphasor.conf.svc_class",
+        "synphasor.conf.window",
+        "synphasor.conf.grp_dly",
+        "synphasor.conf.pmu_latitude",
+        "synphasor.rate_of_transmission",
+        "synphasor.data.conf_frame",
+    ];
+    let mut args = vec!["-T", "fields", "-E", "separator=|", "-E", "occurrence=a"];
+    for f in &fields {
+        args.extend(["-e", f]);
+    }
+    let out = tshark(&args);
+    let rows: Vec<Vec<&str>> = out.lines().map(|l| l.split('|').collect()).collect();
+    assert_eq!(rows.len(), 2, "{out}");
+    let cfg3 = &rows[0];
+    let want = [
+        "0x0005",
+        "1",
+        "0",
+        "1000000",
+        "2",
+        "BUS 30,BUS 39",
+        "30,39",
+        "0,0,1",
+        "0x01,0x01,0x01",
+        "9.15527,9.15527,0.03052",
+        "Protection,Protection",
+        "33333,33333",
+        "0,0",
+        "inf,inf",
+        "30",
+        "",
+    ];
+    for (i, w) in want.iter().enumerate() {
+        assert_eq!(cfg3[i], *w, "{}: {out}", fields[i]);
+    }
+    // The data frame: decoded with the configuration of frame 1, CHK good.
+    assert_eq!((rows[1][0], rows[1][1], rows[1][15]), ("0x0000", "1", "1"), "{out}");
+    let text = tshark(&["-V"]);
+    let phasor = |name: &str, nth: usize| -> (f64, f64) {
+        let line = text
+            .lines()
+            .filter(|l| l.contains(&format!(": \"{name}\", ")))
+            .nth(nth)
+            .unwrap_or_else(|| panic!("no phasor {name} in {text}"));
+        let after = line.split(&format!("\"{name}\", ")).nth(1).unwrap();
+        let mag: f64 = after.trim_start().split(|c: char| c.is_ascii_alphabetic()).next().unwrap().parse().unwrap();
+        let deg: f64 =
+            after.split('\u{2220}').nth(1).unwrap().trim_start().split('\u{b0}').next().unwrap().parse().unwrap();
+        (mag, deg.to_radians())
+    };
+    let close = |got: (f64, f64), want: (f64, f64), unit: f64| {
+        assert!(
+            (got.0 - want.0).abs() <= unit && (got.1 - want.1).abs() < 1e-4,
+            "{got:?} vs {want:?} (within {unit} and 1e-4 rad)"
+        );
+    };
+    // Float: the dissector prints 3 decimals; int16: one unit of the scale.
+    close(phasor("V30", 0), (345_000.0, 0.1), 1e-3);
+    close(phasor("V30", 1), (2.0e5, -0.5), 9.15527);
+    close(phasor("I39-1", 0), (500.0, 1.0), 0.03052);
+    assert!(text.contains("Actual frequency value: 60.02"), "{text}");
+    assert!(text.contains("Frequency deviation from nominal: -50mHz"), "{text}");
+    assert!(text.contains("Analog value #1: \"SPEED G1\", -42.000"), "{text}");
+    assert!(text.contains("Digital status word #1: 0x0003"), "{text}");
+}

@@ -58,6 +58,11 @@ pub struct PmuSetup {
     pub link: LinkSpec,
     /// The header frame's text: what the stream is and how to read it.
     pub header: String,
+    /// What CFG-3 adds: a P-class service for windows up to two cycles
+    /// (M beyond), the window in us, and a group delay of 0 (the phasor is
+    /// the sample at the frame's time; the frequency lags by W / 2, said
+    /// in the header and docs/devices.md).
+    pub cfg3: c37118::Cfg3Info,
 }
 
 /// A phasor's int16 scale (PHUNIT, 10^-5 units per bit) so that `full`
@@ -276,11 +281,17 @@ impl PmuSetup {
                 format!("float32 ({})", p.float_freq)
             },
         );
+        let cfg3 = c37118::Cfg3Info {
+            service_class: if p.window_cycles <= 2.0 { b'P' } else { b'M' },
+            window_us: (p.window_cycles / case.frequency_hz * 1e6).round() as i32,
+            group_delay_us: 0,
+        };
         Ok(Some(PmuSetup {
             serve,
             clock,
             config,
             streams,
+            cfg3,
             sites,
             window_cycles: p.window_cycles,
             wait_for_start: p.wait_for_start,

@@ -86,8 +86,7 @@ fn a_pdc_reads_the_stream_over_tcp_and_its_values_are_the_trajectorys() {
     // The refused commands are logged; the run went on.
     let events = std::fs::read_to_string(out.join("pmu_events.csv")).unwrap();
     assert!(events.lines().any(|l| l.contains(",refused,") && l.contains("CHK")), "{events}");
-    assert!(events.lines().any(|l| l.contains(",refused,") && l.contains("SendCfg3")), "{events}");
-    for c in ["SendHeader", "SendCfg2", "On"] {
+    for c in ["SendHeader", "SendCfg2", "SendCfg3", "On"] {
         assert!(events.lines().any(|l| l.contains(",command,") && l.ends_with(&format!("\"{c}\""))), "{c}: {events}");
     }
     let (th, traj) = csv(&out.join("trajectory.csv"));
@@ -157,6 +156,31 @@ fn a_pdc_reads_the_stream_over_tcp_and_its_values_are_the_trajectorys() {
     );
     // Every branch at bus 39 (1-39 and 9-39) is closed: no bit set.
     assert_eq!(f0["digital"][0][0].as_u64(), Some(0), "{}", f0["digital"]);
+    // CFG-3, which pyPMU cannot decode, through Wireshark's dissector:
+    // 10 PMUs, their stations, CHK good, with frame 0 decoded by it.
+    #[cfg(not(no_tshark))]
+    {
+        let hex = v["cfg3"].as_str().unwrap();
+        let cfg3: Vec<u8> =
+            (0..hex.len()).step_by(2).map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap()).collect();
+        let pcap = dir.join("cfg3.pcap");
+        std::fs::write(&pcap, edge::pcap::udp_capture(&[cfg3], 1_700_000_000)).unwrap();
+        let o = std::process::Command::new("tshark")
+            .arg("-r")
+            .arg(&pcap)
+            .args(["-d", "udp.port==4713,synphasor", "-T", "fields", "-E", "separator=|", "-E", "occurrence=a"])
+            .args(["-e", "synphasor.frtype", "-e", "synphasor.checksum.status", "-e", "synphasor.conf.numpmu"])
+            .args(["-e", "synphasor.station_name", "-e", "synphasor.conf.svc_class", "-e", "synphasor.conf.window"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        let f: Vec<&str> = text.trim().split('|').collect();
+        assert_eq!(&f[..3], ["0x0005", "1", "10"], "{text}");
+        assert!(f[3].starts_with("B39,B31,B32"), "{text}");
+        // A 3-cycle window (50 ms at 60 Hz) is an M-class measurement
+        // (which Wireshark calls "Monitoring").
+        assert!(f[4].starts_with("Monitoring,") && f[5].starts_with("50000,"), "{text}");
+    }
 }
 
 #[test]

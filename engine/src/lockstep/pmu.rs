@@ -123,7 +123,7 @@ impl PmuPort {
             .streams
             .iter()
             .map(|st| {
-                let frames = Frames { config: st.config.clone(), header: p.header.clone() };
+                let frames = Frames { config: st.config.clone(), header: p.header.clone(), cfg3: p.cfg3 };
                 StreamServer::open(st.serve, frames)
                     .map_err(|e| Error::Rejected(format!("plant-sim: pmu.serve = {}: {e}", st.serve)))
             })

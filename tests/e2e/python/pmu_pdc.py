@@ -4,8 +4,9 @@
   python pmu_pdc.py tcp PORT [IDCODE]
                                connect (retrying until the run's PMU port
                                is up) with pyPMU's Pdc, ask the header and
-                               CFG-2, send two command frames the stream must
-                               refuse (a bad CRC, CFG-3), start the data and
+                               CFG-2, send a command frame the stream must
+                               refuse (a bad CRC), ask CFG-3 (kept raw, as hex:
+                               pyPMU cannot decode it), start the data and
                                decode every frame until the run closes it.
   python pmu_pdc.py udp        bind a UDP port, print it on the first line,
                                decode every datagram (CFG-2 and data frames)
@@ -76,9 +77,13 @@ def tcp(port, idcode):
     bad[-1] ^= 0xFF
     s.sendall(bytes(bad))
     s.sendall(CommandFrame(idcode, "cfg3").convert2bytes())
+    buf = b""
+    while len(buf) < 4 or len(buf) < int.from_bytes(buf[2:4], "big"):
+        buf += s.recv(65536)
+    size = int.from_bytes(buf[2:4], "big")
+    out["cfg3"], buf = buf[:size].hex(), buf[size:]
     pdc.start()
     out["frames"] = []
-    buf = b""
     while True:
         chunk = s.recv(65536)
         if not chunk:
