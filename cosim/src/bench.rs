@@ -235,6 +235,8 @@ pub fn run_latency_png(latency_dir: &std::path::Path, path: &std::path::Path) ->
 struct MpRun {
     loop_s: f64,
     wakeups_per_tick: f64,
+    /// Per participant: (name, wake-ups per tick).
+    wakeups_by_participant: Vec<(String, f64)>,
     blocking_waits_per_tick: f64,
     loop_latency_us: [f64; 3],
 }
@@ -259,6 +261,10 @@ fn multi_process_run(
     Ok(MpRun {
         loop_s: f(&v["runner"]["loop_wall_time_s"]),
         wakeups_per_tick: f(&v["runner"]["wakeups_per_tick"]),
+        wakeups_by_participant: v["runner"]["wakeups_by_participant"]
+            .as_object()
+            .map(|m| m.iter().map(|(k, x)| (k.clone(), f(&x["wakeups_per_tick"]))).collect())
+            .unwrap_or_default(),
         blocking_waits_per_tick: f(&v["runner"]["blocking_waits_per_tick"]),
         loop_latency_us: [f(&ll["p50"]), f(&ll["p99"]), f(&ll["p99_9"])],
     })
@@ -375,6 +381,7 @@ fn lockstep_in(
         "ping_pong_rtt_mean_us": rtt_mean_us,
         "ipc_per_step_round_trips": ipc_per_step,
         "wakeups_per_tick": mp.wakeups_per_tick,
+        "wakeups_by_participant": mp.wakeups_by_participant.iter().map(|(k, x)| (k.clone(), serde_json::json!(x))).collect::<serde_json::Map<_, _>>(),
         "blocking_waits_per_tick": mp.blocking_waits_per_tick,
         "loop_latency_p50_us": mp.loop_latency_us[0],
         "loop_latency_p99_us": mp.loop_latency_us[1],
@@ -425,6 +432,9 @@ fn lockstep_in(
         "  {:<44} {:>12.1} (blocking waits {:.1})",
         "wake-ups per tick (voluntary switches)", mp.wakeups_per_tick, mp.blocking_waits_per_tick
     );
+    for (who, w) in &mp.wakeups_by_participant {
+        println!("  {:<44} {:>12.2}", format!("  of which {who}"), w);
+    }
     println!(
         "  {:<44} {:>8.1} / {:.1} / {:.1} us",
         "loop latency p50 / p99 / p99.9", mp.loop_latency_us[0], mp.loop_latency_us[1], mp.loop_latency_us[2]

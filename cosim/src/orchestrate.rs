@@ -116,6 +116,18 @@ impl StderrTail {
     }
 }
 
+/// A participant's name from its sender id (the waits files' suffix).
+fn participant_name(id: &str) -> String {
+    match id.parse::<u32>() {
+        Ok(shared_types::SENDER_PLANT) => "plant-sim".into(),
+        Ok(shared_types::SENDER_EMULATOR) => "comm-emulator".into(),
+        Ok(n) if n >= shared_types::SENDER_CONTROLLER_BASE => {
+            format!("controller area {}", n - shared_types::SENDER_CONTROLLER_BASE + 1)
+        }
+        _ => format!("participant {id}"),
+    }
+}
+
 /// A run id unique on this machine: the pid plus the clock's nanoseconds
 /// (a wall-clock read in the command layer, never in simulation code).
 #[allow(clippy::disallowed_methods)]
@@ -844,10 +856,14 @@ pub fn collect(
     // Wake-ups: blocking waits and voluntary context switches (each one a
     // sleep and a wake-up) of every participant, per tick.
     let (mut blocked, mut voluntary, mut involuntary) = (0u64, 0u64, 0u64);
+    // Per participant too (by its name), so a reader sees where each
+    // wake-up of a tick goes.
+    let mut by_participant: Vec<(String, u64, u64)> = Vec::new();
+    let ticks_run = r.t_s.len().max(1) as f64;
     if let Ok(entries) = std::fs::read_dir(dir.path("")) {
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with("waits_") && name.ends_with(".txt") {
+            if let Some(id) = name.strip_prefix("waits_").and_then(|n| n.strip_suffix(".txt")) {
                 let v: Vec<u64> = std::fs::read_to_string(e.path())
                     .unwrap_or_default()
                     .split_whitespace()
@@ -857,12 +873,22 @@ pub fn collect(
                     blocked += b;
                     voluntary += vol;
                     involuntary += inv;
+                    by_participant.push((participant_name(id), vol, b));
                 }
                 let _ = std::fs::remove_file(e.path());
             }
         }
     }
-    let ticks_run = r.t_s.len().max(1) as f64;
+    by_participant.sort();
+    let wakeups_by_participant: serde_json::Map<String, serde_json::Value> = by_participant
+        .iter()
+        .map(|(who, vol, b)| {
+            (
+                who.clone(),
+                serde_json::json!({"wakeups_per_tick": *vol as f64 / ticks_run, "blocking_waits_per_tick": *b as f64 / ticks_run}),
+            )
+        })
+        .collect();
     // What each participant's real-time settings came to.
     let mut rt_setup = serde_json::Map::new();
     if let Ok(entries) = std::fs::read_dir(dir.path("")) {
@@ -897,6 +923,7 @@ pub fn collect(
         "emulator_lookahead": setup.plant_links_have_lookahead(),
         "blocking_waits_per_tick": blocked as f64 / ticks_run,
         "wakeups_per_tick": voluntary as f64 / ticks_run,
+        "wakeups_by_participant": wakeups_by_participant,
         "preemptions_per_tick": involuntary as f64 / ticks_run,
         "stale_nodes_cleaned": cleaned,
         "shared_memory_files_removed": removed,

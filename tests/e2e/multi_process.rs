@@ -484,6 +484,25 @@ fn bench_lockstep_reports_its_figures() {
     ] {
         assert!(v[key].as_f64().is_some_and(|x| x.is_finite() && x > 0.0), "{key}: {}", v[key]);
     }
+    // Wake-ups per participant: the six processes, summing to the total.
+    let by = v["wakeups_by_participant"].as_object().unwrap();
+    let mut names: Vec<&str> = by.keys().map(String::as_str).collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "comm-emulator",
+            "controller area 1",
+            "controller area 2",
+            "controller area 3",
+            "controller area 4",
+            "plant-sim"
+        ],
+        "{v}"
+    );
+    let sum: f64 = by.values().map(|x| x.as_f64().unwrap()).sum();
+    let total = v["wakeups_per_tick"].as_f64().unwrap();
+    assert!((sum - total).abs() < 1e-9 * total.max(1.0), "{sum} vs {total}");
     // The same figures over zenoh, next to a bare zenoh ping-pong.
     for key in ["multi_process_steps_per_s", "ping_pong_rtt_p50_us", "loop_latency_p50_us", "loop_latency_p99_us"] {
         let x = &v["zenoh"][key];
