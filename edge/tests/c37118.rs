@@ -31,6 +31,19 @@ fn one_pmu(format: Format) -> Config {
     }
 }
 
+/// Two PMUs in one stream: float polar, and int16 rectangular with a current.
+fn two_pmus() -> Config {
+    let mut cfg = one_pmu(Format { polar: true, phasor_float: true, analog_float: true, freq_float: true });
+    let mut second = cfg.pmus[0].clone();
+    second.station = "BUS 39".into();
+    second.idcode = 39;
+    second.format = Format::default();
+    second.phasors.push(("I39-1".into(), PhasorKind::Current, 3_052));
+    cfg.pmus.push(second);
+    cfg.check().unwrap();
+    cfg
+}
+
 /// A data frame written out field by field as the standard lists them.
 #[test]
 fn a_data_frame_is_the_standards_fields_in_order() {
@@ -154,14 +167,7 @@ fn configurations_a_frame_cannot_carry_are_refused() {
 fn pypmu_decodes_our_configuration_and_data_frames() {
     let dir = std::env::temp_dir().join(format!("edge-pypmu-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut cfg = one_pmu(Format { polar: true, phasor_float: true, analog_float: true, freq_float: true });
-    let mut second = cfg.pmus[0].clone();
-    second.station = "BUS 39".into();
-    second.idcode = 39;
-    second.format = Format::default();
-    second.phasors.push(("I39-1".into(), PhasorKind::Current, 3_052));
-    cfg.pmus.push(second);
-    cfg.check().unwrap();
+    let mut cfg = two_pmus();
     let mut bytes = Vec::new();
     cfg.config_frame(FrameType::Cfg2, Stamp { soc: 1_700_000_000, fraction: 0, quality: 0 }, &mut bytes);
     std::fs::write(dir.join("cfg2.bin"), &bytes).unwrap();
@@ -331,14 +337,7 @@ mod pmu {
 fn wireshark_reads_our_cfg3_and_decodes_data_with_it() {
     let dir = std::env::temp_dir().join(format!("edge-tshark-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut cfg = one_pmu(Format { polar: true, phasor_float: true, analog_float: true, freq_float: true });
-    let mut second = cfg.pmus[0].clone();
-    second.station = "BUS 39".into();
-    second.idcode = 39;
-    second.format = Format::default();
-    second.phasors.push(("I39-1".into(), PhasorKind::Current, 3_052));
-    cfg.pmus.push(second);
-    cfg.check().unwrap();
+    let cfg = two_pmus();
     let info = Cfg3Info { service_class: b'P', window_us: 33_333, group_delay_us: 0 };
     let mut c3 = Vec::new();
     cfg.config3_frame(Stamp { soc: 1_700_000_000, fraction: 0, quality: 0 }, &info, &mut c3);

@@ -71,37 +71,24 @@ fn scale_for(full: f64) -> u32 {
     ((full / 32767.0) / 1e-5).round().clamp(1.0, ((1u32 << 24) - 1) as f64) as u32
 }
 
-fn branch_of(case: &Case, spec: &str) -> Result<(usize, bool), String> {
-    let (buses, ckt) = match spec.split_once(':') {
-        Some((b, c)) => (b, Some(c.trim())),
-        None => (spec, None),
-    };
-    let (a, b) = buses.split_once('-').ok_or_else(|| format!("'{spec}' is not FROM-TO or FROM-TO:CKT"))?;
-    let num = |x: &str| x.trim().parse::<u32>().map_err(|_| format!("'{spec}': '{x}' is not a bus number"));
-    let (from, to) = (num(a)?, num(b)?);
-    let hits: Vec<(usize, bool)> = case
-        .branch
-        .iter()
-        .enumerate()
-        .filter(|(_, br)| ckt.is_none_or(|c| br.ckt.trim() == c))
-        .filter_map(|(k, br)| {
-            if br.from == from && br.to == to {
-                Some((k, true))
-            } else if br.from == to && br.to == from {
-                Some((k, false))
-            } else {
-                None
+/// The branch `spec` names (`key` in messages) and whether `spec`'s FROM
+/// is the branch's from end.
+fn branch_of(case: &Case, spec: &str, key: &str) -> Result<(usize, bool), Error> {
+    let (from, to, ckt) = crate::scenario::parse_branch(spec, key)?;
+    let k = case.find_branch(from, to, ckt.as_deref()).map_err(|e| {
+        Error::Scenario(match e {
+            plant_sim::BranchLookupError::NoBranch { .. } => format!(
+                "{key} = '{spec}': the case has no branch {from}-{to}{}",
+                ckt.as_deref().map(|c| format!(" circuit {c}")).unwrap_or_default()
+            ),
+            plant_sim::BranchLookupError::Parallel { .. } => {
+                format!(
+                    "{key} = '{spec}': the case has parallel branches {from}-{to}: name the circuit, {from}-{to}:CKT"
+                )
             }
         })
-        .collect();
-    match hits.as_slice() {
-        [one] => Ok(*one),
-        [] => Err(format!(
-            "'{spec}': the case has no branch {from}-{to}{}",
-            ckt.map(|c| format!(" circuit {c}")).unwrap_or_default()
-        )),
-        _ => Err(format!("'{spec}': the case has parallel branches {from}-{to}: name the circuit, {from}-{to}:CKT")),
-    }
+    })?;
+    Ok((k, case.branch[k].from == from))
 }
 
 impl PmuSetup {
@@ -181,7 +168,7 @@ impl PmuSetup {
             })
             .collect();
         for (i, spec) in p.branches.iter().enumerate() {
-            let (k, at_from) = branch_of(case, spec).map_err(|e| bad(format!("branches[{i}] = {e}")))?;
+            let (k, at_from) = branch_of(case, spec, &format!("pmu.branches[{i}]"))?;
             let br = &case.branch[k];
             let end = if at_from { br.from } else { br.to };
             let Some(site) = bus_ids.iter().position(|b| *b == end) else {

@@ -171,6 +171,21 @@ impl Default for PmuStream {
     }
 }
 
+/// A branch given as "FROM-TO" or "FROM-TO:CKT" (the scenario's
+/// `fault.trip`, `pmu.branches`): its buses and circuit; errors name `key`.
+pub fn parse_branch(t: &str, key: &str) -> Result<(u32, u32, Option<String>), Error> {
+    let (buses, ckt) = match t.split_once(':') {
+        Some((b, c)) => (b, Some(c.trim().to_string())),
+        None => (t, None),
+    };
+    let (a, b) =
+        buses.split_once('-').ok_or_else(|| Error::Scenario(format!("{key} = '{t}' is not FROM-TO or FROM-TO:CKT")))?;
+    let n = |x: &str| {
+        x.trim().parse::<u32>().map_err(|_| Error::Scenario(format!("{key} = '{t}': '{x}' is not a bus number")))
+    };
+    Ok((n(a)?, n(b)?, ckt))
+}
+
 impl PmuStream {
     /// The keys a case is not needed for (buses and branches are checked
     /// against the case when the run is set up).

@@ -31,17 +31,7 @@ fn parse_trip(t: &str) -> Result<Option<(u32, u32, Option<String>)>, Error> {
     if t.trim().is_empty() {
         return Ok(None);
     }
-    let (buses, ckt) = match t.split_once(':') {
-        Some((b, c)) => (b, Some(c.trim().to_string())),
-        None => (t, None),
-    };
-    let (a, b) = buses
-        .split_once('-')
-        .ok_or_else(|| Error::Scenario(format!("fault.trip = '{t}' is not FROM-TO or FROM-TO:CKT")))?;
-    let n = |x: &str| {
-        x.trim().parse::<u32>().map_err(|_| Error::Scenario(format!("fault.trip = '{t}': '{x}' is not a bus number")))
-    };
-    Ok(Some((n(a)?, n(b)?, ckt)))
+    crate::scenario::parse_branch(t, "fault.trip").map(Some)
 }
 
 /// The fault of a scenario, if any.
@@ -354,35 +344,22 @@ fn link_spec(
     })
 }
 
-/// The PMU -> device link (`[pmu.link]`): `delay_ms` is its whole fixed
-/// delay (the device's distance is not in the model).
+/// A device's link (`[pmu.link]`, `[modbus.link]`, named `name`):
+/// `delay_ms` is its whole fixed delay (the device's distance is not in
+/// the model).
+fn device_link_spec(s: &Scenario, m: &crate::scenario::Links, name: &str) -> Result<LinkSpec, Error> {
+    let key = |k: &str| format!("{name}.link.{k}");
+    link_spec(name.into(), m.delay_ms * 1e-3, m, &key, s.t_end_s, &mut Tables::new(), &mut Traces::default())
+}
+
+/// The PMU -> device link (`[pmu.link]`).
 pub(crate) fn pmu_link_spec(s: &Scenario) -> Result<LinkSpec, Error> {
-    let m = &s.pmu.link;
-    let key = |k: &str| format!("pmu.link.{k}");
-    link_spec(
-        crate::devices::PMU_LINK.into(),
-        m.delay_ms * 1e-3,
-        m,
-        &key,
-        s.t_end_s,
-        &mut Tables::new(),
-        &mut Traces::default(),
-    )
+    device_link_spec(s, &s.pmu.link, crate::devices::PMU_LINK)
 }
 
 /// The device -> plant link of the Modbus set-points (`[modbus.link]`).
 pub(crate) fn modbus_link_spec(s: &Scenario) -> Result<LinkSpec, Error> {
-    let m = &s.modbus.link;
-    let key = |k: &str| format!("modbus.link.{k}");
-    let mut spec = link_spec(
-        crate::devices::MODBUS_LINK.into(),
-        m.delay_ms * 1e-3,
-        m,
-        &key,
-        s.t_end_s,
-        &mut Tables::new(),
-        &mut Traces::default(),
-    )?;
+    let mut spec = device_link_spec(s, &s.modbus.link, crate::devices::MODBUS_LINK)?;
     // A write of one float: function 16's request, MBAP header included.
     spec.message_bytes = 17;
     Ok(spec)

@@ -715,3 +715,67 @@ fn one_stream_per_pmu_each_read_by_its_own_pdc() {
         assert_eq!(log.iter().filter(|r| r[at(&ph, "stream")] == id && r[at(&ph, "fate")] == "delivered").count(), 30);
     }
 }
+
+/// `wait_for_start` with no device: the plant stops the run before tick 0
+/// when the join window ends, named with its reason; the results folder is
+/// marked incomplete (no trajectory, the PMU logs with their headers
+/// only), no staging folder and no iceoryx2 files are left.
+#[test]
+fn a_stream_nobody_starts_stops_the_run_before_tick_0_named() {
+    use std::time::Duration;
+    let dir = scratch("pmu-nostart");
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let out = dir.join("r");
+    let run = format!("pmunostart{}", std::process::id());
+    let e = run_err(
+        cosim()
+            .args(["run", "--pmu", &format!("tcp:127.0.0.1:{port}"), "--set", "pmu.wait_for_start=true"])
+            .args(["--join-timeout-s", "2", "--t-end", "1", "--run-id", &run, "--out"])
+            .arg(&out),
+    );
+    assert!(e.contains("pmu.wait_for_start: no device sent start to tcp:127.0.0.1:"), "{e}");
+    let s = summary(&out);
+    assert_eq!(s["runner"]["complete"], false, "{s}");
+    let stops = s["runner"]["participant_stops"].as_array().unwrap();
+    let plant = stops.iter().find(|x| x["participant"] == "plant-sim").unwrap();
+    assert_eq!(
+        (plant["followed_another"].as_bool(), plant["tick"].is_null()),
+        (Some(false), true),
+        "before tick 0: {plant}"
+    );
+    // The plant stopped before it opened its trajectory: no rows to keep.
+    assert!(!out.join("trajectory.csv").exists(), "{:?}", entries_with(&out, ""));
+    for (f, header) in [("pmu.csv", "frame,stream,"), ("pmu_events.csv", "tick,event,")] {
+        let text = std::fs::read_to_string(out.join(f)).unwrap();
+        assert!(text.starts_with(header) && text.lines().count() == 1, "{f}: {text}");
+    }
+    assert!(entries_with(&dir, ".partial").is_empty(), "{:?}", entries_with(&dir, ""));
+    wait_until("the run's iceoryx2 files to go", Duration::from_secs(30), || run_files_left(&run).is_empty());
+}
+
+/// A lockstep run whose Modbus device never writes: the plant waits the
+/// deadline at every tick (no PMU stream), logs each miss with its tick and
+/// goes on with the held values (the law's, here none): the run completes,
+/// and modbus.json counts the misses.
+#[test]
+fn a_silent_device_in_lockstep_misses_every_deadline_logged() {
+    let dir = scratch("modbus-deadline");
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let out = dir.join("r");
+    run_ok(
+        cosim()
+            .args(["run", "--modbus", &format!("127.0.0.1:{port}"), "--device-deadline-ms", "2"])
+            .args(["--set", "control.kind=\"none\"", "--t-end", "0.6", "--out"])
+            .arg(&out),
+    );
+    let (h, log) = csv(&out.join("modbus.csv"));
+    let missed: Vec<u64> =
+        log.iter().filter(|r| r[at(&h, "what")] == "missed_deadline").map(|r| r[0].parse().unwrap()).collect();
+    let (_, traj) = csv(&out.join("trajectory.csv"));
+    // Every tick of the trajectory waited and missed, in order.
+    assert_eq!(missed, (0..traj.len() as u64).collect::<Vec<_>>(), "{} misses for {} rows", missed.len(), traj.len());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("modbus.json")).unwrap()).unwrap();
+    assert_eq!(m["missed_deadlines"].as_u64(), Some(missed.len() as u64), "{m}");
+    assert_eq!(summary(&out)["runner"]["complete"], true);
+}
