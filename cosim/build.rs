@@ -49,6 +49,16 @@ fn main() {
             "cargo:warning={python} has no synchrophasor (pyPMU): the PMU stream tests are ignored (pip install synchrophasor)"
         );
     }
+    // `cosim bench lockstep --helics` runs HELICS's loop from Python.
+    println!("cargo::rustc-check-cfg=cfg(no_python_helics)");
+    let have =
+        std::process::Command::new(&python).args(["-c", "import helics"]).output().is_ok_and(|o| o.status.success());
+    if !have {
+        println!("cargo:rustc-cfg=no_python_helics");
+        println!(
+            "cargo:warning={python} has no helics: the bench's HELICS comparison test is ignored (pip install helics)"
+        );
+    }
     // The CFG-3 check reads the stream's CFG-3 with Wireshark's dissector.
     println!("cargo::rustc-check-cfg=cfg(no_tshark)");
     if !std::process::Command::new("tshark").arg("-v").output().is_ok_and(|o| o.status.success()) {

@@ -52,7 +52,7 @@ pub struct PythonArgs {
 
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Examples:\n  cosim bench lockstep\n  cosim bench lockstep --t-end 2 --repeat 1 --json\n  cosim bench lockstep --spin-us 50"
+    after_help = "Examples:\n  cosim bench lockstep\n  cosim bench lockstep --t-end 2 --repeat 1 --json\n  cosim bench lockstep --spin-us 50\n  cosim bench lockstep --helics --python venv/bin/python"
 )]
 pub struct LockstepArgs {
     /// Simulated seconds per run (at the default 1 ms tick).
@@ -68,6 +68,15 @@ pub struct LockstepArgs {
     /// multi-process run (one control area: plant, emulator, one controller).
     #[arg(long)]
     pub spin_us: Option<u64>,
+    /// Also run HELICS's 3-federate lockstep loop (plant, emulator,
+    /// controller, each a process, over its ipc core) in this invocation,
+    /// next to ours: needs a Python with the helics package (pip install
+    /// helics), given by --python.
+    #[arg(long)]
+    pub helics: bool,
+    /// The Python for --helics.
+    #[arg(long, default_value = "python3", requires = "helics")]
+    pub python: PathBuf,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -291,6 +300,12 @@ fn lockstep(args: LockstepArgs) -> Result<(), crate::error::CliError> {
     {
         return Err(crate::error::CliError::Bench(format!("--spin-us {us}: use 1 to 10000")));
     }
+    if args.helics && !has_helics(&args.python) {
+        return Err(crate::error::CliError::Bench(format!(
+            "--helics: {} cannot import helics (pip install helics, then give that Python with --python)",
+            args.python.display()
+        )));
+    }
     let exe = std::env::current_exe()?;
     // A scratch folder of this program's own, removed at the end.
     let tmp = std::env::temp_dir().join(format!("cosim-bench-lockstep-{}", std::process::id()));
@@ -317,7 +332,7 @@ fn lockstep_in(
         cosim::runner::run_in_process(&s, &case)?;
         in_proc = in_proc.min(t.elapsed().as_secs_f64());
     }
-    let best = |runs: Vec<MpRun>| runs.into_iter().min_by(|a, b| a.loop_s.total_cmp(&b.loop_s));
+    let best = best_of;
     let mut mp = Vec::new();
     for i in 0..args.repeat {
         mp.push(multi_process_run(exe, &sc, &tmp.join(format!("mp{i}")), &[])?);
@@ -349,6 +364,23 @@ fn lockstep_in(
             ))
         }
         None => None,
+    };
+    // HELICS's loop of the same shape, in the same minute, and ours with
+    // three processes (one area) beside it.
+    let helics = if args.helics {
+        let mut best: Option<HelicsRun> = None;
+        let mut three = Vec::new();
+        for i in 0..args.repeat {
+            let r = helics_loop(&args.python, tmp, ticks as u64)?;
+            if best.as_ref().is_none_or(|b| r.steps_per_s > b.steps_per_s) {
+                best = Some(r);
+            }
+            three.push(multi_process_run(exe, &small, &tmp.join(format!("h3-{i}")), &[])?);
+        }
+        let three = self::best_of(three).ok_or(crate::error::CliError::Bench("no run".into()))?;
+        best.map(|b| (b, three))
+    } else {
+        None
     };
     // The floor: a bare ping-pong between two processes, same services and waits.
     let (rtt_p50_us, rtt_mean_us, pp_len) = ping_pong_floor(exe, &tmp.join("pingpong"), args.rounds, "block")?;
@@ -408,6 +440,17 @@ fn lockstep_in(
             "three_processes_steps_per_s": ticks / z3.loop_s,
             "three_processes_loop_latency_p50_us": z3.loop_latency_us[0],
             "three_processes_loop_latency_p99_us": z3.loop_latency_us[1],
+        })),
+        "helics": helics.as_ref().map(|(h, three)| serde_json::json!({
+            "loop": "3 federates (plant, emulator, controller), one process each, 3 hops a step, Python API",
+            "core": h.core,
+            "version": h.version,
+            "steps_per_s": h.steps_per_s,
+            "step_p50_us": h.step_p50_us,
+            "step_p99_us": h.step_p99_us,
+            "ours_6_processes_over_helics": ticks / mp.loop_s / h.steps_per_s,
+            "ours_3_processes_steps_per_s": ticks / three.loop_s,
+            "ours_3_processes_over_helics": ticks / three.loop_s / h.steps_per_s,
         })),
         "spin": spin.as_ref().map(|(us, b, s)| serde_json::json!({
             "scenario": "default with one control area (3 processes)",
@@ -476,6 +519,26 @@ fn lockstep_in(
             z3.loop_latency_us[1]
         );
     }
+    match &helics {
+        Some((h, three)) => {
+            println!(
+                "HELICS {} 3-federate loop (plant, emulator, controller; {} core, Python API), same invocation:",
+                h.version, h.core
+            );
+            println!("  {:<44} {:>12.0} steps/s", "speed", h.steps_per_s);
+            println!("  {:<44} {:>8.1} / {:.1} us", "step p50 / p99", h.step_p50_us, h.step_p99_us);
+            println!("  {:<44} {:>12.1} times HELICS", "ours, 6 processes (above)", ticks / mp.loop_s / h.steps_per_s);
+            println!(
+                "  {:<44} {:>12.1} times HELICS ({:.0} steps/s)",
+                "ours, one area (3 processes, its shape)",
+                ticks / three.loop_s / h.steps_per_s,
+                ticks / three.loop_s
+            );
+        }
+        None => println!(
+            "HELICS: not measured here (cosim bench lockstep --helics --python PY, with a Python that has `pip install helics`)"
+        ),
+    }
     if let Some((us, b, s)) = &spin {
         println!("one control area (3 processes), blocking vs --wait spin:{us}:");
         println!("  {:<44} {:>12.0} vs {:.0} steps/s", "speed", ticks / b.loop_s, ticks / s.loop_s);
@@ -483,6 +546,72 @@ fn lockstep_in(
         println!("  {:<44} {:>8.1} vs {:.1}", "wake-ups per tick", b.wakeups_per_tick, s.wakeups_per_tick);
     }
     Ok(())
+}
+
+/// The fastest of some multi-process runs.
+fn best_of(runs: Vec<MpRun>) -> Option<MpRun> {
+    runs.into_iter().min_by(|a, b| a.loop_s.total_cmp(&b.loop_s))
+}
+
+/// HELICS's loop: its figures, as the script reports them.
+struct HelicsRun {
+    steps_per_s: f64,
+    step_p50_us: f64,
+    step_p99_us: f64,
+    core: String,
+    version: String,
+}
+
+/// Whether `python` imports helics.
+fn has_helics(python: &std::path::Path) -> bool {
+    std::process::Command::new(python)
+        .args(["-c", "import helics"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// HELICS's 3-federate loop (`helics_loop.py`, written into `tmp`) for
+/// `steps` steps; refused unless every step carried the value around the
+/// whole loop (each of the three hops adds one).
+fn helics_loop(
+    python: &std::path::Path,
+    tmp: &std::path::Path,
+    steps: u64,
+) -> Result<HelicsRun, crate::error::CliError> {
+    let bench = |m: String| crate::error::CliError::Bench(format!("HELICS loop: {m}"));
+    // A path (not a name looked up in PATH) stays valid from the scratch
+    // folder; made absolute, not resolved (a virtual environment's python
+    // is a link that must keep its own name).
+    let python = if python.components().count() > 1 { std::path::absolute(python)? } else { python.to_path_buf() };
+    let script = tmp.join("helics_loop.py");
+    std::fs::write(&script, include_str!("helics_loop.py"))?;
+    let o = std::process::Command::new(&python)
+        .arg(&script)
+        .args(["--steps", &steps.to_string(), "--core", "ipc"])
+        .current_dir(tmp)
+        .output()
+        .map_err(|e| bench(format!("{}: {e}", python.display())))?;
+    if !o.status.success() {
+        return Err(bench(String::from_utf8_lossy(&o.stderr).trim().to_string()));
+    }
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).map_err(|e| bench(format!("its output: {e}")))?;
+    let f = |k: &str| v[k].as_f64().ok_or_else(|| bench(format!("no {k} in {v}")));
+    let want = 3.0 * steps as f64 - 3.0;
+    if f("check")? != want {
+        return Err(bench(format!(
+            "the values did not go around the loop every step ({} against {want})",
+            f("check")?
+        )));
+    }
+    Ok(HelicsRun {
+        steps_per_s: f("steps_per_s")?,
+        step_p50_us: f("step_p50_us")?,
+        step_p99_us: f("step_p99_us")?,
+        core: v["core"].as_str().unwrap_or("?").to_string(),
+        version: v["helics"].as_str().unwrap_or("?").to_string(),
+    })
 }
 
 /// A bare ping-pong between two processes over the lockstep's kind of

@@ -256,6 +256,12 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             live.join(", ")
         )));
     }
+    // The wake-up counters a crashed run with this id left name senders and
+    // receivers that are gone (no live node holds them: they are the old
+    // run's); stale, they would only cost wake-ups, never lose one.
+    for p in shared_types::fanin::slot_files(&run) {
+        let _ = std::fs::remove_file(p);
+    }
     cosim::note!("run {run} (inject with: cosim inject --run {run} --links ... --outage start)");
     // Ctrl-C (or SIGTERM) reaches only this process (the participants run
     // in their own process group); it stops them and keeps the results so far.

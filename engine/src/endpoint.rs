@@ -24,8 +24,26 @@ pub trait FrameSink {
 pub trait FrameSource {
     /// Hand the next frame, if one is there, to `on`; false if none.
     fn take(&self, name: &str, on: &mut OnFrame) -> Result<bool, Error>;
-    /// Block until a frame may be there, at most `d` (a wake-up may be spurious).
-    fn wait(&self, name: &str, d: Duration) -> Result<(), Error>;
+    /// Block until a frame may be there, at most `d` (a wake-up may be
+    /// spurious). `due`: the sender of each frame still awaited, one entry
+    /// per frame (a transport may wake only for the last of them).
+    fn wait(&self, name: &str, due: &[u32], d: Duration) -> Result<(), Error>;
+    /// Block until the frames due here and on `others` (sources of the
+    /// same participant, each with the senders of its frames still
+    /// awaited) may all be there, at most `d`: one wake-up where the
+    /// transport can count them; otherwise a wait on this source alone.
+    fn wait_all(
+        &self,
+        name: &str,
+        due: &[u32],
+        others: &[(&dyn FrameSource, &[u32])],
+        d: Duration,
+    ) -> Result<(), Error> {
+        let _ = others;
+        self.wait(name, due, d)
+    }
+    /// The source as `Any` (a transport finds its own kind among `others`).
+    fn as_any(&self) -> &dyn std::any::Any;
 }
 
 /// A way to reach peers: it opens a service's ends among the peers it

@@ -154,13 +154,16 @@ pub(crate) fn check_frame(me: &str, tick: u64, h: &FrameHeader, recs: &[Record],
 
 /// Receive the frames `exp` names, handing each frame's records to `on`
 /// (in place, in shared memory: nothing is copied), in whatever order
-/// they come.
+/// they come. `then`: the takes that follow this one with no send
+/// between (their services and senders): a sleep lasts until their
+/// frames are in too, so the set costs one wake-up.
 #[allow(clippy::too_many_arguments)]
 fn recv_frames(
     ctx: &Ctx,
     me: &str,
     my_id: u32,
     rx: &Rx,
+    then: &[(&Rx, &[u32])],
     exp: Expect,
     digest: u64,
     waits: &mut Waits,
@@ -282,7 +285,15 @@ fn recv_frames(
         // A wake-up may be spurious: loop and look again, deadline by elapsed time.
         let left = (limit - waited).min(Duration::from_millis(100));
         waits.blocked += 1;
-        rx.wait(left).map_err(|e| Failure::new(FailureKind::Other, Some(tick), format!("{me}: {e}")))?;
+        // Only the last frame awaited wakes this participant (counted wake-ups).
+        let mut due = [0u32; 128];
+        let mut m = 0;
+        for i in (0..n).filter(|&i| have & (1 << i) == 0) {
+            due[m] = exp.senders[i];
+            m += 1;
+        }
+        rx.wait_all(&due[..m], then, left)
+            .map_err(|e| Failure::new(FailureKind::Other, Some(tick), format!("{me}: {e}")))?;
     };
     // A wait that failed keeps its note: others that time out later follow it.
     if noted && result.is_ok() {
@@ -454,7 +465,8 @@ pub(crate) fn drive(
         d.at = k;
         p.begin_tick(k)?;
         let mut sent_at = Instant::now();
-        for action in plan.tick(k) {
+        let actions = plan.tick(k);
+        for (i, action) in actions.iter().enumerate() {
             match action {
                 Action::Send(step) => {
                     frame.clear();
@@ -477,9 +489,18 @@ pub(crate) fn drive(
                         }
                         _ => {
                             let exp = Expect { tick: k, phase: phase.wire(), senders };
+                            // The takes that follow with no send between: one sleep for all.
+                            let mut then: [(&Rx, &[u32]); 3] = [(rx, &[]); 3];
+                            let mut n_then = 0;
+                            while n_then < then.len() && plan.joins_next(k, i + n_then) {
+                                let Some(Action::Take { phase, senders }) = actions.get(i + n_then + 1) else { break };
+                                then[n_then] = (wiring.rx(*phase)?, senders);
+                                n_then += 1;
+                            }
+                            let then = &then[..n_then];
                             let role = p.role();
                             let mut last_compute_ns = 0;
-                            recv_frames(ctx, me, my_id, rx, exp, digest, &mut d.waits, |_, h, recs| {
+                            recv_frames(ctx, me, my_id, rx, then, exp, digest, &mut d.waits, |_, h, recs| {
                                 let from = Party::of_sender(h.sender)
                                     .ok_or_else(|| Error::Rejected(format!("no such sender {}", h.sender)))?;
                                 last_compute_ns = h.compute_ns as u64;
@@ -534,11 +555,11 @@ pub fn ping_pong<S: Service + 'static>(ctx: &Ctx, ping: bool, rounds: u64) -> Re
             let t = Instant::now();
             tx.send(header(k, phase::PLANT_OUT, my_id[0], 0), &rec)?;
             let exp = Expect { tick: k, phase: phase::INPUTS, senders: &peer_id };
-            recv_frames(ctx, me, my_id[0], &rx, exp, 0, &mut waits, |_, _, _| Ok(()))?;
+            recv_frames(ctx, me, my_id[0], &rx, &[], exp, 0, &mut waits, |_, _, _| Ok(()))?;
             times.push(t.elapsed());
         } else {
             let exp = Expect { tick: k, phase: phase::PLANT_OUT, senders: &peer_id };
-            recv_frames(ctx, me, my_id[0], &rx, exp, 0, &mut waits, |_, _, _| Ok(()))?;
+            recv_frames(ctx, me, my_id[0], &rx, &[], exp, 0, &mut waits, |_, _, _| Ok(()))?;
             tx.send(header(k, phase::INPUTS, my_id[0], 0), &rec)?;
         }
     }
@@ -574,7 +595,7 @@ mod tests {
         tx.send(header(4, phase::PLANT_OUT, SENDER_PLANT, 9), &[Record::EMPTY]).unwrap();
         let mut used = false;
         let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
-        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _, _| {
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, &[], exp, 9, &mut waits, |_, _, _| {
             used = true;
             Ok(())
         })
@@ -585,11 +606,13 @@ mod tests {
         // The right tick from the wrong sender, and another scenario, are refused too.
         tx.send(header(5, phase::PLANT_OUT, SENDER_EMULATOR, 9), &[]).unwrap();
         let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
-        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _, _| Ok(())).unwrap_err();
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, &[], exp, 9, &mut waits, |_, _, _| Ok(())).unwrap_err();
         assert!(e.message.contains("was not expected"), "{e}");
         tx.send(header(5, phase::PLANT_OUT, SENDER_PLANT, 8), &[]).unwrap();
         let exp = Expect { tick: 5, phase: phase::PLANT_OUT, senders: &id };
-        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, exp, 9, &mut waits, |_, _, _| Ok(())).unwrap_err();
+        let e = recv_frames(&ctx, "me", SENDER_EMULATOR, &rx, &[], exp, 9, &mut waits, |_, _, _| Ok(())).unwrap_err();
         assert!(e.message.contains("another scenario"), "{e}");
+        drop((tx, rx, net));
+        crate::multi::remove_run_files(&ctx.run_id);
     }
 }

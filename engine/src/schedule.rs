@@ -108,6 +108,10 @@ pub enum Action {
 pub struct Plan {
     pub before: Vec<Action>,
     pub active: Vec<Action>,
+    /// Per action: whether it is a take whose sleep may last until the
+    /// next action's frames are in too (see [`Plan::joins_next`]).
+    before_joins: Vec<bool>,
+    active_joins: Vec<bool>,
     activate_tick: u64,
 }
 
@@ -115,6 +119,18 @@ impl Plan {
     /// The actions of tick k.
     pub fn tick(&self, k: u64) -> &[Action] {
         if k >= self.activate_tick { &self.active } else { &self.before }
+    }
+
+    /// Whether action `i` of tick k (a take) and the next (a take too)
+    /// may share one sleep: the next one's senders do not wait for action
+    /// i's frames, so its frames come independently (a controller's
+    /// deliveries and the plant's frame). Where they do wait for them
+    /// (the emulator: the plant's frame, then the references the
+    /// controllers send after it), the first frames are taken on their
+    /// own, as early as they come.
+    pub fn joins_next(&self, k: u64, i: usize) -> bool {
+        let j = if k >= self.activate_tick { &self.active_joins } else { &self.before_joins };
+        j.get(i).copied().unwrap_or(false)
     }
 }
 
@@ -229,7 +245,24 @@ impl Schedule {
             }
             out
         };
-        Plan { before: actions(&self.before), active: actions(&self.active), activate_tick: self.activate_tick }
+        let joins = |steps: &[Step], acts: &[Action]| -> Vec<bool> {
+            (0..acts.len())
+                .map(|i| match (&acts[i], acts.get(i + 1)) {
+                    (Action::Take { phase: pa, senders: sa }, Some(Action::Take { senders: sb, .. })) => !steps
+                        .iter()
+                        .any(|s| s.phase == *pa && sa.contains(&s.from.sender_id()) && sb.contains(&s.to.sender_id())),
+                    _ => false,
+                })
+                .collect()
+        };
+        let (before, active) = (actions(&self.before), actions(&self.active));
+        Plan {
+            before_joins: joins(&self.before, &before),
+            active_joins: joins(&self.active, &active),
+            before,
+            active,
+            activate_tick: self.activate_tick,
+        }
     }
 }
 
@@ -262,5 +295,39 @@ mod tests {
         // Without lookahead the emulator takes the plant's frame first.
         let plan = Schedule::per_area(&s, false).plan(Party::Emulator);
         assert!(matches!(&plan.tick(k)[0], Action::Take { phase: PlantOut, .. }));
+    }
+
+    /// Which takes share one sleep: a controller's deliveries and the
+    /// plant's frame do (they come independently); the emulator's plant
+    /// frame and the references the controllers send after it do not.
+    #[test]
+    fn independent_takes_share_a_sleep() {
+        use Phase::*;
+        let mut sc = Scenario::default();
+        sc.control.kind = "distributed".into();
+        sc.control.scenario = "B".into();
+        let s = Setup::new(&sc, &plant_sim::Case::ne39()).unwrap();
+        let sched = Schedule::per_area(&s, true);
+        let k = s.activate_tick;
+        let joined = |party| {
+            let plan = sched.plan(party);
+            (0..plan.tick(k).len())
+                .filter(|&i| plan.joins_next(k, i))
+                .map(|i| match &plan.tick(k)[i] {
+                    Action::Take { phase, .. } => *phase,
+                    a => panic!("{a:?}"),
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(joined(Party::Controller(1)), [DeliverB]);
+        let emu = sched.plan(Party::Emulator);
+        let takes: Vec<Phase> = emu
+            .tick(k)
+            .iter()
+            .filter_map(|a| if let Action::Take { phase, .. } = a { Some(*phase) } else { None })
+            .collect();
+        assert_eq!(takes, [PlantOut, References]);
+        assert!(joined(Party::Emulator).is_empty());
+        assert!(joined(Party::Plant).is_empty());
     }
 }

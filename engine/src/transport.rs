@@ -55,20 +55,32 @@ impl PeerWatch {
     }
 }
 
-/// iceoryx2 shared memory: the participants on this host.
+/// iceoryx2 shared memory: the participants on this host. Wake-ups are
+/// counted (`shared_types::fanin`): a receiver is notified once, by the
+/// last frame it sleeps for.
 pub struct SharedMemory<S: Service> {
     node: Node<S>,
+    /// The run's iceoryx2 domain (the counters' files carry its prefix).
+    domain: String,
+    my_id: u32,
+}
+
+impl<S: Service> SharedMemory<S> {
+    fn rx(&self, name: &str, ports: Ports) -> Result<services::Rx<S>, Error> {
+        Ok(services::rx_counted(&self.node, name, ports, Some((&self.domain, self.my_id)))?)
+    }
 }
 
 impl<S: Service + 'static> Transport for SharedMemory<S> {
     fn sink(&self, name: &str, ports: Ports, receivers: &[u32]) -> Result<Box<dyn FrameSink>, Error> {
         let mut t = services::tx(&self.node, name, ports)?;
         t.receivers = receivers.len();
+        t.count(&self.domain, self.my_id, receivers)?;
         Ok(Box::new(t))
     }
 
     fn source(&self, name: &str, ports: Ports) -> Result<Box<dyn FrameSource>, Error> {
-        Ok(Box::new(ShmSource { rx: services::rx(&self.node, name, ports)?, bridge: None }))
+        Ok(Box::new(ShmSource { rx: self.rx(name, ports)?, bridge: None, polls: Default::default() }))
     }
 }
 
@@ -87,25 +99,66 @@ impl<S: Service> FrameSink for services::Tx<S> {
 struct ShmSource<S: Service> {
     rx: services::Rx<S>,
     bridge: Option<Bridge>,
+    /// The epoll sets of the waits on this and other sources (one per set, kept).
+    polls: std::cell::RefCell<Vec<shared_types::fanin::Poll>>,
 }
 
-impl<S: Service> FrameSource for ShmSource<S> {
+impl<S: Service + 'static> FrameSource for ShmSource<S> {
     fn take(&self, name: &str, on: &mut OnFrame) -> Result<bool, Error> {
         if let Some(b) = &self.bridge {
             b.check()?;
         }
-        let Some(sample) =
-            self.rx.subscriber.receive().map_err(|e| Error::Transport(format!("receive on {name}: {e:?}")))?
-        else {
+        let _ = name;
+        let Some(sample) = self.rx.receive()? else {
             return Ok(false);
         };
         on(sample.user_header(), sample.payload())?;
         Ok(true)
     }
 
-    fn wait(&self, name: &str, d: Duration) -> Result<(), Error> {
-        self.rx.listener.timed_wait(|_| {}, d).map_err(|e| Error::Transport(format!("wait on {name}: {e:?}")))?;
-        Ok(())
+    fn wait(&self, _name: &str, due: &[u32], d: Duration) -> Result<(), Error> {
+        Ok(self.rx.wait(due, d)?)
+    }
+
+    fn wait_all(
+        &self,
+        name: &str,
+        due: &[u32],
+        others: &[(&dyn FrameSource, &[u32])],
+        d: Duration,
+    ) -> Result<(), Error> {
+        const MOST: usize = 4;
+        let mut parts: [(&services::Rx<S>, &[u32]); MOST] = [(&self.rx, due); MOST];
+        let mut fds = [0i32; MOST];
+        let n = others.len() + 1;
+        let Some(fd) = self.rx.fd().filter(|_| n <= MOST) else { return self.wait(name, due, d) };
+        fds[0] = fd;
+        for (i, (o, due)) in others.iter().enumerate() {
+            match o.as_any().downcast_ref::<ShmSource<S>>().and_then(|o| Some((o, o.rx.fd()?))) {
+                Some((o, fd)) => {
+                    parts[i + 1] = (&o.rx, due);
+                    fds[i + 1] = fd;
+                }
+                // Another transport's source: wait here alone.
+                None => return self.wait(name, due, d),
+            }
+        }
+        let mut polls = self.polls.borrow_mut();
+        let at = match polls.iter().position(|p| p.fds() == &fds[..n]) {
+            Some(at) => at,
+            None => {
+                polls.push(
+                    shared_types::fanin::Poll::new(&fds[..n])
+                        .map_err(|e| Error::Transport(format!("{name}: cannot watch its services: {e}")))?,
+                );
+                polls.len() - 1
+            }
+        };
+        Ok(services::wait_all(&parts[..n], &polls[at], d)?)
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 }
 
@@ -145,7 +198,8 @@ impl<S: Service + 'static> Net<S> {
             None
         };
         watch.lost = remote.as_ref().and_then(|r| r.lost_peers());
-        Ok(Net { shm: SharedMemory { node }, remote, ctx: ctx.clone(), my_id, watch, remote_peers: Default::default() })
+        let shm = SharedMemory { node, domain: ctx.ipc_domain().to_string(), my_id };
+        Ok(Net { shm, remote, ctx: ctx.clone(), my_id, watch, remote_peers: Default::default() })
     }
 
     /// The iceoryx2 node (for this host's own services: live injections).
@@ -191,12 +245,12 @@ impl<S: Service + 'static> Net<S> {
             (Some(r), false, true) => r.source(name, ports)?,
             (Some(r), false, false) => {
                 // Both: the remote frames join the local queue.
-                let rx = services::rx(&self.shm.node, name, ports)?;
+                let rx = self.shm.rx(name, ports)?;
                 let remote = r.sendable_source(name, ports)?.ok_or_else(|| {
                     Error::Transport(format!("{name}: the remote transport cannot feed this host's queue"))
                 })?;
                 let bridge = Bridge::start::<S>(&self.ctx, name, ports, remote)?;
-                Box::new(ShmSource { rx, bridge: Some(bridge) })
+                Box::new(ShmSource { rx, bridge: Some(bridge), polls: Default::default() })
             }
             _ => self.shm.source(name, ports)?,
         };
@@ -265,9 +319,26 @@ impl Rx {
         self.end.take(&self.name, on)
     }
 
-    /// Block until a frame may be there, at most `d` (a wake-up may be spurious).
-    pub fn wait(&self, d: Duration) -> Result<(), Error> {
-        self.end.wait(&self.name, d)
+    /// Block until a frame may be there, at most `d` (a wake-up may be
+    /// spurious). `due`: the sender of each frame still awaited (over
+    /// shared memory only the last of them wakes this participant).
+    pub fn wait(&self, due: &[u32], d: Duration) -> Result<(), Error> {
+        self.end.wait(&self.name, due, d)
+    }
+
+    /// Block until the frames due here and on `others` (this
+    /// participant's next takes, with their senders) may all be there, at
+    /// most `d`: over shared memory one wake-up for the set.
+    pub fn wait_all(&self, due: &[u32], others: &[(&Rx, &[u32])], d: Duration) -> Result<(), Error> {
+        const MOST: usize = 3;
+        if others.is_empty() || others.len() > MOST {
+            return self.end.wait(&self.name, due, d);
+        }
+        let mut ends: [(&dyn FrameSource, &[u32]); MOST] = [(&*self.end, due); MOST];
+        for (i, (rx, due)) in others.iter().enumerate() {
+            ends[i] = (&*rx.end, due);
+        }
+        self.end.wait_all(&self.name, due, &ends[..others.len()], d)
     }
 }
 
@@ -312,7 +383,7 @@ impl Bridge {
                 }
             };
             while !st.load(Ordering::Relaxed) {
-                let got = remote.wait(&name, Duration::from_millis(50)).and_then(|_| {
+                let got = remote.wait(&name, &[], Duration::from_millis(50)).and_then(|_| {
                     while remote.take(&name, &mut |h: &FrameHeader, recs: &[Record]| Ok(tx.send(*h, recs)?))? {}
                     Ok(())
                 });

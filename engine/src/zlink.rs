@@ -503,8 +503,13 @@ impl crate::endpoint::FrameSource for ZRx {
         ZRx::take(self, name, on)
     }
 
-    fn wait(&self, name: &str, d: Duration) -> Result<(), Error> {
+    fn wait(&self, name: &str, _due: &[u32], d: Duration) -> Result<(), Error> {
+        // zenoh wakes this participant per frame: nothing to count.
         ZRx::wait(self, name, d)
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 }
 

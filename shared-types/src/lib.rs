@@ -8,12 +8,14 @@
 //! language (C, Python ctypes).
 
 // The ZeroCopySend derive expands to an `unsafe impl` (the promise that the
-// type is self-contained plain data); nothing else here is unsafe.
+// type is self-contained plain data); the one other unsafe part is the
+// mapping of the wake-up counters' page (`fanin`).
 #![allow(unsafe_code)]
 
 use iceoryx2::prelude::*;
 
 pub mod c_header;
+pub mod fanin;
 pub mod services;
 
 /// Largest number of generators a multi-process run carries.

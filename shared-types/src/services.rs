@@ -10,6 +10,7 @@
 //! are in flight per connection (the emulator works one tick ahead), so a
 //! buffer of 8 never fills; safe overflow is off, so iceoryx2 never drops.
 
+use crate::fanin::Slot;
 use crate::{FrameHeader, MAX_RECORDS, Record};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -17,6 +18,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::Service;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
 
 pub const SUBSCRIBER_BUFFER: usize = 8;
 
@@ -244,6 +246,11 @@ pub struct Tx<S: Service = ipc::Service> {
     pub notifier: Notifier<S>,
     /// How many receivers must connect before the first frame is sent.
     pub receivers: usize,
+    /// Counted wake-ups ([`crate::fanin`]): each receiver's slot, and this
+    /// sender's bit (none: every frame is notified).
+    slots: Vec<Slot>,
+    bit: u64,
+    joined: AtomicBool,
 }
 
 impl<S: Service> Tx<S> {
@@ -253,8 +260,25 @@ impl<S: Service> Tx<S> {
             && self.event.dynamic_config().number_of_listeners() >= self.receivers
     }
 
+    /// Count this sender's frames in each receiver's slot
+    /// ([`crate::fanin`]): a receiver is then notified only when a frame
+    /// brings it the count it sleeps for. `domain`: the run's iceoryx2
+    /// prefix is `cosim_<domain>_`; `me` and `receivers` are sender ids. A
+    /// sender id with no bit keeps notifying every frame.
+    pub fn count(&mut self, domain: &str, me: u32, receivers: &[u32]) -> Result<(), ServiceError> {
+        let Some(bit) = crate::fanin::sender_bit(me) else { return Ok(()) };
+        self.slots = receivers
+            .iter()
+            .map(|&r| Slot::open(domain, &self.name, r))
+            .collect::<std::io::Result<_>>()
+            .map_err(|e| ServiceError::iceoryx2(format!("{}: wake-up counter", self.name), e))?;
+        self.bit = bit;
+        Ok(())
+    }
+
     /// Send one frame: loan exactly `records.len()` records in shared
-    /// memory, write them in place, send, wake the receiver.
+    /// memory, write them in place, send, wake the receivers that sleep
+    /// for it (every receiver, for an uncounted sender or a STOP frame).
     pub fn send(&self, header: FrameHeader, records: &[Record]) -> Result<(), ServiceError> {
         if records.len() > MAX_RECORDS {
             return Err(ServiceError::TooManyRecords {
@@ -269,8 +293,19 @@ impl<S: Service> Tx<S> {
             .map_err(|e| ServiceError::iceoryx2(format!("{}: loan failed", self.name), e))?;
         *sample.user_header_mut() = FrameHeader { n_records: records.len() as u32, ..header };
         let sample = sample.write_from_fn(|i| records[i]);
+        if !self.slots.is_empty() && !self.joined.swap(true, Relaxed) {
+            // Before the first frame: a receiver that takes it sees the bit.
+            self.slots.iter().for_each(|s| s.join_as_sender(self.bit));
+        }
         sample.send().map_err(|e| ServiceError::iceoryx2(format!("{}: send failed", self.name), e))?;
-        self.notifier.notify().map_err(|e| ServiceError::iceoryx2(format!("{}: notify failed", self.name), e))?;
+        let mut wake = self.slots.is_empty() || header.phase == crate::phase::STOP;
+        for s in &self.slots {
+            // Every slot counts the frame, whoever is woken.
+            wake |= s.count_one();
+        }
+        if wake {
+            self.notifier.notify().map_err(|e| ServiceError::iceoryx2(format!("{}: notify failed", self.name), e))?;
+        }
         Ok(())
     }
 }
@@ -280,6 +315,142 @@ pub struct Rx<S: Service = ipc::Service> {
     pub name: String,
     pub subscriber: Subscriber<S, [Record], FrameHeader>,
     pub listener: Listener<S>,
+    /// Counted wake-ups ([`crate::fanin`]): this receiver's slot, the
+    /// senders known not to count (bits), and how many counting senders'
+    /// frames it has taken.
+    slot: Option<Slot>,
+    quiet: AtomicU64,
+    taken: AtomicU64,
+}
+
+/// A frame taken from an [`Rx`], in shared memory.
+pub type Frame<S> = iceoryx2::sample::Sample<S, [Record], FrameHeader>;
+
+impl<S: Service> Rx<S> {
+    /// The next frame, if one is there.
+    pub fn receive(&self) -> Result<Option<Frame<S>>, ServiceError> {
+        let before = self.slot.as_ref().map(|s| s.published());
+        let f =
+            self.subscriber.receive().map_err(|e| ServiceError::iceoryx2(format!("receive on {}", self.name), e))?;
+        if let Some(slot) = &self.slot {
+            match &f {
+                // Everything counted before the look was there and is
+                // taken. A count above that by more than the senders'
+                // frames that may be out but not yet counted (one each) is
+                // wrong (a sender's bit left by an earlier run): brought
+                // back. (Brought back always, an in-flight frame would
+                // leave it one short for good, and every wait after that
+                // would end a frame early.)
+                None => {
+                    let before = before.unwrap_or(0);
+                    if self.taken.load(Relaxed) > before + slot.senders().count_ones() as u64 {
+                        self.taken.store(before, Relaxed);
+                    }
+                }
+                Some(f) => match crate::fanin::sender_bit(f.user_header().sender) {
+                    // A counting sender's bit is set before its first frame.
+                    Some(b) if slot.senders() & b != 0 => {
+                        self.taken.fetch_add(1, Relaxed);
+                    }
+                    Some(b) => {
+                        self.quiet.fetch_or(b, Relaxed);
+                    }
+                    None => {}
+                },
+            }
+        }
+        Ok(f)
+    }
+
+    /// How many of `due`'s frames (one sender id per frame) come from
+    /// senders that count (one not heard from yet is taken to count).
+    fn counted(&self, due: &[u32]) -> u64 {
+        let quiet = self.quiet.load(Relaxed);
+        due.iter().filter(|&&s| crate::fanin::sender_bit(s).is_some_and(|b| quiet & b == 0)).count() as u64
+    }
+
+    /// The listener's descriptor, for a wait on several services (None:
+    /// a service variant whose listener has none, such as threads').
+    pub fn fd(&self) -> Option<i32>
+    where
+        S: 'static,
+    {
+        use iceoryx2_bb_posix::file_descriptor::FileDescriptorBased;
+        let l = (&self.listener as &dyn std::any::Any).downcast_ref::<Listener<ipc::Service>>()?;
+        // SAFETY: the descriptor is only handed to epoll while the listener lives.
+        #[allow(unsafe_code)]
+        Some(unsafe { l.file_descriptor().native_handle() })
+    }
+
+    /// Sleep until a frame may be there, at most `d` (a wake-up may be
+    /// spurious). `due`: the sender of each frame still awaited (one
+    /// entry per frame): only the last of the counting senders' frames
+    /// wakes this receiver; a sender that does not count wakes it with
+    /// each frame.
+    pub fn wait(&self, due: &[u32], d: std::time::Duration) -> Result<(), ServiceError> {
+        let err = |e| ServiceError::iceoryx2(format!("wait on {}", self.name), e);
+        if self.slot.is_none() || arm(&[(self, due)]) {
+            self.listener.timed_wait(|_| {}, d).map_err(err)?;
+        }
+        disarm(&[(self, due)]);
+        Ok(())
+    }
+}
+
+/// Before a sleep on `parts` (each a service and the senders of the
+/// frames still awaited on it): set each slot's want and the receiver's
+/// bell. False: every counted frame is in already (do not sleep).
+fn arm<S: Service>(parts: &[(&Rx<S>, &[u32])]) -> bool {
+    // Each part short of counted frames: its slot and the count it waits for.
+    let short = || {
+        parts.iter().filter_map(|(rx, due)| {
+            let m = rx.counted(due);
+            rx.slot.as_ref().filter(|_| m > 0).map(|s| (s, rx.taken.load(Relaxed) + m))
+        })
+    };
+    let Some((first, _)) = short().next() else {
+        // Only senders that do not count are awaited: they notify.
+        return true;
+    };
+    first.arm_bell(short().count() as u64);
+    // The bell reached zero here: every part was in already.
+    let mut sleep = true;
+    for (s, w) in short() {
+        if s.set_want(w).1 {
+            sleep = false;
+        }
+    }
+    sleep
+}
+
+/// After the sleep: nothing is wanted any more; the listeners' events are
+/// taken (an epoll set stays ready until they are).
+fn disarm<S: Service>(parts: &[(&Rx<S>, &[u32])]) {
+    for (rx, _) in parts {
+        if let Some(s) = &rx.slot {
+            s.clear_want();
+        }
+    }
+}
+
+/// Sleep until the frames awaited on several services of one receiver
+/// may all be there, at most `d`: the sender whose frame completes the
+/// set wakes it (one wake-up for a controller's deliveries and the
+/// plant's frame), any sender that does not count wakes it at once.
+/// `poll` watches the parts' listeners ([`crate::fanin::Poll`]).
+pub fn wait_all<S: Service>(
+    parts: &[(&Rx<S>, &[u32])],
+    poll: &crate::fanin::Poll,
+    d: std::time::Duration,
+) -> Result<(), ServiceError> {
+    if arm(parts) {
+        poll.wait(d).map_err(|e| ServiceError::iceoryx2("wait on the run's services", e))?;
+    }
+    disarm(parts);
+    for (rx, _) in parts {
+        rx.listener.try_wait(|_| {}).map_err(|e| ServiceError::iceoryx2(format!("wait on {}", rx.name), e))?;
+    }
+    Ok(())
 }
 
 fn open_pubsub<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<PubSub<S>, ServiceError> {
@@ -322,10 +493,41 @@ pub fn tx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Tx<S>,
     let ev = open_event(node, name, ports)?;
     let notifier =
         ev.notifier_builder().create().map_err(|e| ServiceError::iceoryx2(format!("notifier on {name}"), e))?;
-    Ok(Tx { name: name.to_string(), service: ps, event: ev, publisher, notifier, receivers: ports.subscribers })
+    Ok(Tx {
+        name: name.to_string(),
+        service: ps,
+        event: ev,
+        publisher,
+        notifier,
+        receivers: ports.subscribers,
+        slots: Vec::new(),
+        bit: 0,
+        joined: AtomicBool::new(false),
+    })
 }
 
 pub fn rx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Rx<S>, ServiceError> {
+    rx_counted(node, name, ports, None)
+}
+
+/// [`rx`] whose wake-ups are counted ([`crate::fanin`]): `me` = (the
+/// run's domain, this receiver's sender id). The slot is held before the
+/// subscriber exists, so every sender sees it from its first frame.
+pub fn rx_counted<S: Service>(
+    node: &Node<S>,
+    name: &str,
+    ports: Ports,
+    me: Option<(&str, u32)>,
+) -> Result<Rx<S>, ServiceError> {
+    let slot = match me {
+        Some((domain, id)) => {
+            let s = Slot::open(domain, name, id)
+                .map_err(|e| ServiceError::iceoryx2(format!("{name}: wake-up counter"), e))?;
+            s.hold_as_receiver();
+            Some(s)
+        }
+        None => None,
+    };
     let ps = open_pubsub(node, name, ports)?;
     let subscriber = ps
         .subscriber_builder()
@@ -335,5 +537,5 @@ pub fn rx<S: Service>(node: &Node<S>, name: &str, ports: Ports) -> Result<Rx<S>,
     let ev = open_event(node, name, ports)?;
     let listener =
         ev.listener_builder().create().map_err(|e| ServiceError::iceoryx2(format!("listener on {name}"), e))?;
-    Ok(Rx { name: name.to_string(), subscriber, listener })
+    Ok(Rx { name: name.to_string(), subscriber, listener, slot, quiet: AtomicU64::new(0), taken: AtomicU64::new(0) })
 }

@@ -1,7 +1,7 @@
 //! `cosim run` across processes: the same results as --in-process, bit for
 //! bit, and clean failure when a participant dies or hangs.
 
-use crate::common::{cosim, repo_root, run_err, run_ok, same_files, scratch, write_scenario};
+use crate::common::{cosim, repo_root, run_err, run_files_left, run_ok, same_files, scratch, summary, write_scenario};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -510,6 +510,59 @@ fn bench_lockstep_reports_its_figures() {
     }
     let e = run_err(cosim().args(["bench", "lockstep", "--t-end", "1e9"]));
     assert!(e.contains("--t-end"), "{e}");
+}
+
+/// `cosim bench lockstep --helics`: HELICS's 3-federate loop measured in
+/// the same invocation, printed beside ours (the ratios are ours over
+/// it); a Python without helics is refused, saying how to get it.
+#[test]
+#[cfg_attr(no_python_helics, ignore = "python3 has no helics package (pip install helics)")]
+fn bench_lockstep_runs_helics_beside_ours() {
+    let python = std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into());
+    let o = run_ok(
+        cosim()
+            .args(["bench", "lockstep", "--t-end", "1", "--repeat", "1", "--rounds", "200", "--json"])
+            .args(["--helics", "--python", &python]),
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let h = &v["helics"];
+    let f = |x: &serde_json::Value| x.as_f64().filter(|x| x.is_finite() && *x > 0.0).unwrap_or_else(|| panic!("{h}"));
+    let helics = f(&h["steps_per_s"]);
+    let ours = f(&v["multi_process_steps_per_s"]);
+    assert!((f(&h["ours_6_processes_over_helics"]) - ours / helics).abs() < 1e-9 * ours / helics, "{h}");
+    assert!(
+        (f(&h["ours_3_processes_over_helics"]) - f(&h["ours_3_processes_steps_per_s"]) / helics).abs() < 1e-6,
+        "{h}"
+    );
+    assert_eq!(h["core"], "ipc");
+    assert!(h["version"].as_str().unwrap().starts_with('3'), "{h}");
+    let e = run_err(cosim().args(["bench", "lockstep", "--helics", "--python", "/nonexistent/python3"]));
+    assert!(e.contains("cannot import helics") && e.contains("pip install helics"), "{e}");
+}
+
+/// Counted wake-ups: the plant sleeps once a tick, until the last of the
+/// four controllers' inputs is in (each controller's frame used to wake
+/// it: 1.4-1.6 times a tick); the results are those of one process.
+#[test]
+fn the_plant_is_woken_once_per_tick() {
+    let dir = scratch("mp-fanin");
+    let sc = write_scenario(&dir, "fanin", "name = \"fanin\"\nt_end_s = 2.0\n");
+    let run = format!("fanin{}", std::process::id());
+    let procs = dir.join("procs");
+    run_ok(cosim().arg("run").arg(&sc).args(["--run-id", &run, "--timeout-ms", "20000", "--out"]).arg(&procs));
+    let v = summary(&procs);
+    let by = &v["runner"]["wakeups_by_participant"];
+    let plant = by["plant-sim"]["blocking_waits_per_tick"].as_f64().unwrap();
+    // At most one sleep a tick, but for a rare 100 ms wait slice on a loaded machine.
+    assert!(plant <= 1.05, "the plant slept {plant} times a tick: {by}");
+    for a in 1..=4 {
+        let w = by[format!("controller area {a}")]["blocking_waits_per_tick"].as_f64().unwrap();
+        assert!(w > 0.0, "area {a}: {by}");
+    }
+    assert!(run_files_left(&run).is_empty(), "{:?}", run_files_left(&run));
+    let one = dir.join("one");
+    run_ok(cosim().arg("run").arg(&sc).arg("--in-process").arg("--out").arg(&one));
+    same_files(&procs, &one);
 }
 
 /// A hung plant (SIGSTOP) is named; the trajectory it had written so far

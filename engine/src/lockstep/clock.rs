@@ -181,7 +181,20 @@ impl Pacing {
                 }
             }
             let left = Duration::from_nanos(if now < deadline { deadline - now } else { 1_000_000 });
-            rx.wait(left.min(Duration::from_millis(100))).map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
+            // Wake for the last input due by k (counted wake-ups); the
+            // deadline ends the sleep before that.
+            let mut due = [0u32; 256];
+            let mut m = 0;
+            for (a, &j) in self.next_input.iter().enumerate() {
+                for _ in j..=k {
+                    if m < due.len() {
+                        due[m] = SENDER_CONTROLLER_BASE + a as u32;
+                        m += 1;
+                    }
+                }
+            }
+            rx.wait(&due[..m], left.min(Duration::from_millis(100)))
+                .map_err(|e| Error::Rejected(format!("{me}: {e}")))?;
         }
         Ok(())
     }

@@ -1,0 +1,106 @@
+"""HELICS's 3-federate lockstep loop, for `cosim bench lockstep --helics`.
+
+The loop has the shape of ours: per step the plant's values go to the
+emulator, the emulator's to the controller, the controller's back to the
+plant, each federate in its own process, over HELICS's `ipc` core
+(shared-memory queues) by default. Each step is three hops, ordered in
+time by offsets (plant at n, emulator at n + 1/4, controller at n + 1/2;
+the plant's next step at n + 1 sees the controller's values of n), as
+HELICS documents for ordering within an instant. Values: 30, 30 and 10
+doubles, as the NE-39 default's frames carry about that much.
+
+    python helics_loop.py --steps 5000 [--core ipc]
+
+prints one JSON line: steps per second of the plant's loop (from its
+first step to its last, set-up excluded), the median and p99 step time.
+"""
+
+import argparse
+import json
+import multiprocessing as mp
+import sys
+import time
+
+import helics as h
+
+ROLES = {
+    # name: (offset in steps, input from, output width)
+    "plant": (0.0, "ctrl", 30),
+    "emu": (0.25, "plant", 30),
+    "ctrl": (0.5, "emu", 10),
+}
+
+
+def federate(role, steps, core, broker, out):
+    offset, source, width = ROLES[role]
+    fi = h.helicsCreateFederateInfo()
+    h.helicsFederateInfoSetCoreTypeFromString(fi, core)
+    h.helicsFederateInfoSetCoreInitString(fi, f"--federates=1 --broker={broker}")
+    h.helicsFederateInfoSetTimeProperty(fi, h.HELICS_PROPERTY_TIME_DELTA, 0.25)
+    h.helicsFederateInfoSetFlagOption(fi, h.HELICS_FLAG_UNINTERRUPTIBLE, True)
+    fed = h.helicsCreateValueFederate(role, fi)
+    pub = h.helicsFederateRegisterGlobalPublication(fed, f"{role}/out", h.HELICS_DATA_TYPE_VECTOR, "")
+    sub = h.helicsFederateRegisterSubscription(fed, f"{source}/out", "")
+    h.helicsInputSetDefaultVector(sub, [0.0])
+    h.helicsFederateEnterExecutingMode(fed)
+    values = [0.0] * width
+    times = []
+    start = None
+    for n in range(steps):
+        t0 = time.perf_counter()
+        granted = h.helicsFederateRequestTime(fed, n + offset)
+        if granted + 1e-9 < n + offset:
+            raise SystemExit(f"{role}: granted {granted} before {n + offset}")
+        # Each hop adds one: the plant's value after its last step shows
+        # that every step carried the value around the whole loop.
+        values[0] = h.helicsInputGetVector(sub)[0] + 1.0
+        h.helicsPublicationPublishVector(pub, values)
+        if start is None:
+            start = t0
+        else:
+            times.append(time.perf_counter() - t0)
+    wall = time.perf_counter() - start
+    h.helicsFederateDisconnect(fed)
+    h.helicsFederateFree(fed)
+    if role == "plant":
+        times.sort()
+        out.put(
+            {
+                "steps_per_s": (steps - 1) / wall,
+                "step_p50_us": times[len(times) // 2] * 1e6,
+                "step_p99_us": times[int(len(times) * 0.99)] * 1e6,
+                "steps": steps,
+                "core": core,
+                "helics": h.helicsGetVersion(),
+                "check": values[0],
+            }
+        )
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--core", default="ipc")
+    a = ap.parse_args()
+    if not 10 <= a.steps <= 10_000_000:
+        raise SystemExit(f"--steps {a.steps}: use 10 to 10000000")
+    name = f"cosimbench{mp.current_process().pid}"
+    broker = h.helicsCreateBroker(a.core, name, f"--federates=3 --name={name}")
+    out = mp.Queue()
+    ps = [mp.Process(target=federate, args=(r, a.steps, a.core, name, out)) for r in ROLES]
+    for p in ps:
+        p.start()
+    result = out.get(timeout=600)
+    for p in ps:
+        p.join(timeout=60)
+    h.helicsBrokerWaitForDisconnect(broker, 10_000)
+    h.helicsBrokerFree(broker)
+    h.helicsCloseLibrary()
+    bad = [p.exitcode for p in ps if p.exitcode != 0]
+    if bad:
+        raise SystemExit(f"a federate failed: exit codes {bad}")
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
