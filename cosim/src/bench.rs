@@ -365,20 +365,23 @@ fn lockstep_in(
         }
         None => None,
     };
-    // HELICS's loop of the same shape, in the same minute, and ours with
-    // three processes (one area) beside it.
+    // HELICS's 3-federate loop in the same minute (both readings of its
+    // shape), and ours with three processes (one area) beside it.
     let helics = if args.helics {
-        let mut best: Option<HelicsRun> = None;
+        // Both readings of "HELICS's loop", best of --repeat each.
+        let (mut strict, mut piped): (Option<HelicsRun>, Option<HelicsRun>) = (None, None);
         let mut three = Vec::new();
         for i in 0..args.repeat {
-            let r = helics_loop(&args.python, tmp, ticks as u64)?;
-            if best.as_ref().is_none_or(|b| r.steps_per_s > b.steps_per_s) {
-                best = Some(r);
+            for (shape, best) in [("strict", &mut strict), ("pipelined", &mut piped)] {
+                let r = helics_loop(&args.python, tmp, ticks as u64, shape)?;
+                if best.as_ref().is_none_or(|b| r.steps_per_s > b.steps_per_s) {
+                    *best = Some(r);
+                }
             }
             three.push(multi_process_run(exe, &small, &tmp.join(format!("h3-{i}")), &[])?);
         }
         let three = self::best_of(three).ok_or(crate::error::CliError::Bench("no run".into()))?;
-        best.map(|b| (b, three))
+        strict.zip(piped).map(|(s, p)| ([s, p], three))
     } else {
         None
     };
@@ -441,17 +444,24 @@ fn lockstep_in(
             "three_processes_loop_latency_p50_us": z3.loop_latency_us[0],
             "three_processes_loop_latency_p99_us": z3.loop_latency_us[1],
         })),
-        "helics": helics.as_ref().map(|(h, three)| serde_json::json!({
-            "loop": "3 federates (plant, emulator, controller), one process each, 3 hops a step, Python API",
-            "core": h.core,
-            "version": h.version,
-            "steps_per_s": h.steps_per_s,
-            "step_p50_us": h.step_p50_us,
-            "step_p99_us": h.step_p99_us,
-            "ours_6_processes_over_helics": ticks / mp.loop_s / h.steps_per_s,
-            "ours_3_processes_steps_per_s": ticks / three.loop_s,
-            "ours_3_processes_over_helics": ticks / three.loop_s / h.steps_per_s,
-        })),
+        "helics": helics.as_ref().map(|(runs, three)| {
+            let mut j = serde_json::json!({
+                "loop": "3 federates (plant, emulator, controller), one process each, Python API",
+                "core": runs[0].core,
+                "version": runs[0].version,
+                "ours_3_processes_steps_per_s": ticks / three.loop_s,
+            });
+            for h in runs {
+                j[&h.shape] = serde_json::json!({
+                    "steps_per_s": h.steps_per_s,
+                    "step_p50_us": h.step_p50_us,
+                    "step_p99_us": h.step_p99_us,
+                    "ours_6_processes_over_helics": ticks / mp.loop_s / h.steps_per_s,
+                    "ours_3_processes_over_helics": ticks / three.loop_s / h.steps_per_s,
+                });
+            }
+            j
+        }),
         "spin": spin.as_ref().map(|(us, b, s)| serde_json::json!({
             "scenario": "default with one control area (3 processes)",
             "spin_us": us,
@@ -520,20 +530,28 @@ fn lockstep_in(
         );
     }
     match &helics {
-        Some((h, three)) => {
+        Some((runs, three)) => {
             println!(
                 "HELICS {} 3-federate loop (plant, emulator, controller; {} core, Python API), same invocation:",
-                h.version, h.core
+                runs[0].version, runs[0].core
             );
-            println!("  {:<44} {:>12.0} steps/s", "speed", h.steps_per_s);
-            println!("  {:<44} {:>8.1} / {:.1} us", "step p50 / p99", h.step_p50_us, h.step_p99_us);
-            println!("  {:<44} {:>12.1} times HELICS", "ours, 6 processes (above)", ticks / mp.loop_s / h.steps_per_s);
-            println!(
-                "  {:<44} {:>12.1} times HELICS ({:.0} steps/s)",
-                "ours, one area (3 processes, its shape)",
-                ticks / three.loop_s / h.steps_per_s,
-                ticks / three.loop_s
-            );
+            println!("  {:<44} {:>12.0} steps/s", "ours, one area (3 processes, its shape)", ticks / three.loop_s);
+            for h in runs {
+                let what = match h.shape.as_str() {
+                    "strict" => "HELICS strict (the loop each step, as ours)",
+                    _ => "HELICS pipelined (one hop a step)",
+                };
+                println!(
+                    "  {:<44} {:>12.0} steps/s, p50 / p99 {:.1} / {:.1} us",
+                    what, h.steps_per_s, h.step_p50_us, h.step_p99_us
+                );
+                println!(
+                    "  {:<44} {:>12.1} times it with 6 processes, {:.1} with 3",
+                    "  ours",
+                    ticks / mp.loop_s / h.steps_per_s,
+                    ticks / three.loop_s / h.steps_per_s
+                );
+            }
         }
         None => println!(
             "HELICS: not measured here (cosim bench lockstep --helics --python PY, with a Python that has `pip install helics`)"
@@ -558,6 +576,8 @@ struct HelicsRun {
     steps_per_s: f64,
     step_p50_us: f64,
     step_p99_us: f64,
+    /// "strict" or "pipelined" (`helics_loop.py`).
+    shape: String,
     core: String,
     version: String,
 }
@@ -573,12 +593,13 @@ fn has_helics(python: &std::path::Path) -> bool {
 }
 
 /// HELICS's 3-federate loop (`helics_loop.py`, written into `tmp`) for
-/// `steps` steps; refused unless every step carried the value around the
-/// whole loop (each of the three hops adds one).
+/// `steps` steps in `shape` (strict or pipelined); refused unless every
+/// step carried the value as far as the shape says (each hop adds one).
 fn helics_loop(
     python: &std::path::Path,
     tmp: &std::path::Path,
     steps: u64,
+    shape: &str,
 ) -> Result<HelicsRun, crate::error::CliError> {
     let bench = |m: String| crate::error::CliError::Bench(format!("HELICS loop: {m}"));
     // A path (not a name looked up in PATH) stays valid from the scratch
@@ -589,7 +610,7 @@ fn helics_loop(
     std::fs::write(&script, include_str!("helics_loop.py"))?;
     let o = std::process::Command::new(&python)
         .arg(&script)
-        .args(["--steps", &steps.to_string(), "--core", "ipc"])
+        .args(["--steps", &steps.to_string(), "--core", "ipc", "--shape", shape])
         .current_dir(tmp)
         .output()
         .map_err(|e| bench(format!("{}: {e}", python.display())))?;
@@ -598,7 +619,7 @@ fn helics_loop(
     }
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).map_err(|e| bench(format!("its output: {e}")))?;
     let f = |k: &str| v[k].as_f64().ok_or_else(|| bench(format!("no {k} in {v}")));
-    let want = 3.0 * steps as f64 - 3.0;
+    let want = if shape == "strict" { 3.0 * steps as f64 - 3.0 } else { steps as f64 };
     if f("check")? != want {
         return Err(bench(format!(
             "the values did not go around the loop every step ({} against {want})",
@@ -609,6 +630,7 @@ fn helics_loop(
         steps_per_s: f("steps_per_s")?,
         step_p50_us: f("step_p50_us")?,
         step_p99_us: f("step_p99_us")?,
+        shape: shape.to_string(),
         core: v["core"].as_str().unwrap_or("?").to_string(),
         version: v["helics"].as_str().unwrap_or("?").to_string(),
     })

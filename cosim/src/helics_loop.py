@@ -1,18 +1,27 @@
 """HELICS's 3-federate lockstep loop, for `cosim bench lockstep --helics`.
 
-The loop has the shape of ours: per step the plant's values go to the
+Three federates, each in its own process, over HELICS's `ipc` core
+(shared-memory queues) by default: the plant's values go to the
 emulator, the emulator's to the controller, the controller's back to the
-plant, each federate in its own process, over HELICS's `ipc` core
-(shared-memory queues) by default. Each step is three hops, ordered in
-time by offsets (plant at n, emulator at n + 1/4, controller at n + 1/2;
-the plant's next step at n + 1 sees the controller's values of n), as
-HELICS documents for ordering within an instant. Values: 30, 30 and 10
-doubles, as the NE-39 default's frames carry about that much.
+plant. Values: 30, 30 and 10 doubles, as the NE-39 default's frames
+carry about that much. Two shapes (--shape):
 
-    python helics_loop.py --steps 5000 [--core ipc]
+- strict: each step carries the values around the whole loop, as our
+  lockstep does (the controllers' inputs of tick k use the plant's
+  measurements of k): three hops ordered within the step by time offsets
+  (plant at n, emulator at n + 1/4, controller at n + 1/2; the plant's
+  step n + 1 sees the controller's values of n);
+- pipelined: every federate steps at whole times and reads what its
+  source published the step before: one hop per federate per step, a
+  value takes three steps around the loop. This is the loop the earlier
+  HELICS figures of docs/performance.md were measured with.
+
+    python helics_loop.py --steps 5000 [--shape strict] [--core ipc]
 
 prints one JSON line: steps per second of the plant's loop (from its
-first step to its last, set-up excluded), the median and p99 step time.
+first step to its last, set-up excluded), the median and p99 step time,
+and the plant's last value (each hop adds one: 3 * steps - 3 strict,
+steps pipelined), which shows that every step carried it.
 """
 
 import argparse
@@ -31,12 +40,17 @@ ROLES = {
 }
 
 
-def federate(role, steps, core, broker, out):
+def federate(role, steps, shape, core, broker, out):
     offset, source, width = ROLES[role]
     fi = h.helicsCreateFederateInfo()
     h.helicsFederateInfoSetCoreTypeFromString(fi, core)
     h.helicsFederateInfoSetCoreInitString(fi, f"--federates=1 --broker={broker}")
-    h.helicsFederateInfoSetTimeProperty(fi, h.HELICS_PROPERTY_TIME_DELTA, 0.25)
+    if shape == "strict":
+        h.helicsFederateInfoSetTimeProperty(fi, h.HELICS_PROPERTY_TIME_DELTA, 0.25)
+    else:
+        offset = 0.0
+        h.helicsFederateInfoSetTimeProperty(fi, h.HELICS_PROPERTY_TIME_PERIOD, 1.0)
+    # Granted exactly the time requested (no early grants on new values).
     h.helicsFederateInfoSetFlagOption(fi, h.HELICS_FLAG_UNINTERRUPTIBLE, True)
     fed = h.helicsCreateValueFederate(role, fi)
     pub = h.helicsFederateRegisterGlobalPublication(fed, f"{role}/out", h.HELICS_DATA_TYPE_VECTOR, "")
@@ -70,6 +84,7 @@ def federate(role, steps, core, broker, out):
                 "step_p50_us": times[len(times) // 2] * 1e6,
                 "step_p99_us": times[int(len(times) * 0.99)] * 1e6,
                 "steps": steps,
+                "shape": shape,
                 "core": core,
                 "helics": h.helicsGetVersion(),
                 "check": values[0],
@@ -81,13 +96,14 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--core", default="ipc")
+    ap.add_argument("--shape", choices=["strict", "pipelined"], default="strict")
     a = ap.parse_args()
     if not 10 <= a.steps <= 10_000_000:
         raise SystemExit(f"--steps {a.steps}: use 10 to 10000000")
     name = f"cosimbench{mp.current_process().pid}"
     broker = h.helicsCreateBroker(a.core, name, f"--federates=3 --name={name}")
     out = mp.Queue()
-    ps = [mp.Process(target=federate, args=(r, a.steps, a.core, name, out)) for r in ROLES]
+    ps = [mp.Process(target=federate, args=(r, a.steps, a.shape, a.core, name, out)) for r in ROLES]
     for p in ps:
         p.start()
     result = out.get(timeout=600)

@@ -527,13 +527,14 @@ fn bench_lockstep_runs_helics_beside_ours() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let h = &v["helics"];
     let f = |x: &serde_json::Value| x.as_f64().filter(|x| x.is_finite() && *x > 0.0).unwrap_or_else(|| panic!("{h}"));
-    let helics = f(&h["steps_per_s"]);
     let ours = f(&v["multi_process_steps_per_s"]);
-    assert!((f(&h["ours_6_processes_over_helics"]) - ours / helics).abs() < 1e-9 * ours / helics, "{h}");
-    assert!(
-        (f(&h["ours_3_processes_over_helics"]) - f(&h["ours_3_processes_steps_per_s"]) / helics).abs() < 1e-6,
-        "{h}"
-    );
+    let three = f(&h["ours_3_processes_steps_per_s"]);
+    // Both readings of HELICS's loop, each with its ratios.
+    for shape in ["strict", "pipelined"] {
+        let helics = f(&h[shape]["steps_per_s"]);
+        assert!((f(&h[shape]["ours_6_processes_over_helics"]) - ours / helics).abs() < 1e-9 * ours / helics, "{h}");
+        assert!((f(&h[shape]["ours_3_processes_over_helics"]) - three / helics).abs() < 1e-9 * three / helics, "{h}");
+    }
     assert_eq!(h["core"], "ipc");
     assert!(h["version"].as_str().unwrap().starts_with('3'), "{h}");
     let e = run_err(cosim().args(["bench", "lockstep", "--helics", "--python", "/nonexistent/python3"]));
