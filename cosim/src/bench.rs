@@ -244,8 +244,9 @@ pub fn run_latency_png(latency_dir: &std::path::Path, path: &std::path::Path) ->
 struct MpRun {
     loop_s: f64,
     wakeups_per_tick: f64,
-    /// Per participant: (name, wake-ups per tick).
-    wakeups_by_participant: Vec<(String, f64)>,
+    /// Per participant: (name, wake-ups per tick, its blocked waits per
+    /// tick by phase as "PHASE n, ...").
+    wakeups_by_participant: Vec<(String, f64, String)>,
     blocking_waits_per_tick: f64,
     loop_latency_us: [f64; 3],
 }
@@ -272,7 +273,16 @@ fn multi_process_run(
         wakeups_per_tick: f(&v["runner"]["wakeups_per_tick"]),
         wakeups_by_participant: v["runner"]["wakeups_by_participant"]
             .as_object()
-            .map(|m| m.iter().map(|(k, x)| (k.clone(), f(&x["wakeups_per_tick"]))).collect())
+            .map(|m| {
+                m.iter()
+                    .map(|(k, x)| {
+                        let by = x["blocking_waits_per_tick_by_phase"].as_object().map(|p| {
+                            p.iter().map(|(ph, n)| format!("{ph} {:.2}", f(n))).collect::<Vec<_>>().join(", ")
+                        });
+                        (k.clone(), f(&x["wakeups_per_tick"]), by.unwrap_or_default())
+                    })
+                    .collect()
+            })
             .unwrap_or_default(),
         blocking_waits_per_tick: f(&v["runner"]["blocking_waits_per_tick"]),
         loop_latency_us: [f(&ll["p50"]), f(&ll["p99"]), f(&ll["p99_9"])],
@@ -416,7 +426,8 @@ fn lockstep_in(
         "ping_pong_rtt_mean_us": rtt_mean_us,
         "ipc_per_step_round_trips": ipc_per_step,
         "wakeups_per_tick": mp.wakeups_per_tick,
-        "wakeups_by_participant": mp.wakeups_by_participant.iter().map(|(k, x)| (k.clone(), serde_json::json!(x))).collect::<serde_json::Map<_, _>>(),
+        "wakeups_by_participant": mp.wakeups_by_participant.iter().map(|(k, x, _)| (k.clone(), serde_json::json!(x))).collect::<serde_json::Map<_, _>>(),
+        "blocking_waits_by_participant_and_phase": mp.wakeups_by_participant.iter().map(|(k, _, by)| (k.clone(), serde_json::json!(by))).collect::<serde_json::Map<_, _>>(),
         "blocking_waits_per_tick": mp.blocking_waits_per_tick,
         "loop_latency_p50_us": mp.loop_latency_us[0],
         "loop_latency_p99_us": mp.loop_latency_us[1],
@@ -485,8 +496,8 @@ fn lockstep_in(
         "  {:<44} {:>12.1} (blocking waits {:.1})",
         "wake-ups per tick (voluntary switches)", mp.wakeups_per_tick, mp.blocking_waits_per_tick
     );
-    for (who, w) in &mp.wakeups_by_participant {
-        println!("  {:<44} {:>12.2}", format!("  of which {who}"), w);
+    for (who, w, by) in &mp.wakeups_by_participant {
+        println!("  {:<44} {:>12.2}   (waits for {by})", format!("  of which {who}"), w);
     }
     println!(
         "  {:<44} {:>8.1} / {:.1} / {:.1} us",

@@ -864,34 +864,45 @@ pub fn collect(
     let (mut blocked, mut voluntary, mut involuntary) = (0u64, 0u64, 0u64);
     // Per participant too (by its name), so a reader sees where each
     // wake-up of a tick goes.
-    let mut by_participant: Vec<(String, u64, u64)> = Vec::new();
+    let mut by_participant: Vec<(String, u64, u64, serde_json::Map<String, serde_json::Value>)> = Vec::new();
     let ticks_run = r.t_s.len().max(1) as f64;
     if let Ok(entries) = std::fs::read_dir(dir.path("")) {
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             if let Some(id) = name.strip_prefix("waits_").and_then(|n| n.strip_suffix(".txt")) {
-                let v: Vec<u64> = std::fs::read_to_string(e.path())
+                let text = std::fs::read_to_string(e.path()).unwrap_or_default();
+                let mut lines = text.lines();
+                let v: Vec<u64> =
+                    lines.next().unwrap_or_default().split_whitespace().filter_map(|x| x.parse().ok()).collect();
+                // The second line: blocked waits by phase, "PLANT_OUT=n ...".
+                let by_phase: serde_json::Map<String, serde_json::Value> = lines
+                    .next()
                     .unwrap_or_default()
                     .split_whitespace()
-                    .filter_map(|x| x.parse().ok())
+                    .filter_map(|kv| kv.split_once('='))
+                    .filter_map(|(k, n)| Some((k.to_string(), serde_json::json!(n.parse::<f64>().ok()? / ticks_run))))
                     .collect();
                 if let [b, vol, inv] = v[..] {
                     blocked += b;
                     voluntary += vol;
                     involuntary += inv;
-                    by_participant.push((participant_name(id), vol, b));
+                    by_participant.push((participant_name(id), vol, b, by_phase));
                 }
                 let _ = std::fs::remove_file(e.path());
             }
         }
     }
-    by_participant.sort();
+    by_participant.sort_by(|a, b| a.0.cmp(&b.0));
     let wakeups_by_participant: serde_json::Map<String, serde_json::Value> = by_participant
         .iter()
-        .map(|(who, vol, b)| {
+        .map(|(who, vol, b, by_phase)| {
             (
                 who.clone(),
-                serde_json::json!({"wakeups_per_tick": *vol as f64 / ticks_run, "blocking_waits_per_tick": *b as f64 / ticks_run}),
+                serde_json::json!({
+                    "wakeups_per_tick": *vol as f64 / ticks_run,
+                    "blocking_waits_per_tick": *b as f64 / ticks_run,
+                    "blocking_waits_per_tick_by_phase": by_phase,
+                }),
             )
         })
         .collect();

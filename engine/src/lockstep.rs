@@ -60,6 +60,9 @@ const WAIT_NOTE_AFTER: Duration = Duration::from_millis(100);
 #[derive(Debug, Default, Clone, Copy)]
 pub struct Waits {
     pub blocked: u64,
+    /// The same, by the phase of the frames waited for (index: the wire
+    /// phase number), so a report shows where each wake-up goes.
+    pub by_phase: [u64; 9],
     /// This participant has had its first frame: every peer it waits for
     /// has joined, and waits end after the per-tick timeout from now on.
     pub joined: bool,
@@ -285,6 +288,7 @@ fn recv_frames(
         // A wake-up may be spurious: loop and look again, deadline by elapsed time.
         let left = (limit - waited).min(Duration::from_millis(100));
         waits.blocked += 1;
+        waits.by_phase[(ph as usize).min(8)] += 1;
         // Only the last frame awaited wakes this participant (counted wake-ups).
         let mut due = [0u32; 128];
         let mut m = 0;
@@ -351,14 +355,34 @@ pub fn context_switches() -> (u64, u64) {
     (field("voluntary_ctxt_switches:"), field("nonvoluntary_ctxt_switches:"))
 }
 
-/// Write this participant's wait and wake-up counts (summed by `cosim run`).
+/// The name of a wire phase in reports (docs/protocol.md's names).
+pub fn phase_name(wire: u32) -> &'static str {
+    match wire {
+        phase::PLANT_OUT => "PLANT_OUT",
+        phase::DELIVER_A => "DELIVER_A",
+        phase::COMMANDS => "COMMANDS",
+        phase::DELIVER_B => "DELIVER_B",
+        phase::INPUTS => "INPUTS",
+        phase::REFERENCES => "REFERENCES",
+        _ => "OTHER",
+    }
+}
+
+/// Write this participant's wait and wake-up counts (summed by `cosim
+/// run`): "blocked voluntary involuntary", then the blocked waits by
+/// phase ("PLANT_OUT=n ...", the phases it waited in).
 fn write_waits(ctx: &Ctx, id: u32, waits: &Waits, switches_at_start: (u64, u64)) {
     let (v, n) = context_switches();
+    let by: Vec<String> = (0..9u32)
+        .filter(|&p| waits.by_phase[p as usize] > 0)
+        .map(|p| format!("{}={}", phase_name(p), waits.by_phase[p as usize]))
+        .collect();
     let text = format!(
-        "{} {} {}\n",
+        "{} {} {}\n{}\n",
         waits.blocked,
         v.saturating_sub(switches_at_start.0),
-        n.saturating_sub(switches_at_start.1)
+        n.saturating_sub(switches_at_start.1),
+        by.join(" ")
     );
     let _ = std::fs::write(ctx.out.join(format!("waits_{id}.txt")), text);
 }

@@ -503,6 +503,10 @@ fn bench_lockstep_reports_its_figures() {
     let sum: f64 = by.values().map(|x| x.as_f64().unwrap()).sum();
     let total = v["wakeups_per_tick"].as_f64().unwrap();
     assert!((sum - total).abs() < 1e-9 * total.max(1.0), "{sum} vs {total}");
+    // And where each one's waits go, by phase.
+    let by_phase = &v["blocking_waits_by_participant_and_phase"];
+    assert!(by_phase["plant-sim"].as_str().unwrap().starts_with("INPUTS "), "{by_phase}");
+    assert!(by_phase["comm-emulator"].as_str().unwrap().contains("PLANT_OUT "), "{by_phase}");
     // The same figures over zenoh, next to a bare zenoh ping-pong.
     for key in ["multi_process_steps_per_s", "ping_pong_rtt_p50_us", "loop_latency_p50_us", "loop_latency_p99_us"] {
         let x = &v["zenoh"][key];
@@ -556,6 +560,10 @@ fn the_plant_is_woken_once_per_tick() {
     let plant = by["plant-sim"]["blocking_waits_per_tick"].as_f64().unwrap();
     // At most one sleep a tick, but for a rare 100 ms wait slice on a loaded machine.
     assert!(plant <= 1.05, "the plant slept {plant} times a tick: {by}");
+    // Where the waits go, by phase: the plant waits for inputs only.
+    let phases = by["plant-sim"]["blocking_waits_per_tick_by_phase"].as_object().unwrap();
+    assert_eq!(phases.keys().collect::<Vec<_>>(), ["INPUTS"], "{by}");
+    assert!((phases["INPUTS"].as_f64().unwrap() - plant).abs() < 1e-12, "{by}");
     for a in 1..=4 {
         let w = by[format!("controller area {a}")]["blocking_waits_per_tick"].as_f64().unwrap();
         assert!(w > 0.0, "area {a}: {by}");
