@@ -335,12 +335,13 @@ impl<S: Service> Rx<S> {
         if let Some(slot) = &self.slot {
             match &f {
                 // Everything counted before the look was there and is
-                // taken. A count above that by more than the senders'
-                // frames that may be out but not yet counted (one each) is
+                // taken. A count above that by more than the frames the
+                // senders may have out but not yet counted (one each) is
                 // wrong (a sender's bit left by an earlier run): brought
-                // back. (Brought back always, an in-flight frame would
-                // leave it one short for good, and every wait after that
-                // would end a frame early.)
+                // back. (Were it brought back at every look, a frame taken
+                // before its sender counted it would leave the count one
+                // short for good, and every later wait would end a frame
+                // early.)
                 None => {
                     let before = before.unwrap_or(0);
                     if self.taken.load(Relaxed) > before + slot.senders().count_ones() as u64 {

@@ -564,9 +564,12 @@ fn the_plant_is_woken_once_per_tick() {
     let phases = by["plant-sim"]["blocking_waits_per_tick_by_phase"].as_object().unwrap();
     assert_eq!(phases.keys().collect::<Vec<_>>(), ["INPUTS"], "{by}");
     assert!((phases["INPUTS"].as_f64().unwrap() - plant).abs() < 1e-12, "{by}");
+    // A controller sleeps about once a tick for its deliveries and the
+    // plant's frame together (the centre's, area 1, also for its round
+    // with the emulator).
     for a in 1..=4 {
         let w = by[format!("controller area {a}")]["blocking_waits_per_tick"].as_f64().unwrap();
-        assert!(w > 0.0, "area {a}: {by}");
+        assert!(w > 0.0 && (a == 1 || w <= 1.25), "area {a}: {by}");
     }
     assert!(run_files_left(&run).is_empty(), "{:?}", run_files_left(&run));
     let one = dir.join("one");
