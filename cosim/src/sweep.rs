@@ -72,9 +72,10 @@ pub struct SweepArgs {
     /// Fig. 5 latencies, ms: FROM:TO:STEP.
     #[arg(long, default_value = "0:400:10")]
     pub latencies_ms: String,
-    /// Simulated time of each run, s.
-    #[arg(long, default_value_t = 20.0)]
-    pub t_end: f64,
+    /// Simulated time of each run, s (default: the --base scenario's
+    /// t_end_s, or 20 s for the built-in one).
+    #[arg(long)]
+    pub t_end: Option<f64>,
     /// Worker threads (default: all cores; at most 256).
     #[arg(long, value_parser = clap::value_parser!(u16).range(1..=256))]
     pub jobs: Option<u16>,
@@ -407,8 +408,10 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     if let Some(SweepCommand::Merge(m)) = &args.merge {
         return merge(m);
     }
-    if !(args.t_end.is_finite() && args.t_end > 0.0) {
-        return Err(CliError::Run(format!("--t-end {}: must be positive", args.t_end)));
+    if let Some(t) = args.t_end
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(CliError::Run(format!("--t-end {t}: must be positive")));
     }
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     let vary = parse_vary(&args.vary)?;
@@ -423,7 +426,10 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         })?;
         bases.push(b);
     }
-    let spec = Spec { family: args.family, latencies_ms: args.latencies_ms.clone(), t_end: args.t_end };
+    // A base scenario's own run length holds unless --t-end is given (its
+    // settings, run length included, are then all in its file).
+    let t_end = args.t_end.unwrap_or(if args.base.is_some() { base.t_end_s } else { 20.0 });
+    let spec = Spec { family: args.family, latencies_ms: args.latencies_ms.clone(), t_end };
     let plan = Plan::new(spec, args.set.clone(), vary, base.digest(), bases)?;
     // Each distinct case is read once.
     let mut cases: Vec<plant_sim::Case> = Vec::new();

@@ -170,6 +170,37 @@ fn sweep_writes_fig5_and_table4() {
     }
 }
 
+/// The shipped calibration of Table IV's time scale: every setting is in
+/// its file (the sweep from the file and the sweep from the same keys
+/// given on the command line write the same table, byte for byte), and
+/// it holds its one calibrated number, the paper's scenario A fault 1
+/// (4.4152 s), within the 10 ms its band was chosen to (docs/experiments.md).
+#[test]
+fn the_calibrated_table4_scenario_states_all_its_settings() {
+    use crate::common::{cosim, repo_root, run_ok, scratch};
+    let dir = scratch("table4-cal");
+    let file = repo_root().join("cosim/scenarios/table4-calibrated.toml");
+    run_ok(cosim().args(["sweep", "table4", "--base"]).arg(&file).arg("--out").arg(dir.join("file")));
+    run_ok(
+        cosim()
+            .args(["sweep", "table4", "--t-end", "40", "--set", "controls=ne39", "--set", "control.kind=distributed"])
+            .args(["--set", "control.dipfl_law=feedback-linearized", "--set", "control.b_actuators=heads"])
+            .args(["--set", "stability.omega_band_pu=5e-5", "--out"])
+            .arg(dir.join("flags")),
+    );
+    let (a, b) =
+        (std::fs::read(dir.join("file/table4.csv")).unwrap(), std::fs::read(dir.join("flags/table4.csv")).unwrap());
+    assert!(a == b, "the file and the flags give different tables");
+    let t4 = String::from_utf8(a).unwrap();
+    let a1: f64 = t4
+        .lines()
+        .find(|l| l.starts_with("1,A,"))
+        .and_then(|l| l.split(',').nth(3))
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("{t4}"));
+    assert!((a1 - 4.4152).abs() < 0.01, "A fault 1: {a1} s against the paper's 4.4152 s");
+}
+
 /// Histograms: their counts equal the events recorded (every delivered
 /// message, every tick), and the percentiles in summary.json are those of
 /// the interval-log files, read here with the hdrhistogram crate itself.
