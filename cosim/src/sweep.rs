@@ -155,6 +155,10 @@ struct Outcome {
     average_s: Option<f64>,
     synchronized: bool,
     average_sync_s: Option<f64>,
+    /// The last generator's settling time (the other reading of Table
+    /// IV's "stability time": when the system, not the average machine,
+    /// is settled), stable runs only.
+    last_s: Option<f64>,
 }
 
 fn parse_range(s: &str) -> Result<Vec<f64>, CliError> {
@@ -480,6 +484,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
                             average_s: st.average_s,
                             synchronized: st.synchronized,
                             average_sync_s: st.average_sync_s,
+                            last_s: st.last_settled().map(|(_, t)| t).filter(|_| st.stable),
                         }
                     });
                     results.lock().unwrap()[k] = Some(out.map_err(|e| CliError::Run(format!("{}: {e}", s.name))));
@@ -526,6 +531,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
                     "average_s": o.average_s.map(|x| format!("{x:?}")),
                     "synchronized": o.synchronized,
                     "average_sync_s": o.average_sync_s.map(|x| format!("{x:?}")),
+                    "last_s": o.last_s.map(|x| format!("{x:?}")),
                 })
             })
             .collect();
@@ -669,6 +675,7 @@ fn merge(args: &MergeArgs) -> Result<(), CliError> {
                 average_s: num("average_s")?,
                 synchronized: flag("synchronized")?,
                 average_sync_s: num("average_sync_s")?,
+                last_s: num("last_s")?,
             });
         }
         let build = v["provenance"]["git_commit"].as_str().unwrap_or("unknown").to_string();
@@ -714,8 +721,9 @@ fn write_results(
     if !vary.is_empty() {
         let keys: String = vary.iter().map(|(k, _)| format!("{k},")).collect();
         vary_fig5 = format!("{keys}fault_case,controller,largest_stable_latency_ms,first_unstable_latency_ms\n");
-        vary_t4 =
-            format!("{keys}fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s\n");
+        vary_t4 = format!(
+            "{keys}fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s,last_stability_time_s\n"
+        );
     }
     for (ci, c) in combos.iter().enumerate() {
         let sub = if vary.is_empty() { String::new() } else { combo_label(c) };
@@ -802,7 +810,9 @@ fn fig5_limit(picked: &[(&Job, &Outcome)], fc: u32, kind: &str) -> (Option<f64>,
 fn write_tables(dir: &ResultsDir, sub: &str, picked: &[(&Job, &Outcome)]) -> Result<Tables, CliError> {
     let at = |name: &str| if sub.is_empty() { name.to_string() } else { format!("{sub}/{name}") };
     let mut fig5 = String::from("fault_case,controller,latency_ms,stable,stability_time_s,synchronized,sync_time_s\n");
-    let mut t4 = String::from("fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s\n");
+    let mut t4 = String::from(
+        "fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s,last_stability_time_s\n",
+    );
     let mut table4_rows = Vec::new();
     for (j, o) in picked {
         if j.family == "fig5" {
@@ -819,13 +829,14 @@ fn write_tables(dir: &ResultsDir, sub: &str, picked: &[(&Job, &Outcome)]) -> Res
             );
         } else {
             let row = format!(
-                "{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{}",
                 j.fault_case,
                 j.variant,
                 o.stable,
                 opt_num(o.average_s),
                 o.synchronized,
-                opt_num(o.average_sync_s)
+                opt_num(o.average_sync_s),
+                opt_num(o.last_s)
             );
             let _ = writeln!(t4, "{row}");
             table4_rows.push(row);
