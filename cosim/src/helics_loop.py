@@ -27,6 +27,7 @@ steps pipelined), which shows that every step carried it.
 import argparse
 import json
 import multiprocessing as mp
+import os
 import sys
 import time
 
@@ -42,6 +43,9 @@ ROLES = {
 
 def federate(role, steps, shape, core, broker, out):
     offset, source, width = ROLES[role]
+    # Named after the broker (this run's own): the ipc core's shared-memory
+    # queues carry the name, and main() removes them at the end.
+    name = f"{broker}_{role}"
     fi = h.helicsCreateFederateInfo()
     h.helicsFederateInfoSetCoreTypeFromString(fi, core)
     h.helicsFederateInfoSetCoreInitString(fi, f"--federates=1 --broker={broker}")
@@ -52,9 +56,9 @@ def federate(role, steps, shape, core, broker, out):
         h.helicsFederateInfoSetTimeProperty(fi, h.HELICS_PROPERTY_TIME_PERIOD, 1.0)
     # Granted exactly the time requested (no early grants on new values).
     h.helicsFederateInfoSetFlagOption(fi, h.HELICS_FLAG_UNINTERRUPTIBLE, True)
-    fed = h.helicsCreateValueFederate(role, fi)
-    pub = h.helicsFederateRegisterGlobalPublication(fed, f"{role}/out", h.HELICS_DATA_TYPE_VECTOR, "")
-    sub = h.helicsFederateRegisterSubscription(fed, f"{source}/out", "")
+    fed = h.helicsCreateValueFederate(name, fi)
+    pub = h.helicsFederateRegisterGlobalPublication(fed, f"{broker}/{role}/out", h.HELICS_DATA_TYPE_VECTOR, "")
+    sub = h.helicsFederateRegisterSubscription(fed, f"{broker}/{source}/out", "")
     h.helicsInputSetDefaultVector(sub, [0.0])
     h.helicsFederateEnterExecutingMode(fed)
     values = [0.0] * width
@@ -112,6 +116,16 @@ def main():
     h.helicsBrokerWaitForDisconnect(broker, 10_000)
     h.helicsBrokerFree(broker)
     h.helicsCloseLibrary()
+    # The ipc core leaves its queues in /dev/shm ("<federate>_core_<id>"
+    # and "..._state"): remove this run's, which carry its broker's name.
+    shm = "/dev/shm"
+    if os.path.isdir(shm):
+        for f in os.listdir(shm):
+            if f.startswith(name + "_"):
+                try:
+                    os.remove(os.path.join(shm, f))
+                except OSError:
+                    pass
     bad = [p.exitcode for p in ps if p.exitcode != 0]
     if bad:
         raise SystemExit(f"a federate failed: exit codes {bad}")

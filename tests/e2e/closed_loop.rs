@@ -300,7 +300,7 @@ fn sweep_vary_equals_separate_runs_with_set() {
     let mut lines = t.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "control.gamma_per_s,fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s"
+        "control.gamma_per_s,fault_case,scenario,stable,average_stability_time_s,synchronized,average_sync_time_s,last_stability_time_s"
     );
     let rows: Vec<Vec<String>> = lines.map(|l| l.split(',').map(String::from).collect()).collect();
     assert_eq!(rows.len(), 2 * 12);
@@ -328,6 +328,15 @@ fn sweep_vary_equals_separate_runs_with_set() {
         assert_eq!(row[3], s["stable"].as_bool().unwrap().to_string(), "{row:?}");
         let avg = s["stability_time_s"]["average"].as_f64();
         assert_eq!(row[4].parse::<f64>().ok(), avg, "{row:?}");
+        // The other reading: the last generator's settling time (stable runs).
+        let last = s["stability_time_s"]["per_generator"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|g| g["settle_s"].as_f64())
+            .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
+            .filter(|_| s["stable"] == true);
+        assert_eq!(row[7].parse::<f64>().ok(), last, "{row:?}");
         differ |= rows.iter().any(|r| r[0] != gamma && r[1] == fc && r[2] == sc && r[4] != row[4]);
     }
     assert!(differ, "gamma changed no result: {t}");

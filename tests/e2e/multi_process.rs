@@ -540,6 +540,14 @@ fn bench_lockstep_runs_helics_beside_ours() {
         assert!((f(&h[shape]["ours_3_processes_over_helics"]) - three / helics).abs() < 1e-9 * three / helics, "{h}");
     }
     assert_eq!(h["core"], "ipc");
+    // HELICS's ipc core leaves its queues in /dev/shm; the loop removes its own.
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("cosimbench") && n.contains("_core_"))
+        .collect();
+    assert!(left.is_empty(), "HELICS's queues left in /dev/shm: {left:?}");
     assert!(h["version"].as_str().unwrap().starts_with('3'), "{h}");
     let e = run_err(cosim().args(["bench", "lockstep", "--helics", "--python", "/nonexistent/python3"]));
     assert!(e.contains("cannot import helics") && e.contains("pip install helics"), "{e}");
