@@ -342,18 +342,17 @@ fn lockstep_in(
         cosim::runner::run_in_process(&s, &case)?;
         in_proc = in_proc.min(t.elapsed().as_secs_f64());
     }
-    let best = best_of;
     let mut mp = Vec::new();
     for i in 0..args.repeat {
         mp.push(multi_process_run(exe, &sc, &tmp.join(format!("mp{i}")), &[])?);
     }
-    let mp = best(mp).ok_or(crate::error::CliError::Bench("no multi-process run".into()))?;
+    let mp = best_of(mp).ok_or(crate::error::CliError::Bench("no multi-process run".into()))?;
     // The same with waits that hand the cores over instead of sleeping.
     let mut yielded = Vec::new();
     for i in 0..args.repeat {
         yielded.push(multi_process_run(exe, &sc, &tmp.join(format!("y{i}")), &["--wait", "yield:100"])?);
     }
-    let yielded = best(yielded).ok_or(crate::error::CliError::Bench("no multi-process run".into()))?;
+    let yielded = best_of(yielded).ok_or(crate::error::CliError::Bench("no multi-process run".into()))?;
     // The smallest multi-process run (one area: plant, emulator, one
     // controller), the shape of the 3-party loops in docs/performance.md.
     let small = tmp.join("one-area.toml");
@@ -369,8 +368,8 @@ fn lockstep_in(
             }
             Some((
                 us,
-                best(block).ok_or(crate::error::CliError::Bench("no run".into()))?,
-                best(spun).ok_or(crate::error::CliError::Bench("no run".into()))?,
+                best_of(block).ok_or(crate::error::CliError::Bench("no run".into()))?,
+                best_of(spun).ok_or(crate::error::CliError::Bench("no run".into()))?,
             ))
         }
         None => None,
@@ -382,15 +381,15 @@ fn lockstep_in(
         let (mut strict, mut piped): (Option<HelicsRun>, Option<HelicsRun>) = (None, None);
         let mut three = Vec::new();
         for i in 0..args.repeat {
-            for (shape, best) in [("strict", &mut strict), ("pipelined", &mut piped)] {
+            for (shape, kept) in [("strict", &mut strict), ("pipelined", &mut piped)] {
                 let r = helics_loop(&args.python, tmp, ticks as u64, shape)?;
-                if best.as_ref().is_none_or(|b| r.steps_per_s > b.steps_per_s) {
-                    *best = Some(r);
+                if kept.as_ref().is_none_or(|b| r.steps_per_s > b.steps_per_s) {
+                    *kept = Some(r);
                 }
             }
             three.push(multi_process_run(exe, &small, &tmp.join(format!("h3-{i}")), &[])?);
         }
-        let three = self::best_of(three).ok_or(crate::error::CliError::Bench("no run".into()))?;
+        let three = best_of(three).ok_or(crate::error::CliError::Bench("no run".into()))?;
         strict.zip(piped).map(|(s, p)| ([s, p], three))
     } else {
         None
@@ -406,12 +405,12 @@ fn lockstep_in(
         for i in 0..args.repeat {
             runs.push(multi_process_run(exe, &sc, &tmp.join(format!("z{i}")), &["--transport", "zenoh"])?);
         }
-        let run = best(runs).ok_or(crate::error::CliError::Bench("no zenoh run".into()))?;
+        let run = best_of(runs).ok_or(crate::error::CliError::Bench("no zenoh run".into()))?;
         let mut three = Vec::new();
         for i in 0..args.repeat {
             three.push(multi_process_run(exe, &small, &tmp.join(format!("z3-{i}")), &["--transport", "zenoh"])?);
         }
-        let three = best(three).ok_or(crate::error::CliError::Bench("no zenoh run".into()))?;
+        let three = best_of(three).ok_or(crate::error::CliError::Bench("no zenoh run".into()))?;
         let (p50, mean, _) = ping_pong_over(exe, &tmp.join("pingpong-zenoh"), args.rounds, "block", true)?;
         Some((run, three, p50, mean))
     } else {

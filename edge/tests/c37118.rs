@@ -45,6 +45,18 @@ fn two_pmus() -> Config {
 }
 
 /// A data frame written out field by field as the standard lists them.
+/// Values for a second PMU of two phasors and one analog (as [`two_pmus`]'s), in the decoding tests.
+fn second_pmu() -> PmuValues {
+    PmuValues {
+        stat: 0,
+        phasors: vec![(2.0e5, -0.5), (500.0, 1.0)],
+        freq_hz: 59.95,
+        rocof_hz_per_s: 0.25,
+        analogs: vec![-42.0],
+        digitals: vec![0],
+    }
+}
+
 #[test]
 fn a_data_frame_is_the_standards_fields_in_order() {
     let format = Format { polar: true, phasor_float: true, analog_float: true, freq_float: true };
@@ -182,14 +194,7 @@ fn pypmu_decodes_our_configuration_and_data_frames() {
                 analogs: vec![1.0 + 1e-4 * i as f64],
                 digitals: vec![0b11],
             };
-            let b = PmuValues {
-                stat: 0,
-                phasors: vec![(2.0e5, -0.5), (500.0, 1.0)],
-                freq_hz: 59.95,
-                rocof_hz_per_s: 0.25,
-                analogs: vec![-42.0],
-                digitals: vec![0],
-            };
+            let b = second_pmu();
             (Stamp::at(1_700_000_000, t, cfg.time_base, 0), vec![a, b])
         })
         .collect();
@@ -349,14 +354,7 @@ fn wireshark_reads_our_cfg3_and_decodes_data_with_it() {
         analogs: vec![1.0005],
         digitals: vec![0b11],
     };
-    let b = PmuValues {
-        stat: 0,
-        phasors: vec![(2.0e5, -0.5), (500.0, 1.0)],
-        freq_hz: 59.95,
-        rocof_hz_per_s: 0.25,
-        analogs: vec![-42.0],
-        digitals: vec![0],
-    };
+    let b = second_pmu();
     let mut d = Vec::new();
     cfg.data_frame(Stamp { soc: 1_700_000_000, fraction: 33_333, quality: 0 }, &[a, b], &mut d);
     let pcap = dir.join("cfg3.pcap");

@@ -104,11 +104,10 @@ struct ShmSource<S: Service> {
 }
 
 impl<S: Service + 'static> FrameSource for ShmSource<S> {
-    fn take(&self, name: &str, on: &mut OnFrame) -> Result<bool, Error> {
+    fn take(&self, _name: &str, on: &mut OnFrame) -> Result<bool, Error> {
         if let Some(b) = &self.bridge {
             b.check()?;
         }
-        let _ = name;
         let Some(sample) = self.rx.receive()? else {
             return Ok(false);
         };

@@ -113,7 +113,6 @@ impl Drop for Page {
 pub struct Slot {
     slot: Page,
     bell: Page,
-    path: std::path::PathBuf,
 }
 
 /// The bit of a sender id in `senders` (None: an id with no bit, whose
@@ -131,7 +130,7 @@ pub fn sender_bit(id: u32) -> Option<u64> {
 
 /// Where the slot of `service`'s frames to `receiver` lives for the run
 /// whose iceoryx2 prefix is `cosim_<domain>_`.
-pub fn slot_path(domain: &str, service: &str, receiver: u32) -> std::path::PathBuf {
+fn slot_path(domain: &str, service: &str, receiver: u32) -> std::path::PathBuf {
     // FNV-1a of the service name: a file name of fixed length whatever the name.
     let h = service.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
     std::path::PathBuf::from(format!("/dev/shm/cosim_{domain}_count_{h:016x}_{receiver}"))
@@ -158,8 +157,10 @@ impl Slot {
     /// Map (creating them if they are not there) the slot of `service`'s
     /// frames to `receiver`, and the receiver's bell.
     pub fn open(domain: &str, service: &str, receiver: u32) -> std::io::Result<Slot> {
-        let path = slot_path(domain, service, receiver);
-        Ok(Slot { slot: Page::map(&path)?, bell: Page::map(&bell_path(domain, receiver))?, path })
+        Ok(Slot {
+            slot: Page::map(&slot_path(domain, service, receiver))?,
+            bell: Page::map(&bell_path(domain, receiver))?,
+        })
     }
 
     fn mem(&self) -> &SlotMem {
@@ -171,10 +172,6 @@ impl Slot {
     fn bell(&self) -> &BellMem {
         // SAFETY: as for `mem`.
         unsafe { &*self.bell.mem.cast::<BellMem>() }
-    }
-
-    pub fn path(&self) -> &std::path::Path {
-        &self.path
     }
 
     pub fn published(&self) -> u64 {

@@ -13,6 +13,24 @@ fn python() -> String {
     std::env::var("COSIM_PYTHON").unwrap_or_else(|_| "python3".into())
 }
 
+/// The UDP receiver of tests/e2e/python/pmu_pdc.py (pyPMU's frame
+/// classes), started: the process, its output, and the port it listens on
+/// (its first line).
+fn udp_pdc() -> (std::process::Child, std::io::BufReader<std::process::ChildStdout>, u16) {
+    let mut pdc = std::process::Command::new(python())
+        .arg(repo_root().join("tests/e2e/python/pmu_pdc.py"))
+        .arg("udp")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = std::io::BufReader::new(pdc.stdout.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut stdout, &mut line).unwrap();
+    let port: u16 = line.trim().parse().unwrap();
+    (pdc, stdout, port)
+}
+
 fn csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines();
@@ -187,17 +205,7 @@ fn a_pdc_reads_the_stream_over_tcp_and_its_values_are_the_trajectorys() {
 #[cfg_attr(no_python_synchrophasor, ignore = "python3 has no synchrophasor (pip install synchrophasor)")]
 fn a_udp_device_gets_the_stream_in_real_time_through_its_link_and_nothing_in_an_outage() {
     let dir = scratch("pmu-udp");
-    let mut pdc = std::process::Command::new(python())
-        .arg(repo_root().join("tests/e2e/python/pmu_pdc.py"))
-        .arg("udp")
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdout = std::io::BufReader::new(pdc.stdout.take().unwrap());
-    let mut line = String::new();
-    std::io::BufRead::read_line(&mut stdout, &mut line).unwrap();
-    let port: u16 = line.trim().parse().unwrap();
+    let (mut pdc, mut stdout, port) = udp_pdc();
     let body = "name = \"pmu-udp\"\nt_end_s = 2.0\n[pmu]\nfloat_freq = \"deviation\"\n\
                 [pmu.link]\ndelay_ms = 20.0\n\
                 [[outage]]\nlinks = [\"pmu\"]\nfrom_s = 1.0\nto_s = 1.5\n";
@@ -556,17 +564,7 @@ fn the_wide_area_damping_example_damps_the_swings() {
 fn a_live_outage_on_the_pmu_link_through_cosim_inject() {
     use std::time::Duration;
     let dir = scratch("pmu-inject");
-    let mut pdc = std::process::Command::new(python())
-        .arg(repo_root().join("tests/e2e/python/pmu_pdc.py"))
-        .arg("udp")
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stdout = std::io::BufReader::new(pdc.stdout.take().unwrap());
-    let mut line = String::new();
-    std::io::BufRead::read_line(&mut stdout, &mut line).unwrap();
-    let port: u16 = line.trim().parse().unwrap();
+    let (mut pdc, mut stdout, port) = udp_pdc();
     let sc = write_scenario(&dir, "pmu", "name = \"pmu-inject\"\nt_end_s = 10.0\n[pmu]\nfloat_freq = \"deviation\"\n");
     let out = dir.join("r");
     let run = format!("pmuinj{}", std::process::id());
