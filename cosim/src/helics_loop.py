@@ -28,6 +28,7 @@ import argparse
 import json
 import multiprocessing as mp
 import os
+import queue
 import sys
 import time
 
@@ -108,24 +109,40 @@ def main():
     broker = h.helicsCreateBroker(a.core, name, f"--federates=3 --name={name}")
     out = mp.Queue()
     ps = [mp.Process(target=federate, args=(r, a.steps, a.shape, a.core, name, out)) for r in ROLES]
-    for p in ps:
-        p.start()
-    result = out.get(timeout=600)
-    for p in ps:
-        p.join(timeout=60)
-    h.helicsBrokerWaitForDisconnect(broker, 10_000)
-    h.helicsBrokerFree(broker)
-    h.helicsCloseLibrary()
-    # The ipc core leaves its queues in /dev/shm ("<federate>_core_<id>"
-    # and "..._state"): remove this run's, which carry its broker's name.
-    shm = "/dev/shm"
-    if os.path.isdir(shm):
-        for f in os.listdir(shm):
-            if f.startswith(name + "_"):
-                try:
-                    os.remove(os.path.join(shm, f))
-                except OSError:
-                    pass
+    try:
+        for p in ps:
+            p.start()
+        result = None
+        while result is None:
+            try:
+                result = out.get(timeout=0.5)
+            except queue.Empty:
+                # A federate that failed ends the loop at once, not at a timeout.
+                failed = [p.exitcode for p in ps if p.exitcode not in (None, 0)]
+                if failed:
+                    raise SystemExit(f"a federate failed: exit codes {failed}")
+                if all(p.exitcode == 0 for p in ps):
+                    raise SystemExit("the plant federate ended without its figures")
+        for p in ps:
+            p.join(timeout=60)
+        h.helicsBrokerWaitForDisconnect(broker, 10_000)
+        h.helicsBrokerFree(broker)
+        h.helicsCloseLibrary()
+    finally:
+        for p in ps:
+            if p.is_alive():
+                p.terminate()
+        # The ipc core leaves its queues in /dev/shm ("<federate>_core_<id>"
+        # and "..._state"): remove this run's, which carry its broker's
+        # name, whether or not the loop succeeded.
+        shm = "/dev/shm"
+        if os.path.isdir(shm):
+            for f in os.listdir(shm):
+                if f.startswith(name + "_"):
+                    try:
+                        os.remove(os.path.join(shm, f))
+                    except OSError:
+                        pass
     bad = [p.exitcode for p in ps if p.exitcode != 0]
     if bad:
         raise SystemExit(f"a federate failed: exit codes {bad}")
